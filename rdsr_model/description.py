@@ -1,0 +1,328 @@
+"""Robot description: YAML loading and validation (SI units, angles in rad)."""
+
+from __future__ import annotations
+
+import copy
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from .strain_basis import STRAIN_NAMES
+
+
+class DescriptionError(ValueError):
+    """A robot description key is missing, mistyped or out of range."""
+
+
+@dataclass(frozen=True)
+class Body:
+    youngs_modulus: float
+    poisson_ratio: float
+    inner_radius: float
+    outer_radius: float
+    density: float
+
+
+@dataclass(frozen=True)
+class RodSet:
+    """Rods of one soft link: fixed at its distal end, running through every
+    proximal link to the base."""
+
+    count: int
+    offset_radius: float
+    angle_offset: float
+    youngs_modulus: float
+    poisson_ratio: float
+    radius: float
+    density: float
+    rest_length: float
+    actuated: bool
+
+
+@dataclass(frozen=True)
+class SensorSet:
+    radius: float
+    spans: tuple[tuple[float, float], ...]
+
+
+@dataclass(frozen=True)
+class SoftLink:
+    name: str
+    length: float
+    body: Body
+    rods: RodSet | None
+    sensors: SensorSet | None
+    strains: dict[str, int]
+    intervals: int
+    zanna_order: int
+
+
+@dataclass(frozen=True)
+class RigidLink:
+    name: str
+    length: float
+    mass: float
+
+
+@dataclass(frozen=True)
+class RobotDescription:
+    name: str
+    base_position: np.ndarray
+    base_orientation: np.ndarray  # quaternion x, y, z, w
+    links: tuple[SoftLink | RigidLink, ...]
+    gravity: np.ndarray
+    raw: dict
+
+    @property
+    def soft_links(self) -> list[SoftLink]:
+        return [link for link in self.links if isinstance(link, SoftLink)]
+
+
+class _Reader:
+    """Typed access to a YAML mapping that names the full key on error."""
+
+    def __init__(self, data: Any, path: str):
+        if not isinstance(data, dict):
+            raise DescriptionError(f'{path}: expected a mapping, got {type(data).__name__}')
+        self.data = data
+        self.path = path
+
+    def key(self, name: str) -> str:
+        return f'{self.path}.{name}' if self.path else name
+
+    def get(self, name: str, default: Any = ...) -> Any:
+        if name not in self.data:
+            if default is ...:
+                raise DescriptionError(f'{self.key(name)}: missing required key')
+            return default
+        return self.data[name]
+
+    def child(self, name: str) -> '_Reader':
+        return _Reader(self.get(name), self.key(name))
+
+    def number(self, name: str, low: float = -math.inf, high: float = math.inf,
+               default: Any = ..., low_open: bool = False) -> float:
+        value = self.get(name, default)
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise DescriptionError(
+                f'{self.key(name)}: expected a number, got {value!r} ({type(value).__name__})')
+        value = float(value)
+        too_low = value <= low if low_open else value < low
+        if not math.isfinite(value) or too_low or value > high:
+            bracket = '(' if low_open else '['
+            raise DescriptionError(
+                f'{self.key(name)}: {value!r} outside the accepted range {bracket}{low}, {high}]')
+        return value
+
+    def integer(self, name: str, low: int, high: int, default: Any = ...) -> int:
+        value = self.get(name, default)
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise DescriptionError(f'{self.key(name)}: expected an integer, got {value!r}')
+        if not low <= value <= high:
+            raise DescriptionError(f'{self.key(name)}: {value} outside the accepted range [{low}, {high}]')
+        return value
+
+    def vector(self, name: str, size: int, default: Any = ...) -> np.ndarray:
+        value = self.get(name, default)
+        if (not isinstance(value, (list, tuple)) or len(value) != size
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            raise DescriptionError(f'{self.key(name)}: expected a list of {size} numbers, got {value!r}')
+        out = np.array(value, dtype=float)
+        if not np.all(np.isfinite(out)):
+            raise DescriptionError(f'{self.key(name)}: values must be finite, got {value!r}')
+        return out
+
+    def boolean(self, name: str, default: Any = ...) -> bool:
+        value = self.get(name, default)
+        if not isinstance(value, bool):
+            raise DescriptionError(f'{self.key(name)}: expected true or false, got {value!r}')
+        return value
+
+
+def _body(r: _Reader) -> Body:
+    inner = r.number('inner_radius', 0.0, 1.0)
+    outer = r.number('outer_radius', 0.0, 1.0, low_open=True)
+    if inner >= outer:
+        raise DescriptionError(
+            f'{r.key("inner_radius")}: {inner} must be below outer_radius {outer}, range [0, {outer})')
+    return Body(
+        youngs_modulus=r.number('youngs_modulus', 0.0, 1e12, low_open=True),
+        poisson_ratio=r.number('poisson_ratio', -1.0, 0.5, low_open=True, default=0.5),
+        inner_radius=inner, outer_radius=outer,
+        density=r.number('density', 0.0, 1e5),
+    )
+
+
+def _rods(r: _Reader, body: Body) -> RodSet:
+    radius = r.number('radius', 0.0, body.outer_radius, low_open=True)
+    low, high = body.inner_radius + radius, body.outer_radius - radius
+    offset = r.number('offset_radius', 0.0, 1.0, low_open=True)
+    if not low <= offset <= high:
+        raise DescriptionError(
+            f'{r.key("offset_radius")}: {offset} puts the rod outside the body; '
+            f'accepted range [{low:.6g}, {high:.6g}] m')
+    return RodSet(
+        count=r.integer('count', 1, 12),
+        offset_radius=offset,
+        angle_offset=r.number('angle_offset', -2 * math.pi, 2 * math.pi, default=0.0),
+        youngs_modulus=r.number('youngs_modulus', 0.0, 1e13, low_open=True),
+        poisson_ratio=r.number('poisson_ratio', -1.0, 0.5, low_open=True, default=0.33),
+        radius=radius,
+        density=r.number('density', 0.0, 1e5, default=0.0),
+        rest_length=r.number('rest_length', 0.0, 100.0, low_open=True),
+        actuated=r.boolean('actuated', default=True),
+    )
+
+
+def _sensors(r: _Reader, body: Body, length: float) -> SensorSet:
+    radius = r.number('radius', 0.0, body.outer_radius)
+    spans = r.get('spans')
+    if not isinstance(spans, list) or not spans:
+        raise DescriptionError(f'{r.key("spans")}: expected a list of [start, end] pairs in m')
+    parsed = []
+    for i, span in enumerate(spans):
+        key = f'{r.key("spans")}[{i}]'
+        if (not isinstance(span, list) or len(span) != 2
+                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in span)):
+            raise DescriptionError(f'{key}: expected [start, end] in m, got {span!r}')
+        start, end = float(span[0]), float(span[1])
+        if not 0.0 <= start < end <= length:
+            raise DescriptionError(f'{key}: [{start}, {end}] must satisfy 0 <= start < end <= {length}')
+        if parsed and start < parsed[-1][1]:
+            raise DescriptionError(
+                f'{key}: [{start}, {end}] overlaps the previous span ending at {parsed[-1][1]}; '
+                f'spans must be ordered and disjoint')
+        parsed.append((start, end))
+    return SensorSet(radius=radius, spans=tuple(parsed))
+
+
+def _strains(r: _Reader) -> dict[str, int]:
+    strains = r.get('strains')
+    if not isinstance(strains, dict) or not strains:
+        raise DescriptionError(f'{r.key("strains")}: expected a mapping strain name -> Legendre order')
+    sr = _Reader(strains, r.key('strains'))
+    for name in strains:
+        if name not in STRAIN_NAMES:
+            raise DescriptionError(f'{sr.key(str(name))}: unknown strain; accepted: {", ".join(STRAIN_NAMES)}')
+    return {name: sr.integer(name, 0, 12) for name in STRAIN_NAMES if name in strains}
+
+
+def _soft_link(r: _Reader, name: str) -> SoftLink:
+    length = r.number('length', 0.0, 100.0, low_open=True)
+    body = _body(r.child('body'))
+    rods = _rods(r.child('rods'), body) if r.get('rods', None) is not None else None
+    sensors = _sensors(r.child('sensors'), body, length) if r.get('sensors', None) is not None else None
+    disc = _Reader(r.get('discretization', {}), r.key('discretization'))
+    order = disc.integer('zanna_order', 2, 4, default=4)
+    if order not in (2, 4):
+        raise DescriptionError(f'{disc.key("zanna_order")}: {order}; accepted values 2 or 4')
+    return SoftLink(name=name, length=length, body=body, rods=rods, sensors=sensors,
+                    strains=_strains(r), intervals=disc.integer('intervals', 1, 200, default=4),
+                    zanna_order=order)
+
+
+def parse_description(data: dict) -> RobotDescription:
+    """Validate a description mapping (the YAML document)."""
+    top = _Reader(data, '')
+    robot = top.child('robot')
+    base = _Reader(robot.get('base', {}), robot.key('base'))
+    quaternion = base.vector('orientation', 4, default=[0.0, 0.0, 0.0, 1.0])
+    norm = np.linalg.norm(quaternion)
+    if abs(norm - 1.0) > 1e-6:
+        raise DescriptionError(f'{base.key("orientation")}: quaternion norm {norm:.6g}, must be 1')
+    raw_links = robot.get('links')
+    if not isinstance(raw_links, list) or not raw_links:
+        raise DescriptionError(f'{robot.key("links")}: expected a non-empty list of links')
+    links: list[SoftLink | RigidLink] = []
+    for i, raw in enumerate(raw_links):
+        r = _Reader(raw, f'{robot.key("links")}[{i}]')
+        name = r.get('name', f'link_{i + 1}')
+        kind = r.get('type')
+        if kind == 'soft':
+            links.append(_soft_link(r, str(name)))
+        elif kind == 'rigid':
+            links.append(RigidLink(str(name), r.number('length', 0.0, 100.0),
+                                   r.number('mass', 0.0, 1e3, default=0.0)))
+        else:
+            raise DescriptionError(f'{r.key("type")}: {kind!r}; accepted values soft or rigid')
+    if isinstance(links[0], RigidLink):
+        raise DescriptionError(f'{robot.key("links")}[0].type: the first link must be soft')
+    _check_rod_lengths(links, robot.key('links'))
+    scene = _Reader(top.get('scene', {}), 'scene')
+    return RobotDescription(
+        name=str(robot.get('name', 'rdsr')),
+        base_position=base.vector('position', 3, default=[0.0, 0.0, 0.0]),
+        base_orientation=quaternion / norm,
+        links=tuple(links),
+        gravity=scene.vector('gravity', 3, default=[0.0, 0.0, 0.0]),
+        raw=copy.deepcopy(data),
+    )
+
+
+def _check_rod_lengths(links: list, key: str) -> None:
+    """A rod's rest length is the straight length of the links it crosses."""
+    span = 0.0
+    for i, link in enumerate(links):
+        span += link.length
+        if isinstance(link, SoftLink) and link.rods is not None:
+            if abs(link.rods.rest_length - span) > 1e-6:
+                raise DescriptionError(
+                    f'{key}[{i}].rods.rest_length: {link.rods.rest_length} m, but the rods cross '
+                    f'{span:.6g} m of straight links from the base; accepted value {span:.6g} m')
+
+
+def _set_dotted(data: dict, dotted: str, value: Any) -> None:
+    """Set ``a.b.c`` in nested data; list items by index or by their ``name``."""
+    parts = dotted.split('.')
+    node: Any = data
+    for depth, part in enumerate(parts):
+        last = depth == len(parts) - 1
+        where = '.'.join(parts[:depth + 1])
+        if isinstance(node, list):
+            names = [item.get('name') if isinstance(item, dict) else None for item in node]
+            if part.isdigit() and int(part) < len(node):
+                index = int(part)
+            elif part in names:
+                index = names.index(part)
+            else:
+                raise DescriptionError(f'{where}: no list item with that index or name')
+            if last:
+                node[index] = value
+            else:
+                node = node[index]
+        elif isinstance(node, dict):
+            if last:
+                node[part] = value
+            else:
+                if part not in node:
+                    node[part] = {}
+                node = node[part]
+        else:
+            raise DescriptionError(f'{where}: cannot descend into a {type(node).__name__}')
+
+
+def apply_overrides(data: dict, overrides: list[str]) -> dict:
+    """Apply ``dotted.key=value`` overrides; values are parsed as YAML scalars."""
+    data = copy.deepcopy(data)
+    for item in overrides:
+        if '=' not in item:
+            raise DescriptionError(f'--set {item!r}: expected dotted.key=value')
+        key, text = item.split('=', 1)
+        _set_dotted(data, key.strip(), yaml.safe_load(text))
+    return data
+
+
+def load_description(path: str | Path, overrides: list[str] | None = None) -> RobotDescription:
+    """Load and validate a robot description YAML file."""
+    path = Path(path)
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as err:
+        raise DescriptionError(f'{path}: cannot read ({err.strerror})') from err
+    except yaml.YAMLError as err:
+        raise DescriptionError(f'{path}: invalid YAML ({err})') from err
+    return parse_description(apply_overrides(data, overrides or []))

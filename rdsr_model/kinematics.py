@@ -1,0 +1,172 @@
+"""Kinematics (1)-(9) and the generalized external load (15) with its q-derivative.
+
+Poses are computed on a tree of stations: station 0 is the base; every other
+station s is reached from ``parent[s]`` by one Magnus step over a piece of a
+link. The main chain runs through the interval ends of every link; load points
+and output samples that fall inside an interval branch off the interval's
+start, so adding them never changes the chain.
+
+Each step uses Zanna collocation with two points (4th order),
+Omega = h/2 (xi_1 + xi_2) + sqrt(3) h^2/12 ad_{xi_1} xi_2,
+or the midpoint (2nd order, Omega = h xi_mid). A rigid link is a step with a
+zero basis, so Omega = h xi*. Then g_s = g_parent exp(Omega) and
+J_s = Ad_{exp(-Omega)} J_parent + T(Omega) dOmega/dq.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .lie import (ad, ad_transpose_wrench, adjoint_inverse, exp_se3, skew,
+                  tangent_action, tangent_gradient, tangent_operator)
+
+REST_STRAIN = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+GAUSS_2_POINTS = (0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0)
+
+
+@dataclass(frozen=True)
+class StationTree:
+    """Steps of the tree; row s describes the step that ends at station s.
+
+    Row 0 is the base: a zero step (identity), so that arrays index by station.
+    """
+
+    parent: np.ndarray      # (S,), parent[0] = 0
+    phi1: np.ndarray        # (S, 6, n) basis at the first collocation point
+    phi2: np.ndarray        # (S, 6, n) basis at the second collocation point
+    half_length: np.ndarray  # (S,) h / 2
+    commutator: np.ndarray  # (S,) sqrt(3) h^2 / 12 for 4th order, 0 for 2nd
+    rest: np.ndarray        # (S, 6) xi* h-weighted rest strain per collocation point
+
+    @property
+    def size(self) -> int:
+        return self.parent.size
+
+
+class TreeBuilder:
+    """Collects steps; ``step`` adds one from a parent station and returns its index."""
+
+    def __init__(self, dof: int):
+        self.dof = dof
+        self.rows: list[tuple[int, np.ndarray, np.ndarray, float, float, np.ndarray]] = []
+        zero = np.zeros((6, dof))
+        self.rows.append((0, zero, zero, 0.0, 0.0, np.zeros(6)))
+
+    def step(self, parent: int, phi1: np.ndarray, phi2: np.ndarray, length: float,
+             fourth_order: bool, rest: np.ndarray = REST_STRAIN) -> int:
+        commutator = np.sqrt(3.0) * length**2 / 12.0 if fourth_order else 0.0
+        self.rows.append((parent, phi1, phi2, 0.5 * length, commutator, rest))
+        return len(self.rows) - 1
+
+    def build(self) -> StationTree:
+        parent, phi1, phi2, half, comm, rest = zip(*self.rows)
+        return StationTree(np.array(parent), np.array(phi1), np.array(phi2),
+                           np.array(half), np.array(comm), np.array(rest))
+
+
+def collocation_points(start: float, length: float, fourth_order: bool) -> tuple[float, float]:
+    """Local abscissae of the step's collocation points."""
+    if fourth_order:
+        return start + GAUSS_2_POINTS[0] * length, start + GAUSS_2_POINTS[1] * length
+    return start + 0.5 * length, start + 0.5 * length
+
+
+@dataclass
+class StepData:
+    """Per-step quantities at a given q (rows indexed by station)."""
+
+    omega: np.ndarray     # (S, 6)
+    d_omega: np.ndarray   # (S, 6, n) dOmega/dq
+    exp: np.ndarray       # (S, 4, 4)
+    ad_inv: np.ndarray    # (S, 6, 6) Ad_{exp(-Omega)}
+    s: np.ndarray         # (S, 6, n) T(Omega) dOmega/dq
+    powers: list          # ad^r dOmega/dq, r = 0..4
+
+
+def evaluate_steps(tree: StationTree, q: np.ndarray, with_tangent: bool = True) -> StepData:
+    """Omega, exp(Omega), and T(Omega) dOmega/dq of every step, all at once."""
+    xi1 = tree.phi1 @ q + tree.rest
+    xi2 = tree.phi2 @ q + tree.rest
+    c = tree.commutator
+    ad1, ad2 = ad(xi1), ad(xi2)
+    omega = tree.half_length[:, None] * (xi1 + xi2) + c[:, None] * np.einsum('sij,sj->si', ad1, xi2)
+    g = exp_se3(omega)
+    if not with_tangent:
+        return StepData(omega, None, g, None, None, None)
+    d_omega = (tree.half_length[:, None, None] * (tree.phi1 + tree.phi2)
+               + c[:, None, None] * (ad1 @ tree.phi2 - ad2 @ tree.phi1))
+    s, powers = tangent_action(omega, d_omega)
+    return StepData(omega, d_omega, g, adjoint_inverse(g), s, powers)
+
+
+def forward_poses(tree: StationTree, steps: StepData, base: np.ndarray) -> np.ndarray:
+    """g at every station (eq. 4)."""
+    poses = np.empty((tree.size, 4, 4))
+    poses[0] = base
+    for s in range(1, tree.size):
+        poses[s] = poses[tree.parent[s]] @ steps.exp[s]
+    return poses
+
+
+def forward_jacobians(tree: StationTree, steps: StepData) -> np.ndarray:
+    """Body-frame geometric Jacobian J at every station (eq. 9)."""
+    jac = np.zeros(steps.s.shape)
+    for s in range(1, tree.size):
+        jac[s] = steps.ad_inv[s] @ jac[tree.parent[s]] + steps.s[s]
+    return jac
+
+
+def station_poses(tree: StationTree, q: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """Poses only, for output (no Jacobian)."""
+    return forward_poses(tree, evaluate_steps(tree, q, with_tangent=False), base)
+
+
+def generalized_load(tree: StationTree, q: np.ndarray, base: np.ndarray, dead: np.ndarray,
+                     follower: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    """Q_e = sum_s J_s^T F_s (eq. 15) and dQ_e/dq.
+
+    dead: (S, 6) wrenches (moment, force) in base-frame axes about each station's
+    point (dead loads, e.g. gravity); follower: (S, 6) wrenches in the station's
+    body frame. The sum is taken backward: W_s, the wrench of the subtree at s
+    in s's frame, satisfies W_parent += Ad_{exp(-Omega_s)}^T W_s and
+    Q_e = sum_s S_s^T W_s. Differentiating this recursion gives dQ_e/dq with the
+    forward Jacobians only (no 3-index tensors).
+    """
+    steps = evaluate_steps(tree, q)
+    poses = forward_poses(tree, steps, base)
+    rot_t = np.swapaxes(poses[:, :3, :3], 1, 2)
+    body = follower.copy()
+    body[:, :3] += np.einsum('sij,sj->si', rot_t, dead[:, :3])
+    body[:, 3:] += np.einsum('sij,sj->si', rot_t, dead[:, 3:])
+    wrench = body.copy()
+    if not jacobian:
+        for s in range(tree.size - 1, 0, -1):
+            wrench[tree.parent[s]] += steps.ad_inv[s].T @ wrench[s]
+        return np.einsum('sia,si->a', steps.s, wrench), None
+
+    jac = forward_jacobians(tree, steps)
+    # d(R^T f)/dq = (R^T f)~ omega_J for dead loads; follower loads are constant.
+    dead_body = body - follower
+    d_wrench = np.zeros(steps.s.shape)
+    d_wrench[:, :3] = skew(dead_body[:, :3]) @ jac[:, :3]
+    d_wrench[:, 3:] = skew(dead_body[:, 3:]) @ jac[:, :3]
+    for s in range(tree.size - 1, 0, -1):
+        p = tree.parent[s]
+        adt = steps.ad_inv[s].T
+        d_wrench[p] += adt @ (d_wrench[s] - ad_transpose_wrench(wrench[s]) @ steps.s[s])
+        wrench[p] += adt @ wrench[s]
+    load = np.einsum('sia,si->a', steps.s, wrench)
+    d_load = np.einsum('sia,sib->ab', steps.s, d_wrench)
+    # d S_s / dq contracted with W_s: through T(Omega) and through dOmega/dq.
+    grad = tangent_gradient(steps.omega, wrench, steps.d_omega, steps.powers)
+    d_load += np.einsum('sia,sib->ab', grad, steps.d_omega)
+    # T(Omega)^T W = sum_m c_m (ad^T)^m W, contracted with d2Omega/dq2 =
+    # c (ad_{Phi1_a} Phi2_b + ad_{Phi1_b} Phi2_a).
+    z = np.einsum('sji,sj->si', tangent_operator(steps.omega), wrench)
+    m = ad_transpose_wrench(z)
+    cross = np.einsum('s,sia,sib->ab', tree.commutator, m @ tree.phi1, tree.phi2)
+    d_load += cross + cross.T
+    return load, d_load
+

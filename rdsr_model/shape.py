@@ -1,0 +1,36 @@
+"""Backbone poses at chosen arc-length samples, for output."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .kinematics import station_poses
+from .model import RobotModel, matrix_to_quaternion
+
+
+class ShapeSampler:
+    """Poses at fixed arc-length samples of the reference backbone (m from the base),
+    and of the tip."""
+
+    def __init__(self, model: RobotModel, samples: int | np.ndarray = 34):
+        if np.ndim(samples) == 0:
+            if int(samples) < 2:
+                raise ValueError(f'samples: {samples}; accepted range [2, ...)')
+            samples = np.linspace(0.0, model.total_length, int(samples))
+        self.model = model
+        self.arc_length = np.asarray(samples, dtype=float)
+        points = [model.locate(s) for s in self.arc_length]
+        last = len(model.links) - 1
+        points.append((last, model.links[last].length))
+        self.tree, stations, _ = model.build_tree(points)
+        self.stations, self.tip_station = stations[:-1], stations[-1]
+
+    def poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """SE(3) matrices (N, 4, 4) at the samples, and the tip pose (4, 4)."""
+        poses = station_poses(self.tree, q, self.model.base)
+        return poses[self.stations], poses[self.tip_station]
+
+
+def pose_rows(poses: np.ndarray) -> np.ndarray:
+    """(N, 4, 4) -> (N, 7) rows x, y, z, qx, qy, qz, qw."""
+    return np.hstack([poses[:, :3, 3], matrix_to_quaternion(poses[:, :3, :3])])

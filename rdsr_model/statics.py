@@ -1,0 +1,129 @@
+"""Static equilibrium (12) with the rod-length constraints (16)-(17).
+
+Unknowns x = (q, u), u the forces of the length-controlled rods (u > 0 pulls).
+A rod pulled with force u does work -u dl on the body, so with B = dl/dq
+(eq. 14, read as B = integral Phi_xi^T Phi_a dX) the equilibrium reads
+
+    r_q = K q + B(q) u - Q_e(q) = 0,     r_l = l(q) - l_cmd = 0,
+
+which is the paper's (12) with its actuation sign folded into u. The Jacobian
+is analytic: [[K + d(B u)/dq - dQ_e/dq, B], [B^T, 0]]. Only the effects the
+scene calls for are assembled: without loads there is no kinematic recursion.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .description import RigidLink
+from .kinematics import GAUSS_2_POINTS, generalized_load
+from .model import RobotModel
+from .scene import Scene
+
+
+class StaticsProblem:
+    """Residual and Jacobian of one robot in one scene."""
+
+    def __init__(self, model: RobotModel, scene: Scene):
+        self.model = model
+        self.scene = scene
+        self.active = np.array([rod.actuated and scene.rod_actuation for rod in model.rods], dtype=bool)
+        self.active_index = np.flatnonzero(self.active)
+        self.rod_names = [rod.name for rod, on in zip(model.rods, self.active) if on]
+        self.dof = model.dof
+        self.size = model.dof + self.active_index.size
+        self.stiffness = model.body_stiffness + (model.rod_stiffness if scene.rod_stiffness else 0.0)
+        self.rest_lengths = model.rod_paths.rest[self.active]
+        first = model.links[0].body
+        self.force_scale = first.youngs_modulus * np.pi * (first.outer_radius**2 - first.inner_radius**2)
+        self.row_scale = np.concatenate([np.abs(np.diag(self.stiffness)), self.rest_lengths])
+        self.col_scale = np.concatenate([np.ones(self.dof), np.full(self.active_index.size, self.force_scale)])
+        self.tree = None
+        if scene.has_loads:
+            self._build_loads()
+
+    def _build_loads(self) -> None:
+        model, scene = self.model, self.scene
+        points: list[tuple[int, float]] = []
+        dead: list[np.ndarray] = []
+        follower: list[np.ndarray] = []
+
+        def add(link: int, x: float, wrench: np.ndarray, is_dead: bool) -> None:
+            points.append((link, x))
+            dead.append(wrench if is_dead else np.zeros(6))
+            follower.append(np.zeros(6) if is_dead else wrench)
+
+        if scene.has_gravity:
+            for i, link in enumerate(model.links):
+                if isinstance(link, RigidLink):
+                    if link.mass > 0.0:
+                        add(i, 0.5 * link.length, np.concatenate([np.zeros(3), link.mass * scene.gravity]), True)
+                    continue
+                h = link.length / link.intervals
+                weight = 0.5 * h * model.line_density(i)
+                for a in np.arange(link.intervals) * h:
+                    for c in GAUSS_2_POINTS:
+                        add(i, a + c * h, np.concatenate([np.zeros(3), weight * scene.gravity]), True)
+        if scene.has_tip_wrench:
+            last = len(model.links) - 1
+            add(last, model.links[last].length, _moment_first(scene.tip_wrench), scene.tip_frame == 'base')
+        names = [link.name for link in model.links]
+        for pw in scene.point_wrenches:
+            if pw.link not in names:
+                raise ValueError(f'point_wrench.link: {pw.link!r} is not a link; accepted: {", ".join(names)}')
+            i = names.index(pw.link)
+            if not 0.0 <= pw.position <= model.links[i].length:
+                raise ValueError(f'point_wrench.position: {pw.position} outside [0, {model.links[i].length}] m')
+            add(i, pw.position, _moment_first(pw.wrench), pw.frame == 'base')
+        tree, stations, _ = model.build_tree(points)
+        self.tree = tree
+        self.dead = np.zeros((tree.size, 6))
+        self.follower = np.zeros((tree.size, 6))
+        np.add.at(self.dead, stations, np.array(dead))
+        np.add.at(self.follower, stations, np.array(follower))
+
+    def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """q and the force of every rod (zero for free rods)."""
+        forces = np.zeros(len(self.model.rods))
+        forces[self.active_index] = x[self.dof:]
+        return x[:self.dof], forces
+
+    def residual(self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0) -> np.ndarray:
+        return self.evaluate(x, lengths, load_scale, jacobian=False)[0]
+
+    def evaluate(self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0,
+                 jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+        """Residual and (optionally) its analytic Jacobian at x."""
+        q, forces = self.split(x)
+        n = self.dof
+        r = np.empty(self.size)
+        jac = np.zeros((self.size, self.size)) if jacobian else None
+        r[:n] = self.stiffness @ q
+        if jacobian:
+            jac[:n, :n] = self.stiffness
+        if self.active_index.size:
+            paths = self.model.rod_paths
+            l_all, dl, cache = paths.lengths_and_jacobian(q)
+            b_t = dl[self.active_index]
+            r[:n] += b_t.T @ x[n:]
+            r[n:] = l_all[self.active_index] - lengths
+            if jacobian:
+                jac[:n, :n] += paths.force_hessian(forces, cache)
+                jac[:n, n:] = b_t.T
+                jac[n:, :n] = b_t
+        if self.tree is not None and load_scale != 0.0:
+            load, d_load = generalized_load(self.tree, q, self.model.base, load_scale * self.dead,
+                                            load_scale * self.follower, jacobian)
+            r[:n] -= load
+            if jacobian:
+                jac[:n, :n] -= d_load
+        return r, jac
+
+    def scaled_norm(self, r: np.ndarray) -> float:
+        """Max of residual / row scale: coordinate error (rad, strain) and length error / rest length."""
+        return float(np.max(np.abs(r) / self.row_scale)) if r.size else 0.0
+
+
+def _moment_first(wrench: np.ndarray) -> np.ndarray:
+    """(fx, fy, fz, mx, my, mz) -> (mx, my, mz, fx, fy, fz)."""
+    return np.concatenate([wrench[3:], wrench[:3]])

@@ -1,0 +1,49 @@
+"""Legendre strain bases Phi_xi(X) of eq. (8) on the normalised abscissa X / L."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.polynomial import legendre
+
+# Strain components in twist order (angular first, then linear).
+STRAIN_NAMES = ('torsion', 'bend_y', 'bend_z', 'stretch', 'shear_y', 'shear_z')
+
+
+@dataclass(frozen=True)
+class StrainBasis:
+    """Basis of one soft link: per active strain component, its Legendre order.
+
+    Angular rows carry 1/L so that an order-0 bending coordinate is the total
+    bending angle of the link (rad); linear rows are dimensionless strains.
+    """
+
+    length: float
+    orders: tuple[tuple[int, int], ...]  # (component index, order), in twist order
+
+    @classmethod
+    def from_orders(cls, length: float, orders: dict[str, int]) -> 'StrainBasis':
+        pairs = tuple((STRAIN_NAMES.index(name), int(orders[name]))
+                      for name in STRAIN_NAMES if name in orders)
+        return cls(float(length), pairs)
+
+    @property
+    def dof(self) -> int:
+        return sum(order + 1 for _, order in self.orders)
+
+    def coordinate_names(self) -> list[str]:
+        return [f'{STRAIN_NAMES[c]}_{k}' for c, order in self.orders for k in range(order + 1)]
+
+    def evaluate(self, x: np.ndarray) -> np.ndarray:
+        """Phi(X) for local abscissae X (m), shape (len(X), 6, dof)."""
+        x = np.atleast_1d(np.asarray(x, dtype=float))
+        s = 2.0 * x / self.length - 1.0
+        out = np.zeros((x.size, 6, self.dof))
+        column = 0
+        for component, order in self.orders:
+            scale = 1.0 / self.length if component < 3 else 1.0
+            for k in range(order + 1):
+                out[:, component, column] = scale * legendre.legval(s, np.eye(k + 1)[k])
+                column += 1
+        return out
