@@ -19,8 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lie import (ad, ad_transpose_wrench, adjoint_inverse, exp_se3, skew,
-                  tangent_action, tangent_gradient, tangent_operator)
+from .lie import TangentMap, ad, ad_transpose_wrench, adjoint, adjoint_inverse, exp_se3, skew
 
 REST_STRAIN = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
 GAUSS_2_POINTS = (0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0)
@@ -38,11 +37,17 @@ class StationTree:
     phi2: np.ndarray        # (S, 6, n) basis at the second collocation point
     half_length: np.ndarray  # (S,) h / 2
     commutator: np.ndarray  # (S,) sqrt(3) h^2 / 12 for 4th order, 0 for 2nd
-    rest: np.ndarray        # (S, 6) xi* h-weighted rest strain per collocation point
+    rest: np.ndarray        # (S, 6) rest strain xi* of the step
+    subtree: np.ndarray     # (S, S) subtree[s, t] = 1 if t is s or below it
 
     @property
     def size(self) -> int:
         return self.parent.size
+
+    @property
+    def ancestors(self) -> np.ndarray:
+        """ancestors[s, t] = 1 if t is s or above it (excluding the base)."""
+        return self.subtree.T
 
 
 class TreeBuilder:
@@ -62,8 +67,12 @@ class TreeBuilder:
 
     def build(self) -> StationTree:
         parent, phi1, phi2, half, comm, rest = zip(*self.rows)
+        subtree = np.eye(len(parent))
+        for s in range(len(parent) - 1, 0, -1):
+            subtree[parent[s]] += subtree[s]
+        subtree[0] = 0.0
         return StationTree(np.array(parent), np.array(phi1), np.array(phi2),
-                           np.array(half), np.array(comm), np.array(rest))
+                           np.array(half), np.array(comm), np.array(rest), subtree)
 
 
 def collocation_points(start: float, length: float, fourth_order: bool) -> tuple[float, float]:
@@ -82,7 +91,7 @@ class StepData:
     exp: np.ndarray       # (S, 4, 4)
     ad_inv: np.ndarray    # (S, 6, 6) Ad_{exp(-Omega)}
     s: np.ndarray         # (S, 6, n) T(Omega) dOmega/dq
-    powers: list          # ad^r dOmega/dq, r = 0..4
+    tangent: TangentMap
 
 
 def evaluate_steps(tree: StationTree, q: np.ndarray, with_tangent: bool = True) -> StepData:
@@ -91,14 +100,14 @@ def evaluate_steps(tree: StationTree, q: np.ndarray, with_tangent: bool = True) 
     xi2 = tree.phi2 @ q + tree.rest
     c = tree.commutator
     ad1, ad2 = ad(xi1), ad(xi2)
-    omega = tree.half_length[:, None] * (xi1 + xi2) + c[:, None] * np.einsum('sij,sj->si', ad1, xi2)
+    omega = tree.half_length[:, None] * (xi1 + xi2) + c[:, None] * (ad1 @ xi2[..., None])[..., 0]
     g = exp_se3(omega)
     if not with_tangent:
         return StepData(omega, None, g, None, None, None)
     d_omega = (tree.half_length[:, None, None] * (tree.phi1 + tree.phi2)
                + c[:, None, None] * (ad1 @ tree.phi2 - ad2 @ tree.phi1))
-    s, powers = tangent_action(omega, d_omega)
-    return StepData(omega, d_omega, g, adjoint_inverse(g), s, powers)
+    tangent = TangentMap(omega)
+    return StepData(omega, d_omega, g, adjoint_inverse(g), tangent.apply(d_omega), tangent)
 
 
 def forward_poses(tree: StationTree, steps: StepData, base: np.ndarray) -> np.ndarray:
@@ -110,12 +119,16 @@ def forward_poses(tree: StationTree, steps: StepData, base: np.ndarray) -> np.nd
     return poses
 
 
-def forward_jacobians(tree: StationTree, steps: StepData) -> np.ndarray:
-    """Body-frame geometric Jacobian J at every station (eq. 9)."""
-    jac = np.zeros(steps.s.shape)
-    for s in range(1, tree.size):
-        jac[s] = steps.ad_inv[s] @ jac[tree.parent[s]] + steps.s[s]
-    return jac
+def _jacobians(tree: StationTree, steps: StepData, ad_g: np.ndarray, ad_g_inv: np.ndarray) -> np.ndarray:
+    """Body Jacobians from the spatial sum J_s = Ad_{g_s}^-1 sum_{t <= s} Ad_{g_t} S_t (eq. 9)."""
+    return ad_g_inv @ np.tensordot(tree.ancestors, ad_g @ steps.s, 1)
+
+
+def station_jacobians(tree: StationTree, q: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Poses (S, 4, 4) and body-frame geometric Jacobians (S, 6, n) at every station."""
+    steps = evaluate_steps(tree, q)
+    poses = forward_poses(tree, steps, base)
+    return poses, _jacobians(tree, steps, adjoint(poses), adjoint_inverse(poses))
 
 
 def station_poses(tree: StationTree, q: np.ndarray, base: np.ndarray) -> np.ndarray:
@@ -129,44 +142,43 @@ def generalized_load(tree: StationTree, q: np.ndarray, base: np.ndarray, dead: n
 
     dead: (S, 6) wrenches (moment, force) in base-frame axes about each station's
     point (dead loads, e.g. gravity); follower: (S, 6) wrenches in the station's
-    body frame. The sum is taken backward: W_s, the wrench of the subtree at s
-    in s's frame, satisfies W_parent += Ad_{exp(-Omega_s)}^T W_s and
-    Q_e = sum_s S_s^T W_s. Differentiating this recursion gives dQ_e/dq with the
-    forward Jacobians only (no 3-index tensors).
+    body frame. With W_s = Ad_{g_s}^T sum_{t in subtree(s)} Ad_{g_t}^-T F_t, the
+    wrench of the subtree at s in s's frame, Q_e = sum_s S_s^T W_s. Subtree and
+    ancestor sums are matrix products with the tree's 0/1 matrices, so only the
+    pose recursion is sequential.
     """
     steps = evaluate_steps(tree, q)
     poses = forward_poses(tree, steps, base)
     rot_t = np.swapaxes(poses[:, :3, :3], 1, 2)
     body = follower.copy()
-    body[:, :3] += np.einsum('sij,sj->si', rot_t, dead[:, :3])
-    body[:, 3:] += np.einsum('sij,sj->si', rot_t, dead[:, 3:])
-    wrench = body.copy()
+    body += (rot_t[:, None] @ dead.reshape(-1, 2, 3, 1)).reshape(-1, 6)
+    ad_g = adjoint(poses)
+    ad_g_inv = adjoint_inverse(poses)
+    ad_g_inv_t = np.swapaxes(ad_g_inv, 1, 2)
+    spatial = (ad_g_inv_t @ body[..., None])[..., 0]
+    wrench = (np.swapaxes(ad_g, 1, 2) @ (tree.subtree @ spatial)[..., None])[..., 0]
+    load = steps.s.reshape(-1, steps.s.shape[2]).T @ wrench.reshape(-1)
     if not jacobian:
-        for s in range(tree.size - 1, 0, -1):
-            wrench[tree.parent[s]] += steps.ad_inv[s].T @ wrench[s]
-        return np.einsum('sia,si->a', steps.s, wrench), None
+        return load, None
 
-    jac = forward_jacobians(tree, steps)
+    jac = _jacobians(tree, steps, ad_g, ad_g_inv)
     # d(R^T f)/dq = (R^T f)~ omega_J for dead loads; follower loads are constant.
     dead_body = body - follower
-    d_wrench = np.zeros(steps.s.shape)
-    d_wrench[:, :3] = skew(dead_body[:, :3]) @ jac[:, :3]
-    d_wrench[:, 3:] = skew(dead_body[:, 3:]) @ jac[:, :3]
-    for s in range(tree.size - 1, 0, -1):
-        p = tree.parent[s]
-        adt = steps.ad_inv[s].T
-        d_wrench[p] += adt @ (d_wrench[s] - ad_transpose_wrench(wrench[s]) @ steps.s[s])
-        wrench[p] += adt @ wrench[s]
-    load = np.einsum('sia,si->a', steps.s, wrench)
-    d_load = np.einsum('sia,sib->ab', steps.s, d_wrench)
+    d_body = np.concatenate([skew(dead_body[:, :3]) @ jac[:, :3], skew(dead_body[:, 3:]) @ jac[:, :3]], axis=1)
+    moved = ad_g_inv_t @ (d_body - ad_transpose_wrench(body) @ jac)
+    d_wrench = (ad_transpose_wrench(wrench) @ jac
+                + np.swapaxes(ad_g, 1, 2) @ np.tensordot(tree.subtree, moved, 1))
+    d_load = _contract(steps.s, d_wrench)
     # d S_s / dq contracted with W_s: through T(Omega) and through dOmega/dq.
-    grad = tangent_gradient(steps.omega, wrench, steps.d_omega, steps.powers)
-    d_load += np.einsum('sia,sib->ab', grad, steps.d_omega)
-    # T(Omega)^T W = sum_m c_m (ad^T)^m W, contracted with d2Omega/dq2 =
-    # c (ad_{Phi1_a} Phi2_b + ad_{Phi1_b} Phi2_a).
-    z = np.einsum('sji,sj->si', tangent_operator(steps.omega), wrench)
-    m = ad_transpose_wrench(z)
-    cross = np.einsum('s,sia,sib->ab', tree.commutator, m @ tree.phi1, tree.phi2)
+    grad = steps.tangent.gradient(wrench, steps.d_omega)
+    d_load += _contract(grad, steps.d_omega)
+    # T(Omega)^T W contracted with d2Omega/dq2 = c (ad_{Phi1_a} Phi2_b + ad_{Phi1_b} Phi2_a).
+    z = steps.tangent.transpose_apply(wrench)
+    cross = _contract(tree.commutator[:, None, None] * (ad_transpose_wrench(z) @ tree.phi1), tree.phi2)
     d_load += cross + cross.T
     return load, d_load
 
+
+def _contract(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """sum_s a_s^T b_s for stacks (S, 6, n) and (S, 6, m)."""
+    return a.reshape(-1, a.shape[2]).T @ b.reshape(-1, b.shape[2])

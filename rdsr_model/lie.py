@@ -71,9 +71,11 @@ _EXP_SERIES = _exp_series_coefficients()
 
 def _horner(coefficients: np.ndarray, t2: np.ndarray) -> np.ndarray:
     """Evaluate rows of power series in t2 = theta**2; returns (rows, ...)."""
-    out = np.zeros((coefficients.shape[0],) + t2.shape)
-    for column in coefficients.T[::-1]:
-        out = out * t2 + column.reshape((-1,) + (1,) * t2.ndim)
+    t2 = np.asarray(t2)
+    shape = (-1,) + (1,) * t2.ndim
+    out = np.broadcast_to(coefficients[:, -1].reshape(shape), (coefficients.shape[0],) + t2.shape)
+    for column in coefficients.T[-2::-1]:
+        out = out * t2 + column.reshape(shape)
     return out
 
 
@@ -157,19 +159,28 @@ def _theta(xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.sqrt(t2), t2
 
 
-def _exp_coefficients(theta: np.ndarray, t2: np.ndarray) -> np.ndarray:
+def _branches(theta: np.ndarray, series: np.ndarray, closed) -> np.ndarray:
+    """Series below SERIES_THRESHOLD, closed form above; (rows, ...) per theta."""
     small = theta < SERIES_THRESHOLD
-    safe = np.where(small, 1.0, theta)
-    s, c = np.sin(safe), np.cos(safe)
-    closed = np.stack([s / safe, (1.0 - c) / safe**2, (safe - s) / safe**3])
-    return np.where(small, _horner(_EXP_SERIES, t2), closed)
+    out = np.empty((series.shape[0],) + theta.shape)
+    if small.all():
+        return _horner(series, theta**2)
+    if small.any():
+        out[:, small] = _horner(series, theta[small]**2)
+    out[:, ~small] = closed(theta[~small])
+    return out
+
+
+def _exp_closed_form(t: np.ndarray) -> np.ndarray:
+    s = np.sin(t)
+    return np.stack([s / t, (1.0 - np.cos(t)) / t**2, (t - s) / t**3])
 
 
 def exp_se3(xi: np.ndarray) -> np.ndarray:
     """SE(3) exponential of twists (..., 6) -> (..., 4, 4), eq. (3)."""
     xi = np.asarray(xi, dtype=float)
-    theta, t2 = _theta(xi)
-    a, b, c = _exp_coefficients(theta, t2)
+    theta, _ = _theta(xi)
+    a, b, c = _branches(theta, _EXP_SERIES, _exp_closed_form)
     w = skew(xi[..., :3])
     w2 = w @ w
     eye = np.eye(3)
@@ -177,7 +188,7 @@ def exp_se3(xi: np.ndarray) -> np.ndarray:
     v = eye + b[..., None, None] * w + c[..., None, None] * w2
     out = np.zeros(xi.shape[:-1] + (4, 4))
     out[..., :3, :3] = rot
-    out[..., :3, 3] = np.einsum('...ij,...j->...i', v, xi[..., 3:])
+    out[..., :3, 3] = (v @ xi[..., 3:, None])[..., 0]
     out[..., 3, 3] = 1.0
     return out
 
@@ -205,69 +216,72 @@ def tangent_coefficients(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     x (x^2 + theta^2)^2 = 0.  Returns arrays of shape (5, ...).
     """
     theta = np.asarray(theta, dtype=float)
-    small = theta < SERIES_THRESHOLD
-    safe = np.where(small, 1.0, theta)
-    values = np.where(small, _horner(_TANGENT_SERIES, theta**2), _closed_form(safe))
+    values = _branches(theta, _TANGENT_SERIES, _closed_form)
     shape = (1,) + theta.shape
     c = np.concatenate([np.ones(shape), values[:4]])
     d = np.concatenate([np.zeros(shape), values[4:]])
     return c, d
 
 
-def tangent_operator(xi: np.ndarray) -> np.ndarray:
-    """T(Omega) = dexp_{-Omega}: exp(Omega)^-1 d exp(Omega) = (T dOmega)^."""
-    xi = np.asarray(xi, dtype=float)
-    theta, _ = _theta(xi)
-    c, _ = tangent_coefficients(theta)
-    a = ad(xi)
-    out = np.broadcast_to(np.eye(6), a.shape).copy()
-    power = out.copy()
-    for m in range(1, 5):
-        power = power @ a
-        out += c[m][..., None, None] * power
-    return out
+class TangentMap:
+    """T(Omega) = dexp_{-Omega} of a batch of twists (N, 6), so that
+    exp(Omega)^-1 d exp(Omega) = (T dOmega)^, with its first derivative."""
 
+    def __init__(self, xi: np.ndarray):
+        self.xi = np.asarray(xi, dtype=float)
+        self.c, self.d = tangent_coefficients(_theta(self.xi)[0])
+        self.ad = ad(self.xi)
+        self._powers: list[np.ndarray] | None = None
 
-def tangent_action(xi: np.ndarray, columns: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
-    """T(Omega) @ columns for (N, 6) twists and (N, 6, n) columns.
+    def matrix(self) -> np.ndarray:
+        out = np.broadcast_to(np.eye(6), self.ad.shape).copy()
+        power = out.copy()
+        for m in range(1, 5):
+            power = power @ self.ad
+            out += self.c[m][:, None, None] * power
+        return out
 
-    Returns the product and the powers ad^r @ columns (r = 0..4), which the
-    second-order terms reuse.
-    """
-    theta, _ = _theta(xi)
-    c, _ = tangent_coefficients(theta)
-    a = ad(xi)
-    powers = [columns]
-    for _ in range(4):
-        powers.append(a @ powers[-1])
-    out = sum(c[m][:, None, None] * powers[m] for m in range(5))
-    return out, powers
-
-
-def tangent_gradient(xi: np.ndarray, wrench: np.ndarray, columns: np.ndarray,
-                     powers: list[np.ndarray] | None = None) -> np.ndarray:
-    """Gradient with respect to Omega of wrench^T T(Omega) columns[:, :, j].
-
-    xi: (N, 6), wrench: (N, 6), columns: (N, 6, n).  Returns (N, 6, n):
-    column j is d(W^T T(Omega) a_j)/dOmega.
-    """
-    theta, _ = _theta(xi)
-    c, d = tangent_coefficients(theta)
-    a = ad(xi)
-    if powers is None:
+    def apply(self, columns: np.ndarray) -> np.ndarray:
+        """T @ columns for columns (N, 6, n); keeps ad^r @ columns for ``gradient``."""
         powers = [columns]
-        for _ in range(3):
-            powers.append(a @ powers[-1])
-    at = np.swapaxes(a, -1, -2)
-    duals = [wrench]
-    for _ in range(4):
-        duals.append(np.einsum('nij,nj->ni', at, duals[-1]))
-    # Derivative through theta: sum_m d_m (W^T ad^m a_j) [omega; 0].
-    scalar = sum(d[m][:, None] * np.einsum('ni,nij->nj', duals[m], columns) for m in range(1, 5))
-    grad = np.zeros(columns.shape)
-    grad[:, :3, :] = xi[:, :3, None] * scalar[:, None, :]
-    # Derivative of the powers: -sum_l M(Y_l) sum_r c_{r+l+1} ad^r a_j.
-    for ell in range(4):
-        z = sum(c[r + ell + 1][:, None, None] * powers[r] for r in range(4 - ell))
-        grad -= ad_transpose_wrench(duals[ell]) @ z
-    return grad
+        for _ in range(4):
+            powers.append(self.ad @ powers[-1])
+        self._powers = powers
+        return sum(self.c[m][:, None, None] * powers[m] for m in range(5))
+
+    def _duals(self, wrench: np.ndarray) -> list[np.ndarray]:
+        at = np.swapaxes(self.ad, -1, -2)
+        duals = [wrench[..., None]]
+        for _ in range(4):
+            duals.append(at @ duals[-1])
+        return duals
+
+    def transpose_apply(self, wrench: np.ndarray) -> np.ndarray:
+        """T^T @ wrench for wrenches (N, 6)."""
+        duals = self._duals(wrench)
+        return sum(self.c[m][:, None] * duals[m][..., 0] for m in range(5))
+
+    def gradient(self, wrench: np.ndarray, columns: np.ndarray) -> np.ndarray:
+        """d(W^T T(Omega) a_j)/dOmega for wrenches (N, 6) and the columns a_j
+        (N, 6, n) last given to ``apply``; returns (N, 6, n)."""
+        powers = self._powers
+        if powers is None or powers[0] is not columns:
+            self.apply(columns)
+            powers = self._powers
+        duals = self._duals(wrench)
+        # Through theta: sum_m d_m (W^T ad^m a_j) [omega; 0].
+        scalar = sum(self.d[m][:, None] * (np.swapaxes(duals[m], 1, 2) @ columns)[:, 0, :]
+                     for m in range(1, 5))
+        grad = np.zeros(columns.shape)
+        grad[:, :3, :] = self.xi[:, :3, None] * scalar[:, None, :]
+        # Through the powers of ad: -sum_l M(Y_l) sum_r c_{r+l+1} ad^r a_j.
+        for ell in range(4):
+            z = sum(self.c[r + ell + 1][:, None, None] * powers[r] for r in range(4 - ell))
+            grad -= ad_transpose_wrench(duals[ell][..., 0]) @ z
+        return grad
+
+
+def tangent_operator(xi: np.ndarray) -> np.ndarray:
+    """T(Omega) as 6x6 matrices, for twists (..., 6)."""
+    xi = np.asarray(xi, dtype=float)
+    return TangentMap(xi.reshape(-1, 6)).matrix().reshape(xi.shape[:-1] + (6, 6))

@@ -163,12 +163,14 @@ class StaticsSolver:
                 return _Run(x, False, it, norm, 'singular Jacobian')
             biggest = np.max(np.abs(dx[:p.dof])) if p.dof else 0.0
             alpha = min(1.0, opt.max_step / biggest) if biggest > 0 else 1.0
-            merit = norm
+            merit = p.merit(r)
             for _ in range(12):
                 trial = x + alpha * dx
                 r_t = p.residual(trial, lengths, load_scale)
-                norm_t = p.scaled_norm(r_t)
-                if np.isfinite(norm_t) and norm_t < merit * (1.0 - 1e-4 * alpha) + opt.tolerance:
+                merit_t = p.merit(r_t)
+                if np.isfinite(merit_t) and merit_t <= (1.0 - 1e-4 * alpha) * merit:
+                    break
+                if p.scaled_norm(r_t) <= opt.tolerance:
                     break
                 alpha *= 0.5
             else:

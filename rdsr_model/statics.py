@@ -119,6 +119,11 @@ class StaticsProblem:
                 jac[:n, :n] -= d_load
         return r, jac
 
+    def merit(self, r: np.ndarray) -> float:
+        """Squared 2-norm of the scaled residual, for the line search."""
+        scaled = r / self.row_scale
+        return float(scaled @ scaled)
+
     def scaled_norm(self, r: np.ndarray) -> float:
         """Max of residual / row scale: coordinate error (rad, strain) and length error / rest length."""
         return float(np.max(np.abs(r) / self.row_scale)) if r.size else 0.0

@@ -1,0 +1,45 @@
+"""3-D drawing of the backbone with the sensor spans marked (matplotlib, Agg)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .model import RobotModel
+from .sensors import sensor_strains
+from .shape import ShapeSampler
+
+
+def plot_backbone(model: RobotModel, q: np.ndarray, path: str, samples: int = 80) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    poses, _ = ShapeSampler(model, samples).poses(q)
+    fig = plt.figure(figsize=(6, 6))
+    ax = fig.add_subplot(projection='3d')
+    ax.plot(*poses[:, :3, 3].T, color='0.2', lw=2, label='backbone')
+    strains = sensor_strains(model, q)
+    limit = max(float(np.max(np.abs(strains))) if strains.size else 0.0, 1e-6)
+    cmap = plt.get_cmap('coolwarm')
+    for sensor, strain in zip(model.sensors, strains):
+        start = model.link_start[sensor.link]
+        arc = np.linspace(start + sensor.span[0], start + sensor.span[1], 8)
+        g, _ = ShapeSampler(model, arc).poses(q)
+        points = g[:, :3, 3] + np.einsum('nij,j->ni', g[:, :3, :3], sensor.offset)
+        ax.plot(*points.T, color=cmap(0.5 + 0.5 * strain / limit), lw=3)
+        ax.text(*points[-1], sensor.name, fontsize=6)
+    tip = poses[-1, :3, 3]
+    ax.scatter(*tip, color='k', s=12)
+    all_points = poses[:, :3, 3]
+    centre = 0.5 * (all_points.max(0) + all_points.min(0))
+    half = 0.5 * max(float(np.ptp(all_points, axis=0).max()), 0.05) + 0.03
+    ax.set_xlim(centre[0] - half, centre[0] + half)
+    ax.set_ylim(centre[1] - half, centre[1] + half)
+    ax.set_zlim(centre[2] - half, centre[2] + half)
+    ax.set_xlabel('x (m)')
+    ax.set_ylabel('y (m)')
+    ax.set_zlabel('z (m)')
+    ax.set_title(f'{model.description.name}: sensors coloured by strain (±{limit:.3f})')
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)

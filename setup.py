@@ -1,0 +1,31 @@
+from glob import glob
+
+from setuptools import find_packages, setup
+
+package_name = 'rdsr_model'
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'benchmarks']),
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ],
+    python_requires='>=3.10',
+    install_requires=['setuptools', 'numpy>=1.24', 'scipy>=1.10', 'pyyaml>=6', 'matplotlib>=3.6'],
+    extras_require={
+        'test': ['pytest>=7'],
+    },
+    zip_safe=True,
+    maintainer='rdsr_model developers',
+    maintainer_email='dev@rdsr-model.local',
+    description='GVS statics of rod-driven soft continuum robots.',
+    license='Apache-2.0',
+    entry_points={
+        'console_scripts': [
+            'rdsr_model = rdsr_model.cli:main',
+        ],
+    },
+)

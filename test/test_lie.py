@@ -1,0 +1,99 @@
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+from conftest import central_difference
+from rdsr_model import lie
+
+ANGLES = [0.0, 1e-12, 1e-9, 1e-4, 0.3, lie.SERIES_THRESHOLD * (1 - 1e-12),
+          lie.SERIES_THRESHOLD * (1 + 1e-12), 2.0, 3.1, np.pi, 4.5, 7.0]
+
+
+def twist(rng, angle):
+    xi = rng.normal(size=6)
+    xi[:3] *= angle / np.linalg.norm(xi[:3])
+    return xi
+
+
+def test_hat_ad_commutator_identity():
+    rng = np.random.default_rng(0)
+    a, b = rng.normal(size=6), rng.normal(size=6)
+    ha, hb = lie.hat(a), lie.hat(b)
+    assert np.allclose(lie.hat(lie.ad(a) @ b), ha @ hb - hb @ ha)
+
+
+def test_ad_transpose_wrench():
+    rng = np.random.default_rng(1)
+    v, w = rng.normal(size=6), rng.normal(size=6)
+    assert np.allclose(lie.ad(v).T @ w, lie.ad_transpose_wrench(w) @ v)
+
+
+@pytest.mark.parametrize('angle', ANGLES)
+def test_exp_matches_matrix_exponential(angle):
+    xi = twist(np.random.default_rng(2), angle)
+    assert np.allclose(lie.exp_se3(xi), expm(lie.hat(xi)), atol=1e-13, rtol=0)
+
+
+def test_adjoint_identities():
+    rng = np.random.default_rng(3)
+    g = lie.exp_se3(rng.normal(size=6))
+    h = lie.exp_se3(rng.normal(size=6))
+    xi = rng.normal(size=6)
+    assert np.allclose(lie.adjoint(g) @ lie.adjoint(h), lie.adjoint(g @ h))
+    assert np.allclose(lie.adjoint_inverse(g), np.linalg.inv(lie.adjoint(g)))
+    assert np.allclose(lie.inverse(g), np.linalg.inv(g))
+    assert np.allclose(lie.hat(lie.adjoint(g) @ xi), g @ lie.hat(xi) @ np.linalg.inv(g))
+
+
+@pytest.mark.parametrize('angle', ANGLES)
+def test_tangent_operator_is_derivative_of_exp(angle):
+    rng = np.random.default_rng(4)
+    xi, d = twist(rng, angle), rng.normal(size=6)
+    dexp = central_difference(lambda t: lie.exp_se3(xi + t[0] * d), np.zeros(1))[..., 0]
+    lhs = np.linalg.inv(lie.exp_se3(xi)) @ dexp
+    assert np.allclose(lhs, lie.hat(lie.tangent_operator(xi) @ d), atol=1e-8)
+
+
+@pytest.mark.parametrize('angle', ANGLES)
+def test_tangent_operator_matches_series(angle):
+    xi = twist(np.random.default_rng(5), angle)
+    a = -lie.ad(xi)
+    series, term = np.zeros((6, 6)), np.eye(6)
+    for k in range(60):
+        series += term / np.prod(np.arange(1, k + 2, dtype=float))
+        term = term @ a
+    assert np.allclose(lie.tangent_operator(xi), series, atol=1e-12)
+
+
+@pytest.mark.parametrize('angle', ANGLES)
+def test_tangent_gradient_matches_central_differences(angle):
+    rng = np.random.default_rng(6)
+    xi, w, cols = twist(rng, angle), rng.normal(size=6), rng.normal(size=(6, 4))
+    tangent = lie.TangentMap(xi[None])
+    grad = tangent.gradient(w[None], cols[None])[0]
+    fd = central_difference(lambda x: w @ lie.tangent_operator(x) @ cols, xi)
+    assert np.allclose(grad, fd.T, atol=1e-8)
+
+
+def test_series_and_closed_form_agree_at_the_switch():
+    t = np.array([lie.SERIES_THRESHOLD])
+    c_series, d_series = (np.concatenate([np.ones((1, 1)), v]) for v in (
+        lie._horner(lie._TANGENT_SERIES[:4], t**2), lie._horner(lie._TANGENT_SERIES[4:], t**2)))
+    closed = lie._closed_form(t)
+    assert np.allclose(c_series[1:], closed[:4], rtol=1e-13, atol=0)
+    assert np.allclose(d_series[1:], closed[4:], rtol=1e-11, atol=0)
+    assert np.allclose(lie._horner(lie._EXP_SERIES, t**2), lie._exp_closed_form(t), rtol=1e-15, atol=0)
+    below, above = lie.SERIES_THRESHOLD * (1 - 1e-13), lie.SERIES_THRESHOLD * (1 + 1e-13)
+    for angle_pair in [(below, above)]:
+        xi = np.array([0.6, -0.8, 0.0, 0.3, 0.2, -0.1])
+        ta = lie.tangent_operator(xi * angle_pair[0])
+        tb = lie.tangent_operator(xi * angle_pair[1])
+        assert np.max(np.abs(ta - tb)) < 1e-12
+
+
+def test_exactly_zero_twist_is_finite():
+    xi = np.zeros(6)
+    assert np.array_equal(lie.exp_se3(xi), np.eye(4))
+    assert np.array_equal(lie.tangent_operator(xi), np.eye(6))
+    grad = lie.TangentMap(xi[None]).gradient(np.ones((1, 6)), np.ones((1, 6, 2)))
+    assert np.all(np.isfinite(grad))

@@ -1,0 +1,165 @@
+"""Residual and Jacobian of the statics: finite differences, effects, sanity figures."""
+
+import numpy as np
+import pytest
+
+from conftest import CONFIG, central_difference
+from rdsr_model import kinematics
+from rdsr_model.description import load_description
+from rdsr_model.model import RobotModel
+from rdsr_model.scene import PointWrench, Scene
+from rdsr_model.solver import StaticsSolver
+from rdsr_model.statics import StaticsProblem
+
+SCENES = {
+    'unloaded': Scene(),
+    'gravity': Scene(gravity=[0.3, 2.0, -9.81]),
+    'tip_dead': Scene(tip_wrench=[0.5, -1.0, 2.0, 0.05, 0.02, -0.03]),
+    'tip_follower': Scene(tip_wrench=[0.5, -1.0, 2.0, 0.05, 0.02, -0.03], tip_frame='tip'),
+    'all': Scene(gravity=[1.0, 2.0, -9.81], tip_wrench=[1, 2, 3, 0.1, 0, 0], point_wrenches=(
+        PointWrench('module_1', 0.07, [0.3, 0.1, -0.2, 0.01, 0.02, 0.0]),
+        PointWrench('connector', 0.004, [0.3, 0.1, -0.2, 0.01, 0.02, 0.0], 'tip'))),
+    'free_rods': Scene(gravity=[0.0, 0.0, -9.81], rod_actuation=False),
+    'no_rod_stiffness': Scene(tip_wrench=[0, 0, -1.0, 0, 0, 0], rod_stiffness=False),
+}
+
+
+def random_state(problem, rng, scale=0.3):
+    x = rng.normal(size=problem.size) * scale
+    x[problem.dof:] = rng.normal(size=problem.size - problem.dof)
+    return x
+
+
+@pytest.mark.parametrize('name', sorted(SCENES))
+def test_jacobian_matches_central_differences(two_module, name):
+    problem = StaticsProblem(two_module, SCENES[name])
+    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    lengths = problem.rest_lengths
+    for _ in range(3):
+        x = random_state(problem, rng)
+        _, jac = problem.evaluate(x, lengths)
+        fd = central_difference(lambda y: problem.residual(y, lengths), x)
+        assert np.allclose(jac, fd, atol=1e-7 * max(1.0, np.abs(jac).max()), rtol=0)
+
+
+@pytest.mark.parametrize('zanna_order', [2, 4])
+def test_jacobian_with_all_six_strains(zanna_order):
+    strains = '{torsion: 2, bend_y: 3, bend_z: 3, stretch: 1, shear_y: 1, shear_z: 1}'
+    overrides = [f'robot.links.{m}.strains={strains}' for m in ('module_1', 'module_2')]
+    overrides += [f'robot.links.{m}.discretization.zanna_order={zanna_order}' for m in ('module_1', 'module_2')]
+    model = RobotModel(load_description(CONFIG / 'rdsr_two_module.yaml', overrides))
+    problem = StaticsProblem(model, SCENES['all'])
+    x = random_state(problem, np.random.default_rng(7), 0.2)
+    lengths = problem.rest_lengths
+    _, jac = problem.evaluate(x, lengths)
+    fd = central_difference(lambda y: problem.residual(y, lengths), x)
+    assert np.allclose(jac, fd, atol=1e-7 * np.abs(jac).max(), rtol=0)
+
+
+def test_conservative_loads_give_a_symmetric_jacobian(two_module):
+    problem = StaticsProblem(two_module, Scene(gravity=[0, 1.0, -9.81], tip_wrench=[0.2, 0.3, -1.0, 0, 0, 0]))
+    _, jac = problem.evaluate(random_state(problem, np.random.default_rng(3)), problem.rest_lengths)
+    assert np.allclose(jac, jac.T, atol=1e-12 * np.abs(jac).max())
+
+
+def test_geometric_jacobian_matches_pose_differences(two_module):
+    tree, stations, _ = two_module.build_tree([(0, 0.05), (1, 0.004), (2, 0.16)])
+    q = np.random.default_rng(4).normal(size=two_module.dof) * 0.3
+    poses, jac = kinematics.station_jacobians(tree, q, two_module.base)
+    for s in stations:
+        g_inv = np.linalg.inv(poses[s])
+        dg = central_difference(lambda y: kinematics.station_poses(tree, y, two_module.base)[s], q)
+        for k in range(q.size):
+            twist = g_inv @ dg[..., k]
+            body = np.concatenate([[twist[2, 1], twist[0, 2], twist[1, 0]], twist[:3, 3]])
+            assert np.allclose(body, jac[s][:, k], atol=1e-8)
+
+
+def test_branches_do_not_change_the_chain(two_module):
+    q = np.random.default_rng(5).normal(size=two_module.dof) * 0.3
+    plain, _, ends = two_module.build_tree([])
+    branched, _, ends_b = two_module.build_tree([(0, 0.013), (2, 0.1)])
+    tip = kinematics.station_poses(plain, q, two_module.base)[ends[-1]]
+    tip_b = kinematics.station_poses(branched, q, two_module.base)[ends_b[-1]]
+    assert np.allclose(tip, tip_b, atol=1e-15)
+
+
+def test_no_loads_means_no_kinematics(two_module, monkeypatch):
+    problem = StaticsProblem(two_module, Scene(tip_wrench=[0, 0, 0, 0, 0, 0]))
+    assert problem.tree is None
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError('kinematics evaluated in a scene without loads')
+    monkeypatch.setattr('rdsr_model.statics.generalized_load', forbidden)
+    result = StaticsSolver(problem).solve([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+    assert result.converged
+
+
+def test_gravity_only_where_the_scene_has_it(two_module):
+    tip = StaticsProblem(two_module, Scene(tip_wrench=[0, 0, -1.0, 0, 0, 0]))
+    both = StaticsProblem(two_module, Scene(gravity=[0, 0, -9.81], tip_wrench=[0, 0, -1.0, 0, 0, 0]))
+    assert tip.tree.size < both.tree.size
+    assert np.count_nonzero(np.abs(tip.dead).sum(1)) == 1
+
+
+def test_screw_stiffness_sanity_figures(one_module):
+    sigma = one_module.screw_stiffness(0)
+    assert sigma[1, 1] == pytest.approx(1.8899e-2, rel=1e-4)
+    assert sigma[3, 3] == pytest.approx(98.4, rel=1e-3)
+
+
+def test_equal_shortening_of_one_module_gives_pure_shortening():
+    model = RobotModel(load_description(CONFIG / 'rdsr_one_module.yaml',
+                                        ['robot.links.module_1.rods.actuated=true']))
+    problem = StaticsProblem(model, Scene())
+    result = StaticsSolver(problem).solve(problem.rest_lengths - 0.005)
+    q = result.require().q
+    names = model.coordinate_names()
+    assert 0.160 * (1 + q[names.index('module_1.stretch_0')]) == pytest.approx(0.155, abs=1e-12)
+    assert np.max(np.abs([v for n, v in zip(names, q) if 'bend' in n])) < 1e-12
+    ea = model.screw_stiffness(0)[3, 3]
+    assert np.allclose(result.rod_forces, ea * 0.005 / (3 * 0.160), rtol=1e-9)
+    assert result.rod_forces == pytest.approx([1.025] * 3, abs=1e-3)
+
+
+def test_shortening_module_1_rods_stretches_module_2(two_module):
+    """Rods 4-6 keep 0.330 m, so module 2 lengthens as much as module 1 shortens;
+    axial balance of each cross-section then fixes every force."""
+    problem = StaticsProblem(two_module, Scene())
+    result = StaticsSolver(problem).solve(problem.rest_lengths - 0.005 * np.r_[1, 1, 1, 0, 0, 0])
+    q = result.require().q
+    names = two_module.coordinate_names()
+    assert q[names.index('module_1.stretch_0')] == pytest.approx(-0.005 / 0.160, abs=1e-12)
+    assert q[names.index('module_2.stretch_0')] == pytest.approx(0.005 / 0.160, abs=1e-12)
+    assert np.max(np.abs([v for n, v in zip(names, q) if 'bend' in n])) < 1e-12
+    ea = two_module.screw_stiffness(0)[3, 3]
+    per_rod = ea * 0.005 / (3 * 0.160)
+    assert np.allclose(result.rod_forces, [2 * per_rod] * 3 + [-per_rod] * 3, rtol=1e-9)
+
+
+def test_rest_lengths_without_load_are_straight_with_zero_forces(two_module):
+    problem = StaticsProblem(two_module, Scene())
+    result = StaticsSolver(problem).solve(problem.rest_lengths)
+    assert result.iterations == 0
+    assert np.array_equal(result.q, np.zeros(two_module.dof))
+    assert np.array_equal(result.rod_forces, np.zeros(6))
+
+
+def test_unloaded_strain_is_constant_per_module(two_module):
+    """Unloaded, the exact solution has constant strain: order 0 must reproduce
+    the full basis, and the length equations are then solved algebraically."""
+    overrides = [f'robot.links.{m}.strains={{stretch: 0, bend_y: 0, bend_z: 0}}' for m in ('module_1', 'module_2')]
+    low = RobotModel(load_description(CONFIG / 'rdsr_two_module.yaml', overrides))
+    command = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+    full = StaticsSolver(StaticsProblem(two_module, Scene())).solve(command).require()
+    order0 = StaticsSolver(StaticsProblem(low, Scene())).solve(command).require()
+    names = two_module.coordinate_names()
+    higher = [v for n, v in zip(names, full.q) if not n.endswith('_0')]
+    assert np.max(np.abs(higher)) < 1e-12
+    low_names = low.coordinate_names()
+    for name, value in zip(low_names, order0.q):
+        assert full.q[names.index(name)] == pytest.approx(value, abs=1e-12)
+    # Algebraic check: with this strain set, l(q) is affine in q, so l = l0 + A q.
+    a = low.rod_paths.selector @ np.einsum('pia,pi->pa', low.rod_paths.a, np.tile([1.0, 0, 0], (low.rod_paths.a.shape[0], 1)))
+    q_alg = np.linalg.solve(a, command - low.rod_paths.rest)
+    assert np.allclose(order0.q, q_alg, atol=1e-12)
