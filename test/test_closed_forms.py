@@ -1,0 +1,89 @@
+"""Closed forms: circular arc under a tip moment, planar elastica under a tip force."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+from scipy.optimize import fsolve
+
+from conftest import CONFIG
+from rdsr_model.description import load_description
+from rdsr_model.lie import skew
+from rdsr_model.model import RobotModel
+from rdsr_model.scene import Scene
+from rdsr_model.shape import ShapeSampler
+from rdsr_model.solver import StaticsSolver
+from rdsr_model.statics import StaticsProblem
+
+
+def one_module(strains='{stretch: 0, bend_y: 3, bend_z: 3}', intervals=4):
+    return RobotModel(load_description(CONFIG / 'rdsr_one_module.yaml', [
+        f'robot.links.module_1.strains={strains}',
+        f'robot.links.module_1.discretization.intervals={intervals}']))
+
+
+def solve_tip(model, scene):
+    result = StaticsSolver(StaticsProblem(model, scene)).solve([]).require()
+    return ShapeSampler(model, 2).poses(result.q)[1], result
+
+
+@pytest.mark.parametrize('frame', ['base', 'tip'])
+@pytest.mark.parametrize('angle', [0.5, 2.0, 3.6])   # rad of total bending; 3.6 is past 180 deg
+def test_tip_moment_gives_a_circular_arc(frame, angle):
+    model = one_module()
+    ei = model.screw_stiffness(0)[1, 1]
+    length = 0.160
+    moment = angle * ei / length
+    tip, result = solve_tip(model, Scene(tip_wrench=[0, 0, 0, 0, moment, 0], tip_frame=frame))
+    kappa = moment / ei
+    # Positive moment about +y turns +x toward -z.
+    expected = np.array([np.sin(kappa * length), 0.0, -(1 - np.cos(kappa * length))]) / kappa
+    assert np.linalg.norm(tip[:3, 3] - expected) < 1e-9
+    names = model.coordinate_names()
+    assert result.q[names.index('module_1.bend_y_0')] == pytest.approx(angle, abs=1e-9)
+    assert abs(result.q[names.index('module_1.stretch_0')]) < 1e-12
+
+
+def elastica_tip(ei, gj, length, force):
+    """Tip of an inextensible, unshearable cantilever under a dead tip force, by shooting."""
+    stiffness = np.array([gj, ei, ei])
+
+    def rhs(_, y):
+        rot = y[3:12].reshape(3, 3)
+        m = y[12:]
+        omega = rot.T @ m / stiffness
+        dr = rot[:, 0]
+        return np.concatenate([dr, (rot @ skew(omega)).reshape(-1), -np.cross(dr, force)])
+
+    def shoot(m0):
+        y0 = np.concatenate([np.zeros(3), np.eye(3).reshape(-1), m0])
+        return solve_ivp(rhs, (0, length), y0, rtol=1e-12, atol=1e-14).y[:, -1]
+
+    m0 = fsolve(lambda m: shoot(m)[12:] * 1e3, np.cross([length, 0, 0], force) * 0.5, xtol=1e-14)
+    return shoot(m0)[:3]
+
+
+@pytest.fixture(scope='module')
+def elastica_reference():
+    model = one_module('{bend_y: 3, bend_z: 3}')
+    sigma = model.screw_stiffness(0)
+    force = np.array([0.0, 0.0, -0.200 * 9.80665])   # 200 gf transverse
+    return force, elastica_tip(sigma[1, 1], sigma[0, 0], 0.160, force)
+
+
+def test_tip_force_matches_the_elastica(elastica_reference):
+    force, reference = elastica_reference
+    model = one_module('{bend_y: 3, bend_z: 3}')
+    tip, _ = solve_tip(model, Scene(tip_wrench=np.r_[force, 0, 0, 0]))
+    assert reference[2] < -0.05       # a large deflection, not a linear case
+    assert np.linalg.norm(tip[:3, 3] - reference) <= 1e-4
+
+
+def test_elastica_error_falls_as_the_bending_order_rises(elastica_reference):
+    force, reference = elastica_reference
+    errors = []
+    for order in range(0, 6):
+        model = one_module(f'{{bend_y: {order}, bend_z: {order}}}', intervals=32)
+        tip, _ = solve_tip(model, Scene(tip_wrench=np.r_[force, 0, 0, 0]))
+        errors.append(np.linalg.norm(tip[:3, 3] - reference))
+    assert all(b < a for a, b in zip(errors, errors[1:])), errors
+    assert errors[-1] < 1e-6 * errors[0]

@@ -1,0 +1,142 @@
+"""Solver: the paper's commands, hard cases, and the paper's random configurations."""
+
+import numpy as np
+import pytest
+
+from conftest import CONFIG
+from rdsr_model.configurations import arc_rod_lengths, random_arcs
+from rdsr_model.description import load_description
+from rdsr_model.model import RobotModel
+from rdsr_model.scene import Scene
+from rdsr_model.solver import SolverError, SolverOptions, StaticsSolver
+from rdsr_model.statics import StaticsProblem
+
+S_COMMAND = np.array([150, 160, 180, 310, 310, 340]) / 1000
+C_COMMAND = np.array([160, 145, 160, 290, 290, 320]) / 1000
+GF = 9.80665e-3  # N per gram-force
+HANGING = np.array([9.81, 0.0, 0.0])  # backbone hangs along gravity
+
+
+def mean_curvatures(model, q):
+    names = model.coordinate_names()
+    return [np.array([q[names.index(f'{m}.bend_y_0')], q[names.index(f'{m}.bend_z_0')]])
+            for m in ('module_1', 'module_2')]
+
+
+@pytest.mark.parametrize('scene', [Scene(), Scene(gravity=HANGING, tip_wrench=[300 * GF, 0, 0, 0, 0, 0])])
+def test_s_and_c_commands(two_module, scene):
+    solver = StaticsSolver(StaticsProblem(two_module, scene))
+    s = solver.solve(S_COMMAND).require()
+    c = solver.solve(C_COMMAND).require()
+    k1, k2 = mean_curvatures(two_module, s.q)
+    assert k1 @ k2 < 0, 'S: the bending direction reverses between the modules'
+    k1, k2 = mean_curvatures(two_module, c.q)
+    assert k1 @ k2 > 0, 'C: both modules bend the same way'
+    for result in (s, c):
+        assert result.residual_norm <= solver.options.tolerance
+        assert np.all(np.isfinite(result.rod_forces))
+
+
+def test_result_reports_what_it_did(two_module):
+    result = StaticsSolver(StaticsProblem(two_module, Scene(gravity=HANGING))).solve(S_COMMAND)
+    assert result.converged and result.reason == 'converged'
+    assert result.iterations > 0 and result.solve_time_s > 0
+    assert 1.0 <= result.condition < 1e8
+    assert result.residual_norm_unscaled < 1e-8
+
+
+def test_exactly_straight_start(two_module):
+    problem = StaticsProblem(two_module, Scene(gravity=HANGING, tip_wrench=[0, 0, -1.0, 0, 0, 0]))
+    solver = StaticsSolver(problem)
+    result = solver.solve(problem.rest_lengths).require()
+    assert np.all(np.isfinite(result.q))
+    assert solver.solve(problem.rest_lengths, result).iterations == 0
+
+
+def test_strains_near_1e9_are_linear(two_module):
+    problem = StaticsProblem(two_module, Scene())
+    solver = StaticsSolver(problem)
+    delta = np.array([1, -1, 0, 0, 1, -1]) * 1.6e-11   # bending ~1e-9 rad
+    small = solver.solve(problem.rest_lengths + delta).require()
+    big = solver.solve(problem.rest_lengths + 1e3 * delta).require()
+    assert np.abs(small.q).max() < 1e-8
+    assert np.allclose(small.q * 1e3, big.q, rtol=1e-5, atol=1e-14)
+
+
+def test_module_bent_past_180_degrees(two_module):
+    lengths = arc_rod_lengths(two_module, [(0.160, np.deg2rad(200), 0.7), (0.160, 0.0, 0.0)])
+    result = StaticsSolver(StaticsProblem(two_module, Scene(gravity=HANGING))).solve(lengths).require()
+    k1, _ = mean_curvatures(two_module, result.q)
+    assert np.linalg.norm(k1) > np.pi
+
+
+@pytest.mark.parametrize('direction', ['+x', '-x', '+y', '-y', '+z', '-z'])
+def test_tip_loads_up_to_500_gf_in_every_direction(two_module, direction):
+    axis = {'x': 0, 'y': 1, 'z': 2}[direction[1]]
+    solver = StaticsSolver(StaticsProblem(two_module, Scene()))
+    previous = None
+    for grams in (100, 300, 500):
+        force = np.zeros(6)
+        force[axis] = (1 if direction[0] == '+' else -1) * grams * GF
+        solver.problem = StaticsProblem(two_module, Scene(gravity=HANGING, tip_wrench=force))
+        result = solver.solve(S_COMMAND, previous).require()
+        assert np.all(np.isfinite(result.x))
+        previous = result
+
+
+@pytest.mark.parametrize('pushed', [np.full(6, 0.020), np.r_[0.020, 0, 0, 0.020, 0, 0]])
+def test_pushed_rods(two_module, pushed):
+    problem = StaticsProblem(two_module, Scene(gravity=HANGING))
+    command = problem.rest_lengths + pushed
+    result = StaticsSolver(problem).solve(command).require()
+    assert np.allclose(two_module.rod_paths.lengths(result.q), command, atol=1e-12)
+    assert result.rod_forces[:3].sum() < 0, 'pushing lengthens module 1 against its stiffness'
+
+
+def test_command_jump_of_30_mm_warm_started(two_module):
+    problem = StaticsProblem(two_module, Scene(gravity=HANGING, tip_wrench=[2.0, 0, -1.0, 0, 0, 0]))
+    solver = StaticsSolver(problem)
+    first = solver.solve(S_COMMAND).require()
+    jumped = S_COMMAND + np.r_[0.030, -0.030, 0, 0.030, 0, -0.030]
+    second = solver.solve(jumped, first).require()
+    cold = StaticsSolver(problem, SolverOptions(warm_start=False)).solve(jumped).require()
+    assert np.allclose(second.x, cold.x, atol=1e-8)
+
+
+def test_infeasible_command_is_reported(two_module):
+    """An inextensible backbone cannot meet the S command (the notes' counting argument)."""
+    overrides = [f'robot.links.{m}.strains={{bend_y: 3, bend_z: 3}}' for m in ('module_1', 'module_2')]
+    model = RobotModel(load_description(CONFIG / 'rdsr_two_module.yaml', overrides))
+    solver = StaticsSolver(StaticsProblem(model, Scene()), SolverOptions(max_iterations=20, continuation_depth=3))
+    result = solver.solve(S_COMMAND)
+    assert not result.converged
+    assert result.x is None
+    assert 'infeasible' in result.reason
+    with pytest.raises(SolverError):
+        result.require()
+
+
+def test_out_of_range_command_names_the_rod(two_module):
+    solver = StaticsSolver(StaticsProblem(two_module, Scene()))
+    with pytest.raises(ValueError, match=r'rod_lengths\[rod_3\].*accepted range'):
+        solver.solve([0.16, 0.16, np.nan, 0.33, 0.33, 0.33])
+    with pytest.raises(ValueError, match='expected 6 values'):
+        solver.solve([0.16, 0.16])
+
+
+def test_500_random_paper_configurations_converge(two_module):
+    rng = np.random.default_rng(2024)
+    problems = {g: StaticsProblem(two_module, Scene(gravity=HANGING, tip_wrench=[g * GF, 0, 0, 0, 0, 0]))
+                for g in (0, 100, 200, 300)}
+    solvers = {g: StaticsSolver(p) for g, p in problems.items()}
+    failures = []
+    previous = {g: None for g in problems}
+    for i in range(500):
+        lengths = arc_rod_lengths(two_module, random_arcs(two_module, rng))
+        for grams, solver in solvers.items():
+            result = solver.solve(lengths, previous[grams])
+            if not result.converged:
+                failures.append((i, grams, result.reason))
+            else:
+                previous[grams] = result
+    assert not failures
