@@ -16,6 +16,7 @@ setup(
     python_requires='>=3.10',
     install_requires=['setuptools', 'numpy>=1.24', 'scipy>=1.10', 'pyyaml>=6', 'matplotlib>=3.6'],
     extras_require={
+        'fast': ['numba>=0.58'],
         'test': ['pytest>=7'],
     },
     zip_safe=True,

@@ -60,7 +60,7 @@ class PathSet:
         """l(q) and dl/dq = B(q)^T, with B = integral Phi_xi^T Phi_a dX (eq. 14)."""
         v, norm = self._tangents(q)
         t = v / norm[:, None]
-        at_t = np.einsum('pia,pi->pa', self.a, t)          # A^T t per point
+        at_t = (t[:, None, :] @ self.a)[:, 0, :]          # A^T t per point
         cache = {'norm': norm, 'at_t': at_t}
         return self.selector @ norm + self.straight, self.selector @ at_t, cache
 
@@ -68,4 +68,5 @@ class PathSet:
         """sum_k u_k d^2 l_k / dq^2 = d(B u)/dq, using dt/dv = (I - t t^T) / |v|."""
         c = forces[self.index] * self.weights / cache['norm']
         at_t = cache['at_t']
-        return np.tensordot(c, self.ata, 1) - np.einsum('p,pa,pb->ab', c, at_t, at_t)
+        n = at_t.shape[1]
+        return (c @ self.ata.reshape(c.size, n * n)).reshape(n, n) - (at_t.T * c) @ at_t

@@ -15,6 +15,7 @@ J_s = Ad_{exp(-Omega)} J_parent + T(Omega) dOmega/dq.
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,6 +23,19 @@ import numpy as np
 from .lie import TangentMap, ad, ad_transpose_wrench, adjoint, adjoint_inverse, exp_se3, skew
 
 REST_STRAIN = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+
+
+def _load_kernel():
+    if os.environ.get('RDSR_MODEL_NUMBA', '1') == '0':
+        return None
+    try:
+        from .kinematics_numba import generalized_load_kernel
+    except ImportError:
+        return None
+    return generalized_load_kernel
+
+
+_KERNEL = _load_kernel()
 GAUSS_2_POINTS = (0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0)
 
 
@@ -39,6 +53,8 @@ class StationTree:
     commutator: np.ndarray  # (S,) sqrt(3) h^2 / 12 for 4th order, 0 for 2nd
     rest: np.ndarray        # (S, 6) rest strain xi* of the step
     subtree: np.ndarray     # (S, S) subtree[s, t] = 1 if t is s or below it
+    col_lo: np.ndarray      # (S,) the step's basis is nonzero only in columns
+    col_hi: np.ndarray      # (S,) [col_lo, col_hi)
 
     @property
     def size(self) -> int:
@@ -71,8 +87,12 @@ class TreeBuilder:
         for s in range(len(parent) - 1, 0, -1):
             subtree[parent[s]] += subtree[s]
         subtree[0] = 0.0
-        return StationTree(np.array(parent), np.array(phi1), np.array(phi2),
-                           np.array(half), np.array(comm), np.array(rest), subtree)
+        phi1, phi2 = np.array(phi1), np.array(phi2)
+        used = np.any((phi1 != 0.0) | (phi2 != 0.0), axis=1)
+        lo = np.where(used.any(1), used.argmax(1), 0)
+        hi = np.where(used.any(1), used.shape[1] - used[:, ::-1].argmax(1), 0)
+        return StationTree(np.array(parent), phi1, phi2, np.array(half), np.array(comm),
+                           np.array(rest), subtree, lo, hi)
 
 
 def collocation_points(start: float, length: float, fourth_order: bool) -> tuple[float, float]:
@@ -138,7 +158,22 @@ def station_poses(tree: StationTree, q: np.ndarray, base: np.ndarray) -> np.ndar
 
 def generalized_load(tree: StationTree, q: np.ndarray, base: np.ndarray, dead: np.ndarray,
                      follower: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
-    """Q_e = sum_s J_s^T F_s (eq. 15) and dQ_e/dq.
+    """Q_e = sum_s J_s^T F_s (eq. 15) and dQ_e/dq (None unless ``jacobian``).
+
+    Runs the compiled kernel when numba is present (and RDSR_MODEL_NUMBA is not
+    0), else the vectorised numpy version ``generalized_load_numpy``.
+    """
+    if _KERNEL is None:
+        return generalized_load_numpy(tree, q, base, dead, follower, jacobian)
+    load, d_load = _KERNEL(tree.parent, tree.phi1, tree.phi2, tree.half_length, tree.commutator, tree.rest,
+                           tree.col_lo, tree.col_hi, np.ascontiguousarray(q, dtype=float), base, dead,
+                           follower, jacobian)
+    return load, (d_load if jacobian else None)
+
+
+def generalized_load_numpy(tree: StationTree, q: np.ndarray, base: np.ndarray, dead: np.ndarray,
+                           follower: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    """Q_e = sum_s J_s^T F_s (eq. 15) and dQ_e/dq, vectorised over stations.
 
     dead: (S, 6) wrenches (moment, force) in base-frame axes about each station's
     point (dead loads, e.g. gravity); follower: (S, 6) wrenches in the station's

@@ -6,8 +6,12 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+from scipy.linalg.lapack import dgecon, dgetrf, dgetrs
 
 from .statics import StaticsProblem
+
+
+REFRESH_RATIO = 0.05   # refresh the Jacobian after a step that contracts the residual less
 
 
 class SolverError(RuntimeError):
@@ -39,15 +43,17 @@ class StaticResult:
 
     converged: bool
     reason: str
-    iterations: int
+    iterations: int                 # residual evaluations after the start point
     residual_norm: float            # scaled, max norm
     residual_norm_unscaled: float   # 2-norm of the raw residual
-    condition: float                # of the scaled Jacobian at the last iterate
+    condition: float                # 1-norm estimate, scaled Jacobian at the last iterate
     solve_time_s: float
     continuation_steps: int
     lengths: np.ndarray
     x: np.ndarray | None = None
     problem: StaticsProblem | None = field(default=None, repr=False)
+    _factor: tuple | None = field(default=None, repr=False)      # LU of the scaled Jacobian at x
+    _residual: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def q(self) -> np.ndarray:
@@ -71,6 +77,8 @@ class _Run:
     iterations: int
     norm: float
     reason: str
+    residual: np.ndarray | None = None
+    factor: tuple | None = None
 
 
 class StaticsSolver:
@@ -96,25 +104,33 @@ class StaticsSolver:
     def solve(self, lengths, initial: StaticResult | None = None) -> StaticResult:
         """Solve for rod lengths (m, actuated rods in order).
 
-        Warm-starts from ``initial`` when given and converged; on failure steps
-        the command (and the load) from the last good state, and finally from
-        the straight, unloaded state.
+        Warm-starts from ``initial`` when given and converged: when it solved
+        this same problem, the first step reuses its factored Jacobian (a
+        tangent predictor, no evaluation). On failure, steps the command (and
+        the load) from the last good state, and finally from the straight,
+        unloaded state.
         """
         start = time.perf_counter()
         p = self.problem
         lengths = self.check_lengths(lengths)
-        straight = (np.zeros(p.size), p.rest_lengths.copy(), 0.0)
         attempts = []
-        if (self.options.warm_start and initial is not None and initial.converged
-                and initial.x is not None and initial.x.size == p.size):
+        warm = (self.options.warm_start and initial is not None and initial.converged
+                and initial.x is not None and initial.x.size == p.size)
+        if warm and initial.problem is p and initial._factor is not None:
+            r0 = initial._residual.copy()
+            r0[p.dof:] += initial.lengths - lengths
+            attempts.append((initial.x + self._step(initial._factor, r0), None, None))
+        if warm:
             attempts.append((initial.x.copy(), initial.lengths.copy(), 1.0))
-        attempts.append(straight)
-        iterations, steps, run = 0, 0, None
+        attempts.append((np.zeros(p.size), p.rest_lengths.copy(), 0.0))
+        iterations, steps = 0, 0
         for x0, l0, s0 in attempts:
             run = self._newton(x0, lengths, 1.0)
             iterations += run.iterations
-            if run.converged:
-                break
+            if run.converged or l0 is None:
+                if run.converged:
+                    break
+                continue
             run, its, n = self._continue(x0, l0, s0, lengths, 1.0, self.options.continuation_depth)
             iterations += its
             steps += n
@@ -143,53 +159,85 @@ class StaticsSolver:
             its, steps = its + i, steps + n
         return end, its, steps
 
+    def _factor(self, jac: np.ndarray) -> tuple | None:
+        """LU of the scaled Jacobian R J C (rows by the residual scales, columns by
+        the unknowns'), with its 1-norm; None if singular or not finite."""
+        p = self.problem
+        scaled = jac * p.jacobian_scale
+        lu, piv, info = dgetrf(scaled)
+        if info != 0 or not np.isfinite(lu).all():
+            return None
+        return lu, piv, np.abs(scaled).sum(axis=0).max()
+
+    def _step(self, factor: tuple, r: np.ndarray) -> np.ndarray:
+        lu, piv, _ = factor
+        y, _ = dgetrs(lu, piv, -r / self.problem.row_scale)
+        return self.problem.col_scale * y
+
     def _newton(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float) -> _Run:
+        """Newton with Jacobian reuse and a backtracking line search on the scaled residual.
+
+        Trials are evaluated without the Jacobian; it is refreshed at the accepted
+        point only when the residual contracted by less than ``REFRESH_RATIO`` (or
+        the step failed), so near the solution steps reuse the last factorisation.
+        """
         p, opt = self.problem, self.options
         x = x0.copy()
         r, jac = p.evaluate(x, lengths, load_scale)
         norm = p.scaled_norm(r)
-        for it in range(opt.max_iterations + 1):
+        factor, fresh = None, False
+        if np.isfinite(norm):
+            factor, fresh = self._factor(jac), True
+        evaluations = 0
+        while True:
             if not np.isfinite(norm):
-                return _Run(x, False, it, norm, 'non-finite residual')
+                return _Run(x, False, evaluations, norm, 'non-finite residual', r)
+            if factor is None:
+                return _Run(x, False, evaluations, norm, 'singular Jacobian', r)
             if norm <= opt.tolerance:
-                return _Run(x, True, it, norm, 'converged')
-            if it == opt.max_iterations:
-                break
-            try:
-                dx = np.linalg.solve(jac, -r)
-            except np.linalg.LinAlgError:
-                return _Run(x, False, it, norm, 'singular Jacobian')
-            if not np.all(np.isfinite(dx)):
-                return _Run(x, False, it, norm, 'singular Jacobian')
+                return _Run(x, True, evaluations, norm, 'converged', r, factor)
+            if evaluations >= opt.max_iterations:
+                return _Run(x, False, evaluations, norm,
+                            f'no convergence in {opt.max_iterations} iterations', r, factor)
+            dx = self._step(factor, r)
             biggest = np.max(np.abs(dx[:p.dof])) if p.dof else 0.0
             alpha = min(1.0, opt.max_step / biggest) if biggest > 0 else 1.0
             merit = p.merit(r)
+            accepted = False
             for _ in range(12):
                 trial = x + alpha * dx
                 r_t = p.residual(trial, lengths, load_scale)
+                evaluations += 1
                 merit_t = p.merit(r_t)
-                if np.isfinite(merit_t) and merit_t <= (1.0 - 1e-4 * alpha) * merit:
+                if np.isfinite(merit_t) and (merit_t <= (1.0 - 1e-4 * alpha) * merit
+                                             or p.scaled_norm(r_t) <= opt.tolerance):
+                    accepted = True
                     break
-                if p.scaled_norm(r_t) <= opt.tolerance:
+                if not fresh:
                     break
                 alpha *= 0.5
-            else:
-                return _Run(x, False, it + 1, norm, 'line search failed to reduce the residual')
-            x = trial
+            if accepted:
+                norm_t = p.scaled_norm(r_t)
+                ratio = norm_t / norm
+                x, r, norm = trial, r_t, norm_t
+                if ratio <= REFRESH_RATIO or norm <= opt.tolerance:
+                    fresh = False
+                    continue
+            elif fresh:
+                return _Run(x, False, evaluations, norm, 'line search failed to reduce the residual',
+                            r, factor)
+            # Refresh the Jacobian at x (after a slow step, or to retry a failed stale step).
             r, jac = p.evaluate(x, lengths, load_scale)
             norm = p.scaled_norm(r)
-        return _Run(x, False, opt.max_iterations, norm,
-                    f'no convergence in {opt.max_iterations} iterations')
+            factor, fresh = (self._factor(jac), True) if np.isfinite(norm) else (None, False)
 
     def _result(self, run: _Run, lengths, iterations, steps, elapsed) -> StaticResult:
-        p = self.problem
-        r, jac = p.evaluate(run.x, lengths) if np.all(np.isfinite(run.x)) else (None, None)
-        if jac is not None and np.all(np.isfinite(jac)):
-            scaled = jac / p.row_scale[:, None] * p.col_scale[None, :]
-            condition = float(np.linalg.cond(scaled))
-            unscaled = float(np.linalg.norm(r))
-        else:
-            condition, unscaled = float('inf'), float('inf')
+        condition = float('inf')
+        if run.factor is not None:
+            lu, _, anorm = run.factor
+            rcond, info = dgecon(lu, anorm, norm='1')
+            condition = 1.0 / rcond if info == 0 and rcond > 0 else float('inf')
+        unscaled = float(np.linalg.norm(run.residual)) if run.residual is not None else float('inf')
         reason = run.reason
         if not run.converged:
             reason = (f'{run.reason} (scaled residual {run.norm:.3g} > tolerance '
@@ -198,4 +246,6 @@ class StaticsSolver:
             converged=run.converged, reason=reason, iterations=iterations,
             residual_norm=float(run.norm), residual_norm_unscaled=unscaled, condition=condition,
             solve_time_s=elapsed, continuation_steps=steps, lengths=lengths.copy(),
-            x=run.x.copy() if run.converged else None, problem=p)
+            x=run.x.copy() if run.converged else None, problem=self.problem,
+            _factor=run.factor if run.converged else None,
+            _residual=run.residual.copy() if run.converged else None)

@@ -38,6 +38,7 @@ class StaticsProblem:
         self.force_scale = first.youngs_modulus * np.pi * (first.outer_radius**2 - first.inner_radius**2)
         self.row_scale = np.concatenate([np.abs(np.diag(self.stiffness)), self.rest_lengths])
         self.col_scale = np.concatenate([np.ones(self.dof), np.full(self.active_index.size, self.force_scale)])
+        self.jacobian_scale = self.col_scale[None, :] / self.row_scale[:, None]
         self.tree = None
         if scene.has_loads:
             self._build_loads()
