@@ -30,8 +30,16 @@ def random_state(problem, rng, scale=0.3):
     return x
 
 
+@pytest.fixture(params=['default', 'numpy'])
+def load_kernel(request, monkeypatch):
+    """Run with the default load kernel (compiled if numba is present) and the numpy one."""
+    if request.param == 'numpy':
+        monkeypatch.setattr(kinematics, '_KERNEL', None)
+    return request.param
+
+
 @pytest.mark.parametrize('name', sorted(SCENES))
-def test_jacobian_matches_central_differences(two_module, name):
+def test_jacobian_matches_central_differences(two_module, name, load_kernel):
     problem = StaticsProblem(two_module, SCENES[name])
     rng = np.random.default_rng(abs(hash(name)) % 2**32)
     lengths = problem.rest_lengths

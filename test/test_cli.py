@@ -1,0 +1,55 @@
+"""Command line: JSON fields, plot, overrides and one-line errors with exit code 2."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from conftest import CONFIG
+
+S = '0.150,0.160,0.180,0.310,0.310,0.340'
+
+
+def run(*args):
+    return subprocess.run([sys.executable, '-m', 'rdsr_model', *args], capture_output=True, text=True,
+                          timeout=300)
+
+
+def test_solve_json_has_the_documented_fields(tmp_path):
+    out = run('solve', '--robot', str(CONFIG / 'rdsr_two_module.yaml'), '--rods', S,
+              '--tip-wrench', '1.96,0,0,0,0,0', '--gravity', '9.81,0,0', '--json', '--plot', str(tmp_path / 'b.png'))
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    for key in ('converged', 'iterations', 'residual_norm', 'solve_time_s', 'tip_position', 'rod_forces',
+                'sensor_lengths', 'backbone', 'q'):
+        assert key in report
+    assert report['converged'] is True
+    assert len(report['tip_position']) == 3
+    assert sorted(report['rod_forces']) == [f'rod_{i}' for i in range(1, 7)]
+    assert list(report['sensor_lengths']) == [f'S{i}' for i in range(1, 19)]
+    assert all(len(row) == 7 for row in report['backbone'])
+    assert len(report['q']) == 18
+    assert (tmp_path / 'b.png').stat().st_size > 10000
+
+
+def test_set_overrides_a_description_key():
+    base = json.loads(run('solve', '--rods', S, '--gravity', '0,0,-9.81', '--json').stdout)
+    heavy = json.loads(run('solve', '--rods', S, '--gravity', '0,0,-9.81', '--json',
+                           '--set', 'robot.links.module_2.body.density=2000').stdout)
+    assert heavy['tip_position'][2] < base['tip_position'][2] - 1e-3
+
+
+@pytest.mark.parametrize('args, fragment', [
+    (['solve', '--rods', '0.15,0.16'], 'expected 6 values'),
+    (['solve', '--rods', S, '--tip-wrench', '1,2'], '--tip-wrench'),
+    (['solve', '--rods', 'a,b'], '--rods'),
+    (['solve', '--rods', S, '--set', 'robot.links.module_1.body.density=-3'], 'density'),
+    (['solve', '--rods', S, '--robot', '/nonexistent.yaml'], 'cannot read'),
+    (['solve'], '--rods'),
+])
+def test_bad_arguments_give_one_line_and_exit_2(args, fragment):
+    out = run(*args)
+    assert out.returncode == 2
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0], out.stderr

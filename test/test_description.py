@@ -1,0 +1,81 @@
+"""Robot description loading: defaults, overrides and errors that name the key."""
+
+import copy
+
+import numpy as np
+import pytest
+import yaml
+
+from conftest import CONFIG
+from rdsr_model.description import DescriptionError, apply_overrides, load_description, parse_description
+
+
+@pytest.fixture(scope='module')
+def raw():
+    return yaml.safe_load((CONFIG / 'rdsr_two_module.yaml').read_text())
+
+
+def test_table_ii_values(two_module):
+    links = two_module.links
+    assert [link.name for link in links] == ['module_1', 'connector', 'module_2']
+    assert links[0].length == 0.160 and links[1].length == 0.010
+    assert links[0].body.youngs_modulus == 110e3 and links[0].body.poisson_ratio == 0.5
+    assert links[0].rods.youngs_modulus == 1e10 and links[0].rods.radius == 0.00065
+    assert [rod.name for rod in two_module.rods] == [f'rod_{i}' for i in range(1, 7)]
+    assert np.isclose(two_module.rods[3].angle - two_module.rods[0].angle, np.pi / 3)
+    assert np.allclose(two_module.rod_paths.rest, [0.16] * 3 + [0.33] * 3)
+    assert [s.name for s in two_module.sensors] == [f'S{i}' for i in range(1, 19)]
+    assert two_module.sensors[0].span == (0.003, 0.053) and two_module.sensors[17].span == (0.107, 0.157)
+    assert two_module.dof == 18
+
+
+def test_one_module_rods_are_free(one_module):
+    assert [rod.actuated for rod in one_module.rods] == [False] * 3
+
+
+def mutate(raw, dotted, value):
+    return apply_overrides(raw, [f'{dotted}={value}'])
+
+
+@pytest.mark.parametrize('dotted, value, message', [
+    ('robot.links.module_1.length', '-0.1', r'robot.links\[0\].length: -0.1 outside the accepted range'),
+    ('robot.links.module_1.length', 'abc', r'robot.links\[0\].length: expected a number'),
+    ('robot.links.module_1.body.outer_radius', '0.01', r'inner_radius.*must be below outer_radius'),
+    ('robot.links.module_1.rods.offset_radius', '0.0205', r'rods.offset_radius.*outside the body.*accepted range'),
+    ('robot.links.module_1.sensors.spans', '[[0.003, 0.06], [0.055, 0.105]]', r'spans\[1\].*overlaps'),
+    ('robot.links.module_1.sensors.spans', '[[0.003, 0.2]]', r'spans\[0\].*0 <= start < end <= 0.16'),
+    ('robot.links.module_1.strains', '{bend_x: 2}', r'strains.bend_x: unknown strain'),
+    ('robot.links.module_1.strains', '{bend_y: -1}', r'strains.bend_y: -1 outside the accepted range'),
+    ('robot.links.module_1.discretization.zanna_order', '3', r'zanna_order: 3; accepted values 2 or 4'),
+    ('robot.links.module_1.rods.actuated', 'maybe', r'rods.actuated: expected true or false'),
+    ('robot.links.module_2.rods.rest_length', '0.32', r'links\[2\].rods.rest_length.*accepted value 0.33'),
+    ('robot.base.orientation', '[0, 0, 0, 2]', r'orientation: quaternion norm'),
+    ('scene.gravity', '[0, 0]', r'scene.gravity: expected a list of 3 numbers'),
+])
+def test_bad_values_name_the_key_and_the_range(raw, dotted, value, message):
+    with pytest.raises(DescriptionError, match=message):
+        parse_description(mutate(raw, dotted, value))
+
+
+def test_missing_key_is_named(raw):
+    data = copy.deepcopy(raw)
+    del data['robot']['links'][2]['body']['youngs_modulus']
+    with pytest.raises(DescriptionError, match=r'robot.links\[2\].body.youngs_modulus: missing required key'):
+        parse_description(data)
+
+
+def test_overrides_by_index_and_by_name(raw):
+    a = parse_description(mutate(raw, 'robot.links.0.body.density', '1200'))
+    b = parse_description(mutate(raw, 'robot.links.module_1.body.density', '1200'))
+    assert a.links[0].body.density == b.links[0].body.density == 1200.0
+    with pytest.raises(DescriptionError, match='no list item'):
+        mutate(raw, 'robot.links.module_9.body.density', '1')
+
+
+def test_unreadable_and_invalid_files(tmp_path):
+    with pytest.raises(DescriptionError, match='cannot read'):
+        load_description(tmp_path / 'missing.yaml')
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('robot: [unclosed')
+    with pytest.raises(DescriptionError, match='invalid YAML'):
+        load_description(bad)
