@@ -43,7 +43,8 @@ class StaticResult:
 
     converged: bool
     reason: str
-    iterations: int                 # residual evaluations after the start point
+    iterations: int                 # Newton steps (each one residual evaluation)
+    jacobian_evaluations: int
     residual_norm: float            # scaled, max norm
     residual_norm_unscaled: float   # 2-norm of the raw residual
     condition: float                # 1-norm estimate, scaled Jacobian at the last iterate
@@ -75,6 +76,7 @@ class _Run:
     x: np.ndarray
     converged: bool
     iterations: int
+    jacobians: int
     norm: float
     reason: str
     residual: np.ndarray | None = None
@@ -106,9 +108,10 @@ class StaticsSolver:
 
         Warm-starts from ``initial`` when given and converged: when it solved
         this same problem, the first step reuses its factored Jacobian (a
-        tangent predictor, no evaluation). On failure, steps the command (and
-        the load) from the last good state, and finally from the straight,
-        unloaded state.
+        tangent predictor, no evaluation). Cold solves meet the lengths without
+        loads first, then add the loads. On failure, steps the command (and the
+        load) from the last good state, and finally from the straight, unloaded
+        state.
         """
         start = time.perf_counter()
         p = self.problem
@@ -123,41 +126,43 @@ class StaticsSolver:
         if warm:
             attempts.append((initial.x.copy(), initial.lengths.copy(), 1.0))
         attempts.append((np.zeros(p.size), p.rest_lengths.copy(), 0.0))
-        iterations, steps = 0, 0
+        self._counts = [0, 0]
+        steps = 0
         for x0, l0, s0 in attempts:
+            if l0 is not None and s0 == 0.0 and p.tree is not None:
+                # Cold: meet the lengths without loads (no kinematics), then load.
+                unloaded = self._newton(x0, lengths, 0.0)
+                if unloaded.converged:
+                    x0, l0 = unloaded.x, lengths
             run = self._newton(x0, lengths, 1.0)
-            iterations += run.iterations
-            if run.converged or l0 is None:
-                if run.converged:
-                    break
+            if run.converged:
+                break
+            if l0 is None:
                 continue
-            run, its, n = self._continue(x0, l0, s0, lengths, 1.0, self.options.continuation_depth)
-            iterations += its
+            run, n = self._continue(x0, l0, s0, lengths, 1.0, self.options.continuation_depth)
             steps += n
             if run.converged:
                 break
-        return self._result(run, lengths, iterations, steps, time.perf_counter() - start)
+        return self._result(run, lengths, steps, time.perf_counter() - start)
 
-    def _continue(self, x0, l0, s0, l1, s1, depth) -> tuple[_Run, int, int]:
+    def _continue(self, x0, l0, s0, l1, s1, depth) -> tuple[_Run, int]:
         """Reach (l1, s1) from the solved state x0 at (l0, s0) by halving the step."""
         if depth == 0:
-            return _Run(x0, False, 0, np.inf, 'continuation exhausted'), 0, 0
+            return _Run(x0, False, 0, 0, np.inf, 'continuation exhausted'), 0
         lm, sm = 0.5 * (l0 + l1), 0.5 * (s0 + s1)
-        its, steps = 0, 0
+        steps = 0
         mid = self._newton(x0, lm, sm)
-        its += mid.iterations
         if not mid.converged:
-            mid, i, n = self._continue(x0, l0, s0, lm, sm, depth - 1)
-            its, steps = its + i, steps + n
+            mid, n = self._continue(x0, l0, s0, lm, sm, depth - 1)
+            steps += n
             if not mid.converged:
-                return mid, its, steps
+                return mid, steps
         end = self._newton(mid.x, l1, s1)
-        its += end.iterations
         steps += 1
         if not end.converged:
-            end, i, n = self._continue(mid.x, lm, sm, l1, s1, depth - 1)
-            its, steps = its + i, steps + n
-        return end, its, steps
+            end, n = self._continue(mid.x, lm, sm, l1, s1, depth - 1)
+            steps += n
+        return end, steps
 
     def _factor(self, jac: np.ndarray) -> tuple | None:
         """LU of the scaled Jacobian R J C (rows by the residual scales, columns by
@@ -177,27 +182,32 @@ class StaticsSolver:
     def _newton(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float) -> _Run:
         """Newton with Jacobian reuse and a backtracking line search on the scaled residual.
 
-        Trials are evaluated without the Jacobian; it is refreshed at the accepted
-        point only when the residual contracted by less than ``REFRESH_RATIO`` (or
-        the step failed), so near the solution steps reuse the last factorisation.
+        Far from the solution (a damped step, or the last step contracted the
+        residual by less than ``REFRESH_RATIO``) trials are evaluated with their
+        Jacobian; near it, trials are evaluated without one and the steps reuse
+        the last factorisation.
         """
+        run = self._newton_run(x0, lengths, load_scale)
+        self._counts[0] += run.iterations
+        self._counts[1] += run.jacobians
+        return run
+
+    def _newton_run(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float) -> _Run:
         p, opt = self.problem, self.options
         x = x0.copy()
         r, jac = p.evaluate(x, lengths, load_scale)
         norm = p.scaled_norm(r)
-        factor, fresh = None, False
-        if np.isfinite(norm):
-            factor, fresh = self._factor(jac), True
-        evaluations = 0
+        factor = self._factor(jac) if np.isfinite(norm) else None
+        fresh, slow, steps, jacobians = True, False, 0, 1
         while True:
             if not np.isfinite(norm):
-                return _Run(x, False, evaluations, norm, 'non-finite residual', r)
+                return _Run(x, False, steps, jacobians, norm, 'non-finite residual', r)
             if factor is None:
-                return _Run(x, False, evaluations, norm, 'singular Jacobian', r)
+                return _Run(x, False, steps, jacobians, norm, 'singular Jacobian', r)
             if norm <= opt.tolerance:
-                return _Run(x, True, evaluations, norm, 'converged', r, factor)
-            if evaluations >= opt.max_iterations:
-                return _Run(x, False, evaluations, norm,
+                return _Run(x, True, steps, jacobians, norm, 'converged', r, factor)
+            if steps >= opt.max_iterations:
+                return _Run(x, False, steps, jacobians, norm,
                             f'no convergence in {opt.max_iterations} iterations', r, factor)
             dx = self._step(factor, r)
             biggest = np.max(np.abs(dx[:p.dof])) if p.dof else 0.0
@@ -205,9 +215,11 @@ class StaticsSolver:
             merit = p.merit(r)
             accepted = False
             for _ in range(12):
+                want_jacobian = alpha < 1.0 or slow
                 trial = x + alpha * dx
-                r_t = p.residual(trial, lengths, load_scale)
-                evaluations += 1
+                r_t, jac_t = p.evaluate(trial, lengths, load_scale, jacobian=want_jacobian)
+                steps += 1
+                jacobians += want_jacobian
                 merit_t = p.merit(r_t)
                 if np.isfinite(merit_t) and (merit_t <= (1.0 - 1e-4 * alpha) * merit
                                              or p.scaled_norm(r_t) <= opt.tolerance):
@@ -218,20 +230,25 @@ class StaticsSolver:
                 alpha *= 0.5
             if accepted:
                 norm_t = p.scaled_norm(r_t)
-                ratio = norm_t / norm
+                slow = norm_t > REFRESH_RATIO * norm
                 x, r, norm = trial, r_t, norm_t
-                if ratio <= REFRESH_RATIO or norm <= opt.tolerance:
-                    fresh = False
+                if jac_t is not None:
+                    factor, fresh = self._factor(jac_t), True
+                    continue
+                fresh = False
+                if not slow or norm <= opt.tolerance:
                     continue
             elif fresh:
-                return _Run(x, False, evaluations, norm, 'line search failed to reduce the residual',
+                return _Run(x, False, steps, jacobians, norm, 'line search failed to reduce the residual',
                             r, factor)
             # Refresh the Jacobian at x (after a slow step, or to retry a failed stale step).
             r, jac = p.evaluate(x, lengths, load_scale)
+            jacobians += 1
             norm = p.scaled_norm(r)
             factor, fresh = (self._factor(jac), True) if np.isfinite(norm) else (None, False)
 
-    def _result(self, run: _Run, lengths, iterations, steps, elapsed) -> StaticResult:
+    def _result(self, run: _Run, lengths, steps, elapsed) -> StaticResult:
+        iterations, jacobians = self._counts
         condition = float('inf')
         if run.factor is not None:
             lu, _, anorm = run.factor
@@ -243,7 +260,7 @@ class StaticsSolver:
             reason = (f'{run.reason} (scaled residual {run.norm:.3g} > tolerance '
                       f'{self.options.tolerance:g}; command may be infeasible)')
         return StaticResult(
-            converged=run.converged, reason=reason, iterations=iterations,
+            converged=run.converged, reason=reason, iterations=iterations, jacobian_evaluations=jacobians,
             residual_norm=float(run.norm), residual_norm_unscaled=unscaled, condition=condition,
             solve_time_s=elapsed, continuation_steps=steps, lengths=lengths.copy(),
             x=run.x.copy() if run.converged else None, problem=self.problem,
