@@ -12,11 +12,15 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
+        ('share/' + package_name + '/rviz', glob('rviz/*.rviz')),
     ],
     python_requires='>=3.10',
-    install_requires=['setuptools', 'numpy>=1.24', 'scipy>=1.10', 'pyyaml>=6', 'matplotlib>=3.6'],
+    install_requires=['setuptools', 'numpy>=1.24', 'scipy>=1.10', 'pyyaml>=6', 'matplotlib>=3.6', 'rosbags>=0.10'],
     extras_require={
         'fast': ['numba>=0.58'],
+        'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-std-msgs', 'ros-jazzy-geometry-msgs',
+                'ros-jazzy-sensor-msgs', 'ros-jazzy-diagnostic-msgs', 'ros-jazzy-visualization-msgs'],
         'test': ['pytest>=7'],
     },
     zip_safe=True,
@@ -27,6 +31,8 @@ setup(
     entry_points={
         'console_scripts': [
             'rdsr_model = rdsr_model.cli:main',
+            'model_node = rdsr_model.nodes.model_node:main',
+            'sensor_node = rdsr_model.nodes.sensor_node:main',
         ],
     },
 )

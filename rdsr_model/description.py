@@ -82,7 +82,7 @@ class RobotDescription:
         return [link for link in self.links if isinstance(link, SoftLink)]
 
 
-class _Reader:
+class Reader:
     """Typed access to a YAML mapping that names the full key on error."""
 
     def __init__(self, data: Any, path: str):
@@ -101,8 +101,8 @@ class _Reader:
             return default
         return self.data[name]
 
-    def child(self, name: str) -> '_Reader':
-        return _Reader(self.get(name), self.key(name))
+    def child(self, name: str) -> 'Reader':
+        return Reader(self.get(name), self.key(name))
 
     def number(self, name: str, low: float = -math.inf, high: float = math.inf,
                default: Any = ..., low_open: bool = False) -> float:
@@ -143,7 +143,7 @@ class _Reader:
         return value
 
 
-def _body(r: _Reader) -> Body:
+def _body(r: Reader) -> Body:
     inner = r.number('inner_radius', 0.0, 1.0)
     outer = r.number('outer_radius', 0.0, 1.0, low_open=True)
     if inner >= outer:
@@ -157,7 +157,7 @@ def _body(r: _Reader) -> Body:
     )
 
 
-def _rods(r: _Reader, body: Body) -> RodSet:
+def _rods(r: Reader, body: Body) -> RodSet:
     radius = r.number('radius', 0.0, body.outer_radius, low_open=True)
     low, high = body.inner_radius + radius, body.outer_radius - radius
     offset = r.number('offset_radius', 0.0, 1.0, low_open=True)
@@ -178,7 +178,7 @@ def _rods(r: _Reader, body: Body) -> RodSet:
     )
 
 
-def _sensors(r: _Reader, body: Body, length: float) -> SensorSet:
+def _sensors(r: Reader, body: Body, length: float) -> SensorSet:
     radius = r.number('radius', 0.0, body.outer_radius)
     spans = r.get('spans')
     if not isinstance(spans, list) or not spans:
@@ -200,23 +200,23 @@ def _sensors(r: _Reader, body: Body, length: float) -> SensorSet:
     return SensorSet(radius=radius, spans=tuple(parsed))
 
 
-def _strains(r: _Reader) -> dict[str, int]:
+def _strains(r: Reader) -> dict[str, int]:
     strains = r.get('strains')
     if not isinstance(strains, dict) or not strains:
         raise DescriptionError(f'{r.key("strains")}: expected a mapping strain name -> Legendre order')
-    sr = _Reader(strains, r.key('strains'))
+    sr = Reader(strains, r.key('strains'))
     for name in strains:
         if name not in STRAIN_NAMES:
             raise DescriptionError(f'{sr.key(str(name))}: unknown strain; accepted: {", ".join(STRAIN_NAMES)}')
     return {name: sr.integer(name, 0, 12) for name in STRAIN_NAMES if name in strains}
 
 
-def _soft_link(r: _Reader, name: str) -> SoftLink:
+def _soft_link(r: Reader, name: str) -> SoftLink:
     length = r.number('length', 0.0, 100.0, low_open=True)
     body = _body(r.child('body'))
     rods = _rods(r.child('rods'), body) if r.get('rods', None) is not None else None
     sensors = _sensors(r.child('sensors'), body, length) if r.get('sensors', None) is not None else None
-    disc = _Reader(r.get('discretization', {}), r.key('discretization'))
+    disc = Reader(r.get('discretization', {}), r.key('discretization'))
     order = disc.integer('zanna_order', 2, 4, default=4)
     if order not in (2, 4):
         raise DescriptionError(f'{disc.key("zanna_order")}: {order}; accepted values 2 or 4')
@@ -227,9 +227,9 @@ def _soft_link(r: _Reader, name: str) -> SoftLink:
 
 def parse_description(data: dict) -> RobotDescription:
     """Validate a description mapping (the YAML document)."""
-    top = _Reader(data, '')
+    top = Reader(data, '')
     robot = top.child('robot')
-    base = _Reader(robot.get('base', {}), robot.key('base'))
+    base = Reader(robot.get('base', {}), robot.key('base'))
     quaternion = base.vector('orientation', 4, default=[0.0, 0.0, 0.0, 1.0])
     norm = np.linalg.norm(quaternion)
     if abs(norm - 1.0) > 1e-6:
@@ -239,7 +239,7 @@ def parse_description(data: dict) -> RobotDescription:
         raise DescriptionError(f'{robot.key("links")}: expected a non-empty list of links')
     links: list[SoftLink | RigidLink] = []
     for i, raw in enumerate(raw_links):
-        r = _Reader(raw, f'{robot.key("links")}[{i}]')
+        r = Reader(raw, f'{robot.key("links")}[{i}]')
         name = r.get('name', f'link_{i + 1}')
         kind = r.get('type')
         if kind == 'soft':
@@ -252,7 +252,7 @@ def parse_description(data: dict) -> RobotDescription:
     if isinstance(links[0], RigidLink):
         raise DescriptionError(f'{robot.key("links")}[0].type: the first link must be soft')
     _check_rod_lengths(links, robot.key('links'))
-    scene = _Reader(top.get('scene', {}), 'scene')
+    scene = Reader(top.get('scene', {}), 'scene')
     return RobotDescription(
         name=str(robot.get('name', 'rdsr')),
         base_position=base.vector('position', 3, default=[0.0, 0.0, 0.0]),
@@ -316,13 +316,17 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     return data
 
 
-def load_description(path: str | Path, overrides: list[str] | None = None) -> RobotDescription:
-    """Load and validate a robot description YAML file."""
+def read_yaml(path: str | Path) -> Any:
+    """A YAML document; DescriptionError if it cannot be read or parsed."""
     path = Path(path)
     try:
-        data = yaml.safe_load(path.read_text())
+        return yaml.safe_load(path.read_text())
     except OSError as err:
         raise DescriptionError(f'{path}: cannot read ({err.strerror})') from err
     except yaml.YAMLError as err:
         raise DescriptionError(f'{path}: invalid YAML ({err})') from err
-    return parse_description(apply_overrides(data, overrides or []))
+
+
+def load_description(path: str | Path, overrides: list[str] | None = None) -> RobotDescription:
+    """Load and validate a robot description YAML file."""
+    return parse_description(apply_overrides(read_yaml(path), overrides or []))

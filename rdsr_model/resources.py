@@ -8,19 +8,26 @@ from pathlib import Path
 PACKAGE = 'rdsr_model'
 
 
-def config_dir() -> Path:
-    """config/ of the source tree, else share/rdsr_model/config of the install prefix."""
-    candidates = [Path(__file__).resolve().parent.parent / 'config',
-                  Path(sys.prefix) / 'share' / PACKAGE / 'config']
+def _ament_share() -> Path | None:
     try:
         from ament_index_python.packages import get_package_share_directory
-        candidates.append(Path(get_package_share_directory(PACKAGE)) / 'config')
-    except (ImportError, LookupError, ValueError):
-        pass
+        return Path(get_package_share_directory(PACKAGE))
+    except (ImportError, LookupError, ValueError, OSError):
+        return None
+
+
+def config_dir() -> Path:
+    """config/ of the source tree, else share/rdsr_model/config of the install prefix or ament index."""
+    candidates = [Path(__file__).resolve().parent.parent / 'config',
+                  Path(sys.prefix) / 'share' / PACKAGE / 'config']
     for path in candidates:
         if path.is_dir():
             return path
-    raise FileNotFoundError(f'no config directory found; looked in {", ".join(map(str, candidates))}')
+    share = _ament_share()
+    if share is not None and (share / 'config').is_dir():
+        return share / 'config'
+    raise FileNotFoundError(f'no config directory found; looked in {", ".join(map(str, candidates))} '
+                            'and the ament index')
 
 
 def config_path(name: str) -> Path:

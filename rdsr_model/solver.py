@@ -55,6 +55,7 @@ class StaticResult:
     problem: StaticsProblem | None = field(default=None, repr=False)
     _factor: tuple | None = field(default=None, repr=False)      # LU of the scaled Jacobian at x
     _residual: np.ndarray | None = field(default=None, repr=False)
+    _load_version: int = field(default=0, repr=False)
 
     @property
     def q(self) -> np.ndarray:
@@ -119,7 +120,8 @@ class StaticsSolver:
         attempts = []
         warm = (self.options.warm_start and initial is not None and initial.converged
                 and initial.x is not None and initial.x.size == p.size)
-        if warm and initial.problem is p and initial._factor is not None:
+        if (warm and initial.problem is p and initial._load_version == p.load_version
+                and initial._factor is not None):
             r0 = initial._residual.copy()
             r0[p.dof:] += initial.lengths - lengths
             attempts.append((initial.x + self._step(initial._factor, r0), None, None))
@@ -265,4 +267,5 @@ class StaticsSolver:
             solve_time_s=elapsed, continuation_steps=steps, lengths=lengths.copy(),
             x=run.x.copy() if run.converged else None, problem=self.problem,
             _factor=run.factor if run.converged else None,
-            _residual=run.residual.copy() if run.converged else None)
+            _residual=run.residual.copy() if run.converged else None,
+            _load_version=self.problem.load_version)

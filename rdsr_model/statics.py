@@ -40,6 +40,8 @@ class StaticsProblem:
         self.col_scale = np.concatenate([np.ones(self.dof), np.full(self.active_index.size, self.force_scale)])
         self.jacobian_scale = self.col_scale[None, :] / self.row_scale[:, None]
         self.tree = None
+        self.load_version = 0
+        self._tip = None
         if scene.has_loads:
             self._build_loads()
 
@@ -67,6 +69,7 @@ class StaticsProblem:
                         add(i, a + c * h, np.concatenate([np.zeros(3), weight * scene.gravity]), True)
         if scene.has_tip_wrench:
             last = len(model.links) - 1
+            tip_point = len(points)
             add(last, model.links[last].length, _moment_first(scene.tip_wrench), scene.tip_frame == 'base')
         names = [link.name for link in model.links]
         for pw in scene.point_wrenches:
@@ -82,6 +85,21 @@ class StaticsProblem:
         self.follower = np.zeros((tree.size, 6))
         np.add.at(self.dead, stations, np.array(dead))
         np.add.at(self.follower, stations, np.array(follower))
+        if scene.has_tip_wrench:
+            self._tip = (stations[tip_point], self.dead if scene.tip_frame == 'base' else self.follower,
+                         _moment_first(scene.tip_wrench))
+
+    def set_tip_wrench(self, wrench) -> None:
+        """Change the tip wrench (fx, fy, fz, mx, my, mz) of a problem built with one,
+        in the same frame; cheaper than a new problem."""
+        if self._tip is None:
+            raise ValueError('tip_wrench: this problem was built without a tip load')
+        station, rows, old = self._tip
+        new = _moment_first(np.asarray(wrench, dtype=float))
+        rows[station] += new - old
+        self._tip = (station, rows, new)
+        self.scene = self.scene.with_changes(tip_wrench=np.asarray(wrench, dtype=float))
+        self.load_version += 1
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """q and the force of every rod (zero for free rods)."""

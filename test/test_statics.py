@@ -171,3 +171,17 @@ def test_unloaded_strain_is_constant_per_module(two_module):
     a = low.rod_paths.selector @ np.einsum('pia,pi->pa', low.rod_paths.a, np.tile([1.0, 0, 0], (low.rod_paths.a.shape[0], 1)))
     q_alg = np.linalg.solve(a, command - low.rod_paths.rest)
     assert np.allclose(order0.q, q_alg, atol=1e-12)
+
+
+def test_set_tip_wrench_matches_a_new_problem(two_module):
+    scene = Scene(gravity=[9.81, 0, 0], tip_wrench=[1.0, 0, 0, 0, 0, 0])
+    problem = StaticsProblem(two_module, scene)
+    solver = StaticsSolver(problem)
+    first = solver.solve([0.150, 0.160, 0.180, 0.310, 0.310, 0.340]).require()
+    problem.set_tip_wrench([0.5, 0.3, -1.0, 0.0, 0.02, 0.0])
+    changed = solver.solve(first.lengths, first).require()
+    fresh = StaticsProblem(two_module, scene.with_changes(tip_wrench=[0.5, 0.3, -1.0, 0.0, 0.02, 0.0]))
+    assert np.allclose(fresh.dead, problem.dead) and np.allclose(fresh.follower, problem.follower)
+    assert np.allclose(StaticsSolver(fresh).solve(first.lengths).require().x, changed.x, atol=1e-9)
+    with pytest.raises(ValueError, match='without a tip load'):
+        StaticsProblem(two_module, Scene()).set_tip_wrench(np.zeros(6))

@@ -1,0 +1,27 @@
+# ROS parameters of the rdsr_model nodes (SI units). Empty paths use the bundled configs.
+/model_node:
+  ros__parameters:
+    robot_description: ''
+    rod_lengths_topic: rod_lengths
+    tip_wrench_topic: tip_wrench
+    base_frame: base_link
+    tip_frame: rdsr_tip
+    gravity_enabled: true
+    gravity: [9.81, 0.0, 0.0]      # the robot hangs along the base +x axis
+    tip_load_enabled: true
+    load_timeout: 0.5
+    bending_order: 3
+    stretch_order: 0
+    torsion_order: -1
+    shear_order: -1
+    intervals: 4
+    zanna_order: 4
+    solver_tolerance: 1.0e-10
+    max_iterations: 40
+    warm_start: true
+    backbone_samples: 34
+/sensor_node:
+  ros__parameters:
+    calibration: ''
+    voltages_topic: daq/voltages
+    pairing_tolerance: 0.05

@@ -1,0 +1,98 @@
+"""PSS calibration: DAQ voltage -> resistance -> strain -> length (the paper's Fig. 6)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .description import DescriptionError, Reader, read_yaml
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Per-channel linear relation dR/R0 = gain * strain + offset, and the read-out circuit."""
+
+    names: tuple[str, ...]          # sensor of each DAQ channel
+    circuit: str                    # 'voltage_divider' or 'direct'
+    supply_voltage: float
+    reference_resistance: float
+    ohms_per_volt: float
+    rest_length: np.ndarray
+    rest_resistance: np.ndarray
+    gain: np.ndarray
+    offset: np.ndarray
+
+    @property
+    def voltage_range(self) -> tuple[float, float]:
+        """Open range of voltages the circuit can produce."""
+        return (0.0, self.supply_voltage) if self.circuit == 'voltage_divider' else (0.0, np.inf)
+
+    def resistance(self, voltage: np.ndarray) -> np.ndarray:
+        """Sensor resistance (ohm) from the channel voltages (V)."""
+        v = np.asarray(voltage, dtype=float)
+        if self.circuit == 'voltage_divider':
+            return self.reference_resistance * v / (self.supply_voltage - v)
+        return self.ohms_per_volt * v
+
+    def voltage(self, resistance: np.ndarray) -> np.ndarray:
+        """Inverse of ``resistance``, for simulated sessions."""
+        r = np.asarray(resistance, dtype=float)
+        if self.circuit == 'voltage_divider':
+            return self.supply_voltage * r / (self.reference_resistance + r)
+        return r / self.ohms_per_volt
+
+    def lengths(self, voltage: np.ndarray) -> np.ndarray:
+        """Sensor lengths (m) from the channel voltages; ValueError naming a bad channel."""
+        v = np.asarray(voltage, dtype=float)
+        if v.shape != (len(self.names),):
+            raise ValueError(f'data: expected {len(self.names)} channels, got {v.size}')
+        low, high = self.voltage_range
+        bad = ~np.isfinite(v) | (v <= low) | (v >= high)
+        if np.any(bad):
+            i = int(np.flatnonzero(bad)[0])
+            raise ValueError(f'data[{i}] ({self.names[i]}): {v[i]!r} V outside the circuit range ({low}, {high}) V')
+        relative = self.resistance(v) / self.rest_resistance - 1.0
+        strain = (relative - self.offset) / self.gain
+        return self.rest_length * (1.0 + strain)
+
+    def voltages_for(self, lengths: np.ndarray) -> np.ndarray:
+        """Channel voltages that read as the given lengths (inverse of ``lengths``)."""
+        strain = np.asarray(lengths, dtype=float) / self.rest_length - 1.0
+        return self.voltage(self.rest_resistance * (1.0 + self.gain * strain + self.offset))
+
+
+def load_calibration(path: str | Path) -> Calibration:
+    """Load and validate a calibration YAML; DescriptionError names the key."""
+    top = Reader(read_yaml(path), '').child('pss_calibration')
+    names = top.get('channels')
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+        raise DescriptionError('pss_calibration.channels: expected a list of sensor names')
+    if len(set(names)) != len(names):
+        raise DescriptionError('pss_calibration.channels: sensor names must be unique')
+    circuit = top.child('circuit')
+    kind = circuit.get('type')
+    if kind not in ('voltage_divider', 'direct'):
+        raise DescriptionError(f'pss_calibration.circuit.type: {kind!r}; accepted values voltage_divider, direct')
+    base = top.child('defaults')
+    overrides = top.get('sensors', {}) or {}
+    if not isinstance(overrides, dict) or not set(overrides) <= set(names):
+        raise DescriptionError(f'pss_calibration.sensors: keys must be channel names, got {list(overrides)}')
+    rows = []
+    for name in names:
+        merged = dict(base.data, **(overrides.get(name) or {}))
+        r = Reader(merged, f'pss_calibration.sensors.{name}')
+        rows.append((r.number('rest_length', 0.0, 10.0, low_open=True),
+                     r.number('rest_resistance', 0.0, 1e12, low_open=True),
+                     r.number('gain', -1e6, 1e6), r.number('offset', -1e3, 1e3)))
+        if rows[-1][2] == 0.0:
+            raise DescriptionError(f'pss_calibration.sensors.{name}.gain: must be nonzero')
+    rest_length, rest_resistance, gain, offset = (np.array(col) for col in zip(*rows))
+    divider = kind == 'voltage_divider'
+    return Calibration(
+        names=tuple(names), circuit=kind,
+        supply_voltage=circuit.number('supply_voltage', 0.0, 1e4, low_open=True) if divider else 0.0,
+        reference_resistance=circuit.number('reference_resistance', 0.0, 1e12, low_open=True) if divider else 0.0,
+        ohms_per_volt=0.0 if divider else circuit.number('ohms_per_volt', 0.0, 1e12, low_open=True),
+        rest_length=rest_length, rest_resistance=rest_resistance, gain=gain, offset=offset)

@@ -1,0 +1,199 @@
+"""Message conversion, by field name, for rclpy messages and rosbags message classes.
+
+A ``MessageFactory`` builds messages by type name ('sensor_msgs/msg/JointState')
+for one backend and always gives every field: fields the caller leaves out get
+their defaults. Readers only use field access, so they take either backend's
+messages.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any, Callable
+
+import numpy as np
+
+from .model import matrix_to_quaternion, quaternion_to_matrix
+
+OK, WARN, ERROR, STALE = 0, 1, 2, 3
+
+
+class MessageFactory:
+    """Builds messages of one backend by type name."""
+
+    def __init__(self, lookup: Callable[[str], type], defaults: Callable[[str, dict], dict],
+                 sequence: Callable[[np.ndarray], Any], byte: Callable[[int], Any]):
+        self._lookup = lookup
+        self._defaults = defaults
+        self._sequence = sequence
+        self._byte = byte
+        self._classes: dict[str, type] = {}
+
+    @classmethod
+    def for_rclpy(cls) -> 'MessageFactory':
+        """Message classes of the installed ROS 2 Python packages."""
+        def lookup(name: str) -> type:
+            package, _, message = name.split('/')
+            return getattr(importlib.import_module(f'{package}.msg'), message)
+        return cls(lookup, lambda name, given: {}, lambda a: np.asarray(a, dtype=float).tolist(),
+                   lambda v: bytes([v]))
+
+    @classmethod
+    def for_typestore(cls, typestore) -> 'MessageFactory':
+        """Message classes of a rosbags typestore (e.g. Stores.ROS2_JAZZY)."""
+        def defaults(name: str, given: dict) -> dict:
+            return {field: _default(typestore, detail) for field, detail in typestore.fielddefs[name][1]
+                    if field not in given}
+        return cls(lambda name: typestore.types[name], defaults,
+                   lambda a: np.asarray(a, dtype=np.float64), int)
+
+    def new(self, msgtype: str, /, **fields) -> Any:
+        """A message of type ``msgtype`` with every field set (defaults for the rest)."""
+        if msgtype not in self._classes:
+            self._classes[msgtype] = self._lookup(msgtype)
+        values = self._defaults(msgtype, fields)
+        values.update(fields)
+        return self._classes[msgtype](**values)
+
+    def floats(self, values) -> Any:
+        """A float64[] field value."""
+        return self._sequence(values)
+
+    def byte(self, value: int) -> Any:
+        """A byte field value (diagnostic levels)."""
+        return self._byte(value)
+
+
+def _default(typestore, detail):
+    from rosbags.typesys.base import Nodetype
+    kind, spec = detail
+    if kind == Nodetype.BASE:
+        base = spec[0]
+        if base == 'string':
+            return ''
+        if base == 'bool':
+            return False
+        return 0.0 if base.startswith('float') else 0
+    if kind == Nodetype.NAME:
+        return typestore.types[spec](**{f: _default(typestore, d) for f, d in typestore.fielddefs[spec][1]})
+    inner, size = spec
+    if inner[0] == Nodetype.BASE and inner[1][0] not in ('string', 'bool'):
+        dtype = {'float32': np.float32, 'float64': np.float64}.get(inner[1][0], np.uint8 if inner[1][0] in (
+            'byte', 'uint8', 'char') else np.int64)
+        return np.zeros(size if kind == Nodetype.ARRAY else 0, dtype=dtype)
+    if kind == Nodetype.ARRAY:
+        return [_default(typestore, inner) for _ in range(size)]
+    return []
+
+
+# -- stamps -------------------------------------------------------------------
+
+def stamp_ns(msg) -> int:
+    """Header stamp of a stamped message in ns."""
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+def header(factory: MessageFactory, stamp: int, frame_id: str):
+    sec, nanosec = divmod(int(stamp), 1_000_000_000)
+    return factory.new('std_msgs/msg/Header',
+                       stamp=factory.new('builtin_interfaces/msg/Time', sec=sec, nanosec=nanosec),
+                       frame_id=frame_id)
+
+
+# -- readers ------------------------------------------------------------------
+
+def read_joint_positions(msg) -> tuple[list[str], np.ndarray]:
+    """Names and positions of a JointState; raises ValueError naming the field."""
+    names = [str(n) for n in msg.name]
+    positions = np.asarray(msg.position, dtype=float)
+    if positions.size != len(names):
+        raise ValueError(f'position: {positions.size} values for {len(names)} names')
+    return names, positions
+
+
+def read_wrench(msg) -> tuple[str, np.ndarray]:
+    """Frame id and (fx, fy, fz, mx, my, mz) of a WrenchStamped."""
+    f, t = msg.wrench.force, msg.wrench.torque
+    return str(msg.header.frame_id), np.array([f.x, f.y, f.z, t.x, t.y, t.z], dtype=float)
+
+
+def read_floats(msg) -> np.ndarray:
+    """Data of a Float64MultiArray."""
+    return np.asarray(msg.data, dtype=float)
+
+
+def read_pose(msg) -> np.ndarray:
+    """SE(3) matrix of a geometry_msgs/Pose."""
+    g = np.eye(4)
+    o = msg.orientation
+    g[:3, :3] = quaternion_to_matrix(np.array([o.x, o.y, o.z, o.w]))
+    g[:3, 3] = [msg.position.x, msg.position.y, msg.position.z]
+    return g
+
+
+# -- builders -----------------------------------------------------------------
+
+def joint_state(factory: MessageFactory, stamp: int, names: list[str], position=(), effort=()):
+    return factory.new('sensor_msgs/msg/JointState', header=header(factory, stamp, ''), name=list(names),
+                       position=factory.floats(position), velocity=factory.floats(()),
+                       effort=factory.floats(effort))
+
+
+def pose(factory: MessageFactory, g: np.ndarray, quaternion: np.ndarray | None = None):
+    x, y, z, w = matrix_to_quaternion(g[:3, :3]) if quaternion is None else quaternion
+    return factory.new('geometry_msgs/msg/Pose',
+                       position=factory.new('geometry_msgs/msg/Point', x=float(g[0, 3]), y=float(g[1, 3]),
+                                            z=float(g[2, 3])),
+                       orientation=factory.new('geometry_msgs/msg/Quaternion', x=float(x), y=float(y),
+                                               z=float(z), w=float(w)))
+
+
+def pose_array(factory: MessageFactory, stamp: int, frame_id: str, poses: np.ndarray):
+    quaternions = matrix_to_quaternion(poses[:, :3, :3])
+    return factory.new('geometry_msgs/msg/PoseArray', header=header(factory, stamp, frame_id),
+                       poses=[pose(factory, g, qt) for g, qt in zip(poses, quaternions)])
+
+
+def pose_stamped(factory: MessageFactory, stamp: int, frame_id: str, g: np.ndarray):
+    return factory.new('geometry_msgs/msg/PoseStamped', header=header(factory, stamp, frame_id),
+                       pose=pose(factory, g))
+
+
+def wrench_stamped(factory: MessageFactory, stamp: int, frame_id: str, wrench) -> Any:
+    f = [float(v) for v in wrench]
+    vec = 'geometry_msgs/msg/Vector3'
+    return factory.new('geometry_msgs/msg/WrenchStamped', header=header(factory, stamp, frame_id),
+                       wrench=factory.new('geometry_msgs/msg/Wrench',
+                                          force=factory.new(vec, x=f[0], y=f[1], z=f[2]),
+                                          torque=factory.new(vec, x=f[3], y=f[4], z=f[5])))
+
+
+def float_array(factory: MessageFactory, data) -> Any:
+    return factory.new('std_msgs/msg/Float64MultiArray', data=factory.floats(data))
+
+
+def point(factory: MessageFactory, p) -> Any:
+    return factory.new('geometry_msgs/msg/Point', x=float(p[0]), y=float(p[1]), z=float(p[2]))
+
+
+def color(factory: MessageFactory, rgba) -> Any:
+    r, g, b, a = (float(v) for v in rgba)
+    return factory.new('std_msgs/msg/ColorRGBA', r=r, g=g, b=b, a=a)
+
+
+def diagnostic_array(factory: MessageFactory, stamp: int, statuses: list[dict]):
+    """statuses: dicts with level, name, message, hardware_id and values (a str -> str mapping)."""
+    out = []
+    for status in statuses:
+        values = [factory.new('diagnostic_msgs/msg/KeyValue', key=str(k), value=str(v))
+                  for k, v in status['values'].items()]
+        out.append(factory.new('diagnostic_msgs/msg/DiagnosticStatus', level=factory.byte(status['level']),
+                               name=status['name'], message=status['message'],
+                               hardware_id=status['hardware_id'], values=values))
+    return factory.new('diagnostic_msgs/msg/DiagnosticArray', header=header(factory, stamp, ''), status=out)
+
+
+def diagnostic_level(status) -> int:
+    """Level of a DiagnosticStatus as an int, whichever backend."""
+    level = status.level
+    return level[0] if isinstance(level, (bytes, bytearray)) else int(level)

@@ -1,0 +1,268 @@
+"""Transport-free core of the model node.
+
+It takes message-shaped inputs (rclpy or rosbags messages) and hands
+message-shaped outputs to ``publish(topic, message)``. The live rclpy node and
+the offline replay both drive it. Bad input never raises: no shape is
+published for it, the last good estimate stays, and the reason goes to
+``diagnostics``.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable
+
+import numpy as np
+
+from . import messages as msgs
+from .description import DescriptionError, load_description, read_yaml
+from .model import RobotModel
+from .parameters import MODEL_PARAMETERS, defaults, validate
+from .resources import config_path
+from .scene import Scene
+from .sensors import sensor_strains
+from .shape import ShapeSampler
+from .solver import SolverOptions, StaticResult, StaticsSolver
+from .statics import StaticsProblem
+
+TOPICS = ('backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted', 'backbone_markers', 'diagnostics')
+STATUS_NAME = 'rdsr_model: statics'
+_REBUILD = {'robot_description', 'bending_order', 'stretch_order', 'torsion_order', 'shear_order',
+            'intervals', 'zanna_order', 'gravity_enabled', 'gravity', 'solver_tolerance', 'max_iterations',
+            'warm_start', 'backbone_samples'}
+
+
+class _Estimator:
+    """Model, problems per tip-load frame, solvers and samplers for one parameter set."""
+
+    def __init__(self, params: dict):
+        path = params['robot_description'] or str(config_path('rdsr_two_module.yaml'))
+        description = load_description(path, _dof_overrides(path, params))
+        self.model = RobotModel(description)
+        gravity = np.array(params['gravity']) if params['gravity_enabled'] else np.zeros(3)
+        self.scene = Scene(gravity=gravity)
+        self.options = SolverOptions(tolerance=params['solver_tolerance'],
+                                     max_iterations=params['max_iterations'],
+                                     warm_start=params['warm_start'])
+        self.solvers: dict[str | None, StaticsSolver] = {}
+        self.sampler = _Sampler(self.model, params['backbone_samples'])
+        self.rod_names = [rod.name for rod in self.model.rods if rod.actuated]
+
+    def solver(self, frame: str | None, wrench: np.ndarray | None) -> StaticsSolver:
+        """The solver for a tip load in 'base' or 'tip' axes, or none (frame None)."""
+        solver = self.solvers.get(frame)
+        if solver is None:
+            scene = self.scene if frame is None else self.scene.with_changes(tip_wrench=wrench, tip_frame=frame)
+            solver = self.solvers[frame] = StaticsSolver(StaticsProblem(self.model, scene), self.options)
+        elif frame is not None and not np.array_equal(solver.problem.scene.tip_wrench, wrench):
+            solver.problem.set_tip_wrench(wrench)
+        return solver
+
+
+def _dof_overrides(path: str, params: dict) -> list[str]:
+    """--set style overrides of every soft link's strains and discretization."""
+    data = read_yaml(path)
+    strains = {'stretch': params['stretch_order'], 'bend_y': params['bending_order'],
+               'bend_z': params['bending_order']}
+    if params['torsion_order'] >= 0:
+        strains['torsion'] = params['torsion_order']
+    if params['shear_order'] >= 0:
+        strains['shear_y'] = strains['shear_z'] = params['shear_order']
+    text = '{' + ', '.join(f'{k}: {v}' for k, v in strains.items()) + '}'
+    out = []
+    links = data.get('robot', {}).get('links', []) if isinstance(data, dict) else []
+    for i, link in enumerate(links):
+        if isinstance(link, dict) and link.get('type') == 'soft':
+            out += [f'robot.links.{i}.strains={text}',
+                    f'robot.links.{i}.discretization.intervals={params["intervals"]}',
+                    f'robot.links.{i}.discretization.zanna_order={params["zanna_order"]}']
+    return out
+
+
+class _Sampler:
+    """Backbone samples, tip and sensor end points from one pose recursion."""
+
+    def __init__(self, model: RobotModel, samples: int):
+        self.model = model
+        self.count = samples
+        arcs = list(np.linspace(0.0, model.total_length, samples))
+        for sensor in model.sensors:
+            start = model.link_start[sensor.link]
+            arcs += [start + sensor.span[0], start + sensor.span[1]]
+        self.shape = ShapeSampler(model, np.array(arcs))
+        self.offsets = np.repeat(np.array([s.offset for s in model.sensors]).reshape(-1, 3), 2, axis=0)
+
+    def poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Backbone poses, tip pose, and sensor end points (2 per sensor, base frame)."""
+        poses, tip = self.shape.poses(q)
+        ends = poses[self.count:]
+        points = ends[:, :3, 3] + np.einsum('nij,nj->ni', ends[:, :3, :3], self.offsets)
+        return poses[:self.count], tip, points
+
+
+class ModelCore:
+    """Solves on each rod-length command and publishes shape, forces, sensors and diagnostics."""
+
+    def __init__(self, factory: msgs.MessageFactory, publish: Callable[[str, Any], None],
+                 parameters: dict | None = None):
+        self.factory = factory
+        self.publish = publish
+        self.params = defaults(MODEL_PARAMETERS)
+        self.params.update(validate(MODEL_PARAMETERS, parameters or {}))
+        self.estimator = _Estimator(self.params)
+        self.last_good: StaticResult | None = None
+        self.load: tuple[int, str, np.ndarray] | None = None   # stamp, 'base'|'tip', wrench
+        self.last_error = ''
+
+    # -- parameters ---------------------------------------------------------
+    def set_parameters(self, changes: dict) -> tuple[bool, str]:
+        """Apply parameter changes atomically; (False, reason) leaves everything as it was."""
+        try:
+            checked = validate(MODEL_PARAMETERS, changes)
+        except ValueError as err:
+            return False, str(err)
+        params = dict(self.params, **checked)
+        if _REBUILD & set(checked):
+            try:
+                estimator = _Estimator(params)
+            except (DescriptionError, ValueError, OSError) as err:
+                return False, f'rejected: {err}'
+            if estimator.model.dof != self.estimator.model.dof:
+                self.last_good = None
+            self.estimator = estimator
+        self.params = params
+        return True, ''
+
+    # -- inputs -------------------------------------------------------------
+    def on_tip_wrench(self, msg) -> bool:
+        """Keep a tip load; reject (with a diagnostic) a bad frame or value."""
+        try:
+            frame, wrench = msgs.read_wrench(msg)
+            stamp = msgs.stamp_ns(msg)
+            if frame == self.params['base_frame']:
+                kind = 'base'
+            elif frame == self.params['tip_frame']:
+                kind = 'tip'
+            else:
+                raise ValueError(f"header.frame_id '{frame}' is neither the base frame "
+                                 f"'{self.params['base_frame']}' nor the tip frame '{self.params['tip_frame']}'")
+            if not np.all(np.isfinite(wrench)):
+                raise ValueError('wrench: values must be finite')
+        except (ValueError, AttributeError, TypeError) as err:
+            self.report(self._stamp_or_now(msg), msgs.WARN, f'tip_wrench rejected: {err}')
+            return False
+        self.load = (stamp, kind, wrench)
+        return True
+
+    def on_rod_lengths(self, msg) -> bool:
+        """Solve for a command; True if a shape was published."""
+        stamp = self._stamp_or_now(msg)
+        started = time.perf_counter()
+        est = self.estimator
+        try:
+            lengths = self._command(msg, est.rod_names)
+        except (ValueError, AttributeError, TypeError) as err:
+            self.report(stamp, msgs.ERROR, f'rod_lengths rejected: {err}')
+            return False
+        load_state, frame, wrench = self._load_for(stamp)
+        solver = est.solver(frame, wrench)
+        try:
+            result = solver.solve(lengths, self.last_good)
+        except ValueError as err:
+            self.report(stamp, msgs.ERROR, f'rod_lengths rejected: {err}', load_state)
+            return False
+        if not result.converged:
+            self.report(stamp, msgs.ERROR, f'solver failed: {result.reason}', load_state, result)
+            return False
+        self.last_good = result
+        self._publish_estimate(stamp, result)
+        level = msgs.WARN if load_state == 'stale' else msgs.OK
+        message = 'tip load stale, solved without it' if load_state == 'stale' else 'converged'
+        self.report(stamp, level, message, load_state, result, time.perf_counter() - started)
+        return True
+
+    # -- internals ----------------------------------------------------------
+    @staticmethod
+    def _stamp_or_now(msg) -> int:
+        try:
+            return msgs.stamp_ns(msg)
+        except (AttributeError, TypeError, ValueError):
+            return time.time_ns()
+
+    @staticmethod
+    def _command(msg, rod_names: list[str]) -> np.ndarray:
+        names, positions = msgs.read_joint_positions(msg)
+        if len(set(names)) != len(names):
+            raise ValueError(f'name: duplicate names in {names}')
+        unknown = sorted(set(names) - set(rod_names))
+        missing = [n for n in rod_names if n not in names]
+        if unknown or missing:
+            raise ValueError(f'name: unknown {unknown}, missing {missing}; expected {rod_names}')
+        by_name = dict(zip(names, positions))
+        lengths = np.array([by_name[n] for n in rod_names])
+        bad = [n for n in rod_names if not np.isfinite(by_name[n])]
+        if bad:
+            raise ValueError(f'position[{bad[0]}]: {by_name[bad[0]]!r} is not finite')
+        return lengths
+
+    def _load_for(self, stamp: int) -> tuple[str, str | None, np.ndarray | None]:
+        if not self.params['tip_load_enabled']:
+            return 'disabled', None, None
+        if self.load is None:
+            return 'none', None, None
+        load_stamp, kind, wrench = self.load
+        if abs(stamp - load_stamp) > self.params['load_timeout'] * 1e9:
+            return 'stale', None, None
+        if not np.any(wrench != 0.0):
+            return kind, None, None
+        return kind, kind, wrench
+
+    def _publish_estimate(self, stamp: int, result: StaticResult) -> None:
+        est, f, frame = self.estimator, self.factory, self.params['base_frame']
+        model = est.model
+        q = result.q
+        backbone, tip, sensor_points = est.sampler.poses(q)
+        sensor_lengths = model.sensor_paths.lengths(q) if model.sensor_paths is not None else np.zeros(0)
+        self.publish('backbone', msgs.pose_array(f, stamp, frame, backbone))
+        self.publish('tip_pose', msgs.pose_stamped(f, stamp, frame, tip))
+        forces = result.rod_forces[[rod.actuated for rod in model.rods]]
+        self.publish('rod_forces', msgs.joint_state(f, stamp, est.rod_names, effort=forces))
+        self.publish('pss_lengths/predicted',
+                     msgs.joint_state(f, stamp, [s.name for s in model.sensors], position=sensor_lengths))
+        self.publish('backbone_markers', self._markers(stamp, backbone, sensor_points, sensor_strains(model, q)))
+
+    def _markers(self, stamp: int, backbone: np.ndarray, sensor_points: np.ndarray, strains: np.ndarray):
+        f, frame = self.factory, self.params['base_frame']
+        head = msgs.header(f, stamp, frame)
+        identity = msgs.pose(f, np.eye(4))
+        vec = 'geometry_msgs/msg/Vector3'
+        line = f.new('visualization_msgs/msg/Marker', header=head, ns='backbone', id=0, type=4, action=0,
+                     pose=identity, scale=f.new(vec, x=0.004, y=0.0, z=0.0),
+                     color=msgs.color(f, (0.2, 0.2, 0.2, 1.0)),
+                     points=[msgs.point(f, p) for p in backbone[:, :3, 3]])
+        limit = max(0.05, float(np.max(np.abs(strains)))) if strains.size else 0.05
+        colors = []
+        for strain in strains:
+            t = 0.5 + 0.5 * float(np.clip(strain / limit, -1.0, 1.0))   # blue: shortened, red: stretched
+            colors += [msgs.color(f, (t, 0.2, 1.0 - t, 1.0))] * 2
+        spans = f.new('visualization_msgs/msg/Marker', header=head, ns='pss', id=1, type=5, action=0,
+                      pose=identity, scale=f.new(vec, x=0.003, y=0.0, z=0.0),
+                      color=msgs.color(f, (1.0, 1.0, 1.0, 1.0)),
+                      points=[msgs.point(f, p) for p in sensor_points], colors=colors)
+        return f.new('visualization_msgs/msg/MarkerArray', markers=[line, spans])
+
+    def report(self, stamp: int, level: int, message: str, load_state: str = '',
+               result: StaticResult | None = None, elapsed: float | None = None) -> None:
+        """Publish the statics status (also used by the transports for unexpected errors)."""
+        if level != msgs.OK:
+            self.last_error = message
+        values = {'load': load_state or 'n/a', 'last_error': self.last_error,
+                  'has_estimate': self.last_good is not None}
+        if result is not None:
+            values.update(converged=result.converged, iterations=result.iterations,
+                          residual=f'{result.residual_norm:.3e}', condition=f'{result.condition:.3e}',
+                          solve_time_ms=f'{1e3 * result.solve_time_s:.3f}')
+        if elapsed is not None:
+            values['callback_time_ms'] = f'{1e3 * elapsed:.3f}'
+        status = dict(level=level, name=STATUS_NAME, message=message, hardware_id='rdsr_model', values=values)
+        self.publish('diagnostics', msgs.diagnostic_array(self.factory, stamp, [status]))

@@ -1,0 +1,55 @@
+"""ROS 2 model node: rod-length commands and tip loads in, shape, forces and sensors out."""
+
+from __future__ import annotations
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import PoseArray, PoseStamped, WrenchStamped
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from visualization_msgs.msg import MarkerArray
+
+from ..messages import MessageFactory
+from ..model_core import ModelCore
+from ..parameters import MODEL_PARAMETERS
+from .ros_glue import declare_parameters, guarded, parameter_callback
+
+OUTPUTS = {'backbone': PoseArray, 'tip_pose': PoseStamped, 'rod_forces': JointState,
+           'pss_lengths/predicted': JointState, 'backbone_markers': MarkerArray,
+           'diagnostics': DiagnosticArray}
+
+
+class ModelNode(Node):
+    """Thin wiring of topics and parameters to a ModelCore."""
+
+    def __init__(self, **kwargs):
+        super().__init__('model_node', **kwargs)
+        params = declare_parameters(self, MODEL_PARAMETERS)
+        self._outputs = {topic: self.create_publisher(kind, '/diagnostics' if topic == 'diagnostics' else topic, 10)
+                         for topic, kind in OUTPUTS.items()}
+        self.core = ModelCore(MessageFactory.for_rclpy(), self._publish, params)
+        self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters))
+        self.create_subscription(JointState, params['rod_lengths_topic'],
+                                 guarded(self, self.core.on_rod_lengths, self.core.report), 10)
+        self.create_subscription(WrenchStamped, params['tip_wrench_topic'],
+                                 guarded(self, self.core.on_tip_wrench, self.core.report), 10)
+
+    def _publish(self, topic: str, msg) -> None:
+        self._outputs[topic].publish(msg)
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = ModelNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

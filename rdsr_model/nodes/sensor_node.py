@@ -1,0 +1,56 @@
+"""ROS 2 sensor node: DAQ voltages in, measured PSS lengths and their errors out."""
+
+from __future__ import annotations
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ..messages import MessageFactory
+from ..parameters import SENSOR_PARAMETERS
+from ..sensor_core import SensorCore
+from .ros_glue import declare_parameters, guarded, parameter_callback
+
+OUTPUTS = {'pss_lengths/measured': JointState, 'pss_lengths/error': JointState, 'diagnostics': DiagnosticArray}
+
+
+class SensorNode(Node):
+    """Thin wiring of topics and parameters to a SensorCore."""
+
+    def __init__(self, **kwargs):
+        super().__init__('sensor_node', **kwargs)
+        params = declare_parameters(self, SENSOR_PARAMETERS)
+        self._outputs = {topic: self.create_publisher(kind, '/diagnostics' if topic == 'diagnostics' else topic, 10)
+                         for topic, kind in OUTPUTS.items()}
+        self.core = SensorCore(MessageFactory.for_rclpy(), self._publish, params)
+        self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters))
+        self.create_subscription(Float64MultiArray, params['voltages_topic'],
+                                 guarded(self, self._on_voltages, self.core.report), 10)
+        self.create_subscription(JointState, 'pss_lengths/predicted',
+                                 guarded(self, self.core.on_predicted, self.core.report), 10)
+
+    def _on_voltages(self, msg) -> None:
+        # Float64MultiArray carries no stamp: the receive time on the node's clock stands in.
+        self.core.on_voltages(msg, self.get_clock().now().nanoseconds)
+
+    def _publish(self, topic: str, msg) -> None:
+        self._outputs[topic].publish(msg)
+
+
+def main(args=None) -> None:
+    rclpy.init(args=args)
+    node = SensorNode()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

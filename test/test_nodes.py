@@ -1,0 +1,326 @@
+"""Integration tests of the model and sensor nodes on real rclpy.
+
+The outer test re-runs this file inside a private network namespace with only
+loopback (``unshare -n``) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, so no DDS
+traffic leaves the machine; the inner tests are skipped outside it.
+"""
+
+import os
+import shutil
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+import pytest
+
+INNER = os.environ.get('RDSR_MODEL_NODE_TEST') == 'inner'
+S_COMMAND = [0.150, 0.160, 0.180, 0.310, 0.310, 0.340]
+ROD_NAMES = [f'rod_{i}' for i in range(1, 7)]
+SENSOR_NAMES = [f'S{i}' for i in range(1, 19)]
+
+
+def _namespace_problem() -> str | None:
+    if shutil.which('unshare') is None or shutil.which('ip') is None:
+        return 'unshare or ip (util-linux, iproute2) not installed: cannot isolate DDS traffic'
+    if os.geteuid() != 0:
+        return 'not root: cannot create a private network namespace to isolate DDS traffic'
+    probe = subprocess.run(['unshare', '-n', 'sh', '-c', 'ip link set lo up'], capture_output=True)
+    if probe.returncode != 0:
+        return f'unshare -n failed ({probe.stderr.decode().strip()}): cannot isolate DDS traffic'
+    return None
+
+
+@pytest.mark.skipif(INNER, reason='this is the inner run')
+def test_nodes_in_a_private_network_namespace():
+    pytest.importorskip('rclpy', reason='rclpy is not installed (pip install .[ros])')
+    problem = _namespace_problem()
+    if problem:
+        pytest.skip(problem)
+    env = dict(os.environ, RDSR_MODEL_NODE_TEST='inner', ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               ROS_DOMAIN_ID='42', PYTHONDONTWRITEBYTECODE='1')
+    inner = (f'{sys.executable} -m pytest -q -p no:cacheprovider {__file__} '
+             f'--deselect {__file__}::test_nodes_in_a_private_network_namespace')
+    run = subprocess.run(['unshare', '-n', 'sh', '-c', f'ip link set lo up && exec {inner}'],
+                         capture_output=True, text=True, env=env, timeout=900)
+    assert run.returncode == 0, run.stdout[-6000:] + run.stderr[-3000:]
+    assert ' passed' in run.stdout and 'skipped' not in run.stdout.splitlines()[-1], run.stdout[-2000:]
+
+
+if INNER:
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseArray, PoseStamped, WrenchStamped
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.parameter import Parameter
+    from rclpy.parameter_client import AsyncParameterClient
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+    from visualization_msgs.msg import MarkerArray
+
+    from rdsr_model import messages as msgs
+    from rdsr_model.model_core import ModelCore
+    from rdsr_model.nodes.model_node import ModelNode
+    from rdsr_model.nodes.sensor_node import SensorNode
+
+    class Probe:
+        """A node that publishes inputs and records every output topic."""
+
+        TOPICS = {'backbone': PoseArray, 'tip_pose': PoseStamped, 'rod_forces': JointState,
+                  'pss_lengths/predicted': JointState, 'backbone_markers': MarkerArray,
+                  '/diagnostics': DiagnosticArray, 'pss_lengths/measured': JointState,
+                  'pss_lengths/error': JointState}
+
+        def __init__(self):
+            self.node = rclpy.create_node('probe')
+            self.lock = threading.Lock()
+            self.received = {topic: [] for topic in self.TOPICS}
+            for topic, kind in self.TOPICS.items():
+                self.node.create_subscription(kind, topic, self._recorder(topic), 50)
+            self.rods = self.node.create_publisher(JointState, 'rod_lengths', 10)
+            self.wrench = self.node.create_publisher(WrenchStamped, 'tip_wrench', 10)
+            self.voltages = self.node.create_publisher(Float64MultiArray, 'daq/voltages', 10)
+            self.predicted = self.node.create_publisher(JointState, 'pss_lengths/predicted', 10)
+
+        def _recorder(self, topic):
+            def record(msg):
+                with self.lock:
+                    self.received[topic].append(msg)
+            return record
+
+        def clear(self):
+            with self.lock:
+                for items in self.received.values():
+                    items.clear()
+
+        def wait(self, predicate, timeout=20.0):
+            end = time.monotonic() + timeout
+            while time.monotonic() < end:
+                with self.lock:
+                    if predicate(self.received):
+                        return True
+                time.sleep(0.01)
+            return False
+
+        def wait_for_subscribers(self, timeout=20.0):
+            end = time.monotonic() + timeout
+            pubs = (self.rods, self.wrench, self.voltages)
+            while time.monotonic() < end:
+                if all(p.get_subscription_count() > 0 for p in pubs):
+                    return
+                time.sleep(0.05)
+            raise TimeoutError('nodes did not discover the probe')
+
+        def diagnostics(self, name):
+            with self.lock:
+                return [s for arr in self.received['/diagnostics'] for s in arr.status if s.name == name]
+
+    @pytest.fixture(scope='module')
+    def system():
+        rclpy.init()
+        model, sensor, probe = ModelNode(), SensorNode(), Probe()
+        executor = SingleThreadedExecutor()
+        for node in (model, sensor, probe.node):
+            executor.add_node(node)
+        thread = threading.Thread(target=executor.spin, daemon=True)
+        thread.start()
+        probe.wait_for_subscribers()
+        yield model, sensor, probe
+        executor.shutdown()
+        for node in (model, sensor, probe.node):
+            node.destroy_node()
+        rclpy.try_shutdown()
+        thread.join(timeout=5)
+
+    FACTORY = None
+
+    def factory():
+        global FACTORY
+        if FACTORY is None:
+            FACTORY = msgs.MessageFactory.for_rclpy()
+        return FACTORY
+
+    def command(stamp, lengths=S_COMMAND, names=ROD_NAMES):
+        return msgs.joint_state(factory(), stamp, names, position=np.array(lengths, dtype=float))
+
+    def statics_status(probe):
+        return probe.diagnostics('rdsr_model: statics')
+
+    def send_and_wait(probe, msg, topic='backbone'):
+        probe.clear()
+        probe.rods.publish(msg)
+        assert probe.wait(lambda r: r[topic] and r['/diagnostics']), f'no {topic} output'
+
+    def test_outputs_match_the_core_and_carry_the_command_stamp(system):
+        model, _, probe = system
+        stamp = time.time_ns()
+        probe.wrench.publish(msgs.wrench_stamped(factory(), stamp, 'base_link', [1.96, 0, 0, 0, 0, 0]))
+        time.sleep(0.2)
+        # Names matched by name, not order.
+        order = [5, 2, 0, 1, 4, 3]
+        msg = command(stamp, [S_COMMAND[i] for i in order], [ROD_NAMES[i] for i in order])
+        probe.clear()
+        probe.rods.publish(msg)
+        topics = ('backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted', 'backbone_markers')
+        assert probe.wait(lambda r: all(r[t] for t in topics))
+        direct = []
+        core = ModelCore(msgs.MessageFactory.for_rclpy(), lambda t, m: direct.append((t, m)),
+                         {'gravity_enabled': False})
+        core.on_tip_wrench(msgs.wrench_stamped(factory(), stamp, 'base_link', [1.96, 0, 0, 0, 0, 0]))
+        assert core.on_rod_lengths(msg)
+        expected = dict(direct)
+        with probe.lock:
+            got = {t: probe.received[t][-1] for t in topics}
+        for topic in topics[:4]:
+            header = got[topic].header
+            assert header.stamp.sec * 10**9 + header.stamp.nanosec == stamp, topic
+        assert got['backbone'].header.frame_id == 'base_link'
+        assert len(got['backbone'].poses) == 34
+        got_tip = msgs.read_pose(got['tip_pose'].pose)
+        assert np.allclose(got_tip, msgs.read_pose(expected['tip_pose'].pose), atol=1e-9)
+        for a, b in zip(got['backbone'].poses, expected['backbone'].poses):
+            assert np.allclose(msgs.read_pose(a), msgs.read_pose(b), atol=1e-9)
+        assert list(got['rod_forces'].name) == ROD_NAMES
+        assert np.allclose(got['rod_forces'].effort, expected['rod_forces'].effort, atol=1e-7)
+        assert list(got['pss_lengths/predicted'].name) == SENSOR_NAMES
+        assert np.allclose(got['pss_lengths/predicted'].position, expected['pss_lengths/predicted'].position)
+        markers = got['backbone_markers'].markers
+        assert [m.ns for m in markers] == ['backbone', 'pss'] and len(markers[1].points) == 36
+        status = statics_status(probe)[-1]
+        assert msgs.diagnostic_level(status) == msgs.OK
+        values = {kv.key: kv.value for kv in status.values}
+        assert values['converged'] == 'True' and values['load'] == 'base'
+
+    def test_gravity_parameter_changes_the_shape(system):
+        model, _, probe = system
+        client = AsyncParameterClient(probe.node, 'model_node')
+        assert client.wait_for_services(timeout_sec=10.0)
+        send_and_wait(probe, command(time.time_ns()), 'tip_pose')
+        before = msgs.read_pose(probe.received['tip_pose'][-1].pose)
+        future = client.set_parameters([Parameter('gravity_enabled', value=True)])
+        assert _wait_future(future).results[0].successful
+        send_and_wait(probe, command(time.time_ns()), 'tip_pose')
+        after = msgs.read_pose(probe.received['tip_pose'][-1].pose)
+        assert np.linalg.norm(after[:3, 3] - before[:3, 3]) > 1e-4
+
+    def _wait_future(future, timeout=10.0):
+        end = time.monotonic() + timeout
+        while not future.done() and time.monotonic() < end:
+            time.sleep(0.01)
+        assert future.done(), 'parameter service did not answer'
+        return future.result()
+
+    @pytest.mark.parametrize('name, value, reason', [
+        ('bending_order', 99, None),                          # outside the descriptor's range
+        ('robot_description', '/nonexistent.yaml', 'cannot read'),
+        ('zanna_order', 3, None),
+        ('solver_tolerance', 1.0, None),
+    ])
+    def test_invalid_parameters_are_rejected(system, name, value, reason):
+        _, _, probe = system
+        client = AsyncParameterClient(probe.node, 'model_node')
+        assert client.wait_for_services(timeout_sec=10.0)
+        result = _wait_future(client.set_parameters([Parameter(name, value=value)])).results[0]
+        assert not result.successful
+        if reason:
+            assert reason in result.reason
+        send_and_wait(probe, command(time.time_ns()))    # still serving
+
+    def test_dof_order_change_rebuilds_the_model(system):
+        model, _, probe = system
+        client = AsyncParameterClient(probe.node, 'model_node')
+        assert client.wait_for_services(timeout_sec=10.0)
+        assert _wait_future(client.set_parameters([Parameter('bending_order', value=5)])).results[0].successful
+        assert model.core.estimator.model.dof == 2 * (2 * 6 + 1)
+        send_and_wait(probe, command(time.time_ns()))
+        assert _wait_future(client.set_parameters([Parameter('bending_order', value=3)])).results[0].successful
+        send_and_wait(probe, command(time.time_ns()))
+
+    @pytest.mark.parametrize('case', ['nan', 'wrong_size', 'unknown_name', 'missing_name', 'negative',
+                                      'absurd', 'solver_failure'])
+    def test_bad_commands_publish_no_shape_and_the_node_carries_on(system, case):
+        model, _, probe = system
+        send_and_wait(probe, command(time.time_ns()))
+        lengths, names = list(S_COMMAND), list(ROD_NAMES)
+        msg = None
+        if case == 'nan':
+            lengths[2] = float('nan')
+        elif case == 'wrong_size':
+            msg = command(time.time_ns())
+            msg.position = lengths[:4]
+        elif case == 'unknown_name':
+            names[3] = 'rod_9'
+        elif case == 'missing_name':
+            lengths, names = lengths[:5], names[:5]
+        elif case == 'negative':
+            lengths[0] = -0.1
+        elif case == 'absurd':
+            lengths[4] = 5.0
+        if case == 'solver_failure':
+            model.core.set_parameters({'max_iterations': 1, 'warm_start': False})
+            lengths = [0.120, 0.190, 0.190, 0.290, 0.360, 0.360]
+        msg = msg or command(time.time_ns(), lengths, names)
+        probe.clear()
+        probe.rods.publish(msg)
+        assert probe.wait(lambda r: r['/diagnostics'])
+        time.sleep(0.2)
+        assert not probe.received['backbone'], 'a shape was published for a bad command'
+        status = statics_status(probe)[-1]
+        assert msgs.diagnostic_level(status) == msgs.ERROR
+        assert model.core.last_good is not None
+        if case == 'solver_failure':
+            assert 'solver failed' in status.message
+            model.core.set_parameters({'max_iterations': 40, 'warm_start': True})
+        send_and_wait(probe, command(time.time_ns()))    # still serving
+
+    def test_stale_and_foreign_frame_loads_are_reported(system):
+        _, _, probe = system
+        probe.wrench.publish(msgs.wrench_stamped(factory(), time.time_ns(), 'camera_link', [1, 0, 0, 0, 0, 0]))
+        assert probe.wait(lambda r: any('camera_link' in s.message for a in r['/diagnostics'] for s in a.status))
+        old = time.time_ns() - 10**10
+        probe.wrench.publish(msgs.wrench_stamped(factory(), old, 'base_link', [1, 0, 0, 0, 0, 0]))
+        time.sleep(0.2)
+        send_and_wait(probe, command(time.time_ns()))
+        status = statics_status(probe)[-1]
+        assert msgs.diagnostic_level(status) == msgs.WARN
+        assert {kv.key: kv.value for kv in status.values}['load'] == 'stale'
+
+    def test_sensor_node_measures_pairs_and_reports(system):
+        _, sensor, probe = system
+        calibration = sensor.core.calibration
+        lengths = np.linspace(0.048, 0.052, 18)
+        probe.clear()
+        probe.voltages.publish(msgs.float_array(factory(), calibration.voltages_for(lengths)))
+        assert probe.wait(lambda r: r['pss_lengths/measured'])
+        measured = probe.received['pss_lengths/measured'][-1]
+        assert list(measured.name) == SENSOR_NAMES
+        assert np.allclose(measured.position, lengths, atol=1e-12)
+        stamp = measured.header.stamp.sec * 10**9 + measured.header.stamp.nanosec
+        predicted = lengths + 1e-3
+        ours = stamp + 1_000_000
+
+        def our_error(received):
+            return [m for m in received['pss_lengths/error']
+                    if m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == ours]
+        probe.predicted.publish(msgs.joint_state(factory(), ours, SENSOR_NAMES, position=predicted))
+        time.sleep(0.1)
+        probe.voltages.publish(msgs.float_array(factory(), calibration.voltages_for(lengths)))
+        assert probe.wait(our_error)
+        assert np.allclose(our_error(probe.received)[-1].position, -1e-3, atol=1e-12)
+        status = [s for s in probe.diagnostics('rdsr_model: sensors') if s.message == 'paired'][-1]
+        values = {kv.key: kv.value for kv in status.values}
+        assert float(values['S1 rmse_mm']) > 0.0
+
+    @pytest.mark.parametrize('data', [[1.0] * 5, [float('nan')] * 18, [7.0] * 18])
+    def test_bad_voltages_are_reported_and_the_sensor_node_carries_on(system, data):
+        _, sensor, probe = system
+        probe.clear()
+        probe.voltages.publish(msgs.float_array(factory(), data))
+        assert probe.wait(lambda r: any(msgs.diagnostic_level(s) == msgs.ERROR for a in r['/diagnostics']
+                                        for s in a.status if s.name == 'rdsr_model: sensors'))
+        assert not probe.received['pss_lengths/measured']
+        good = sensor.core.calibration.voltages_for(np.full(18, 0.05))
+        probe.voltages.publish(msgs.float_array(factory(), good))
+        assert probe.wait(lambda r: r['pss_lengths/measured'])
+
