@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 from glob import glob
 
 from setuptools import find_packages, setup
@@ -16,11 +30,24 @@ setup(
         ('share/' + package_name + '/rviz', glob('rviz/*.rviz')),
     ],
     python_requires='>=3.10',
-    install_requires=['setuptools', 'numpy>=1.24', 'scipy>=1.10', 'pyyaml>=6', 'matplotlib>=3.6', 'rosbags>=0.10'],
+    install_requires=[
+        'setuptools',
+        'numpy>=1.24',
+        'scipy>=1.10',
+        'pyyaml>=6',
+        'matplotlib>=3.6',
+        'rosbags>=0.10',
+    ],
     extras_require={
         'fast': ['numba>=0.58'],
-        'ros': ['ros-jazzy-rclpy[fastrtps]', 'ros-jazzy-std-msgs', 'ros-jazzy-geometry-msgs',
-                'ros-jazzy-sensor-msgs', 'ros-jazzy-diagnostic-msgs', 'ros-jazzy-visualization-msgs'],
+        'ros': [
+            'ros-jazzy-rclpy[fastrtps]',
+            'ros-jazzy-std-msgs',
+            'ros-jazzy-geometry-msgs',
+            'ros-jazzy-sensor-msgs',
+            'ros-jazzy-diagnostic-msgs',
+            'ros-jazzy-visualization-msgs',
+        ],
         'test': ['pytest>=7'],
     },
     zip_safe=True,
@@ -33,6 +60,6 @@ setup(
             'rdsr_model = rdsr_model.cli:main',
             'model_node = rdsr_model.nodes.model_node:main',
             'sensor_node = rdsr_model.nodes.sensor_node:main',
-        ],
+        ]
     },
 )

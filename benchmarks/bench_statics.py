@@ -1,4 +1,19 @@
-"""Solve-time benchmark of the statics core (prints figures; not a test).
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Solve-time benchmark of the statics core (prints figures; not a test).
 
 18-DOF two-module robot, hanging under gravity with a 200 gf tip load:
 - warm: a trajectory of 1 mm rod steps, each solve warm-started from the last;
@@ -47,6 +62,7 @@ def fd_solve(problem: StaticsProblem, lengths: np.ndarray, x0: np.ndarray, tol: 
 
     def fun(x):
         return problem.residual(x, lengths) / scale
+
     return root(fun, x0, method='hybr', options={'xtol': tol})
 
 
@@ -68,9 +84,11 @@ def main() -> None:
     solver = StaticsSolver(problem)
     tol = solver.options.tolerance
     kernel = 'numba' if kinematics._KERNEL is not None else 'numpy'
-    print(f'rdsr_model statics benchmark: {model.dof} DOF, {problem.size} unknowns, '
-          f'{problem.tree.size} stations, load kernel: {kernel}')
-    solver.solve(problem.rest_lengths + 1e-3)   # compile / warm caches
+    print(
+        f'rdsr_model statics benchmark: {model.dof} DOF, {problem.size} unknowns, '
+        f'{problem.tree.size} stations, load kernel: {kernel}'
+    )
+    solver.solve(problem.rest_lengths + 1e-3)  # compile / warm caches
 
     commands = trajectory(model, args.warm_steps, rng)
     warm, warm_fd, iters, tip_diff = [], [], [], []
@@ -103,15 +121,26 @@ def main() -> None:
     fm, fp = stats(warm_fd)
     cm, cp = stats(cold)
     bm, bp = stats(cold_fd)
-    print(f'warm ({len(warm)} solves, 1 mm steps): median {wm:.3f} ms, p95 {wp:.3f} ms, '
-          f'mean {np.mean(iters):.2f} Newton iterations   [target median <= 0.5 ms]')
-    print(f'cold ({len(cold)} solves from straight):  median {cm:.3f} ms, p95 {cp:.3f} ms   '
-          f'[target <= 10 ms]')
-    print(f'FD baseline (root hybr) warm: median {fm:.3f} ms, p95 {fp:.3f} ms; '
-          f'max |x_fd - x| = {np.max(tip_diff):.2e}')
-    print(f'FD baseline (root hybr) cold: median {bm:.3f} ms, p95 {bp:.3f} ms, '
-          f'{cold_fail_fd} of {len(cold)} reported failure')
-    print(f'speed-up over the FD baseline: warm {fm / wm:.1f}x, cold {bm / cm:.1f}x   [target >= 10x]')
+    print(
+        f'warm ({len(warm)} solves, 1 mm steps): median {wm:.3f} ms, p95 {wp:.3f} ms, '
+        f'mean {np.mean(iters):.2f} Newton iterations   [target median <= 0.5 ms]'
+    )
+    print(
+        f'cold ({len(cold)} solves from straight):  median {cm:.3f} ms, p95 {cp:.3f} ms   '
+        f'[target <= 10 ms]'
+    )
+    print(
+        f'FD baseline (root hybr) warm: median {fm:.3f} ms, p95 {fp:.3f} ms; '
+        f'max |x_fd - x| = {np.max(tip_diff):.2e}'
+    )
+    print(
+        f'FD baseline (root hybr) cold: median {bm:.3f} ms, p95 {bp:.3f} ms, '
+        f'{cold_fail_fd} of {len(cold)} reported failure'
+    )
+    print(
+        f'speed-up over the FD baseline: warm {fm / wm:.1f}x, cold {bm / cm:.1f}x   '
+        '[target >= 10x]'
+    )
 
 
 if __name__ == '__main__':

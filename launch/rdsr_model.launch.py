@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Start the model and sensor nodes with config/params.yaml."""
 
 import os
@@ -9,7 +23,19 @@ from launch_ros.actions import Node
 
 def generate_launch_description():
     params = os.path.join(get_package_share_directory('rdsr_model'), 'config', 'params.yaml')
-    return LaunchDescription([
-        Node(package='rdsr_model', executable='model_node', name='model_node', parameters=[params]),
-        Node(package='rdsr_model', executable='sensor_node', name='sensor_node', parameters=[params]),
-    ])
+    return LaunchDescription(
+        [
+            Node(
+                package='rdsr_model',
+                executable='model_node',
+                name='model_node',
+                parameters=[params],
+            ),
+            Node(
+                package='rdsr_model',
+                executable='sensor_node',
+                name='sensor_node',
+                parameters=[params],
+            ),
+        ]
+    )

@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """PSS calibration: DAQ voltage -> resistance -> strain -> length (the paper's Fig. 6)."""
 
 from __future__ import annotations
@@ -14,8 +28,8 @@ from .description import DescriptionError, Reader, read_yaml
 class Calibration:
     """Per-channel linear relation dR/R0 = gain * strain + offset, and the read-out circuit."""
 
-    names: tuple[str, ...]          # sensor of each DAQ channel
-    circuit: str                    # 'voltage_divider' or 'direct'
+    names: tuple[str, ...]  # sensor of each DAQ channel
+    circuit: str  # 'voltage_divider' or 'direct'
     supply_voltage: float
     reference_resistance: float
     ohms_per_volt: float
@@ -30,7 +44,7 @@ class Calibration:
         return (0.0, self.supply_voltage) if self.circuit == 'voltage_divider' else (0.0, np.inf)
 
     def resistance(self, voltage: np.ndarray) -> np.ndarray:
-        """Sensor resistance (ohm) from the channel voltages (V)."""
+        """Return the sensor resistances (ohm) for channel voltages (V)."""
         v = np.asarray(voltage, dtype=float)
         if self.circuit == 'voltage_divider':
             return self.reference_resistance * v / (self.supply_voltage - v)
@@ -44,7 +58,7 @@ class Calibration:
         return r / self.ohms_per_volt
 
     def lengths(self, voltage: np.ndarray) -> np.ndarray:
-        """Sensor lengths (m) from the channel voltages; ValueError naming a bad channel."""
+        """Return each sensor's length (m) for channel voltages; ValueError names a bad channel."""
         v = np.asarray(voltage, dtype=float)
         if v.shape != (len(self.names),):
             raise ValueError(f'data: expected {len(self.names)} channels, got {v.size}')
@@ -52,7 +66,10 @@ class Calibration:
         bad = ~np.isfinite(v) | (v <= low) | (v >= high)
         if np.any(bad):
             i = int(np.flatnonzero(bad)[0])
-            raise ValueError(f'data[{i}] ({self.names[i]}): {v[i]!r} V outside the circuit range ({low}, {high}) V')
+            raise ValueError(
+                f'data[{i}] ({self.names[i]}): {v[i]!r} V outside the circuit range '
+                f'({low}, {high}) V'
+            )
         relative = self.resistance(v) / self.rest_resistance - 1.0
         strain = (relative - self.offset) / self.gain
         return self.rest_length * (1.0 + strain)
@@ -74,25 +91,45 @@ def load_calibration(path: str | Path) -> Calibration:
     circuit = top.child('circuit')
     kind = circuit.get('type')
     if kind not in ('voltage_divider', 'direct'):
-        raise DescriptionError(f'pss_calibration.circuit.type: {kind!r}; accepted values voltage_divider, direct')
+        raise DescriptionError(
+            f'pss_calibration.circuit.type: {kind!r}; accepted values voltage_divider, direct'
+        )
     base = top.child('defaults')
     overrides = top.get('sensors', {}) or {}
     if not isinstance(overrides, dict) or not set(overrides) <= set(names):
-        raise DescriptionError(f'pss_calibration.sensors: keys must be channel names, got {list(overrides)}')
+        raise DescriptionError(
+            f'pss_calibration.sensors: keys must be channel names, got {list(overrides)}'
+        )
     rows = []
     for name in names:
         merged = dict(base.data, **(overrides.get(name) or {}))
         r = Reader(merged, f'pss_calibration.sensors.{name}')
-        rows.append((r.number('rest_length', 0.0, 10.0, low_open=True),
-                     r.number('rest_resistance', 0.0, 1e12, low_open=True),
-                     r.number('gain', -1e6, 1e6), r.number('offset', -1e3, 1e3)))
+        rows.append(
+            (
+                r.number('rest_length', 0.0, 10.0, low_open=True),
+                r.number('rest_resistance', 0.0, 1e12, low_open=True),
+                r.number('gain', -1e6, 1e6),
+                r.number('offset', -1e3, 1e3),
+            )
+        )
         if rows[-1][2] == 0.0:
             raise DescriptionError(f'pss_calibration.sensors.{name}.gain: must be nonzero')
     rest_length, rest_resistance, gain, offset = (np.array(col) for col in zip(*rows))
     divider = kind == 'voltage_divider'
     return Calibration(
-        names=tuple(names), circuit=kind,
-        supply_voltage=circuit.number('supply_voltage', 0.0, 1e4, low_open=True) if divider else 0.0,
-        reference_resistance=circuit.number('reference_resistance', 0.0, 1e12, low_open=True) if divider else 0.0,
-        ohms_per_volt=0.0 if divider else circuit.number('ohms_per_volt', 0.0, 1e12, low_open=True),
-        rest_length=rest_length, rest_resistance=rest_resistance, gain=gain, offset=offset)
+        names=tuple(names),
+        circuit=kind,
+        supply_voltage=(
+            circuit.number('supply_voltage', 0.0, 1e4, low_open=True) if divider else 0.0
+        ),
+        reference_resistance=(
+            circuit.number('reference_resistance', 0.0, 1e12, low_open=True) if divider else 0.0
+        ),
+        ohms_per_volt=(
+            0.0 if divider else circuit.number('ohms_per_volt', 0.0, 1e12, low_open=True)
+        ),
+        rest_length=rest_length,
+        rest_resistance=rest_resistance,
+        gain=gain,
+        offset=offset,
+    )

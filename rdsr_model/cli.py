@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Command line: ``python -m rdsr_model solve ...``."""
 
 from __future__ import annotations
@@ -28,10 +42,15 @@ def _floats(size: int, name: str):
         try:
             values = np.array([float(v) for v in text.split(',')])
         except ValueError:
-            raise argparse.ArgumentTypeError(f'{name}: expected {size} comma-separated numbers, got {text!r}')
+            raise argparse.ArgumentTypeError(
+                f'{name}: expected {size} comma-separated numbers, got {text!r}'
+            )
         if values.size != size or not np.all(np.isfinite(values)):
-            raise argparse.ArgumentTypeError(f'{name}: expected {size} finite comma-separated numbers, got {text!r}')
+            raise argparse.ArgumentTypeError(
+                f'{name}: expected {size} finite comma-separated numbers, got {text!r}'
+            )
         return values
+
     return parse
 
 
@@ -39,7 +58,9 @@ def _rod_list(text: str) -> np.ndarray:
     try:
         values = np.array([float(v) for v in text.split(',')])
     except ValueError:
-        raise argparse.ArgumentTypeError(f'--rods: expected comma-separated lengths in m, got {text!r}')
+        raise argparse.ArgumentTypeError(
+            f'--rods: expected comma-separated lengths in m, got {text!r}'
+        )
     return values
 
 
@@ -47,15 +68,32 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog='rdsr_model', description='GVS statics of rod-driven soft robots.')
     sub = parser.add_subparsers(dest='command', required=True, parser_class=_Parser)
     solve = sub.add_parser('solve', help='solve the statics for one rod-length command')
-    solve.add_argument('--robot', default=None, help='robot description YAML (default: bundled two-module)')
-    solve.add_argument('--rods', required=True, type=_rod_list, help='rod lengths in m, comma-separated')
-    solve.add_argument('--tip-wrench', type=_floats(6, '--tip-wrench'), metavar='fx,fy,fz,mx,my,mz',
-                       help='tip wrench (N, N m), base-frame axes unless --tip-frame tip')
+    solve.add_argument(
+        '--robot', default=None, help='robot description YAML (default: bundled two-module)'
+    )
+    solve.add_argument(
+        '--rods', required=True, type=_rod_list, help='rod lengths in m, comma-separated'
+    )
+    solve.add_argument(
+        '--tip-wrench',
+        type=_floats(6, '--tip-wrench'),
+        metavar='fx,fy,fz,mx,my,mz',
+        help='tip wrench (N, N m), base-frame axes unless --tip-frame tip',
+    )
     solve.add_argument('--tip-frame', choices=('base', 'tip'), default='base')
-    solve.add_argument('--gravity', type=_floats(3, '--gravity'), metavar='gx,gy,gz',
-                       help="gravity (m/s^2, base frame); default: the description's scene")
-    solve.add_argument('--set', action='append', default=[], metavar='dotted.key=value',
-                       help='override a description key, e.g. robot.links.module_1.body.density=1100')
+    solve.add_argument(
+        '--gravity',
+        type=_floats(3, '--gravity'),
+        metavar='gx,gy,gz',
+        help="gravity (m/s^2, base frame); default: the description's scene",
+    )
+    solve.add_argument(
+        '--set',
+        action='append',
+        default=[],
+        metavar='dotted.key=value',
+        help='override a description key, e.g. robot.links.module_1.body.density=1100',
+    )
     solve.add_argument('--samples', type=int, default=34, help='backbone samples (>= 2)')
     solve.add_argument('--tolerance', type=float, default=SolverOptions.tolerance)
     solve.add_argument('--json', action='store_true', help='print one JSON object')
@@ -67,7 +105,9 @@ def solve_command(args) -> int:
     robot = args.robot or str(config_path('rdsr_two_module.yaml'))
     description = load_description(robot, args.set)
     model = RobotModel(description)
-    scene = Scene.from_description(description, tip_wrench=args.tip_wrench, tip_frame=args.tip_frame)
+    scene = Scene.from_description(
+        description, tip_wrench=args.tip_wrench, tip_frame=args.tip_frame
+    )
     if args.gravity is not None:
         scene = scene.with_changes(gravity=args.gravity)
     problem = StaticsProblem(model, scene)
@@ -88,17 +128,22 @@ def solve_command(args) -> int:
         samples, tip = ShapeSampler(model, args.samples).poses(q)
         lengths = sensor_lengths(model, q)
         strains = sensor_strains(model, q)
-        report.update({
-            'tip_position': tip[:3, 3].tolist(),
-            'tip_orientation': matrix_to_quaternion(tip[:3, :3]).tolist(),
-            'rod_forces': dict(zip([rod.name for rod in model.rods], result.rod_forces.tolist())),
-            'sensor_lengths': dict(zip([s.name for s in model.sensors], lengths.tolist())),
-            'sensor_strains': dict(zip([s.name for s in model.sensors], strains.tolist())),
-            'backbone': pose_rows(samples).tolist(),
-            'q': dict(zip(model.coordinate_names(), q.tolist())),
-        })
+        report.update(
+            {
+                'tip_position': tip[:3, 3].tolist(),
+                'tip_orientation': matrix_to_quaternion(tip[:3, :3]).tolist(),
+                'rod_forces': dict(
+                    zip([rod.name for rod in model.rods], result.rod_forces.tolist())
+                ),
+                'sensor_lengths': dict(zip([s.name for s in model.sensors], lengths.tolist())),
+                'sensor_strains': dict(zip([s.name for s in model.sensors], strains.tolist())),
+                'backbone': pose_rows(samples).tolist(),
+                'q': dict(zip(model.coordinate_names(), q.tolist())),
+            }
+        )
         if args.plot:
             from .plotting import plot_backbone
+
             plot_backbone(model, q, args.plot)
     if args.json:
         print(json.dumps(report, indent=2))
@@ -109,12 +154,20 @@ def solve_command(args) -> int:
 
 def _print_summary(report: dict) -> None:
     state = 'converged' if report['converged'] else 'FAILED'
-    print(f"{state}: {report['reason']}; {report['iterations']} iterations, "
-          f"residual {report['residual_norm']:.2e}, {1e3 * report['solve_time_s']:.2f} ms")
+    print(
+        f"{state}: {report['reason']}; {report['iterations']} iterations, "
+        f"residual {report['residual_norm']:.2e}, {1e3 * report['solve_time_s']:.2f} ms"
+    )
     if report['converged']:
         print('tip position (m): ' + ', '.join(f'{v:.5f}' for v in report['tip_position']))
-        print('rod forces (N):   ' + ', '.join(f'{k}={v:.4f}' for k, v in report['rod_forces'].items()))
-        print('sensor strains:   ' + ', '.join(f'{k}={v:+.4f}' for k, v in report['sensor_strains'].items()))
+        print(
+            'rod forces (N):   '
+            + ', '.join(f'{k}={v:.4f}' for k, v in report['rod_forces'].items())
+        )
+        print(
+            'sensor strains:   '
+            + ', '.join(f'{k}={v:+.4f}' for k, v in report['sensor_strains'].items())
+        )
 
 
 def main(argv: list[str] | None = None) -> int:

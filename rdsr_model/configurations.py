@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Rod-length commands from arc parameters, as the paper draws its configurations."""
 
 from __future__ import annotations
@@ -7,9 +21,11 @@ import numpy as np
 from .model import RobotModel
 
 
-def arc_strain(model: RobotModel, link: int, arc_length: float, bending_angle: float,
-               plane_angle: float) -> np.ndarray:
-    """q of one soft link bent as a constant-curvature arc.
+def arc_strain(
+    model: RobotModel, link: int, arc_length: float, bending_angle: float, plane_angle: float
+) -> np.ndarray:
+    """
+    Return q that bends one soft link as a constant-curvature arc.
 
     arc_length (m), bending_angle (rad, total), plane_angle (rad): the direction,
     in the cross-section's y-z plane measured from +y toward +z, toward which the
@@ -20,7 +36,9 @@ def arc_strain(model: RobotModel, link: int, arc_length: float, bending_angle: f
     required = ('stretch_0', 'bend_y_0', 'bend_z_0')
     missing = [n for n in required if n not in names]
     if missing:
-        raise ValueError(f'{model.links[link].name}.strains: arc configurations need {", ".join(missing)}')
+        raise ValueError(
+            f'{model.links[link].name}.strains: arc configurations need {", ".join(missing)}'
+        )
     # Bending toward direction n = (0, cos p, sin p) is a rotation about x^n = (0, -sin p, cos p).
     q = np.zeros(model.dof)
     cols = model.columns[link]
@@ -38,10 +56,14 @@ def arc_rod_lengths(model: RobotModel, arcs: list[tuple[float, float, float]]) -
     return model.rod_paths.lengths(q)
 
 
-def random_arcs(model: RobotModel, rng: np.random.Generator, arc_length=(0.155, 0.165),
-                bending_angle=(0.0, np.deg2rad(40.0))) -> list[tuple[float, float, float]]:
-    """One (arc length, bending angle, plane angle) per soft link, uniform in the paper's ranges."""
-    return [(rng.uniform(*arc_length), rng.uniform(*bending_angle), rng.uniform(0.0, 2.0 * np.pi))
-            for _ in model.bases]
-
-
+def random_arcs(
+    model: RobotModel,
+    rng: np.random.Generator,
+    arc_length=(0.155, 0.165),
+    bending_angle=(0.0, np.deg2rad(40.0)),
+) -> list[tuple[float, float, float]]:
+    """Draw (arc length, bending angle, plane angle) per soft link in the paper's ranges."""
+    return [
+        (rng.uniform(*arc_length), rng.uniform(*bending_angle), rng.uniform(0.0, 2.0 * np.pi))
+        for _ in model.bases
+    ]

@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Robot description: YAML loading and validation (SI units, angles in rad)."""
 
 from __future__ import annotations
@@ -29,8 +43,11 @@ class Body:
 
 @dataclass(frozen=True)
 class RodSet:
-    """Rods of one soft link: fixed at its distal end, running through every
-    proximal link to the base."""
+    """
+    Rods of one soft link.
+
+    They are fixed at its distal end and run through every proximal link to the base.
+    """
 
     count: int
     offset_radius: float
@@ -104,18 +121,26 @@ class Reader:
     def child(self, name: str) -> 'Reader':
         return Reader(self.get(name), self.key(name))
 
-    def number(self, name: str, low: float = -math.inf, high: float = math.inf,
-               default: Any = ..., low_open: bool = False) -> float:
+    def number(
+        self,
+        name: str,
+        low: float = -math.inf,
+        high: float = math.inf,
+        default: Any = ...,
+        low_open: bool = False,
+    ) -> float:
         value = self.get(name, default)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise DescriptionError(
-                f'{self.key(name)}: expected a number, got {value!r} ({type(value).__name__})')
+                f'{self.key(name)}: expected a number, got {value!r} ({type(value).__name__})'
+            )
         value = float(value)
         too_low = value <= low if low_open else value < low
         if not math.isfinite(value) or too_low or value > high:
             bracket = '(' if low_open else '['
             raise DescriptionError(
-                f'{self.key(name)}: {value!r} outside the accepted range {bracket}{low}, {high}]')
+                f'{self.key(name)}: {value!r} outside the accepted range {bracket}{low}, {high}]'
+            )
         return value
 
     def integer(self, name: str, low: int, high: int, default: Any = ...) -> int:
@@ -123,14 +148,21 @@ class Reader:
         if isinstance(value, bool) or not isinstance(value, int):
             raise DescriptionError(f'{self.key(name)}: expected an integer, got {value!r}')
         if not low <= value <= high:
-            raise DescriptionError(f'{self.key(name)}: {value} outside the accepted range [{low}, {high}]')
+            raise DescriptionError(
+                f'{self.key(name)}: {value} outside the accepted range [{low}, {high}]'
+            )
         return value
 
     def vector(self, name: str, size: int, default: Any = ...) -> np.ndarray:
         value = self.get(name, default)
-        if (not isinstance(value, (list, tuple)) or len(value) != size
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-            raise DescriptionError(f'{self.key(name)}: expected a list of {size} numbers, got {value!r}')
+        if (
+            not isinstance(value, (list, tuple))
+            or len(value) != size
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
+        ):
+            raise DescriptionError(
+                f'{self.key(name)}: expected a list of {size} numbers, got {value!r}'
+            )
         out = np.array(value, dtype=float)
         if not np.all(np.isfinite(out)):
             raise DescriptionError(f'{self.key(name)}: values must be finite, got {value!r}')
@@ -148,11 +180,14 @@ def _body(r: Reader) -> Body:
     outer = r.number('outer_radius', 0.0, 1.0, low_open=True)
     if inner >= outer:
         raise DescriptionError(
-            f'{r.key("inner_radius")}: {inner} must be below outer_radius {outer}, range [0, {outer})')
+            f'{r.key("inner_radius")}: {inner} must be below outer_radius {outer}, '
+            f'range [0, {outer})'
+        )
     return Body(
         youngs_modulus=r.number('youngs_modulus', 0.0, 1e12, low_open=True),
         poisson_ratio=r.number('poisson_ratio', -1.0, 0.5, low_open=True, default=0.5),
-        inner_radius=inner, outer_radius=outer,
+        inner_radius=inner,
+        outer_radius=outer,
         density=r.number('density', 0.0, 1e5),
     )
 
@@ -164,7 +199,8 @@ def _rods(r: Reader, body: Body) -> RodSet:
     if not low <= offset <= high:
         raise DescriptionError(
             f'{r.key("offset_radius")}: {offset} puts the rod outside the body; '
-            f'accepted range [{low:.6g}, {high:.6g}] m')
+            f'accepted range [{low:.6g}, {high:.6g}] m'
+        )
     return RodSet(
         count=r.integer('count', 1, 12),
         offset_radius=offset,
@@ -186,16 +222,22 @@ def _sensors(r: Reader, body: Body, length: float) -> SensorSet:
     parsed = []
     for i, span in enumerate(spans):
         key = f'{r.key("spans")}[{i}]'
-        if (not isinstance(span, list) or len(span) != 2
-                or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in span)):
+        if (
+            not isinstance(span, list)
+            or len(span) != 2
+            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in span)
+        ):
             raise DescriptionError(f'{key}: expected [start, end] in m, got {span!r}')
         start, end = float(span[0]), float(span[1])
         if not 0.0 <= start < end <= length:
-            raise DescriptionError(f'{key}: [{start}, {end}] must satisfy 0 <= start < end <= {length}')
+            raise DescriptionError(
+                f'{key}: [{start}, {end}] must satisfy 0 <= start < end <= {length}'
+            )
         if parsed and start < parsed[-1][1]:
             raise DescriptionError(
                 f'{key}: [{start}, {end}] overlaps the previous span ending at {parsed[-1][1]}; '
-                f'spans must be ordered and disjoint')
+                f'spans must be ordered and disjoint'
+            )
         parsed.append((start, end))
     return SensorSet(radius=radius, spans=tuple(parsed))
 
@@ -203,11 +245,15 @@ def _sensors(r: Reader, body: Body, length: float) -> SensorSet:
 def _strains(r: Reader) -> dict[str, int]:
     strains = r.get('strains')
     if not isinstance(strains, dict) or not strains:
-        raise DescriptionError(f'{r.key("strains")}: expected a mapping strain name -> Legendre order')
+        raise DescriptionError(
+            f'{r.key("strains")}: expected a mapping strain name -> Legendre order'
+        )
     sr = Reader(strains, r.key('strains'))
     for name in strains:
         if name not in STRAIN_NAMES:
-            raise DescriptionError(f'{sr.key(str(name))}: unknown strain; accepted: {", ".join(STRAIN_NAMES)}')
+            raise DescriptionError(
+                f'{sr.key(str(name))}: unknown strain; accepted: {", ".join(STRAIN_NAMES)}'
+            )
     return {name: sr.integer(name, 0, 12) for name in STRAIN_NAMES if name in strains}
 
 
@@ -215,14 +261,23 @@ def _soft_link(r: Reader, name: str) -> SoftLink:
     length = r.number('length', 0.0, 100.0, low_open=True)
     body = _body(r.child('body'))
     rods = _rods(r.child('rods'), body) if r.get('rods', None) is not None else None
-    sensors = _sensors(r.child('sensors'), body, length) if r.get('sensors', None) is not None else None
+    sensors = (
+        _sensors(r.child('sensors'), body, length) if r.get('sensors', None) is not None else None
+    )
     disc = Reader(r.get('discretization', {}), r.key('discretization'))
     order = disc.integer('zanna_order', 2, 4, default=4)
     if order not in (2, 4):
         raise DescriptionError(f'{disc.key("zanna_order")}: {order}; accepted values 2 or 4')
-    return SoftLink(name=name, length=length, body=body, rods=rods, sensors=sensors,
-                    strains=_strains(r), intervals=disc.integer('intervals', 1, 200, default=4),
-                    zanna_order=order)
+    return SoftLink(
+        name=name,
+        length=length,
+        body=body,
+        rods=rods,
+        sensors=sensors,
+        strains=_strains(r),
+        intervals=disc.integer('intervals', 1, 200, default=4),
+        zanna_order=order,
+    )
 
 
 def parse_description(data: dict) -> RobotDescription:
@@ -245,8 +300,13 @@ def parse_description(data: dict) -> RobotDescription:
         if kind == 'soft':
             links.append(_soft_link(r, str(name)))
         elif kind == 'rigid':
-            links.append(RigidLink(str(name), r.number('length', 0.0, 100.0),
-                                   r.number('mass', 0.0, 1e3, default=0.0)))
+            links.append(
+                RigidLink(
+                    str(name),
+                    r.number('length', 0.0, 100.0),
+                    r.number('mass', 0.0, 1e3, default=0.0),
+                )
+            )
         else:
             raise DescriptionError(f'{r.key("type")}: {kind!r}; accepted values soft or rigid')
     if isinstance(links[0], RigidLink):
@@ -264,7 +324,7 @@ def parse_description(data: dict) -> RobotDescription:
 
 
 def _check_rod_lengths(links: list, key: str) -> None:
-    """A rod's rest length is the straight length of the links it crosses."""
+    """Check that a rod's rest length is the straight length of the links it crosses."""
     span = 0.0
     for i, link in enumerate(links):
         span += link.length
@@ -272,7 +332,8 @@ def _check_rod_lengths(links: list, key: str) -> None:
             if abs(link.rods.rest_length - span) > 1e-6:
                 raise DescriptionError(
                     f'{key}[{i}].rods.rest_length: {link.rods.rest_length} m, but the rods cross '
-                    f'{span:.6g} m of straight links from the base; accepted value {span:.6g} m')
+                    f'{span:.6g} m of straight links from the base; accepted value {span:.6g} m'
+                )
 
 
 def _set_dotted(data: dict, dotted: str, value: Any) -> None:
@@ -281,7 +342,7 @@ def _set_dotted(data: dict, dotted: str, value: Any) -> None:
     node: Any = data
     for depth, part in enumerate(parts):
         last = depth == len(parts) - 1
-        where = '.'.join(parts[:depth + 1])
+        where = '.'.join(parts[: depth + 1])
         if isinstance(node, list):
             names = [item.get('name') if isinstance(item, dict) else None for item in node]
             if part.isdigit() and int(part) < len(node):
@@ -317,7 +378,7 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
 
 
 def read_yaml(path: str | Path) -> Any:
-    """A YAML document; DescriptionError if it cannot be read or parsed."""
+    """Read a YAML document; DescriptionError if it cannot be read or parsed."""
     path = Path(path)
     try:
         return yaml.safe_load(path.read_text())

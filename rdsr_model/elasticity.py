@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Screw stiffness of the soft body with embedded rods, eqs. (11), (13), (18)."""
 
 from __future__ import annotations
@@ -14,11 +28,14 @@ def body_stiffness(body: Body) -> np.ndarray:
     inertia = np.pi * (ro**4 - ri**4) / 4.0
     shear = body.youngs_modulus / (2.0 * (1.0 + body.poisson_ratio))
     e = body.youngs_modulus
-    return np.diag([shear * 2.0 * inertia, e * inertia, e * inertia, e * area, shear * area, shear * area])
+    return np.diag(
+        [shear * 2.0 * inertia, e * inertia, e * inertia, e * area, shear * area, shear * area]
+    )
 
 
 def rod_bending_stiffness(body: Body, rods: RodSet) -> np.ndarray:
-    """Sigma^3 - Sigma^2 of one rod about its own axis (eq. 18).
+    """
+    Sigma^3 - Sigma^2 of one rod about its own axis (eq. 18).
 
     g^k is a pure translation by the rod offset, and Sigma^2, Sigma^3 have no
     linear block, so Ad*_{g^k} (Sigma^3 - Sigma^2) Ad_{g^k}^{-1} keeps only the

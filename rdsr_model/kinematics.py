@@ -1,4 +1,19 @@
-"""Kinematics (1)-(9) and the generalized external load (15) with its q-derivative.
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Kinematics (1)-(9) and the generalized external load (15) with its q-derivative.
 
 Poses are computed on a tree of stations: station 0 is the base; every other
 station s is reached from ``parent[s]`` by one Magnus step over a piece of a
@@ -41,20 +56,21 @@ GAUSS_2_POINTS = (0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0)
 
 @dataclass(frozen=True)
 class StationTree:
-    """Steps of the tree; row s describes the step that ends at station s.
+    """
+    Steps of the tree; row s describes the step that ends at station s.
 
     Row 0 is the base: a zero step (identity), so that arrays index by station.
     """
 
-    parent: np.ndarray      # (S,), parent[0] = 0
-    phi1: np.ndarray        # (S, 6, n) basis at the first collocation point
-    phi2: np.ndarray        # (S, 6, n) basis at the second collocation point
+    parent: np.ndarray  # (S,), parent[0] = 0
+    phi1: np.ndarray  # (S, 6, n) basis at the first collocation point
+    phi2: np.ndarray  # (S, 6, n) basis at the second collocation point
     half_length: np.ndarray  # (S,) h / 2
     commutator: np.ndarray  # (S,) sqrt(3) h^2 / 12 for 4th order, 0 for 2nd
-    rest: np.ndarray        # (S, 6) rest strain xi* of the step
-    subtree: np.ndarray     # (S, S) subtree[s, t] = 1 if t is s or below it
-    col_lo: np.ndarray      # (S,) the step's basis is nonzero only in columns
-    col_hi: np.ndarray      # (S,) [col_lo, col_hi)
+    rest: np.ndarray  # (S, 6) rest strain xi* of the step
+    subtree: np.ndarray  # (S, S) subtree[s, t] = 1 if t is s or below it
+    col_lo: np.ndarray  # (S,) the step's basis is nonzero only in columns
+    col_hi: np.ndarray  # (S,) [col_lo, col_hi)
 
     @property
     def size(self) -> int:
@@ -75,8 +91,15 @@ class TreeBuilder:
         zero = np.zeros((6, dof))
         self.rows.append((0, zero, zero, 0.0, 0.0, np.zeros(6)))
 
-    def step(self, parent: int, phi1: np.ndarray, phi2: np.ndarray, length: float,
-             fourth_order: bool, rest: np.ndarray = REST_STRAIN) -> int:
+    def step(
+        self,
+        parent: int,
+        phi1: np.ndarray,
+        phi2: np.ndarray,
+        length: float,
+        fourth_order: bool,
+        rest: np.ndarray = REST_STRAIN,
+    ) -> int:
         commutator = np.sqrt(3.0) * length**2 / 12.0 if fourth_order else 0.0
         self.rows.append((parent, phi1, phi2, 0.5 * length, commutator, rest))
         return len(self.rows) - 1
@@ -91,8 +114,17 @@ class TreeBuilder:
         used = np.any((phi1 != 0.0) | (phi2 != 0.0), axis=1)
         lo = np.where(used.any(1), used.argmax(1), 0)
         hi = np.where(used.any(1), used.shape[1] - used[:, ::-1].argmax(1), 0)
-        return StationTree(np.array(parent), phi1, phi2, np.array(half), np.array(comm),
-                           np.array(rest), subtree, lo, hi)
+        return StationTree(
+            np.array(parent),
+            phi1,
+            phi2,
+            np.array(half),
+            np.array(comm),
+            np.array(rest),
+            subtree,
+            lo,
+            hi,
+        )
 
 
 def collocation_points(start: float, length: float, fourth_order: bool) -> tuple[float, float]:
@@ -106,11 +138,11 @@ def collocation_points(start: float, length: float, fourth_order: bool) -> tuple
 class StepData:
     """Per-step quantities at a given q (rows indexed by station)."""
 
-    omega: np.ndarray     # (S, 6)
-    d_omega: np.ndarray   # (S, 6, n) dOmega/dq
-    exp: np.ndarray       # (S, 4, 4)
-    ad_inv: np.ndarray    # (S, 6, 6) Ad_{exp(-Omega)}
-    s: np.ndarray         # (S, 6, n) T(Omega) dOmega/dq
+    omega: np.ndarray  # (S, 6)
+    d_omega: np.ndarray  # (S, 6, n) dOmega/dq
+    exp: np.ndarray  # (S, 4, 4)
+    ad_inv: np.ndarray  # (S, 6, 6) Ad_{exp(-Omega)}
+    s: np.ndarray  # (S, 6, n) T(Omega) dOmega/dq
     tangent: TangentMap
 
 
@@ -124,14 +156,15 @@ def evaluate_steps(tree: StationTree, q: np.ndarray, with_tangent: bool = True) 
     g = exp_se3(omega)
     if not with_tangent:
         return StepData(omega, None, g, None, None, None)
-    d_omega = (tree.half_length[:, None, None] * (tree.phi1 + tree.phi2)
-               + c[:, None, None] * (ad1 @ tree.phi2 - ad2 @ tree.phi1))
+    d_omega = tree.half_length[:, None, None] * (tree.phi1 + tree.phi2) + c[:, None, None] * (
+        ad1 @ tree.phi2 - ad2 @ tree.phi1
+    )
     tangent = TangentMap(omega)
     return StepData(omega, d_omega, g, adjoint_inverse(g), tangent.apply(d_omega), tangent)
 
 
 def forward_poses(tree: StationTree, steps: StepData, base: np.ndarray) -> np.ndarray:
-    """g at every station (eq. 4)."""
+    """Return the pose g at every station (eq. 4)."""
     poses = np.empty((tree.size, 4, 4))
     poses[0] = base
     for s in range(1, tree.size):
@@ -139,12 +172,16 @@ def forward_poses(tree: StationTree, steps: StepData, base: np.ndarray) -> np.nd
     return poses
 
 
-def _jacobians(tree: StationTree, steps: StepData, ad_g: np.ndarray, ad_g_inv: np.ndarray) -> np.ndarray:
+def _jacobians(
+    tree: StationTree, steps: StepData, ad_g: np.ndarray, ad_g_inv: np.ndarray
+) -> np.ndarray:
     """Body Jacobians from the spatial sum J_s = Ad_{g_s}^-1 sum_{t <= s} Ad_{g_t} S_t (eq. 9)."""
     return ad_g_inv @ np.tensordot(tree.ancestors, ad_g @ steps.s, 1)
 
 
-def station_jacobians(tree: StationTree, q: np.ndarray, base: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def station_jacobians(
+    tree: StationTree, q: np.ndarray, base: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """Poses (S, 4, 4) and body-frame geometric Jacobians (S, 6, n) at every station."""
     steps = evaluate_steps(tree, q)
     poses = forward_poses(tree, steps, base)
@@ -156,24 +193,50 @@ def station_poses(tree: StationTree, q: np.ndarray, base: np.ndarray) -> np.ndar
     return forward_poses(tree, evaluate_steps(tree, q, with_tangent=False), base)
 
 
-def generalized_load(tree: StationTree, q: np.ndarray, base: np.ndarray, dead: np.ndarray,
-                     follower: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
-    """Q_e = sum_s J_s^T F_s (eq. 15) and dQ_e/dq (None unless ``jacobian``).
+def generalized_load(
+    tree: StationTree,
+    q: np.ndarray,
+    base: np.ndarray,
+    dead: np.ndarray,
+    follower: np.ndarray,
+    jacobian: bool = True,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """
+    Q_e = sum_s J_s^T F_s (eq. 15) and dQ_e/dq (None unless ``jacobian``).
 
     Runs the compiled kernel when numba is present (and RDSR_MODEL_NUMBA is not
     0), else the vectorised numpy version ``generalized_load_numpy``.
     """
     if _KERNEL is None:
         return generalized_load_numpy(tree, q, base, dead, follower, jacobian)
-    load, d_load = _KERNEL(tree.parent, tree.phi1, tree.phi2, tree.half_length, tree.commutator, tree.rest,
-                           tree.col_lo, tree.col_hi, np.ascontiguousarray(q, dtype=float), base, dead,
-                           follower, jacobian)
+    load, d_load = _KERNEL(
+        tree.parent,
+        tree.phi1,
+        tree.phi2,
+        tree.half_length,
+        tree.commutator,
+        tree.rest,
+        tree.col_lo,
+        tree.col_hi,
+        np.ascontiguousarray(q, dtype=float),
+        base,
+        dead,
+        follower,
+        jacobian,
+    )
     return load, (d_load if jacobian else None)
 
 
-def generalized_load_numpy(tree: StationTree, q: np.ndarray, base: np.ndarray, dead: np.ndarray,
-                           follower: np.ndarray, jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
-    """Q_e = sum_s J_s^T F_s (eq. 15) and dQ_e/dq, vectorised over stations.
+def generalized_load_numpy(
+    tree: StationTree,
+    q: np.ndarray,
+    base: np.ndarray,
+    dead: np.ndarray,
+    follower: np.ndarray,
+    jacobian: bool = True,
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """
+    Q_e = sum_s J_s^T F_s (eq. 15) and dQ_e/dq, vectorised over stations.
 
     dead: (S, 6) wrenches (moment, force) in base-frame axes about each station's
     point (dead loads, e.g. gravity); follower: (S, 6) wrenches in the station's
@@ -199,21 +262,26 @@ def generalized_load_numpy(tree: StationTree, q: np.ndarray, base: np.ndarray, d
     jac = _jacobians(tree, steps, ad_g, ad_g_inv)
     # d(R^T f)/dq = (R^T f)~ omega_J for dead loads; follower loads are constant.
     dead_body = body - follower
-    d_body = np.concatenate([skew(dead_body[:, :3]) @ jac[:, :3], skew(dead_body[:, 3:]) @ jac[:, :3]], axis=1)
+    d_body = np.concatenate(
+        [skew(dead_body[:, :3]) @ jac[:, :3], skew(dead_body[:, 3:]) @ jac[:, :3]], axis=1
+    )
     moved = ad_g_inv_t @ (d_body - ad_transpose_wrench(body) @ jac)
-    d_wrench = (ad_transpose_wrench(wrench) @ jac
-                + np.swapaxes(ad_g, 1, 2) @ np.tensordot(tree.subtree, moved, 1))
+    d_wrench = ad_transpose_wrench(wrench) @ jac + np.swapaxes(ad_g, 1, 2) @ np.tensordot(
+        tree.subtree, moved, 1
+    )
     d_load = _contract(steps.s, d_wrench)
     # d S_s / dq contracted with W_s: through T(Omega) and through dOmega/dq.
     grad = steps.tangent.gradient(wrench, steps.d_omega)
     d_load += _contract(grad, steps.d_omega)
     # T(Omega)^T W contracted with d2Omega/dq2 = c (ad_{Phi1_a} Phi2_b + ad_{Phi1_b} Phi2_a).
     z = steps.tangent.transpose_apply(wrench)
-    cross = _contract(tree.commutator[:, None, None] * (ad_transpose_wrench(z) @ tree.phi1), tree.phi2)
+    cross = _contract(
+        tree.commutator[:, None, None] * (ad_transpose_wrench(z) @ tree.phi1), tree.phi2
+    )
     d_load += cross + cross.T
     return load, d_load
 
 
 def _contract(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """sum_s a_s^T b_s for stacks (S, 6, n) and (S, 6, m)."""
+    """Return sum_s a_s^T b_s for stacks (S, 6, n) and (S, 6, m)."""
     return a.reshape(-1, a.shape[2]).T @ b.reshape(-1, b.shape[2])

@@ -1,4 +1,19 @@
-"""Compiled kernel of ``kinematics.generalized_load`` (numba).
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Compiled kernel of ``kinematics.generalized_load`` (numba).
 
 Same mathematics as the vectorised numpy version, which stays the reference
 and the fallback; test_kinematics_numba checks that the two agree. Here the
@@ -59,7 +74,7 @@ def _tangent_coefficients(theta, c, d):
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')
 def _gemm(out, a, b, alpha, transpose_a):
-    """out += alpha * op(a) @ b, op(a) = a or a^T, by plain loops (no allocation)."""
+    """Add alpha * op(a) @ b to out, op(a) = a or a^T, by plain loops (no allocation)."""
     rows = a.shape[1] if transpose_a else a.shape[0]
     inner = a.shape[0] if transpose_a else a.shape[1]
     for i in range(rows):
@@ -72,7 +87,7 @@ def _gemm(out, a, b, alpha, transpose_a):
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')
 def _gemv(out, a, x, alpha, transpose_a):
-    """out += alpha * op(a) @ x."""
+    """Add alpha * op(a) @ x to out."""
     if transpose_a:
         for k in range(a.shape[0]):
             f = alpha * x[k]
@@ -137,7 +152,7 @@ def _cross_into(out, r, a, b0, x, c, alpha):
 
 @njit(cache=True, fastmath=True, error_model='numpy')
 def _ad_apply(out, xi, x, alpha):
-    """out += alpha * ad_xi @ x for x (6, w), using ad = [[w~, 0], [v~, w~]]."""
+    """Add alpha * ad_xi @ x to out, x (6, w), using ad = [[w~, 0], [v~, w~]]."""
     top = x[:3]
     bottom = x[3:]
     for c in range(x.shape[1]):
@@ -148,7 +163,7 @@ def _ad_apply(out, xi, x, alpha):
 
 @njit(cache=True, fastmath=True, error_model='numpy')
 def _coad_apply(out, wrench, x, alpha):
-    """out += alpha * M(W) @ x, M(W) = [[m~, f~], [f~, 0]] (ad_v^T W = M(W) v)."""
+    """Add alpha * M(W) @ x to out, M(W) = [[m~, f~], [f~, 0]] (ad_v^T W = M(W) v)."""
     top = x[:3]
     bottom = x[3:]
     for c in range(x.shape[1]):
@@ -159,7 +174,7 @@ def _coad_apply(out, wrench, x, alpha):
 
 @njit(cache=True, fastmath=True, error_model='numpy')
 def _ad_transpose_vector(out, xi, y):
-    """out = ad_xi^T y = [y1 x w + y2 x v; y2 x w]."""
+    """Set out = ad_xi^T y = [y1 x w + y2 x v; y2 x w]."""
     w0, w1, w2, v0, v1, v2 = xi[0], xi[1], xi[2], xi[3], xi[4], xi[5]
     out[0] = y[1] * w2 - y[2] * w1 + y[4] * v2 - y[5] * v1
     out[1] = y[2] * w0 - y[0] * w2 + y[5] * v0 - y[3] * v2
@@ -170,8 +185,9 @@ def _ad_transpose_vector(out, xi, y):
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def generalized_load_kernel(parent, phi1, phi2, half, comm, rest, col_lo, col_hi, q, base, dead, follower,
-                            want_jacobian):
+def generalized_load_kernel(
+    parent, phi1, phi2, half, comm, rest, col_lo, col_hi, q, base, dead, follower, want_jacobian
+):
     """Q_e and dQ_e/dq; a step's basis is nonzero only in columns [col_lo, col_hi)."""
     n_st, n = parent.size, q.size
     adinv = np.zeros((n_st, 6, 6))
@@ -255,14 +271,20 @@ def generalized_load_kernel(parent, phi1, phi2, half, comm, rest, col_lo, col_hi
     for s in range(1, n_st):
         reach[s] = max(reach[parent[s]], col_hi[s])
         jac[s] = svec[s]
-        _gemm(jac[s, :, :reach[s]], adinv[s], jac[parent[s], :, :reach[s]], 1.0, False)
+        _gemm(jac[s, :, : reach[s]], adinv[s], jac[parent[s], :, : reach[s]], 1.0, False)
     d_wrench = np.zeros((n_st, 6, n))
     for s in range(n_st):
-        if dead[s, 0] == 0.0 and dead[s, 1] == 0.0 and dead[s, 2] == 0.0 \
-                and dead[s, 3] == 0.0 and dead[s, 4] == 0.0 and dead[s, 5] == 0.0:
+        if (
+            dead[s, 0] == 0.0
+            and dead[s, 1] == 0.0
+            and dead[s, 2] == 0.0
+            and dead[s, 3] == 0.0
+            and dead[s, 4] == 0.0
+            and dead[s, 5] == 0.0
+        ):
             continue
         # d(R^T f)/dq = (R^T f)~ omega_J, and likewise for the moment.
-        ang = jac[s, :3, :reach[s]]
+        ang = jac[s, :3, : reach[s]]
         for c in range(reach[s]):
             _cross_into(d_wrench[s], 0, dead_body[s], 0, ang, c, 1.0)
             _cross_into(d_wrench[s], 3, dead_body[s], 3, ang, c, 1.0)

@@ -1,4 +1,19 @@
-"""SE(3) utilities for the GVS model, batched over leading axes.
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+SE(3) utilities for the GVS model, batched over leading axes.
 
 Twists and wrenches are ordered angular first, then linear: xi = (omega, nu).
 The exponential and the tangent operator use closed forms above
@@ -14,48 +29,130 @@ SERIES_THRESHOLD = 1.0
 
 # Taylor coefficients in theta**2 of the closed forms in ``_closed_form``,
 # generated with sympy (see test_lie for the continuity check at the switch).
-_TANGENT_SERIES = np.array([
-    # c1 = (theta sin + 4 cos - 4) / (2 theta^2)
-    [-0.5, 0.0, 1.388888888888889e-03, -4.96031746031746e-05,
-     8.267195767195768e-07, -8.35070279514724e-09, 5.735372798864862e-11,
-     -2.867686399432431e-13, 1.093344487801036e-15, -3.288254098649732e-18,
-     8.007112253205516e-21, -1.6117375710961184e-23],
-    # c2 = (theta (cos + 4) - 5 sin) / (2 theta^3)
-    [1.6666666666666666e-01, 0.0, -1.984126984126984e-04,
-     5.5114638447971785e-06, -7.515632515632516e-08, 6.423617534728645e-10,
-     -3.823581865909908e-12, 1.6868743526073125e-14, -5.75444467263703e-17,
-     1.565835285071301e-19, -3.4813531535676156e-22, 6.446950284384473e-25],
-    # c3 = (theta sin / 2 + cos - 1) / theta^4
-    [-4.1666666666666664e-02, 2.777777777777778e-03, -7.440476190476191e-05,
-     1.1022927689594355e-06, -1.043837849393405e-08, 6.882447358637835e-11,
-     -3.3456341326711696e-13, 1.249536557486898e-15, -3.6992858609809485e-18,
-     8.896791392450573e-21, -1.77291132820573e-23, 2.975515515869757e-26],
-    # c4 = (theta (cos + 2) - 3 sin) / (2 theta^5)
-    [8.333333333333333e-03, -3.968253968253968e-04, 8.267195767195768e-06,
-     -1.0020843354176688e-07, 8.029521918410807e-10, -4.58829823909189e-12,
-     1.9680200780418645e-14, -6.576508197299464e-17, 1.7615646957052136e-19,
-     -3.868170170630684e-22, 7.091645312822921e-25, -1.1020427836554655e-27],
-    # d1 = c1'(theta) / theta
-    [0.0, 5.555555555555556e-03, -2.9761904761904765e-04,
-     6.613756613756614e-06, -8.35070279514724e-08, 6.882447358637835e-10,
-     -4.014760959205403e-12, 1.7493511804816575e-14, -5.918857377569518e-17,
-     1.6014224506411032e-19, -3.5458226564114604e-22, 6.546134134913465e-25],
-    # d2 = c2'(theta) / theta
-    [0.0, -7.936507936507937e-04, 3.306878306878307e-05,
-     -6.012506012506013e-07, 6.423617534728646e-09, -4.58829823909189e-11,
-     2.3616240936502375e-13, -9.207111476219249e-16, 2.8185035131283417e-18,
-     -6.962706307135231e-21, 1.418329062564584e-23, -2.424494124042024e-26],
-    # d3 = c3'(theta) / theta
-    [5.555555555555556e-03, -2.9761904761904765e-04, 6.613756613756614e-06,
-     -8.35070279514724e-08, 6.882447358637835e-10, -4.014760959205403e-12,
-     1.7493511804816575e-14, -5.918857377569518e-17, 1.6014224506411032e-19,
-     -3.5458226564114604e-22, 6.546134134913465e-25, -1.0233254419657895e-27],
-    # d4 = c4'(theta) / theta
-    [-7.936507936507937e-04, 3.306878306878307e-05, -6.012506012506013e-07,
-     6.423617534728646e-09, -4.58829823909189e-11, 2.3616240936502375e-13,
-     -9.207111476219249e-16, 2.8185035131283417e-18, -6.962706307135231e-21,
-     1.418329062564584e-23, -2.424494124042024e-26, 3.5287084205716874e-29],
-])
+_TANGENT_SERIES = np.array(
+    [
+        # c1 = (theta sin + 4 cos - 4) / (2 theta^2)
+        [
+            -0.5,
+            0.0,
+            1.388888888888889e-03,
+            -4.96031746031746e-05,
+            8.267195767195768e-07,
+            -8.35070279514724e-09,
+            5.735372798864862e-11,
+            -2.867686399432431e-13,
+            1.093344487801036e-15,
+            -3.288254098649732e-18,
+            8.007112253205516e-21,
+            -1.6117375710961184e-23,
+        ],
+        # c2 = (theta (cos + 4) - 5 sin) / (2 theta^3)
+        [
+            1.6666666666666666e-01,
+            0.0,
+            -1.984126984126984e-04,
+            5.5114638447971785e-06,
+            -7.515632515632516e-08,
+            6.423617534728645e-10,
+            -3.823581865909908e-12,
+            1.6868743526073125e-14,
+            -5.75444467263703e-17,
+            1.565835285071301e-19,
+            -3.4813531535676156e-22,
+            6.446950284384473e-25,
+        ],
+        # c3 = (theta sin / 2 + cos - 1) / theta^4
+        [
+            -4.1666666666666664e-02,
+            2.777777777777778e-03,
+            -7.440476190476191e-05,
+            1.1022927689594355e-06,
+            -1.043837849393405e-08,
+            6.882447358637835e-11,
+            -3.3456341326711696e-13,
+            1.249536557486898e-15,
+            -3.6992858609809485e-18,
+            8.896791392450573e-21,
+            -1.77291132820573e-23,
+            2.975515515869757e-26,
+        ],
+        # c4 = (theta (cos + 2) - 3 sin) / (2 theta^5)
+        [
+            8.333333333333333e-03,
+            -3.968253968253968e-04,
+            8.267195767195768e-06,
+            -1.0020843354176688e-07,
+            8.029521918410807e-10,
+            -4.58829823909189e-12,
+            1.9680200780418645e-14,
+            -6.576508197299464e-17,
+            1.7615646957052136e-19,
+            -3.868170170630684e-22,
+            7.091645312822921e-25,
+            -1.1020427836554655e-27,
+        ],
+        # d1 = c1'(theta) / theta
+        [
+            0.0,
+            5.555555555555556e-03,
+            -2.9761904761904765e-04,
+            6.613756613756614e-06,
+            -8.35070279514724e-08,
+            6.882447358637835e-10,
+            -4.014760959205403e-12,
+            1.7493511804816575e-14,
+            -5.918857377569518e-17,
+            1.6014224506411032e-19,
+            -3.5458226564114604e-22,
+            6.546134134913465e-25,
+        ],
+        # d2 = c2'(theta) / theta
+        [
+            0.0,
+            -7.936507936507937e-04,
+            3.306878306878307e-05,
+            -6.012506012506013e-07,
+            6.423617534728646e-09,
+            -4.58829823909189e-11,
+            2.3616240936502375e-13,
+            -9.207111476219249e-16,
+            2.8185035131283417e-18,
+            -6.962706307135231e-21,
+            1.418329062564584e-23,
+            -2.424494124042024e-26,
+        ],
+        # d3 = c3'(theta) / theta
+        [
+            5.555555555555556e-03,
+            -2.9761904761904765e-04,
+            6.613756613756614e-06,
+            -8.35070279514724e-08,
+            6.882447358637835e-10,
+            -4.014760959205403e-12,
+            1.7493511804816575e-14,
+            -5.918857377569518e-17,
+            1.6014224506411032e-19,
+            -3.5458226564114604e-22,
+            6.546134134913465e-25,
+            -1.0233254419657895e-27,
+        ],
+        # d4 = c4'(theta) / theta
+        [
+            -7.936507936507937e-04,
+            3.306878306878307e-05,
+            -6.012506012506013e-07,
+            6.423617534728646e-09,
+            -4.58829823909189e-11,
+            2.3616240936502375e-13,
+            -9.207111476219249e-16,
+            2.8185035131283417e-18,
+            -6.962706307135231e-21,
+            1.418329062564584e-23,
+            -2.424494124042024e-26,
+            3.5287084205716874e-29,
+        ],
+    ]
+)
 
 
 def _exp_series_coefficients(terms: int = 12) -> np.ndarray:
@@ -166,7 +263,7 @@ def _branches(theta: np.ndarray, series: np.ndarray, closed) -> np.ndarray:
     if small.all():
         return _horner(series, theta**2)
     if small.any():
-        out[:, small] = _horner(series, theta[small]**2)
+        out[:, small] = _horner(series, theta[small] ** 2)
     out[:, ~small] = closed(theta[~small])
     return out
 
@@ -196,20 +293,23 @@ def exp_se3(xi: np.ndarray) -> np.ndarray:
 def _closed_form(theta: np.ndarray) -> np.ndarray:
     s, c = np.sin(theta), np.cos(theta)
     t = theta
-    return np.stack([
-        (t * s + 4.0 * c - 4.0) / (2.0 * t**2),
-        (t * (c + 4.0) - 5.0 * s) / (2.0 * t**3),
-        (t * s / 2.0 + c - 1.0) / t**4,
-        (t * (c + 2.0) - 3.0 * s) / (2.0 * t**5),
-        (t**2 * c - 5.0 * t * s - 8.0 * c + 8.0) / (2.0 * t**4),
-        (-(t**2) * s - 7.0 * t * c - 8.0 * t + 15.0 * s) / (2.0 * t**5),
-        (t**2 * c - 5.0 * t * s - 8.0 * c + 8.0) / (2.0 * t**6),
-        (-(t**2) * s - 7.0 * t * c - 8.0 * t + 15.0 * s) / (2.0 * t**7),
-    ])
+    return np.stack(
+        [
+            (t * s + 4.0 * c - 4.0) / (2.0 * t**2),
+            (t * (c + 4.0) - 5.0 * s) / (2.0 * t**3),
+            (t * s / 2.0 + c - 1.0) / t**4,
+            (t * (c + 2.0) - 3.0 * s) / (2.0 * t**5),
+            (t**2 * c - 5.0 * t * s - 8.0 * c + 8.0) / (2.0 * t**4),
+            (-(t**2) * s - 7.0 * t * c - 8.0 * t + 15.0 * s) / (2.0 * t**5),
+            (t**2 * c - 5.0 * t * s - 8.0 * c + 8.0) / (2.0 * t**6),
+            (-(t**2) * s - 7.0 * t * c - 8.0 * t + 15.0 * s) / (2.0 * t**7),
+        ]
+    )
 
 
 def tangent_coefficients(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Coefficients c_m and d_m = c_m'(theta)/theta, m = 0..4, of T(Omega).
+    """
+    Coefficients c_m and d_m = c_m'(theta)/theta, m = 0..4, of T(Omega).
 
     T(Omega) = sum_m c_m ad_Omega^m is the Cayley-Hamilton form of
     sum_k (-ad_Omega)^k / (k+1)!, valid because ad_Omega satisfies
@@ -224,8 +324,11 @@ def tangent_coefficients(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class TangentMap:
-    """T(Omega) = dexp_{-Omega} of a batch of twists (N, 6), so that
-    exp(Omega)^-1 d exp(Omega) = (T dOmega)^, with its first derivative."""
+    """
+    Tangent operator T(Omega) = dexp_{-Omega} of a batch of twists (N, 6).
+
+    exp(Omega)^-1 d exp(Omega) = (T dOmega)^; the class also gives the first derivative.
+    """
 
     def __init__(self, xi: np.ndarray):
         self.xi = np.asarray(xi, dtype=float)
@@ -262,16 +365,21 @@ class TangentMap:
         return sum(self.c[m][:, None] * duals[m][..., 0] for m in range(5))
 
     def gradient(self, wrench: np.ndarray, columns: np.ndarray) -> np.ndarray:
-        """d(W^T T(Omega) a_j)/dOmega for wrenches (N, 6) and the columns a_j
-        (N, 6, n) last given to ``apply``; returns (N, 6, n)."""
+        """
+        Return d(W^T T(Omega) a_j)/dOmega, shape (N, 6, n).
+
+        W are wrenches (N, 6), a_j the columns (N, 6, n) last given to ``apply``.
+        """
         powers = self._powers
         if powers is None or powers[0] is not columns:
             self.apply(columns)
             powers = self._powers
         duals = self._duals(wrench)
         # Through theta: sum_m d_m (W^T ad^m a_j) [omega; 0].
-        scalar = sum(self.d[m][:, None] * (np.swapaxes(duals[m], 1, 2) @ columns)[:, 0, :]
-                     for m in range(1, 5))
+        scalar = sum(
+            self.d[m][:, None] * (np.swapaxes(duals[m], 1, 2) @ columns)[:, 0, :]
+            for m in range(1, 5)
+        )
         grad = np.zeros(columns.shape)
         grad[:, :3, :] = self.xi[:, :3, None] * scalar[:, None, :]
         # Through the powers of ad: -sum_l M(Y_l) sum_r c_{r+l+1} ad^r a_j.

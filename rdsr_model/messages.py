@@ -1,4 +1,19 @@
-"""Message conversion, by field name, for rclpy messages and rosbags message classes.
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Message conversion, by field name, for rclpy messages and rosbags message classes.
 
 A ``MessageFactory`` builds messages by type name ('sensor_msgs/msg/JointState')
 for one backend and always gives every field: fields the caller leaves out get
@@ -21,8 +36,13 @@ OK, WARN, ERROR, STALE = 0, 1, 2, 3
 class MessageFactory:
     """Builds messages of one backend by type name."""
 
-    def __init__(self, lookup: Callable[[str], type], defaults: Callable[[str, dict], dict],
-                 sequence: Callable[[np.ndarray], Any], byte: Callable[[int], Any]):
+    def __init__(
+        self,
+        lookup: Callable[[str], type],
+        defaults: Callable[[str, dict], dict],
+        sequence: Callable[[np.ndarray], Any],
+        byte: Callable[[int], Any],
+    ):
         self._lookup = lookup
         self._defaults = defaults
         self._sequence = sequence
@@ -32,23 +52,38 @@ class MessageFactory:
     @classmethod
     def for_rclpy(cls) -> 'MessageFactory':
         """Message classes of the installed ROS 2 Python packages."""
+
         def lookup(name: str) -> type:
             package, _, message = name.split('/')
             return getattr(importlib.import_module(f'{package}.msg'), message)
-        return cls(lookup, lambda name, given: {}, lambda a: np.asarray(a, dtype=float).tolist(),
-                   lambda v: bytes([v]))
+
+        return cls(
+            lookup,
+            lambda name, given: {},
+            lambda a: np.asarray(a, dtype=float).tolist(),
+            lambda v: bytes([v]),
+        )
 
     @classmethod
     def for_typestore(cls, typestore) -> 'MessageFactory':
         """Message classes of a rosbags typestore (e.g. Stores.ROS2_JAZZY)."""
+
         def defaults(name: str, given: dict) -> dict:
-            return {field: _default(typestore, detail) for field, detail in typestore.fielddefs[name][1]
-                    if field not in given}
-        return cls(lambda name: typestore.types[name], defaults,
-                   lambda a: np.asarray(a, dtype=np.float64), int)
+            return {
+                field: _default(typestore, detail)
+                for field, detail in typestore.fielddefs[name][1]
+                if field not in given
+            }
+
+        return cls(
+            lambda name: typestore.types[name],
+            defaults,
+            lambda a: np.asarray(a, dtype=np.float64),
+            int,
+        )
 
     def new(self, msgtype: str, /, **fields) -> Any:
-        """A message of type ``msgtype`` with every field set (defaults for the rest)."""
+        """Build a message of type ``msgtype`` with every field set (defaults for the rest)."""
         if msgtype not in self._classes:
             self._classes[msgtype] = self._lookup(msgtype)
         values = self._defaults(msgtype, fields)
@@ -56,16 +91,17 @@ class MessageFactory:
         return self._classes[msgtype](**values)
 
     def floats(self, values) -> Any:
-        """A float64[] field value."""
+        """Convert values to this backend's float64[] field type."""
         return self._sequence(values)
 
     def byte(self, value: int) -> Any:
-        """A byte field value (diagnostic levels)."""
+        """Convert an int to this backend's byte field type (diagnostic levels)."""
         return self._byte(value)
 
 
 def _default(typestore, detail):
     from rosbags.typesys.base import Nodetype
+
     kind, spec = detail
     if kind == Nodetype.BASE:
         base = spec[0]
@@ -75,11 +111,14 @@ def _default(typestore, detail):
             return False
         return 0.0 if base.startswith('float') else 0
     if kind == Nodetype.NAME:
-        return typestore.types[spec](**{f: _default(typestore, d) for f, d in typestore.fielddefs[spec][1]})
+        return typestore.types[spec](
+            **{f: _default(typestore, d) for f, d in typestore.fielddefs[spec][1]}
+        )
     inner, size = spec
     if inner[0] == Nodetype.BASE and inner[1][0] not in ('string', 'bool'):
-        dtype = {'float32': np.float32, 'float64': np.float64}.get(inner[1][0], np.uint8 if inner[1][0] in (
-            'byte', 'uint8', 'char') else np.int64)
+        dtype = {'float32': np.float32, 'float64': np.float64}.get(
+            inner[1][0], np.uint8 if inner[1][0] in ('byte', 'uint8', 'char') else np.int64
+        )
         return np.zeros(size if kind == Nodetype.ARRAY else 0, dtype=dtype)
     if kind == Nodetype.ARRAY:
         return [_default(typestore, inner) for _ in range(size)]
@@ -88,6 +127,7 @@ def _default(typestore, detail):
 
 # -- stamps -------------------------------------------------------------------
 
+
 def stamp_ns(msg) -> int:
     """Header stamp of a stamped message in ns."""
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
@@ -95,12 +135,15 @@ def stamp_ns(msg) -> int:
 
 def header(factory: MessageFactory, stamp: int, frame_id: str):
     sec, nanosec = divmod(int(stamp), 1_000_000_000)
-    return factory.new('std_msgs/msg/Header',
-                       stamp=factory.new('builtin_interfaces/msg/Time', sec=sec, nanosec=nanosec),
-                       frame_id=frame_id)
+    return factory.new(
+        'std_msgs/msg/Header',
+        stamp=factory.new('builtin_interfaces/msg/Time', sec=sec, nanosec=nanosec),
+        frame_id=frame_id,
+    )
 
 
 # -- readers ------------------------------------------------------------------
+
 
 def read_joint_positions(msg) -> tuple[list[str], np.ndarray]:
     """Names and positions of a JointState; raises ValueError naming the field."""
@@ -118,7 +161,7 @@ def read_wrench(msg) -> tuple[str, np.ndarray]:
 
 
 def read_floats(msg) -> np.ndarray:
-    """Data of a Float64MultiArray."""
+    """Return the data of a Float64MultiArray."""
     return np.asarray(msg.data, dtype=float)
 
 
@@ -133,39 +176,60 @@ def read_pose(msg) -> np.ndarray:
 
 # -- builders -----------------------------------------------------------------
 
+
 def joint_state(factory: MessageFactory, stamp: int, names: list[str], position=(), effort=()):
-    return factory.new('sensor_msgs/msg/JointState', header=header(factory, stamp, ''), name=list(names),
-                       position=factory.floats(position), velocity=factory.floats(()),
-                       effort=factory.floats(effort))
+    return factory.new(
+        'sensor_msgs/msg/JointState',
+        header=header(factory, stamp, ''),
+        name=list(names),
+        position=factory.floats(position),
+        velocity=factory.floats(()),
+        effort=factory.floats(effort),
+    )
 
 
 def pose(factory: MessageFactory, g: np.ndarray, quaternion: np.ndarray | None = None):
     x, y, z, w = matrix_to_quaternion(g[:3, :3]) if quaternion is None else quaternion
-    return factory.new('geometry_msgs/msg/Pose',
-                       position=factory.new('geometry_msgs/msg/Point', x=float(g[0, 3]), y=float(g[1, 3]),
-                                            z=float(g[2, 3])),
-                       orientation=factory.new('geometry_msgs/msg/Quaternion', x=float(x), y=float(y),
-                                               z=float(z), w=float(w)))
+    return factory.new(
+        'geometry_msgs/msg/Pose',
+        position=factory.new(
+            'geometry_msgs/msg/Point', x=float(g[0, 3]), y=float(g[1, 3]), z=float(g[2, 3])
+        ),
+        orientation=factory.new(
+            'geometry_msgs/msg/Quaternion', x=float(x), y=float(y), z=float(z), w=float(w)
+        ),
+    )
 
 
 def pose_array(factory: MessageFactory, stamp: int, frame_id: str, poses: np.ndarray):
     quaternions = matrix_to_quaternion(poses[:, :3, :3])
-    return factory.new('geometry_msgs/msg/PoseArray', header=header(factory, stamp, frame_id),
-                       poses=[pose(factory, g, qt) for g, qt in zip(poses, quaternions)])
+    return factory.new(
+        'geometry_msgs/msg/PoseArray',
+        header=header(factory, stamp, frame_id),
+        poses=[pose(factory, g, qt) for g, qt in zip(poses, quaternions)],
+    )
 
 
 def pose_stamped(factory: MessageFactory, stamp: int, frame_id: str, g: np.ndarray):
-    return factory.new('geometry_msgs/msg/PoseStamped', header=header(factory, stamp, frame_id),
-                       pose=pose(factory, g))
+    return factory.new(
+        'geometry_msgs/msg/PoseStamped',
+        header=header(factory, stamp, frame_id),
+        pose=pose(factory, g),
+    )
 
 
 def wrench_stamped(factory: MessageFactory, stamp: int, frame_id: str, wrench) -> Any:
     f = [float(v) for v in wrench]
     vec = 'geometry_msgs/msg/Vector3'
-    return factory.new('geometry_msgs/msg/WrenchStamped', header=header(factory, stamp, frame_id),
-                       wrench=factory.new('geometry_msgs/msg/Wrench',
-                                          force=factory.new(vec, x=f[0], y=f[1], z=f[2]),
-                                          torque=factory.new(vec, x=f[3], y=f[4], z=f[5])))
+    return factory.new(
+        'geometry_msgs/msg/WrenchStamped',
+        header=header(factory, stamp, frame_id),
+        wrench=factory.new(
+            'geometry_msgs/msg/Wrench',
+            force=factory.new(vec, x=f[0], y=f[1], z=f[2]),
+            torque=factory.new(vec, x=f[3], y=f[4], z=f[5]),
+        ),
+    )
 
 
 def float_array(factory: MessageFactory, data) -> Any:
@@ -185,12 +249,23 @@ def diagnostic_array(factory: MessageFactory, stamp: int, statuses: list[dict]):
     """statuses: dicts with level, name, message, hardware_id and values (a str -> str mapping)."""
     out = []
     for status in statuses:
-        values = [factory.new('diagnostic_msgs/msg/KeyValue', key=str(k), value=str(v))
-                  for k, v in status['values'].items()]
-        out.append(factory.new('diagnostic_msgs/msg/DiagnosticStatus', level=factory.byte(status['level']),
-                               name=status['name'], message=status['message'],
-                               hardware_id=status['hardware_id'], values=values))
-    return factory.new('diagnostic_msgs/msg/DiagnosticArray', header=header(factory, stamp, ''), status=out)
+        values = [
+            factory.new('diagnostic_msgs/msg/KeyValue', key=str(k), value=str(v))
+            for k, v in status['values'].items()
+        ]
+        out.append(
+            factory.new(
+                'diagnostic_msgs/msg/DiagnosticStatus',
+                level=factory.byte(status['level']),
+                name=status['name'],
+                message=status['message'],
+                hardware_id=status['hardware_id'],
+                values=values,
+            )
+        )
+    return factory.new(
+        'diagnostic_msgs/msg/DiagnosticArray', header=header(factory, stamp, ''), status=out
+    )
 
 
 def diagnostic_level(status) -> int:

@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The robot model built from a description: DOFs, stiffness, rods, sensors, trees."""
 
 from __future__ import annotations
@@ -18,11 +32,13 @@ PATH_POINTS_PER_SENSOR = 6
 
 def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
     x, y, z, w = q
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
-        [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
-        [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
-    ])
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)],
+        ]
+    )
 
 
 def matrix_to_quaternion(r: np.ndarray) -> np.ndarray:
@@ -35,15 +51,20 @@ def matrix_to_quaternion(r: np.ndarray) -> np.ndarray:
         k = int(np.argmax([a[0, 0], a[1, 1], a[2, 2], t]))
         if k == 3:
             s = 2.0 * np.sqrt(1.0 + t)
-            v = [(a[2, 1] - a[1, 2]) / s, (a[0, 2] - a[2, 0]) / s, (a[1, 0] - a[0, 1]) / s, 0.25 * s]
+            v = [
+                (a[2, 1] - a[1, 2]) / s,
+                (a[0, 2] - a[2, 0]) / s,
+                (a[1, 0] - a[0, 1]) / s,
+                0.25 * s,
+            ]
         else:
-            j, l = (k + 1) % 3, (k + 2) % 3
-            s = 2.0 * np.sqrt(1.0 + a[k, k] - a[j, j] - a[l, l])
+            j, m = (k + 1) % 3, (k + 2) % 3
+            s = 2.0 * np.sqrt(1.0 + a[k, k] - a[j, j] - a[m, m])
             v = [0.0] * 4
             v[k] = 0.25 * s
             v[j] = (a[j, k] + a[k, j]) / s
-            v[l] = (a[l, k] + a[k, l]) / s
-            v[3] = (a[l, j] - a[j, l]) / s
+            v[m] = (a[m, k] + a[k, m]) / s
+            v[3] = (a[m, j] - a[j, m]) / s
         v = np.array(v)
         out[i] = v if v[3] >= 0 else -v
     return out.reshape(r.shape[:-2] + (4,))
@@ -58,9 +79,9 @@ def gauss_legendre(start: float, end: float, points: int) -> tuple[np.ndarray, n
 @dataclass(frozen=True)
 class Rod:
     name: str
-    link: int            # index of the soft link at whose distal end it is fixed
+    link: int  # index of the soft link at whose distal end it is fixed
     angle: float
-    offset: np.ndarray   # d_k in the cross-section frame
+    offset: np.ndarray  # d_k in the cross-section frame
     actuated: bool
 
 
@@ -108,8 +129,11 @@ class RobotModel:
         return out
 
     def coordinate_names(self) -> list[str]:
-        return [f'{self.links[i].name}.{name}' for i, basis in self.bases.items()
-                for name in basis.coordinate_names()]
+        return [
+            f'{self.links[i].name}.{name}'
+            for i, basis in self.bases.items()
+            for name in basis.coordinate_names()
+        ]
 
     # -- rods and sensors ----------------------------------------------------
     def _make_rods(self) -> list[Rod]:
@@ -118,7 +142,9 @@ class RobotModel:
             if isinstance(link, SoftLink) and link.rods is not None:
                 for k in range(link.rods.count):
                     angle = link.rods.angle_offset + 2.0 * np.pi * k / link.rods.count
-                    offset = link.rods.offset_radius * np.array([0.0, np.cos(angle), np.sin(angle)])
+                    offset = link.rods.offset_radius * np.array(
+                        [0.0, np.cos(angle), np.sin(angle)]
+                    )
                     rods.append(Rod(f'rod_{len(rods) + 1}', i, angle, offset, link.rods.actuated))
         return rods
 
@@ -201,11 +227,16 @@ class RobotModel:
         """Link index and local abscissa of a body arc-length coordinate s."""
         if not 0.0 <= s <= self.total_length + 1e-12:
             raise ValueError(f'arc length {s} outside [0, {self.total_length}] m')
-        i = int(np.clip(np.searchsorted(self.link_start, s, side='right') - 1, 0, len(self.links) - 1))
+        i = int(
+            np.clip(np.searchsorted(self.link_start, s, side='right') - 1, 0, len(self.links) - 1)
+        )
         return i, min(s - self.link_start[i], self.links[i].length)
 
-    def build_tree(self, points: list[tuple[int, float]]) -> tuple[StationTree, list[int], list[int]]:
-        """Tree through every interval end, with branches to the requested points.
+    def build_tree(
+        self, points: list[tuple[int, float]]
+    ) -> tuple[StationTree, list[int], list[int]]:
+        """
+        Tree through every interval end, with branches to the requested points.
 
         Returns the tree, the station of each requested (link, X) point and the
         chain station at each link's distal end.
@@ -237,7 +268,9 @@ class RobotModel:
             link_end.append(station)
         return builder.build(), result, link_end
 
-    def _step(self, builder: TreeBuilder, parent: int, link: int, start: float, length: float) -> int:
+    def _step(
+        self, builder: TreeBuilder, parent: int, link: int, start: float, length: float
+    ) -> int:
         desc = self.links[link]
         if isinstance(desc, RigidLink):
             zero = np.zeros((6, self.dof))

@@ -1,4 +1,19 @@
-"""Transport-free core of the model node.
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Transport-free core of the model node.
 
 It takes message-shaped inputs (rclpy or rosbags messages) and hands
 message-shaped outputs to ``publish(topic, message)``. The live rclpy node and
@@ -25,11 +40,30 @@ from .shape import ShapeSampler
 from .solver import SolverOptions, StaticResult, StaticsSolver
 from .statics import StaticsProblem
 
-TOPICS = ('backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted', 'backbone_markers', 'diagnostics')
+TOPICS = (
+    'backbone',
+    'tip_pose',
+    'rod_forces',
+    'pss_lengths/predicted',
+    'backbone_markers',
+    'diagnostics',
+)
 STATUS_NAME = 'rdsr_model: statics'
-_REBUILD = {'robot_description', 'bending_order', 'stretch_order', 'torsion_order', 'shear_order',
-            'intervals', 'zanna_order', 'gravity_enabled', 'gravity', 'solver_tolerance', 'max_iterations',
-            'warm_start', 'backbone_samples'}
+_REBUILD = {
+    'robot_description',
+    'bending_order',
+    'stretch_order',
+    'torsion_order',
+    'shear_order',
+    'intervals',
+    'zanna_order',
+    'gravity_enabled',
+    'gravity',
+    'solver_tolerance',
+    'max_iterations',
+    'warm_start',
+    'backbone_samples',
+}
 
 
 class _Estimator:
@@ -41,19 +75,27 @@ class _Estimator:
         self.model = RobotModel(description)
         gravity = np.array(params['gravity']) if params['gravity_enabled'] else np.zeros(3)
         self.scene = Scene(gravity=gravity)
-        self.options = SolverOptions(tolerance=params['solver_tolerance'],
-                                     max_iterations=params['max_iterations'],
-                                     warm_start=params['warm_start'])
+        self.options = SolverOptions(
+            tolerance=params['solver_tolerance'],
+            max_iterations=params['max_iterations'],
+            warm_start=params['warm_start'],
+        )
         self.solvers: dict[str | None, StaticsSolver] = {}
         self.sampler = _Sampler(self.model, params['backbone_samples'])
         self.rod_names = [rod.name for rod in self.model.rods if rod.actuated]
 
     def solver(self, frame: str | None, wrench: np.ndarray | None) -> StaticsSolver:
-        """The solver for a tip load in 'base' or 'tip' axes, or none (frame None)."""
+        """Return the solver for a tip load in 'base' or 'tip' axes, or none (frame None)."""
         solver = self.solvers.get(frame)
         if solver is None:
-            scene = self.scene if frame is None else self.scene.with_changes(tip_wrench=wrench, tip_frame=frame)
-            solver = self.solvers[frame] = StaticsSolver(StaticsProblem(self.model, scene), self.options)
+            scene = (
+                self.scene
+                if frame is None
+                else self.scene.with_changes(tip_wrench=wrench, tip_frame=frame)
+            )
+            solver = self.solvers[frame] = StaticsSolver(
+                StaticsProblem(self.model, scene), self.options
+            )
         elif frame is not None and not np.array_equal(solver.problem.scene.tip_wrench, wrench):
             solver.problem.set_tip_wrench(wrench)
         return solver
@@ -62,8 +104,11 @@ class _Estimator:
 def _dof_overrides(path: str, params: dict) -> list[str]:
     """--set style overrides of every soft link's strains and discretization."""
     data = read_yaml(path)
-    strains = {'stretch': params['stretch_order'], 'bend_y': params['bending_order'],
-               'bend_z': params['bending_order']}
+    strains = {
+        'stretch': params['stretch_order'],
+        'bend_y': params['bending_order'],
+        'bend_z': params['bending_order'],
+    }
     if params['torsion_order'] >= 0:
         strains['torsion'] = params['torsion_order']
     if params['shear_order'] >= 0:
@@ -73,9 +118,11 @@ def _dof_overrides(path: str, params: dict) -> list[str]:
     links = data.get('robot', {}).get('links', []) if isinstance(data, dict) else []
     for i, link in enumerate(links):
         if isinstance(link, dict) and link.get('type') == 'soft':
-            out += [f'robot.links.{i}.strains={text}',
-                    f'robot.links.{i}.discretization.intervals={params["intervals"]}',
-                    f'robot.links.{i}.discretization.zanna_order={params["zanna_order"]}']
+            out += [
+                f'robot.links.{i}.strains={text}',
+                f'robot.links.{i}.discretization.intervals={params["intervals"]}',
+                f'robot.links.{i}.discretization.zanna_order={params["zanna_order"]}',
+            ]
     return out
 
 
@@ -90,28 +137,34 @@ class _Sampler:
             start = model.link_start[sensor.link]
             arcs += [start + sensor.span[0], start + sensor.span[1]]
         self.shape = ShapeSampler(model, np.array(arcs))
-        self.offsets = np.repeat(np.array([s.offset for s in model.sensors]).reshape(-1, 3), 2, axis=0)
+        self.offsets = np.repeat(
+            np.array([s.offset for s in model.sensors]).reshape(-1, 3), 2, axis=0
+        )
 
     def poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Backbone poses, tip pose, and sensor end points (2 per sensor, base frame)."""
         poses, tip = self.shape.poses(q)
         ends = poses[self.count:]
         points = ends[:, :3, 3] + np.einsum('nij,nj->ni', ends[:, :3, :3], self.offsets)
-        return poses[:self.count], tip, points
+        return poses[: self.count], tip, points
 
 
 class ModelCore:
     """Solves on each rod-length command and publishes shape, forces, sensors and diagnostics."""
 
-    def __init__(self, factory: msgs.MessageFactory, publish: Callable[[str, Any], None],
-                 parameters: dict | None = None):
+    def __init__(
+        self,
+        factory: msgs.MessageFactory,
+        publish: Callable[[str, Any], None],
+        parameters: dict | None = None,
+    ):
         self.factory = factory
         self.publish = publish
         self.params = defaults(MODEL_PARAMETERS)
         self.params.update(validate(MODEL_PARAMETERS, parameters or {}))
         self.estimator = _Estimator(self.params)
         self.last_good: StaticResult | None = None
-        self.load: tuple[int, str, np.ndarray] | None = None   # stamp, 'base'|'tip', wrench
+        self.load: tuple[int, str, np.ndarray] | None = None  # stamp, 'base'|'tip', wrench
         self.last_error = ''
 
     # -- parameters ---------------------------------------------------------
@@ -144,8 +197,10 @@ class ModelCore:
             elif frame == self.params['tip_frame']:
                 kind = 'tip'
             else:
-                raise ValueError(f"header.frame_id '{frame}' is neither the base frame "
-                                 f"'{self.params['base_frame']}' nor the tip frame '{self.params['tip_frame']}'")
+                raise ValueError(
+                    f"header.frame_id '{frame}' is neither the base frame "
+                    f"'{self.params['base_frame']}' nor the tip frame '{self.params['tip_frame']}'"
+                )
             if not np.all(np.isfinite(wrench)):
                 raise ValueError('wrench: values must be finite')
         except (ValueError, AttributeError, TypeError) as err:
@@ -222,47 +277,91 @@ class ModelCore:
         model = est.model
         q = result.q
         backbone, tip, sensor_points = est.sampler.poses(q)
-        sensor_lengths = model.sensor_paths.lengths(q) if model.sensor_paths is not None else np.zeros(0)
+        sensor_lengths = (
+            model.sensor_paths.lengths(q) if model.sensor_paths is not None else np.zeros(0)
+        )
         self.publish('backbone', msgs.pose_array(f, stamp, frame, backbone))
         self.publish('tip_pose', msgs.pose_stamped(f, stamp, frame, tip))
         forces = result.rod_forces[[rod.actuated for rod in model.rods]]
         self.publish('rod_forces', msgs.joint_state(f, stamp, est.rod_names, effort=forces))
-        self.publish('pss_lengths/predicted',
-                     msgs.joint_state(f, stamp, [s.name for s in model.sensors], position=sensor_lengths))
-        self.publish('backbone_markers', self._markers(stamp, backbone, sensor_points, sensor_strains(model, q)))
+        self.publish(
+            'pss_lengths/predicted',
+            msgs.joint_state(f, stamp, [s.name for s in model.sensors], position=sensor_lengths),
+        )
+        self.publish(
+            'backbone_markers',
+            self._markers(stamp, backbone, sensor_points, sensor_strains(model, q)),
+        )
 
-    def _markers(self, stamp: int, backbone: np.ndarray, sensor_points: np.ndarray, strains: np.ndarray):
+    def _markers(
+        self, stamp: int, backbone: np.ndarray, sensor_points: np.ndarray, strains: np.ndarray
+    ):
         f, frame = self.factory, self.params['base_frame']
         head = msgs.header(f, stamp, frame)
         identity = msgs.pose(f, np.eye(4))
         vec = 'geometry_msgs/msg/Vector3'
-        line = f.new('visualization_msgs/msg/Marker', header=head, ns='backbone', id=0, type=4, action=0,
-                     pose=identity, scale=f.new(vec, x=0.004, y=0.0, z=0.0),
-                     color=msgs.color(f, (0.2, 0.2, 0.2, 1.0)),
-                     points=[msgs.point(f, p) for p in backbone[:, :3, 3]])
+        line = f.new(
+            'visualization_msgs/msg/Marker',
+            header=head,
+            ns='backbone',
+            id=0,
+            type=4,
+            action=0,
+            pose=identity,
+            scale=f.new(vec, x=0.004, y=0.0, z=0.0),
+            color=msgs.color(f, (0.2, 0.2, 0.2, 1.0)),
+            points=[msgs.point(f, p) for p in backbone[:, :3, 3]],
+        )
         limit = max(0.05, float(np.max(np.abs(strains)))) if strains.size else 0.05
         colors = []
         for strain in strains:
-            t = 0.5 + 0.5 * float(np.clip(strain / limit, -1.0, 1.0))   # blue: shortened, red: stretched
+            t = 0.5 + 0.5 * float(
+                np.clip(strain / limit, -1.0, 1.0)
+            )  # blue: shortened, red: stretched
             colors += [msgs.color(f, (t, 0.2, 1.0 - t, 1.0))] * 2
-        spans = f.new('visualization_msgs/msg/Marker', header=head, ns='pss', id=1, type=5, action=0,
-                      pose=identity, scale=f.new(vec, x=0.003, y=0.0, z=0.0),
-                      color=msgs.color(f, (1.0, 1.0, 1.0, 1.0)),
-                      points=[msgs.point(f, p) for p in sensor_points], colors=colors)
+        spans = f.new(
+            'visualization_msgs/msg/Marker',
+            header=head,
+            ns='pss',
+            id=1,
+            type=5,
+            action=0,
+            pose=identity,
+            scale=f.new(vec, x=0.003, y=0.0, z=0.0),
+            color=msgs.color(f, (1.0, 1.0, 1.0, 1.0)),
+            points=[msgs.point(f, p) for p in sensor_points],
+            colors=colors,
+        )
         return f.new('visualization_msgs/msg/MarkerArray', markers=[line, spans])
 
-    def report(self, stamp: int, level: int, message: str, load_state: str = '',
-               result: StaticResult | None = None, elapsed: float | None = None) -> None:
+    def report(
+        self,
+        stamp: int,
+        level: int,
+        message: str,
+        load_state: str = '',
+        result: StaticResult | None = None,
+        elapsed: float | None = None,
+    ) -> None:
         """Publish the statics status (also used by the transports for unexpected errors)."""
         if level != msgs.OK:
             self.last_error = message
-        values = {'load': load_state or 'n/a', 'last_error': self.last_error,
-                  'has_estimate': self.last_good is not None}
+        values = {
+            'load': load_state or 'n/a',
+            'last_error': self.last_error,
+            'has_estimate': self.last_good is not None,
+        }
         if result is not None:
-            values.update(converged=result.converged, iterations=result.iterations,
-                          residual=f'{result.residual_norm:.3e}', condition=f'{result.condition:.3e}',
-                          solve_time_ms=f'{1e3 * result.solve_time_s:.3f}')
+            values.update(
+                converged=result.converged,
+                iterations=result.iterations,
+                residual=f'{result.residual_norm:.3e}',
+                condition=f'{result.condition:.3e}',
+                solve_time_ms=f'{1e3 * result.solve_time_s:.3f}',
+            )
         if elapsed is not None:
             values['callback_time_ms'] = f'{1e3 * elapsed:.3f}'
-        status = dict(level=level, name=STATUS_NAME, message=message, hardware_id='rdsr_model', values=values)
+        status = dict(
+            level=level, name=STATUS_NAME, message=message, hardware_id='rdsr_model', values=values
+        )
         self.publish('diagnostics', msgs.diagnostic_array(self.factory, stamp, [status]))

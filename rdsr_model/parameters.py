@@ -1,4 +1,19 @@
-"""Node parameters: one table of names, defaults, descriptions and ranges.
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Node parameters: one table of names, defaults, descriptions and ranges.
 
 The transport-free cores validate against it; the rclpy nodes declare their
 parameters (with descriptors and ranges) from it.
@@ -22,7 +37,7 @@ class ParameterSpec:
     read_only: bool = False
 
     def check(self, value: Any) -> Any:
-        """The value converted to the parameter's type; ValueError naming the parameter."""
+        """Return the value in the parameter's type; ValueError names the parameter."""
         kind = type(self.default)
         if kind is bool:
             if not isinstance(value, bool):
@@ -42,16 +57,27 @@ class ParameterSpec:
                 raise ValueError(f'{self.name}: expected a string, got {value!r}')
             return value
         elif kind is list:
-            if (not isinstance(value, (list, tuple)) or len(value) != len(self.default)
-                    or not all(isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                               for v in value)):
-                raise ValueError(f'{self.name}: expected {len(self.default)} finite numbers, got {value!r}')
+            if (
+                not isinstance(value, (list, tuple))
+                or len(value) != len(self.default)
+                or not all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                    for v in value
+                )
+            ):
+                raise ValueError(
+                    f'{self.name}: expected {len(self.default)} finite numbers, got {value!r}'
+                )
             return [float(v) for v in value]
         if self.low is not None and self.high is not None and not self.low <= value <= self.high:
-            raise ValueError(f'{self.name}: {value!r} outside the accepted range [{self.low}, {self.high}]')
+            raise ValueError(
+                f'{self.name}: {value!r} outside the accepted range [{self.low}, {self.high}]'
+            )
         if self.step and (value - self.low) % self.step:
-            raise ValueError(f'{self.name}: {value!r}; accepted values {self.low} to {self.high} '
-                             f'in steps of {self.step}')
+            raise ValueError(
+                f'{self.name}: {value!r}; accepted values {self.low} to {self.high} '
+                f'in steps of {self.step}'
+            )
         return value
 
 
@@ -60,7 +86,7 @@ def defaults(specs: tuple[ParameterSpec, ...]) -> dict[str, Any]:
 
 
 def validate(specs: tuple[ParameterSpec, ...], values: dict[str, Any]) -> dict[str, Any]:
-    """Checked values; ValueError for an unknown name or a bad value."""
+    """Return the checked values; ValueError for an unknown name or a bad value."""
     table = {spec.name: spec for spec in specs}
     out = {}
     for name, value in values.items():
@@ -71,17 +97,29 @@ def validate(specs: tuple[ParameterSpec, ...], values: dict[str, Any]) -> dict[s
 
 
 MODEL_PARAMETERS = (
-    ParameterSpec('robot_description', '', 'robot description YAML; empty: the bundled two-module robot'),
-    ParameterSpec('rod_lengths_topic', 'rod_lengths', 'sensor_msgs/JointState rod-length commands (m)',
-                  read_only=True),
-    ParameterSpec('tip_wrench_topic', 'tip_wrench', 'geometry_msgs/WrenchStamped tip load estimate',
-                  read_only=True),
+    ParameterSpec(
+        'robot_description', '', 'robot description YAML; empty: the bundled two-module robot'
+    ),
+    ParameterSpec(
+        'rod_lengths_topic',
+        'rod_lengths',
+        'sensor_msgs/JointState rod-length commands (m)',
+        read_only=True,
+    ),
+    ParameterSpec(
+        'tip_wrench_topic',
+        'tip_wrench',
+        'geometry_msgs/WrenchStamped tip load estimate',
+        read_only=True,
+    ),
     ParameterSpec('base_frame', 'base_link', 'frame of the outputs, and of dead tip loads'),
     ParameterSpec('tip_frame', 'rdsr_tip', 'frame of follower tip loads'),
     ParameterSpec('gravity_enabled', False, 'simulate gravity'),
     ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)'),
     ParameterSpec('tip_load_enabled', True, 'use the tip_wrench messages'),
-    ParameterSpec('load_timeout', 0.5, 'a tip load older than this (s) is stale and ignored', 0.0, 3600.0),
+    ParameterSpec(
+        'load_timeout', 0.5, 'a tip load older than this (s) is stale and ignored', 0.0, 3600.0
+    ),
     ParameterSpec('bending_order', 3, 'Legendre order of the bend_y and bend_z strains', 0, 8),
     ParameterSpec('stretch_order', 0, 'Legendre order of the stretch strain', 0, 8),
     ParameterSpec('torsion_order', -1, 'Legendre order of the torsion strain; -1: none', -1, 8),
@@ -96,8 +134,14 @@ MODEL_PARAMETERS = (
 
 SENSOR_PARAMETERS = (
     ParameterSpec('calibration', '', 'PSS calibration YAML; empty: the bundled one'),
-    ParameterSpec('voltages_topic', 'daq/voltages', 'std_msgs/Float64MultiArray DAQ voltages',
-                  read_only=True),
-    ParameterSpec('pairing_tolerance', 0.05, 'largest stamp difference (s) to pair measured with predicted',
-                  0.0, 10.0),
+    ParameterSpec(
+        'voltages_topic', 'daq/voltages', 'std_msgs/Float64MultiArray DAQ voltages', read_only=True
+    ),
+    ParameterSpec(
+        'pairing_tolerance',
+        0.05,
+        'largest stamp difference (s) to pair measured with predicted',
+        0.0,
+        10.0,
+    ),
 )

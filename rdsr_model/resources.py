@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Locate the package's bundled config files (source tree, pip or colcon install)."""
 
 from __future__ import annotations
@@ -11,23 +25,28 @@ PACKAGE = 'rdsr_model'
 def _ament_share() -> Path | None:
     try:
         from ament_index_python.packages import get_package_share_directory
+
         return Path(get_package_share_directory(PACKAGE))
     except (ImportError, LookupError, ValueError, OSError):
         return None
 
 
 def config_dir() -> Path:
-    """config/ of the source tree, else share/rdsr_model/config of the install prefix or ament index."""
-    candidates = [Path(__file__).resolve().parent.parent / 'config',
-                  Path(sys.prefix) / 'share' / PACKAGE / 'config']
+    """config/ of the source tree, else of the install prefix, else of the ament index."""
+    candidates = [
+        Path(__file__).resolve().parent.parent / 'config',
+        Path(sys.prefix) / 'share' / PACKAGE / 'config',
+    ]
     for path in candidates:
         if path.is_dir():
             return path
     share = _ament_share()
     if share is not None and (share / 'config').is_dir():
         return share / 'config'
-    raise FileNotFoundError(f'no config directory found; looked in {", ".join(map(str, candidates))} '
-                            'and the ament index')
+    raise FileNotFoundError(
+        f'no config directory found; looked in {", ".join(map(str, candidates))} '
+        'and the ament index'
+    )
 
 
 def config_path(name: str) -> Path:

@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Scenes: which effects a solve includes, and the loads' values."""
 
 from __future__ import annotations
@@ -16,13 +30,16 @@ def _wrench(value, name: str) -> np.ndarray | None:
         return None
     out = np.asarray(value, dtype=float).reshape(-1)
     if out.size != 6 or not np.all(np.isfinite(out)):
-        raise ValueError(f'{name}: expected 6 finite numbers fx, fy, fz, mx, my, mz (N, N m), got {value!r}')
+        raise ValueError(
+            f'{name}: expected 6 finite numbers fx, fy, fz, mx, my, mz (N, N m), got {value!r}'
+        )
     return out
 
 
 @dataclass(frozen=True)
 class PointWrench:
-    """A wrench at local abscissa ``position`` (m) of link ``link`` (its name).
+    """
+    A wrench at local abscissa ``position`` (m) of link ``link`` (its name).
 
     ``wrench`` is fx, fy, fz, mx, my, mz (as geometry_msgs/Wrench), in base-frame
     axes (dead load) when frame is 'base', in the local cross-section frame
@@ -42,7 +59,8 @@ class PointWrench:
 
 @dataclass(frozen=True)
 class Scene:
-    """Effects of a solve. Zero or absent loads are not simulated at all.
+    """
+    Effects of a solve. Zero or absent loads are not simulated at all.
 
     gravity: m/s^2 in base-frame axes. tip_wrench: fx, fy, fz, mx, my, mz at
     the tip, in base-frame axes (dead) or tip-frame axes (follower).

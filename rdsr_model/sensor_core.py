@@ -1,4 +1,19 @@
-"""Transport-free core of the sensor node.
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Transport-free core of the sensor node.
 
 DAQ voltages -> measured PSS lengths through the calibration; measured lengths
 are paired with the model's predictions by nearest stamp, and the errors and a
@@ -25,8 +40,7 @@ STATUS_NAME = 'rdsr_model: sensors'
 
 
 class RunningError:
-    """Running RMSE per sensor of the length error, absolute and relative to the measured
-    length: eq. (19)."""
+    """Running RMSE per sensor of the length error, absolute and relative: eq. (19)."""
 
     def __init__(self, size: int):
         self.count = 0
@@ -50,13 +64,19 @@ class RunningError:
 class SensorCore:
     """Converts DAQ voltages and compares them with the predicted sensor lengths."""
 
-    def __init__(self, factory: msgs.MessageFactory, publish: Callable[[str, Any], None],
-                 parameters: dict | None = None):
+    def __init__(
+        self,
+        factory: msgs.MessageFactory,
+        publish: Callable[[str, Any], None],
+        parameters: dict | None = None,
+    ):
         self.factory = factory
         self.publish = publish
         self.params = defaults(SENSOR_PARAMETERS)
         self.params.update(validate(SENSOR_PARAMETERS, parameters or {}))
-        self.calibration = load_calibration(self.params['calibration'] or config_path('pss_calibration.yaml'))
+        self.calibration = load_calibration(
+            self.params['calibration'] or config_path('pss_calibration.yaml')
+        )
         self.names = list(self.calibration.names)
         self.measured: deque[tuple[int, np.ndarray]] = deque()
         self.pending: deque[tuple[int, np.ndarray]] = deque()
@@ -69,7 +89,9 @@ class SensorCore:
             checked = validate(SENSOR_PARAMETERS, changes)
             calibration = self.calibration
             if 'calibration' in checked:
-                calibration = load_calibration(checked['calibration'] or config_path('pss_calibration.yaml'))
+                calibration = load_calibration(
+                    checked['calibration'] or config_path('pss_calibration.yaml')
+                )
         except (ValueError, DescriptionError) as err:
             return False, str(err)
         if calibration.names != self.calibration.names:
@@ -83,13 +105,16 @@ class SensorCore:
         return int(self.params['pairing_tolerance'] * 1e9)
 
     def on_voltages(self, msg, stamp: int) -> bool:
-        """A DAQ sample received at ``stamp`` (ns; Float64MultiArray has no header)."""
+        """Convert a DAQ sample received at ``stamp`` (ns; Float64MultiArray has no header)."""
         try:
             lengths = self.calibration.lengths(msgs.read_floats(msg))
         except (ValueError, AttributeError, TypeError) as err:
             self.report(stamp, msgs.ERROR, f'daq/voltages rejected: {err}')
             return False
-        self.publish('pss_lengths/measured', msgs.joint_state(self.factory, stamp, self.names, position=lengths))
+        self.publish(
+            'pss_lengths/measured',
+            msgs.joint_state(self.factory, stamp, self.names, position=lengths),
+        )
         if self.measured and stamp < self.measured[-1][0]:
             self.report(stamp, msgs.WARN, 'daq/voltages out of stamp order: not paired')
             return True
@@ -120,8 +145,12 @@ class SensorCore:
         self._pair(final=True)
 
     def _pair(self, final: bool) -> None:
-        """Pair each prediction, in order, once a measurement at or after its stamp exists
-        (so no nearer one can still come), with the nearer of its two neighbours."""
+        """
+        Pair each prediction, in order, with the nearer of its two measured neighbours.
+
+        A prediction waits until a measurement at or after its stamp exists, so that no
+        nearer one can still come.
+        """
         stamps = [s for s, _ in self.measured]
         while self.pending:
             stamp, predicted = self.pending[0]
@@ -133,14 +162,23 @@ class SensorCore:
             best = min(candidates, key=lambda i: abs(stamps[i] - stamp), default=None)
             if best is None or abs(stamps[best] - stamp) > self.tolerance_ns:
                 self.unpaired += 1
-                self.report(stamp, msgs.WARN, 'prediction without a measurement within the pairing tolerance')
+                self.report(
+                    stamp,
+                    msgs.WARN,
+                    'prediction without a measurement within the pairing tolerance',
+                )
                 continue
             measured = self.measured[best][1]
             error = measured - predicted
             self.errors.add(error, measured)
-            self.publish('pss_lengths/error', msgs.joint_state(self.factory, stamp, self.names, position=error))
+            self.publish(
+                'pss_lengths/error',
+                msgs.joint_state(self.factory, stamp, self.names, position=error),
+            )
             self.report(stamp, msgs.OK, 'paired')
-        horizon = (self.pending[0][0] if self.pending else (stamps[-1] if stamps else 0)) - self.tolerance_ns
+        horizon = (
+            self.pending[0][0] if self.pending else (stamps[-1] if stamps else 0)
+        ) - self.tolerance_ns
         while len(self.measured) > 1 and self.measured[1][0] <= horizon:
             self.measured.popleft()
 
@@ -148,10 +186,16 @@ class SensorCore:
         """Publish the sensor status (also used by the transports for unexpected errors)."""
         if level != msgs.OK:
             self.last_error = message
-        values = {'pairs': self.errors.count, 'unpaired': self.unpaired, 'last_error': self.last_error}
+        values = {
+            'pairs': self.errors.count,
+            'unpaired': self.unpaired,
+            'last_error': self.last_error,
+        }
         if self.errors.count:
             for name, rmse, rel in zip(self.names, self.errors.rmse, self.errors.relative_rmse):
                 values[f'{name} rmse_mm'] = f'{1e3 * rmse:.3f}'
                 values[f'{name} rmse_percent'] = f'{1e2 * rel:.3f}'
-        status = dict(level=level, name=STATUS_NAME, message=message, hardware_id='rdsr_model', values=values)
+        status = dict(
+            level=level, name=STATUS_NAME, message=message, hardware_id='rdsr_model', values=values
+        )
         self.publish('diagnostics', msgs.diagnostic_array(self.factory, stamp, [status]))

@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Backbone poses at chosen arc-length samples, for output."""
 
 from __future__ import annotations
@@ -9,8 +23,7 @@ from .model import RobotModel, matrix_to_quaternion
 
 
 class ShapeSampler:
-    """Poses at fixed arc-length samples of the reference backbone (m from the base),
-    and of the tip."""
+    """Poses at fixed arc-length samples (m from the base) of the backbone, and the tip."""
 
     def __init__(self, model: RobotModel, samples: int | np.ndarray = 34):
         if np.ndim(samples) == 0:

@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Newton solver for the statics, with line search, warm start and continuation."""
 
 from __future__ import annotations
@@ -10,8 +24,7 @@ from scipy.linalg.lapack import dgecon, dgetrf, dgetrs
 
 from .statics import StaticsProblem
 
-
-REFRESH_RATIO = 0.05   # refresh the Jacobian after a step that contracts the residual less
+REFRESH_RATIO = 0.05  # refresh the Jacobian after a step that contracts the residual less
 
 
 class SolverError(RuntimeError):
@@ -20,10 +33,10 @@ class SolverError(RuntimeError):
 
 @dataclass(frozen=True)
 class SolverOptions:
-    tolerance: float = 1e-10       # on the scaled residual (rad, strain, relative length)
-    max_iterations: int = 40       # per Newton run
-    max_step: float = 0.5          # largest change of one coordinate per iteration
-    continuation_depth: int = 6    # halvings of the command/load step on failure
+    tolerance: float = 1e-10  # on the scaled residual (rad, strain, relative length)
+    max_iterations: int = 40  # per Newton run
+    max_step: float = 0.5  # largest change of one coordinate per iteration
+    continuation_depth: int = 6  # halvings of the command/load step on failure
     warm_start: bool = True
 
     def __post_init__(self):
@@ -34,7 +47,9 @@ class SolverOptions:
         if not 0.0 < self.max_step <= 10.0:
             raise ValueError(f'max_step: {self.max_step}; accepted range (0, 10]')
         if not 0 <= self.continuation_depth <= 20:
-            raise ValueError(f'continuation_depth: {self.continuation_depth}; accepted range [0, 20]')
+            raise ValueError(
+                f'continuation_depth: {self.continuation_depth}; accepted range [0, 20]'
+            )
 
 
 @dataclass
@@ -43,23 +58,23 @@ class StaticResult:
 
     converged: bool
     reason: str
-    iterations: int                 # Newton steps (each one residual evaluation)
+    iterations: int  # Newton steps (each one residual evaluation)
     jacobian_evaluations: int
-    residual_norm: float            # scaled, max norm
-    residual_norm_unscaled: float   # 2-norm of the raw residual
-    condition: float                # 1-norm estimate, scaled Jacobian at the last iterate
+    residual_norm: float  # scaled, max norm
+    residual_norm_unscaled: float  # 2-norm of the raw residual
+    condition: float  # 1-norm estimate, scaled Jacobian at the last iterate
     solve_time_s: float
     continuation_steps: int
     lengths: np.ndarray
     x: np.ndarray | None = None
     problem: StaticsProblem | None = field(default=None, repr=False)
-    _factor: tuple | None = field(default=None, repr=False)      # LU of the scaled Jacobian at x
+    _factor: tuple | None = field(default=None, repr=False)  # LU of the scaled Jacobian at x
     _residual: np.ndarray | None = field(default=None, repr=False)
     _load_version: int = field(default=0, repr=False)
 
     @property
     def q(self) -> np.ndarray:
-        return self.require().x[:self.problem.dof]
+        return self.require().x[: self.problem.dof]
 
     @property
     def rod_forces(self) -> np.ndarray:
@@ -95,17 +110,22 @@ class StaticsSolver:
         p = self.problem
         lengths = np.asarray(lengths, dtype=float).reshape(-1)
         if lengths.size != p.active_index.size:
-            raise ValueError(f'rod_lengths: expected {p.active_index.size} values '
-                             f'({", ".join(p.rod_names)}), got {lengths.size}')
+            raise ValueError(
+                f'rod_lengths: expected {p.active_index.size} values '
+                f'({", ".join(p.rod_names)}), got {lengths.size}'
+            )
         bad = ~np.isfinite(lengths) | (lengths <= 0.0) | (lengths > 2.0 * p.rest_lengths)
         if np.any(bad):
             i = int(np.flatnonzero(bad)[0])
-            raise ValueError(f'rod_lengths[{p.rod_names[i]}]: {lengths[i]!r} m outside the accepted '
-                             f'range (0, {2.0 * p.rest_lengths[i]:.6g}] m')
+            raise ValueError(
+                f'rod_lengths[{p.rod_names[i]}]: {lengths[i]!r} m outside the accepted '
+                f'range (0, {2.0 * p.rest_lengths[i]:.6g}] m'
+            )
         return lengths
 
     def solve(self, lengths, initial: StaticResult | None = None) -> StaticResult:
-        """Solve for rod lengths (m, actuated rods in order).
+        """
+        Solve for rod lengths (m, actuated rods in order).
 
         Warm-starts from ``initial`` when given and converged: when it solved
         this same problem, the first step reuses its factored Jacobian (a
@@ -118,10 +138,19 @@ class StaticsSolver:
         p = self.problem
         lengths = self.check_lengths(lengths)
         attempts = []
-        warm = (self.options.warm_start and initial is not None and initial.converged
-                and initial.x is not None and initial.x.size == p.size)
-        if (warm and initial.problem is p and initial._load_version == p.load_version
-                and initial._factor is not None):
+        warm = (
+            self.options.warm_start
+            and initial is not None
+            and initial.converged
+            and initial.x is not None
+            and initial.x.size == p.size
+        )
+        if (
+            warm
+            and initial.problem is p
+            and initial._load_version == p.load_version
+            and initial._factor is not None
+        ):
             r0 = initial._residual.copy()
             r0[p.dof:] += initial.lengths - lengths
             attempts.append((initial.x + self._step(initial._factor, r0), None, None))
@@ -167,8 +196,12 @@ class StaticsSolver:
         return end, steps
 
     def _factor(self, jac: np.ndarray) -> tuple | None:
-        """LU of the scaled Jacobian R J C (rows by the residual scales, columns by
-        the unknowns'), with its 1-norm; None if singular or not finite."""
+        """
+        Factor the scaled Jacobian R J C; None if singular or not finite.
+
+        Rows are scaled by the residual scales, columns by the unknowns'; returns the LU
+        factors and the 1-norm.
+        """
         p = self.problem
         scaled = jac * p.jacobian_scale
         lu, piv, info = dgetrf(scaled)
@@ -182,7 +215,8 @@ class StaticsSolver:
         return self.problem.col_scale * y
 
     def _newton(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float) -> _Run:
-        """Newton with Jacobian reuse and a backtracking line search on the scaled residual.
+        """
+        Newton with Jacobian reuse and a backtracking line search on the scaled residual.
 
         Far from the solution (a damped step, or the last step contracted the
         residual by less than ``REFRESH_RATIO``) trials are evaluated with their
@@ -209,10 +243,18 @@ class StaticsSolver:
             if norm <= opt.tolerance:
                 return _Run(x, True, steps, jacobians, norm, 'converged', r, factor)
             if steps >= opt.max_iterations:
-                return _Run(x, False, steps, jacobians, norm,
-                            f'no convergence in {opt.max_iterations} iterations', r, factor)
+                return _Run(
+                    x,
+                    False,
+                    steps,
+                    jacobians,
+                    norm,
+                    f'no convergence in {opt.max_iterations} iterations',
+                    r,
+                    factor,
+                )
             dx = self._step(factor, r)
-            biggest = np.max(np.abs(dx[:p.dof])) if p.dof else 0.0
+            biggest = np.max(np.abs(dx[: p.dof])) if p.dof else 0.0
             alpha = min(1.0, opt.max_step / biggest) if biggest > 0 else 1.0
             merit = p.merit(r)
             accepted = False
@@ -223,8 +265,9 @@ class StaticsSolver:
                 steps += 1
                 jacobians += want_jacobian
                 merit_t = p.merit(r_t)
-                if np.isfinite(merit_t) and (merit_t <= (1.0 - 1e-4 * alpha) * merit
-                                             or p.scaled_norm(r_t) <= opt.tolerance):
+                if np.isfinite(merit_t) and (
+                    merit_t <= (1.0 - 1e-4 * alpha) * merit or p.scaled_norm(r_t) <= opt.tolerance
+                ):
                     accepted = True
                     break
                 if not fresh:
@@ -241,8 +284,16 @@ class StaticsSolver:
                 if not slow or norm <= opt.tolerance:
                     continue
             elif fresh:
-                return _Run(x, False, steps, jacobians, norm, 'line search failed to reduce the residual',
-                            r, factor)
+                return _Run(
+                    x,
+                    False,
+                    steps,
+                    jacobians,
+                    norm,
+                    'line search failed to reduce the residual',
+                    r,
+                    factor,
+                )
             # Refresh the Jacobian at x (after a slow step, or to retry a failed stale step).
             r, jac = p.evaluate(x, lengths, load_scale)
             jacobians += 1
@@ -256,16 +307,29 @@ class StaticsSolver:
             lu, _, anorm = run.factor
             rcond, info = dgecon(lu, anorm, norm='1')
             condition = 1.0 / rcond if info == 0 and rcond > 0 else float('inf')
-        unscaled = float(np.linalg.norm(run.residual)) if run.residual is not None else float('inf')
+        unscaled = (
+            float(np.linalg.norm(run.residual)) if run.residual is not None else float('inf')
+        )
         reason = run.reason
         if not run.converged:
-            reason = (f'{run.reason} (scaled residual {run.norm:.3g} > tolerance '
-                      f'{self.options.tolerance:g}; command may be infeasible)')
+            reason = (
+                f'{run.reason} (scaled residual {run.norm:.3g} > tolerance '
+                f'{self.options.tolerance:g}; command may be infeasible)'
+            )
         return StaticResult(
-            converged=run.converged, reason=reason, iterations=iterations, jacobian_evaluations=jacobians,
-            residual_norm=float(run.norm), residual_norm_unscaled=unscaled, condition=condition,
-            solve_time_s=elapsed, continuation_steps=steps, lengths=lengths.copy(),
-            x=run.x.copy() if run.converged else None, problem=self.problem,
+            converged=run.converged,
+            reason=reason,
+            iterations=iterations,
+            jacobian_evaluations=jacobians,
+            residual_norm=float(run.norm),
+            residual_norm_unscaled=unscaled,
+            condition=condition,
+            solve_time_s=elapsed,
+            continuation_steps=steps,
+            lengths=lengths.copy(),
+            x=run.x.copy() if run.converged else None,
+            problem=self.problem,
             _factor=run.factor if run.converged else None,
             _residual=run.residual.copy() if run.converged else None,
-            _load_version=self.problem.load_version)
+            _load_version=self.problem.load_version,
+        )

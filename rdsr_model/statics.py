@@ -1,4 +1,19 @@
-"""Static equilibrium (12) with the rod-length constraints (16)-(17).
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Static equilibrium (12) with the rod-length constraints (16)-(17).
 
 Unknowns x = (q, u), u the forces of the length-controlled rods (u > 0 pulls).
 A rod pulled with force u does work -u dl on the body, so with B = dl/dq
@@ -27,17 +42,25 @@ class StaticsProblem:
     def __init__(self, model: RobotModel, scene: Scene):
         self.model = model
         self.scene = scene
-        self.active = np.array([rod.actuated and scene.rod_actuation for rod in model.rods], dtype=bool)
+        self.active = np.array(
+            [rod.actuated and scene.rod_actuation for rod in model.rods], dtype=bool
+        )
         self.active_index = np.flatnonzero(self.active)
         self.rod_names = [rod.name for rod, on in zip(model.rods, self.active) if on]
         self.dof = model.dof
         self.size = model.dof + self.active_index.size
-        self.stiffness = model.body_stiffness + (model.rod_stiffness if scene.rod_stiffness else 0.0)
+        self.stiffness = model.body_stiffness + (
+            model.rod_stiffness if scene.rod_stiffness else 0.0
+        )
         self.rest_lengths = model.rod_paths.rest[self.active]
         first = model.links[0].body
-        self.force_scale = first.youngs_modulus * np.pi * (first.outer_radius**2 - first.inner_radius**2)
+        self.force_scale = (
+            first.youngs_modulus * np.pi * (first.outer_radius**2 - first.inner_radius**2)
+        )
         self.row_scale = np.concatenate([np.abs(np.diag(self.stiffness)), self.rest_lengths])
-        self.col_scale = np.concatenate([np.ones(self.dof), np.full(self.active_index.size, self.force_scale)])
+        self.col_scale = np.concatenate(
+            [np.ones(self.dof), np.full(self.active_index.size, self.force_scale)]
+        )
         self.jacobian_scale = self.col_scale[None, :] / self.row_scale[:, None]
         self.tree = None
         self.load_version = 0
@@ -60,24 +83,43 @@ class StaticsProblem:
             for i, link in enumerate(model.links):
                 if isinstance(link, RigidLink):
                     if link.mass > 0.0:
-                        add(i, 0.5 * link.length, np.concatenate([np.zeros(3), link.mass * scene.gravity]), True)
+                        add(
+                            i,
+                            0.5 * link.length,
+                            np.concatenate([np.zeros(3), link.mass * scene.gravity]),
+                            True,
+                        )
                     continue
                 h = link.length / link.intervals
                 weight = 0.5 * h * model.line_density(i)
                 for a in np.arange(link.intervals) * h:
                     for c in GAUSS_2_POINTS:
-                        add(i, a + c * h, np.concatenate([np.zeros(3), weight * scene.gravity]), True)
+                        add(
+                            i,
+                            a + c * h,
+                            np.concatenate([np.zeros(3), weight * scene.gravity]),
+                            True,
+                        )
         if scene.has_tip_wrench:
             last = len(model.links) - 1
             tip_point = len(points)
-            add(last, model.links[last].length, _moment_first(scene.tip_wrench), scene.tip_frame == 'base')
+            add(
+                last,
+                model.links[last].length,
+                _moment_first(scene.tip_wrench),
+                scene.tip_frame == 'base',
+            )
         names = [link.name for link in model.links]
         for pw in scene.point_wrenches:
             if pw.link not in names:
-                raise ValueError(f'point_wrench.link: {pw.link!r} is not a link; accepted: {", ".join(names)}')
+                raise ValueError(
+                    f'point_wrench.link: {pw.link!r} is not a link; accepted: {", ".join(names)}'
+                )
             i = names.index(pw.link)
             if not 0.0 <= pw.position <= model.links[i].length:
-                raise ValueError(f'point_wrench.position: {pw.position} outside [0, {model.links[i].length}] m')
+                raise ValueError(
+                    f'point_wrench.position: {pw.position} outside [0, {model.links[i].length}] m'
+                )
             add(i, pw.position, _moment_first(pw.wrench), pw.frame == 'base')
         tree, stations, _ = model.build_tree(points)
         self.tree = tree
@@ -86,12 +128,18 @@ class StaticsProblem:
         np.add.at(self.dead, stations, np.array(dead))
         np.add.at(self.follower, stations, np.array(follower))
         if scene.has_tip_wrench:
-            self._tip = (stations[tip_point], self.dead if scene.tip_frame == 'base' else self.follower,
-                         _moment_first(scene.tip_wrench))
+            self._tip = (
+                stations[tip_point],
+                self.dead if scene.tip_frame == 'base' else self.follower,
+                _moment_first(scene.tip_wrench),
+            )
 
     def set_tip_wrench(self, wrench) -> None:
-        """Change the tip wrench (fx, fy, fz, mx, my, mz) of a problem built with one,
-        in the same frame; cheaper than a new problem."""
+        """
+        Change the tip wrench (fx, fy, fz, mx, my, mz), in the same frame.
+
+        Only for a problem built with a tip load; cheaper than a new problem.
+        """
         if self._tip is None:
             raise ValueError('tip_wrench: this problem was built without a tip load')
         station, rows, old = self._tip
@@ -102,16 +150,17 @@ class StaticsProblem:
         self.load_version += 1
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """q and the force of every rod (zero for free rods)."""
+        """Return q and the force of every rod (zero for free rods)."""
         forces = np.zeros(len(self.model.rods))
         forces[self.active_index] = x[self.dof:]
-        return x[:self.dof], forces
+        return x[: self.dof], forces
 
     def residual(self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0) -> np.ndarray:
         return self.evaluate(x, lengths, load_scale, jacobian=False)[0]
 
-    def evaluate(self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0,
-                 jacobian: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    def evaluate(
+        self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0, jacobian: bool = True
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """Residual and (optionally) its analytic Jacobian at x."""
         q, forces = self.split(x)
         n = self.dof
@@ -131,8 +180,14 @@ class StaticsProblem:
                 jac[:n, n:] = b_t.T
                 jac[n:, :n] = b_t
         if self.tree is not None and load_scale != 0.0:
-            load, d_load = generalized_load(self.tree, q, self.model.base, load_scale * self.dead,
-                                            load_scale * self.follower, jacobian)
+            load, d_load = generalized_load(
+                self.tree,
+                q,
+                self.model.base,
+                load_scale * self.dead,
+                load_scale * self.follower,
+                jacobian,
+            )
             r[:n] -= load
             if jacobian:
                 jac[:n, :n] -= d_load
@@ -144,7 +199,11 @@ class StaticsProblem:
         return float(scaled @ scaled)
 
     def scaled_norm(self, r: np.ndarray) -> float:
-        """Max of residual / row scale: coordinate error (rad, strain) and length error / rest length."""
+        """
+        Return the max of residual / row scale.
+
+        That is a coordinate error (rad, strain) or a length error over the rest length.
+        """
         return float(np.max(np.abs(r) / self.row_scale)) if r.size else 0.0
 
 

@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Legendre strain bases Phi_xi(X) of eq. (8) on the normalised abscissa X / L."""
 
 from __future__ import annotations
@@ -13,7 +27,8 @@ STRAIN_NAMES = ('torsion', 'bend_y', 'bend_z', 'stretch', 'shear_y', 'shear_z')
 
 @dataclass(frozen=True)
 class StrainBasis:
-    """Basis of one soft link: per active strain component, its Legendre order.
+    """
+    Basis of one soft link: per active strain component, its Legendre order.
 
     Angular rows carry 1/L so that an order-0 bending coordinate is the total
     bending angle of the link (rad); linear rows are dimensionless strains.
@@ -24,8 +39,11 @@ class StrainBasis:
 
     @classmethod
     def from_orders(cls, length: float, orders: dict[str, int]) -> 'StrainBasis':
-        pairs = tuple((STRAIN_NAMES.index(name), int(orders[name]))
-                      for name in STRAIN_NAMES if name in orders)
+        pairs = tuple(
+            (STRAIN_NAMES.index(name), int(orders[name]))
+            for name in STRAIN_NAMES
+            if name in orders
+        )
         return cls(float(length), pairs)
 
     @property

@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Command line: JSON fields, plot, overrides and one-line errors with exit code 2."""
 
 import json
@@ -12,17 +26,39 @@ S = '0.150,0.160,0.180,0.310,0.310,0.340'
 
 
 def run(*args):
-    return subprocess.run([sys.executable, '-m', 'rdsr_model', *args], capture_output=True, text=True,
-                          timeout=300)
+    return subprocess.run(
+        [sys.executable, '-m', 'rdsr_model', *args], capture_output=True, text=True, timeout=300
+    )
 
 
 def test_solve_json_has_the_documented_fields(tmp_path):
-    out = run('solve', '--robot', str(CONFIG / 'rdsr_two_module.yaml'), '--rods', S,
-              '--tip-wrench', '1.96,0,0,0,0,0', '--gravity', '9.81,0,0', '--json', '--plot', str(tmp_path / 'b.png'))
+    out = run(
+        'solve',
+        '--robot',
+        str(CONFIG / 'rdsr_two_module.yaml'),
+        '--rods',
+        S,
+        '--tip-wrench',
+        '1.96,0,0,0,0,0',
+        '--gravity',
+        '9.81,0,0',
+        '--json',
+        '--plot',
+        str(tmp_path / 'b.png'),
+    )
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
-    for key in ('converged', 'iterations', 'residual_norm', 'solve_time_s', 'tip_position', 'rod_forces',
-                'sensor_lengths', 'backbone', 'q'):
+    for key in (
+        'converged',
+        'iterations',
+        'residual_norm',
+        'solve_time_s',
+        'tip_position',
+        'rod_forces',
+        'sensor_lengths',
+        'backbone',
+        'q',
+    ):
         assert key in report
     assert report['converged'] is True
     assert len(report['tip_position']) == 3
@@ -35,19 +71,32 @@ def test_solve_json_has_the_documented_fields(tmp_path):
 
 def test_set_overrides_a_description_key():
     base = json.loads(run('solve', '--rods', S, '--gravity', '0,0,-9.81', '--json').stdout)
-    heavy = json.loads(run('solve', '--rods', S, '--gravity', '0,0,-9.81', '--json',
-                           '--set', 'robot.links.module_2.body.density=2000').stdout)
+    heavy = json.loads(
+        run(
+            'solve',
+            '--rods',
+            S,
+            '--gravity',
+            '0,0,-9.81',
+            '--json',
+            '--set',
+            'robot.links.module_2.body.density=2000',
+        ).stdout
+    )
     assert heavy['tip_position'][2] < base['tip_position'][2] - 1e-3
 
 
-@pytest.mark.parametrize('args, fragment', [
-    (['solve', '--rods', '0.15,0.16'], 'expected 6 values'),
-    (['solve', '--rods', S, '--tip-wrench', '1,2'], '--tip-wrench'),
-    (['solve', '--rods', 'a,b'], '--rods'),
-    (['solve', '--rods', S, '--set', 'robot.links.module_1.body.density=-3'], 'density'),
-    (['solve', '--rods', S, '--robot', '/nonexistent.yaml'], 'cannot read'),
-    (['solve'], '--rods'),
-])
+@pytest.mark.parametrize(
+    'args, fragment',
+    [
+        (['solve', '--rods', '0.15,0.16'], 'expected 6 values'),
+        (['solve', '--rods', S, '--tip-wrench', '1,2'], '--tip-wrench'),
+        (['solve', '--rods', 'a,b'], '--rods'),
+        (['solve', '--rods', S, '--set', 'robot.links.module_1.body.density=-3'], 'density'),
+        (['solve', '--rods', S, '--robot', '/nonexistent.yaml'], 'cannot read'),
+        (['solve'], '--rods'),
+    ],
+)
 def test_bad_arguments_give_one_line_and_exit_2(args, fragment):
     out = run(*args)
     assert out.returncode == 2

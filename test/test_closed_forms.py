@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Closed forms: circular arc under a tip moment, planar elastica under a tip force."""
 
 import numpy as np
@@ -16,9 +30,15 @@ from rdsr_model.statics import StaticsProblem
 
 
 def one_module(strains='{stretch: 0, bend_y: 3, bend_z: 3}', intervals=4):
-    return RobotModel(load_description(CONFIG / 'rdsr_one_module.yaml', [
-        f'robot.links.module_1.strains={strains}',
-        f'robot.links.module_1.discretization.intervals={intervals}']))
+    return RobotModel(
+        load_description(
+            CONFIG / 'rdsr_one_module.yaml',
+            [
+                f'robot.links.module_1.strains={strains}',
+                f'robot.links.module_1.discretization.intervals={intervals}',
+            ],
+        )
+    )
 
 
 def solve_tip(model, scene):
@@ -27,7 +47,7 @@ def solve_tip(model, scene):
 
 
 @pytest.mark.parametrize('frame', ['base', 'tip'])
-@pytest.mark.parametrize('angle', [0.5, 2.0, 3.6])   # rad of total bending; 3.6 is past 180 deg
+@pytest.mark.parametrize('angle', [0.5, 2.0, 3.6])  # rad of total bending; 3.6 is past 180 deg
 def test_tip_moment_gives_a_circular_arc(frame, angle):
     model = one_module()
     ei = model.screw_stiffness(0)[1, 1]
@@ -66,7 +86,7 @@ def elastica_tip(ei, gj, length, force):
 def elastica_reference():
     model = one_module('{bend_y: 3, bend_z: 3}')
     sigma = model.screw_stiffness(0)
-    force = np.array([0.0, 0.0, -0.200 * 9.80665])   # 200 gf transverse
+    force = np.array([0.0, 0.0, -0.200 * 9.80665])  # 200 gf transverse
     return force, elastica_tip(sigma[1, 1], sigma[0, 0], 0.160, force)
 
 
@@ -74,7 +94,7 @@ def test_tip_force_matches_the_elastica(elastica_reference):
     force, reference = elastica_reference
     model = one_module('{bend_y: 3, bend_z: 3}')
     tip, _ = solve_tip(model, Scene(tip_wrench=np.r_[force, 0, 0, 0]))
-    assert reference[2] < -0.05       # a large deflection, not a linear case
+    assert reference[2] < -0.05  # a large deflection, not a linear case
     assert np.linalg.norm(tip[:3, 3] - reference) <= 1e-4
 
 

@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Robot description loading: defaults, overrides and errors that name the key."""
 
 import copy
@@ -7,7 +21,12 @@ import pytest
 import yaml
 
 from conftest import CONFIG
-from rdsr_model.description import DescriptionError, apply_overrides, load_description, parse_description
+from rdsr_model.description import (
+    DescriptionError,
+    apply_overrides,
+    load_description,
+    parse_description,
+)
 
 
 @pytest.fixture(scope='module')
@@ -25,7 +44,10 @@ def test_table_ii_values(two_module):
     assert np.isclose(two_module.rods[3].angle - two_module.rods[0].angle, np.pi / 3)
     assert np.allclose(two_module.rod_paths.rest, [0.16] * 3 + [0.33] * 3)
     assert [s.name for s in two_module.sensors] == [f'S{i}' for i in range(1, 19)]
-    assert two_module.sensors[0].span == (0.003, 0.053) and two_module.sensors[17].span == (0.107, 0.157)
+    assert two_module.sensors[0].span == (0.003, 0.053) and two_module.sensors[17].span == (
+        0.107,
+        0.157,
+    )
     assert two_module.dof == 18
 
 
@@ -37,21 +59,56 @@ def mutate(raw, dotted, value):
     return apply_overrides(raw, [f'{dotted}={value}'])
 
 
-@pytest.mark.parametrize('dotted, value, message', [
-    ('robot.links.module_1.length', '-0.1', r'robot.links\[0\].length: -0.1 outside the accepted range'),
-    ('robot.links.module_1.length', 'abc', r'robot.links\[0\].length: expected a number'),
-    ('robot.links.module_1.body.outer_radius', '0.01', r'inner_radius.*must be below outer_radius'),
-    ('robot.links.module_1.rods.offset_radius', '0.0205', r'rods.offset_radius.*outside the body.*accepted range'),
-    ('robot.links.module_1.sensors.spans', '[[0.003, 0.06], [0.055, 0.105]]', r'spans\[1\].*overlaps'),
-    ('robot.links.module_1.sensors.spans', '[[0.003, 0.2]]', r'spans\[0\].*0 <= start < end <= 0.16'),
-    ('robot.links.module_1.strains', '{bend_x: 2}', r'strains.bend_x: unknown strain'),
-    ('robot.links.module_1.strains', '{bend_y: -1}', r'strains.bend_y: -1 outside the accepted range'),
-    ('robot.links.module_1.discretization.zanna_order', '3', r'zanna_order: 3; accepted values 2 or 4'),
-    ('robot.links.module_1.rods.actuated', 'maybe', r'rods.actuated: expected true or false'),
-    ('robot.links.module_2.rods.rest_length', '0.32', r'links\[2\].rods.rest_length.*accepted value 0.33'),
-    ('robot.base.orientation', '[0, 0, 0, 2]', r'orientation: quaternion norm'),
-    ('scene.gravity', '[0, 0]', r'scene.gravity: expected a list of 3 numbers'),
-])
+@pytest.mark.parametrize(
+    'dotted, value, message',
+    [
+        (
+            'robot.links.module_1.length',
+            '-0.1',
+            r'robot.links\[0\].length: -0.1 outside the accepted range',
+        ),
+        ('robot.links.module_1.length', 'abc', r'robot.links\[0\].length: expected a number'),
+        (
+            'robot.links.module_1.body.outer_radius',
+            '0.01',
+            r'inner_radius.*must be below outer_radius',
+        ),
+        (
+            'robot.links.module_1.rods.offset_radius',
+            '0.0205',
+            r'rods.offset_radius.*outside the body.*accepted range',
+        ),
+        (
+            'robot.links.module_1.sensors.spans',
+            '[[0.003, 0.06], [0.055, 0.105]]',
+            r'spans\[1\].*overlaps',
+        ),
+        (
+            'robot.links.module_1.sensors.spans',
+            '[[0.003, 0.2]]',
+            r'spans\[0\].*0 <= start < end <= 0.16',
+        ),
+        ('robot.links.module_1.strains', '{bend_x: 2}', r'strains.bend_x: unknown strain'),
+        (
+            'robot.links.module_1.strains',
+            '{bend_y: -1}',
+            r'strains.bend_y: -1 outside the accepted range',
+        ),
+        (
+            'robot.links.module_1.discretization.zanna_order',
+            '3',
+            r'zanna_order: 3; accepted values 2 or 4',
+        ),
+        ('robot.links.module_1.rods.actuated', 'maybe', r'rods.actuated: expected true or false'),
+        (
+            'robot.links.module_2.rods.rest_length',
+            '0.32',
+            r'links\[2\].rods.rest_length.*accepted value 0.33',
+        ),
+        ('robot.base.orientation', '[0, 0, 0, 2]', r'orientation: quaternion norm'),
+        ('scene.gravity', '[0, 0]', r'scene.gravity: expected a list of 3 numbers'),
+    ],
+)
 def test_bad_values_name_the_key_and_the_range(raw, dotted, value, message):
     with pytest.raises(DescriptionError, match=message):
         parse_description(mutate(raw, dotted, value))
@@ -60,7 +117,9 @@ def test_bad_values_name_the_key_and_the_range(raw, dotted, value, message):
 def test_missing_key_is_named(raw):
     data = copy.deepcopy(raw)
     del data['robot']['links'][2]['body']['youngs_modulus']
-    with pytest.raises(DescriptionError, match=r'robot.links\[2\].body.youngs_modulus: missing required key'):
+    with pytest.raises(
+        DescriptionError, match=r'robot.links\[2\].body.youngs_modulus: missing required key'
+    ):
         parse_description(data)
 
 

@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """The compiled load kernel agrees with the vectorised numpy reference."""
 
 import numpy as np
@@ -12,20 +26,34 @@ from rdsr_model.statics import StaticsProblem
 
 numba = pytest.importorskip('numba', reason='numba not installed: only the numpy path runs')
 
-SCENE = Scene(gravity=[1.0, 2.0, -9.81], tip_wrench=[1, 2, 3, 0.1, -0.2, 0.05], tip_frame='tip',
-              point_wrenches=(PointWrench('module_1', 0.07, [0.3, 0.1, -0.2, 0.01, 0.02, 0.0]),
-                              PointWrench('connector', 0.004, [0.3, 0.1, -0.2, 0.01, 0.02, 0.0])))
+SCENE = Scene(
+    gravity=[1.0, 2.0, -9.81],
+    tip_wrench=[1, 2, 3, 0.1, -0.2, 0.05],
+    tip_frame='tip',
+    point_wrenches=(
+        PointWrench('module_1', 0.07, [0.3, 0.1, -0.2, 0.01, 0.02, 0.0]),
+        PointWrench('connector', 0.004, [0.3, 0.1, -0.2, 0.01, 0.02, 0.0]),
+    ),
+)
 
 
-@pytest.mark.parametrize('strains, order', [
-    ('{stretch: 0, bend_y: 3, bend_z: 3}', 4),
-    ('{torsion: 2, bend_y: 3, bend_z: 3, stretch: 1, shear_y: 1, shear_z: 1}', 4),
-    ('{stretch: 0, bend_y: 3, bend_z: 3}', 2),
-])
-@pytest.mark.parametrize('scale', [1e-9, 0.3, 3.0])   # small angles, moderate, past the series switch
+@pytest.mark.parametrize(
+    'strains, order',
+    [
+        ('{stretch: 0, bend_y: 3, bend_z: 3}', 4),
+        ('{torsion: 2, bend_y: 3, bend_z: 3, stretch: 1, shear_y: 1, shear_z: 1}', 4),
+        ('{stretch: 0, bend_y: 3, bend_z: 3}', 2),
+    ],
+)
+@pytest.mark.parametrize(
+    'scale', [1e-9, 0.3, 3.0]
+)  # small angles, moderate, past the series switch
 def test_kernel_matches_numpy(strains, order, scale):
-    overrides = [f'robot.links.{m}.{k}' for m in ('module_1', 'module_2')
-                 for k in (f'strains={strains}', f'discretization.zanna_order={order}')]
+    overrides = [
+        f'robot.links.{m}.{k}'
+        for m in ('module_1', 'module_2')
+        for k in (f'strains={strains}', f'discretization.zanna_order={order}')
+    ]
     model = RobotModel(load_description(CONFIG / 'rdsr_two_module.yaml', overrides))
     problem = StaticsProblem(model, SCENE)
     tree = problem.tree
@@ -33,8 +61,12 @@ def test_kernel_matches_numpy(strains, order, scale):
     for _ in range(3):
         q = rng.normal(size=model.dof) * scale
         for jacobian in (True, False):
-            ref = kinematics.generalized_load_numpy(tree, q, model.base, problem.dead, problem.follower, jacobian)
-            got = kinematics.generalized_load(tree, q, model.base, problem.dead, problem.follower, jacobian)
+            ref = kinematics.generalized_load_numpy(
+                tree, q, model.base, problem.dead, problem.follower, jacobian
+            )
+            got = kinematics.generalized_load(
+                tree, q, model.base, problem.dead, problem.follower, jacobian
+            )
             assert np.allclose(got[0], ref[0], rtol=1e-12, atol=1e-14)
             if jacobian:
                 assert np.allclose(got[1], ref[1], rtol=1e-12, atol=1e-14 * np.abs(ref[1]).max())

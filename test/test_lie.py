@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 import numpy as np
 import pytest
 from scipy.linalg import expm
@@ -5,8 +19,20 @@ from scipy.linalg import expm
 from conftest import central_difference
 from rdsr_model import lie
 
-ANGLES = [0.0, 1e-12, 1e-9, 1e-4, 0.3, lie.SERIES_THRESHOLD * (1 - 1e-12),
-          lie.SERIES_THRESHOLD * (1 + 1e-12), 2.0, 3.1, np.pi, 4.5, 7.0]
+ANGLES = [
+    0.0,
+    1e-12,
+    1e-9,
+    1e-4,
+    0.3,
+    lie.SERIES_THRESHOLD * (1 - 1e-12),
+    lie.SERIES_THRESHOLD * (1 + 1e-12),
+    2.0,
+    3.1,
+    np.pi,
+    4.5,
+    7.0,
+]
 
 
 def twist(rng, angle):
@@ -77,12 +103,19 @@ def test_tangent_gradient_matches_central_differences(angle):
 
 def test_series_and_closed_form_agree_at_the_switch():
     t = np.array([lie.SERIES_THRESHOLD])
-    c_series, d_series = (np.concatenate([np.ones((1, 1)), v]) for v in (
-        lie._horner(lie._TANGENT_SERIES[:4], t**2), lie._horner(lie._TANGENT_SERIES[4:], t**2)))
+    c_series, d_series = (
+        np.concatenate([np.ones((1, 1)), v])
+        for v in (
+            lie._horner(lie._TANGENT_SERIES[:4], t**2),
+            lie._horner(lie._TANGENT_SERIES[4:], t**2),
+        )
+    )
     closed = lie._closed_form(t)
     assert np.allclose(c_series[1:], closed[:4], rtol=1e-13, atol=0)
     assert np.allclose(d_series[1:], closed[4:], rtol=1e-11, atol=0)
-    assert np.allclose(lie._horner(lie._EXP_SERIES, t**2), lie._exp_closed_form(t), rtol=1e-15, atol=0)
+    assert np.allclose(
+        lie._horner(lie._EXP_SERIES, t**2), lie._exp_closed_form(t), rtol=1e-15, atol=0
+    )
     below, above = lie.SERIES_THRESHOLD * (1 - 1e-13), lie.SERIES_THRESHOLD * (1 + 1e-13)
     for angle_pair in [(below, above)]:
         xi = np.array([0.6, -0.8, 0.0, 0.3, 0.2, -0.1])

@@ -1,4 +1,19 @@
-"""Integration tests of the model and sensor nodes on real rclpy.
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Integration tests of the model and sensor nodes on real rclpy.
 
 The outer test re-runs this file inside a private network namespace with only
 loopback (``unshare -n``) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, so no DDS
@@ -38,14 +53,26 @@ def test_nodes_in_a_private_network_namespace():
     problem = _namespace_problem()
     if problem:
         pytest.skip(problem)
-    env = dict(os.environ, RDSR_MODEL_NODE_TEST='inner', ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
-               ROS_DOMAIN_ID='42', PYTHONDONTWRITEBYTECODE='1')
+    env = dict(
+        os.environ,
+        RDSR_MODEL_NODE_TEST='inner',
+        ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+        ROS_DOMAIN_ID='42',
+        PYTHONDONTWRITEBYTECODE='1',
+    )
     inner = (f'{sys.executable} -m pytest -q -p no:cacheprovider {__file__} '
-             f'--deselect {__file__}::test_nodes_in_a_private_network_namespace')
-    run = subprocess.run(['unshare', '-n', 'sh', '-c', f'ip link set lo up && exec {inner}'],
-                         capture_output=True, text=True, env=env, timeout=900)
+             "-k 'not private_network_namespace'")
+    run = subprocess.run(
+        ['unshare', '-n', 'sh', '-c', f'ip link set lo up && exec {inner}'],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=900,
+    )
     assert run.returncode == 0, run.stdout[-6000:] + run.stderr[-3000:]
-    assert ' passed' in run.stdout and 'skipped' not in run.stdout.splitlines()[-1], run.stdout[-2000:]
+    assert ' passed' in run.stdout and 'skipped' not in run.stdout.splitlines()[-1], run.stdout[
+        -2000:
+    ]
 
 
 if INNER:
@@ -67,10 +94,16 @@ if INNER:
     class Probe:
         """A node that publishes inputs and records every output topic."""
 
-        TOPICS = {'backbone': PoseArray, 'tip_pose': PoseStamped, 'rod_forces': JointState,
-                  'pss_lengths/predicted': JointState, 'backbone_markers': MarkerArray,
-                  '/diagnostics': DiagnosticArray, 'pss_lengths/measured': JointState,
-                  'pss_lengths/error': JointState}
+        TOPICS = {
+            'backbone': PoseArray,
+            'tip_pose': PoseStamped,
+            'rod_forces': JointState,
+            'pss_lengths/predicted': JointState,
+            'backbone_markers': MarkerArray,
+            '/diagnostics': DiagnosticArray,
+            'pss_lengths/measured': JointState,
+            'pss_lengths/error': JointState,
+        }
 
         def __init__(self):
             self.node = rclpy.create_node('probe')
@@ -87,6 +120,7 @@ if INNER:
             def record(msg):
                 with self.lock:
                     self.received[topic].append(msg)
+
             return record
 
         def clear(self):
@@ -114,7 +148,12 @@ if INNER:
 
         def diagnostics(self, name):
             with self.lock:
-                return [s for arr in self.received['/diagnostics'] for s in arr.status if s.name == name]
+                return [
+                    s
+                    for arr in self.received['/diagnostics']
+                    for s in arr.status
+                    if s.name == name
+                ]
 
     @pytest.fixture(scope='module')
     def system():
@@ -155,19 +194,32 @@ if INNER:
     def test_outputs_match_the_core_and_carry_the_command_stamp(system):
         model, _, probe = system
         stamp = time.time_ns()
-        probe.wrench.publish(msgs.wrench_stamped(factory(), stamp, 'base_link', [1.96, 0, 0, 0, 0, 0]))
+        probe.wrench.publish(
+            msgs.wrench_stamped(factory(), stamp, 'base_link', [1.96, 0, 0, 0, 0, 0])
+        )
         time.sleep(0.2)
         # Names matched by name, not order.
         order = [5, 2, 0, 1, 4, 3]
         msg = command(stamp, [S_COMMAND[i] for i in order], [ROD_NAMES[i] for i in order])
         probe.clear()
         probe.rods.publish(msg)
-        topics = ('backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted', 'backbone_markers')
+        topics = (
+            'backbone',
+            'tip_pose',
+            'rod_forces',
+            'pss_lengths/predicted',
+            'backbone_markers',
+        )
         assert probe.wait(lambda r: all(r[t] for t in topics))
         direct = []
-        core = ModelCore(msgs.MessageFactory.for_rclpy(), lambda t, m: direct.append((t, m)),
-                         {'gravity_enabled': False})
-        core.on_tip_wrench(msgs.wrench_stamped(factory(), stamp, 'base_link', [1.96, 0, 0, 0, 0, 0]))
+        core = ModelCore(
+            msgs.MessageFactory.for_rclpy(),
+            lambda t, m: direct.append((t, m)),
+            {'gravity_enabled': False},
+        )
+        core.on_tip_wrench(
+            msgs.wrench_stamped(factory(), stamp, 'base_link', [1.96, 0, 0, 0, 0, 0])
+        )
         assert core.on_rod_lengths(msg)
         expected = dict(direct)
         with probe.lock:
@@ -184,7 +236,9 @@ if INNER:
         assert list(got['rod_forces'].name) == ROD_NAMES
         assert np.allclose(got['rod_forces'].effort, expected['rod_forces'].effort, atol=1e-7)
         assert list(got['pss_lengths/predicted'].name) == SENSOR_NAMES
-        assert np.allclose(got['pss_lengths/predicted'].position, expected['pss_lengths/predicted'].position)
+        assert np.allclose(
+            got['pss_lengths/predicted'].position, expected['pss_lengths/predicted'].position
+        )
         markers = got['backbone_markers'].markers
         assert [m.ns for m in markers] == ['backbone', 'pss'] and len(markers[1].points) == 36
         status = statics_status(probe)[-1]
@@ -211,12 +265,15 @@ if INNER:
         assert future.done(), 'parameter service did not answer'
         return future.result()
 
-    @pytest.mark.parametrize('name, value, reason', [
-        ('bending_order', 99, None),                          # outside the descriptor's range
-        ('robot_description', '/nonexistent.yaml', 'cannot read'),
-        ('zanna_order', 3, None),
-        ('solver_tolerance', 1.0, None),
-    ])
+    @pytest.mark.parametrize(
+        'name, value, reason',
+        [
+            ('bending_order', 99, None),  # outside the descriptor's range
+            ('robot_description', '/nonexistent.yaml', 'cannot read'),
+            ('zanna_order', 3, None),
+            ('solver_tolerance', 1.0, None),
+        ],
+    )
     def test_invalid_parameters_are_rejected(system, name, value, reason):
         _, _, probe = system
         client = AsyncParameterClient(probe.node, 'model_node')
@@ -225,20 +282,38 @@ if INNER:
         assert not result.successful
         if reason:
             assert reason in result.reason
-        send_and_wait(probe, command(time.time_ns()))    # still serving
+        send_and_wait(probe, command(time.time_ns()))  # still serving
 
     def test_dof_order_change_rebuilds_the_model(system):
         model, _, probe = system
         client = AsyncParameterClient(probe.node, 'model_node')
         assert client.wait_for_services(timeout_sec=10.0)
-        assert _wait_future(client.set_parameters([Parameter('bending_order', value=5)])).results[0].successful
+        assert (
+            _wait_future(client.set_parameters([Parameter('bending_order', value=5)]))
+            .results[0]
+            .successful
+        )
         assert model.core.estimator.model.dof == 2 * (2 * 6 + 1)
         send_and_wait(probe, command(time.time_ns()))
-        assert _wait_future(client.set_parameters([Parameter('bending_order', value=3)])).results[0].successful
+        assert (
+            _wait_future(client.set_parameters([Parameter('bending_order', value=3)]))
+            .results[0]
+            .successful
+        )
         send_and_wait(probe, command(time.time_ns()))
 
-    @pytest.mark.parametrize('case', ['nan', 'wrong_size', 'unknown_name', 'missing_name', 'negative',
-                                      'absurd', 'solver_failure'])
+    @pytest.mark.parametrize(
+        'case',
+        [
+            'nan',
+            'wrong_size',
+            'unknown_name',
+            'missing_name',
+            'negative',
+            'absurd',
+            'solver_failure',
+        ],
+    )
     def test_bad_commands_publish_no_shape_and_the_node_carries_on(system, case):
         model, _, probe = system
         send_and_wait(probe, command(time.time_ns()))
@@ -272,12 +347,16 @@ if INNER:
         if case == 'solver_failure':
             assert 'solver failed' in status.message
             model.core.set_parameters({'max_iterations': 40, 'warm_start': True})
-        send_and_wait(probe, command(time.time_ns()))    # still serving
+        send_and_wait(probe, command(time.time_ns()))  # still serving
 
     def test_stale_and_foreign_frame_loads_are_reported(system):
         _, _, probe = system
-        probe.wrench.publish(msgs.wrench_stamped(factory(), time.time_ns(), 'camera_link', [1, 0, 0, 0, 0, 0]))
-        assert probe.wait(lambda r: any('camera_link' in s.message for a in r['/diagnostics'] for s in a.status))
+        probe.wrench.publish(
+            msgs.wrench_stamped(factory(), time.time_ns(), 'camera_link', [1, 0, 0, 0, 0, 0])
+        )
+        assert probe.wait(
+            lambda r: any('camera_link' in s.message for a in r['/diagnostics'] for s in a.status)
+        )
         old = time.time_ns() - 10**10
         probe.wrench.publish(msgs.wrench_stamped(factory(), old, 'base_link', [1, 0, 0, 0, 0, 0]))
         time.sleep(0.2)
@@ -301,9 +380,15 @@ if INNER:
         ours = stamp + 1_000_000
 
         def our_error(received):
-            return [m for m in received['pss_lengths/error']
-                    if m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == ours]
-        probe.predicted.publish(msgs.joint_state(factory(), ours, SENSOR_NAMES, position=predicted))
+            return [
+                m
+                for m in received['pss_lengths/error']
+                if m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == ours
+            ]
+
+        probe.predicted.publish(
+            msgs.joint_state(factory(), ours, SENSOR_NAMES, position=predicted)
+        )
         time.sleep(0.1)
         probe.voltages.publish(msgs.float_array(factory(), calibration.voltages_for(lengths)))
         assert probe.wait(our_error)
@@ -317,10 +402,15 @@ if INNER:
         _, sensor, probe = system
         probe.clear()
         probe.voltages.publish(msgs.float_array(factory(), data))
-        assert probe.wait(lambda r: any(msgs.diagnostic_level(s) == msgs.ERROR for a in r['/diagnostics']
-                                        for s in a.status if s.name == 'rdsr_model: sensors'))
+        assert probe.wait(
+            lambda r: any(
+                msgs.diagnostic_level(s) == msgs.ERROR
+                for a in r['/diagnostics']
+                for s in a.status
+                if s.name == 'rdsr_model: sensors'
+            )
+        )
         assert not probe.received['pss_lengths/measured']
         good = sensor.core.calibration.voltages_for(np.full(18, 0.05))
         probe.voltages.publish(msgs.float_array(factory(), good))
         assert probe.wait(lambda r: r['pss_lengths/measured'])
-

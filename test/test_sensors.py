@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Sensor and rod path lengths (eq. 16-17 over each span)."""
 
 import numpy as np
@@ -20,7 +34,7 @@ def test_uniform_elongation_strains_every_sensor_alike(two_module):
 
 
 def test_arc_bending_shortens_the_inner_sensor(two_module):
-    angle, plane = 0.6, 0.0      # bend toward +y: rod 1 and its sensors are inside
+    angle, plane = 0.6, 0.0  # bend toward +y: rod 1 and its sensors are inside
     q = arc_strain(two_module, 0, 0.160, angle, plane)
     kappa = angle / 0.160
     r = 0.021
@@ -44,9 +58,14 @@ def test_rod_length_jacobian_and_hessian(two_module):
 def test_path_quadratures_are_converged(two_module, monkeypatch):
     """Default Gauss points per sensor span and per link against four times as many."""
     from rdsr_model import model as model_module
+
     q = np.random.default_rng(1).normal(size=two_module.dof) * 0.5
-    monkeypatch.setattr(model_module, 'PATH_POINTS_PER_SENSOR', 4 * model_module.PATH_POINTS_PER_SENSOR)
-    monkeypatch.setattr(model_module, 'PATH_POINTS_PER_LINK', 4 * model_module.PATH_POINTS_PER_LINK)
+    monkeypatch.setattr(
+        model_module, 'PATH_POINTS_PER_SENSOR', 4 * model_module.PATH_POINTS_PER_SENSOR
+    )
+    monkeypatch.setattr(
+        model_module, 'PATH_POINTS_PER_LINK', 4 * model_module.PATH_POINTS_PER_LINK
+    )
     fine = model_module.RobotModel(two_module.description)
     assert np.allclose(sensor_lengths(fine, q), sensor_lengths(two_module, q), atol=1e-9)
     assert np.allclose(fine.rod_paths.lengths(q), two_module.rod_paths.lengths(q), atol=1e-9)

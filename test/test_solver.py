@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Solver: the paper's commands, hard cases, and the paper's random configurations."""
 
 import numpy as np
@@ -19,11 +33,15 @@ HANGING = np.array([9.81, 0.0, 0.0])  # backbone hangs along gravity
 
 def mean_curvatures(model, q):
     names = model.coordinate_names()
-    return [np.array([q[names.index(f'{m}.bend_y_0')], q[names.index(f'{m}.bend_z_0')]])
-            for m in ('module_1', 'module_2')]
+    return [
+        np.array([q[names.index(f'{m}.bend_y_0')], q[names.index(f'{m}.bend_z_0')]])
+        for m in ('module_1', 'module_2')
+    ]
 
 
-@pytest.mark.parametrize('scene', [Scene(), Scene(gravity=HANGING, tip_wrench=[300 * GF, 0, 0, 0, 0, 0])])
+@pytest.mark.parametrize(
+    'scene', [Scene(), Scene(gravity=HANGING, tip_wrench=[300 * GF, 0, 0, 0, 0, 0])]
+)
 def test_s_and_c_commands(two_module, scene):
     solver = StaticsSolver(StaticsProblem(two_module, scene))
     s = solver.solve(S_COMMAND).require()
@@ -56,7 +74,7 @@ def test_exactly_straight_start(two_module):
 def test_strains_near_1e9_are_linear(two_module):
     problem = StaticsProblem(two_module, Scene())
     solver = StaticsSolver(problem)
-    delta = np.array([1, -1, 0, 0, 1, -1]) * 1.6e-11   # bending ~1e-9 rad
+    delta = np.array([1, -1, 0, 0, 1, -1]) * 1.6e-11  # bending ~1e-9 rad
     small = solver.solve(problem.rest_lengths + delta).require()
     big = solver.solve(problem.rest_lengths + 1e3 * delta).require()
     assert np.abs(small.q).max() < 1e-8
@@ -65,7 +83,9 @@ def test_strains_near_1e9_are_linear(two_module):
 
 def test_module_bent_past_180_degrees(two_module):
     lengths = arc_rod_lengths(two_module, [(0.160, np.deg2rad(200), 0.7), (0.160, 0.0, 0.0)])
-    result = StaticsSolver(StaticsProblem(two_module, Scene(gravity=HANGING))).solve(lengths).require()
+    result = (
+        StaticsSolver(StaticsProblem(two_module, Scene(gravity=HANGING))).solve(lengths).require()
+    )
     k1, _ = mean_curvatures(two_module, result.q)
     assert np.linalg.norm(k1) > np.pi
 
@@ -94,7 +114,9 @@ def test_pushed_rods(two_module, pushed):
 
 
 def test_command_jump_of_30_mm_warm_started(two_module):
-    problem = StaticsProblem(two_module, Scene(gravity=HANGING, tip_wrench=[2.0, 0, -1.0, 0, 0, 0]))
+    problem = StaticsProblem(
+        two_module, Scene(gravity=HANGING, tip_wrench=[2.0, 0, -1.0, 0, 0, 0])
+    )
     solver = StaticsSolver(problem)
     first = solver.solve(S_COMMAND).require()
     jumped = S_COMMAND + np.r_[0.030, -0.030, 0, 0.030, 0, -0.030]
@@ -105,9 +127,13 @@ def test_command_jump_of_30_mm_warm_started(two_module):
 
 def test_infeasible_command_is_reported(two_module):
     """An inextensible backbone cannot meet the S command (the notes' counting argument)."""
-    overrides = [f'robot.links.{m}.strains={{bend_y: 3, bend_z: 3}}' for m in ('module_1', 'module_2')]
+    overrides = [
+        f'robot.links.{m}.strains={{bend_y: 3, bend_z: 3}}' for m in ('module_1', 'module_2')
+    ]
     model = RobotModel(load_description(CONFIG / 'rdsr_two_module.yaml', overrides))
-    solver = StaticsSolver(StaticsProblem(model, Scene()), SolverOptions(max_iterations=20, continuation_depth=3))
+    solver = StaticsSolver(
+        StaticsProblem(model, Scene()), SolverOptions(max_iterations=20, continuation_depth=3)
+    )
     result = solver.solve(S_COMMAND)
     assert not result.converged
     assert result.x is None
@@ -126,8 +152,10 @@ def test_out_of_range_command_names_the_rod(two_module):
 
 def test_500_random_paper_configurations_converge(two_module):
     rng = np.random.default_rng(2024)
-    problems = {g: StaticsProblem(two_module, Scene(gravity=HANGING, tip_wrench=[g * GF, 0, 0, 0, 0, 0]))
-                for g in (0, 100, 200, 300)}
+    problems = {
+        g: StaticsProblem(two_module, Scene(gravity=HANGING, tip_wrench=[g * GF, 0, 0, 0, 0, 0]))
+        for g in (0, 100, 200, 300)
+    }
     solvers = {g: StaticsSolver(p) for g, p in problems.items()}
     failures = []
     previous = {g: None for g in problems}

@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """Residual and Jacobian of the statics: finite differences, effects, sanity figures."""
 
 import numpy as np
@@ -16,9 +30,14 @@ SCENES = {
     'gravity': Scene(gravity=[0.3, 2.0, -9.81]),
     'tip_dead': Scene(tip_wrench=[0.5, -1.0, 2.0, 0.05, 0.02, -0.03]),
     'tip_follower': Scene(tip_wrench=[0.5, -1.0, 2.0, 0.05, 0.02, -0.03], tip_frame='tip'),
-    'all': Scene(gravity=[1.0, 2.0, -9.81], tip_wrench=[1, 2, 3, 0.1, 0, 0], point_wrenches=(
-        PointWrench('module_1', 0.07, [0.3, 0.1, -0.2, 0.01, 0.02, 0.0]),
-        PointWrench('connector', 0.004, [0.3, 0.1, -0.2, 0.01, 0.02, 0.0], 'tip'))),
+    'all': Scene(
+        gravity=[1.0, 2.0, -9.81],
+        tip_wrench=[1, 2, 3, 0.1, 0, 0],
+        point_wrenches=(
+            PointWrench('module_1', 0.07, [0.3, 0.1, -0.2, 0.01, 0.02, 0.0]),
+            PointWrench('connector', 0.004, [0.3, 0.1, -0.2, 0.01, 0.02, 0.0], 'tip'),
+        ),
+    ),
     'free_rods': Scene(gravity=[0.0, 0.0, -9.81], rod_actuation=False),
     'no_rod_stiffness': Scene(tip_wrench=[0, 0, -1.0, 0, 0, 0], rod_stiffness=False),
 }
@@ -54,7 +73,10 @@ def test_jacobian_matches_central_differences(two_module, name, load_kernel):
 def test_jacobian_with_all_six_strains(zanna_order):
     strains = '{torsion: 2, bend_y: 3, bend_z: 3, stretch: 1, shear_y: 1, shear_z: 1}'
     overrides = [f'robot.links.{m}.strains={strains}' for m in ('module_1', 'module_2')]
-    overrides += [f'robot.links.{m}.discretization.zanna_order={zanna_order}' for m in ('module_1', 'module_2')]
+    overrides += [
+        f'robot.links.{m}.discretization.zanna_order={zanna_order}'
+        for m in ('module_1', 'module_2')
+    ]
     model = RobotModel(load_description(CONFIG / 'rdsr_two_module.yaml', overrides))
     problem = StaticsProblem(model, SCENES['all'])
     x = random_state(problem, np.random.default_rng(7), 0.2)
@@ -65,8 +87,12 @@ def test_jacobian_with_all_six_strains(zanna_order):
 
 
 def test_conservative_loads_give_a_symmetric_jacobian(two_module):
-    problem = StaticsProblem(two_module, Scene(gravity=[0, 1.0, -9.81], tip_wrench=[0.2, 0.3, -1.0, 0, 0, 0]))
-    _, jac = problem.evaluate(random_state(problem, np.random.default_rng(3)), problem.rest_lengths)
+    problem = StaticsProblem(
+        two_module, Scene(gravity=[0, 1.0, -9.81], tip_wrench=[0.2, 0.3, -1.0, 0, 0, 0])
+    )
+    _, jac = problem.evaluate(
+        random_state(problem, np.random.default_rng(3)), problem.rest_lengths
+    )
     assert np.allclose(jac, jac.T, atol=1e-12 * np.abs(jac).max())
 
 
@@ -98,6 +124,7 @@ def test_no_loads_means_no_kinematics(two_module, monkeypatch):
 
     def forbidden(*args, **kwargs):
         raise AssertionError('kinematics evaluated in a scene without loads')
+
     monkeypatch.setattr('rdsr_model.statics.generalized_load', forbidden)
     result = StaticsSolver(problem).solve([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
     assert result.converged
@@ -105,7 +132,9 @@ def test_no_loads_means_no_kinematics(two_module, monkeypatch):
 
 def test_gravity_only_where_the_scene_has_it(two_module):
     tip = StaticsProblem(two_module, Scene(tip_wrench=[0, 0, -1.0, 0, 0, 0]))
-    both = StaticsProblem(two_module, Scene(gravity=[0, 0, -9.81], tip_wrench=[0, 0, -1.0, 0, 0, 0]))
+    both = StaticsProblem(
+        two_module, Scene(gravity=[0, 0, -9.81], tip_wrench=[0, 0, -1.0, 0, 0, 0])
+    )
     assert tip.tree.size < both.tree.size
     assert np.count_nonzero(np.abs(tip.dead).sum(1)) == 1
 
@@ -117,8 +146,11 @@ def test_screw_stiffness_sanity_figures(one_module):
 
 
 def test_equal_shortening_of_one_module_gives_pure_shortening():
-    model = RobotModel(load_description(CONFIG / 'rdsr_one_module.yaml',
-                                        ['robot.links.module_1.rods.actuated=true']))
+    model = RobotModel(
+        load_description(
+            CONFIG / 'rdsr_one_module.yaml', ['robot.links.module_1.rods.actuated=true']
+        )
+    )
     problem = StaticsProblem(model, Scene())
     result = StaticsSolver(problem).solve(problem.rest_lengths - 0.005)
     q = result.require().q
@@ -131,8 +163,12 @@ def test_equal_shortening_of_one_module_gives_pure_shortening():
 
 
 def test_shortening_module_1_rods_stretches_module_2(two_module):
-    """Rods 4-6 keep 0.330 m, so module 2 lengthens as much as module 1 shortens;
-    axial balance of each cross-section then fixes every force."""
+    """
+    Check the forces when only module 1's rods shorten.
+
+    Rods 4-6 keep 0.330 m, so module 2 lengthens as much as module 1 shortens;
+    axial balance of each cross-section then fixes every force.
+    """
     problem = StaticsProblem(two_module, Scene())
     result = StaticsSolver(problem).solve(problem.rest_lengths - 0.005 * np.r_[1, 1, 1, 0, 0, 0])
     q = result.require().q
@@ -154,9 +190,16 @@ def test_rest_lengths_without_load_are_straight_with_zero_forces(two_module):
 
 
 def test_unloaded_strain_is_constant_per_module(two_module):
-    """Unloaded, the exact solution has constant strain: order 0 must reproduce
-    the full basis, and the length equations are then solved algebraically."""
-    overrides = [f'robot.links.{m}.strains={{stretch: 0, bend_y: 0, bend_z: 0}}' for m in ('module_1', 'module_2')]
+    """
+    Check that the unloaded strain is constant per module.
+
+    Order 0 must reproduce the full basis, and the length equations are then solved
+    algebraically.
+    """
+    overrides = [
+        f'robot.links.{m}.strains={{stretch: 0, bend_y: 0, bend_z: 0}}'
+        for m in ('module_1', 'module_2')
+    ]
     low = RobotModel(load_description(CONFIG / 'rdsr_two_module.yaml', overrides))
     command = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
     full = StaticsSolver(StaticsProblem(two_module, Scene())).solve(command).require()
@@ -168,7 +211,9 @@ def test_unloaded_strain_is_constant_per_module(two_module):
     for name, value in zip(low_names, order0.q):
         assert full.q[names.index(name)] == pytest.approx(value, abs=1e-12)
     # Algebraic check: with this strain set, l(q) is affine in q, so l = l0 + A q.
-    a = low.rod_paths.selector @ np.einsum('pia,pi->pa', low.rod_paths.a, np.tile([1.0, 0, 0], (low.rod_paths.a.shape[0], 1)))
+    a = low.rod_paths.selector @ np.einsum(
+        'pia,pi->pa', low.rod_paths.a, np.tile([1.0, 0, 0], (low.rod_paths.a.shape[0], 1))
+    )
     q_alg = np.linalg.solve(a, command - low.rod_paths.rest)
     assert np.allclose(order0.q, q_alg, atol=1e-12)
 
@@ -180,7 +225,9 @@ def test_set_tip_wrench_matches_a_new_problem(two_module):
     first = solver.solve([0.150, 0.160, 0.180, 0.310, 0.310, 0.340]).require()
     problem.set_tip_wrench([0.5, 0.3, -1.0, 0.0, 0.02, 0.0])
     changed = solver.solve(first.lengths, first).require()
-    fresh = StaticsProblem(two_module, scene.with_changes(tip_wrench=[0.5, 0.3, -1.0, 0.0, 0.02, 0.0]))
+    fresh = StaticsProblem(
+        two_module, scene.with_changes(tip_wrench=[0.5, 0.3, -1.0, 0.0, 0.02, 0.0])
+    )
     assert np.allclose(fresh.dead, problem.dead) and np.allclose(fresh.follower, problem.follower)
     assert np.allclose(StaticsSolver(fresh).solve(first.lengths).require().x, changed.x, atol=1e-9)
     with pytest.raises(ValueError, match='without a tip load'):

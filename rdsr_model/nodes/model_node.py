@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """ROS 2 model node: rod-length commands and tip loads in, shape, forces and sensors out."""
 
 from __future__ import annotations
@@ -15,9 +29,14 @@ from ..model_core import ModelCore
 from ..parameters import MODEL_PARAMETERS
 from .ros_glue import declare_parameters, guarded, parameter_callback
 
-OUTPUTS = {'backbone': PoseArray, 'tip_pose': PoseStamped, 'rod_forces': JointState,
-           'pss_lengths/predicted': JointState, 'backbone_markers': MarkerArray,
-           'diagnostics': DiagnosticArray}
+OUTPUTS = {
+    'backbone': PoseArray,
+    'tip_pose': PoseStamped,
+    'rod_forces': JointState,
+    'pss_lengths/predicted': JointState,
+    'backbone_markers': MarkerArray,
+    'diagnostics': DiagnosticArray,
+}
 
 
 class ModelNode(Node):
@@ -26,14 +45,26 @@ class ModelNode(Node):
     def __init__(self, **kwargs):
         super().__init__('model_node', **kwargs)
         params = declare_parameters(self, MODEL_PARAMETERS)
-        self._outputs = {topic: self.create_publisher(kind, '/diagnostics' if topic == 'diagnostics' else topic, 10)
-                         for topic, kind in OUTPUTS.items()}
+        self._outputs = {
+            topic: self.create_publisher(
+                kind, '/diagnostics' if topic == 'diagnostics' else topic, 10
+            )
+            for topic, kind in OUTPUTS.items()
+        }
         self.core = ModelCore(MessageFactory.for_rclpy(), self._publish, params)
         self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters))
-        self.create_subscription(JointState, params['rod_lengths_topic'],
-                                 guarded(self, self.core.on_rod_lengths, self.core.report), 10)
-        self.create_subscription(WrenchStamped, params['tip_wrench_topic'],
-                                 guarded(self, self.core.on_tip_wrench, self.core.report), 10)
+        self.create_subscription(
+            JointState,
+            params['rod_lengths_topic'],
+            guarded(self, self.core.on_rod_lengths, self.core.report),
+            10,
+        )
+        self.create_subscription(
+            WrenchStamped,
+            params['tip_wrench_topic'],
+            guarded(self, self.core.on_tip_wrench, self.core.report),
+            10,
+        )
 
     def _publish(self, topic: str, msg) -> None:
         self._outputs[topic].publish(msg)

@@ -1,3 +1,17 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
 """rclpy glue shared by the nodes: parameters from the spec table, guarded callbacks."""
 
 from __future__ import annotations
@@ -5,50 +19,76 @@ from __future__ import annotations
 import time
 from typing import Callable
 
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor, ParameterType,
-                                SetParametersResult)
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
 from rclpy.node import Node
 
 from ..messages import ERROR
 from ..parameters import ParameterSpec
 
-_TYPES = {bool: ParameterType.PARAMETER_BOOL, int: ParameterType.PARAMETER_INTEGER,
-          float: ParameterType.PARAMETER_DOUBLE, str: ParameterType.PARAMETER_STRING,
-          list: ParameterType.PARAMETER_DOUBLE_ARRAY}
+_TYPES = {
+    bool: ParameterType.PARAMETER_BOOL,
+    int: ParameterType.PARAMETER_INTEGER,
+    float: ParameterType.PARAMETER_DOUBLE,
+    str: ParameterType.PARAMETER_STRING,
+    list: ParameterType.PARAMETER_DOUBLE_ARRAY,
+}
 
 
 def declare_parameters(node: Node, specs: tuple[ParameterSpec, ...]) -> dict:
     """Declare every parameter with its descriptor and range; returns the values."""
     values = {}
     for spec in specs:
-        descriptor = ParameterDescriptor(name=spec.name, type=_TYPES[type(spec.default)],
-                                         description=spec.description, read_only=spec.read_only)
-        if isinstance(spec.default, int) and not isinstance(spec.default, bool) and spec.low is not None:
-            descriptor.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
-                                                     step=spec.step)]
+        descriptor = ParameterDescriptor(
+            name=spec.name,
+            type=_TYPES[type(spec.default)],
+            description=spec.description,
+            read_only=spec.read_only,
+        )
+        if (
+            isinstance(spec.default, int)
+            and not isinstance(spec.default, bool)
+            and spec.low is not None
+        ):
+            descriptor.integer_range = [
+                IntegerRange(from_value=int(spec.low), to_value=int(spec.high), step=spec.step)
+            ]
         elif isinstance(spec.default, float) and spec.low is not None:
-            descriptor.floating_point_range = [FloatingPointRange(from_value=float(spec.low),
-                                                                  to_value=float(spec.high), step=0.0)]
+            descriptor.floating_point_range = [
+                FloatingPointRange(from_value=float(spec.low), to_value=float(spec.high), step=0.0)
+            ]
         value = node.declare_parameter(spec.name, spec.default, descriptor).value
         values[spec.name] = list(value) if isinstance(spec.default, list) else value
     return values
 
 
 def parameter_callback(apply: Callable[[dict], tuple[bool, str]]) -> Callable:
-    """An on-set-parameters callback that hands the changes to a core's ``set_parameters``."""
+    """Make an on-set-parameters callback that hands changes to ``apply``."""
+
     def callback(parameters) -> SetParametersResult:
-        changes = {p.name: (list(p.value) if p.type_ == p.Type.DOUBLE_ARRAY else p.value) for p in parameters}
+        changes = {
+            p.name: (list(p.value) if p.type_ == p.Type.DOUBLE_ARRAY else p.value)
+            for p in parameters
+        }
         ok, reason = apply(changes)
         return SetParametersResult(successful=ok, reason=reason)
+
     return callback
 
 
 def guarded(node: Node, handler: Callable, report: Callable[[int, int, str], None]) -> Callable:
-    """A subscription callback that never lets an exception escape into the executor."""
+    """Wrap a subscription callback so that no exception escapes into the executor."""
+
     def callback(*args):
         try:
             handler(*args)
         except Exception as err:  # noqa: B902 - the node must survive any message
             node.get_logger().error(f'unexpected error in {handler.__name__}: {err!r}')
             report(time.time_ns(), ERROR, f'internal error: {err!r}')
+
     return callback

@@ -1,0 +1,71 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Message conversion works with rosbags classes (Jazzy and Humble) and with rclpy classes."""
+
+import numpy as np
+import pytest
+from rosbags.typesys import Stores, get_typestore
+
+from rdsr_model import messages as msgs
+
+
+def factories():
+    out = [
+        pytest.param(msgs.MessageFactory.for_typestore(get_typestore(store)), id=store.name)
+        for store in (Stores.ROS2_JAZZY, Stores.ROS2_HUMBLE)
+    ]
+    try:
+        out.append(pytest.param(msgs.MessageFactory.for_rclpy(), id='rclpy'))
+        msgs.MessageFactory.for_rclpy().new('std_msgs/msg/Header')
+    except ImportError:
+        out.pop()
+    return out
+
+
+@pytest.mark.parametrize('factory', factories())
+def test_round_trips(factory):
+    js = msgs.joint_state(factory, 1_500_000_123, ['a', 'b'], position=np.array([1.0, 2.0]))
+    assert msgs.stamp_ns(js) == 1_500_000_123
+    names, positions = msgs.read_joint_positions(js)
+    assert names == ['a', 'b'] and np.array_equal(positions, [1.0, 2.0])
+    frame, wrench = msgs.read_wrench(
+        msgs.wrench_stamped(factory, 5, 'base_link', [1, 2, 3, 4, 5, 6])
+    )
+    assert frame == 'base_link' and np.array_equal(wrench, [1, 2, 3, 4, 5, 6])
+    g = np.eye(4)
+    g[:3, :3] = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]
+    g[:3, 3] = [0.1, 0.2, 0.3]
+    assert np.allclose(msgs.read_pose(msgs.pose_stamped(factory, 1, 'base_link', g).pose), g)
+    poses = msgs.pose_array(factory, 1, 'base_link', np.stack([g, np.eye(4)]))
+    assert len(poses.poses) == 2 and np.allclose(msgs.read_pose(poses.poses[0]), g)
+    assert np.array_equal(msgs.read_floats(msgs.float_array(factory, [1.0, 2.5])), [1.0, 2.5])
+    diag = msgs.diagnostic_array(
+        factory,
+        7,
+        [dict(level=msgs.ERROR, name='n', message='m', hardware_id='h', values={'k': 1.5})],
+    )
+    status = diag.status[0]
+    assert msgs.diagnostic_level(status) == msgs.ERROR and status.values[0].value == '1.5'
+    marker = factory.new(
+        'visualization_msgs/msg/Marker', type=4, points=[msgs.point(factory, (1, 2, 3))]
+    )
+    assert marker.type == 4 and marker.points[0].z == 3.0
+
+
+def test_mismatched_joint_state_is_rejected():
+    factory = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
+    js = msgs.joint_state(factory, 0, ['a', 'b'], position=np.array([1.0]))
+    with pytest.raises(ValueError, match='position: 1 values for 2 names'):
+        msgs.read_joint_positions(js)

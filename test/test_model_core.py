@@ -1,0 +1,189 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The model node core with rosbags message classes (no ROS needed)."""
+
+import numpy as np
+import pytest
+from rosbags.typesys import Stores, get_typestore
+
+from rdsr_model import messages as msgs
+from rdsr_model.model_core import ModelCore
+from rdsr_model.parameters import MODEL_PARAMETERS
+from rdsr_model.shape import ShapeSampler
+
+F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
+RODS = [f'rod_{i}' for i in range(1, 7)]
+S = [0.150, 0.160, 0.180, 0.310, 0.310, 0.340]
+
+
+class Recorder:
+    def __init__(self):
+        self.items = []
+
+    def __call__(self, topic, msg):
+        self.items.append((topic, msg))
+
+    def topics(self):
+        return [t for t, _ in self.items]
+
+    def last(self, topic):
+        return [m for t, m in self.items if t == topic][-1]
+
+    def status(self):
+        status = self.last('diagnostics').status[0]
+        return (
+            msgs.diagnostic_level(status),
+            status.message,
+            {kv.key: kv.value for kv in status.values},
+        )
+
+
+@pytest.fixture
+def core():
+    out = Recorder()
+    return ModelCore(F, out, {'gravity_enabled': True}), out
+
+
+def command(stamp, lengths=S, names=RODS):
+    return msgs.joint_state(F, stamp, names, position=np.array(lengths, dtype=float))
+
+
+def test_outputs_per_command(core):
+    core, out = core
+    assert core.on_rod_lengths(command(10**9))
+    assert out.topics() == [
+        'backbone',
+        'tip_pose',
+        'rod_forces',
+        'pss_lengths/predicted',
+        'backbone_markers',
+        'diagnostics',
+    ]
+    for topic in out.topics()[:4]:
+        assert msgs.stamp_ns(out.last(topic)) == 10**9
+    result = core.last_good
+    poses, tip = ShapeSampler(core.estimator.model, 34).poses(result.q)
+    assert np.allclose(msgs.read_pose(out.last('tip_pose').pose), tip)
+    assert np.allclose(msgs.read_pose(out.last('backbone').poses[10]), poses[10], atol=1e-12)
+    assert np.allclose(out.last('rod_forces').effort, result.rod_forces)
+    assert list(out.last('pss_lengths/predicted').name) == [f'S{i}' for i in range(1, 19)]
+    assert out.status()[0] == msgs.OK
+
+
+def test_names_are_matched_by_name(core):
+    core, out = core
+    core.on_rod_lengths(command(1, S[::-1], RODS[::-1]))
+    reversed_forces = np.array(out.last('rod_forces').effort)
+    core.last_good = None
+    core.on_rod_lengths(command(2))
+    assert np.allclose(out.last('rod_forces').effort, reversed_forces, atol=1e-9)
+
+
+@pytest.mark.parametrize(
+    'lengths, names, fragment',
+    [
+        (S[:5], RODS[:5], "missing ['rod_6']"),
+        (S, RODS[:5] + ['rod_7'], "unknown ['rod_7']"),
+        (S[:2] + [float('inf')] + S[3:], RODS, 'position[rod_3]'),
+        ([-0.1] + S[1:], RODS, 'rod_lengths[rod_1]'),
+        (S[:4] + [4.0] + S[5:], RODS, 'accepted range'),
+        (S, RODS[:5] + ['rod_1'], 'duplicate'),
+    ],
+)
+def test_bad_commands_keep_the_last_estimate(core, lengths, names, fragment):
+    core, out = core
+    assert core.on_rod_lengths(command(1))
+    good = core.last_good
+    out.items.clear()
+    assert not core.on_rod_lengths(command(2, lengths, names))
+    assert out.topics() == ['diagnostics']
+    level, message, values = out.status()
+    assert level == msgs.ERROR and fragment in message
+    assert core.last_good is good and values['last_error'] == message
+    assert core.on_rod_lengths(command(3))
+
+
+def test_solver_failure_publishes_no_shape(core):
+    core, out = core
+    assert core.set_parameters({'max_iterations': 1, 'warm_start': False}) == (True, '')
+    out.items.clear()
+    assert not core.on_rod_lengths(command(1, [0.120, 0.190, 0.190, 0.290, 0.360, 0.360]))
+    assert out.topics() == ['diagnostics']
+    assert 'solver failed' in out.status()[1]
+
+
+def test_loads_frames_and_staleness(core):
+    core, out = core
+    base = msgs.wrench_stamped(F, 10**9, 'base_link', [2.0, 0, 0, 0, 0, 0])
+    assert core.on_tip_wrench(base)
+    core.on_rod_lengths(command(10**9 + 10**8))
+    loaded = msgs.read_pose(out.last('tip_pose').pose)
+    assert out.status()[2]['load'] == 'base'
+    core.on_rod_lengths(command(3 * 10**9))  # 2 s later: the load is stale
+    level, _, values = out.status()
+    assert level == msgs.WARN and values['load'] == 'stale'
+    stale = msgs.read_pose(out.last('tip_pose').pose)
+    assert np.linalg.norm(stale[:3, 3] - loaded[:3, 3]) > 1e-4
+    assert core.on_tip_wrench(msgs.wrench_stamped(F, 3 * 10**9, 'rdsr_tip', [0, 0, -1.0, 0, 0, 0]))
+    core.on_rod_lengths(command(3 * 10**9))
+    assert out.status()[2]['load'] == 'tip'
+    assert not core.on_tip_wrench(msgs.wrench_stamped(F, 3 * 10**9, 'world', [1, 0, 0, 0, 0, 0]))
+    level, message, _ = out.status()
+    assert level == msgs.WARN and "'world'" in message
+    assert not core.on_tip_wrench(
+        msgs.wrench_stamped(F, 3 * 10**9, 'base_link', [np.nan, 0, 0, 0, 0, 0])
+    )
+    assert core.load[1] == 'tip'  # the last good load stays
+
+
+def test_tip_load_matches_a_direct_solve(core):
+    from rdsr_model.scene import Scene
+    from rdsr_model.solver import StaticsSolver
+    from rdsr_model.statics import StaticsProblem
+
+    core, out = core
+    core.on_tip_wrench(msgs.wrench_stamped(F, 0, 'base_link', [1.0, 0.5, -0.5, 0, 0, 0]))
+    core.on_rod_lengths(command(0))
+    model = core.estimator.model
+    scene = Scene(gravity=[9.81, 0, 0], tip_wrench=[1.0, 0.5, -0.5, 0, 0, 0])
+    direct = StaticsSolver(StaticsProblem(model, scene)).solve(S).require()
+    assert np.allclose(core.last_good.x, direct.x, atol=1e-9)
+
+
+def test_parameters_are_validated_and_rebuild_the_model(core):
+    core, out = core
+    ok, reason = core.set_parameters({'bending_order': 9})
+    assert not ok and 'bending_order: 9 outside the accepted range [0, 8]' in reason
+    ok, reason = core.set_parameters({'zanna_order': 3})
+    assert not ok and 'steps of 2' in reason
+    ok, reason = core.set_parameters({'robot_description': '/nonexistent.yaml'})
+    assert not ok and 'cannot read' in reason
+    ok, reason = core.set_parameters({'no_such': 1})
+    assert not ok and 'unknown parameter' in reason
+    assert core.estimator.model.dof == 18
+    assert core.set_parameters({'bending_order': 1, 'torsion_order': 0}) == (True, '')
+    assert core.estimator.model.dof == 2 * (2 * 2 + 1 + 1)
+    assert core.on_rod_lengths(command(1))
+
+
+def test_params_yaml_matches_the_parameter_table():
+    import yaml
+    from conftest import CONFIG
+
+    data = yaml.safe_load((CONFIG / 'params.yaml').read_text())
+    model = data['/model_node']['ros__parameters']
+    assert set(model) == {spec.name for spec in MODEL_PARAMETERS}
+    for spec in MODEL_PARAMETERS:
+        spec.check(model[spec.name])
