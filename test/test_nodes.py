@@ -26,6 +26,7 @@ import subprocess
 import sys
 import threading
 import time
+from xml.etree import ElementTree
 
 import numpy as np
 import pytest
@@ -48,7 +49,7 @@ def _namespace_problem() -> str | None:
 
 
 @pytest.mark.skipif(INNER, reason='this is the inner run')
-def test_nodes_in_a_private_network_namespace():
+def test_nodes_in_a_private_network_namespace(tmp_path):
     pytest.importorskip('rclpy', reason='rclpy is not installed (pip install .[ros])')
     problem = _namespace_problem()
     if problem:
@@ -60,19 +61,20 @@ def test_nodes_in_a_private_network_namespace():
         ROS_DOMAIN_ID='42',
         PYTHONDONTWRITEBYTECODE='1',
     )
-    inner = (f'{sys.executable} -m pytest -q -p no:cacheprovider {__file__} '
-             "-k 'not private_network_namespace'")
+    report = tmp_path / 'inner.xml'
+    inner = (
+        f'{sys.executable} -m pytest -q -p no:cacheprovider {__file__} '
+        f"-k 'not private_network_namespace' --junitxml={report}"
+    )
     run = subprocess.run(
         ['unshare', '-n', 'sh', '-c', f'ip link set lo up && exec {inner}'],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=900,
+        capture_output=True, text=True, env=env, timeout=900,
     )
     assert run.returncode == 0, run.stdout[-6000:] + run.stderr[-3000:]
-    assert ' passed' in run.stdout and 'skipped' not in run.stdout.splitlines()[-1], run.stdout[
-        -2000:
-    ]
+    suite = ElementTree.parse(report).getroot().find('testsuite')
+    counts = {k: int(suite.get(k)) for k in ('tests', 'failures', 'errors', 'skipped')}
+    assert counts['tests'] >= 19, counts
+    assert counts['failures'] == counts['errors'] == counts['skipped'] == 0, counts
 
 
 if INNER:
