@@ -42,31 +42,34 @@ def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_quaternion(r: np.ndarray) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) to quaternions (..., 4) as x, y, z, w (w >= 0)."""
-    r = np.asarray(r)
+    """
+    Convert rotation matrices (..., 3, 3) to quaternions (..., 4) x, y, z, w with w >= 0.
+
+    Shepperd's method, vectorised: each matrix uses the largest of the four candidate
+    denominators, so the result is accurate for every rotation.
+    """
+    r = np.asarray(r, dtype=float)
     m = r.reshape(-1, 3, 3)
+    d0, d1, d2 = m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]
+    candidates = np.stack([1 + d0 - d1 - d2, 1 - d0 + d1 - d2, 1 - d0 - d1 + d2, 1 + d0 + d1 + d2])
+    k = np.argmax(candidates, axis=0)
+    s = 2.0 * np.sqrt(np.maximum(candidates[k, np.arange(m.shape[0])], 1e-300))
+    sym = {
+        (0, 1): m[:, 0, 1] + m[:, 1, 0], (0, 2): m[:, 0, 2] + m[:, 2, 0],
+        (1, 2): m[:, 1, 2] + m[:, 2, 1],
+    }
+    anti = (m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1])
     out = np.empty((m.shape[0], 4))
-    for i, a in enumerate(m):
-        t = np.trace(a)
-        k = int(np.argmax([a[0, 0], a[1, 1], a[2, 2], t]))
-        if k == 3:
-            s = 2.0 * np.sqrt(1.0 + t)
-            v = [
-                (a[2, 1] - a[1, 2]) / s,
-                (a[0, 2] - a[2, 0]) / s,
-                (a[1, 0] - a[0, 1]) / s,
-                0.25 * s,
-            ]
-        else:
-            j, m = (k + 1) % 3, (k + 2) % 3
-            s = 2.0 * np.sqrt(1.0 + a[k, k] - a[j, j] - a[m, m])
-            v = [0.0] * 4
-            v[k] = 0.25 * s
-            v[j] = (a[j, k] + a[k, j]) / s
-            v[m] = (a[m, k] + a[k, m]) / s
-            v[3] = (a[m, j] - a[j, m]) / s
-        v = np.array(v)
-        out[i] = v if v[3] >= 0 else -v
+    rows = [
+        (0.25 * s, sym[0, 1] / s, sym[0, 2] / s, anti[0] / s),
+        (sym[0, 1] / s, 0.25 * s, sym[1, 2] / s, anti[1] / s),
+        (sym[0, 2] / s, sym[1, 2] / s, 0.25 * s, anti[2] / s),
+        (anti[0] / s, anti[1] / s, anti[2] / s, 0.25 * s),
+    ]
+    for case, values in enumerate(rows):
+        pick = k == case
+        out[pick] = np.stack(values, axis=1)[pick]
+    out *= np.where(out[:, 3:] < 0.0, -1.0, 1.0)
     return out.reshape(r.shape[:-2] + (4,))
 
 

@@ -35,7 +35,6 @@ from .model import RobotModel
 from .parameters import MODEL_PARAMETERS, defaults, validate
 from .resources import config_path
 from .scene import Scene
-from .sensors import sensor_strains
 from .shape import ShapeSampler
 from .solver import SolverOptions, StaticResult, StaticsSolver
 from .statics import StaticsProblem
@@ -82,7 +81,10 @@ class _Estimator:
         )
         self.solvers: dict[str | None, StaticsSolver] = {}
         self.sampler = _Sampler(self.model, params['backbone_samples'])
+        self.actuated = np.array([rod.actuated for rod in self.model.rods], dtype=bool)
         self.rod_names = [rod.name for rod in self.model.rods if rod.actuated]
+        self.sensor_names = [sensor.name for sensor in self.model.sensors]
+        self.sensor_rest = self.model.sensor_rest_lengths
 
     def solver(self, frame: str | None, wrench: np.ndarray | None) -> StaticsSolver:
         """Return the solver for a tip load in 'base' or 'tip' axes, or none (frame None)."""
@@ -277,61 +279,39 @@ class ModelCore:
         model = est.model
         q = result.q
         backbone, tip, sensor_points = est.sampler.poses(q)
-        sensor_lengths = (
-            model.sensor_paths.lengths(q) if model.sensor_paths is not None else np.zeros(0)
-        )
-        self.publish('backbone', msgs.pose_array(f, stamp, frame, backbone))
+        lengths = model.sensor_paths.lengths(q) if model.sensor_paths is not None else np.zeros(0)
+        poses = msgs.pose_array(f, stamp, frame, backbone)
+        self.publish('backbone', poses)
         self.publish('tip_pose', msgs.pose_stamped(f, stamp, frame, tip))
-        forces = result.rod_forces[[rod.actuated for rod in model.rods]]
+        forces = result.rod_forces[est.actuated]
         self.publish('rod_forces', msgs.joint_state(f, stamp, est.rod_names, effort=forces))
         self.publish(
             'pss_lengths/predicted',
-            msgs.joint_state(f, stamp, [s.name for s in model.sensors], position=sensor_lengths),
+            msgs.joint_state(f, stamp, est.sensor_names, position=lengths),
         )
-        self.publish(
-            'backbone_markers',
-            self._markers(stamp, backbone, sensor_points, sensor_strains(model, q)),
-        )
+        strains = (lengths - est.sensor_rest) / est.sensor_rest
+        line_points = [p.position for p in poses.poses]
+        self.publish('backbone_markers', self._markers(stamp, line_points, sensor_points, strains))
 
-    def _markers(
-        self, stamp: int, backbone: np.ndarray, sensor_points: np.ndarray, strains: np.ndarray
-    ):
+    def _markers(self, stamp: int, line_points: list, sensor_points: np.ndarray,
+                 strains: np.ndarray):
+        """Backbone line, and the sensor spans coloured blue (shortened) to red (stretched)."""
         f, frame = self.factory, self.params['base_frame']
         head = msgs.header(f, stamp, frame)
-        identity = msgs.pose(f, np.eye(4))
+        identity = msgs.pose(f, np.eye(4), np.array([0.0, 0.0, 0.0, 1.0]))
         vec = 'geometry_msgs/msg/Vector3'
-        line = f.new(
-            'visualization_msgs/msg/Marker',
-            header=head,
-            ns='backbone',
-            id=0,
-            type=4,
-            action=0,
-            pose=identity,
-            scale=f.new(vec, x=0.004, y=0.0, z=0.0),
-            color=msgs.color(f, (0.2, 0.2, 0.2, 1.0)),
-            points=[msgs.point(f, p) for p in backbone[:, :3, 3]],
-        )
+        marker = 'visualization_msgs/msg/Marker'
+        line = f.new(marker, header=head, ns='backbone', id=0, type=4, action=0, pose=identity,
+                     scale=f.new(vec, x=0.004, y=0.0, z=0.0),
+                     color=msgs.color(f, (0.2, 0.2, 0.2, 1.0)), points=line_points)
         limit = max(0.05, float(np.max(np.abs(strains)))) if strains.size else 0.05
         colors = []
-        for strain in strains:
-            t = 0.5 + 0.5 * float(
-                np.clip(strain / limit, -1.0, 1.0)
-            )  # blue: shortened, red: stretched
+        for t in 0.5 + 0.5 * np.clip(strains / limit, -1.0, 1.0):
             colors += [msgs.color(f, (t, 0.2, 1.0 - t, 1.0))] * 2
-        spans = f.new(
-            'visualization_msgs/msg/Marker',
-            header=head,
-            ns='pss',
-            id=1,
-            type=5,
-            action=0,
-            pose=identity,
-            scale=f.new(vec, x=0.003, y=0.0, z=0.0),
-            color=msgs.color(f, (1.0, 1.0, 1.0, 1.0)),
-            points=[msgs.point(f, p) for p in sensor_points],
-            colors=colors,
-        )
+        spans = f.new(marker, header=head, ns='pss', id=1, type=5, action=0, pose=identity,
+                      scale=f.new(vec, x=0.003, y=0.0, z=0.0),
+                      color=msgs.color(f, (1.0, 1.0, 1.0, 1.0)),
+                      points=[msgs.point(f, p) for p in sensor_points], colors=colors)
         return f.new('visualization_msgs/msg/MarkerArray', markers=[line, spans])
 
     def report(

@@ -130,3 +130,21 @@ def test_exactly_zero_twist_is_finite():
     assert np.array_equal(lie.tangent_operator(xi), np.eye(6))
     grad = lie.TangentMap(xi[None]).gradient(np.ones((1, 6)), np.ones((1, 6, 2)))
     assert np.all(np.isfinite(grad))
+
+
+def test_matrix_to_quaternion_round_trips_every_case():
+    from scipy.spatial.transform import Rotation
+
+    from rdsr_model.model import matrix_to_quaternion, quaternion_to_matrix
+
+    rng = np.random.default_rng(8)
+    quats = rng.normal(size=(200, 4))
+    special = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [1, 1, 0, 0]], float)
+    quats = np.vstack([quats, special])
+    quats /= np.linalg.norm(quats, axis=1, keepdims=True)
+    mats = Rotation.from_quat(quats).as_matrix()
+    got = matrix_to_quaternion(mats)
+    assert np.all(got[:, 3] >= 0)
+    assert np.allclose(np.abs(np.sum(got * quats, axis=1)), 1.0, atol=1e-12)
+    assert np.allclose([quaternion_to_matrix(q) for q in got], mats, atol=1e-12)
+    assert matrix_to_quaternion(np.eye(3)).shape == (4,)

@@ -1,0 +1,178 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Input-to-output latency of the model node on real rclpy (prints figures; not a test).
+
+The model node runs in its own process, as with ``ros2 run``; this driver sends rod-length
+commands at fixed rates (a slow trajectory, as from an actuation stack), stamps each with
+its send time, and times the arrival of the last output of that command (the diagnostics,
+published after the shape). Everything runs in a private network namespace with only
+loopback, so no DDS traffic leaves the machine. Needs root for ``unshare -n``.
+
+Usage: ``python benchmarks/bench_node_latency.py [--rates 200 500] [--seconds 10]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import threading
+import time
+
+import numpy as np
+
+INNER = 'RDSR_MODEL_BENCH_INNER'
+
+
+def run_inner(rates: list[float], seconds: float) -> dict:
+    import rclpy
+    from diagnostic_msgs.msg import DiagnosticArray
+    from geometry_msgs.msg import PoseArray
+    from rclpy.executors import SingleThreadedExecutor
+    from sensor_msgs.msg import JointState
+
+    from rdsr_model import messages as msgs
+    from rdsr_model.configurations import arc_rod_lengths
+    from rdsr_model.description import load_description
+    from rdsr_model.model import RobotModel
+    from rdsr_model.resources import config_path
+
+    node_proc = subprocess.Popen(
+        [sys.executable, '-m', 'rdsr_model.nodes.model_node', '--ros-args',
+         '-p', 'gravity_enabled:=true'],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    rclpy.init()
+    node = rclpy.create_node('latency_driver')
+    lock = threading.Lock()
+    arrivals: dict[int, int] = {}
+    shapes: set[int] = set()
+    failures: list[str] = []
+
+    def on_diagnostics(msg):
+        now = time.time_ns()
+        for status in msg.status:
+            if status.name == 'rdsr_model: statics':
+                with lock:
+                    arrivals.setdefault(msgs.stamp_ns(msg), now)
+                    if msgs.diagnostic_level(status) == msgs.ERROR:
+                        failures.append(status.message)
+
+    def on_backbone(msg):
+        with lock:
+            shapes.add(msgs.stamp_ns(msg))
+
+    node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 1000)
+    node.create_subscription(PoseArray, 'backbone', on_backbone, 1000)
+    publisher = node.create_publisher(JointState, 'rod_lengths', 1000)
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    factory = msgs.MessageFactory.for_rclpy()
+    model = RobotModel(load_description(config_path('rdsr_two_module.yaml')))
+    names = [rod.name for rod in model.rods]
+
+    def command(t: float) -> np.ndarray:
+        angle = np.deg2rad(20.0) * (1.0 + np.sin(0.5 * t))
+        return arc_rod_lengths(model, [(0.160, angle, 0.3 * t), (0.160, 0.5 * angle, -0.2 * t)])
+
+    end = time.monotonic() + 60.0
+    while publisher.get_subscription_count() == 0 and time.monotonic() < end:
+        time.sleep(0.05)
+    for _ in range(20):          # warm up: loads the compiled kernel, first solves
+        publisher.publish(factory.new('sensor_msgs/msg/JointState', name=names,
+                                      position=command(0.0).tolist(),
+                                      header=msgs.header(factory, time.time_ns(), '')))
+        time.sleep(0.1)
+    results = {}
+    for rate in rates:
+        with lock:
+            arrivals.clear()
+            shapes.clear()
+            failures.clear()
+        sent = []
+        period = 1.0 / rate
+        start = time.perf_counter()
+        k = 0
+        while True:
+            target = start + k * period
+            if target - start >= seconds:
+                break
+            delay = target - time.perf_counter()
+            if delay > 0:
+                time.sleep(delay)
+            stamp = time.time_ns()
+            msg = factory.new('sensor_msgs/msg/JointState', name=names,
+                              position=command(k * period).tolist(),
+                              header=msgs.header(factory, stamp, ''))
+            publisher.publish(msg)
+            sent.append(stamp)
+            k += 1
+        time.sleep(1.0)
+        with lock:
+            latency = np.array([arrivals[s] - s for s in sent if s in arrivals]) / 1e6
+            lost = sum(1 for s in sent if s not in arrivals)
+            no_shape = sum(1 for s in sent if s not in shapes)
+            fails = len(failures)
+        results[rate] = {
+            'sent': len(sent), 'answered': int(latency.size), 'lost': lost,
+            'no_shape': no_shape, 'solver_failures': fails,
+            'p50_ms': float(np.percentile(latency, 50)) if latency.size else None,
+            'p99_ms': float(np.percentile(latency, 99)) if latency.size else None,
+            'max_ms': float(latency.max()) if latency.size else None,
+            'achieved_rate_hz': len(sent) / seconds,
+        }
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown()
+    node_proc.terminate()
+    node_proc.wait(timeout=10)
+    return results
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
+    parser.add_argument('--rates', type=float, nargs='+', default=[200.0, 500.0])
+    parser.add_argument('--seconds', type=float, default=10.0)
+    args = parser.parse_args()
+    if os.environ.get(INNER) == '1':
+        print(json.dumps(run_inner(args.rates, args.seconds)))
+        return
+    if os.geteuid() != 0:
+        sys.exit('needs root for a private network namespace (unshare -n); refusing to run '
+                 'DDS outside one')
+    env = dict(os.environ, **{INNER: '1', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
+    inner = ' '.join([sys.executable, os.path.abspath(__file__), '--seconds', str(args.seconds),
+                      '--rates', *map(str, args.rates)])
+    out = subprocess.run(['unshare', '-n', 'sh', '-c', f'ip link set lo up && exec {inner}'],
+                         env=env, capture_output=True, text=True)
+    if out.returncode != 0:
+        sys.exit(out.stderr[-3000:])
+    results = json.loads(out.stdout.strip().splitlines()[-1])
+    print('model node latency on rclpy (command stamp -> its diagnostics, last output of the set)')
+    for rate, r in results.items():
+        p50 = f"{r['p50_ms']:.2f}" if r['p50_ms'] is not None else 'n/a'
+        p99 = f"{r['p99_ms']:.2f}" if r['p99_ms'] is not None else 'n/a'
+        print(f"{float(rate):5.0f} Hz: sent {r['sent']}, answered {r['answered']}, "
+              f"without output {r['lost']}, without shape {r['no_shape']} "
+              f"(solver failures {r['solver_failures']}); p50 {p50} ms, p99 {p99} ms, "
+              f"max {r['max_ms']:.2f} ms   [target p99 <= 5 ms at 500 Hz, no losses]")
+
+
+if __name__ == '__main__':
+    main()
