@@ -139,7 +139,9 @@ def test_matrix_to_quaternion_round_trips_every_case():
 
     rng = np.random.default_rng(8)
     quats = rng.normal(size=(200, 4))
-    special = np.array([[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [1, 1, 0, 0]], float)
+    special = np.array(
+        [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [1, 1, 0, 0]], float
+    )
     quats = np.vstack([quats, special])
     quats /= np.linalg.norm(quats, axis=1, keepdims=True)
     mats = Rotation.from_quat(quats).as_matrix()
