@@ -17,9 +17,13 @@ Input-to-output latency of the model node on real rclpy (prints figures; not a t
 
 The model node runs in its own process, as with ``ros2 run``; this driver sends rod-length
 commands at fixed rates (a slow trajectory, as from an actuation stack), stamps each with
-its send time, and times the arrival of the last output of that command (the diagnostics,
-published after the shape). Everything runs in a private network namespace with only
-loopback, so no DDS traffic leaves the machine. Needs root for ``unshare -n``.
+its send time, and times the arrival of the last output of that command's set (the
+predicted sensor lengths, published after the shape and the forces). Everything runs in a
+private network namespace with only loopback, so no DDS traffic leaves the machine. Needs
+root for ``unshare -n``.
+
+The same driver first runs against ``echo_node.py``, which answers without any work: the
+baseline of what rclpy and DDS alone cost here. Targets: p99 <= 5 ms at 500 Hz, no losses.
 
 Usage: ``python benchmarks/bench_node_latency.py [--rates 200 500] [--seconds 10]``
 """
@@ -27,6 +31,7 @@ Usage: ``python benchmarks/bench_node_latency.py [--rates 200 500] [--seconds 10
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import subprocess
@@ -37,12 +42,12 @@ import time
 import numpy as np
 
 INNER = 'RDSR_MODEL_BENCH_INNER'
+HERE = os.path.dirname(os.path.abspath(__file__))
 
 
-def run_inner(rates: list[float], seconds: float) -> dict:
+def run_inner(rates: list[float], seconds: float, node_command: list[str]) -> dict:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import PoseArray
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
 
@@ -52,32 +57,33 @@ def run_inner(rates: list[float], seconds: float) -> dict:
     from rdsr_model.model import RobotModel
     from rdsr_model.resources import config_path
 
-    node_proc = subprocess.Popen(
-        [sys.executable, '-m', 'rdsr_model.nodes.model_node', '--ros-args',
-         '-p', 'gravity_enabled:=true'],
-        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    node_proc = subprocess.Popen(node_command, stdout=subprocess.DEVNULL,
+                                 stderr=subprocess.DEVNULL)
     rclpy.init()
     node = rclpy.create_node('latency_driver')
     lock = threading.Lock()
     arrivals: dict[int, int] = {}
-    shapes: set[int] = set()
+    callback_ms: list[float] = []
     failures: list[str] = []
 
-    def on_diagnostics(msg):
+    def on_predicted(msg):
+        # The predicted sensor lengths are the last output of a command's set.
         now = time.time_ns()
+        with lock:
+            arrivals.setdefault(msgs.stamp_ns(msg), now)
+
+    def on_diagnostics(msg):
         for status in msg.status:
             if status.name == 'rdsr_model: statics':
+                values = {kv.key: kv.value for kv in status.values}
                 with lock:
-                    arrivals.setdefault(msgs.stamp_ns(msg), now)
                     if msgs.diagnostic_level(status) == msgs.ERROR:
                         failures.append(status.message)
+                    elif 'callback_time_ms' in values:
+                        callback_ms.append(float(values['callback_time_ms']))
 
-    def on_backbone(msg):
-        with lock:
-            shapes.add(msgs.stamp_ns(msg))
-
+    node.create_subscription(JointState, 'pss_lengths/predicted', on_predicted, 1000)
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 1000)
-    node.create_subscription(PoseArray, 'backbone', on_backbone, 1000)
     publisher = node.create_publisher(JointState, 'rod_lengths', 1000)
     executor = SingleThreadedExecutor()
     executor.add_node(node)
@@ -100,10 +106,13 @@ def run_inner(rates: list[float], seconds: float) -> dict:
                                       header=msgs.header(factory, time.time_ns(), '')))
         time.sleep(0.1)
     results = {}
+    gc.collect()
+    gc.freeze()
+    gc.disable()        # the driver's own collector must not add pauses to what it measures
     for rate in rates:
         with lock:
             arrivals.clear()
-            shapes.clear()
+            callback_ms.clear()
             failures.clear()
         sent = []
         period = 1.0 / rate
@@ -127,11 +136,13 @@ def run_inner(rates: list[float], seconds: float) -> dict:
         with lock:
             latency = np.array([arrivals[s] - s for s in sent if s in arrivals]) / 1e6
             lost = sum(1 for s in sent if s not in arrivals)
-            no_shape = sum(1 for s in sent if s not in shapes)
             fails = len(failures)
+            compute = np.array(callback_ms)
         results[rate] = {
             'sent': len(sent), 'answered': int(latency.size), 'lost': lost,
-            'no_shape': no_shape, 'solver_failures': fails,
+            'solver_failures': fails,
+            'callback_p50_ms': float(np.percentile(compute, 50)) if compute.size else None,
+            'callback_p99_ms': float(np.percentile(compute, 99)) if compute.size else None,
             'p50_ms': float(np.percentile(latency, 50)) if latency.size else None,
             'p99_ms': float(np.percentile(latency, 99)) if latency.size else None,
             'max_ms': float(latency.max()) if latency.size else None,
@@ -141,7 +152,10 @@ def run_inner(rates: list[float], seconds: float) -> dict:
     node.destroy_node()
     rclpy.try_shutdown()
     node_proc.terminate()
-    node_proc.wait(timeout=10)
+    try:
+        node_proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        node_proc.kill()
     return results
 
 
@@ -151,7 +165,13 @@ def main() -> None:
     parser.add_argument('--seconds', type=float, default=10.0)
     args = parser.parse_args()
     if os.environ.get(INNER) == '1':
-        print(json.dumps(run_inner(args.rates, args.seconds)))
+        nodes = {
+            'echo (rclpy alone)': [sys.executable, os.path.join(HERE, 'echo_node.py')],
+            'model node': [sys.executable, '-m', 'rdsr_model.nodes.model_node', '--ros-args',
+                           '-p', 'gravity_enabled:=true'],
+        }
+        print(json.dumps({name: run_inner(args.rates, args.seconds, command)
+                          for name, command in nodes.items()}))
         return
     if os.geteuid() != 0:
         sys.exit('needs root for a private network namespace (unshare -n); refusing to run '
@@ -164,14 +184,26 @@ def main() -> None:
     if out.returncode != 0:
         sys.exit(out.stderr[-3000:])
     results = json.loads(out.stdout.strip().splitlines()[-1])
-    print('model node latency on rclpy (command stamp -> its diagnostics, last output of the set)')
+    print('latency on rclpy, command stamp -> its pss_lengths/predicted (the last output of the')
+    print('set); callback times are from the OK statuses (one per diagnostics_period)')
+    print(f'commands at each rate for {args.seconds:g} s, the node in its own process, loopback')
+    for name, by_rate in results.items():
+        print(name)
+        report(by_rate)
+
+
+def report(results: dict) -> None:
     for rate, r in results.items():
         p50 = f"{r['p50_ms']:.2f}" if r['p50_ms'] is not None else 'n/a'
         p99 = f"{r['p99_ms']:.2f}" if r['p99_ms'] is not None else 'n/a'
-        print(f"{float(rate):5.0f} Hz: sent {r['sent']}, answered {r['answered']}, "
-              f"without output {r['lost']}, without shape {r['no_shape']} "
-              f"(solver failures {r['solver_failures']}); p50 {p50} ms, p99 {p99} ms, "
-              f"max {r['max_ms']:.2f} ms   [target p99 <= 5 ms at 500 Hz, no losses]")
+        top = f"{r['max_ms']:.2f}" if r['max_ms'] is not None else 'n/a'
+        compute = ''
+        if r['callback_p50_ms'] is not None:
+            compute = (f"; callback p50 {r['callback_p50_ms']:.2f} ms, "
+                       f"p99 {r['callback_p99_ms']:.2f} ms")
+        print(f"  {float(rate):5.0f} Hz: sent {r['sent']}, without output {r['lost']}, "
+              f"solver failures {r['solver_failures']}; latency p50 {p50} ms, p99 {p99} ms, "
+              f'max {top} ms{compute}')
 
 
 if __name__ == '__main__':

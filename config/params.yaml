@@ -9,6 +9,7 @@
     gravity_enabled: true
     gravity: [9.81, 0.0, 0.0]      # the robot hangs along the base +x axis
     tip_load_enabled: true
+    queue_depth: 100
     load_timeout: 0.5
     bending_order: 3
     stretch_order: 0
@@ -20,8 +21,11 @@
     max_iterations: 40
     warm_start: true
     backbone_samples: 34
+    marker_period: 0.033
+    diagnostics_period: 0.1
 /sensor_node:
   ros__parameters:
     calibration: ''
     voltages_topic: daq/voltages
+    queue_depth: 100
     pairing_tolerance: 0.05

@@ -40,17 +40,17 @@ from .lie import TangentMap, ad, ad_transpose_wrench, adjoint, adjoint_inverse, 
 REST_STRAIN = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
 
 
-def _load_kernel():
+def _kernels():
     if os.environ.get('RDSR_MODEL_NUMBA', '1') == '0':
-        return None
+        return None, None
     try:
-        from .kinematics_numba import generalized_load_kernel
+        from .kinematics_numba import generalized_load_kernel, station_poses_kernel
     except ImportError:
-        return None
-    return generalized_load_kernel
+        return None, None
+    return generalized_load_kernel, station_poses_kernel
 
 
-_KERNEL = _load_kernel()
+_KERNEL, _POSES_KERNEL = _kernels()
 GAUSS_2_POINTS = (0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0)
 
 
@@ -189,8 +189,12 @@ def station_jacobians(
 
 
 def station_poses(tree: StationTree, q: np.ndarray, base: np.ndarray) -> np.ndarray:
-    """Poses only, for output (no Jacobian)."""
-    return forward_poses(tree, evaluate_steps(tree, q, with_tangent=False), base)
+    """Return the poses only, for output (no Jacobian); compiled when numba is present."""
+    if _POSES_KERNEL is None:
+        return forward_poses(tree, evaluate_steps(tree, q, with_tangent=False), base)
+    return _POSES_KERNEL(tree.parent, tree.phi1, tree.phi2, tree.half_length, tree.commutator,
+                         tree.rest, tree.col_lo, tree.col_hi, np.ascontiguousarray(q, dtype=float),
+                         base)
 
 
 def generalized_load(

@@ -185,6 +185,34 @@ def _ad_transpose_vector(out, xi, y):
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
+def _magnus(s, phi1, phi2, half, comm, rest, lo, hi, q, xi1, xi2, omega):
+    """Set xi1, xi2 (strains at the collocation points) and omega (Zanna) of step s."""
+    xi1[:] = rest[s]
+    xi2[:] = rest[s]
+    _gemv(xi1, phi1[s, :, lo:hi], q[lo:hi], 1.0, False)
+    _gemv(xi2, phi2[s, :, lo:hi], q[lo:hi], 1.0, False)
+    for i in range(6):
+        omega[i] = half[s] * (xi1[i] + xi2[i])
+    if comm[s] != 0.0:
+        _ad_apply(omega.reshape(6, 1), xi1, xi2.reshape(6, 1), comm[s])
+
+
+@njit(cache=True, fastmath=True, error_model='numpy')
+def station_poses_kernel(parent, phi1, phi2, half, comm, rest, col_lo, col_hi, q, base):
+    """Return the pose at every station (eq. 4), without Jacobians."""
+    n_st = parent.size
+    poses = np.zeros((n_st, 4, 4))
+    poses[0] = base
+    xi1 = np.zeros(6)
+    xi2 = np.zeros(6)
+    omega = np.zeros(6)
+    for s in range(1, n_st):
+        _magnus(s, phi1, phi2, half, comm, rest, col_lo[s], col_hi[s], q, xi1, xi2, omega)
+        _gemm(poses[s], poses[parent[s]], _exp(omega), 1.0, False)
+    return poses
+
+
+@njit(cache=True, fastmath=True, error_model='numpy')
 def generalized_load_kernel(
     parent, phi1, phi2, half, comm, rest, col_lo, col_hi, q, base, dead, follower, want_jacobian
 ):
@@ -204,16 +232,11 @@ def generalized_load_kernel(
     for s in range(1, n_st):
         lo, hi = col_lo[s], col_hi[s]
         p1, p2, ds = phi1[s, :, lo:hi], phi2[s, :, lo:hi], dom[s, :, lo:hi]
-        xi1[:] = rest[s]
-        xi2[:] = rest[s]
-        _gemv(xi1, p1, q[lo:hi], 1.0, False)
-        _gemv(xi2, p2, q[lo:hi], 1.0, False)
+        _magnus(s, phi1, phi2, half, comm, rest, lo, hi, q, xi1, xi2, omega[s])
         for i in range(6):
-            omega[s, i] = half[s] * (xi1[i] + xi2[i])
             for j in range(hi - lo):
                 ds[i, j] = half[s] * (p1[i, j] + p2[i, j])
         if comm[s] != 0.0:
-            _ad_apply(omega[s:s + 1].T, xi1, xi2.reshape(6, 1), comm[s])
             _ad_apply(ds, xi1, p2, comm[s])
             _ad_apply(ds, xi2, p1, -comm[s])
         g = _exp(omega[s])

@@ -86,6 +86,12 @@ class _Estimator:
         self.sensor_names = [sensor.name for sensor in self.model.sensors]
         self.sensor_rest = self.model.sensor_rest_lengths
 
+    def warm_up(self) -> None:
+        """Solve once near rest, so the compiled kernels are loaded before the first command."""
+        solver = self.solver(None, None)
+        solver.solve(solver.problem.rest_lengths * 1.001)
+        self.sampler.poses(np.zeros(self.model.dof))
+
     def solver(self, frame: str | None, wrench: np.ndarray | None) -> StaticsSolver:
         """Return the solver for a tip load in 'base' or 'tip' axes, or none (frame None)."""
         solver = self.solvers.get(frame)
@@ -165,9 +171,14 @@ class ModelCore:
         self.params = defaults(MODEL_PARAMETERS)
         self.params.update(validate(MODEL_PARAMETERS, parameters or {}))
         self.estimator = _Estimator(self.params)
+        self.estimator.warm_up()
         self.last_good: StaticResult | None = None
         self.load: tuple[int, str, np.ndarray] | None = None  # stamp, 'base'|'tip', wrench
         self.last_error = ''
+        self.solved = 0
+        self.failed = 0
+        self._last_status: int | None = None    # stamp of the last OK status published
+        self._last_markers: int | None = None   # stamp of the last marker array published
 
     # -- parameters ---------------------------------------------------------
     def set_parameters(self, changes: dict) -> tuple[bool, str]:
@@ -180,6 +191,7 @@ class ModelCore:
         if _REBUILD & set(checked):
             try:
                 estimator = _Estimator(params)
+                estimator.warm_up()
             except (DescriptionError, ValueError, OSError) as err:
                 return False, f'rejected: {err}'
             if estimator.model.dof != self.estimator.model.dof:
@@ -232,6 +244,7 @@ class ModelCore:
             self.report(stamp, msgs.ERROR, f'solver failed: {result.reason}', load_state, result)
             return False
         self.last_good = result
+        self.solved += 1
         self._publish_estimate(stamp, result)
         level = msgs.WARN if load_state == 'stale' else msgs.OK
         message = 'tip load stale, solved without it' if load_state == 'stale' else 'converged'
@@ -285,13 +298,25 @@ class ModelCore:
         self.publish('tip_pose', msgs.pose_stamped(f, stamp, frame, tip))
         forces = result.rod_forces[est.actuated]
         self.publish('rod_forces', msgs.joint_state(f, stamp, est.rod_names, effort=forces))
+        if self._due(stamp, self._last_markers, self.params['marker_period']):
+            self._last_markers = stamp
+            strains = (lengths - est.sensor_rest) / est.sensor_rest
+            line_points = [p.position for p in poses.poses]
+            markers = self._markers(stamp, line_points, sensor_points, strains)
+            self.publish('backbone_markers', markers)
         self.publish(
             'pss_lengths/predicted',
             msgs.joint_state(f, stamp, est.sensor_names, position=lengths),
         )
-        strains = (lengths - est.sensor_rest) / est.sensor_rest
-        line_points = [p.position for p in poses.poses]
-        self.publish('backbone_markers', self._markers(stamp, line_points, sensor_points, strains))
+
+    @staticmethod
+    def _due(stamp: int, last: int | None, period: float) -> bool:
+        """
+        Tell whether ``period`` (s, by message stamps) has passed since ``last``.
+
+        A stamp that goes back in time (a new recording) always counts as due.
+        """
+        return last is None or not 0 <= stamp - last < period * 1e9
 
     def _markers(self, stamp: int, line_points: list, sensor_points: np.ndarray,
                  strains: np.ndarray):
@@ -323,13 +348,24 @@ class ModelCore:
         result: StaticResult | None = None,
         elapsed: float | None = None,
     ) -> None:
-        """Publish the statics status (also used by the transports for unexpected errors)."""
+        """
+        Publish the statics status (also used by the transports for unexpected errors).
+
+        Warnings and errors go at once; OK statuses at most once per diagnostics_period.
+        """
         if level != msgs.OK:
             self.last_error = message
+            self.failed += level == msgs.ERROR
+        elif not self._due(stamp, self._last_status, self.params['diagnostics_period']):
+            return
+        else:
+            self._last_status = stamp
         values = {
             'load': load_state or 'n/a',
             'last_error': self.last_error,
             'has_estimate': self.last_good is not None,
+            'solved': self.solved,
+            'failed': self.failed,
         }
         if result is not None:
             values.update(

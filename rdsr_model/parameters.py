@@ -112,6 +112,8 @@ MODEL_PARAMETERS = (
         'geometry_msgs/WrenchStamped tip load estimate',
         read_only=True,
     ),
+    ParameterSpec('queue_depth', 100, 'depth of the input subscriptions (keep last)', 1, 10000,
+                  read_only=True),
     ParameterSpec('base_frame', 'base_link', 'frame of the outputs, and of dead tip loads'),
     ParameterSpec('tip_frame', 'rdsr_tip', 'frame of follower tip loads'),
     ParameterSpec('gravity_enabled', False, 'simulate gravity'),
@@ -130,6 +132,11 @@ MODEL_PARAMETERS = (
     ParameterSpec('max_iterations', 40, 'Newton steps per run', 1, 1000),
     ParameterSpec('warm_start', True, 'start from the last good solution'),
     ParameterSpec('backbone_samples', 34, 'poses in the backbone PoseArray', 2, 1000),
+    ParameterSpec('marker_period', 0.033,
+                  'least time (s, by command stamps) between marker arrays; 0: every command',
+                  0.0, 60.0),
+    ParameterSpec('diagnostics_period', 0.1,
+                  'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0),
 )
 
 SENSOR_PARAMETERS = (
@@ -137,6 +144,8 @@ SENSOR_PARAMETERS = (
     ParameterSpec(
         'voltages_topic', 'daq/voltages', 'std_msgs/Float64MultiArray DAQ voltages', read_only=True
     ),
+    ParameterSpec('queue_depth', 100, 'depth of the input subscriptions (keep last)', 1, 10000,
+                  read_only=True),
     ParameterSpec(
         'pairing_tolerance',
         0.05,

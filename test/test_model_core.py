@@ -53,7 +53,8 @@ class Recorder:
 @pytest.fixture
 def core():
     out = Recorder()
-    return ModelCore(F, out, {'gravity_enabled': True}), out
+    every = {'marker_period': 0.0, 'diagnostics_period': 0.0}
+    return ModelCore(F, out, dict(every, gravity_enabled=True)), out
 
 
 def command(stamp, lengths=S, names=RODS):
@@ -67,12 +68,13 @@ def test_outputs_per_command(core):
         'backbone',
         'tip_pose',
         'rod_forces',
-        'pss_lengths/predicted',
         'backbone_markers',
+        'pss_lengths/predicted',
         'diagnostics',
     ]
-    for topic in out.topics()[:4]:
+    for topic in ('backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted', 'diagnostics'):
         assert msgs.stamp_ns(out.last(topic)) == 10**9
+    assert all(msgs.stamp_ns(m) == 10**9 for m in out.last('backbone_markers').markers)
     result = core.last_good
     poses, tip = ShapeSampler(core.estimator.model, 34).poses(result.q)
     assert np.allclose(msgs.read_pose(out.last('tip_pose').pose), tip)
@@ -187,3 +189,20 @@ def test_params_yaml_matches_the_parameter_table():
     assert set(model) == {spec.name for spec in MODEL_PARAMETERS}
     for spec in MODEL_PARAMETERS:
         spec.check(model[spec.name])
+
+
+def test_markers_and_ok_statuses_are_rate_limited_by_stamp():
+    out = Recorder()
+    core = ModelCore(F, out, {'marker_period': 0.033, 'diagnostics_period': 0.1})
+    ms = 1_000_000
+    start = 10**10
+    for k in range(100):                               # 100 commands, 1 ms apart
+        assert core.on_rod_lengths(command(start + k * ms, [v + 1e-5 * k for v in S]))
+    topics = out.topics()
+    assert topics.count('backbone') == topics.count('pss_lengths/predicted') == 100
+    assert topics.count('backbone_markers') == 4       # at 0, 33, 66 and 99 ms
+    assert topics.count('diagnostics') == 1            # OK statuses: at most one per 0.1 s
+    assert not core.on_rod_lengths(command(start + 100 * ms, S[:5], RODS[:5]))
+    assert out.topics()[-1] == 'diagnostics'           # an error goes at once
+    assert core.on_rod_lengths(command(0, S))          # stamps back in time: a new recording
+    assert out.topics()[-3:] == ['backbone_markers', 'pss_lengths/predicted', 'diagnostics']

@@ -160,7 +160,8 @@ if INNER:
     @pytest.fixture(scope='module')
     def system():
         rclpy.init()
-        model, sensor, probe = ModelNode(), SensorNode(), Probe()
+        every = [Parameter('marker_period', value=0.0), Parameter('diagnostics_period', value=0.0)]
+        model, sensor, probe = ModelNode(parameter_overrides=every), SensorNode(), Probe()
         executor = SingleThreadedExecutor()
         for node in (model, sensor, probe.node):
             executor.add_node(node)
@@ -217,7 +218,7 @@ if INNER:
         core = ModelCore(
             msgs.MessageFactory.for_rclpy(),
             lambda t, m: direct.append((t, m)),
-            {'gravity_enabled': False},
+            {'gravity_enabled': False, 'marker_period': 0.0},
         )
         core.on_tip_wrench(
             msgs.wrench_stamped(factory(), stamp, 'base_link', [1.96, 0, 0, 0, 0, 0])
@@ -226,7 +227,7 @@ if INNER:
         expected = dict(direct)
         with probe.lock:
             got = {t: probe.received[t][-1] for t in topics}
-        for topic in topics[:4]:
+        for topic in ('backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted'):
             header = got[topic].header
             assert header.stamp.sec * 10**9 + header.stamp.nanosec == stamp, topic
         assert got['backbone'].header.frame_id == 'base_link'

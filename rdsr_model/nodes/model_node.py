@@ -16,6 +16,8 @@
 
 from __future__ import annotations
 
+import gc
+
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, PoseStamped, WrenchStamped
@@ -56,15 +58,11 @@ class ModelNode(Node):
         self.create_subscription(
             JointState,
             params['rod_lengths_topic'],
-            guarded(self, self.core.on_rod_lengths, self.core.report),
-            10,
-        )
+            guarded(self, self.core.on_rod_lengths, self.core.report), params['queue_depth'])
         self.create_subscription(
             WrenchStamped,
             params['tip_wrench_topic'],
-            guarded(self, self.core.on_tip_wrench, self.core.report),
-            10,
-        )
+            guarded(self, self.core.on_tip_wrench, self.core.report), params['queue_depth'])
 
     def _publish(self, topic: str, msg) -> None:
         self._outputs[topic].publish(msg)
@@ -73,6 +71,9 @@ class ModelNode(Node):
 def main(args=None) -> None:
     rclpy.init(args=args)
     node = ModelNode()
+    # Keep the start-up heap (numpy, numba, rclpy) out of the garbage collector's full
+    # passes: they otherwise stall a callback for tens of ms every few hundred messages.
+    gc.freeze()
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):

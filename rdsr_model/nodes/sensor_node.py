@@ -16,6 +16,8 @@
 
 from __future__ import annotations
 
+import gc
+
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.executors import ExternalShutdownException
@@ -52,15 +54,11 @@ class SensorNode(Node):
         self.create_subscription(
             Float64MultiArray,
             params['voltages_topic'],
-            guarded(self, self._on_voltages, self.core.report),
-            10,
-        )
+            guarded(self, self._on_voltages, self.core.report), params['queue_depth'])
         self.create_subscription(
             JointState,
             'pss_lengths/predicted',
-            guarded(self, self.core.on_predicted, self.core.report),
-            10,
-        )
+            guarded(self, self.core.on_predicted, self.core.report), params['queue_depth'])
 
     def _on_voltages(self, msg) -> None:
         # Float64MultiArray carries no stamp: the receive time on the node's clock stands in.
@@ -73,6 +71,9 @@ class SensorNode(Node):
 def main(args=None) -> None:
     rclpy.init(args=args)
     node = SensorNode()
+    # Keep the start-up heap (numpy, numba, rclpy) out of the garbage collector's full
+    # passes: they otherwise stall a callback for tens of ms every few hundred messages.
+    gc.freeze()
     try:
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
