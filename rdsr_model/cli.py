@@ -22,6 +22,7 @@ import sys
 
 import numpy as np
 
+from .bag_io import BagError
 from .description import DescriptionError, load_description
 from .model import RobotModel, matrix_to_quaternion
 from .resources import config_path
@@ -98,7 +99,112 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument('--tolerance', type=float, default=SolverOptions.tolerance)
     solve.add_argument('--json', action='store_true', help='print one JSON object')
     solve.add_argument('--plot', metavar='PNG', help='draw the backbone with the sensors marked')
+    distro = dict(choices=('jazzy', 'humble'), default='jazzy',
+                  help='message definitions; humble writes version-8 bags')
+    rep = sub.add_parser('replay', help='replay a recorded bag through the node cores')
+    rep.add_argument('in_bag')
+    rep.add_argument('--out', required=True, help='output bag (written only when complete)')
+    rep.add_argument('--report', metavar='DIR', help='also write the evaluation report here')
+    rep.add_argument('--remap', action='append', default=[], metavar='OLD:=NEW',
+                     help='rename a recorded topic to a live name, e.g. /robot/rods:=rod_lengths')
+    rep.add_argument('--params', help='ROS parameter YAML (default: the bundled params.yaml)')
+    rep.add_argument('--calibration', help='PSS calibration YAML for the sensor core')
+    rep.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    rep.add_argument('--distro', **distro)
+    rep.add_argument('--overwrite', action='store_true')
+    rep.add_argument('--quiet', action='store_true', help='no progress bar')
+    sim = sub.add_parser('simulate-session', help='make a simulated recording session bag')
+    sim.add_argument('--out', required=True)
+    sim.add_argument('--configurations', type=int, default=10)
+    sim.add_argument('--seed', type=int, default=0)
+    sim.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
+    sim.add_argument('--distro', **distro)
+    sim.add_argument('--overwrite', action='store_true')
+    cal = sub.add_parser('calibrate', help='fit the PSS calibration from a calibration phase')
+    cal.add_argument('bag')
+    cal.add_argument('--out', required=True, help='calibration YAML to write')
+    cal.add_argument('--params', help='ROS parameter YAML (default: the bundled params.yaml)')
+    cal.add_argument('--distro', **distro)
+    rpt = sub.add_parser('report', help='write the evaluation report of a replayed bag')
+    rpt.add_argument('bag')
+    rpt.add_argument('--out', required=True, metavar='DIR')
+    rpt.add_argument('--distro', **distro)
     return parser
+
+
+def _node_parameters(args, node: str) -> dict:
+    from .parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
+    specs = MODEL_PARAMETERS if node == 'model_node' else SENSOR_PARAMETERS
+    return load_ros_parameters(args.params or config_path('params.yaml'), node, specs)
+
+
+def replay_command(args) -> int:
+    from .replay import replay
+    from .report import write_report
+    remap = {}
+    for item in args.remap:
+        old, sep, new = item.partition(':=')
+        if not sep or not old or not new:
+            raise ValueError(f'--remap {item!r}: expected OLD:=NEW')
+        remap[old] = new
+    sensor = _node_parameters(args, 'sensor_node')
+    if args.calibration:
+        sensor['calibration'] = args.calibration
+    report = replay(args.in_bag, args.out, distro=args.distro, storage=args.storage, remap=remap,
+                    model_parameters=_node_parameters(args, 'model_node'),
+                    sensor_parameters=sensor, progress=not args.quiet,
+                    overwrite=args.overwrite)
+    rejected = sum(report.rejected.values())
+    print(f'replayed {report.messages} messages: {report.commands} commands, {report.solved} '
+          f'solved, {rejected} inputs rejected {report.rejected or ""}'.rstrip())
+    for reason in report.reasons[:10]:
+        print(f'  rejected: {reason}')
+    print('outputs: ' + ', '.join(f'{k} {v}' for k, v in sorted(report.outputs.items())))
+    if args.report:
+        summary = write_report(args.out, args.report, args.distro)
+        _print_tip_summary(summary)
+        print(f'report written to {args.report}')
+    return 0
+
+
+def _print_tip_summary(summary: dict) -> None:
+    for load, row in summary['tip_error'].items():
+        print(f"  {load:>5} gf: tip error mean {row['mean_mm']:.2f} mm "
+              f"({row['mean_percent_of_length']:.2f} % of length), max {row['max_mm']:.2f} mm")
+
+
+def simulate_command(args) -> int:
+    from .session import SessionOptions, simulate_session
+    if not 1 <= args.configurations <= 100000:
+        raise ValueError(f'--configurations: {args.configurations}; accepted range [1, 100000]')
+    summary = simulate_session(args.out, SessionOptions(configurations=args.configurations,
+                                                        seed=args.seed),
+                               distro=args.distro, storage=args.storage, overwrite=args.overwrite)
+    print(f"wrote {args.out}: {len(summary['commands'])} commands "
+          f"({args.configurations} configurations x 4 loads, plus the calibration phase)")
+    return 0
+
+
+def calibrate_command(args) -> int:
+    from .calibrate import calibrate
+    fit = calibrate(args.bag, args.out, distro=args.distro,
+                    model_parameters=_node_parameters(args, 'model_node'))
+    gap = max(v['paper_estimate_max_gap_mm'] for v in fit.values())
+    print('sensor  gain     offset    R^2')
+    for name, v in fit.items():
+        print(f"{name:<6} {v['gain']:8.4f} {v['offset']:+9.5f} {v['r_squared']:.5f}")
+    print(f'the paper\'s rod-length/3 estimate differs from the model\'s sensor length by up to '
+          f'{gap:.3f} mm over the calibration phase (the two agree while the modules stay '
+          'straight, as they do when all rods move together)')
+    print(f'wrote {args.out}')
+    return 0
+
+
+def report_command(args) -> int:
+    from .report import write_report
+    _print_tip_summary(write_report(args.bag, args.out, args.distro))
+    print(f'report written to {args.out}')
+    return 0
 
 
 def solve_command(args) -> int:
@@ -173,12 +279,14 @@ def _print_summary(report: dict) -> None:
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
+    commands = {'replay': replay_command, 'simulate-session': simulate_command,
+                'calibrate': calibrate_command, 'report': report_command}
     try:
         if args.command == 'solve':
             if args.samples < 2:
                 parser.error(f'--samples: {args.samples}; accepted range [2, ...)')
             return solve_command(args)
-    except (DescriptionError, ValueError) as err:
+        return commands[args.command](args)
+    except (DescriptionError, ValueError, BagError) as err:
         print(f'rdsr_model: error: {err}', file=sys.stderr)
         return 2
-    return 2

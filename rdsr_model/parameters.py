@@ -81,6 +81,21 @@ class ParameterSpec:
         return value
 
 
+def load_ros_parameters(path, node_name: str, specs: tuple[ParameterSpec, ...]) -> dict[str, Any]:
+    """Read one node's parameters from a standard ``/node: ros__parameters:`` YAML file."""
+    from .description import DescriptionError, read_yaml
+    data = read_yaml(path)
+    for key in (f'/{node_name}', node_name, '/**'):
+        if isinstance(data, dict) and isinstance(data.get(key), dict):
+            params = data[key].get('ros__parameters')
+            if isinstance(params, dict):
+                try:
+                    return validate(specs, params)
+                except ValueError as err:
+                    raise DescriptionError(f'{path}: /{node_name}: {err}') from err
+    raise DescriptionError(f'{path}: no /{node_name}: ros__parameters: section')
+
+
 def defaults(specs: tuple[ParameterSpec, ...]) -> dict[str, Any]:
     return {spec.name: spec.default for spec in specs}
 

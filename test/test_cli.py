@@ -102,3 +102,21 @@ def test_bad_arguments_give_one_line_and_exit_2(args, fragment):
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0], out.stderr
+
+
+def test_session_calibrate_replay_report(tmp_path):
+    bag, cal, out, report = (tmp_path / n for n in ('session', 'cal.yaml', 'out', 'report'))
+    assert run('simulate-session', '--out', str(bag), '--configurations', '1').returncode == 0
+    done = run('calibrate', str(bag), '--out', str(cal))
+    assert done.returncode == 0, done.stderr
+    assert 'R^2' in done.stdout and cal.exists()
+    done = run('replay', str(bag), '--out', str(out), '--report', str(report),
+               '--calibration', str(cal), '--quiet')
+    assert done.returncode == 0, done.stderr
+    commands = 31 + 4    # the calibration phase's steps, then one configuration under 4 loads
+    assert f'{commands} commands, {commands} solved, 0 inputs rejected' in done.stdout
+    assert (report / 'summary.md').exists() and (out / 'metadata.yaml').exists()
+    again = run('replay', str(bag), '--out', str(out), '--quiet')
+    assert again.returncode == 2 and 'refusing to overwrite' in again.stderr
+    bad = run('replay', str(bag), '--out', str(tmp_path / 'x'), '--remap', 'nonsense')
+    assert bad.returncode == 2 and 'OLD:=NEW' in bad.stderr

@@ -1,0 +1,165 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Reading and writing rosbag2 (mcap or sqlite3, Humble or Jazzy) with rosbags; no ROS needed.
+
+Writers go to a temporary directory beside the target and are moved into place only when
+complete, so a failure never leaves a partial bag behind.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Iterator
+
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+DISTROS = {'jazzy': (Stores.ROS2_JAZZY, 9), 'humble': (Stores.ROS2_HUMBLE, 8)}
+STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
+
+
+class BagError(RuntimeError):
+    """A bag cannot be read or written; the message says which and why."""
+
+
+def typestore_for(distro: str):
+    """Return the pinned typestore of a ROS distribution ('jazzy' or 'humble')."""
+    if distro not in DISTROS:
+        raise BagError(f'distro: {distro!r}; accepted: {", ".join(DISTROS)}')
+    return get_typestore(DISTROS[distro][0])
+
+
+@dataclass
+class BagMessage:
+    topic: str
+    msgtype: str
+    timestamp: int        # log time, ns
+    rawdata: bytes
+    connection: Any
+
+
+class BagReader:
+    """Messages of a rosbag2 in log-time order, deserialized with the pinned typestore."""
+
+    def __init__(self, path: str | Path, distro: str = 'jazzy'):
+        from rosbags.highlevel import AnyReader
+        self.path = Path(path)
+        if not self.path.exists():
+            raise BagError(f'{self.path}: no such bag')
+        self.typestore = typestore_for(distro)
+        try:
+            self._reader = AnyReader([self.path], default_typestore=self.typestore)
+            self._reader.open()
+        except Exception as err:  # noqa: B902 - rosbags raises many kinds for a bad bag
+            raise BagError(f'{self.path}: cannot open as rosbag2 ({err})') from err
+
+    def close(self) -> None:
+        self._reader.close()
+
+    def __enter__(self) -> 'BagReader':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    @property
+    def topics(self) -> dict[str, str]:
+        """Topic name -> message type."""
+        return {c.topic: c.msgtype for c in self._reader.connections}
+
+    @property
+    def message_count(self) -> int:
+        return sum(c.msgcount for c in self._reader.connections)
+
+    def require(self, expected: dict[str, str]) -> None:
+        """Check that each expected topic is present with its type; BagError otherwise."""
+        topics = self.topics
+        for topic, msgtype in expected.items():
+            if topic not in topics:
+                raise BagError(f'{self.path}: topic {topic!r} ({msgtype}) missing; the bag has '
+                               f'{", ".join(sorted(topics)) or "no topics"}')
+            if topics[topic] != msgtype:
+                raise BagError(f'{self.path}: topic {topic!r} has type {topics[topic]}, '
+                               f'expected {msgtype}')
+
+    def messages(self) -> Iterator[BagMessage]:
+        try:
+            for connection, timestamp, rawdata in self._reader.messages():
+                yield BagMessage(connection.topic, connection.msgtype, timestamp, rawdata,
+                                 connection)
+        except Exception as err:  # noqa: B902 - truncated or corrupt storage
+            raise BagError(f'{self.path}: cannot read messages ({err})') from err
+
+    def deserialize(self, message: BagMessage) -> Any:
+        return self._reader.deserialize(message.rawdata, message.msgtype)
+
+
+class BagWriter:
+    """Writes serialized or message-object data to a rosbag2 through a temporary directory."""
+
+    def __init__(self, writer: Writer, typestore):
+        self._writer = writer
+        self.typestore = typestore
+        self._connections: dict[str, Any] = {}
+
+    def write_raw(self, topic: str, msgtype: str, timestamp: int, rawdata: bytes) -> None:
+        connection = self._connections.get(topic)
+        if connection is None:
+            connection = self._writer.add_connection(topic, msgtype, typestore=self.typestore)
+            self._connections[topic] = connection
+        elif connection.msgtype != msgtype:
+            raise BagError(f'topic {topic!r}: type {msgtype} after {connection.msgtype}')
+        self._writer.write(connection, timestamp, rawdata)
+
+    def write(self, topic: str, timestamp: int, msg: Any) -> None:
+        msgtype = msg.__msgtype__
+        self.write_raw(topic, msgtype, timestamp, self.typestore.serialize_cdr(msg, msgtype))
+
+
+@contextmanager
+def bag_writer(path: str | Path, distro: str = 'jazzy', storage: str = 'mcap',
+               overwrite: bool = False) -> Iterator[BagWriter]:
+    """Open a writer whose bag appears at ``path`` only if the block completes."""
+    path = Path(path)
+    if storage not in STORAGES:
+        raise BagError(f'storage: {storage!r}; accepted: {", ".join(STORAGES)}')
+    if path.exists() and not overwrite:
+        raise BagError(f'{path}: exists; refusing to overwrite')
+    typestore = typestore_for(distro)
+    scratch = path.with_name(f'.{path.name}.partial-{os.getpid()}')
+    shutil.rmtree(scratch, ignore_errors=True)
+    scratch.mkdir(parents=True)
+    writer = Writer(scratch / path.name, version=DISTROS[distro][1],
+                    storage_plugin=STORAGES[storage])
+    try:
+        writer.open()
+        yield BagWriter(writer, typestore)
+        writer.close()
+        if path.exists():
+            shutil.rmtree(path)
+        os.replace(scratch / path.name, path)
+    except BaseException:
+        try:
+            writer.close()
+        except Exception:  # noqa: B902 - already failing; the scratch copy goes anyway
+            pass
+        raise
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)

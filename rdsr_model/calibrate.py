@@ -1,0 +1,137 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+PSS calibration from a recorded calibration phase (Fig. 6).
+
+During the phase all rods are pushed and pulled together. Each DAQ sample is paired with
+the command in force; the sensor's true length is the model's prediction for that command
+(the paper divides the rod length by three instead: both are reported). Per sensor, the
+relative resistance change is fitted linearly against the strain.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from . import messages as msgs
+from .bag_io import BagError, BagReader
+from .calibration import load_calibration
+from .model_core import ModelCore
+from .resources import config_path
+
+
+def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
+              calibration: str | Path | None = None, model_parameters: dict | None = None,
+              phase: str = 'calibration') -> dict:
+    """Fit gain and offset per sensor and write a calibration YAML; returns the fit."""
+    nominal = load_calibration(calibration or config_path('pss_calibration.yaml'))
+    predicted: dict[int, np.ndarray] = {}
+    with BagReader(bag, distro) as reader:
+        reader.require({'rod_lengths': 'sensor_msgs/msg/JointState',
+                        'daq/voltages': 'std_msgs/msg/Float64MultiArray',
+                        'session/phase': 'std_msgs/msg/String'})
+        factory = msgs.MessageFactory.for_typestore(reader.typestore)
+
+        def publish(topic, msg):
+            if topic == 'pss_lengths/predicted':
+                names, lengths = msgs.read_joint_positions(msg)
+                by_name = dict(zip(names, lengths))
+                predicted[msgs.stamp_ns(msg)] = np.array([by_name[n] for n in nominal.names])
+
+        core = ModelCore(factory, publish, model_parameters)
+        model = core.estimator.model
+        rest = model.rod_paths.rest
+        span = {s.name: s.span[1] - s.span[0] for s in model.sensors}
+        sensor_rod = {s.name: next(i for i, r in enumerate(model.rods)
+                                   if r.link == s.link and np.allclose(
+                                       r.offset / np.linalg.norm(r.offset),
+                                       s.offset / np.linalg.norm(s.offset)))
+                      for s in model.sensors}
+        current, active, rows = None, False, []
+        for message in reader.messages():
+            if message.topic == 'session/phase':
+                active = reader.deserialize(message).data == phase
+            elif not active:
+                continue
+            elif message.topic == 'rod_lengths':
+                msg = reader.deserialize(message)
+                if core.on_rod_lengths(msg):
+                    names, lengths = msgs.read_joint_positions(msg)
+                    by_name = dict(zip(names, lengths))
+                    current = (msgs.stamp_ns(msg), np.array([by_name[r.name] for r in model.rods]))
+            elif message.topic == 'daq/voltages' and current is not None:
+                volts = msgs.read_floats(reader.deserialize(message))
+                rows.append((current[0], current[1], volts))
+    if len(rows) < 3:
+        raise BagError(f'{bag}: fewer than 3 DAQ samples in the {phase!r} phase')
+    strain_model, strain_paper, relative = [], [], []
+    for stamp, rods, volts in rows:
+        lengths = predicted[stamp]
+        strain_model.append(lengths / np.array([span[n] for n in nominal.names]) - 1.0)
+        # The paper's estimate: a piece's share of its own module's rod path, rod length / 3.
+        own = np.array([_module_path(rods, rest, sensor_rod[n], model) for n in nominal.names])
+        module = np.array([_module_path(rest, rest, sensor_rod[n], model) for n in nominal.names])
+        strain_paper.append(own / module - 1.0)
+        relative.append(nominal.resistance(volts) / nominal.rest_resistance - 1.0)
+    x, x_paper, y = (np.array(v) for v in (strain_model, strain_paper, relative))
+    fit = {}
+    for i, name in enumerate(nominal.names):
+        gain, offset = np.polyfit(x[:, i], y[:, i], 1)
+        residual = y[:, i] - (gain * x[:, i] + offset)
+        r2 = 1.0 - residual.var() / y[:, i].var()
+        length_gap = np.abs(x[:, i] - x_paper[:, i]) * span[name]
+        fit[name] = {'gain': float(gain), 'offset': float(offset), 'r_squared': float(r2),
+                     'rest_resistance': float(nominal.rest_resistance[i]),
+                     'rest_length': float(nominal.rest_length[i]),
+                     'paper_estimate_max_gap_mm': float(1e3 * length_gap.max()),
+                     'samples': int(x.shape[0])}
+    _write(out, nominal, fit)
+    return fit
+
+
+def _module_path(rods: np.ndarray, rest: np.ndarray, k: int, model) -> float:
+    """Path length of rod k over its own module: minus the proximal links it crosses."""
+    link = model.rods[k].link
+    proximal = [i for i, r in enumerate(model.rods) if r.link < link]
+    if not proximal:
+        return float(rods[k])
+    inner = float(np.mean(rods[proximal]))
+    between = sum(model.links[i].length for i in range(model.rods[proximal[0]].link + 1, link))
+    return float(rods[k]) - inner - between
+
+
+def _write(out: str | Path, nominal, fit: dict) -> None:
+    circuit = {'type': nominal.circuit}
+    if nominal.circuit == 'voltage_divider':
+        circuit.update(supply_voltage=nominal.supply_voltage,
+                       reference_resistance=nominal.reference_resistance)
+    else:
+        circuit['ohms_per_volt'] = nominal.ohms_per_volt
+    sensors = {name: {k: v for k, v in values.items()
+                      if k in ('gain', 'offset', 'rest_resistance', 'rest_length', 'r_squared')}
+               for name, values in fit.items()}
+    data = {'pss_calibration': {
+        'channels': list(nominal.names), 'circuit': circuit,
+        'defaults': {'rest_length': float(nominal.rest_length[0]),
+                     'rest_resistance': float(nominal.rest_resistance[0]),
+                     'gain': float(np.mean([v['gain'] for v in fit.values()])), 'offset': 0.0},
+        'sensors': sensors}}
+    header = ('# PSS calibration fitted by `python -m rdsr_model calibrate` from a recorded\n'
+              '# calibration phase: dR/R0 = gain * strain + offset; r_squared is the fit.\n')
+    Path(out).parent.mkdir(parents=True, exist_ok=True)
+    Path(out).write_text(header + yaml.safe_dump(data, sort_keys=False))

@@ -1,0 +1,184 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The evaluation report of a replayed bag, as the paper's Figs. 5, 7 and 8 and eq. (19).
+
+Tip error: model tip_pose against tip/ground_truth of the same stamp, per load. Sensor
+error: pss_lengths/error (measured - predicted) per sensor and load, and the RMSE, absolute
+and relative to the measured length (eq. 19). Loads are read from the tip_wrench in force
+at each command, in gram-force.
+"""
+
+from __future__ import annotations
+
+import json
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+
+from . import messages as msgs
+from .bag_io import BagError, BagReader
+
+GF = 9.80665e-3
+NEEDED = {'tip_pose': 'geometry_msgs/msg/PoseStamped',
+          'pss_lengths/predicted': 'sensor_msgs/msg/JointState'}
+
+
+def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluation') -> dict:
+    """Gather per-command tip and sensor errors from a replayed bag."""
+    tips, truths, predicted, errors, loads = {}, {}, {}, {}, {}
+    load, active, names = 0.0, phase is None, None
+    with BagReader(bag, distro) as reader:
+        reader.require(NEEDED)
+        has_phase = 'session/phase' in reader.topics
+        active = active or not has_phase
+        for message in reader.messages():
+            topic = message.topic
+            if topic == 'session/phase':
+                active = reader.deserialize(message).data == phase
+                continue
+            if topic not in ('tip_wrench', 'rod_lengths', 'tip_pose', 'tip/ground_truth',
+                             'pss_lengths/predicted', 'pss_lengths/error'):
+                continue
+            msg = reader.deserialize(message)
+            stamp = msgs.stamp_ns(msg)
+            if topic == 'tip_wrench':
+                load = float(np.linalg.norm(msgs.read_wrench(msg)[1][:3]) / GF)
+            elif not active:
+                continue
+            elif topic == 'rod_lengths':
+                loads[stamp] = 10.0 * round(load / 10.0)
+            elif topic == 'tip_pose':
+                tips[stamp] = msgs.read_pose(msg.pose)[:3, 3]
+            elif topic == 'tip/ground_truth':
+                truths[stamp] = np.array([msg.point.x, msg.point.y, msg.point.z])
+            else:
+                names, values = msgs.read_joint_positions(msg)
+                (predicted if topic == 'pss_lengths/predicted' else errors)[stamp] = values
+    return {'tips': tips, 'truths': truths, 'predicted': predicted, 'errors': errors,
+            'loads': loads, 'sensor_names': names or []}
+
+
+def summarize(data: dict, body_length: float = 0.330) -> dict:
+    """Numbers of the report: tip error per load, sensor RMSE per sensor and load (eq. 19)."""
+    by_load_tip = defaultdict(list)
+    for stamp, tip in data['tips'].items():
+        if stamp in data['truths'] and stamp in data['loads']:
+            by_load_tip[data['loads'][stamp]].append(np.linalg.norm(tip - data['truths'][stamp]))
+    names = data['sensor_names']
+    by_load_sensor = defaultdict(list)
+    for stamp, error in data['errors'].items():
+        if stamp in data['predicted'] and stamp in data['loads']:
+            measured = data['predicted'][stamp] + error
+            by_load_sensor[data['loads'][stamp]].append((error, measured))
+    tip = {}
+    for load, values in sorted(by_load_tip.items()):
+        v = 1e3 * np.array(values)
+        tip[f'{load:g}'] = {'n': int(v.size), 'mean_mm': float(v.mean()),
+                            'median_mm': float(np.median(v)), 'max_mm': float(v.max()),
+                            'mean_percent_of_length': float(v.mean() / (1e3 * body_length) * 100)}
+    sensors = {}
+    for load, pairs in sorted(by_load_sensor.items()):
+        error = np.array([e for e, _ in pairs])
+        measured = np.array([m for _, m in pairs])
+        rmse = np.sqrt(np.mean(error**2, axis=0))
+        relative = np.sqrt(np.mean((error / measured) ** 2, axis=0))
+        sensors[f'{load:g}'] = {
+            'n': int(error.shape[0]),
+            'rmse_mm': dict(zip(names, (1e3 * rmse).tolist())),
+            'rmse_percent': dict(zip(names, (1e2 * relative).tolist())),
+            'mean_abs_error_mm': dict(zip(names, (1e3 * np.abs(error).mean(axis=0)).tolist()))}
+    if not tip and not sensors:
+        raise BagError('nothing to report: no command with a ground truth or a sensor error')
+    return {'tip_error': tip, 'sensor_error': sensors,
+            '_raw': {'tip': {k: v for k, v in by_load_tip.items()},
+                     'sensor': {k: [e for e, _ in v] for k, v in by_load_sensor.items()}}}
+
+
+def write_report(bag: str | Path, out_dir: str | Path, distro: str = 'jazzy') -> dict:
+    """Write the PNG figures, summary.json and summary.md of a replayed bag."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    data = collect(bag, distro)
+    summary = summarize(data)
+    raw = summary.pop('_raw')
+    names = data['sensor_names']
+    _figures(out, raw, summary, names)
+    (out / 'summary.json').write_text(json.dumps(summary, indent=2))
+    (out / 'summary.md').write_text(_markdown(summary, names))
+    return summary
+
+
+def _figures(out: Path, raw: dict, summary: dict, names: list[str]) -> None:
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+
+    loads = sorted(raw['tip'])
+    if loads:
+        fig, ax = plt.subplots(figsize=(6, 4))
+        ax.boxplot([1e3 * np.array(raw['tip'][k]) for k in loads])
+        ax.set_xticks(range(1, len(loads) + 1), [f'{k:g} gf' for k in loads])
+        ax.set_ylabel('tip position error (mm)')
+        right = ax.secondary_yaxis('right', functions=(lambda mm: mm / 3.3, lambda p: p * 3.3))
+        right.set_ylabel('% of body length (330 mm)')
+        ax.set_title('Tip position error per load (cf. Fig. 5)')
+        fig.tight_layout()
+        fig.savefig(out / 'tip_error.png', dpi=120)
+        plt.close(fig)
+    if raw['sensor']:
+        heaviest = max(raw['sensor'])
+        errors = 1e3 * np.array(raw['sensor'][heaviest])
+        fig, ax = plt.subplots(figsize=(9, 4))
+        ax.boxplot([errors[:, i] for i in range(errors.shape[1])])
+        ax.set_xticks(range(1, len(names) + 1), names)
+        ax.set_ylabel('sensor length error (mm)')
+        ax.set_title(f'Sensor length error, measured - predicted, {heaviest:g} gf (cf. Fig. 7)')
+        fig.tight_layout()
+        fig.savefig(out / 'sensor_error.png', dpi=120)
+        plt.close(fig)
+        fig, ax = plt.subplots(figsize=(9, 4))
+        loads = sorted(summary['sensor_error'])
+        width = 0.8 / len(loads)
+        for j, load in enumerate(loads):
+            values = [summary['sensor_error'][load]['rmse_percent'][n] for n in names]
+            ax.bar(np.arange(len(names)) + j * width, values, width, label=f'{load} gf')
+        ax.set_xticks(np.arange(len(names)) + 0.4 - width / 2, names)
+        ax.set_ylabel('RMSE (% of measured length, eq. 19)')
+        ax.set_title('Sensor RMSE per load (cf. Fig. 8)')
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(out / 'sensor_rmse.png', dpi=120)
+        plt.close(fig)
+
+
+def _markdown(summary: dict, names: list[str]) -> str:
+    lines = ['# Evaluation report', '', '## Tip position error (Fig. 5)', '',
+             '| load (gf) | n | mean (mm) | median (mm) | max (mm) | mean (% of 330 mm) |',
+             '|---|---|---|---|---|---|']
+    for load, row in summary['tip_error'].items():
+        lines.append(f"| {load} | {row['n']} | {row['mean_mm']:.2f} | {row['median_mm']:.2f} | "
+                     f"{row['max_mm']:.2f} | {row['mean_percent_of_length']:.2f} |")
+    lines += ['', '## Sensor RMSE, eq. (19) (Fig. 8)', '',
+              '| sensor | ' + ' | '.join(f'{k} gf (mm, %)' for k in summary['sensor_error'])
+              + ' |',
+              '|---|' + '---|' * len(summary['sensor_error'])]
+    for name in names:
+        cells = [f"{row['rmse_mm'][name]:.2f}, {row['rmse_percent'][name]:.2f}"
+                 for row in summary['sensor_error'].values()]
+        lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+    lines += ['', 'Figures: tip_error.png, sensor_error.png, sensor_rmse.png.', '']
+    return '\n'.join(lines)

@@ -1,0 +1,222 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Offline replay, simulated sessions, calibration and the report, on rosbag2 files."""
+
+import shutil
+
+import numpy as np
+import pytest
+
+from conftest import CONFIG
+from rdsr_model import messages as msgs
+from rdsr_model.bag_io import BagError, BagReader, bag_writer
+from rdsr_model.calibrate import calibrate
+from rdsr_model.calibration import load_calibration
+from rdsr_model.model_core import ModelCore
+from rdsr_model.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
+from rdsr_model.replay import replay
+from rdsr_model.report import collect, summarize, write_report
+from rdsr_model.sensor_core import SensorCore
+from rdsr_model.session import SessionOptions, simulate_session
+
+MODEL = load_ros_parameters(CONFIG / 'params.yaml', 'model_node', MODEL_PARAMETERS)
+SENSOR = load_ros_parameters(CONFIG / 'params.yaml', 'sensor_node', SENSOR_PARAMETERS)
+SMALL = SessionOptions(configurations=1, calibration_steps_mm=(0.0, -2.0, 2.0), seed=3)
+
+
+@pytest.fixture(scope='module')
+def session(tmp_path_factory):
+    path = tmp_path_factory.mktemp('bags') / 'session'
+    return path, simulate_session(path, SMALL)
+
+
+def read_all(path, distro='jazzy'):
+    with BagReader(path, distro) as reader:
+        return [(m.topic, m.timestamp, reader.deserialize(m)) for m in reader.messages()]
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_round_trip_and_one_output_set_per_command(tmp_path, storage):
+    recorded = tmp_path / 'in'
+    simulate_session(recorded, SMALL, storage=storage)
+    out = tmp_path / 'out'
+    report = replay(recorded, out, storage=storage, model_parameters=MODEL,
+                    sensor_parameters=SENSOR)
+    commands = len(SMALL.calibration_steps_mm) + 4
+    assert report.commands == report.solved == commands and not report.rejected
+    for topic in ('backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted'):
+        assert report.outputs[topic] == commands
+    messages = read_all(out)
+    inputs = [m for m in messages if m[0] in ('rod_lengths', 'daq/voltages', 'tip_wrench')]
+    assert len(inputs) == len([m for m in read_all(recorded) if m[0] in
+                               ('rod_lengths', 'daq/voltages', 'tip_wrench')])
+    stamps = [msgs.stamp_ns(m) for t, _, m in messages if t == 'tip_pose']
+    assert stamps == [msgs.stamp_ns(m) for t, _, m in messages if t == 'rod_lengths']
+
+
+def test_replayed_outputs_equal_the_cores_driven_directly(session, tmp_path):
+    recorded, _ = session
+    out = tmp_path / 'out'
+    replay(recorded, out, model_parameters=MODEL, sensor_parameters=SENSOR)
+    replayed = [(t, m) for t, _, m in read_all(out) if t not in
+                ('rod_lengths', 'tip_wrench', 'daq/voltages', 'tip/ground_truth',
+                 'session/phase')]
+    direct = []
+    with BagReader(recorded) as reader:
+        factory = msgs.MessageFactory.for_typestore(reader.typestore)
+
+        def publish(topic, msg):
+            direct.append(('/diagnostics' if topic == 'diagnostics' else topic, msg))
+            if topic == 'pss_lengths/predicted':
+                sensor.on_predicted(msg)
+        model = ModelCore(factory, publish, MODEL)
+        sensor = SensorCore(factory, publish, SENSOR)
+        for message in reader.messages():
+            msg = reader.deserialize(message)
+            if message.topic == 'rod_lengths':
+                model.on_rod_lengths(msg)
+            elif message.topic == 'tip_wrench':
+                model.on_tip_wrench(msg)
+            elif message.topic == 'daq/voltages':
+                sensor.on_voltages(msg, message.timestamp)
+        sensor.flush()
+    assert [t for t, _ in replayed] == [t for t, _ in direct]
+    store = reader.typestore
+    for (topic, a), (_, b) in zip(replayed, direct):
+        if topic != '/diagnostics':     # those carry wall-clock solve times
+            assert (store.serialize_cdr(a, a.__msgtype__)
+                    == store.serialize_cdr(b, b.__msgtype__)), topic
+
+
+def test_humble_version_8_bag_reads_back(tmp_path):
+    recorded = tmp_path / 'humble'
+    simulate_session(recorded, SMALL, distro='humble', storage='sqlite3')
+    assert 'version: 8' in (recorded / 'metadata.yaml').read_text()
+    out = tmp_path / 'out'
+    report = replay(recorded, out, distro='humble', storage='sqlite3',
+                    model_parameters=MODEL, sensor_parameters=SENSOR)
+    assert report.solved == report.commands > 0
+    assert 'version: 8' in (out / 'metadata.yaml').read_text()
+    assert any(t == 'backbone' for t, _, _ in read_all(out, 'humble'))
+
+
+def test_truncated_bag_is_a_clear_error_and_leaves_nothing(session, tmp_path):
+    recorded, _ = session
+    broken = tmp_path / 'broken'
+    shutil.copytree(recorded, broken)
+    data = next(broken.glob('*.mcap'))
+    data.write_bytes(data.read_bytes()[: data.stat().st_size // 3])
+    out = tmp_path / 'out'
+    with pytest.raises(BagError, match='broken'):
+        replay(broken, out, model_parameters=MODEL, sensor_parameters=SENSOR)
+    assert not out.exists() and not list(tmp_path.glob('.out*'))
+
+
+def test_corrupt_and_missing_bags(tmp_path):
+    junk = tmp_path / 'junk'
+    junk.mkdir()
+    (junk / 'metadata.yaml').write_text('not: a bag')
+    with pytest.raises(BagError, match='cannot open'):
+        replay(junk, tmp_path / 'out')
+    with pytest.raises(BagError, match='no such bag'):
+        replay(tmp_path / 'nothing', tmp_path / 'out')
+    assert not (tmp_path / 'out').exists()
+
+
+def test_missing_topics_and_unknown_types(tmp_path):
+    no_commands = tmp_path / 'no_commands'
+    with bag_writer(no_commands) as bag:
+        f = msgs.MessageFactory.for_typestore(bag.typestore)
+        bag.write('tip_wrench', 1, msgs.wrench_stamped(f, 1, 'base_link', [0] * 6))
+    with pytest.raises(BagError, match="no 'rod_lengths' topic"):
+        replay(no_commands, tmp_path / 'out')
+    wrong = tmp_path / 'wrong'
+    with bag_writer(wrong) as bag:
+        f = msgs.MessageFactory.for_typestore(bag.typestore)
+        bag.write('rod_lengths', 1, f.new('std_msgs/msg/String', data='0.16'))
+    with pytest.raises(BagError, match='has type std_msgs/msg/String, expected'):
+        replay(wrong, tmp_path / 'out')
+    assert not (tmp_path / 'out').exists()
+
+
+def test_remapped_topics_and_bad_messages_are_counted(tmp_path):
+    recorded = tmp_path / 'remapped'
+    with bag_writer(recorded) as bag:
+        f = msgs.MessageFactory.for_typestore(bag.typestore)
+        names = [f'rod_{i}' for i in range(1, 7)]
+        good = msgs.joint_state(f, 10, names, position=np.array([0.16] * 3 + [0.33] * 3))
+        bad = msgs.joint_state(f, 20, names[:5], position=np.array([0.16] * 5))
+        bag.write('/robot/rods', 10, good)
+        bag.write('/robot/rods', 20, bad)
+    report = replay(recorded, tmp_path / 'out', remap={'/robot/rods': 'rod_lengths'},
+                    model_parameters=MODEL)
+    assert report.commands == 2 and report.solved == 1
+    assert report.rejected == {'rod_lengths': 1} and 'missing' in report.reasons[0]
+
+
+def test_calibration_recovers_the_simulated_gains(tmp_path):
+    recorded = tmp_path / 'session'
+    truth = simulate_session(recorded, SessionOptions(configurations=1, seed=5))
+    fit = calibrate(recorded, tmp_path / 'cal.yaml', model_parameters=MODEL)
+    gains = np.array([v['gain'] for v in fit.values()])
+    offsets = np.array([v['offset'] for v in fit.values()])
+    assert np.allclose(gains, truth['gains'], rtol=0.02)
+    assert np.allclose(offsets, truth['offsets'], atol=1e-3)
+    assert min(v['r_squared'] for v in fit.values()) > 0.99
+    fitted = load_calibration(tmp_path / 'cal.yaml')
+    assert np.allclose(fitted.gain, gains)
+
+
+def test_report_numbers_match_a_hand_computation(tmp_path):
+    bag = tmp_path / 'tiny'
+    names = ['S1', 'S2']
+    rods = [f'rod_{i}' for i in range(1, 7)]
+    with bag_writer(bag) as out:
+        f = msgs.MessageFactory.for_typestore(out.typestore)
+        cases = [  # stamp, load gf, tip, truth, predicted, error
+            (1, 0.0, [0.3, 0, 0], [0.301, 0, 0], [0.050, 0.052], [0.001, -0.002]),
+            (2, 0.0, [0.3, 0, 0], [0.3, 0.004, 0.003], [0.049, 0.051], [0.003, 0.000]),
+            (3, 100.0, [0.2, 0, 0.1], [0.2, 0, 0.098], [0.050, 0.050], [-0.001, 0.001]),
+        ]
+        for stamp, grams, tip, truth, predicted, error in cases:
+            out.write('tip_wrench', stamp, msgs.wrench_stamped(
+                f, stamp, 'base_link', [grams * 9.80665e-3, 0, 0, 0, 0, 0]))
+            out.write('rod_lengths', stamp, msgs.joint_state(f, stamp, rods, position=[0.16] * 6))
+            g = np.eye(4)
+            g[:3, 3] = tip
+            out.write('tip_pose', stamp, msgs.pose_stamped(f, stamp, 'base_link', g))
+            out.write('tip/ground_truth', stamp, f.new(
+                'geometry_msgs/msg/PointStamped', header=msgs.header(f, stamp, 'base_link'),
+                point=msgs.point(f, truth)))
+            out.write('pss_lengths/predicted', stamp,
+                      msgs.joint_state(f, stamp, names, position=predicted))
+            out.write('pss_lengths/error', stamp,
+                      msgs.joint_state(f, stamp, names, position=error))
+    summary = summarize(collect(bag))
+    assert summary['tip_error']['0']['n'] == 2
+    assert summary['tip_error']['0']['mean_mm'] == pytest.approx((1.0 + 5.0) / 2)
+    assert summary['tip_error']['100']['max_mm'] == pytest.approx(2.0)
+    assert summary['tip_error']['0']['mean_percent_of_length'] == pytest.approx(3.0 / 330 * 100)
+    s0 = summary['sensor_error']['0']
+    assert s0['rmse_mm']['S1'] == pytest.approx(np.sqrt((1.0 + 9.0) / 2))
+    measured = np.array([0.051, 0.052])         # predicted + error, S1
+    rel = np.sqrt(np.mean((np.array([0.001, 0.003]) / measured) ** 2)) * 100
+    assert s0['rmse_percent']['S1'] == pytest.approx(rel)
+    assert summary['sensor_error']['100']['rmse_mm']['S2'] == pytest.approx(1.0)
+    written = write_report(bag, tmp_path / 'report')
+    assert written['tip_error'] == summary['tip_error']
+    for name in ('tip_error.png', 'sensor_error.png', 'sensor_rmse.png', 'summary.json',
+                 'summary.md'):
+        assert (tmp_path / 'report' / name).stat().st_size > 0
