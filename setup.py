@@ -49,6 +49,7 @@ setup(
             'ros-jazzy-visualization-msgs',
         ],
         'test': ['pytest>=7'],
+        'study': ['pyelastica>=0.3'],
     },
     zip_safe=True,
     maintainer='rdsr_model developers',

@@ -170,7 +170,7 @@ def sweep() -> list[tuple[str, Setting]]:
 
 
 def effects() -> list[tuple[str, Setting]]:
-    """What each effect costs: the default without it, and with the extra strains."""
+    """List the effect settings: the default without each effect, and with extra strains."""
     return [
         ('all effects (default)', DEFAULT),
         ('without gravity', replace(DEFAULT, gravity=False)),
@@ -183,7 +183,7 @@ def effects() -> list[tuple[str, Setting]]:
 
 
 def pareto(rows: list[dict], x: str, y: str) -> list[int]:
-    """Indices of the rows not dominated in (x, y), both to be minimised."""
+    """Return the indices of the rows not dominated in (x, y), both to be minimised."""
     keep = []
     for i, a in enumerate(rows):
         dominated = any(b[x] <= a[x] and b[y] <= a[y] and (b[x] < a[x] or b[y] < a[y])
@@ -245,10 +245,16 @@ def markdown(rows: list[dict], effect_rows: list[dict], front: list[int], meta: 
         lines.append(f"| {r['group']} | {r['cold_median_ms']:.2f} | {r['warm_median_ms']:.2f} |")
     best = min((rows[i] for i in front if rows[i]['tip_error_max_mm'] < 0.1),
                key=lambda r: r['warm_median_ms'], default=None)
+    default = next(r for r in rows if r['group'] == 'default')
+    lines += ['', f"The paper's discretisation (the default, `{default['setting']}`) reaches "
+              f"{default['tip_error_max_mm']:.2f} mm at {default['warm_median_ms']:.2f} ms warm."]
     if best is not None:
-        lines += ['', f"Cheapest setting on the front with every tip error below 0.1 mm: "
-                  f"`{best['setting']}` ({best['warm_median_ms']:.2f} ms warm, "
-                  f"{best['tip_error_max_mm']:.3f} mm)."]
+        lines += [f"Recommended where every tip error must stay below 0.1 mm: "
+                  f"`{best['setting']}`, "
+                  f"the cheapest such setting on the front ({best['warm_median_ms']:.2f} ms warm, "
+                  f"{best['tip_error_max_mm']:.3f} mm): under load the axial force varies "
+                  'along the body, so the stretch strain needs a higher order sooner than the '
+                  'bending.']
     return '\n'.join(lines) + '\n'
 
 

@@ -29,3 +29,4 @@
     voltages_topic: daq/voltages
     queue_depth: 100
     pairing_tolerance: 0.05
+    diagnostics_period: 0.1

@@ -168,4 +168,6 @@ SENSOR_PARAMETERS = (
         0.0,
         10.0,
     ),
+    ParameterSpec('diagnostics_period', 0.1,
+                  'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0),
 )

@@ -83,6 +83,7 @@ class SensorCore:
         self.errors = RunningError(len(self.names))
         self.unpaired = 0
         self.last_error = ''
+        self._last_status: int | None = None
 
     def set_parameters(self, changes: dict) -> tuple[bool, str]:
         try:
@@ -183,9 +184,18 @@ class SensorCore:
             self.measured.popleft()
 
     def report(self, stamp: int, level: int, message: str) -> None:
-        """Publish the sensor status (also used by the transports for unexpected errors)."""
+        """
+        Publish the sensor status (also used by the transports for unexpected errors).
+
+        Warnings and errors go at once; OK statuses at most once per diagnostics_period.
+        """
         if level != msgs.OK:
             self.last_error = message
+        elif self._last_status is not None and 0 <= stamp - self._last_status < (
+                self.params['diagnostics_period'] * 1e9):
+            return
+        else:
+            self._last_status = stamp
         values = {
             'pairs': self.errors.count,
             'unpaired': self.unpaired,

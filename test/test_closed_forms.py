@@ -16,12 +16,10 @@
 
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
-from scipy.optimize import fsolve
 
 from conftest import CONFIG
 from rdsr_model.description import load_description
-from rdsr_model.lie import skew
+from rdsr_model.closed_forms import circular_arc_tip, elastica_tip
 from rdsr_model.model import RobotModel
 from rdsr_model.scene import Scene
 from rdsr_model.shape import ShapeSampler
@@ -56,30 +54,11 @@ def test_tip_moment_gives_a_circular_arc(frame, angle):
     tip, result = solve_tip(model, Scene(tip_wrench=[0, 0, 0, 0, moment, 0], tip_frame=frame))
     kappa = moment / ei
     # Positive moment about +y turns +x toward -z.
-    expected = np.array([np.sin(kappa * length), 0.0, -(1 - np.cos(kappa * length))]) / kappa
+    expected = circular_arc_tip(kappa, length)
     assert np.linalg.norm(tip[:3, 3] - expected) < 1e-9
     names = model.coordinate_names()
     assert result.q[names.index('module_1.bend_y_0')] == pytest.approx(angle, abs=1e-9)
     assert abs(result.q[names.index('module_1.stretch_0')]) < 1e-12
-
-
-def elastica_tip(ei, gj, length, force):
-    """Tip of an inextensible, unshearable cantilever under a dead tip force, by shooting."""
-    stiffness = np.array([gj, ei, ei])
-
-    def rhs(_, y):
-        rot = y[3:12].reshape(3, 3)
-        m = y[12:]
-        omega = rot.T @ m / stiffness
-        dr = rot[:, 0]
-        return np.concatenate([dr, (rot @ skew(omega)).reshape(-1), -np.cross(dr, force)])
-
-    def shoot(m0):
-        y0 = np.concatenate([np.zeros(3), np.eye(3).reshape(-1), m0])
-        return solve_ivp(rhs, (0, length), y0, rtol=1e-12, atol=1e-14).y[:, -1]
-
-    m0 = fsolve(lambda m: shoot(m)[12:] * 1e3, np.cross([length, 0, 0], force) * 0.5, xtol=1e-14)
-    return shoot(m0)[:3]
 
 
 @pytest.fixture(scope='module')

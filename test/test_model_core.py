@@ -180,15 +180,18 @@ def test_parameters_are_validated_and_rebuild_the_model(core):
     assert core.on_rod_lengths(command(1))
 
 
-def test_params_yaml_matches_the_parameter_table():
+def test_params_yaml_matches_the_parameter_tables():
     import yaml
     from conftest import CONFIG
 
+    from rdsr_model.parameters import SENSOR_PARAMETERS
+
     data = yaml.safe_load((CONFIG / 'params.yaml').read_text())
-    model = data['/model_node']['ros__parameters']
-    assert set(model) == {spec.name for spec in MODEL_PARAMETERS}
-    for spec in MODEL_PARAMETERS:
-        spec.check(model[spec.name])
+    for node, specs in (('/model_node', MODEL_PARAMETERS), ('/sensor_node', SENSOR_PARAMETERS)):
+        values = data[node]['ros__parameters']
+        assert set(values) == {spec.name for spec in specs}
+        for spec in specs:
+            spec.check(values[spec.name])
 
 
 def test_markers_and_ok_statuses_are_rate_limited_by_stamp():

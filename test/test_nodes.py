@@ -161,7 +161,9 @@ if INNER:
     def system():
         rclpy.init()
         every = [Parameter('marker_period', value=0.0), Parameter('diagnostics_period', value=0.0)]
-        model, sensor, probe = ModelNode(parameter_overrides=every), SensorNode(), Probe()
+        model = ModelNode(parameter_overrides=every)
+        sensor = SensorNode(parameter_overrides=every[1:])
+        probe = Probe()
         executor = SingleThreadedExecutor()
         for node in (model, sensor, probe.node):
             executor.add_node(node)

@@ -124,3 +124,17 @@ def test_bad_prediction_is_reported(core):
     core, out = core
     assert not core.on_predicted(msgs.joint_state(F, 0, NAMES[:3], position=np.full(3, 0.05)))
     assert 'missing' in last(out, 'diagnostics').status[0].message
+
+
+def test_ok_statuses_are_rate_limited_but_errors_are_not(core):
+    core, out = core
+    volts = core.calibration.voltages_for(np.full(18, 0.05))
+    for k in range(50):                                    # pairs 2 ms apart
+        core.on_voltages(msgs.float_array(F, volts), k * 2 * MS)
+        core.on_predicted(msgs.joint_state(F, k * 2 * MS + MS, NAMES, position=np.full(18, 0.05)))
+    core.on_voltages(msgs.float_array(F, volts), 100 * MS)
+    statuses = [m.status[0] for t, m in out if t == 'diagnostics']
+    assert core.errors.count == 50
+    assert 1 <= len(statuses) <= 2                         # one per 0.1 s of stamps
+    core.on_voltages(msgs.float_array(F, volts[:3]), 101 * MS)
+    assert msgs.diagnostic_level(last(out, 'diagnostics').status[0]) == msgs.ERROR
