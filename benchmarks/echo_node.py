@@ -18,12 +18,10 @@ A node that answers each rod-length command with the model node's last output, n
 The latency benchmark's baseline: what rclpy and DDS cost on this machine alone.
 """
 
-import gc
-
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
+
+from rdsr_model.nodes.ros_glue import spin
 
 
 class EchoNode(Node):
@@ -40,16 +38,7 @@ class EchoNode(Node):
 
 
 def main():
-    rclpy.init()
-    node = EchoNode()
-    gc.freeze()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(EchoNode)
 
 
 if __name__ == '__main__':

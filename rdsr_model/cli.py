@@ -38,31 +38,21 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f'{self.prog}: error: {message}\n')
 
 
-def _floats(size: int, name: str):
+def _floats(size: int | None, name: str):
+    """Make an argparse type: comma-separated finite numbers, ``size`` of them if given."""
     def parse(text: str) -> np.ndarray:
+        count = f'{size} ' if size else ''
         try:
             values = np.array([float(v) for v in text.split(',')])
         except ValueError:
             raise argparse.ArgumentTypeError(
-                f'{name}: expected {size} comma-separated numbers, got {text!r}'
-            )
-        if values.size != size or not np.all(np.isfinite(values)):
+                f'{name}: expected {count}comma-separated numbers, got {text!r}')
+        if (size and values.size != size) or not np.all(np.isfinite(values)):
             raise argparse.ArgumentTypeError(
-                f'{name}: expected {size} finite comma-separated numbers, got {text!r}'
-            )
+                f'{name}: expected {count}finite comma-separated numbers, got {text!r}')
         return values
 
     return parse
-
-
-def _rod_list(text: str) -> np.ndarray:
-    try:
-        values = np.array([float(v) for v in text.split(',')])
-    except ValueError:
-        raise argparse.ArgumentTypeError(
-            f'--rods: expected comma-separated lengths in m, got {text!r}'
-        )
-    return values
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -73,7 +63,8 @@ def build_parser() -> argparse.ArgumentParser:
         '--robot', default=None, help='robot description YAML (default: bundled two-module)'
     )
     solve.add_argument(
-        '--rods', required=True, type=_rod_list, help='rod lengths in m, comma-separated'
+        '--rods', required=True, type=_floats(None, '--rods'),
+        help='rod lengths in m, comma-separated'
     )
     solve.add_argument(
         '--tip-wrench',

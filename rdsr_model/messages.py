@@ -133,6 +133,15 @@ def stamp_ns(msg) -> int:
     return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
 
 
+def due(stamp: int, last: int | None, period: float) -> bool:
+    """
+    Tell whether ``period`` (s, by message stamps) has passed since the stamp ``last``.
+
+    A stamp that goes back in time (a new recording) always counts as due.
+    """
+    return last is None or not 0 <= stamp - last < period * 1e9
+
+
 def header(factory: MessageFactory, stamp: int, frame_id: str):
     sec, nanosec = divmod(int(stamp), 1_000_000_000)
     return factory.new(

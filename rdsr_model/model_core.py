@@ -298,7 +298,7 @@ class ModelCore:
         self.publish('tip_pose', msgs.pose_stamped(f, stamp, frame, tip))
         forces = result.rod_forces[est.actuated]
         self.publish('rod_forces', msgs.joint_state(f, stamp, est.rod_names, effort=forces))
-        if self._due(stamp, self._last_markers, self.params['marker_period']):
+        if msgs.due(stamp, self._last_markers, self.params['marker_period']):
             self._last_markers = stamp
             strains = (lengths - est.sensor_rest) / est.sensor_rest
             line_points = [p.position for p in poses.poses]
@@ -308,15 +308,6 @@ class ModelCore:
             'pss_lengths/predicted',
             msgs.joint_state(f, stamp, est.sensor_names, position=lengths),
         )
-
-    @staticmethod
-    def _due(stamp: int, last: int | None, period: float) -> bool:
-        """
-        Tell whether ``period`` (s, by message stamps) has passed since ``last``.
-
-        A stamp that goes back in time (a new recording) always counts as due.
-        """
-        return last is None or not 0 <= stamp - last < period * 1e9
 
     def _markers(self, stamp: int, line_points: list, sensor_points: np.ndarray,
                  strains: np.ndarray):
@@ -356,7 +347,7 @@ class ModelCore:
         if level != msgs.OK:
             self.last_error = message
             self.failed += level == msgs.ERROR
-        elif not self._due(stamp, self._last_status, self.params['diagnostics_period']):
+        elif not msgs.due(stamp, self._last_status, self.params['diagnostics_period']):
             return
         else:
             self._last_status = stamp

@@ -191,8 +191,7 @@ class SensorCore:
         """
         if level != msgs.OK:
             self.last_error = message
-        elif self._last_status is not None and 0 <= stamp - self._last_status < (
-                self.params['diagnostics_period'] * 1e9):
+        elif not msgs.due(stamp, self._last_status, self.params['diagnostics_period']):
             return
         else:
             self._last_status = stamp

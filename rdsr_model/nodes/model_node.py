@@ -16,12 +16,8 @@
 
 from __future__ import annotations
 
-import gc
-
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, PoseStamped, WrenchStamped
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
@@ -29,7 +25,7 @@ from visualization_msgs.msg import MarkerArray
 from ..messages import MessageFactory
 from ..model_core import ModelCore
 from ..parameters import MODEL_PARAMETERS
-from .ros_glue import declare_parameters, guarded, parameter_callback
+from .ros_glue import create_publishers, declare_parameters, guarded, parameter_callback, spin
 
 OUTPUTS = {
     'backbone': PoseArray,
@@ -47,12 +43,7 @@ class ModelNode(Node):
     def __init__(self, **kwargs):
         super().__init__('model_node', **kwargs)
         params = declare_parameters(self, MODEL_PARAMETERS)
-        self._outputs = {
-            topic: self.create_publisher(
-                kind, '/diagnostics' if topic == 'diagnostics' else topic, 10
-            )
-            for topic, kind in OUTPUTS.items()
-        }
+        self._outputs = create_publishers(self, OUTPUTS)
         self.core = ModelCore(MessageFactory.for_rclpy(), self._publish, params)
         self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters))
         self.create_subscription(
@@ -69,18 +60,7 @@ class ModelNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = ModelNode()
-    # Keep the start-up heap (numpy, numba, rclpy) out of the garbage collector's full
-    # passes: they otherwise stall a callback for tens of ms every few hundred messages.
-    gc.freeze()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(ModelNode, args)
 
 
 if __name__ == '__main__':

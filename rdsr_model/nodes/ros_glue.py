@@ -12,13 +12,15 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""rclpy glue shared by the nodes: parameters from the spec table, guarded callbacks."""
+"""rclpy glue shared by the nodes: parameters, publishers, guarded callbacks, spinning."""
 
 from __future__ import annotations
 
+import gc
 import time
 from typing import Callable
 
+import rclpy
 from rcl_interfaces.msg import (
     FloatingPointRange,
     IntegerRange,
@@ -26,6 +28,7 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
+from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
 from ..messages import ERROR
@@ -92,3 +95,26 @@ def guarded(node: Node, handler: Callable, report: Callable[[int, int, str], Non
             report(time.time_ns(), ERROR, f'internal error: {err!r}')
 
     return callback
+
+
+def create_publishers(node: Node, outputs: dict) -> dict:
+    """Create publishers by core topic name; the core's 'diagnostics' goes to /diagnostics."""
+    return {topic: node.create_publisher(kind, '/diagnostics' if topic == 'diagnostics' else topic,
+                                         10)
+            for topic, kind in outputs.items()}
+
+
+def spin(make_node: Callable[[], Node], args=None) -> None:
+    """Run a node until shutdown, the rclpy way (Jazzy has no ``with rclpy.init()``)."""
+    rclpy.init(args=args)
+    node = make_node()
+    # Keep the start-up heap (numpy, numba, rclpy) out of the garbage collector's full
+    # passes: they otherwise stall a callback for tens of ms every few hundred messages.
+    gc.freeze()
+    try:
+        rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()

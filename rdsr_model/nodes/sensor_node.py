@@ -16,11 +16,7 @@
 
 from __future__ import annotations
 
-import gc
-
-import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -28,7 +24,7 @@ from std_msgs.msg import Float64MultiArray
 from ..messages import MessageFactory
 from ..parameters import SENSOR_PARAMETERS
 from ..sensor_core import SensorCore
-from .ros_glue import declare_parameters, guarded, parameter_callback
+from .ros_glue import create_publishers, declare_parameters, guarded, parameter_callback, spin
 
 OUTPUTS = {
     'pss_lengths/measured': JointState,
@@ -43,12 +39,7 @@ class SensorNode(Node):
     def __init__(self, **kwargs):
         super().__init__('sensor_node', **kwargs)
         params = declare_parameters(self, SENSOR_PARAMETERS)
-        self._outputs = {
-            topic: self.create_publisher(
-                kind, '/diagnostics' if topic == 'diagnostics' else topic, 10
-            )
-            for topic, kind in OUTPUTS.items()
-        }
+        self._outputs = create_publishers(self, OUTPUTS)
         self.core = SensorCore(MessageFactory.for_rclpy(), self._publish, params)
         self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters))
         self.create_subscription(
@@ -69,18 +60,7 @@ class SensorNode(Node):
 
 
 def main(args=None) -> None:
-    rclpy.init(args=args)
-    node = SensorNode()
-    # Keep the start-up heap (numpy, numba, rclpy) out of the garbage collector's full
-    # passes: they otherwise stall a callback for tens of ms every few hundred messages.
-    gc.freeze()
-    try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        node.destroy_node()
-        rclpy.try_shutdown()
+    spin(SensorNode, args)
 
 
 if __name__ == '__main__':
