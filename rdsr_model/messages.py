@@ -48,6 +48,9 @@ class MessageFactory:
         self._sequence = sequence
         self._byte = byte
         self._classes: dict[str, type] = {}
+        # rclpy messages construct every field by default, so filling them in place is the
+        # cheap way to build many small ones; rosbags dataclasses need every field up front.
+        self._fill_in_place = False
 
     @classmethod
     def for_rclpy(cls) -> 'MessageFactory':
@@ -57,12 +60,14 @@ class MessageFactory:
             package, _, message = name.split('/')
             return getattr(importlib.import_module(f'{package}.msg'), message)
 
-        return cls(
+        factory = cls(
             lookup,
             lambda name, given: {},
             lambda a: np.asarray(a, dtype=float).tolist(),
             lambda v: bytes([v]),
         )
+        factory._fill_in_place = True
+        return factory
 
     @classmethod
     def for_typestore(cls, typestore) -> 'MessageFactory':
@@ -82,13 +87,47 @@ class MessageFactory:
             int,
         )
 
-    def new(self, msgtype: str, /, **fields) -> Any:
-        """Build a message of type ``msgtype`` with every field set (defaults for the rest)."""
+    def _class(self, msgtype: str) -> type:
         if msgtype not in self._classes:
             self._classes[msgtype] = self._lookup(msgtype)
+        return self._classes[msgtype]
+
+    def new(self, msgtype: str, /, **fields) -> Any:
+        """Build a message of type ``msgtype`` with every field set (defaults for the rest)."""
         values = self._defaults(msgtype, fields)
         values.update(fields)
-        return self._classes[msgtype](**values)
+        return self._class(msgtype)(**values)
+
+    def points(self, xyz: np.ndarray) -> list:
+        """Build geometry_msgs/Point messages from rows x, y, z."""
+        rows = np.asarray(xyz, dtype=float).tolist()
+        if not self._fill_in_place:
+            return [self.new('geometry_msgs/msg/Point', x=x, y=y, z=z) for x, y, z in rows]
+        point, out = self._class('geometry_msgs/msg/Point'), []
+        for x, y, z in rows:
+            p = point()
+            p.x, p.y, p.z = x, y, z
+            out.append(p)
+        return out
+
+    def poses(self, xyz: np.ndarray, quaternions: np.ndarray) -> list:
+        """Build geometry_msgs/Pose messages from positions and quaternions (x, y, z, w)."""
+        rows = zip(np.asarray(xyz, dtype=float).tolist(),
+                   np.asarray(quaternions, dtype=float).tolist())
+        if not self._fill_in_place:
+            return [self.new('geometry_msgs/msg/Pose',
+                             position=self.new('geometry_msgs/msg/Point', x=p[0], y=p[1], z=p[2]),
+                             orientation=self.new('geometry_msgs/msg/Quaternion', x=q[0], y=q[1],
+                                                  z=q[2], w=q[3]))
+                    for p, q in rows]
+        pose, out = self._class('geometry_msgs/msg/Pose'), []
+        for (x, y, z), (qx, qy, qz, qw) in rows:
+            m = pose()
+            position, orientation = m.position, m.orientation
+            position.x, position.y, position.z = x, y, z
+            orientation.x, orientation.y, orientation.z, orientation.w = qx, qy, qz, qw
+            out.append(m)
+        return out
 
     def floats(self, values) -> Any:
         """Convert values to this backend's float64[] field type."""
@@ -198,24 +237,15 @@ def joint_state(factory: MessageFactory, stamp: int, names: list[str], position=
 
 
 def pose(factory: MessageFactory, g: np.ndarray, quaternion: np.ndarray | None = None):
-    x, y, z, w = matrix_to_quaternion(g[:3, :3]) if quaternion is None else quaternion
-    return factory.new(
-        'geometry_msgs/msg/Pose',
-        position=factory.new(
-            'geometry_msgs/msg/Point', x=float(g[0, 3]), y=float(g[1, 3]), z=float(g[2, 3])
-        ),
-        orientation=factory.new(
-            'geometry_msgs/msg/Quaternion', x=float(x), y=float(y), z=float(z), w=float(w)
-        ),
-    )
+    quaternion = matrix_to_quaternion(g[:3, :3]) if quaternion is None else quaternion
+    return factory.poses(g[None, :3, 3], np.asarray(quaternion)[None])[0]
 
 
 def pose_array(factory: MessageFactory, stamp: int, frame_id: str, poses: np.ndarray):
-    quaternions = matrix_to_quaternion(poses[:, :3, :3])
     return factory.new(
         'geometry_msgs/msg/PoseArray',
         header=header(factory, stamp, frame_id),
-        poses=[pose(factory, g, qt) for g, qt in zip(poses, quaternions)],
+        poses=factory.poses(poses[:, :3, 3], matrix_to_quaternion(poses[:, :3, :3])),
     )
 
 

@@ -327,7 +327,7 @@ class ModelCore:
         spans = f.new(marker, header=head, ns='pss', id=1, type=5, action=0, pose=identity,
                       scale=f.new(vec, x=0.003, y=0.0, z=0.0),
                       color=msgs.color(f, (1.0, 1.0, 1.0, 1.0)),
-                      points=[msgs.point(f, p) for p in sensor_points], colors=colors)
+                      points=f.points(sensor_points), colors=colors)
         return f.new('visualization_msgs/msg/MarkerArray', markers=[line, spans])
 
     def report(
