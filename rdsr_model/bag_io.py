@@ -119,14 +119,31 @@ class BagWriter:
         self.typestore = typestore
         self._connections: dict[str, Any] = {}
 
-    def write_raw(self, topic: str, msgtype: str, timestamp: int, rawdata: bytes) -> None:
+    def write_raw(self, topic: str, msgtype: str, timestamp: int, rawdata: bytes,
+                  source: Any = None) -> None:
+        """
+        Write serialized data.
+
+        ``source`` (a reader connection) lends its definition to a type the pinned typestore
+        does not know.
+        """
         connection = self._connections.get(topic)
         if connection is None:
-            connection = self._writer.add_connection(topic, msgtype, typestore=self.typestore)
+            connection = self._add_connection(topic, msgtype, source)
             self._connections[topic] = connection
         elif connection.msgtype != msgtype:
             raise BagError(f'topic {topic!r}: type {msgtype} after {connection.msgtype}')
         self._writer.write(connection, timestamp, rawdata)
+
+    def _add_connection(self, topic: str, msgtype: str, source: Any):
+        if msgtype in self.typestore.types:
+            return self._writer.add_connection(topic, msgtype, typestore=self.typestore)
+        definition = getattr(getattr(source, 'msgdef', None), 'data', '')
+        if not definition:
+            raise BagError(f'topic {topic!r}: type {msgtype} is unknown and the bag carries no '
+                           'definition of it')
+        return self._writer.add_connection(topic, msgtype, msgdef=definition,
+                                           rihs01=getattr(source, 'digest', None) or None)
 
     def write(self, topic: str, timestamp: int, msg: Any) -> None:
         msgtype = msg.__msgtype__

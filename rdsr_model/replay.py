@@ -116,7 +116,8 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
                 report.messages += 1
                 clock['t'] = message.timestamp
                 topic = live_names[message.topic]
-                writer.write_raw(topic, message.msgtype, message.timestamp, message.rawdata)
+                writer.write_raw(topic, message.msgtype, message.timestamp, message.rawdata,
+                                 message.connection)
                 if topic in INPUTS:
                     _dispatch(reader, message, topic, model, sensor, report)
                 bar.update(done)

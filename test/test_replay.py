@@ -220,3 +220,25 @@ def test_report_numbers_match_a_hand_computation(tmp_path):
     for name in ('tip_error.png', 'sensor_error.png', 'sensor_rmse.png', 'summary.json',
                  'summary.md'):
         assert (tmp_path / 'report' / name).stat().st_size > 0
+
+
+def test_unknown_message_types_pass_through_with_their_definition(tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    store.register(get_types_from_msg('float64 a\nstring b', 'my_pkg/msg/Thing'))
+    factory = msgs.MessageFactory.for_typestore(store)
+    recorded = tmp_path / 'custom'
+    with Writer(recorded, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        rods = writer.add_connection('rod_lengths', 'sensor_msgs/msg/JointState', typestore=store)
+        thing = writer.add_connection('thing', 'my_pkg/msg/Thing', typestore=store)
+        command = msgs.joint_state(factory, 5, [f'rod_{i}' for i in range(1, 7)],
+                                   position=np.array([0.16] * 3 + [0.33] * 3))
+        writer.write(rods, 5, store.serialize_cdr(command, command.__msgtype__))
+        value = store.types['my_pkg/msg/Thing'](a=1.5, b='x')
+        writer.write(thing, 6, store.serialize_cdr(value, 'my_pkg/msg/Thing'))
+    report = replay(recorded, tmp_path / 'out', model_parameters=MODEL)
+    assert report.solved == 1
+    copied = [m for t, _, m in read_all(tmp_path / 'out') if t == 'thing']
+    assert len(copied) == 1 and copied[0].a == 1.5 and copied[0].b == 'x'
