@@ -54,22 +54,23 @@ def _series(table, row, t2):
 def _tangent_coefficients(theta, c, d):
     c[0] = 1.0
     d[0] = 0.0
+    t2 = theta * theta
     if theta < SERIES_THRESHOLD:
-        t2 = theta * theta
         for m in range(4):
             c[m + 1] = _series(_TANGENT, m, t2)
-            d[m + 1] = _series(_TANGENT, m + 4, t2)
-        return
-    t = theta
-    s, co = np.sin(t), np.cos(t)
-    c[1] = (t * s + 4.0 * co - 4.0) / (2.0 * t**2)
-    c[2] = (t * (co + 4.0) - 5.0 * s) / (2.0 * t**3)
-    c[3] = (t * s / 2.0 + co - 1.0) / t**4
-    c[4] = (t * (co + 2.0) - 3.0 * s) / (2.0 * t**5)
-    d[1] = (t**2 * co - 5.0 * t * s - 8.0 * co + 8.0) / (2.0 * t**4)
-    d[2] = (-(t**2) * s - 7.0 * t * co - 8.0 * t + 15.0 * s) / (2.0 * t**5)
-    d[3] = (t**2 * co - 5.0 * t * s - 8.0 * co + 8.0) / (2.0 * t**6)
-    d[4] = (-(t**2) * s - 7.0 * t * co - 8.0 * t + 15.0 * s) / (2.0 * t**7)
+        d[3] = _series(_TANGENT, 4, t2)
+        d[4] = _series(_TANGENT, 5, t2)
+    else:
+        t = theta
+        s, co = np.sin(t), np.cos(t)
+        c[1] = (t * s + 4.0 * co - 4.0) / (2.0 * t2)
+        c[2] = (t * (co + 4.0) - 5.0 * s) / (2.0 * t2 * t)
+        c[3] = (t * s / 2.0 + co - 1.0) / (t2 * t2)
+        c[4] = (t * (co + 2.0) - 3.0 * s) / (2.0 * t2 * t2 * t)
+        d[3] = (t2 * co - 5.0 * t * s - 8.0 * co + 8.0) / (2.0 * t2 * t2 * t2)
+        d[4] = (-t2 * s - 7.0 * t * co - 8.0 * t + 15.0 * s) / (2.0 * t2 * t2 * t2 * t)
+    d[1] = t2 * d[3]
+    d[2] = t2 * d[4]
 
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')

@@ -27,7 +27,7 @@ import numpy as np
 
 SERIES_THRESHOLD = 1.0
 
-# Taylor coefficients in theta**2 of the closed forms in ``_closed_form``,
+# Taylor coefficients in theta**2 of the closed forms in ``_closed_form`` (c1..c4, d3, d4),
 # generated with sympy (see test_lie for the continuity check at the switch).
 _TANGENT_SERIES = np.array(
     [
@@ -90,36 +90,6 @@ _TANGENT_SERIES = np.array(
             -3.868170170630684e-22,
             7.091645312822921e-25,
             -1.1020427836554655e-27,
-        ],
-        # d1 = c1'(theta) / theta
-        [
-            0.0,
-            5.555555555555556e-03,
-            -2.9761904761904765e-04,
-            6.613756613756614e-06,
-            -8.35070279514724e-08,
-            6.882447358637835e-10,
-            -4.014760959205403e-12,
-            1.7493511804816575e-14,
-            -5.918857377569518e-17,
-            1.6014224506411032e-19,
-            -3.5458226564114604e-22,
-            6.546134134913465e-25,
-        ],
-        # d2 = c2'(theta) / theta
-        [
-            0.0,
-            -7.936507936507937e-04,
-            3.306878306878307e-05,
-            -6.012506012506013e-07,
-            6.423617534728646e-09,
-            -4.58829823909189e-11,
-            2.3616240936502375e-13,
-            -9.207111476219249e-16,
-            2.8185035131283417e-18,
-            -6.962706307135231e-21,
-            1.418329062564584e-23,
-            -2.424494124042024e-26,
         ],
         # d3 = c3'(theta) / theta
         [
@@ -299,8 +269,6 @@ def _closed_form(theta: np.ndarray) -> np.ndarray:
             (t * (c + 4.0) - 5.0 * s) / (2.0 * t**3),
             (t * s / 2.0 + c - 1.0) / t**4,
             (t * (c + 2.0) - 3.0 * s) / (2.0 * t**5),
-            (t**2 * c - 5.0 * t * s - 8.0 * c + 8.0) / (2.0 * t**4),
-            (-(t**2) * s - 7.0 * t * c - 8.0 * t + 15.0 * s) / (2.0 * t**5),
             (t**2 * c - 5.0 * t * s - 8.0 * c + 8.0) / (2.0 * t**6),
             (-(t**2) * s - 7.0 * t * c - 8.0 * t + 15.0 * s) / (2.0 * t**7),
         ]
@@ -313,13 +281,14 @@ def tangent_coefficients(theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     T(Omega) = sum_m c_m ad_Omega^m is the Cayley-Hamilton form of
     sum_k (-ad_Omega)^k / (k+1)!, valid because ad_Omega satisfies
-    x (x^2 + theta^2)^2 = 0.  Returns arrays of shape (5, ...).
+    x (x^2 + theta^2)^2 = 0. The derivatives pair up: d1 = theta^2 d3 and
+    d2 = theta^2 d4. Returns arrays of shape (5, ...).
     """
     theta = np.asarray(theta, dtype=float)
     values = _branches(theta, _TANGENT_SERIES, _closed_form)
-    shape = (1,) + theta.shape
-    c = np.concatenate([np.ones(shape), values[:4]])
-    d = np.concatenate([np.zeros(shape), values[4:]])
+    t2 = theta**2
+    c = np.concatenate([np.ones((1,) + theta.shape), values[:4]])
+    d = np.stack([np.zeros(theta.shape), t2 * values[4], t2 * values[5], values[4], values[5]])
     return c, d
 
 

@@ -103,16 +103,10 @@ def test_tangent_gradient_matches_central_differences(angle):
 
 def test_series_and_closed_form_agree_at_the_switch():
     t = np.array([lie.SERIES_THRESHOLD])
-    c_series, d_series = (
-        np.concatenate([np.ones((1, 1)), v])
-        for v in (
-            lie._horner(lie._TANGENT_SERIES[:4], t**2),
-            lie._horner(lie._TANGENT_SERIES[4:], t**2),
-        )
-    )
+    series = lie._horner(lie._TANGENT_SERIES, t**2)
     closed = lie._closed_form(t)
-    assert np.allclose(c_series[1:], closed[:4], rtol=1e-13, atol=0)
-    assert np.allclose(d_series[1:], closed[4:], rtol=1e-11, atol=0)
+    assert np.allclose(series[:4], closed[:4], rtol=1e-13, atol=0)
+    assert np.allclose(series[4:], closed[4:], rtol=1e-11, atol=0)
     assert np.allclose(
         lie._horner(lie._EXP_SERIES, t**2), lie._exp_closed_form(t), rtol=1e-15, atol=0
     )
