@@ -32,14 +32,13 @@ from . import messages as msgs
 from .bag_io import BagError, BagReader
 from .calibration import load_calibration
 from .model_core import ModelCore
-from .resources import config_path
 
 
 def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
               calibration: str | Path | None = None, model_parameters: dict | None = None,
               phase: str = 'calibration') -> dict:
     """Fit gain and offset per sensor and write a calibration YAML; returns the fit."""
-    nominal = load_calibration(calibration or config_path('pss_calibration.yaml'))
+    nominal = load_calibration(calibration)
     predicted: dict[int, np.ndarray] = {}
     with BagReader(bag, distro) as reader:
         reader.require({'rod_lengths': 'sensor_msgs/msg/JointState',

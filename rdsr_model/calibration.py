@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from .description import DescriptionError, Reader, read_yaml
+from .resources import config_path
 
 
 @dataclass(frozen=True)
@@ -80,9 +81,10 @@ class Calibration:
         return self.voltage(self.rest_resistance * (1.0 + self.gain * strain + self.offset))
 
 
-def load_calibration(path: str | Path) -> Calibration:
-    """Load and validate a calibration YAML; DescriptionError names the key."""
-    top = Reader(read_yaml(path), '').child('pss_calibration')
+def load_calibration(path: str | Path | None = None) -> Calibration:
+    """Load and validate a calibration YAML (default: the bundled one); errors name the key."""
+    data = read_yaml(path or config_path('pss_calibration.yaml'))
+    top = Reader(data, '').child('pss_calibration')
     names = top.get('channels')
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
         raise DescriptionError('pss_calibration.channels: expected a list of sensor names')

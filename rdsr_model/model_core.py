@@ -32,7 +32,7 @@ import numpy as np
 from . import messages as msgs
 from .description import DescriptionError, load_description, read_yaml
 from .model import RobotModel
-from .parameters import MODEL_PARAMETERS, defaults, validate
+from .parameters import MODEL_PARAMETERS, validate, with_defaults
 from .resources import config_path
 from .scene import Scene
 from .shape import ShapeSampler
@@ -168,8 +168,7 @@ class ModelCore:
     ):
         self.factory = factory
         self.publish = publish
-        self.params = defaults(MODEL_PARAMETERS)
-        self.params.update(validate(MODEL_PARAMETERS, parameters or {}))
+        self.params = with_defaults(MODEL_PARAMETERS, parameters)
         self.estimator = _Estimator(self.params)
         self.estimator.warm_up()
         self.last_good: StaticResult | None = None

@@ -96,8 +96,11 @@ def load_ros_parameters(path, node_name: str, specs: tuple[ParameterSpec, ...]) 
     raise DescriptionError(f'{path}: no /{node_name}: ros__parameters: section')
 
 
-def defaults(specs: tuple[ParameterSpec, ...]) -> dict[str, Any]:
-    return {spec.name: spec.default for spec in specs}
+def with_defaults(specs: tuple[ParameterSpec, ...], values: dict[str, Any] | None) -> dict:
+    """Return every parameter: the checked ``values``, and the defaults for the rest."""
+    out = {spec.name: spec.default for spec in specs}
+    out.update(validate(specs, values or {}))
+    return out
 
 
 def validate(specs: tuple[ParameterSpec, ...], values: dict[str, Any]) -> dict[str, Any]:

@@ -32,8 +32,7 @@ import numpy as np
 from . import messages as msgs
 from .calibration import load_calibration
 from .description import DescriptionError
-from .parameters import SENSOR_PARAMETERS, defaults, validate
-from .resources import config_path
+from .parameters import SENSOR_PARAMETERS, validate, with_defaults
 
 TOPICS = ('pss_lengths/measured', 'pss_lengths/error', 'diagnostics')
 STATUS_NAME = 'rdsr_model: sensors'
@@ -72,11 +71,8 @@ class SensorCore:
     ):
         self.factory = factory
         self.publish = publish
-        self.params = defaults(SENSOR_PARAMETERS)
-        self.params.update(validate(SENSOR_PARAMETERS, parameters or {}))
-        self.calibration = load_calibration(
-            self.params['calibration'] or config_path('pss_calibration.yaml')
-        )
+        self.params = with_defaults(SENSOR_PARAMETERS, parameters)
+        self.calibration = load_calibration(self.params['calibration'])
         self.names = list(self.calibration.names)
         self.measured: deque[tuple[int, np.ndarray]] = deque()
         self.pending: deque[tuple[int, np.ndarray]] = deque()
@@ -90,9 +86,7 @@ class SensorCore:
             checked = validate(SENSOR_PARAMETERS, changes)
             calibration = self.calibration
             if 'calibration' in checked:
-                calibration = load_calibration(
-                    checked['calibration'] or config_path('pss_calibration.yaml')
-                )
+                calibration = load_calibration(checked['calibration'])
         except (ValueError, DescriptionError) as err:
             return False, str(err)
         if calibration.names != self.calibration.names:

@@ -84,7 +84,7 @@ def simulate_session(out, options: SessionOptions = SessionOptions(), distro: st
     """Write a simulated session bag; returns what was simulated (for tests and reports)."""
     rng = np.random.default_rng(options.seed)
     model = RobotModel(load_description(config_path('rdsr_two_module.yaml')))
-    nominal = load_calibration(config_path('pss_calibration.yaml'))
+    nominal = load_calibration()
     truth = true_calibration(nominal, rng, options)
     drift = options.drift_v_per_s * rng.uniform(-1.0, 1.0, len(nominal.names))
     order = [model.sensors.index(next(s for s in model.sensors if s.name == name))
