@@ -28,6 +28,7 @@ setup(
         ('share/' + package_name + '/config', glob('config/*.yaml')),
         ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
         ('share/' + package_name + '/rviz', glob('rviz/*.rviz')),
+        ('share/' + package_name + '/rosdep', glob('rosdep/*.yaml')),
     ],
     python_requires='>=3.10',
     install_requires=[
@@ -42,6 +43,7 @@ setup(
         'fast': ['numba>=0.58'],
         'ros': [
             'ros-jazzy-rclpy[fastrtps]',
+            'ros-rcl-interfaces',
             'ros-jazzy-std-msgs',
             'ros-jazzy-geometry-msgs',
             'ros-jazzy-sensor-msgs',

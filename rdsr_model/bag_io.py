@@ -15,8 +15,10 @@
 """
 Reading and writing rosbag2 (mcap or sqlite3, Humble or Jazzy) with rosbags; no ROS needed.
 
-Writers go to a temporary directory beside the target and are moved into place only when
-complete, so a failure never leaves a partial bag behind.
+Topic names are fully qualified on both sides (:func:`topics.resolve`): a bag written with
+relative names reads as ``ros2 bag record`` would have stored them. Writers go to a temporary
+directory beside the target and are moved into place only when complete, so a failure never
+leaves a partial bag behind; each topic's metadata carries the QoS its publisher offers.
 """
 
 from __future__ import annotations
@@ -28,15 +30,51 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
+from rosbags.interfaces import (
+    Qos,
+    QosDurability,
+    QosHistory,
+    QosLiveliness,
+    QosReliability,
+    QosTime,
+)
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
+
+from .topics import QosProfile, by_name, resolve
 
 DISTROS = {'jazzy': (Stores.ROS2_JAZZY, 9), 'humble': (Stores.ROS2_HUMBLE, 8)}
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}
 
 
+INFINITE = QosTime(9223372036, 854775807)   # RMW_DURATION_INFINITE
+
+
 class BagError(RuntimeError):
     """A bag cannot be read or written; the message says which and why."""
+
+
+def qualified(name: str) -> str:
+    """Return a bag topic name fully qualified; a name that breaks the rules stays as it is."""
+    try:
+        return resolve(name)
+    except ValueError:
+        return name
+
+
+def rosbag2_qos(profile: QosProfile) -> Qos:
+    """Return the offered-QoS entry rosbag2 stores for a publisher with ``profile``."""
+    return Qos(
+        history=QosHistory[profile.history.upper()],
+        depth=profile.depth,
+        reliability=QosReliability[profile.reliability.upper()],
+        durability=QosDurability[profile.durability.upper()],
+        deadline=INFINITE,
+        lifespan=INFINITE,
+        liveliness=QosLiveliness.AUTOMATIC,
+        liveliness_lease_duration=INFINITE,
+        avoid_ros_namespace_conventions=False,
+    )
 
 
 def typestore_for(distro: str):
@@ -48,6 +86,8 @@ def typestore_for(distro: str):
 
 @dataclass
 class BagMessage:
+    """One stored message; ``topic`` is fully qualified."""
+
     topic: str
     msgtype: str
     timestamp: int        # log time, ns
@@ -69,8 +109,17 @@ class BagReader:
             self._reader.open()
         except Exception as err:  # noqa: B902 - rosbags raises many kinds for a bad bag
             raise BagError(f'{self.path}: cannot open as rosbag2 ({err})') from err
+        self._topics: dict[str, str] = {}
+        for connection in self._reader.connections:
+            name = qualified(connection.topic)
+            known = self._topics.setdefault(name, connection.msgtype)
+            if known != connection.msgtype:
+                self.close()
+                raise BagError(f'{self.path}: topic {name} is stored with two types, {known} '
+                               f'and {connection.msgtype}')
 
     def close(self) -> None:
+        """Close the bag."""
         self._reader.close()
 
     def __enter__(self) -> 'BagReader':
@@ -81,17 +130,27 @@ class BagReader:
 
     @property
     def topics(self) -> dict[str, str]:
-        """Topic name -> message type."""
-        return {c.topic: c.msgtype for c in self._reader.connections}
+        """Fully-qualified topic name -> message type."""
+        return dict(self._topics)
 
     @property
     def message_count(self) -> int:
+        """Return the number of messages the bag's metadata announces."""
         return sum(c.msgcount for c in self._reader.connections)
+
+    def offered_qos(self, topic: str) -> list[Qos]:
+        """Return the QoS profiles recorded for a topic's publishers (empty if none)."""
+        profiles = []
+        for connection in self._reader.connections:
+            if qualified(connection.topic) == topic:
+                profiles += getattr(connection.ext, 'offered_qos_profiles', None) or []
+        return profiles
 
     def require(self, expected: dict[str, str]) -> None:
         """Check that each expected topic is present with its type; BagError otherwise."""
         topics = self.topics
-        for topic, msgtype in expected.items():
+        for name, msgtype in expected.items():
+            topic = resolve(name)
             if topic not in topics:
                 raise BagError(f'{self.path}: topic {topic!r} ({msgtype}) missing; the bag has '
                                f'{", ".join(sorted(topics)) or "no topics"}')
@@ -100,19 +159,26 @@ class BagReader:
                                f'expected {msgtype}')
 
     def messages(self) -> Iterator[BagMessage]:
+        """Every message in log-time order."""
         try:
             for connection, timestamp, rawdata in self._reader.messages():
-                yield BagMessage(connection.topic, connection.msgtype, timestamp, rawdata,
-                                 connection)
+                yield BagMessage(qualified(connection.topic), connection.msgtype, timestamp,
+                                 rawdata, connection)
         except Exception as err:  # noqa: B902 - truncated or corrupt storage
             raise BagError(f'{self.path}: cannot read messages ({err})') from err
 
     def deserialize(self, message: BagMessage) -> Any:
+        """Decode a message with the pinned typestore (or the bag's own definitions)."""
         return self._reader.deserialize(message.rawdata, message.msgtype)
 
 
 class BagWriter:
-    """Writes serialized or message-object data to a rosbag2 through a temporary directory."""
+    """
+    Writes serialized or message-object data to a rosbag2 through a temporary directory.
+
+    Topic names are written fully qualified. A topic's offered QoS is the one given with its
+    first message, else the topic table's profile, else none.
+    """
 
     def __init__(self, writer: Writer, typestore):
         self._writer = writer
@@ -120,32 +186,39 @@ class BagWriter:
         self._connections: dict[str, Any] = {}
 
     def write_raw(self, topic: str, msgtype: str, timestamp: int, rawdata: bytes,
-                  source: Any = None) -> None:
+                  source: Any = None, qos: list[Qos] | None = None) -> None:
         """
         Write serialized data.
 
         ``source`` (a reader connection) lends its definition to a type the pinned typestore
-        does not know.
+        does not know; ``qos`` overrides the topic table's offered QoS.
         """
+        topic = qualified(topic)
         connection = self._connections.get(topic)
         if connection is None:
-            connection = self._add_connection(topic, msgtype, source)
+            if qos is None:
+                known = by_name(topic)
+                qos = [rosbag2_qos(known.qos)] if known else []
+            connection = self._add_connection(topic, msgtype, source, qos)
             self._connections[topic] = connection
         elif connection.msgtype != msgtype:
             raise BagError(f'topic {topic!r}: type {msgtype} after {connection.msgtype}')
         self._writer.write(connection, timestamp, rawdata)
 
-    def _add_connection(self, topic: str, msgtype: str, source: Any):
+    def _add_connection(self, topic: str, msgtype: str, source: Any, qos: list[Qos]):
         if msgtype in self.typestore.types:
-            return self._writer.add_connection(topic, msgtype, typestore=self.typestore)
+            return self._writer.add_connection(topic, msgtype, typestore=self.typestore,
+                                               offered_qos_profiles=qos)
         definition = getattr(getattr(source, 'msgdef', None), 'data', '')
         if not definition:
             raise BagError(f'topic {topic!r}: type {msgtype} is unknown and the bag carries no '
                            'definition of it')
         return self._writer.add_connection(topic, msgtype, msgdef=definition,
-                                           rihs01=getattr(source, 'digest', None) or None)
+                                           rihs01=getattr(source, 'digest', None) or None,
+                                           offered_qos_profiles=qos)
 
     def write(self, topic: str, timestamp: int, msg: Any) -> None:
+        """Serialize and write a message object of the pinned typestore."""
         msgtype = msg.__msgtype__
         self.write_raw(topic, msgtype, timestamp, self.typestore.serialize_cdr(msg, msgtype))
 

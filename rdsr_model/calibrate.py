@@ -32,6 +32,7 @@ from . import messages as msgs
 from .bag_io import BagError, BagReader
 from .calibration import load_calibration
 from .model_core import ModelCore
+from .topics import TOPICS
 
 
 def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
@@ -39,11 +40,11 @@ def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
               phase: str = 'calibration') -> dict:
     """Fit gain and offset per sensor and write a calibration YAML; returns the fit."""
     nominal = load_calibration(calibration)
+    used = {TOPICS[key].fully_qualified: key
+            for key in ('rod_lengths', 'daq/voltages', 'session/phase')}
     predicted: dict[int, np.ndarray] = {}
     with BagReader(bag, distro) as reader:
-        reader.require({'rod_lengths': 'sensor_msgs/msg/JointState',
-                        'daq/voltages': 'std_msgs/msg/Float64MultiArray',
-                        'session/phase': 'std_msgs/msg/String'})
+        reader.require({name: TOPICS[key].msgtype for name, key in used.items()})
         factory = msgs.MessageFactory.for_typestore(reader.typestore)
 
         def publish(topic, msg):
@@ -63,17 +64,18 @@ def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
                       for s in model.sensors}
         current, active, rows = None, False, []
         for message in reader.messages():
-            if message.topic == 'session/phase':
+            topic = used.get(message.topic)
+            if topic == 'session/phase':
                 active = reader.deserialize(message).data == phase
             elif not active:
                 continue
-            elif message.topic == 'rod_lengths':
+            elif topic == 'rod_lengths':
                 msg = reader.deserialize(message)
                 if core.on_rod_lengths(msg):
                     names, lengths = msgs.read_joint_positions(msg)
                     by_name = dict(zip(names, lengths))
                     current = (msgs.stamp_ns(msg), np.array([by_name[r.name] for r in model.rods]))
-            elif message.topic == 'daq/voltages' and current is not None:
+            elif topic == 'daq/voltages' and current is not None:
                 volts = msgs.read_floats(reader.deserialize(message))
                 rows.append((current[0], current[1], volts))
     if len(rows) < 3:

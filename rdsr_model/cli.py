@@ -18,7 +18,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
+import time
+from pathlib import Path
 
 import numpy as np
 
@@ -42,6 +45,8 @@ def _floats(size: int | None, name: str):
     """Make an argparse type: comma-separated finite numbers, ``size`` of them if given."""
     def parse(text: str) -> np.ndarray:
         count = f'{size} ' if size else ''
+        if size is None and not text.strip():
+            return np.zeros(0)
         try:
             values = np.array([float(v) for v in text.split(',')])
         except ValueError:
@@ -63,8 +68,8 @@ def build_parser() -> argparse.ArgumentParser:
         '--robot', default=None, help='robot description YAML (default: bundled two-module)'
     )
     solve.add_argument(
-        '--rods', required=True, type=_floats(None, '--rods'),
-        help='rod lengths in m, comma-separated'
+        '--rods', type=_floats(None, '--rods'),
+        help='lengths of the actuated rods in m, comma-separated (omit for a robot without)'
     )
     solve.add_argument(
         '--tip-wrench',
@@ -86,7 +91,9 @@ def build_parser() -> argparse.ArgumentParser:
         metavar='dotted.key=value',
         help='override a description key, e.g. robot.links.module_1.body.density=1100',
     )
-    solve.add_argument('--samples', type=int, default=34, help='backbone samples (>= 2)')
+    samples = _samples_spec()
+    solve.add_argument('--samples', type=int, default=samples.default,
+                       help=f'backbone samples ({samples.low:g} to {samples.high:g})')
     solve.add_argument('--tolerance', type=float, default=SolverOptions.tolerance)
     solve.add_argument('--json', action='store_true', help='print one JSON object')
     solve.add_argument('--plot', metavar='PNG', help='draw the backbone with the sensors marked')
@@ -97,7 +104,10 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument('--out', required=True, help='output bag (written only when complete)')
     rep.add_argument('--report', metavar='DIR', help='also write the evaluation report here')
     rep.add_argument('--remap', action='append', default=[], metavar='OLD:=NEW',
-                     help='rename a recorded topic to a live name, e.g. /robot/rods:=rod_lengths')
+                     help='rename a recorded topic to a live name, as ros2 bag play --remap, '
+                          'e.g. /robot/rods:=rod_lengths')
+    rep.add_argument('--ignore', action='append', default=[], metavar='TOPIC',
+                     help='a topic of an input\'s type that is not that input (copied as is)')
     rep.add_argument('--params', help='ROS parameter YAML (default: the bundled params.yaml)')
     rep.add_argument('--calibration', help='PSS calibration YAML for the sensor core')
     rep.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
@@ -123,6 +133,37 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _samples_spec():
+    from .parameters import MODEL_PARAMETERS
+    return next(spec for spec in MODEL_PARAMETERS if spec.name == 'backbone_samples')
+
+
+def _writable_file(option: str, path: str) -> None:
+    """Raise ValueError unless ``path`` can be made a file: its folder exists, it is no folder."""
+    target = Path(path)
+    if target.is_dir():
+        raise ValueError(f'{option} {path}: is a folder; expected a file name')
+    if not target.parent.is_dir():
+        raise ValueError(f'{option} {path}: folder {target.parent} does not exist')
+
+
+def _report_folder(option: str, path: str) -> None:
+    """Raise ValueError if the report folder ``path`` exists as a file."""
+    if Path(path).exists() and not Path(path).is_dir():
+        raise ValueError(f'{option} {path}: exists and is not a folder')
+
+
+def strict_json(value):
+    """Return the value with every non-finite float as None, so it dumps as RFC 8259 JSON."""
+    if isinstance(value, float):
+        return value if math.isfinite(value) else None
+    if isinstance(value, dict):
+        return {k: strict_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [strict_json(v) for v in value]
+    return value
+
+
 def _node_parameters(args, node: str) -> dict:
     from .parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
     specs = MODEL_PARAMETERS if node == 'model_node' else SENSOR_PARAMETERS
@@ -132,17 +173,21 @@ def _node_parameters(args, node: str) -> dict:
 def replay_command(args) -> int:
     from .replay import replay
     from .report import write_report
+    if args.report:
+        _report_folder('--report', args.report)
     remap = {}
     for item in args.remap:
         old, sep, new = item.partition(':=')
         if not sep or not old or not new:
             raise ValueError(f'--remap {item!r}: expected OLD:=NEW')
+        if old in remap:
+            raise ValueError(f'--remap {old}: given twice')
         remap[old] = new
     sensor = _node_parameters(args, 'sensor_node')
     if args.calibration:
         sensor['calibration'] = args.calibration
     report = replay(args.in_bag, args.out, distro=args.distro, storage=args.storage, remap=remap,
-                    model_parameters=_node_parameters(args, 'model_node'),
+                    ignore=args.ignore, model_parameters=_node_parameters(args, 'model_node'),
                     sensor_parameters=sensor, progress=not args.quiet,
                     overwrite=args.overwrite)
     rejected = sum(report.rejected.values())
@@ -151,6 +196,11 @@ def replay_command(args) -> int:
     for reason in report.reasons[:10]:
         print(f'  rejected: {reason}')
     print('outputs: ' + ', '.join(f'{k} {v}' for k, v in sorted(report.outputs.items())))
+    if report.dropped:
+        print('dropped, as outputs of an earlier run found in the input: '
+              + ', '.join(f'{k} {v}' for k, v in sorted(report.dropped.items())))
+    for note in report.notes:
+        print(f'note: {note}')
     if args.report:
         summary = write_report(args.out, args.report, args.distro)
         _print_tip_summary(summary)
@@ -159,6 +209,8 @@ def replay_command(args) -> int:
 
 
 def _print_tip_summary(summary: dict) -> None:
+    for note in summary.get('missing', []):
+        print(f'note: {note}')
     for load, row in summary['tip_error'].items():
         print(f"  {load:>5} gf: tip error mean {row['mean_mm']:.2f} mm "
               f"({row['mean_percent_of_length']:.2f} % of length), max {row['max_mm']:.2f} mm")
@@ -193,12 +245,19 @@ def calibrate_command(args) -> int:
 
 def report_command(args) -> int:
     from .report import write_report
+    _report_folder('--out', args.out)
     _print_tip_summary(write_report(args.bag, args.out, args.distro))
     print(f'report written to {args.out}')
     return 0
 
 
-def solve_command(args) -> int:
+def solve_command(args, started: float) -> int:
+    samples = _samples_spec()
+    if not samples.low <= args.samples <= samples.high:
+        raise ValueError(f'--samples: {args.samples}; accepted range '
+                         f'[{samples.low:g}, {samples.high:g}]')
+    if args.plot:
+        _writable_file('--plot', args.plot)
     robot = args.robot or str(config_path('rdsr_two_module.yaml'))
     description = load_description(robot, args.set)
     model = RobotModel(description)
@@ -209,7 +268,11 @@ def solve_command(args) -> int:
         scene = scene.with_changes(gravity=args.gravity)
     problem = StaticsProblem(model, scene)
     solver = StaticsSolver(problem, SolverOptions(tolerance=args.tolerance))
-    result = solver.solve(args.rods)
+    rods = _rod_command(args.rods, problem, description.name)
+    # Load the compiled kernels on a throwaway problem, so that solve_time_s is the solve's own.
+    StaticsSolver(StaticsProblem(model, scene)).solve(problem.rest_lengths)
+    startup = time.perf_counter() - started
+    result = solver.solve(rods)
     report = {
         'converged': result.converged,
         'reason': result.reason,
@@ -218,6 +281,7 @@ def solve_command(args) -> int:
         'residual_norm_unscaled': result.residual_norm_unscaled,
         'condition': result.condition,
         'solve_time_s': result.solve_time_s,
+        'startup_s': startup,
         'continuation_steps': result.continuation_steps,
     }
     if result.converged:
@@ -243,17 +307,31 @@ def solve_command(args) -> int:
 
             plot_backbone(model, q, args.plot)
     if args.json:
-        print(json.dumps(report, indent=2))
+        print(json.dumps(strict_json(report), indent=2, allow_nan=False))
     else:
         _print_summary(report)
     return 0 if result.converged else 1
+
+
+def _rod_command(rods, problem: StaticsProblem, robot: str) -> np.ndarray:
+    """Return the --rods values; ValueError if missing, or given to a robot without rods."""
+    names = problem.rod_names
+    if rods is None:
+        if names:
+            raise ValueError(f'--rods: required for {robot}: {len(names)} lengths in m '
+                             f'({", ".join(names)})')
+        return np.zeros(0)
+    if not names and rods.size:
+        raise ValueError(f'--rods: {robot} has no actuated rods; omit --rods')
+    return rods
 
 
 def _print_summary(report: dict) -> None:
     state = 'converged' if report['converged'] else 'FAILED'
     print(
         f"{state}: {report['reason']}; {report['iterations']} iterations, "
-        f"residual {report['residual_norm']:.2e}, {1e3 * report['solve_time_s']:.2f} ms"
+        f"residual {report['residual_norm']:.2e}, {1e3 * report['solve_time_s']:.2f} ms "
+        f"(start-up {report['startup_s']:.2f} s)"
     )
     if report['converged']:
         print('tip position (m): ' + ', '.join(f'{v:.5f}' for v in report['tip_position']))
@@ -268,16 +346,19 @@ def _print_summary(report: dict) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run one command; exit status 0 done, 1 not converged, 2 bad input."""
+    started = time.perf_counter()
     parser = build_parser()
     args = parser.parse_args(argv)
     commands = {'replay': replay_command, 'simulate-session': simulate_command,
                 'calibrate': calibrate_command, 'report': report_command}
     try:
         if args.command == 'solve':
-            if args.samples < 2:
-                parser.error(f'--samples: {args.samples}; accepted range [2, ...)')
-            return solve_command(args)
+            return solve_command(args, started)
         return commands[args.command](args)
     except (DescriptionError, ValueError, BagError) as err:
         print(f'rdsr_model: error: {err}', file=sys.stderr)
         return 2
+    except BrokenPipeError:     # the reader (e.g. head) went away
+        sys.stderr.close()
+        return 0

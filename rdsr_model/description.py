@@ -17,7 +17,9 @@
 from __future__ import annotations
 
 import copy
+import difflib
 import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -107,11 +109,25 @@ class Reader:
             raise DescriptionError(f'{path}: expected a mapping, got {type(data).__name__}')
         self.data = data
         self.path = path
+        self.asked: list[str] = []
 
     def key(self, name: str) -> str:
+        """Return the full dotted key of ``name``."""
         return f'{self.path}.{name}' if self.path else name
 
+    def reject_unknown(self) -> None:
+        """Raise DescriptionError for a key nothing asked for, naming the nearest known one."""
+        for name in self.data:
+            if name not in self.asked:
+                near = difflib.get_close_matches(str(name), self.asked, 1, 0.6)
+                hint = (f'did you mean {self.key(near[0])}?' if near
+                        else f'accepted: {", ".join(self.asked)}')
+                raise DescriptionError(f'{self.key(str(name))}: unknown key; {hint}')
+
     def get(self, name: str, default: Any = ...) -> Any:
+        """Return the raw value of ``name``; DescriptionError if missing without a default."""
+        if name not in self.asked:
+            self.asked.append(name)
         if name not in self.data:
             if default is ...:
                 raise DescriptionError(f'{self.key(name)}: missing required key')
@@ -119,6 +135,7 @@ class Reader:
         return self.data[name]
 
     def child(self, name: str) -> 'Reader':
+        """Return a reader of the mapping under ``name``."""
         return Reader(self.get(name), self.key(name))
 
     def number(
@@ -129,6 +146,7 @@ class Reader:
         default: Any = ...,
         low_open: bool = False,
     ) -> float:
+        """Return a finite number in [low, high] (or (low, high] with ``low_open``)."""
         value = self.get(name, default)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise DescriptionError(
@@ -144,6 +162,7 @@ class Reader:
         return value
 
     def integer(self, name: str, low: int, high: int, default: Any = ...) -> int:
+        """Return an integer in [low, high]."""
         value = self.get(name, default)
         if isinstance(value, bool) or not isinstance(value, int):
             raise DescriptionError(f'{self.key(name)}: expected an integer, got {value!r}')
@@ -154,6 +173,7 @@ class Reader:
         return value
 
     def vector(self, name: str, size: int, default: Any = ...) -> np.ndarray:
+        """Return a list of ``size`` finite numbers as an array."""
         value = self.get(name, default)
         if (
             not isinstance(value, (list, tuple))
@@ -169,6 +189,7 @@ class Reader:
         return out
 
     def boolean(self, name: str, default: Any = ...) -> bool:
+        """Return a YAML true or false as a bool."""
         value = self.get(name, default)
         if not isinstance(value, bool):
             raise DescriptionError(f'{self.key(name)}: expected true or false, got {value!r}')
@@ -183,13 +204,15 @@ def _body(r: Reader) -> Body:
             f'{r.key("inner_radius")}: {inner} must be below outer_radius {outer}, '
             f'range [0, {outer})'
         )
-    return Body(
+    body = Body(
         youngs_modulus=r.number('youngs_modulus', 0.0, 1e12, low_open=True),
         poisson_ratio=r.number('poisson_ratio', -1.0, 0.5, low_open=True, default=0.5),
         inner_radius=inner,
         outer_radius=outer,
         density=r.number('density', 0.0, 1e5),
     )
+    r.reject_unknown()
+    return body
 
 
 def _rods(r: Reader, body: Body) -> RodSet:
@@ -201,7 +224,7 @@ def _rods(r: Reader, body: Body) -> RodSet:
             f'{r.key("offset_radius")}: {offset} puts the rod outside the body; '
             f'accepted range [{low:.6g}, {high:.6g}] m'
         )
-    return RodSet(
+    rods = RodSet(
         count=r.integer('count', 1, 12),
         offset_radius=offset,
         angle_offset=r.number('angle_offset', -2 * math.pi, 2 * math.pi, default=0.0),
@@ -212,6 +235,8 @@ def _rods(r: Reader, body: Body) -> RodSet:
         rest_length=r.number('rest_length', 0.0, 100.0, low_open=True),
         actuated=r.boolean('actuated', default=True),
     )
+    r.reject_unknown()
+    return rods
 
 
 def _sensors(r: Reader, body: Body, length: float) -> SensorSet:
@@ -239,6 +264,7 @@ def _sensors(r: Reader, body: Body, length: float) -> SensorSet:
                 f'spans must be ordered and disjoint'
             )
         parsed.append((start, end))
+    r.reject_unknown()
     return SensorSet(radius=radius, spans=tuple(parsed))
 
 
@@ -268,7 +294,7 @@ def _soft_link(r: Reader, name: str) -> SoftLink:
     order = disc.integer('zanna_order', 2, 4, default=4)
     if order not in (2, 4):
         raise DescriptionError(f'{disc.key("zanna_order")}: {order}; accepted values 2 or 4')
-    return SoftLink(
+    link = SoftLink(
         name=name,
         length=length,
         body=body,
@@ -278,6 +304,9 @@ def _soft_link(r: Reader, name: str) -> SoftLink:
         intervals=disc.integer('intervals', 1, 200, default=4),
         zanna_order=order,
     )
+    disc.reject_unknown()
+    r.reject_unknown()
+    return link
 
 
 def parse_description(data: dict) -> RobotDescription:
@@ -309,11 +338,12 @@ def parse_description(data: dict) -> RobotDescription:
             )
         else:
             raise DescriptionError(f'{r.key("type")}: {kind!r}; accepted values soft or rigid')
+        r.reject_unknown()
     if isinstance(links[0], RigidLink):
         raise DescriptionError(f'{robot.key("links")}[0].type: the first link must be soft')
     _check_rod_lengths(links, robot.key('links'))
     scene = Reader(top.get('scene', {}), 'scene')
-    return RobotDescription(
+    description = RobotDescription(
         name=str(robot.get('name', 'rdsr')),
         base_position=base.vector('position', 3, default=[0.0, 0.0, 0.0]),
         base_orientation=quaternion / norm,
@@ -321,6 +351,9 @@ def parse_description(data: dict) -> RobotDescription:
         gravity=scene.vector('gravity', 3, default=[0.0, 0.0, 0.0]),
         raw=copy.deepcopy(data),
     )
+    for reader in (top, robot, base, scene):
+        reader.reject_unknown()
+    return description
 
 
 def _check_rod_lengths(links: list, key: str) -> None:
@@ -366,6 +399,28 @@ def _set_dotted(data: dict, dotted: str, value: Any) -> None:
             raise DescriptionError(f'{where}: cannot descend into a {type(node).__name__}')
 
 
+class _Loader(yaml.SafeLoader):
+    """YAML 1.1 safe loading, but with YAML 1.2 numbers: 1e3, 1E-5 and .5 are floats."""
+
+
+_Loader.add_implicit_resolver(
+    'tag:yaml.org,2002:float',
+    re.compile(r'^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?$'
+               r'|^[-+]?\.(inf|Inf|INF)$|^\.(nan|NaN|NAN)$'),
+    list('-+0123456789.'))
+
+
+def _parse_yaml(text: str, where: str) -> Any:
+    """Parse YAML; DescriptionError naming ``where``, the line and the column, on one line."""
+    try:
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    except yaml.YAMLError as err:
+        mark = getattr(err, 'problem_mark', None)
+        at = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
+        problem = getattr(err, 'problem', None) or type(err).__name__
+        raise DescriptionError(f'{where}: invalid YAML{at}: {problem}') from err
+
+
 def apply_overrides(data: dict, overrides: list[str]) -> dict:
     """Apply ``dotted.key=value`` overrides; values are parsed as YAML scalars."""
     data = copy.deepcopy(data)
@@ -373,7 +428,7 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
         if '=' not in item:
             raise DescriptionError(f'--set {item!r}: expected dotted.key=value')
         key, text = item.split('=', 1)
-        _set_dotted(data, key.strip(), yaml.safe_load(text))
+        _set_dotted(data, key.strip(), _parse_yaml(text, f'--set {key.strip()}'))
     return data
 
 
@@ -381,11 +436,11 @@ def read_yaml(path: str | Path) -> Any:
     """Read a YAML document; DescriptionError if it cannot be read or parsed."""
     path = Path(path)
     try:
-        return yaml.safe_load(path.read_text())
-    except OSError as err:
-        raise DescriptionError(f'{path}: cannot read ({err.strerror})') from err
-    except yaml.YAMLError as err:
-        raise DescriptionError(f'{path}: invalid YAML ({err})') from err
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as err:
+        reason = getattr(err, 'strerror', None) or 'not UTF-8 text'
+        raise DescriptionError(f'{path}: cannot read ({reason})') from err
+    return _parse_yaml(text, str(path))
 
 
 def load_description(path: str | Path, overrides: list[str] | None = None) -> RobotDescription:

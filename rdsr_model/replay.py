@@ -18,6 +18,11 @@ Offline replay: the live nodes' cores driven by a recorded bag.
 Messages are taken in log-time order, the order the live nodes would have received them;
 every output goes to the output bag with the log time of the input that produced it, and
 the model's predicted sensor lengths go on to the sensor core, as they do live.
+
+Topic names are resolved as ROS resolves them (``rod_lengths`` and ``/rod_lengths`` are one
+topic); the input names are the nodes' topic parameters. Outputs of an earlier run found in
+the input (a replayed bag replayed again) are dropped and counted, so every command gets
+exactly one output set: this run's.
 """
 
 from __future__ import annotations
@@ -29,28 +34,37 @@ from pathlib import Path
 from . import messages as msgs
 from .bag_io import BagError, BagReader, bag_writer
 from .description import DescriptionError
-from .model_core import ModelCore
-from .sensor_core import SensorCore
+from .model_core import STATUS_NAME as MODEL_STATUS, ModelCore
+from .parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, with_defaults
+from .sensor_core import STATUS_NAME as SENSOR_STATUS, SensorCore
+from .topics import DIAGNOSTICS, NODES, TOPICS, core_topic, outputs, resolve
 
-INPUTS = {
-    'rod_lengths': 'sensor_msgs/msg/JointState',
-    'tip_wrench': 'geometry_msgs/msg/WrenchStamped',
-    'daq/voltages': 'std_msgs/msg/Float64MultiArray',
+OUR_STATUSES = {MODEL_STATUS, SENSOR_STATUS}
+ABSENT = {
+    'tip_wrench': 'replayed without tip loads',
+    'daq/voltages': 'no measured sensor lengths and no sensor errors',
+    'tip/ground_truth': 'the report will have no tip errors',
 }
 
 
 @dataclass
 class ReplayReport:
+    """What a replay did: counts, rejected inputs with reasons, dropped old outputs, notes."""
+
     messages: int = 0
     commands: int = 0
     solved: int = 0
     rejected: dict[str, int] = field(default_factory=dict)   # input topic -> count
     reasons: list[str] = field(default_factory=list)
     outputs: dict[str, int] = field(default_factory=dict)
+    dropped: dict[str, int] = field(default_factory=dict)    # earlier outputs in the input
+    notes: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict:
+        """Return the report as plain data (the first 20 reasons)."""
         return {'messages': self.messages, 'commands': self.commands, 'solved': self.solved,
-                'rejected': self.rejected, 'reasons': self.reasons[:20], 'outputs': self.outputs}
+                'rejected': self.rejected, 'reasons': self.reasons[:20], 'outputs': self.outputs,
+                'dropped': self.dropped, 'notes': self.notes}
 
 
 class Progress:
@@ -61,6 +75,7 @@ class Progress:
         self.enabled = enabled and sys.stderr.isatty()
 
     def update(self, done: int) -> None:
+        """Redraw the bar when the percentage changes."""
         percent = int(100 * done / self.total)
         if self.enabled and percent != self.shown:
             self.shown = percent
@@ -71,80 +86,167 @@ class Progress:
             sys.stderr.flush()
 
 
+@dataclass
+class _Plan:
+    """Bag topic -> live name, the live input names by role, and the outputs to drop."""
+
+    live: dict[str, str]
+    inputs: dict[str, str]            # live name -> role ('rod_lengths', 'tip_wrench', ...)
+    ours: set[str]
+    notes: list[str]
+
+
+def plan_topics(bag: str, topics: dict[str, str], remap: dict[str, str], ignore: list[str],
+                model: dict, sensor: dict) -> _Plan:
+    """
+    Match the bag's topics to the live names; BagError for anything that would replay partly.
+
+    ``topics`` maps the bag's fully-qualified names to types; ``remap`` renames bag topics to
+    live names (as ``ros2 bag play --remap``); ``ignore`` names topics that are not inputs
+    although their type says they could be.
+    """
+    def name(text: str, what: str) -> str:
+        try:
+            return resolve(text)
+        except ValueError as err:
+            raise BagError(f'{what}: {err}') from err
+
+    remap = {name(old, '--remap'): name(new, '--remap') for old, new in remap.items()}
+    ignored = {name(t, '--ignore') for t in ignore}
+    listing = ', '.join(sorted(topics)) or 'no topics'
+    for old in remap:
+        if old not in topics:
+            raise BagError(f'{bag}: --remap {old}: the bag has no such topic; it has {listing}')
+    live = {t: remap.get(t, t) for t in topics}
+    seen: dict[str, str] = {}
+    for topic, target in live.items():
+        if target in seen:
+            raise BagError(f'{bag}: {seen[target]} and {topic} would both be {target}; remap '
+                           'one of them elsewhere')
+        seen[target] = topic
+    present = {live[t]: m for t, m in topics.items()}
+    inputs = {name(model['rod_lengths_topic'], 'rod_lengths_topic'): 'rod_lengths',
+              name(model['tip_wrench_topic'], 'tip_wrench_topic'): 'tip_wrench',
+              name(sensor['voltages_topic'], 'voltages_topic'): 'daq/voltages',
+              TOPICS['tip/ground_truth'].fully_qualified: 'tip/ground_truth',
+              TOPICS['session/phase'].fully_qualified: 'session/phase'}
+    ours = {t.fully_qualified: t for node in NODES for t in outputs(node).values()}
+    for topic in sorted(ignored & set(inputs)):
+        raise BagError(f'--ignore {topic}: that is the {inputs[topic]} input')
+    notes = []
+    for topic, role in inputs.items():
+        msgtype = TOPICS[role].msgtype
+        if topic in present:
+            if present[topic] != msgtype:
+                raise BagError(f'{bag}: topic {topic} has type {present[topic]}, expected '
+                               f'{msgtype}')
+            continue
+        candidates = sorted(t for t, m in present.items() if m == msgtype
+                            and t not in inputs and t not in ours and t not in ignored)
+        hint = (f'; the bag has {", ".join(candidates)} of that type: replay it as this input '
+                f'with --remap {candidates[0]}:={topic}, or pass --ignore '
+                f'{candidates[0]} if it is not' if candidates else '')
+        if role == 'rod_lengths' or (candidates and role in ABSENT):
+            raise BagError(f'{bag}: no {topic} topic ({msgtype})'
+                           f'{hint or "; the bag has " + listing}')
+        if role in ABSENT:
+            notes.append(f'no {topic} in the bag: {ABSENT[role]}')
+    for topic, msgtype in present.items():
+        if topic in ours and ours[topic].msgtype != msgtype:
+            raise BagError(f'{bag}: topic {topic} ({msgtype}) collides with the output '
+                           f'{topic} ({ours[topic].msgtype}); remap it elsewhere')
+    return _Plan(live, {t: r for t, r in inputs.items() if t in present}, set(ours) & set(present),
+                 notes)
+
+
 def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
            storage: str = 'mcap', remap: dict[str, str] | None = None,
-           model_parameters: dict | None = None, sensor_parameters: dict | None = None,
-           progress: bool = False, overwrite: bool = False) -> ReplayReport:
+           ignore: list[str] | None = None, model_parameters: dict | None = None,
+           sensor_parameters: dict | None = None, progress: bool = False,
+           overwrite: bool = False) -> ReplayReport:
     """
     Replay IN_BAG through the model and sensor cores into OUT_BAG.
 
     ``remap`` maps the bag's topic names to the live names (e.g. {'/robot/rods': 'rod_lengths'}).
-    Raises BagError for an unreadable bag or a missing input topic; no output is left then.
+    Raises BagError for an unreadable bag or a missing, mistyped or ambiguous input topic; no
+    output is left then.
     """
-    remap = remap or {}
     report = ReplayReport()
+    try:
+        model_params = with_defaults(MODEL_PARAMETERS, model_parameters)
+        sensor_params = with_defaults(SENSOR_PARAMETERS, sensor_parameters)
+    except ValueError as err:
+        raise BagError(f'cannot set up the cores: {err}') from err
     with BagReader(in_bag, distro) as reader:
-        live_names = {topic: remap.get(topic, topic) for topic in reader.topics}
-        present = {live_names[t]: m for t, m in reader.topics.items()}
-        if 'rod_lengths' not in present:
-            raise BagError(f"{in_bag}: no 'rod_lengths' topic (sensor_msgs/msg/JointState; "
-                           f"remap another with OLD:=rod_lengths); the bag has "
-                           f"{', '.join(sorted(reader.topics)) or 'no topics'}")
-        for live, msgtype in INPUTS.items():
-            if live in present and present[live] != msgtype:
-                raise BagError(f'{in_bag}: topic {live!r} has type {present[live]}, '
-                               f'expected {msgtype}')
+        plan = plan_topics(str(in_bag), reader.topics, remap or {}, ignore or [], model_params,
+                           sensor_params)
+        report.notes = plan.notes
         bar = Progress(reader.message_count, progress)
         with bag_writer(out_bag, distro, storage, overwrite) as writer:
             factory = msgs.MessageFactory.for_typestore(writer.typestore)
             clock = {'t': 0}
 
             def publish(topic, msg):
-                name = '/diagnostics' if topic == 'diagnostics' else topic
+                name = core_topic(topic).fully_qualified
                 writer.write(name, clock['t'], msg)
                 report.outputs[name] = report.outputs.get(name, 0) + 1
                 if topic == 'pss_lengths/predicted' and sensor is not None:
                     sensor.on_predicted(msg)
 
             try:
-                model = ModelCore(factory, publish, model_parameters)
-                sensor = (SensorCore(factory, publish, sensor_parameters)
-                          if 'daq/voltages' in present else None)
+                model = ModelCore(factory, publish, model_params)
+                sensor = (SensorCore(factory, publish, sensor_params)
+                          if 'daq/voltages' in plan.inputs.values() else None)
             except (DescriptionError, ValueError) as err:
                 raise BagError(f'cannot set up the cores: {err}') from err
             for done, message in enumerate(reader.messages(), start=1):
                 report.messages += 1
                 clock['t'] = message.timestamp
-                topic = live_names[message.topic]
-                writer.write_raw(topic, message.msgtype, message.timestamp, message.rawdata,
-                                 message.connection)
-                if topic in INPUTS:
-                    _dispatch(reader, message, topic, model, sensor, report)
+                topic = plan.live[message.topic]
                 bar.update(done)
+                if topic in plan.ours and _earlier_output(reader, message, topic):
+                    report.dropped[topic] = report.dropped.get(topic, 0) + 1
+                    continue
+                writer.write_raw(topic, message.msgtype, message.timestamp, message.rawdata,
+                                 message.connection, reader.offered_qos(message.topic) or None)
+                role = plan.inputs.get(topic)
+                if role in ('rod_lengths', 'tip_wrench', 'daq/voltages'):
+                    _dispatch(reader, message, role, model, sensor, report)
             if sensor is not None:
                 sensor.flush()
     report.solved = model.solved
     return report
 
 
-def _dispatch(reader, message, topic, model, sensor, report) -> None:
+def _earlier_output(reader: BagReader, message, topic: str) -> bool:
+    """Whether a message on one of our output topics came from our cores."""
+    if topic != DIAGNOSTICS.fully_qualified:
+        return True
+    try:
+        statuses = reader.deserialize(message).status
+    except Exception:  # noqa: B902 - undecodable: not recognisably ours, copied as it is
+        return False
+    return any(status.name in OUR_STATUSES for status in statuses)
+
+
+def _dispatch(reader, message, role, model, sensor, report) -> None:
     try:
         msg = reader.deserialize(message)
     except Exception as err:  # noqa: B902 - any decoding failure is counted, not fatal
-        _reject(report, topic, f'{topic}: cannot deserialize ({err})')
+        _reject(report, role, f'{role}: cannot deserialize ({err})')
         return
-    if topic == 'rod_lengths':
+    if role == 'rod_lengths':
         report.commands += 1
         ok = model.on_rod_lengths(msg)
         reason = model.last_error
-    elif topic == 'tip_wrench':
+    elif role == 'tip_wrench':
         ok = model.on_tip_wrench(msg)
         reason = model.last_error
     else:
         ok = sensor.on_voltages(msg, message.timestamp)
         reason = sensor.last_error
     if not ok:
-        _reject(report, topic, f'{message.timestamp}: {reason}')
+        _reject(report, role, f'{message.timestamp}: {reason}')
 
 
 def _reject(report: ReplayReport, topic: str, reason: str) -> None:

@@ -31,27 +31,40 @@ import numpy as np
 
 from . import messages as msgs
 from .bag_io import BagError, BagReader
+from .topics import TOPICS
 
 GF = 9.80665e-3
-NEEDED = {'tip_pose': 'geometry_msgs/msg/PoseStamped',
-          'pss_lengths/predicted': 'sensor_msgs/msg/JointState'}
+NEEDED = ('tip_pose', 'pss_lengths/predicted')
+OPTIONAL = {'tip/ground_truth': 'no tip errors',
+            'pss_lengths/error': 'no sensor errors (the bag has no DAQ samples)',
+            'tip_wrench': 'every command counted at 0 gf',
+            'session/phase': 'every command reported, the calibration phase included'}
+_NAME = {TOPICS[key].fully_qualified: key for key in (
+    'tip_wrench', 'rod_lengths', 'tip_pose', 'tip/ground_truth', 'pss_lengths/predicted',
+    'pss_lengths/error', 'session/phase')}
 
 
 def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluation') -> dict:
-    """Gather per-command tip and sensor errors from a replayed bag."""
+    """
+    Gather per-command tip and sensor errors from a replayed bag.
+
+    ``missing`` lists, once each, the optional topics the bag lacks and what that costs.
+    """
     tips, truths, predicted, errors, loads = {}, {}, {}, {}, {}
     load, active, names = 0.0, phase is None, None
     with BagReader(bag, distro) as reader:
-        reader.require(NEEDED)
-        has_phase = 'session/phase' in reader.topics
-        active = active or not has_phase
+        reader.require({key: TOPICS[key].msgtype for key in NEEDED})
+        present = {_NAME[t] for t in reader.topics if t in _NAME}
+        reader.require({key: TOPICS[key].msgtype for key in OPTIONAL if key in present})
+        missing = [f'no {TOPICS[key].fully_qualified}: {cost}' for key, cost in OPTIONAL.items()
+                   if key not in present]
+        active = active or 'session/phase' not in present
         for message in reader.messages():
-            topic = message.topic
+            topic = _NAME.get(message.topic)
+            if topic is None:
+                continue
             if topic == 'session/phase':
                 active = reader.deserialize(message).data == phase
-                continue
-            if topic not in ('tip_wrench', 'rod_lengths', 'tip_pose', 'tip/ground_truth',
-                             'pss_lengths/predicted', 'pss_lengths/error'):
                 continue
             msg = reader.deserialize(message)
             stamp = msgs.stamp_ns(msg)
@@ -69,7 +82,7 @@ def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluat
                 names, values = msgs.read_joint_positions(msg)
                 (predicted if topic == 'pss_lengths/predicted' else errors)[stamp] = values
     return {'tips': tips, 'truths': truths, 'predicted': predicted, 'errors': errors,
-            'loads': loads, 'sensor_names': names or []}
+            'loads': loads, 'sensor_names': names or [], 'missing': missing}
 
 
 def summarize(data: dict, body_length: float = 0.330) -> dict:
@@ -103,7 +116,7 @@ def summarize(data: dict, body_length: float = 0.330) -> dict:
             'mean_abs_error_mm': dict(zip(names, (1e3 * np.abs(error).mean(axis=0)).tolist()))}
     if not tip and not sensors:
         raise BagError('nothing to report: no command with a ground truth or a sensor error')
-    return {'tip_error': tip, 'sensor_error': sensors,
+    return {'tip_error': tip, 'sensor_error': sensors, 'missing': data.get('missing', []),
             '_raw': {'tip': {k: v for k, v in by_load_tip.items()},
                      'sensor': {k: [e for e, _ in v] for k, v in by_load_sensor.items()}}}
 

@@ -44,13 +44,6 @@ from .statics import StaticsProblem
 
 GF = 9.80665e-3          # N per gram-force
 GRAVITY = np.array([9.81, 0.0, 0.0])
-TOPICS = {
-    'rod_lengths': 'sensor_msgs/msg/JointState',
-    'tip_wrench': 'geometry_msgs/msg/WrenchStamped',
-    'daq/voltages': 'std_msgs/msg/Float64MultiArray',
-    'tip/ground_truth': 'geometry_msgs/msg/PointStamped',
-    'session/phase': 'std_msgs/msg/String',
-}
 
 
 @dataclass(frozen=True)

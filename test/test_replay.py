@@ -34,6 +34,7 @@ from rdsr_model.session import SessionOptions, simulate_session
 MODEL = load_ros_parameters(CONFIG / 'params.yaml', 'model_node', MODEL_PARAMETERS)
 SENSOR = load_ros_parameters(CONFIG / 'params.yaml', 'sensor_node', SENSOR_PARAMETERS)
 SMALL = SessionOptions(configurations=1, calibration_steps_mm=(0.0, -2.0, 2.0), seed=3)
+INPUTS = ('/rod_lengths', '/daq/voltages', '/tip_wrench')
 
 
 @pytest.fixture(scope='module')
@@ -56,14 +57,13 @@ def test_round_trip_and_one_output_set_per_command(tmp_path, storage):
                     sensor_parameters=SENSOR)
     commands = len(SMALL.calibration_steps_mm) + 4
     assert report.commands == report.solved == commands and not report.rejected
-    for topic in ('backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted'):
+    for topic in ('/backbone', '/tip_pose', '/rod_forces', '/pss_lengths/predicted'):
         assert report.outputs[topic] == commands
     messages = read_all(out)
-    inputs = [m for m in messages if m[0] in ('rod_lengths', 'daq/voltages', 'tip_wrench')]
-    assert len(inputs) == len([m for m in read_all(recorded) if m[0] in
-                               ('rod_lengths', 'daq/voltages', 'tip_wrench')])
-    stamps = [msgs.stamp_ns(m) for t, _, m in messages if t == 'tip_pose']
-    assert stamps == [msgs.stamp_ns(m) for t, _, m in messages if t == 'rod_lengths']
+    inputs = [m for m in messages if m[0] in INPUTS]
+    assert len(inputs) == len([m for m in read_all(recorded) if m[0] in INPUTS])
+    stamps = [msgs.stamp_ns(m) for t, _, m in messages if t == '/tip_pose']
+    assert stamps == [msgs.stamp_ns(m) for t, _, m in messages if t == '/rod_lengths']
 
 
 def test_replayed_outputs_equal_the_cores_driven_directly(session, tmp_path):
@@ -71,25 +71,24 @@ def test_replayed_outputs_equal_the_cores_driven_directly(session, tmp_path):
     out = tmp_path / 'out'
     replay(recorded, out, model_parameters=MODEL, sensor_parameters=SENSOR)
     replayed = [(t, m) for t, _, m in read_all(out) if t not in
-                ('rod_lengths', 'tip_wrench', 'daq/voltages', 'tip/ground_truth',
-                 'session/phase')]
+                INPUTS + ('/tip/ground_truth', '/session/phase')]
     direct = []
     with BagReader(recorded) as reader:
         factory = msgs.MessageFactory.for_typestore(reader.typestore)
 
         def publish(topic, msg):
-            direct.append(('/diagnostics' if topic == 'diagnostics' else topic, msg))
+            direct.append(('/' + topic, msg))
             if topic == 'pss_lengths/predicted':
                 sensor.on_predicted(msg)
         model = ModelCore(factory, publish, MODEL)
         sensor = SensorCore(factory, publish, SENSOR)
         for message in reader.messages():
             msg = reader.deserialize(message)
-            if message.topic == 'rod_lengths':
+            if message.topic == '/rod_lengths':
                 model.on_rod_lengths(msg)
-            elif message.topic == 'tip_wrench':
+            elif message.topic == '/tip_wrench':
                 model.on_tip_wrench(msg)
-            elif message.topic == 'daq/voltages':
+            elif message.topic == '/daq/voltages':
                 sensor.on_voltages(msg, message.timestamp)
         sensor.flush()
     assert [t for t, _ in replayed] == [t for t, _ in direct]
@@ -109,7 +108,7 @@ def test_humble_version_8_bag_reads_back(tmp_path):
                     model_parameters=MODEL, sensor_parameters=SENSOR)
     assert report.solved == report.commands > 0
     assert 'version: 8' in (out / 'metadata.yaml').read_text()
-    assert any(t == 'backbone' for t, _, _ in read_all(out, 'humble'))
+    assert any(t == '/backbone' for t, _, _ in read_all(out, 'humble'))
 
 
 def test_truncated_bag_is_a_clear_error_and_leaves_nothing(session, tmp_path):
@@ -140,7 +139,7 @@ def test_missing_topics_and_unknown_types(tmp_path):
     with bag_writer(no_commands) as bag:
         f = msgs.MessageFactory.for_typestore(bag.typestore)
         bag.write('tip_wrench', 1, msgs.wrench_stamped(f, 1, 'base_link', [0] * 6))
-    with pytest.raises(BagError, match="no 'rod_lengths' topic"):
+    with pytest.raises(BagError, match='no /rod_lengths topic'):
         replay(no_commands, tmp_path / 'out')
     wrong = tmp_path / 'wrong'
     with bag_writer(wrong) as bag:
@@ -240,5 +239,5 @@ def test_unknown_message_types_pass_through_with_their_definition(tmp_path):
         writer.write(thing, 6, store.serialize_cdr(value, 'my_pkg/msg/Thing'))
     report = replay(recorded, tmp_path / 'out', model_parameters=MODEL)
     assert report.solved == 1
-    copied = [m for t, _, m in read_all(tmp_path / 'out') if t == 'thing']
+    copied = [m for t, _, m in read_all(tmp_path / 'out') if t == '/thing']
     assert len(copied) == 1 and copied[0].a == 1.5 and copied[0].b == 'x'

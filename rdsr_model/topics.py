@@ -1,0 +1,116 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The topics of the robot and the nodes: one table of names, message types, sources and QoS.
+
+Names follow the ROS 2 topic-name rules: a name starting with ``/`` is fully qualified, any
+other is relative to the node's namespace (``/`` here, as for ``ros2 run`` without
+``__ns``). ``ros2 bag record`` stores fully-qualified names; :func:`resolve` gives them.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class QosProfile:
+    """The QoS policies a publisher offers (those that decide compatibility, and the depth)."""
+
+    reliability: str          # 'reliable' or 'best_effort'
+    depth: int
+    history: str = 'keep_last'
+    durability: str = 'volatile'
+
+
+RELIABLE = QosProfile('reliable', 10)       # rclpy's create_publisher(type, name, 10)
+SENSOR_DATA = QosProfile('best_effort', 5)  # rclpy.qos.qos_profile_sensor_data
+
+
+@dataclass(frozen=True)
+class Topic:
+    """
+    One topic.
+
+    ``source`` is who publishes it: 'actuation' (the robot's stack), 'daq' (the sensor
+    acquisition), 'reference' (ground truth and session bookkeeping) or a node of ours.
+    """
+
+    name: str
+    msgtype: str
+    source: str
+    qos: QosProfile = RELIABLE
+
+    @property
+    def fully_qualified(self) -> str:
+        """Return the name resolved in the root namespace."""
+        return resolve(self.name)
+
+
+_TABLE = (
+    Topic('rod_lengths', 'sensor_msgs/msg/JointState', 'actuation'),
+    Topic('tip_wrench', 'geometry_msgs/msg/WrenchStamped', 'actuation'),
+    Topic('daq/voltages', 'std_msgs/msg/Float64MultiArray', 'daq', SENSOR_DATA),
+    Topic('tip/ground_truth', 'geometry_msgs/msg/PointStamped', 'reference'),
+    Topic('session/phase', 'std_msgs/msg/String', 'reference'),
+    Topic('backbone', 'geometry_msgs/msg/PoseArray', 'model_node'),
+    Topic('tip_pose', 'geometry_msgs/msg/PoseStamped', 'model_node'),
+    Topic('rod_forces', 'sensor_msgs/msg/JointState', 'model_node'),
+    Topic('pss_lengths/predicted', 'sensor_msgs/msg/JointState', 'model_node'),
+    Topic('backbone_markers', 'visualization_msgs/msg/MarkerArray', 'model_node'),
+    Topic('pss_lengths/measured', 'sensor_msgs/msg/JointState', 'sensor_node'),
+    Topic('pss_lengths/error', 'sensor_msgs/msg/JointState', 'sensor_node'),
+    Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'nodes'),
+)
+TOPICS = {topic.name: topic for topic in _TABLE}
+DIAGNOSTICS = TOPICS['/diagnostics']
+NODES = ('model_node', 'sensor_node')
+
+
+def outputs(node: str) -> dict[str, Topic]:
+    """Return the topics ``node`` publishes, by name (``/diagnostics`` included)."""
+    return {t.name: t for t in _TABLE if t.source in (node, 'nodes')}
+
+
+def by_name(name: str) -> Topic | None:
+    """Return the table's topic with this fully-qualified name, or None."""
+    return next((t for t in _TABLE if t.fully_qualified == name), None)
+
+
+def core_topic(key: str) -> Topic:
+    """Return the topic a core publishes under ``key`` (the cores say 'diagnostics')."""
+    return DIAGNOSTICS if key == 'diagnostics' else TOPICS[key]
+
+
+_TOKEN = r'[A-Za-z_][A-Za-z0-9_]*'
+_NAME = re.compile(rf'/?{_TOKEN}(/{_TOKEN})*')
+
+
+def resolve(name: str, namespace: str = '/') -> str:
+    """
+    Return the fully-qualified form of a topic name, as rcl resolves it.
+
+    ValueError for a name that breaks the rules (empty, ``//``, a trailing ``/``, a token
+    starting with a digit, characters other than letters, digits and ``_``) or is private
+    (``~``: a replayed bag has no node to be private to).
+    """
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise ValueError(
+            f'topic name {name!r}: expected tokens of letters, digits and _ joined by /, '
+            'each starting with a letter or _, optionally with a leading /')
+    if name.startswith('/'):
+        return name
+    return namespace.rstrip('/') + '/' + name
