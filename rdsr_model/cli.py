@@ -91,10 +91,11 @@ def build_parser() -> argparse.ArgumentParser:
         metavar='dotted.key=value',
         help='override a description key, e.g. robot.links.module_1.body.density=1100',
     )
-    samples = _samples_spec()
+    samples, tolerance = _model_spec('backbone_samples'), _model_spec('solver_tolerance')
     solve.add_argument('--samples', type=int, default=samples.default,
                        help=f'backbone samples ({samples.low:g} to {samples.high:g})')
-    solve.add_argument('--tolerance', type=float, default=SolverOptions.tolerance)
+    solve.add_argument('--tolerance', type=float, default=tolerance.default,
+                       help=f'scaled residual tolerance ({tolerance.low:g} to {tolerance.high:g})')
     solve.add_argument('--json', action='store_true', help='print one JSON object')
     solve.add_argument('--plot', metavar='PNG', help='draw the backbone with the sensors marked')
     distro = dict(choices=('jazzy', 'humble'), default='jazzy',
@@ -133,9 +134,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def _samples_spec():
+def _model_spec(name: str):
     from .parameters import MODEL_PARAMETERS
-    return next(spec for spec in MODEL_PARAMETERS if spec.name == 'backbone_samples')
+    return next(spec for spec in MODEL_PARAMETERS if spec.name == name)
+
+
+def _in_range(option: str, value, spec) -> None:
+    """Raise ValueError unless ``value`` is within the range of the node parameter ``spec``."""
+    if not spec.low <= value <= spec.high:
+        raise ValueError(f'{option}: {value:g}; accepted range [{spec.low:g}, {spec.high:g}]')
 
 
 def _writable_file(option: str, path: str) -> None:
@@ -252,10 +259,8 @@ def report_command(args) -> int:
 
 
 def solve_command(args, started: float) -> int:
-    samples = _samples_spec()
-    if not samples.low <= args.samples <= samples.high:
-        raise ValueError(f'--samples: {args.samples}; accepted range '
-                         f'[{samples.low:g}, {samples.high:g}]')
+    _in_range('--samples', args.samples, _model_spec('backbone_samples'))
+    _in_range('--tolerance', args.tolerance, _model_spec('solver_tolerance'))
     if args.plot:
         _writable_file('--plot', args.plot)
     robot = args.robot or str(config_path('rdsr_two_module.yaml'))

@@ -193,5 +193,7 @@ def _markdown(summary: dict, names: list[str]) -> str:
         cells = [f"{row['rmse_mm'][name]:.2f}, {row['rmse_percent'][name]:.2f}"
                  for row in summary['sensor_error'].values()]
         lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+    if summary.get('missing'):
+        lines += ['', '## Not in the bag', ''] + [f'- {note}' for note in summary['missing']]
     lines += ['', 'Figures: tip_error.png, sensor_error.png, sensor_rmse.png.', '']
     return '\n'.join(lines)

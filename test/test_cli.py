@@ -94,7 +94,18 @@ def test_set_overrides_a_description_key():
         (['solve', '--rods', 'a,b'], '--rods'),
         (['solve', '--rods', S, '--set', 'robot.links.module_1.body.density=-3'], 'density'),
         (['solve', '--rods', S, '--robot', '/nonexistent.yaml'], 'cannot read'),
-        (['solve'], '--rods'),
+        (['solve'], '--rods: required for rdsr_two_module: 6 lengths in m (rod_1,'),
+        (['solve', '--robot', str(CONFIG / 'rdsr_one_module.yaml'), '--rods', '0.16'],
+         'rdsr_one_module has no actuated rods; omit --rods'),
+        (['solve', '--rods', S, '--set', 'robot.links.module_1.body.densty=50000'],
+         'robot.links[0].body.densty: unknown key; did you mean robot.links[0].body.density?'),
+        (['solve', '--rods', S, '--set', 'robot.links.module_1.body.densty=5'], 'densty'),
+        (['solve', '--rods', S, '--set', 'robot.links.module_1.body.density=[1, 2'],
+         '--set robot.links.module_1.body.density: invalid YAML at line 1, column'),
+        (['solve', '--rods', S, '--plot', '/nonexistent/b.png'], 'does not exist'),
+        (['solve', '--rods', S, '--samples', '1'], '--samples: 1; accepted range [2, 1000]'),
+        (['solve', '--rods', S, '--samples', '100000'], 'accepted range [2, 1000]'),
+        (['solve', '--rods', S, '--tolerance', '1e-300'], '--tolerance'),
     ],
 )
 def test_bad_arguments_give_one_line_and_exit_2(args, fragment):
@@ -102,6 +113,54 @@ def test_bad_arguments_give_one_line_and_exit_2(args, fragment):
     assert out.returncode == 2
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0], out.stderr
+
+
+def test_robot_without_actuated_rods_needs_no_rods():
+    out = run('solve', '--robot', str(CONFIG / 'rdsr_one_module.yaml'), '--json')
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report['converged'] and report['tip_position'][2] < -0.01    # it sags
+    empty = run('solve', '--robot', str(CONFIG / 'rdsr_one_module.yaml'), '--rods', '', '--json')
+    assert json.loads(empty.stdout)['tip_position'] == report['tip_position']
+
+
+def strict(text):
+    """Parse RFC 8259 JSON: NaN and Infinity are not JSON."""
+    def refuse(constant):
+        raise ValueError(f'not JSON: {constant}')
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_json_is_strict_also_for_a_failed_solve():
+    out = run('solve', '--rods', S, '--tip-wrench', '0,0,-500,0,0,0', '--json')
+    assert out.returncode == 1
+    report = strict(out.stdout)
+    assert report['converged'] is False and report['residual_norm'] is None
+    assert strict(run('solve', '--rods', S, '--json').stdout)['converged'] is True
+
+
+def test_solve_time_excludes_the_start_up():
+    report = strict(run('solve', '--rods', S, '--gravity', '9.81,0,0', '--json').stdout)
+    assert 0 < report['solve_time_s'] < report['startup_s']
+
+
+def test_numbers_in_the_usual_forms_and_unknown_keys_in_a_file(tmp_path):
+    with_gravity = ('solve', '--rods', S, '--gravity', '0,0,-9.81', '--json', '--set')
+    exponent = strict(run(*with_gravity, 'robot.links.module_2.body.density=2e3').stdout)
+    plain = strict(run(*with_gravity, 'robot.links.module_2.body.density=2000').stdout)
+    assert exponent['tip_position'] == plain['tip_position']
+    text = (CONFIG / 'rdsr_two_module.yaml').read_text()
+    typo = tmp_path / 'typo.yaml'
+    typo.write_text(text.replace('zanna_order: 4}', 'zanna_ordr: 4}', 1))
+    out = run('solve', '--rods', S, '--robot', str(typo))
+    assert out.returncode == 2 and out.stderr.strip().splitlines() == [
+        'rdsr_model: error: robot.links[0].discretization.zanna_ordr: unknown key; did you '
+        'mean robot.links[0].discretization.zanna_order?']
+    broken = tmp_path / 'broken.yaml'
+    broken.write_text(text.replace('length: 0.160', 'length: [0.160', 1))
+    out = run('solve', '--rods', S, '--robot', str(broken))
+    assert out.returncode == 2 and len(out.stderr.strip().splitlines()) == 1
+    assert f'{broken}: invalid YAML at line' in out.stderr
 
 
 def test_session_calibrate_replay_report(tmp_path):
@@ -120,3 +179,10 @@ def test_session_calibrate_replay_report(tmp_path):
     assert again.returncode == 2 and 'refusing to overwrite' in again.stderr
     bad = run('replay', str(bag), '--out', str(tmp_path / 'x'), '--remap', 'nonsense')
     assert bad.returncode == 2 and 'OLD:=NEW' in bad.stderr
+    (tmp_path / 'file').write_text('')
+    for args in (('replay', str(bag), '--out', str(tmp_path / 'y'), '--report',
+                  str(tmp_path / 'file')), ('report', str(out), '--out', str(tmp_path / 'file'))):
+        bad = run(*args)
+        assert bad.returncode == 2 and bad.stderr.strip().splitlines() == [
+            f'rdsr_model: error: {args[-2]} {tmp_path / "file"}: exists and is not a folder']
+    assert not (tmp_path / 'y').exists()
