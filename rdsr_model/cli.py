@@ -216,8 +216,6 @@ def replay_command(args) -> int:
 
 
 def _print_tip_summary(summary: dict) -> None:
-    for note in summary.get('missing', []):
-        print(f'note: {note}')
     for load, row in summary['tip_error'].items():
         print(f"  {load:>5} gf: tip error mean {row['mean_mm']:.2f} mm "
               f"({row['mean_percent_of_length']:.2f} % of length), max {row['max_mm']:.2f} mm")
@@ -253,7 +251,10 @@ def calibrate_command(args) -> int:
 def report_command(args) -> int:
     from .report import write_report
     _report_folder('--out', args.out)
-    _print_tip_summary(write_report(args.bag, args.out, args.distro))
+    summary = write_report(args.bag, args.out, args.distro)
+    for note in summary['missing']:
+        print(f'note: {note}')
+    _print_tip_summary(summary)
     print(f'report written to {args.out}')
     return 0
 

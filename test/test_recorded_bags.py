@@ -19,6 +19,9 @@ Fully-qualified names, topics in the order the recorder subscribes them (sorted,
 /parameter_events and /rosout), each with the QoS its publisher offered.
 """
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 import yaml
@@ -196,6 +199,12 @@ def test_missing_report_topic_is_said_once(session, tmp_path):
     report = replay(recorded, tmp_path / 'out', model_parameters=MODEL, sensor_parameters=SENSOR)
     assert report.notes == ['no /tip/ground_truth in the bag: the report will have no tip errors']
     assert collect(tmp_path / 'out')['missing'] == ['no /tip/ground_truth: no tip errors']
+    done = subprocess.run([sys.executable, '-m', 'rdsr_model', 'replay', str(recorded), '--out',
+                           str(tmp_path / 'cli'), '--report', str(tmp_path / 'report'),
+                           '--quiet'], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.count('/tip/ground_truth') == 1
+    assert 'no /tip/ground_truth' in (tmp_path / 'report' / 'summary.md').read_text()
 
 
 def test_wrong_type_on_a_report_topic_is_a_clear_error(session, tmp_path):
