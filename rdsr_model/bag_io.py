@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import tempfile
 from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,6 +42,12 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from .bag_checks import (
+    add_mcap_chunk_crcs,
+    blank_damaged_chunks,
+    mcap_chunks_without_crc,
+    sqlite_quick_check,
+)
 from .topics import QosProfile, by_name, resolve
 
 DISTROS = {'jazzy': (Stores.ROS2_JAZZY, 9), 'humble': (Stores.ROS2_HUMBLE, 8)}
@@ -52,6 +59,11 @@ INFINITE = QosTime(9223372036, 854775807)   # RMW_DURATION_INFINITE
 
 class BagError(RuntimeError):
     """A bag cannot be read or written; the message says which and why."""
+
+
+def one_line(err: BaseException) -> str:
+    """Return an exception's message on one line."""
+    return ' '.join(str(err).split())
 
 
 def qualified(name: str) -> str:
@@ -96,19 +108,39 @@ class BagMessage:
 
 
 class BagReader:
-    """Messages of a rosbag2 in log-time order, deserialized with the pinned typestore."""
+    """
+    Messages of a rosbag2 in log-time order, deserialized with the pinned typestore.
 
-    def __init__(self, path: str | Path, distro: str = 'jazzy'):
+    Damage is an error (BagError): an MCAP chunk whose CRC does not match, an SQLite file that
+    fails its quick check, or fewer or more messages than metadata.yaml announces. With
+    ``skip_corrupt`` the damaged uncompressed chunks are read as empty (from a scratch copy;
+    ``blanked`` counts them) and a count mismatch is recorded in ``shortfall`` (topic ->
+    messages missing) instead. ``unchecked`` counts the MCAP chunks that carry no CRC.
+    """
+
+    def __init__(self, path: str | Path, distro: str = 'jazzy', skip_corrupt: bool = False):
         from rosbags.highlevel import AnyReader
         self.path = Path(path)
         if not self.path.exists():
             raise BagError(f'{self.path}: no such bag')
         self.typestore = typestore_for(distro)
+        self.skip_corrupt = skip_corrupt
+        self.shortfall: dict[str, int] = {}
+        self.unchecked = self.blanked = 0
+        self._scratch = None
+        source = self._blank_damaged_chunks() if skip_corrupt else self.path
         try:
-            self._reader = AnyReader([self.path], default_typestore=self.typestore)
+            self._reader = AnyReader([source], default_typestore=self.typestore)
             self._reader.open()
         except Exception as err:  # noqa: B902 - rosbags raises many kinds for a bad bag
-            raise BagError(f'{self.path}: cannot open as rosbag2 ({err})') from err
+            if self._scratch is not None:
+                self._scratch.cleanup()
+            raise BagError(f'{self.path}: cannot open as rosbag2 ({one_line(err)})') from err
+        try:
+            self._check_storage()
+        except BagError:
+            self.close()
+            raise
         self._topics: dict[str, str] = {}
         for connection in self._reader.connections:
             name = qualified(connection.topic)
@@ -118,9 +150,36 @@ class BagReader:
                 raise BagError(f'{self.path}: topic {name} is stored with two types, {known} '
                                f'and {connection.msgtype}')
 
+    def _blank_damaged_chunks(self) -> Path:
+        """Return a scratch copy of the bag with its damaged chunks emptied, or the bag itself."""
+        if not self.path.is_dir() or not list(self.path.glob('*.mcap')):
+            return self.path
+        self._scratch = tempfile.TemporaryDirectory(prefix='rdsr_model_skip_')
+        copy = Path(self._scratch.name) / self.path.name
+        shutil.copytree(self.path, copy)
+        try:
+            self.blanked = sum(blank_damaged_chunks(f) for f in copy.glob('*.mcap'))
+        except (OSError, ValueError) as err:
+            self._scratch.cleanup()
+            raise BagError(f'{self.path}: cannot read ({one_line(err)})') from err
+        return copy
+
+    def _check_storage(self) -> None:
+        files = sorted(self.path.glob('*')) if self.path.is_dir() else [self.path]
+        for file in files:
+            try:
+                if file.suffix == '.mcap':
+                    self.unchecked += mcap_chunks_without_crc(file)
+                elif file.suffix == '.db3' and (verdict := sqlite_quick_check(file)) != 'ok':
+                    raise BagError(f'{file}: damaged SQLite file ({one_line(verdict)})')
+            except (OSError, ValueError) as err:
+                raise BagError(f'{file}: cannot read ({one_line(err)})') from err
+
     def close(self) -> None:
         """Close the bag."""
         self._reader.close()
+        if self._scratch is not None:
+            self._scratch.cleanup()
 
     def __enter__(self) -> 'BagReader':
         return self
@@ -159,13 +218,28 @@ class BagReader:
                                f'expected {msgtype}')
 
     def messages(self) -> Iterator[BagMessage]:
-        """Every message in log-time order."""
+        """Yield every message in log-time order, then check the counts against the metadata."""
+        read = {(c.id, c.topic): 0 for c in self._reader.connections}
         try:
             for connection, timestamp, rawdata in self._reader.messages():
+                read[connection.id, connection.topic] += 1
                 yield BagMessage(qualified(connection.topic), connection.msgtype, timestamp,
                                  rawdata, connection)
         except Exception as err:  # noqa: B902 - truncated or corrupt storage
-            raise BagError(f'{self.path}: cannot read messages ({err})') from err
+            raise BagError(f'{self.path}: cannot read messages ({one_line(err)})') from err
+        for connection in self._reader.connections:
+            count = read[connection.id, connection.topic]
+            if count != connection.msgcount:
+                topic = qualified(connection.topic)
+                if not self.skip_corrupt:
+                    raise BagError(f'{self.path}: read {count} messages of {topic}, but '
+                                   f'metadata.yaml announces {connection.msgcount}; the bag is '
+                                   'damaged (--skip-corrupt replays what can be read)')
+                self.shortfall[topic] = self.shortfall.get(topic, 0) + connection.msgcount - count
+
+    def knows(self, msgtype: str) -> bool:
+        """Whether messages of this type can be decoded (the typestore or the bag defines it)."""
+        return msgtype in self._reader.typestore.fielddefs
 
     def deserialize(self, message: BagMessage) -> Any:
         """Decode a message with the pinned typestore (or the bag's own definitions)."""
@@ -242,6 +316,8 @@ def bag_writer(path: str | Path, distro: str = 'jazzy', storage: str = 'mcap',
         writer.open()
         yield BagWriter(writer, typestore)
         writer.close()
+        for file in (scratch / path.name).glob('*.mcap'):
+            add_mcap_chunk_crcs(file)
         if path.exists():
             shutil.rmtree(path)
         os.replace(scratch / path.name, path)

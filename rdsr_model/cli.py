@@ -114,6 +114,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     rep.add_argument('--distro', **distro)
     rep.add_argument('--overwrite', action='store_true')
+    rep.add_argument('--skip-corrupt', action='store_true',
+                     help='replay what can be read of a damaged bag; skipped messages are counted')
     rep.add_argument('--quiet', action='store_true', help='no progress bar')
     sim = sub.add_parser('simulate-session', help='make a simulated recording session bag')
     sim.add_argument('--out', required=True)
@@ -196,13 +198,19 @@ def replay_command(args) -> int:
     report = replay(args.in_bag, args.out, distro=args.distro, storage=args.storage, remap=remap,
                     ignore=args.ignore, model_parameters=_node_parameters(args, 'model_node'),
                     sensor_parameters=sensor, progress=not args.quiet,
-                    overwrite=args.overwrite)
+                    overwrite=args.overwrite, skip_corrupt=args.skip_corrupt)
     rejected = sum(report.rejected.values())
     print(f'replayed {report.messages} messages: {report.commands} commands, {report.solved} '
           f'solved, {rejected} inputs rejected {report.rejected or ""}'.rstrip())
     for reason in report.reasons[:10]:
         print(f'  rejected: {reason}')
     print('outputs: ' + ', '.join(f'{k} {v}' for k, v in sorted(report.outputs.items())))
+    if report.damaged_chunks:
+        print(f'skipped {report.damaged_chunks} damaged MCAP chunk(s) (CRC mismatch)')
+    for what, counts in (('skipped, undecodable', report.skipped),
+                         ('not readable, though metadata.yaml announces them', report.unread)):
+        if counts:
+            print(f'{what}: ' + ', '.join(f'{k} {v}' for k, v in sorted(counts.items())))
     if report.dropped:
         print('dropped, as outputs of an earlier run found in the input: '
               + ', '.join(f'{k} {v}' for k, v in sorted(report.dropped.items())))

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from . import messages as msgs
-from .bag_io import BagError, BagReader, bag_writer
+from .bag_io import BagError, BagReader, bag_writer, one_line
 from .description import DescriptionError
 from .model_core import STATUS_NAME as MODEL_STATUS, ModelCore
 from .parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, with_defaults
@@ -58,13 +58,17 @@ class ReplayReport:
     reasons: list[str] = field(default_factory=list)
     outputs: dict[str, int] = field(default_factory=dict)
     dropped: dict[str, int] = field(default_factory=dict)    # earlier outputs in the input
+    skipped: dict[str, int] = field(default_factory=dict)    # undecodable, with --skip-corrupt
+    unread: dict[str, int] = field(default_factory=dict)     # announced but not readable
+    damaged_chunks: int = 0                                  # skipped, with --skip-corrupt
     notes: list[str] = field(default_factory=list)
 
     def as_dict(self) -> dict:
         """Return the report as plain data (the first 20 reasons)."""
         return {'messages': self.messages, 'commands': self.commands, 'solved': self.solved,
                 'rejected': self.rejected, 'reasons': self.reasons[:20], 'outputs': self.outputs,
-                'dropped': self.dropped, 'notes': self.notes}
+                'dropped': self.dropped, 'skipped': self.skipped, 'unread': self.unread,
+                'damaged_chunks': self.damaged_chunks, 'notes': self.notes}
 
 
 class Progress:
@@ -163,13 +167,15 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
            storage: str = 'mcap', remap: dict[str, str] | None = None,
            ignore: list[str] | None = None, model_parameters: dict | None = None,
            sensor_parameters: dict | None = None, progress: bool = False,
-           overwrite: bool = False) -> ReplayReport:
+           overwrite: bool = False, skip_corrupt: bool = False) -> ReplayReport:
     """
     Replay IN_BAG through the model and sensor cores into OUT_BAG.
 
     ``remap`` maps the bag's topic names to the live names (e.g. {'/robot/rods': 'rod_lengths'}).
-    Raises BagError for an unreadable bag or a missing, mistyped or ambiguous input topic; no
-    output is left then.
+    Raises BagError for an unreadable or damaged bag (a CRC mismatch, fewer messages than the
+    metadata announces, a message that cannot be decoded) or a missing, mistyped or ambiguous
+    input topic; no output is left then. With ``skip_corrupt`` undecodable messages are
+    skipped and counted, and so are the messages that could not be read.
     """
     report = ReplayReport()
     try:
@@ -177,10 +183,13 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
         sensor_params = with_defaults(SENSOR_PARAMETERS, sensor_parameters)
     except ValueError as err:
         raise BagError(f'cannot set up the cores: {err}') from err
-    with BagReader(in_bag, distro) as reader:
+    with BagReader(in_bag, distro, skip_corrupt) as reader:
         plan = plan_topics(str(in_bag), reader.topics, remap or {}, ignore or [], model_params,
                            sensor_params)
         report.notes = plan.notes
+        if reader.unchecked:
+            report.notes.append(f'{reader.unchecked} MCAP chunk(s) of the input carry no CRC: '
+                                'damage to their messages cannot be detected')
         bar = Progress(reader.message_count, progress)
         with bag_writer(out_bag, distro, storage, overwrite) as writer:
             factory = msgs.MessageFactory.for_typestore(writer.typestore)
@@ -204,37 +213,40 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
                 clock['t'] = message.timestamp
                 topic = plan.live[message.topic]
                 bar.update(done)
-                if topic in plan.ours and _earlier_output(reader, message, topic):
+                try:
+                    msg = reader.deserialize(message) if reader.knows(message.msgtype) else None
+                except Exception as err:  # noqa: B902 - rosbags raises many kinds
+                    if not skip_corrupt:
+                        raise BagError(
+                            f'{in_bag}: the message on {message.topic} at log time '
+                            f'{message.timestamp} ns cannot be decoded ({one_line(err)}); the bag '
+                            'is damaged (--skip-corrupt skips such messages)') from err
+                    report.skipped[topic] = report.skipped.get(topic, 0) + 1
+                    continue
+                if topic in plan.ours and _earlier_output(msg, topic):
                     report.dropped[topic] = report.dropped.get(topic, 0) + 1
                     continue
                 writer.write_raw(topic, message.msgtype, message.timestamp, message.rawdata,
                                  message.connection, reader.offered_qos(message.topic) or None)
                 role = plan.inputs.get(topic)
                 if role in ('rod_lengths', 'tip_wrench', 'daq/voltages'):
-                    _dispatch(reader, message, role, model, sensor, report)
+                    _dispatch(msg, message.timestamp, role, model, sensor, report)
             if sensor is not None:
                 sensor.flush()
+        report.unread = {plan.live[t]: n for t, n in reader.shortfall.items()}
+        report.damaged_chunks = reader.blanked
     report.solved = model.solved
     return report
 
 
-def _earlier_output(reader: BagReader, message, topic: str) -> bool:
+def _earlier_output(msg, topic: str) -> bool:
     """Whether a message on one of our output topics came from our cores."""
     if topic != DIAGNOSTICS.fully_qualified:
         return True
-    try:
-        statuses = reader.deserialize(message).status
-    except Exception:  # noqa: B902 - undecodable: not recognisably ours, copied as it is
-        return False
-    return any(status.name in OUR_STATUSES for status in statuses)
+    return any(status.name in OUR_STATUSES for status in msg.status)
 
 
-def _dispatch(reader, message, role, model, sensor, report) -> None:
-    try:
-        msg = reader.deserialize(message)
-    except Exception as err:  # noqa: B902 - any decoding failure is counted, not fatal
-        _reject(report, role, f'{role}: cannot deserialize ({err})')
-        return
+def _dispatch(msg, timestamp, role, model, sensor, report) -> None:
     if role == 'rod_lengths':
         report.commands += 1
         ok = model.on_rod_lengths(msg)
@@ -243,10 +255,10 @@ def _dispatch(reader, message, role, model, sensor, report) -> None:
         ok = model.on_tip_wrench(msg)
         reason = model.last_error
     else:
-        ok = sensor.on_voltages(msg, message.timestamp)
+        ok = sensor.on_voltages(msg, timestamp)
         reason = sensor.last_error
     if not ok:
-        _reject(report, role, f'{message.timestamp}: {reason}')
+        _reject(report, role, f'{timestamp}: {reason}')
 
 
 def _reject(report: ReplayReport, topic: str, reason: str) -> None:
