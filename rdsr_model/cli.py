@@ -61,6 +61,7 @@ def _floats(size: int | None, name: str):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """Return the parser of every subcommand."""
     parser = _Parser(prog='rdsr_model', description='GVS statics of rod-driven soft robots.')
     sub = parser.add_subparsers(dest='command', required=True, parser_class=_Parser)
     solve = sub.add_parser('solve', help='solve the statics for one rod-length command')
@@ -180,6 +181,7 @@ def _node_parameters(args, node: str) -> dict:
 
 
 def replay_command(args) -> int:
+    """Replay a bag through the node cores (and write the report)."""
     from .replay import replay
     from .report import write_report
     if args.report:
@@ -230,6 +232,7 @@ def _print_tip_summary(summary: dict) -> None:
 
 
 def simulate_command(args) -> int:
+    """Write a simulated recording session."""
     from .session import SessionOptions, simulate_session
     if not 1 <= args.configurations <= 100000:
         raise ValueError(f'--configurations: {args.configurations}; accepted range [1, 100000]')
@@ -242,6 +245,7 @@ def simulate_command(args) -> int:
 
 
 def calibrate_command(args) -> int:
+    """Fit the PSS calibration from a calibration phase."""
     from .calibrate import calibrate
     fit = calibrate(args.bag, args.out, distro=args.distro,
                     model_parameters=_node_parameters(args, 'model_node'))
@@ -257,6 +261,7 @@ def calibrate_command(args) -> int:
 
 
 def report_command(args) -> int:
+    """Write the evaluation report of a replayed bag."""
     from .report import write_report
     _report_folder('--out', args.out)
     summary = write_report(args.bag, args.out, args.distro)
@@ -268,6 +273,7 @@ def report_command(args) -> int:
 
 
 def solve_command(args, started: float) -> int:
+    """Solve one command and print the result; ``started`` is the command's start time."""
     _in_range('--samples', args.samples, _model_spec('backbone_samples'))
     _in_range('--tolerance', args.tolerance, _model_spec('solver_tolerance'))
     if args.plot:

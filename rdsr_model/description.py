@@ -36,6 +36,8 @@ class DescriptionError(ValueError):
 
 @dataclass(frozen=True)
 class Body:
+    """The elastic tube of a soft link (SI units)."""
+
     youngs_modulus: float
     poisson_ratio: float
     inner_radius: float
@@ -64,12 +66,16 @@ class RodSet:
 
 @dataclass(frozen=True)
 class SensorSet:
+    """The PSS of a soft link: their radius and their [start, end] spans along it (m)."""
+
     radius: float
     spans: tuple[tuple[float, float], ...]
 
 
 @dataclass(frozen=True)
 class SoftLink:
+    """A soft module: body, rods, sensors, strain orders and discretization."""
+
     name: str
     length: float
     body: Body
@@ -82,6 +88,8 @@ class SoftLink:
 
 @dataclass(frozen=True)
 class RigidLink:
+    """A rigid connector between soft links (length in m, mass in kg)."""
+
     name: str
     length: float
     mass: float
@@ -89,6 +97,8 @@ class RigidLink:
 
 @dataclass(frozen=True)
 class RobotDescription:
+    """A validated robot description: base pose, links in order from the base, gravity."""
+
     name: str
     base_position: np.ndarray
     base_orientation: np.ndarray  # quaternion x, y, z, w
@@ -98,6 +108,7 @@ class RobotDescription:
 
     @property
     def soft_links(self) -> list[SoftLink]:
+        """Return the soft links in order from the base."""
         return [link for link in self.links if isinstance(link, SoftLink)]
 
 

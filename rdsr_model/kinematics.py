@@ -74,6 +74,7 @@ class StationTree:
 
     @property
     def size(self) -> int:
+        """Return the number of stations, the base included."""
         return self.parent.size
 
     @property
@@ -100,11 +101,13 @@ class TreeBuilder:
         fourth_order: bool,
         rest: np.ndarray = REST_STRAIN,
     ) -> int:
+        """Add a Zanna step of ``length`` from station ``parent``; return the new station."""
         commutator = np.sqrt(3.0) * length**2 / 12.0 if fourth_order else 0.0
         self.rows.append((parent, phi1, phi2, 0.5 * length, commutator, rest))
         return len(self.rows) - 1
 
     def build(self) -> StationTree:
+        """Freeze the rows into a StationTree, with each station's subtree."""
         parent, phi1, phi2, half, comm, rest = zip(*self.rows)
         subtree = np.eye(len(parent))
         for s in range(len(parent) - 1, 0, -1):

@@ -306,6 +306,7 @@ class TangentMap:
         self._powers: list[np.ndarray] | None = None
 
     def matrix(self) -> np.ndarray:
+        """Return the tangent operator as 6x6 matrices (batched like ``xi``)."""
         out = np.broadcast_to(np.eye(6), self.ad.shape).copy()
         power = out.copy()
         for m in range(1, 5):

@@ -31,6 +31,7 @@ PATH_POINTS_PER_SENSOR = 6
 
 
 def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
+    """Return the rotation matrix of a unit quaternion (x, y, z, w)."""
     x, y, z, w = q
     return np.array(
         [
@@ -74,6 +75,7 @@ def matrix_to_quaternion(r: np.ndarray) -> np.ndarray:
 
 
 def gauss_legendre(start: float, end: float, points: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return the Gauss-Legendre points and weights of ``points`` nodes on [start, end]."""
     x, w = np.polynomial.legendre.leggauss(points)
     half = 0.5 * (end - start)
     return start + half * (x + 1.0), half * w
@@ -81,6 +83,8 @@ def gauss_legendre(start: float, end: float, points: int) -> tuple[np.ndarray, n
 
 @dataclass(frozen=True)
 class Rod:
+    """A rod: fixed at the distal end of soft link ``link``, at ``offset`` in the section."""
+
     name: str
     link: int  # index of the soft link at whose distal end it is fixed
     angle: float
@@ -90,6 +94,8 @@ class Rod:
 
 @dataclass(frozen=True)
 class Sensor:
+    """A PSS on soft link ``link`` over ``span`` (m), at ``offset`` in the section."""
+
     name: str
     link: int
     span: tuple[float, float]
@@ -132,6 +138,7 @@ class RobotModel:
         return out
 
     def coordinate_names(self) -> list[str]:
+        """Return the names of the coordinates of q, e.g. module_1.bend_y_0."""
         return [
             f'{self.links[i].name}.{name}'
             for i, basis in self.bases.items()
@@ -192,6 +199,7 @@ class RobotModel:
 
     @property
     def sensor_rest_lengths(self) -> np.ndarray:
+        """Return each sensor's length when straight (m)."""
         return np.array([s.span[1] - s.span[0] for s in self.sensors])
 
     # -- elasticity ----------------------------------------------------------

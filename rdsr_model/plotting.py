@@ -24,6 +24,7 @@ from .shape import ShapeSampler
 
 
 def plot_backbone(model: RobotModel, q: np.ndarray, path: str, samples: int = 80) -> None:
+    """Draw the backbone in 3-D with the sensor spans marked, as a PNG."""
     import matplotlib
 
     matplotlib.use('Agg')

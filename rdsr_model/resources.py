@@ -50,4 +50,5 @@ def config_dir() -> Path:
 
 
 def config_path(name: str) -> Path:
+    """Return the path of a bundled config file."""
     return config_dir() / name

@@ -88,19 +88,24 @@ class Scene:
 
     @classmethod
     def from_description(cls, description: RobotDescription, **changes) -> 'Scene':
+        """Return the description's scene (its gravity), with ``changes``."""
         return cls(gravity=description.gravity, **changes)
 
     @property
     def has_gravity(self) -> bool:
+        """Return whether gravity acts (a non-zero vector)."""
         return bool(np.any(self.gravity != 0.0))
 
     @property
     def has_tip_wrench(self) -> bool:
+        """Return whether a non-zero tip wrench acts."""
         return self.tip_wrench is not None and bool(np.any(self.tip_wrench != 0.0))
 
     @property
     def has_loads(self) -> bool:
+        """Return whether any load acts (then kinematics are needed)."""
         return self.has_gravity or self.has_tip_wrench or bool(self.point_wrenches)
 
     def with_changes(self, **changes) -> 'Scene':
+        """Return a copy with ``changes``."""
         return replace(self, **changes)

@@ -48,6 +48,8 @@ GRAVITY = np.array([9.81, 0.0, 0.0])
 
 @dataclass(frozen=True)
 class SessionOptions:
+    """What a simulated session holds, and the noise it is recorded with."""
+
     configurations: int = 10
     loads_gf: tuple[float, ...] = (0.0, 100.0, 200.0, 300.0)
     seed: int = 0

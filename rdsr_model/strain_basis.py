@@ -39,6 +39,7 @@ class StrainBasis:
 
     @classmethod
     def from_orders(cls, length: float, orders: dict[str, int]) -> 'StrainBasis':
+        """Make the basis of a link of ``length`` from strain name -> Legendre order."""
         pairs = tuple(
             (STRAIN_NAMES.index(name), int(orders[name]))
             for name in STRAIN_NAMES
@@ -48,9 +49,11 @@ class StrainBasis:
 
     @property
     def dof(self) -> int:
+        """Return the number of coordinates."""
         return sum(order + 1 for _, order in self.orders)
 
     def coordinate_names(self) -> list[str]:
+        """Return the coordinate names, strain then order, e.g. bend_y_0."""
         return [f'{STRAIN_NAMES[c]}_{k}' for c, order in self.orders for k in range(order + 1)]
 
     def evaluate(self, x: np.ndarray) -> np.ndarray:
