@@ -83,7 +83,7 @@ def main() -> None:
     problem = StaticsProblem(model, scene)
     solver = StaticsSolver(problem)
     tol = solver.options.tolerance
-    kernel = 'numba' if kinematics._KERNEL is not None else 'numpy'
+    kernel = 'numba' if kinematics.using_compiled() else 'numpy'
     print(
         f'rdsr_model statics benchmark: {model.dof} DOF, {problem.size} unknowns, '
         f'{problem.tree.size} stations, load kernel: {kernel}'

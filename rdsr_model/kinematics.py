@@ -31,7 +31,10 @@ J_s = Ad_{exp(-Omega)} J_parent + T(Omega) dOmega/dq.
 from __future__ import annotations
 
 import os
+from contextlib import contextmanager
 from dataclasses import dataclass
+from functools import cached_property
+from typing import Iterator
 
 import numpy as np
 
@@ -40,9 +43,8 @@ from .lie import TangentMap, ad, ad_transpose_wrench, adjoint, adjoint_inverse, 
 REST_STRAIN = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
 
 
-def _kernels():
-    if os.environ.get('RDSR_MODEL_NUMBA', '1') == '0':
-        return None, None
+def _load_kernels():
+    """Return the compiled (load, poses) kernels, or (None, None) without numba."""
     try:
         from .kinematics_numba import generalized_load_kernel, station_poses_kernel
     except ImportError:
@@ -50,7 +52,44 @@ def _kernels():
     return generalized_load_kernel, station_poses_kernel
 
 
-_KERNEL, _POSES_KERNEL = _kernels()
+_COMPILED = _load_kernels()
+_KERNEL, _POSES_KERNEL = _COMPILED if os.environ.get('RDSR_MODEL_NUMBA', '1') != '0' else (
+    None, None)
+
+
+def compiled_available() -> bool:
+    """Return whether the numba kernels can be used (numba is installed)."""
+    return _COMPILED[0] is not None
+
+
+def using_compiled() -> bool:
+    """Return whether loads and poses run on the compiled kernels now."""
+    return _KERNEL is not None
+
+
+def use_compiled(enabled: bool) -> None:
+    """
+    Run loads and poses on the compiled kernels (True) or the vectorised numpy code (False).
+
+    The default is compiled when numba is present, unless RDSR_MODEL_NUMBA=0.
+    """
+    global _KERNEL, _POSES_KERNEL
+    if enabled and not compiled_available():
+        raise ValueError('use_compiled: numba is not installed (pip install .[fast])')
+    _KERNEL, _POSES_KERNEL = _COMPILED if enabled else (None, None)
+
+
+@contextmanager
+def compiled_kernels(enabled: bool) -> Iterator[None]:
+    """Run a block with the compiled kernels on or off, then restore the previous choice."""
+    before = using_compiled()
+    use_compiled(enabled)
+    try:
+        yield
+    finally:
+        use_compiled(before)
+
+
 GAUSS_2_POINTS = (0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0)
 
 
@@ -76,6 +115,12 @@ class StationTree:
     def size(self) -> int:
         """Return the number of stations, the base included."""
         return self.parent.size
+
+    @cached_property
+    def arrays(self) -> tuple[np.ndarray, ...]:
+        """Return the step arrays in the order the compiled kernels take them."""
+        return (self.parent, self.phi1, self.phi2, self.half_length, self.commutator, self.rest,
+                self.col_lo, self.col_hi)
 
     @property
     def ancestors(self) -> np.ndarray:
@@ -195,9 +240,7 @@ def station_poses(tree: StationTree, q: np.ndarray, base: np.ndarray) -> np.ndar
     """Return the poses only, for output (no Jacobian); compiled when numba is present."""
     if _POSES_KERNEL is None:
         return forward_poses(tree, evaluate_steps(tree, q, with_tangent=False), base)
-    return _POSES_KERNEL(tree.parent, tree.phi1, tree.phi2, tree.half_length, tree.commutator,
-                         tree.rest, tree.col_lo, tree.col_hi, np.ascontiguousarray(q, dtype=float),
-                         base)
+    return _POSES_KERNEL(*tree.arrays, np.ascontiguousarray(q, dtype=float), base)
 
 
 def generalized_load(
@@ -216,21 +259,8 @@ def generalized_load(
     """
     if _KERNEL is None:
         return generalized_load_numpy(tree, q, base, dead, follower, jacobian)
-    load, d_load = _KERNEL(
-        tree.parent,
-        tree.phi1,
-        tree.phi2,
-        tree.half_length,
-        tree.commutator,
-        tree.rest,
-        tree.col_lo,
-        tree.col_hi,
-        np.ascontiguousarray(q, dtype=float),
-        base,
-        dead,
-        follower,
-        jacobian,
-    )
+    load, d_load = _KERNEL(*tree.arrays, np.ascontiguousarray(q, dtype=float), base, dead,
+                           follower, jacobian)
     return load, (d_load if jacobian else None)
 
 

@@ -17,11 +17,22 @@ Compiled kernel of ``kinematics.generalized_load`` (numba).
 
 Same mathematics as the vectorised numpy version, which stays the reference
 and the fallback; test_kinematics_numba checks that the two agree. Here the
-recursions run step by step (forward J_s = Ad_{exp(-Omega_s)} J_parent + S_s,
-backward W_parent += Ad_{exp(-Omega_s)}^T W_s), which is cheapest compiled.
+recursions run step by step, which is cheapest compiled:
+
+- forward (``_forward``): per step s from its parent p, the Zanna Omega_s, dOmega_s/dq,
+  g_s = g_p exp(Omega_s), Ad_{exp(-Omega_s)}, the coefficients of T(Omega_s) and
+  S_s = T(Omega_s) dOmega_s;
+- backward (``_subtree_wrenches``): W_p += Ad_{exp(-Omega_s)}^T W_s, W_s the wrench of the
+  subtree below s in s's frame; then Q_e = sum_s S_s^T W_s (eq. 15);
+- the Jacobian: J_s = Ad_{exp(-Omega_s)} J_p + S_s (``_body_jacobians``), dW_s/dq
+  (``_subtree_wrench_derivatives``) and dQ_e/dq (``_load_jacobian``).
+
+Inside, ``tree`` is a :data:`StationArrays`, the station tree's arrays as a named tuple.
 """
 
 from __future__ import annotations
+
+from collections import namedtuple
 
 import numpy as np
 from numba import njit
@@ -30,6 +41,8 @@ from .lie import _EXP_SERIES, _TANGENT_SERIES, SERIES_THRESHOLD
 
 _TANGENT = np.ascontiguousarray(_TANGENT_SERIES)
 _EXP = np.ascontiguousarray(_EXP_SERIES)
+StationArrays = namedtuple(
+    'StationArrays', 'parent phi1 phi2 half_length commutator rest col_lo col_hi')
 
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')
@@ -186,187 +199,279 @@ def _ad_transpose_vector(out, xi, y):
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def _magnus(s, phi1, phi2, half, comm, rest, lo, hi, q, xi1, xi2, omega):
-    """Set xi1, xi2 (strains at the collocation points) and omega (Zanna) of step s."""
-    xi1[:] = rest[s]
-    xi2[:] = rest[s]
-    _gemv(xi1, phi1[s, :, lo:hi], q[lo:hi], 1.0, False)
-    _gemv(xi2, phi2[s, :, lo:hi], q[lo:hi], 1.0, False)
+def _zanna_step(tree, s, q, xi1, xi2, omega):
+    """Set xi1, xi2 (strains at the two collocation points) and Omega_s of step s (Zanna)."""
+    lo, hi = tree.col_lo[s], tree.col_hi[s]
+    xi1[:] = tree.rest[s]
+    xi2[:] = tree.rest[s]
+    _gemv(xi1, tree.phi1[s, :, lo:hi], q[lo:hi], 1.0, False)
+    _gemv(xi2, tree.phi2[s, :, lo:hi], q[lo:hi], 1.0, False)
     for i in range(6):
-        omega[i] = half[s] * (xi1[i] + xi2[i])
-    if comm[s] != 0.0:
-        _ad_apply(omega.reshape(6, 1), xi1, xi2.reshape(6, 1), comm[s])
+        omega[i] = tree.half_length[s] * (xi1[i] + xi2[i])
+    if tree.commutator[s] != 0.0:
+        _ad_apply(omega.reshape(6, 1), xi1, xi2.reshape(6, 1), tree.commutator[s])
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def station_poses_kernel(parent, phi1, phi2, half, comm, rest, col_lo, col_hi, q, base):
-    """Return the pose at every station (eq. 4), without Jacobians."""
-    n_st = parent.size
-    poses = np.zeros((n_st, 4, 4))
+def station_poses_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, q,
+                         base):
+    """Return the pose g_s at every station (eq. 4), without Jacobians."""
+    tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
+    stations = tree.parent.size
+    poses = np.zeros((stations, 4, 4))
     poses[0] = base
     xi1 = np.zeros(6)
     xi2 = np.zeros(6)
     omega = np.zeros(6)
-    for s in range(1, n_st):
-        _magnus(s, phi1, phi2, half, comm, rest, col_lo[s], col_hi[s], q, xi1, xi2, omega)
-        _gemm(poses[s], poses[parent[s]], _exp(omega), 1.0, False)
+    for s in range(1, stations):
+        _zanna_step(tree, s, q, xi1, xi2, omega)
+        _gemm(poses[s], poses[tree.parent[s]], _exp(omega), 1.0, False)
     return poses
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def generalized_load_kernel(
-    parent, phi1, phi2, half, comm, rest, col_lo, col_hi, q, base, dead, follower, want_jacobian
-):
-    """Q_e and dQ_e/dq; a step's basis is nonzero only in columns [col_lo, col_hi)."""
-    n_st, n = parent.size, q.size
-    adinv = np.zeros((n_st, 6, 6))
-    svec = np.zeros((n_st, 6, n))
-    dom = np.zeros((n_st, 6, n))
-    omega = np.zeros((n_st, 6))
-    coef_c = np.zeros((n_st, 5))
-    coef_d = np.zeros((n_st, 5))
-    powers = np.zeros((n_st, 5, 6, n))
-    poses = np.zeros((n_st, 4, 4))
+def _forward(tree, q, base, want_jacobian):
+    """
+    Forward pass over the steps: everything of a step that depends on q alone.
+
+    Returns g_s, Omega_s, dOmega_s (6, n), Ad_{exp(-Omega_s)}, the coefficients c_m, d_m of
+    T(Omega_s), and with ``want_jacobian`` the powers ad_Omega^m dOmega (m = 0..4) and
+    S_s = T(Omega_s) dOmega_s = sum_m c_m ad_Omega^m dOmega_s.
+    """
+    stations, n = tree.parent.size, q.size
+    poses = np.zeros((stations, 4, 4))
     poses[0] = base
+    omega = np.zeros((stations, 6))
+    d_omega = np.zeros((stations, 6, n))
+    ad_inv = np.zeros((stations, 6, 6))
+    coef_c = np.zeros((stations, 5))
+    coef_d = np.zeros((stations, 5))
+    wide = n if want_jacobian else 0    # the residual alone needs neither
+    ad_powers = np.zeros((stations, 5, 6, wide))
+    s_vec = np.zeros((stations, 6, wide))
     xi1 = np.zeros(6)
     xi2 = np.zeros(6)
-    for s in range(1, n_st):
-        lo, hi = col_lo[s], col_hi[s]
-        p1, p2, ds = phi1[s, :, lo:hi], phi2[s, :, lo:hi], dom[s, :, lo:hi]
-        _magnus(s, phi1, phi2, half, comm, rest, lo, hi, q, xi1, xi2, omega[s])
+    for s in range(1, stations):
+        lo, hi = tree.col_lo[s], tree.col_hi[s]
+        phi1, phi2 = tree.phi1[s, :, lo:hi], tree.phi2[s, :, lo:hi]
+        d_om = d_omega[s, :, lo:hi]
+        _zanna_step(tree, s, q, xi1, xi2, omega[s])
+        # dOmega/dq = h/2 (Phi1 + Phi2) + c (ad_xi1 Phi2 - ad_xi2 Phi1)
         for i in range(6):
             for j in range(hi - lo):
-                ds[i, j] = half[s] * (p1[i, j] + p2[i, j])
-        if comm[s] != 0.0:
-            _ad_apply(ds, xi1, p2, comm[s])
-            _ad_apply(ds, xi2, p1, -comm[s])
+                d_om[i, j] = tree.half_length[s] * (phi1[i, j] + phi2[i, j])
+        if tree.commutator[s] != 0.0:
+            _ad_apply(d_om, xi1, phi2, tree.commutator[s])
+            _ad_apply(d_om, xi2, phi1, -tree.commutator[s])
         g = _exp(omega[s])
-        adinv[s] = _adjoint_inverse(g)
-        _gemm(poses[s], poses[parent[s]], g, 1.0, False)
+        ad_inv[s] = _adjoint_inverse(g)
+        _gemm(poses[s], poses[tree.parent[s]], g, 1.0, False)
         theta = np.sqrt(omega[s, 0] ** 2 + omega[s, 1] ** 2 + omega[s, 2] ** 2)
         _tangent_coefficients(theta, coef_c[s], coef_d[s])
         if not want_jacobian:
             continue
-        powers[s, 0, :, lo:hi] = ds
+        ad_powers[s, 0, :, lo:hi] = d_om
         for r in range(1, 5):
-            _ad_apply(powers[s, r, :, lo:hi], omega[s], powers[s, r - 1, :, lo:hi], 1.0)
+            _ad_apply(ad_powers[s, r, :, lo:hi], omega[s], ad_powers[s, r - 1, :, lo:hi], 1.0)
         for m in range(5):
             cm = coef_c[s, m]
             for i in range(6):
                 for j in range(lo, hi):
-                    svec[s, i, j] += cm * powers[s, m, i, j]
+                    s_vec[s, i, j] += cm * ad_powers[s, m, i, j]
+    return poses, omega, d_omega, ad_inv, coef_c, coef_d, ad_powers, s_vec
 
-    dead_body = np.zeros((n_st, 6))
-    for s in range(n_st):
+
+@njit(cache=True, fastmath=True, error_model='numpy')
+def _subtree_wrenches(tree, poses, ad_inv, dead, follower):
+    """
+    Return W_s, the wrench of the subtree below s in s's frame, and F_dead in body axes.
+
+    F_s = follower_s + R_s^T dead_s; W_parent += Ad_{exp(-Omega_s)}^T W_s, from the tips down.
+    """
+    stations = tree.parent.size
+    dead_body = np.zeros((stations, 6))
+    for s in range(stations):
         rot = poses[s, :3, :3]
         _gemv(dead_body[s, :3], rot, dead[s, :3], 1.0, True)
         _gemv(dead_body[s, 3:], rot, dead[s, 3:], 1.0, True)
     wrench = follower + dead_body
-    for s in range(n_st - 1, 0, -1):
-        _gemv(wrench[parent[s]], adinv[s], wrench[s], 1.0, True)
+    for s in range(stations - 1, 0, -1):
+        _gemv(wrench[tree.parent[s]], ad_inv[s], wrench[s], 1.0, True)
+    return wrench, dead_body
+
+
+@njit(cache=True, fastmath=True, error_model='numpy')
+def _load_without_jacobian(tree, omega, d_omega, coef_c, wrench, n):
+    """Q_e = sum_s dOmega_s^T (T_s^T W_s), with T^T W = sum_m c_m (ad_Omega^T)^m W (eq. 15)."""
     load = np.zeros(n)
-    d_load = np.zeros((n, n))
-    if not want_jacobian:
-        # Q_e = sum_s dOmega_s^T (T_s^T W_s), with T^T W = sum_m c_m (ad^T)^m W.
-        dual = np.zeros(6)
-        nxt = np.zeros(6)
-        tw = np.zeros(6)
-        for s in range(1, n_st):
-            lo, hi = col_lo[s], col_hi[s]
-            if hi == lo:
-                continue
-            dual[:] = wrench[s]
-            tw[:] = 0.0
-            for m in range(5):
-                for i in range(6):
-                    tw[i] += coef_c[s, m] * dual[i]
-                if m < 4:
-                    _ad_transpose_vector(nxt, omega[s], dual)
-                    dual[:] = nxt
-            _gemv(load[lo:hi], dom[s, :, lo:hi], tw, 1.0, True)
-        return load, d_load
-    for s in range(1, n_st):
-        lo, hi = col_lo[s], col_hi[s]
-        _gemv(load[lo:hi], svec[s, :, lo:hi], wrench[s], 1.0, True)
-
-    # J_s is nonzero only in the columns of s and its ancestors: [0, reach[s]).
-    reach = np.zeros(n_st, dtype=np.int64)
-    jac = np.zeros((n_st, 6, n))
-    for s in range(1, n_st):
-        reach[s] = max(reach[parent[s]], col_hi[s])
-        jac[s] = svec[s]
-        _gemm(jac[s, :, : reach[s]], adinv[s], jac[parent[s], :, : reach[s]], 1.0, False)
-    d_wrench = np.zeros((n_st, 6, n))
-    for s in range(n_st):
-        if (
-            dead[s, 0] == 0.0
-            and dead[s, 1] == 0.0
-            and dead[s, 2] == 0.0
-            and dead[s, 3] == 0.0
-            and dead[s, 4] == 0.0
-            and dead[s, 5] == 0.0
-        ):
+    dual = np.zeros(6)
+    next_dual = np.zeros(6)
+    t_w = np.zeros(6)
+    for s in range(1, tree.parent.size):
+        lo, hi = tree.col_lo[s], tree.col_hi[s]
+        if hi == lo:
             continue
-        # d(R^T f)/dq = (R^T f)~ omega_J, and likewise for the moment.
-        ang = jac[s, :3, : reach[s]]
-        for c in range(reach[s]):
-            _cross_into(d_wrench[s], 0, dead_body[s], 0, ang, c, 1.0)
-            _cross_into(d_wrench[s], 3, dead_body[s], 3, ang, c, 1.0)
-    tmp = np.zeros((6, n))
-    for s in range(n_st - 1, 0, -1):
-        lo, hi = col_lo[s], col_hi[s]
-        tmp[:] = d_wrench[s]
-        _coad_apply(tmp[:, lo:hi], wrench[s], svec[s, :, lo:hi], -1.0)
-        _gemm(d_wrench[parent[s]], adinv[s], tmp, 1.0, True)
+        dual[:] = wrench[s]
+        t_w[:] = 0.0
+        for m in range(5):
+            for i in range(6):
+                t_w[i] += coef_c[s, m] * dual[i]
+            if m < 4:
+                _ad_transpose_vector(next_dual, omega[s], dual)
+                dual[:] = next_dual
+        _gemv(load[lo:hi], d_omega[s, :, lo:hi], t_w, 1.0, True)
+    return load
 
+
+@njit(cache=True, fastmath=True, error_model='numpy')
+def _body_jacobians(tree, ad_inv, s_vec):
+    """
+    Return J_s = Ad_{exp(-Omega_s)} J_parent + S_s, and reach_s.
+
+    J_s is nonzero only in the columns of s and its ancestors, [0, reach_s).
+    """
+    stations, n = s_vec.shape[0], s_vec.shape[2]
+    reach = np.zeros(stations, dtype=np.int64)
+    jac = np.zeros((stations, 6, n))
+    for s in range(1, stations):
+        p = tree.parent[s]
+        reach[s] = max(reach[p], tree.col_hi[s])
+        jac[s] = s_vec[s]
+        _gemm(jac[s, :, : reach[s]], ad_inv[s], jac[p, :, : reach[s]], 1.0, False)
+    return jac, reach
+
+
+@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+def _is_zero(v):
+    for x in v:
+        if x != 0.0:
+            return False
+    return True
+
+
+@njit(cache=True, fastmath=True, error_model='numpy')
+def _subtree_wrench_derivatives(tree, ad_inv, s_vec, jac, reach, dead, dead_body, wrench):
+    """
+    Return dW_s/dq (6, n) for every station.
+
+    d(R^T f)/dq = (R^T f)~ omega_J for the dead loads (followers are constant), then
+    dW_parent += Ad_{exp(-Omega_s)}^T (dW_s - M(W_s) S_s), from the tips down.
+    """
+    stations, n = s_vec.shape[0], s_vec.shape[2]
+    d_wrench = np.zeros((stations, 6, n))
+    for s in range(stations):
+        if _is_zero(dead[s]):
+            continue
+        angular = jac[s, :3, : reach[s]]
+        for c in range(reach[s]):
+            _cross_into(d_wrench[s], 0, dead_body[s], 0, angular, c, 1.0)
+            _cross_into(d_wrench[s], 3, dead_body[s], 3, angular, c, 1.0)
+    moved = np.zeros((6, n))
+    for s in range(stations - 1, 0, -1):
+        lo, hi = tree.col_lo[s], tree.col_hi[s]
+        moved[:] = d_wrench[s]
+        _coad_apply(moved[:, lo:hi], wrench[s], s_vec[s, :, lo:hi], -1.0)
+        _gemm(d_wrench[tree.parent[s]], ad_inv[s], moved, 1.0, True)
+    return d_wrench
+
+
+@njit(cache=True, fastmath=True, error_model='numpy')
+def _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, lo, hi, out,
+                      partial):
+    """
+    Set out = d(W^T T(Omega) dOmega_j)/dOmega for each column j of step s (6, hi - lo).
+
+    Through theta (the d_m terms) and through the powers of ad_Omega (the c_m terms);
+    ``duals[m]`` = (ad_Omega^T)^m W; ``partial`` is scratch of the shape of ``out``.
+    """
+    w = hi - lo
+    d_om = d_omega[s, :, lo:hi]
+    out[:] = 0.0
+    for m in range(1, 5):
+        for j in range(w):
+            acc = 0.0
+            for i in range(6):
+                acc += duals[m, i] * d_om[i, j]
+            for i in range(3):
+                out[i, j] += coef_d[s, m] * acc * omega[s, i]
+    for ell in range(4):
+        partial[:] = 0.0
+        for r in range(4 - ell):
+            cr = coef_c[s, r + ell + 1]
+            for i in range(6):
+                for j in range(w):
+                    partial[i, j] += cr * ad_powers[s, r, i, lo + j]
+        _coad_apply(out, duals[ell], partial, -1.0)
+
+
+@njit(cache=True, fastmath=True, error_model='numpy')
+def _load_jacobian(tree, omega, d_omega, coef_c, coef_d, ad_powers, s_vec, wrench, d_wrench):
+    """
+    dQ_e/dq = sum_s [S_s^T dW_s + (dS_s/dq)^T W_s].
+
+    dS/dq splits into the gradient of T(Omega) (``_tangent_gradient``) times dOmega, and
+    T(Omega)^T W contracted with d2Omega/dq2 = c (ad_{Phi1_a} Phi2_b + ad_{Phi1_b} Phi2_a).
+    """
+    n = s_vec.shape[2]
+    d_load = np.zeros((n, n))
     duals = np.zeros((5, 6))
-    grad = np.zeros((6, n))
-    z = np.zeros((6, n))
-    tw = np.zeros(6)
-    m1 = np.zeros((6, n))
+    gradient = np.zeros((6, n))
+    scratch = np.zeros((6, n))
+    t_w = np.zeros(6)
+    m_phi1 = np.zeros((6, n))
     cross = np.zeros((n, n))
-    for s in range(1, n_st):
-        lo, hi = col_lo[s], col_hi[s]
+    for s in range(1, tree.parent.size):
+        lo, hi = tree.col_lo[s], tree.col_hi[s]
         if hi == lo:
             continue
         w = hi - lo
-        ds = dom[s, :, lo:hi]
-        _gemm(d_load[lo:hi], svec[s, :, lo:hi], d_wrench[s], 1.0, True)
-        # Gradient of W^T T(Omega) dOmega_j through theta and the powers of ad.
+        _gemm(d_load[lo:hi], s_vec[s, :, lo:hi], d_wrench[s], 1.0, True)
         duals[0] = wrench[s]
         for m in range(1, 5):
             _ad_transpose_vector(duals[m], omega[s], duals[m - 1])
-        gs = grad[:, :w]
-        gs[:] = 0.0
-        for m in range(1, 5):
-            for j in range(w):
-                acc = 0.0
-                for i in range(6):
-                    acc += duals[m, i] * ds[i, j]
-                for i in range(3):
-                    gs[i, j] += coef_d[s, m] * acc * omega[s, i]
-        zs = z[:, :w]
-        for ell in range(4):
-            zs[:] = 0.0
-            for r in range(4 - ell):
-                cr = coef_c[s, r + ell + 1]
-                for i in range(6):
-                    for j in range(w):
-                        zs[i, j] += cr * powers[s, r, i, lo + j]
-            _coad_apply(gs, duals[ell], zs, -1.0)
-        _gemm(d_load[lo:hi, lo:hi], gs, ds, 1.0, True)
-        # T^T W contracted with the Zanna commutator's second derivative.
-        if comm[s] != 0.0:
-            tw[:] = 0.0
+        grad = gradient[:, :w]
+        _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, lo, hi, grad,
+                          scratch[:, :w])
+        _gemm(d_load[lo:hi, lo:hi], grad, d_omega[s, :, lo:hi], 1.0, True)
+        if tree.commutator[s] != 0.0:
+            t_w[:] = 0.0
             for m in range(5):
-                tw += coef_c[s, m] * duals[m]
-            ms = m1[:, :w]
-            ms[:] = 0.0
-            _coad_apply(ms, tw, phi1[s, :, lo:hi], 1.0)
-            cs = cross[:w, :w]
-            cs[:] = 0.0
-            _gemm(cs, ms, phi2[s, :, lo:hi], comm[s], True)
+                t_w += coef_c[s, m] * duals[m]
+            m1 = m_phi1[:, :w]
+            m1[:] = 0.0
+            _coad_apply(m1, t_w, tree.phi1[s, :, lo:hi], 1.0)
+            block = cross[:w, :w]
+            block[:] = 0.0
+            _gemm(block, m1, tree.phi2[s, :, lo:hi], tree.commutator[s], True)
             for i in range(w):
                 for j in range(w):
-                    d_load[lo + i, lo + j] += cs[i, j] + cs[j, i]
+                    d_load[lo + i, lo + j] += block[i, j] + block[j, i]
+    return d_load
+
+
+@njit(cache=True, fastmath=True, error_model='numpy')
+def generalized_load_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi,
+                            q, base, dead, follower, want_jacobian):
+    """
+    Return Q_e (eq. 15) and dQ_e/dq (zeros unless ``want_jacobian``).
+
+    The tree's arrays come one by one (numba dispatches on arrays fastest) and are packed
+    into a :data:`StationArrays` here.
+    """
+    tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
+    n = q.size
+    poses, omega, d_omega, ad_inv, coef_c, coef_d, ad_powers, s_vec = _forward(
+        tree, q, base, want_jacobian)
+    wrench, dead_body = _subtree_wrenches(tree, poses, ad_inv, dead, follower)
+    if not want_jacobian:
+        return _load_without_jacobian(tree, omega, d_omega, coef_c, wrench, n), np.zeros((n, n))
+    load = np.zeros(n)
+    for s in range(1, tree.parent.size):
+        lo, hi = tree.col_lo[s], tree.col_hi[s]
+        _gemv(load[lo:hi], s_vec[s, :, lo:hi], wrench[s], 1.0, True)
+    jac, reach = _body_jacobians(tree, ad_inv, s_vec)
+    d_wrench = _subtree_wrench_derivatives(tree, ad_inv, s_vec, jac, reach, dead, dead_body,
+                                           wrench)
+    d_load = _load_jacobian(tree, omega, d_omega, coef_c, coef_d, ad_powers, s_vec, wrench,
+                            d_wrench)
     return load, d_load

@@ -75,12 +75,19 @@ def test_kernel_matches_numpy(strains, order, scale):
 
 
 def test_kernel_is_the_default_when_numba_is_present():
-    assert kinematics._KERNEL is not None
+    assert kinematics.compiled_available() and kinematics.using_compiled()
 
 
-def test_pose_kernel_matches_numpy(two_module, monkeypatch):
+def test_the_switch_turns_the_kernels_off_and_restores_them():
+    with kinematics.compiled_kernels(False):
+        assert not kinematics.using_compiled()
+    assert kinematics.using_compiled()
+
+
+def test_pose_kernel_matches_numpy(two_module):
     tree, _, _ = two_module.build_tree([(0, 0.013), (1, 0.004), (2, 0.1)])
     q = np.random.default_rng(3).normal(size=two_module.dof) * 0.5
     compiled = kinematics.station_poses(tree, q, two_module.base)
-    monkeypatch.setattr(kinematics, '_POSES_KERNEL', None)
-    assert np.allclose(compiled, kinematics.station_poses(tree, q, two_module.base), atol=1e-14)
+    with kinematics.compiled_kernels(False):
+        reference = kinematics.station_poses(tree, q, two_module.base)
+    assert np.allclose(compiled, reference, atol=1e-14)

@@ -50,11 +50,10 @@ def random_state(problem, rng, scale=0.3):
 
 
 @pytest.fixture(params=['default', 'numpy'])
-def load_kernel(request, monkeypatch):
+def load_kernel(request):
     """Run with the default load kernel (compiled if numba is present) and the numpy one."""
-    if request.param == 'numpy':
-        monkeypatch.setattr(kinematics, '_KERNEL', None)
-    return request.param
+    with kinematics.compiled_kernels(kinematics.using_compiled() and request.param == 'default'):
+        yield request.param
 
 
 @pytest.mark.parametrize('name', sorted(SCENES))
