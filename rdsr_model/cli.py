@@ -133,6 +133,8 @@ def build_parser() -> argparse.ArgumentParser:
     rpt = sub.add_parser('report', help='write the evaluation report of a replayed bag')
     rpt.add_argument('bag')
     rpt.add_argument('--out', required=True, metavar='DIR')
+    rpt.add_argument('--params', help='ROS parameter YAML: the robot the bag was replayed with '
+                                      '(default: the bundled params.yaml)')
     rpt.add_argument('--distro', **distro)
     return parser
 
@@ -180,6 +182,12 @@ def _node_parameters(args, node: str) -> dict:
     return load_ros_parameters(args.params or config_path('params.yaml'), node, specs)
 
 
+def _body_length(args) -> float:
+    """Return the straight length (m) of the model node's robot: tip errors are relative to it."""
+    path = _node_parameters(args, 'model_node')['robot_description']
+    return load_description(path or config_path('rdsr_two_module.yaml')).length
+
+
 def replay_command(args) -> int:
     """Replay a bag through the node cores (and write the report)."""
     from .replay import replay
@@ -219,7 +227,7 @@ def replay_command(args) -> int:
     for note in report.notes:
         print(f'note: {note}')
     if args.report:
-        summary = write_report(args.out, args.report, args.distro)
+        summary = write_report(args.out, args.report, _body_length(args), args.distro)
         _print_tip_summary(summary)
         print(f'report written to {args.report}')
     return 0
@@ -264,7 +272,7 @@ def report_command(args) -> int:
     """Write the evaluation report of a replayed bag."""
     from .report import write_report
     _report_folder('--out', args.out)
-    summary = write_report(args.bag, args.out, args.distro)
+    summary = write_report(args.bag, args.out, _body_length(args), args.distro)
     for note in summary['missing']:
         print(f'note: {note}')
     _print_tip_summary(summary)

@@ -107,6 +107,11 @@ class RobotDescription:
     raw: dict
 
     @property
+    def length(self) -> float:
+        """Return the length of the body from the base to the tip (m), when straight."""
+        return float(sum(link.length for link in self.links))
+
+    @property
     def soft_links(self) -> list[SoftLink]:
         """Return the soft links in order from the base."""
         return [link for link in self.links if isinstance(link, SoftLink)]

@@ -85,8 +85,12 @@ def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluat
             'loads': loads, 'sensor_names': names or [], 'missing': missing}
 
 
-def summarize(data: dict, body_length: float = 0.330) -> dict:
-    """Numbers of the report: tip error per load, sensor RMSE per sensor and load (eq. 19)."""
+def summarize(data: dict, body_length: float) -> dict:
+    """
+    Numbers of the report: tip error per load, sensor RMSE per sensor and load (eq. 19).
+
+    ``body_length`` (m) is the robot's straight length, which tip errors are relative to.
+    """
     by_load_tip = defaultdict(list)
     for stamp, tip in data['tips'].items():
         if stamp in data['truths'] and stamp in data['loads']:
@@ -117,16 +121,18 @@ def summarize(data: dict, body_length: float = 0.330) -> dict:
     if not tip and not sensors:
         raise BagError('nothing to report: no command with a ground truth or a sensor error')
     return {'tip_error': tip, 'sensor_error': sensors, 'missing': data.get('missing', []),
+            'body_length_m': body_length,
             '_raw': {'tip': {k: v for k, v in by_load_tip.items()},
                      'sensor': {k: [e for e, _ in v] for k, v in by_load_sensor.items()}}}
 
 
-def write_report(bag: str | Path, out_dir: str | Path, distro: str = 'jazzy') -> dict:
+def write_report(bag: str | Path, out_dir: str | Path, body_length: float,
+                 distro: str = 'jazzy') -> dict:
     """Write the PNG figures, summary.json and summary.md of a replayed bag."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     data = collect(bag, distro)
-    summary = summarize(data)
+    summary = summarize(data, body_length)
     raw = summary.pop('_raw')
     names = data['sensor_names']
     _figures(out, raw, summary, names)
@@ -146,8 +152,10 @@ def _figures(out: Path, raw: dict, summary: dict, names: list[str]) -> None:
         ax.boxplot([1e3 * np.array(raw['tip'][k]) for k in loads])
         ax.set_xticks(range(1, len(loads) + 1), [f'{k:g} gf' for k in loads])
         ax.set_ylabel('tip position error (mm)')
-        right = ax.secondary_yaxis('right', functions=(lambda mm: mm / 3.3, lambda p: p * 3.3))
-        right.set_ylabel('% of body length (330 mm)')
+        mm = 1e3 * summary['body_length_m']
+        right = ax.secondary_yaxis('right',
+                                   functions=(lambda e: e / mm * 100, lambda p: p * mm / 100))
+        right.set_ylabel(f'% of body length ({mm:g} mm)')
         ax.set_title('Tip position error per load (cf. Fig. 5)')
         fig.tight_layout()
         fig.savefig(out / 'tip_error.png', dpi=120)
@@ -180,7 +188,8 @@ def _figures(out: Path, raw: dict, summary: dict, names: list[str]) -> None:
 
 def _markdown(summary: dict, names: list[str]) -> str:
     lines = ['# Evaluation report', '', '## Tip position error (Fig. 5)', '',
-             '| load (gf) | n | mean (mm) | median (mm) | max (mm) | mean (% of 330 mm) |',
+             '| load (gf) | n | mean (mm) | median (mm) | max (mm) | mean (% of '
+             f"{1e3 * summary['body_length_m']:g} mm) |",
              '|---|---|---|---|---|---|']
     for load, row in summary['tip_error'].items():
         lines.append(f"| {load} | {row['n']} | {row['mean_mm']:.2f} | {row['median_mm']:.2f} | "

@@ -203,7 +203,7 @@ def test_report_numbers_match_a_hand_computation(tmp_path):
                       msgs.joint_state(f, stamp, names, position=predicted))
             out.write('pss_lengths/error', stamp,
                       msgs.joint_state(f, stamp, names, position=error))
-    summary = summarize(collect(bag))
+    summary = summarize(collect(bag), 0.330)
     assert summary['tip_error']['0']['n'] == 2
     assert summary['tip_error']['0']['mean_mm'] == pytest.approx((1.0 + 5.0) / 2)
     assert summary['tip_error']['100']['max_mm'] == pytest.approx(2.0)
@@ -214,8 +214,11 @@ def test_report_numbers_match_a_hand_computation(tmp_path):
     rel = np.sqrt(np.mean((np.array([0.001, 0.003]) / measured) ** 2)) * 100
     assert s0['rmse_percent']['S1'] == pytest.approx(rel)
     assert summary['sensor_error']['100']['rmse_mm']['S2'] == pytest.approx(1.0)
-    written = write_report(bag, tmp_path / 'report')
+    written = write_report(bag, tmp_path / 'report', 0.330)
     assert written['tip_error'] == summary['tip_error']
+    half = summarize(collect(bag), 0.165)['tip_error']['0']['mean_percent_of_length']
+    assert half == pytest.approx(2 * summary['tip_error']['0']['mean_percent_of_length'])
+    assert '% of 330 mm' in (tmp_path / 'report' / 'summary.md').read_text()
     for name in ('tip_error.png', 'sensor_error.png', 'sensor_rmse.png', 'summary.json',
                  'summary.md'):
         assert (tmp_path / 'report' / name).stat().st_size > 0
