@@ -57,11 +57,7 @@ def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
         model = core.estimator.model
         rest = model.rod_paths.rest
         span = {s.name: s.span[1] - s.span[0] for s in model.sensors}
-        sensor_rod = {s.name: next(i for i, r in enumerate(model.rods)
-                                   if r.link == s.link and np.allclose(
-                                       r.offset / np.linalg.norm(r.offset),
-                                       s.offset / np.linalg.norm(s.offset)))
-                      for s in model.sensors}
+        sensor_rod = {s.name: s.rod for s in model.sensors}
         current, active, rows = None, False, []
         for message in reader.messages():
             topic = used.get(message.topic)

@@ -100,6 +100,7 @@ class Sensor:
     link: int
     span: tuple[float, float]
     offset: np.ndarray
+    rod: int  # index of the rod it lies along
 
 
 class RobotModel:
@@ -119,7 +120,7 @@ class RobotModel:
                 start += basis.dof
         self.dof = start
         self.link_start = np.concatenate([[0.0], np.cumsum([link.length for link in self.links])])
-        self.total_length = float(self.link_start[-1])
+        self.total_length = description.length
         self.base = np.eye(4)
         self.base[:3, :3] = quaternion_to_matrix(description.base_orientation)
         self.base[:3, 3] = description.base_position
@@ -160,13 +161,13 @@ class RobotModel:
 
     def _make_sensors(self) -> list[Sensor]:
         sensors = []
-        for rod in self.rods:
+        for k, rod in enumerate(self.rods):
             link = self.links[rod.link]
             if link.sensors is None:
                 continue
             offset = link.sensors.radius * np.array([0.0, np.cos(rod.angle), np.sin(rod.angle)])
             for span in link.sensors.spans:
-                sensors.append(Sensor(f'S{len(sensors) + 1}', rod.link, span, offset))
+                sensors.append(Sensor(f'S{len(sensors) + 1}', rod.link, span, offset, k))
         return sensors
 
     def rods_present(self, link: int) -> list[Rod]:

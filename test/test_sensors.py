@@ -16,7 +16,6 @@
 
 import numpy as np
 
-from conftest import central_difference
 from rdsr_model.configurations import arc_strain
 from rdsr_model.sensors import sensor_lengths, sensor_strains
 
@@ -40,32 +39,3 @@ def test_arc_bending_shortens_the_inner_sensor(two_module):
     r = 0.021
     expected = [(1 - kappa * r * np.cos(rod.angle - plane)) * 0.050 for rod in two_module.rods[:3]]
     assert np.allclose(sensor_lengths(two_module, q)[:9], np.repeat(expected, 3), atol=1e-15)
-
-
-def test_rod_length_jacobian_and_hessian(two_module):
-    rng = np.random.default_rng(0)
-    q = rng.normal(size=two_module.dof) * 0.3
-    forces = rng.normal(size=6)
-    paths = two_module.rod_paths
-    _, dl, cache = paths.lengths_and_jacobian(q)
-    assert np.allclose(dl, central_difference(paths.lengths, q), atol=1e-9)
-    hess = paths.force_hessian(forces, cache)
-    fd = central_difference(lambda y: paths.lengths_and_jacobian(y)[1].T @ forces, q)
-    assert np.allclose(hess, fd, atol=1e-8)
-    assert np.allclose(hess, hess.T)
-
-
-def test_path_quadratures_are_converged(two_module, monkeypatch):
-    """Default Gauss points per sensor span and per link against four times as many."""
-    from rdsr_model import model as model_module
-
-    q = np.random.default_rng(1).normal(size=two_module.dof) * 0.5
-    monkeypatch.setattr(
-        model_module, 'PATH_POINTS_PER_SENSOR', 4 * model_module.PATH_POINTS_PER_SENSOR
-    )
-    monkeypatch.setattr(
-        model_module, 'PATH_POINTS_PER_LINK', 4 * model_module.PATH_POINTS_PER_LINK
-    )
-    fine = model_module.RobotModel(two_module.description)
-    assert np.allclose(sensor_lengths(fine, q), sensor_lengths(two_module, q), atol=1e-9)
-    assert np.allclose(fine.rod_paths.lengths(q), two_module.rod_paths.lengths(q), atol=1e-9)

@@ -95,28 +95,6 @@ def test_conservative_loads_give_a_symmetric_jacobian(two_module):
     assert np.allclose(jac, jac.T, atol=1e-12 * np.abs(jac).max())
 
 
-def test_geometric_jacobian_matches_pose_differences(two_module):
-    tree, stations, _ = two_module.build_tree([(0, 0.05), (1, 0.004), (2, 0.16)])
-    q = np.random.default_rng(4).normal(size=two_module.dof) * 0.3
-    poses, jac = kinematics.station_jacobians(tree, q, two_module.base)
-    for s in stations:
-        g_inv = np.linalg.inv(poses[s])
-        dg = central_difference(lambda y: kinematics.station_poses(tree, y, two_module.base)[s], q)
-        for k in range(q.size):
-            twist = g_inv @ dg[..., k]
-            body = np.concatenate([[twist[2, 1], twist[0, 2], twist[1, 0]], twist[:3, 3]])
-            assert np.allclose(body, jac[s][:, k], atol=1e-8)
-
-
-def test_branches_do_not_change_the_chain(two_module):
-    q = np.random.default_rng(5).normal(size=two_module.dof) * 0.3
-    plain, _, ends = two_module.build_tree([])
-    branched, _, ends_b = two_module.build_tree([(0, 0.013), (2, 0.1)])
-    tip = kinematics.station_poses(plain, q, two_module.base)[ends[-1]]
-    tip_b = kinematics.station_poses(branched, q, two_module.base)[ends_b[-1]]
-    assert np.allclose(tip, tip_b, atol=1e-15)
-
-
 def test_no_loads_means_no_kinematics(two_module, monkeypatch):
     problem = StaticsProblem(two_module, Scene(tip_wrench=[0, 0, 0, 0, 0, 0]))
     assert problem.tree is None

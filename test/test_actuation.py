@@ -1,0 +1,63 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Rod and sensor path lengths, B = dl/dq and d(Bu)/dq (eqs. 10, 14, 16-17)."""
+
+import numpy as np
+import pytest
+
+from conftest import central_difference
+from rdsr_model.configurations import arc_strain
+
+
+@pytest.mark.parametrize('angle, plane', [(0.4, 0.0), (1.1, 2.0), (2.5, -0.7)])
+def test_rod_lengths_of_a_constant_curvature_arc(two_module, angle, plane):
+    """On an arc of curvature k toward n, a rod at offset d is (1 - k n.d) times as long."""
+    q = arc_strain(two_module, 0, 0.160, angle, plane)
+    toward = np.array([0.0, np.cos(plane), np.sin(plane)])
+    lengths = two_module.rod_paths.lengths(q)
+    for k, rod in enumerate(two_module.rods):
+        inner = 0.160 * (1.0 - angle / 0.160 * toward @ rod.offset)
+        expected = inner if rod.link == 0 else inner + 0.010 + 0.160
+        assert lengths[k] == pytest.approx(expected, abs=1e-14)
+
+
+def test_rod_length_jacobian_and_hessian(two_module):
+    rng = np.random.default_rng(0)
+    q = rng.normal(size=two_module.dof) * 0.3
+    forces = rng.normal(size=6)
+    paths = two_module.rod_paths
+    _, dl, cache = paths.lengths_and_jacobian(q)
+    assert np.allclose(dl, central_difference(paths.lengths, q), atol=1e-9)
+    hess = paths.force_hessian(forces, cache)
+    fd = central_difference(lambda y: paths.lengths_and_jacobian(y)[1].T @ forces, q)
+    assert np.allclose(hess, fd, atol=1e-8)
+    assert np.allclose(hess, hess.T)
+
+
+def test_path_quadratures_are_converged(two_module, monkeypatch):
+    """Default Gauss points per sensor span and per link against four times as many."""
+    from rdsr_model import model as model_module
+    from rdsr_model.sensors import sensor_lengths
+
+    q = np.random.default_rng(1).normal(size=two_module.dof) * 0.5
+    monkeypatch.setattr(
+        model_module, 'PATH_POINTS_PER_SENSOR', 4 * model_module.PATH_POINTS_PER_SENSOR
+    )
+    monkeypatch.setattr(
+        model_module, 'PATH_POINTS_PER_LINK', 4 * model_module.PATH_POINTS_PER_LINK
+    )
+    fine = model_module.RobotModel(two_module.description)
+    assert np.allclose(sensor_lengths(fine, q), sensor_lengths(two_module, q), atol=1e-9)
+    assert np.allclose(fine.rod_paths.lengths(q), two_module.rod_paths.lengths(q), atol=1e-9)
