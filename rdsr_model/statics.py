@@ -64,7 +64,7 @@ class StaticsProblem:
         self.jacobian_scale = self.col_scale[None, :] / self.row_scale[:, None]
         self.tree = None
         self.load_version = 0
-        self._tip = None
+        self._tip = None  # (index of the tip load among the point loads, 0 dead / 1 follower)
         if scene.has_loads:
             self._build_loads()
 
@@ -123,30 +123,35 @@ class StaticsProblem:
             add(i, pw.position, _moment_first(pw.wrench), pw.frame == 'base')
         tree, stations, _ = model.build_tree(points)
         self.tree = tree
-        self.dead = np.zeros((tree.size, 6))
-        self.follower = np.zeros((tree.size, 6))
-        np.add.at(self.dead, stations, np.array(dead))
-        np.add.at(self.follower, stations, np.array(follower))
+        self._stations = stations
+        self._point_loads = (np.array(dead), np.array(follower))
         if scene.has_tip_wrench:
-            self._tip = (
-                stations[tip_point],
-                self.dead if scene.tip_frame == 'base' else self.follower,
-                _moment_first(scene.tip_wrench),
-            )
+            self._tip = (tip_point, 0 if scene.tip_frame == 'base' else 1)
+        self._assemble_loads()
+
+    def _assemble_loads(self) -> None:
+        """Sum the point loads into the dead and follower rows of the tree, from scratch."""
+        rows = []
+        for loads in self._point_loads:
+            out = np.zeros((self.tree.size, 6))
+            np.add.at(out, self._stations, loads)
+            rows.append(out)
+        self.dead, self.follower = rows
 
     def set_tip_wrench(self, wrench) -> None:
         """
-        Change the tip wrench (fx, fy, fz, mx, my, mz), in the same frame.
+        Set the tip wrench (fx, fy, fz, mx, my, mz), in the same frame.
 
-        Only for a problem built with a tip load; cheaper than a new problem.
+        Only for a problem built with a tip load; cheaper than a new problem, and the
+        rows come out exactly as a new problem's would.
         """
         if self._tip is None:
             raise ValueError('tip_wrench: this problem was built without a tip load')
-        station, rows, old = self._tip
-        new = _moment_first(np.asarray(wrench, dtype=float))
-        rows[station] += new - old
-        self._tip = (station, rows, new)
-        self.scene = self.scene.with_changes(tip_wrench=np.asarray(wrench, dtype=float))
+        scene = self.scene.with_changes(tip_wrench=wrench)  # checks the wrench
+        point, kind = self._tip
+        self._point_loads[kind][point] = _moment_first(scene.tip_wrench)
+        self._assemble_loads()
+        self.scene = scene
         self.load_version += 1
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

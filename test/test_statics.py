@@ -228,7 +228,26 @@ def test_set_tip_wrench_matches_a_new_problem(two_module):
     fresh = StaticsProblem(
         two_module, scene.with_changes(tip_wrench=[0.5, 0.3, -1.0, 0.0, 0.02, 0.0])
     )
-    assert np.allclose(fresh.dead, problem.dead) and np.allclose(fresh.follower, problem.follower)
+    assert np.array_equal(fresh.dead, problem.dead)
+    assert np.array_equal(fresh.follower, problem.follower)
     assert np.allclose(StaticsSolver(fresh).solve(first.lengths).require().x, changed.x, atol=1e-9)
     with pytest.raises(ValueError, match='without a tip load'):
         StaticsProblem(two_module, Scene()).set_tip_wrench(np.zeros(6))
+
+
+@pytest.mark.parametrize('frame', ['base', 'tip'])
+def test_set_tip_wrench_sets_rather_than_accumulates(two_module, frame):
+    """Huge, opposite and rejected wrenches leave no trace in the load rows."""
+    sane = [1.96, 0.0, 0.0, 0.0, 0.0, 0.0]
+    scene = Scene(gravity=[9.81, 0, 0], tip_wrench=sane, tip_frame=frame)
+    problem = StaticsProblem(two_module, scene)
+    huge = [[1e20, 0, 0, 0, 0, 0], [1e308, 0, 0, 0, 0, 1e308], [-1e308, 0, 0, 0, 0, -1e308]]
+    for wrench in huge:
+        problem.set_tip_wrench(wrench)
+    with pytest.raises(ValueError, match='tip_wrench: expected 6 finite numbers'):
+        problem.set_tip_wrench([np.nan, 0, 0, 0, 0, 0])
+    assert np.array_equal(problem.scene.tip_wrench, [-1e308, 0, 0, 0, 0, -1e308])
+    problem.set_tip_wrench(sane)
+    fresh = StaticsProblem(two_module, scene)
+    assert np.array_equal(problem.dead, fresh.dead)
+    assert np.array_equal(problem.follower, fresh.follower)
