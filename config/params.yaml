@@ -9,6 +9,10 @@
     gravity_enabled: true
     gravity: [9.81, 0.0, 0.0]      # the robot hangs along the base +x axis
     tip_load_enabled: true
+    max_tip_force: 100.0           # N; larger tip loads are rejected
+    max_tip_moment: 10.0           # N m
+    min_rod_length_ratio: 0.5      # accepted rod commands: [0.5, 2] x rest length
+    max_rod_length_ratio: 2.0
     queue_depth: 100
     load_timeout: 0.5
     bending_order: 3
@@ -19,6 +23,7 @@
     zanna_order: 4
     solver_tolerance: 1.0e-10
     max_iterations: 40
+    solve_time_budget: 0.02        # s; a failing solve gives up after this
     warm_start: true
     backbone_samples: 34
     marker_period: 0.033
@@ -29,4 +34,8 @@
     voltages_topic: daq/voltages
     queue_depth: 100
     pairing_tolerance: 0.05
+    max_stamp_gap: 1.0             # s; farther stamps are warned about, not waited for
+    max_pending: 1000
+    min_length_ratio: 0.5          # plausible measured lengths: [0.5, 2] x rest length
+    max_length_ratio: 2.0
     diagnostics_period: 0.1

@@ -167,9 +167,51 @@ def _default(typestore, detail):
 # -- stamps -------------------------------------------------------------------
 
 
+# builtin_interfaces/Time: sec is an int32, nanosec a uint32 (normalised: below 1e9).
+SEC_RANGE = (-(2**31), 2**31 - 1)
+NANOSEC_RANGE = (0, 2**32 - 1)
+STAMP_RANGE = (SEC_RANGE[0] * 1_000_000_000, SEC_RANGE[1] * 1_000_000_000 + 999_999_999)
+
+
 def stamp_ns(msg) -> int:
-    """Header stamp of a stamped message in ns."""
-    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+    """
+    Header stamp of a stamped message in ns; ValueError for a stamp Time cannot hold.
+
+    A nanosec of 1e9 or more carries into the seconds; the sum must still fit.
+    """
+    stamp = msg.header.stamp
+    for field, value, (low, high), kind in (
+        ('sec', stamp.sec, SEC_RANGE, 'int32'),
+        ('nanosec', stamp.nanosec, NANOSEC_RANGE, 'uint32'),
+    ):
+        if (
+            isinstance(value, (bool, np.bool_))
+            or not isinstance(value, (int, np.integer))
+            or not low <= value <= high
+        ):
+            raise ValueError(f'header.stamp.{field}: {value!r}; accepted: an integer in '
+                             f'[{low}, {high}] ({kind})')
+    return check_stamp(int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec), 'header.stamp')
+
+
+def check_stamp(stamp: int, field: str = 'stamp') -> int:
+    """Return the stamp (ns) if builtin_interfaces/Time can hold it; ValueError names the field."""
+    if isinstance(stamp, (bool, np.bool_)) or not isinstance(stamp, (int, np.integer)):
+        raise ValueError(f'{field}: expected an integer count of ns, got a {type(stamp).__name__}')
+    stamp = int(stamp)
+    low, high = STAMP_RANGE
+    if not low <= stamp <= high:
+        sec, nanosec = divmod(stamp, 1_000_000_000)
+        raise ValueError(
+            f'{field}: {sec} s + {nanosec} ns does not fit builtin_interfaces/Time; '
+            f'accepted sec range [{SEC_RANGE[0]}, {SEC_RANGE[1]}]'
+        )
+    return stamp
+
+
+def number(value: float, spec: str = '.3e') -> str:
+    """Format a number for a diagnostic: 'none' for inf and nan, never the words themselves."""
+    return format(value, spec) if np.isfinite(value) else 'none'
 
 
 def due(stamp: int, last: int | None, period: float) -> bool:
@@ -182,7 +224,7 @@ def due(stamp: int, last: int | None, period: float) -> bool:
 
 
 def header(factory: MessageFactory, stamp: int, frame_id: str):
-    sec, nanosec = divmod(int(stamp), 1_000_000_000)
+    sec, nanosec = divmod(check_stamp(stamp), 1_000_000_000)
     return factory.new(
         'std_msgs/msg/Header',
         stamp=factory.new('builtin_interfaces/msg/Time', sec=sec, nanosec=nanosec),

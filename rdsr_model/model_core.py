@@ -24,7 +24,9 @@ published for it, the last good estimate stays, and the reason goes to
 
 from __future__ import annotations
 
+import math
 import time
+from dataclasses import replace
 from typing import Any, Callable
 
 import numpy as np
@@ -32,7 +34,7 @@ import numpy as np
 from . import messages as msgs
 from .description import DescriptionError, load_description, read_yaml
 from .model import RobotModel
-from .parameters import MODEL_PARAMETERS, validate, with_defaults
+from .parameters import MODEL_PARAMETERS, check_model_parameters, validate, with_defaults
 from .resources import config_path
 from .scene import Scene
 from .shape import ShapeSampler
@@ -60,6 +62,9 @@ _REBUILD = {
     'gravity',
     'solver_tolerance',
     'max_iterations',
+    'solve_time_budget',
+    'min_rod_length_ratio',
+    'max_rod_length_ratio',
     'warm_start',
     'backbone_samples',
 }
@@ -78,6 +83,9 @@ class _Estimator:
             tolerance=params['solver_tolerance'],
             max_iterations=params['max_iterations'],
             warm_start=params['warm_start'],
+            min_length_ratio=params['min_rod_length_ratio'],
+            max_length_ratio=params['max_rod_length_ratio'],
+            time_budget=params['solve_time_budget'],
         )
         self.solvers: dict[str | None, StaticsSolver] = {}
         self.sampler = _Sampler(self.model, params['backbone_samples'])
@@ -87,9 +95,16 @@ class _Estimator:
         self.sensor_rest = self.model.sensor_rest_lengths
 
     def warm_up(self) -> None:
-        """Solve once near rest, so the compiled kernels are loaded before the first command."""
-        solver = self.solver(None, None)
-        solver.solve(solver.problem.rest_lengths * 1.001)
+        """
+        Solve near rest, with and without a tip load, and sample a shape.
+
+        So the compiled kernels are loaded before the first command, whose solve
+        would otherwise spend its time budget on loading them.
+        """
+        untimed = replace(self.options, time_budget=0.0)
+        for wrench in (None, np.r_[1e-3, np.zeros(5)]):
+            problem = StaticsProblem(self.model, self.scene.with_changes(tip_wrench=wrench))
+            StaticsSolver(problem, untimed).solve(problem.rest_lengths * 1.001)
         self.sampler.poses(np.zeros(self.model.dof))
 
     def solver(self, frame: str | None, wrench: np.ndarray | None) -> StaticsSolver:
@@ -169,6 +184,7 @@ class ModelCore:
         self.factory = factory
         self.publish = publish
         self.params = with_defaults(MODEL_PARAMETERS, parameters)
+        check_model_parameters(self.params)
         self.estimator = _Estimator(self.params)
         self.estimator.warm_up()
         self.last_good: StaticResult | None = None
@@ -184,9 +200,10 @@ class ModelCore:
         """Apply parameter changes atomically; (False, reason) leaves everything as it was."""
         try:
             checked = validate(MODEL_PARAMETERS, changes)
+            params = dict(self.params, **checked)
+            check_model_parameters(params)
         except ValueError as err:
             return False, str(err)
-        params = dict(self.params, **checked)
         if _REBUILD & set(checked):
             try:
                 estimator = _Estimator(params)
@@ -201,10 +218,10 @@ class ModelCore:
 
     # -- inputs -------------------------------------------------------------
     def on_tip_wrench(self, msg) -> bool:
-        """Keep a tip load; reject (with a diagnostic) a bad frame or value."""
+        """Keep a tip load; reject (with a diagnostic) a bad stamp, frame or value."""
         try:
-            frame, wrench = msgs.read_wrench(msg)
             stamp = msgs.stamp_ns(msg)
+            frame, wrench = msgs.read_wrench(msg)
             if frame == self.params['base_frame']:
                 kind = 'base'
             elif frame == self.params['tip_frame']:
@@ -214,8 +231,7 @@ class ModelCore:
                     f"header.frame_id '{frame}' is neither the base frame "
                     f"'{self.params['base_frame']}' nor the tip frame '{self.params['tip_frame']}'"
                 )
-            if not np.all(np.isfinite(wrench)):
-                raise ValueError('wrench: values must be finite')
+            self._check_wrench(wrench)
         except (ValueError, AttributeError, TypeError) as err:
             self.report(self._stamp_or_now(msg), msgs.WARN, f'tip_wrench rejected: {err}')
             return False
@@ -228,6 +244,7 @@ class ModelCore:
         started = time.perf_counter()
         est = self.estimator
         try:
+            msgs.stamp_ns(msg)  # a stamp that Time cannot hold is bad input
             lengths = self._command(msg, est.rod_names)
         except (ValueError, AttributeError, TypeError) as err:
             self.report(stamp, msgs.ERROR, f'rod_lengths rejected: {err}')
@@ -258,6 +275,21 @@ class ModelCore:
         except (AttributeError, TypeError, ValueError):
             return time.time_ns()
 
+    def _check_wrench(self, wrench: np.ndarray) -> None:
+        """Raise ValueError, naming the field, for a wrench not finite or beyond the bounds."""
+        if not np.all(np.isfinite(wrench)):
+            raise ValueError('wrench: values must be finite numbers')
+        for part, values, name, unit in (
+            ('force', wrench[:3], 'max_tip_force', 'N'),
+            ('torque', wrench[3:], 'max_tip_moment', 'N m'),
+        ):
+            bound = self.params[name]
+            if math.hypot(*values) > bound:
+                raise ValueError(
+                    f'wrench.{part}: {values.tolist()} {unit}; accepted a magnitude of at most '
+                    f'{bound:g} {unit} ({name})'
+                )
+
     @staticmethod
     def _command(msg, rod_names: list[str]) -> np.ndarray:
         names, positions = msgs.read_joint_positions(msg)
@@ -271,7 +303,7 @@ class ModelCore:
         lengths = np.array([by_name[n] for n in rod_names])
         bad = [n for n in rod_names if not np.isfinite(by_name[n])]
         if bad:
-            raise ValueError(f'position[{bad[0]}]: {by_name[bad[0]]!r} is not finite')
+            raise ValueError(f'position[{bad[0]}]: not a finite number')
         return lengths
 
     def _load_for(self, stamp: int) -> tuple[str, str | None, np.ndarray | None]:
@@ -361,8 +393,8 @@ class ModelCore:
             values.update(
                 converged=result.converged,
                 iterations=result.iterations,
-                residual=f'{result.residual_norm:.3e}',
-                condition=f'{result.condition:.3e}',
+                residual=msgs.number(result.residual_norm),
+                condition=msgs.number(result.condition),
                 solve_time_ms=f'{1e3 * result.solve_time_s:.3f}',
             )
         if elapsed is not None:

@@ -28,6 +28,14 @@ from typing import Any
 
 @dataclass(frozen=True)
 class ParameterSpec:
+    """
+    One parameter: its default (which sets its type), description and accepted values.
+
+    Numbers lie in [low, high] (in steps of ``step`` from low, when set); lists of
+    numbers have a Euclidean norm of at most ``high``; ``nonempty`` strings must not
+    be empty.
+    """
+
     name: str
     default: Any
     description: str
@@ -35,6 +43,16 @@ class ParameterSpec:
     high: float | None = None
     step: int = 0
     read_only: bool = False
+    nonempty: bool = False
+
+    @property
+    def constraints(self) -> str:
+        """Describe the accepted values in words, for the ROS descriptor; empty if any."""
+        if self.nonempty:
+            return 'must not be empty'
+        if isinstance(self.default, list) and self.high is not None:
+            return f'Euclidean norm at most {self.high}'
+        return ''
 
     def check(self, value: Any) -> Any:
         """Return the value in the parameter's type; ValueError names the parameter."""
@@ -55,6 +73,8 @@ class ParameterSpec:
         elif kind is str:
             if not isinstance(value, str):
                 raise ValueError(f'{self.name}: expected a string, got {value!r}')
+            if self.nonempty and not value:
+                raise ValueError(f'{self.name}: must not be empty')
             return value
         elif kind is list:
             if (
@@ -68,7 +88,12 @@ class ParameterSpec:
                 raise ValueError(
                     f'{self.name}: expected {len(self.default)} finite numbers, got {value!r}'
                 )
-            return [float(v) for v in value]
+            value = [float(v) for v in value]
+            if self.high is not None and not math.hypot(*value) <= self.high:
+                raise ValueError(
+                    f'{self.name}: {value!r}; accepted: a Euclidean norm of at most {self.high}'
+                )
+            return value
         if self.low is not None and self.high is not None and not self.low <= value <= self.high:
             raise ValueError(
                 f'{self.name}: {value!r} outside the accepted range [{self.low}, {self.high}]'
@@ -132,11 +157,25 @@ MODEL_PARAMETERS = (
     ),
     ParameterSpec('queue_depth', 100, 'depth of the input subscriptions (keep last)', 1, 10000,
                   read_only=True),
-    ParameterSpec('base_frame', 'base_link', 'frame of the outputs, and of dead tip loads'),
-    ParameterSpec('tip_frame', 'rdsr_tip', 'frame of follower tip loads'),
+    ParameterSpec('base_frame', 'base_link', 'frame of the outputs, and of dead tip loads',
+                  nonempty=True),
+    ParameterSpec('tip_frame', 'rdsr_tip', 'frame of follower tip loads; not the base frame',
+                  nonempty=True),
     ParameterSpec('gravity_enabled', False, 'simulate gravity'),
-    ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)'),
+    ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)', high=100.0),
     ParameterSpec('tip_load_enabled', True, 'use the tip_wrench messages'),
+    ParameterSpec('max_tip_force', 100.0,
+                  'largest accepted tip force magnitude (N); larger tip_wrench messages are '
+                  'rejected', 1e-3, 1e4),
+    ParameterSpec('max_tip_moment', 10.0,
+                  'largest accepted tip moment magnitude (N m); larger tip_wrench messages are '
+                  'rejected', 1e-4, 1e3),
+    ParameterSpec('min_rod_length_ratio', 0.5,
+                  'shortest accepted rod-length command, as a fraction of its rest length',
+                  0.05, 1.0),
+    ParameterSpec('max_rod_length_ratio', 2.0,
+                  'longest accepted rod-length command, as a multiple of its rest length',
+                  1.0, 10.0),
     ParameterSpec(
         'load_timeout', 0.5, 'a tip load older than this (s) is stale and ignored', 0.0, 3600.0
     ),
@@ -148,6 +187,9 @@ MODEL_PARAMETERS = (
     ParameterSpec('zanna_order', 4, 'Zanna collocation order: 2 or 4', 2, 4, step=2),
     ParameterSpec('solver_tolerance', 1e-10, 'scaled residual tolerance', 1e-14, 1e-4),
     ParameterSpec('max_iterations', 40, 'Newton steps per run', 1, 1000),
+    ParameterSpec('solve_time_budget', 0.02,
+                  'wall time (s) after which a solve gives up and reports it; 0: no limit',
+                  0.0, 10.0),
     ParameterSpec('warm_start', True, 'start from the last good solution'),
     ParameterSpec('backbone_samples', 34, 'poses in the backbone PoseArray', 2, 1000),
     ParameterSpec('marker_period', 0.033,
@@ -171,6 +213,27 @@ SENSOR_PARAMETERS = (
         0.0,
         10.0,
     ),
+    ParameterSpec('max_stamp_gap', 1.0,
+                  'largest stamp distance (s) from the newest measurement: a prediction farther '
+                  'ahead is not paired, a measurement farther away restarts the pairing',
+                  1e-3, 3600.0),
+    ParameterSpec('max_pending', 1000,
+                  'predictions waiting for a measurement at most; beyond, the oldest goes '
+                  'unpaired', 1, 1000000),
+    ParameterSpec('min_length_ratio', 0.5,
+                  'shortest plausible measured length, as a fraction of the rest length; '
+                  'shorter channels are flagged and left out of the errors', 0.0, 1.0),
+    ParameterSpec('max_length_ratio', 2.0,
+                  'longest plausible measured length, as a multiple of the rest length; '
+                  'longer channels are flagged and left out of the errors', 1.0, 1000.0),
     ParameterSpec('diagnostics_period', 0.1,
                   'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0),
 )
+
+
+def check_model_parameters(params: dict[str, Any]) -> None:
+    """Check the model parameters against each other; ValueError names the parameter."""
+    if params['tip_frame'] == params['base_frame']:
+        raise ValueError(
+            f"tip_frame: '{params['tip_frame']}' is also the base_frame; the two must differ"
+        )

@@ -17,13 +17,16 @@ Transport-free core of the sensor node.
 
 DAQ voltages -> measured PSS lengths through the calibration; measured lengths
 are paired with the model's predictions by nearest stamp, and the errors and a
-running RMSE per sensor (the paper's eq. 19) are published. Bad input never
-raises: it is reported on ``diagnostics`` and the core carries on.
+running RMSE per sensor (the paper's eq. 19) are published. A channel whose
+length is implausible is flagged, left out of the outputs and of the errors,
+and counted. Bad input never raises: it is reported on ``diagnostics`` and the
+core carries on.
 """
 
 from __future__ import annotations
 
 import bisect
+import time
 from collections import deque
 from typing import Any, Callable
 
@@ -39,25 +42,32 @@ STATUS_NAME = 'rdsr_model: sensors'
 
 
 class RunningError:
-    """Running RMSE per sensor of the length error, absolute and relative: eq. (19)."""
+    """
+    Running RMSE per sensor of the length error, absolute and relative: eq. (19).
+
+    NaN errors (implausible channels) are left out of their sensor's statistics.
+    """
 
     def __init__(self, size: int):
-        self.count = 0
+        self.count = 0  # pairs
+        self.counts = np.zeros(size, dtype=int)  # pairs per sensor
         self.squares = np.zeros(size)
         self.relative_squares = np.zeros(size)
 
     def add(self, error: np.ndarray, measured: np.ndarray) -> None:
+        ok = np.isfinite(error)
         self.count += 1
-        self.squares += error**2
-        self.relative_squares += (error / measured) ** 2
+        self.counts += ok
+        self.squares[ok] += error[ok] ** 2
+        self.relative_squares[ok] += (error[ok] / measured[ok]) ** 2
 
     @property
     def rmse(self) -> np.ndarray:
-        return np.sqrt(self.squares / max(self.count, 1))
+        return np.sqrt(self.squares / np.maximum(self.counts, 1))
 
     @property
     def relative_rmse(self) -> np.ndarray:
-        return np.sqrt(self.relative_squares / max(self.count, 1))
+        return np.sqrt(self.relative_squares / np.maximum(self.counts, 1))
 
 
 class SensorCore:
@@ -74,10 +84,12 @@ class SensorCore:
         self.params = with_defaults(SENSOR_PARAMETERS, parameters)
         self.calibration = load_calibration(self.params['calibration'])
         self.names = list(self.calibration.names)
-        self.measured: deque[tuple[int, np.ndarray]] = deque()
+        self.measured: deque[tuple[int, np.ndarray]] = deque()  # NaN: implausible channel
         self.pending: deque[tuple[int, np.ndarray]] = deque()
         self.errors = RunningError(len(self.names))
+        self.implausible = np.zeros(len(self.names), dtype=int)  # samples per sensor
         self.unpaired = 0
+        self.restarts = 0
         self.last_error = ''
         self._last_status: int | None = None
 
@@ -91,6 +103,9 @@ class SensorCore:
             return False, str(err)
         if calibration.names != self.calibration.names:
             self.errors = RunningError(len(calibration.names))
+            self.implausible = np.zeros(len(calibration.names), dtype=int)
+            self.measured.clear()
+            self.pending.clear()
         self.calibration, self.names = calibration, list(calibration.names)
         self.params.update(checked)
         return True, ''
@@ -99,20 +114,38 @@ class SensorCore:
     def tolerance_ns(self) -> int:
         return int(self.params['pairing_tolerance'] * 1e9)
 
+    @property
+    def gap_ns(self) -> int:
+        return int(self.params['max_stamp_gap'] * 1e9)
+
     def on_voltages(self, msg, stamp: int) -> bool:
         """Convert a DAQ sample received at ``stamp`` (ns; Float64MultiArray has no header)."""
+        try:
+            stamp = msgs.check_stamp(stamp)
+        except ValueError as err:
+            self.report(time.time_ns(), msgs.ERROR, f'daq/voltages rejected: {err}')
+            return False
         try:
             lengths = self.calibration.lengths(msgs.read_floats(msg))
         except (ValueError, AttributeError, TypeError) as err:
             self.report(stamp, msgs.ERROR, f'daq/voltages rejected: {err}')
             return False
+        lengths = self._flag_implausible(stamp, lengths)
+        plausible = np.isfinite(lengths)
+        if not plausible.any():
+            return True
         self.publish(
             'pss_lengths/measured',
-            msgs.joint_state(self.factory, stamp, self.names, position=lengths),
+            msgs.joint_state(self.factory, stamp, self._names(plausible),
+                             position=lengths[plausible]),
         )
-        if self.measured and stamp < self.measured[-1][0]:
-            self.report(stamp, msgs.WARN, 'daq/voltages out of stamp order: not paired')
-            return True
+        if self.measured:
+            jump = stamp - self.measured[-1][0]
+            if abs(jump) > self.gap_ns:
+                self._restart(stamp, jump)
+            elif jump < 0:
+                self.report(stamp, msgs.WARN, 'daq/voltages out of stamp order: not paired')
+                return True
         self.measured.append((stamp, lengths))
         self._pair(final=False)
         return True
@@ -127,10 +160,16 @@ class SensorCore:
                 raise ValueError(f'name: missing {missing}')
             predicted = np.array([by_name[n] for n in self.names])
             if not np.all(np.isfinite(predicted)):
-                raise ValueError('position: values must be finite')
+                raise ValueError('position: values must be finite numbers')
         except (ValueError, AttributeError, TypeError) as err:
             self.report(0, msgs.WARN, f'pss_lengths/predicted rejected: {err}')
             return False
+        if len(self.pending) >= self.params['max_pending']:
+            dropped, _ = self.pending.popleft()
+            self.unpaired += 1
+            self.report(dropped, msgs.WARN,
+                        f"more than max_pending ({self.params['max_pending']}) predictions "
+                        'wait for a measurement: the oldest goes unpaired')
         self.pending.append((stamp, predicted))
         self._pair(final=False)
         return True
@@ -139,19 +178,66 @@ class SensorCore:
         """Pair what is still pending with what has been measured (end of a replay)."""
         self._pair(final=True)
 
+    def _names(self, mask: np.ndarray) -> list[str]:
+        return [n for n, keep in zip(self.names, mask) if keep]
+
+    def _flag_implausible(self, stamp: int, lengths: np.ndarray) -> np.ndarray:
+        """Return the lengths with NaN for channels outside the plausible range, warned about."""
+        rest = self.calibration.rest_length
+        low, high = self.params['min_length_ratio'] * rest, self.params['max_length_ratio'] * rest
+        bad = ~((lengths >= low) & (lengths <= high))
+        if not bad.any():
+            return lengths
+        self.implausible += bad
+        i = int(np.flatnonzero(bad)[0])
+        value = f'{lengths[i]:.6g} m' if np.isfinite(lengths[i]) else 'not a finite length'
+        more = f' (and {bad.sum() - 1} more channels)' if bad.sum() > 1 else ''
+        self.report(
+            stamp,
+            msgs.WARN,
+            f'daq/voltages: {self.names[i]} reads {value}, outside the plausible range '
+            f'[{low[i]:.6g}, {high[i]:.6g}] m (min_length_ratio, max_length_ratio){more}: '
+            'flagged and left out of the errors',
+        )
+        return np.where(bad, np.nan, lengths)
+
+    def _restart(self, stamp: int, jump: int) -> None:
+        """Pair what can be paired, then start pairing afresh from the sample at ``stamp``."""
+        self._pair(final=True)
+        self.measured.clear()
+        self.restarts += 1
+        self.report(
+            stamp,
+            msgs.WARN,
+            f'daq/voltages stamp jumped {jump / 1e9:+.6g} s, more than max_stamp_gap '
+            f"({self.params['max_stamp_gap']:g} s): pairing restarted",
+        )
+
     def _pair(self, final: bool) -> None:
         """
         Pair each prediction, in order, with the nearer of its two measured neighbours.
 
         A prediction waits until a measurement at or after its stamp exists, so that no
-        nearer one can still come.
+        nearer one can still come; one more than max_stamp_gap ahead of the newest
+        measurement does not wait.
         """
         stamps = [s for s, _ in self.measured]
         while self.pending:
             stamp, predicted = self.pending[0]
             after = bisect.bisect_left(stamps, stamp)
             if after == len(stamps) and not final:
-                break
+                if not stamps or stamp - stamps[-1] <= self.gap_ns:
+                    break
+                self.pending.popleft()
+                self.unpaired += 1
+                self.report(
+                    stamp,
+                    msgs.WARN,
+                    f'prediction stamped {(stamp - stamps[-1]) / 1e9:.6g} s after the newest '
+                    f"measurement, more than max_stamp_gap ({self.params['max_stamp_gap']:g} "
+                    's): not paired',
+                )
+                continue
             self.pending.popleft()
             candidates = [i for i in (after - 1, after) if 0 <= i < len(stamps)]
             best = min(candidates, key=lambda i: abs(stamps[i] - stamp), default=None)
@@ -166,10 +252,13 @@ class SensorCore:
             measured = self.measured[best][1]
             error = measured - predicted
             self.errors.add(error, measured)
-            self.publish(
-                'pss_lengths/error',
-                msgs.joint_state(self.factory, stamp, self.names, position=error),
-            )
+            paired = np.isfinite(error)
+            if paired.any():
+                self.publish(
+                    'pss_lengths/error',
+                    msgs.joint_state(self.factory, stamp, self._names(paired),
+                                     position=error[paired]),
+                )
             self.report(stamp, msgs.OK, 'paired')
         horizon = (
             self.pending[0][0] if self.pending else (stamps[-1] if stamps else 0)
@@ -192,12 +281,18 @@ class SensorCore:
         values = {
             'pairs': self.errors.count,
             'unpaired': self.unpaired,
+            'pending': len(self.pending),
+            'pairing_restarts': self.restarts,
+            'implausible': int(self.implausible.sum()),
             'last_error': self.last_error,
         }
-        if self.errors.count:
-            for name, rmse, rel in zip(self.names, self.errors.rmse, self.errors.relative_rmse):
-                values[f'{name} rmse_mm'] = f'{1e3 * rmse:.3f}'
-                values[f'{name} rmse_percent'] = f'{1e2 * rel:.3f}'
+        errors = self.errors
+        for i, name in enumerate(self.names):
+            if self.implausible[i]:
+                values[f'{name} implausible'] = int(self.implausible[i])
+            if errors.counts[i]:
+                values[f'{name} rmse_mm'] = f'{1e3 * errors.rmse[i]:.3f}'
+                values[f'{name} rmse_percent'] = f'{1e2 * errors.relative_rmse[i]:.3f}'
         status = dict(
             level=level, name=STATUS_NAME, message=message, hardware_id='rdsr_model', values=values
         )

@@ -38,6 +38,9 @@ class SolverOptions:
     max_step: float = 0.5  # largest change of one coordinate per iteration
     continuation_depth: int = 6  # halvings of the command/load step on failure
     warm_start: bool = True
+    min_length_ratio: float = 0.5  # accepted rod lengths, as fractions of the rest lengths
+    max_length_ratio: float = 2.0
+    time_budget: float = 0.0  # wall time (s) a solve may take; 0: no limit
 
     def __post_init__(self):
         if not 0.0 < self.tolerance < 1e-2:
@@ -50,6 +53,13 @@ class SolverOptions:
             raise ValueError(
                 f'continuation_depth: {self.continuation_depth}; accepted range [0, 20]'
             )
+        if not 0.0 < self.min_length_ratio <= 1.0 <= self.max_length_ratio < np.inf:
+            raise ValueError(
+                f'min_length_ratio, max_length_ratio: {self.min_length_ratio}, '
+                f'{self.max_length_ratio}; accepted 0 < min <= 1 <= max, finite'
+            )
+        if not 0.0 <= self.time_budget < np.inf:
+            raise ValueError(f'time_budget: {self.time_budget}; accepted: 0 (no limit) or more')
 
 
 @dataclass
@@ -105,6 +115,7 @@ class StaticsSolver:
     def __init__(self, problem: StaticsProblem, options: SolverOptions | None = None):
         self.problem = problem
         self.options = options or SolverOptions()
+        self._deadline = np.inf  # perf_counter time at which the current solve gives up
 
     def check_lengths(self, lengths) -> np.ndarray:
         p = self.problem
@@ -114,12 +125,15 @@ class StaticsSolver:
                 f'rod_lengths: expected {p.active_index.size} values '
                 f'({", ".join(p.rod_names)}), got {lengths.size}'
             )
-        bad = ~np.isfinite(lengths) | (lengths <= 0.0) | (lengths > 2.0 * p.rest_lengths)
+        low = self.options.min_length_ratio * p.rest_lengths
+        high = self.options.max_length_ratio * p.rest_lengths
+        bad = ~((lengths >= low) & (lengths <= high))
         if np.any(bad):
             i = int(np.flatnonzero(bad)[0])
+            value = f'{float(lengths[i])!r} m' if np.isfinite(lengths[i]) else 'not finite,'
             raise ValueError(
-                f'rod_lengths[{p.rod_names[i]}]: {lengths[i]!r} m outside the accepted '
-                f'range (0, {2.0 * p.rest_lengths[i]:.6g}] m'
+                f'rod_lengths[{p.rod_names[i]}]: {value} outside the accepted '
+                f'range [{low[i]:.6g}, {high[i]:.6g}] m'
             )
         return lengths
 
@@ -137,6 +151,8 @@ class StaticsSolver:
         start = time.perf_counter()
         p = self.problem
         lengths = self.check_lengths(lengths)
+        budget = self.options.time_budget
+        self._deadline = start + budget if budget > 0.0 else np.inf
         attempts = []
         warm = (
             self.options.warm_start
@@ -166,18 +182,24 @@ class StaticsSolver:
                 if unloaded.converged:
                     x0, l0 = unloaded.x, lengths
             run = self._newton(x0, lengths, 1.0)
-            if run.converged:
+            if run.converged or self._expired():
                 break
             if l0 is None:
                 continue
             run, n = self._continue(x0, l0, s0, lengths, 1.0, self.options.continuation_depth)
             steps += n
-            if run.converged:
+            if run.converged or self._expired():
                 break
         return self._result(run, lengths, steps, time.perf_counter() - start)
 
+    def _expired(self) -> bool:
+        """Tell whether this solve has used up its time budget."""
+        return time.perf_counter() > self._deadline
+
     def _continue(self, x0, l0, s0, l1, s1, depth) -> tuple[_Run, int]:
         """Reach (l1, s1) from the solved state x0 at (l0, s0) by halving the step."""
+        if self._expired():
+            return _Run(x0, False, 0, 0, np.inf, self._budget_reason()), 0
         if depth == 0:
             return _Run(x0, False, 0, 0, np.inf, 'continuation exhausted'), 0
         lm, sm = 0.5 * (l0 + l1), 0.5 * (s0 + s1)
@@ -194,6 +216,9 @@ class StaticsSolver:
             end, n = self._continue(mid.x, lm, sm, l1, s1, depth - 1)
             steps += n
         return end, steps
+
+    def _budget_reason(self) -> str:
+        return f'gave up at the time budget of {1e3 * self.options.time_budget:g} ms'
 
     def _factor(self, jac: np.ndarray) -> tuple | None:
         """
@@ -242,6 +267,8 @@ class StaticsSolver:
                 return _Run(x, False, steps, jacobians, norm, 'singular Jacobian', r)
             if norm <= opt.tolerance:
                 return _Run(x, True, steps, jacobians, norm, 'converged', r, factor)
+            if self._expired():
+                return _Run(x, False, steps, jacobians, norm, self._budget_reason(), r, factor)
             if steps >= opt.max_iterations:
                 return _Run(
                     x,
@@ -311,9 +338,12 @@ class StaticsSolver:
             float(np.linalg.norm(run.residual)) if run.residual is not None else float('inf')
         )
         reason = run.reason
+        if not run.converged and self._expired():
+            reason = self._budget_reason()
         if not run.converged:
+            residual = f'{run.norm:.3g}' if np.isfinite(run.norm) else 'not finite'
             reason = (
-                f'{run.reason} (scaled residual {run.norm:.3g} > tolerance '
+                f'{run.reason} (scaled residual {residual} > tolerance '
                 f'{self.options.tolerance:g}; command may be infeasible)'
             )
         return StaticResult(

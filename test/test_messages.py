@@ -69,3 +69,46 @@ def test_mismatched_joint_state_is_rejected():
     js = msgs.joint_state(factory, 0, ['a', 'b'], position=np.array([1.0]))
     with pytest.raises(ValueError, match='position: 1 values for 2 names'):
         msgs.read_joint_positions(js)
+
+
+@pytest.mark.parametrize('factory', factories())
+def test_stamps_are_normalised_or_rejected(factory):
+    def stamped(sec, nanosec):
+        msg = msgs.joint_state(factory, 0, [])
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+        return msg
+
+    assert msgs.stamp_ns(stamped(1, 1_500_000_000)) == 2_500_000_000
+    last = (2**31 - 1) * 10**9 + 999_999_999
+    assert msgs.stamp_ns(stamped(2**31 - 1, 999_999_999)) == last
+    assert msgs.stamp_ns(stamped(-(2**31), 0)) == -(2**31) * 10**9
+    head = msgs.header(factory, last, 'f')
+    assert (head.stamp.sec, head.stamp.nanosec) == (2**31 - 1, 999_999_999)
+    with pytest.raises(ValueError, match=r'header.stamp: 2147483651 s \+ 294967295 ns does not '
+                                         r'fit builtin_interfaces/Time'):
+        msgs.stamp_ns(stamped(2**31 - 1, 2**32 - 1))
+    with pytest.raises(ValueError, match='does not fit'):
+        msgs.header(factory, last + 1, 'f')
+
+
+def test_stamp_fields_outside_their_types_are_rejected():
+    factory = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
+    msg = msgs.joint_state(factory, 0, [])
+    for sec, nanosec, fragment in (
+        (2**31, 0, r'header.stamp.sec: 2147483648; accepted: an integer in '
+                   r'\[-2147483648, 2147483647\] \(int32\)'),
+        (0, 2**32, r'header.stamp.nanosec: 4294967296; .*\(uint32\)'),
+        (0, -1, r'header.stamp.nanosec: -1'),
+        (1.5, 0, r'header.stamp.sec: 1.5'),
+        (True, 0, r'header.stamp.sec: True'),
+    ):
+        msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+        with pytest.raises(ValueError, match=fragment):
+            msgs.stamp_ns(msg)
+    with pytest.raises(ValueError, match='stamp: expected an integer count of ns, got a float'):
+        msgs.check_stamp(1e9)
+
+
+def test_numbers_for_diagnostics_never_read_inf_or_nan():
+    assert msgs.number(1.5) == '1.500e+00'
+    assert msgs.number(float('inf')) == msgs.number(float('nan')) == 'none'

@@ -16,6 +16,7 @@
 
 import numpy as np
 import pytest
+from conftest import message_numbers, NON_FINITE_WORD
 from rosbags.typesys import Stores, get_typestore
 
 from rdsr_model import messages as msgs
@@ -101,6 +102,8 @@ def test_names_are_matched_by_name(core):
         (S[:2] + [float('inf')] + S[3:], RODS, 'position[rod_3]'),
         ([-0.1] + S[1:], RODS, 'rod_lengths[rod_1]'),
         (S[:4] + [4.0] + S[5:], RODS, 'accepted range'),
+        ([5e-324] + S[1:], RODS, 'rod_lengths[rod_1]: 5e-324 m outside the accepted range [0.08,'),
+        (S[:3] + [0.01] + S[4:], RODS, 'rod_lengths[rod_4]'),
         (S, RODS[:5] + ['rod_1'], 'duplicate'),
     ],
 )
@@ -209,3 +212,122 @@ def test_markers_and_ok_statuses_are_rate_limited_by_stamp():
     assert out.topics()[-1] == 'diagnostics'           # an error goes at once
     assert core.on_rod_lengths(command(0, S))          # stamps back in time: a new recording
     assert out.topics()[-3:] == ['backbone_markers', 'pss_lengths/predicted', 'diagnostics']
+
+
+ANSWERS = ('backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted')
+
+
+def answer(out):
+    """Return the numbers of the last published estimate, topic by topic."""
+    return {topic: message_numbers(out.last(topic)) for topic in ANSWERS}
+
+
+def wrench(stamp, frame, values):
+    return msgs.wrench_stamped(F, stamp, frame, values)
+
+
+@pytest.mark.parametrize('frame', ['base_link', 'rdsr_tip'])
+def test_huge_opposite_and_nan_wrenches_leave_no_trace(frame):
+    """After any wrenches, a sane load gives bitwise the answer of a fresh core."""
+    params = {'gravity_enabled': True, 'warm_start': False, 'diagnostics_period': 0.0}
+    out = Recorder()
+    core = ModelCore(F, out, params)
+    sane = [1.96, 0, 0, 0, 0, 0]
+    for accepted in ([70.0, -50.0, 30.1, 7.0, -5.0, 3.1], [-99.9, 0, 0, 0, 0, -9.9]):
+        assert core.on_tip_wrench(wrench(1, frame, accepted))
+        core.on_rod_lengths(command(1))  # builds the loaded solver (the load may be too big)
+    for bad, fragment in (
+        ([1e20, 0, 0, 0, 0, 0], 'max_tip_force'),
+        ([1e308, 0, 0, 0, 0, 1e308], 'max_tip_force'),
+        ([-1e308, 0, 0, 0, 0, -1e308], 'max_tip_force'),
+        ([0, 0, 0, 0, 0, 10.5], 'wrench.torque: [0.0, 0.0, 10.5] N m; accepted a magnitude'),
+        ([np.nan, 0, 0, 0, 0, 0], 'finite'),
+    ):
+        assert not core.on_tip_wrench(wrench(2, frame, bad))
+        level, message, values = out.status()
+        assert level == msgs.WARN and fragment in message, message
+        assert not NON_FINITE_WORD.search(' '.join(values.values()))
+    assert core.on_tip_wrench(wrench(3, frame, sane))
+    assert core.on_rod_lengths(command(3))
+    fresh_out = Recorder()
+    fresh = ModelCore(F, fresh_out, params)
+    assert fresh.on_tip_wrench(wrench(3, frame, sane))
+    assert fresh.on_rod_lengths(command(3))
+    kind = 'base' if frame == 'base_link' else 'tip'
+    assert out.status()[2]['load'] == fresh_out.status()[2]['load'] == kind
+    assert answer(out) == answer(fresh_out)
+
+
+def test_stamps_that_time_cannot_hold_are_rejected(core):
+    core, out = core
+    assert core.set_parameters({'warm_start': False}) == (True, '')  # answers depend on input only
+    assert core.on_rod_lengths(command(10**9))
+    before = answer(out)
+    msg = command(0)
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 2**31 - 1, 2**32 - 1
+    out.items.clear()
+    assert not core.on_rod_lengths(msg)
+    assert out.topics() == ['diagnostics']
+    level, message, _ = out.status()
+    assert level == msgs.ERROR and 'header.stamp' in message
+    assert 'does not fit builtin_interfaces/Time' in message
+    load = wrench(0, 'base_link', [1.0, 0, 0, 0, 0, 0])
+    load.header.stamp.nanosec = 2**32
+    assert not core.on_tip_wrench(load) and core.load is None
+    assert 'header.stamp.nanosec' in out.status()[1]
+    assert core.on_rod_lengths(command(10**9))
+    assert answer(out) == before
+    late = command(0)
+    late.header.stamp.sec, late.header.stamp.nanosec = 1, 1_500_000_000  # normalised: 2.5 s
+    assert core.on_rod_lengths(late)
+    assert msgs.stamp_ns(out.last('tip_pose')) == 2_500_000_000
+    assert out.last('tip_pose').header.stamp.nanosec == 500_000_000
+
+
+def test_a_failing_solve_gives_up_within_its_time_budget(core):
+    core, out = core
+    slow = [0.08, 0.32, 0.32, 0.165, 0.66, 0.66]  # [0.5, 2, 2, 0.5, 2, 2] x rest: fails slowly
+    assert core.set_parameters({'solve_time_budget': 0.0}) == (True, '')
+    assert not core.on_rod_lengths(command(1, slow))
+    unlimited = core.estimator.solvers[None]
+    steps = int(out.status()[2]['iterations'])
+    assert core.set_parameters({'solve_time_budget': 0.005}) == (True, '')
+    assert core.estimator.solvers.get(None) is not unlimited
+    assert not core.on_rod_lengths(command(2, slow))
+    level, message, values = out.status()
+    assert level == msgs.ERROR and 'time budget of 5 ms' in message
+    assert int(values['iterations']) < steps
+    assert core.on_rod_lengths(command(3))
+
+
+def test_frames_and_gravity_are_bounded(core):
+    core, out = core
+    for changes, fragment in (
+        ({'gravity': [1e308, 0.0, 0.0]}, 'gravity: [1e+308, 0.0, 0.0]; accepted: a Euclidean'),
+        ({'gravity': [60.0, 60.0, 60.0]}, 'at most 100.0'),
+        ({'base_frame': ''}, 'base_frame: must not be empty'),
+        ({'tip_frame': ''}, 'tip_frame: must not be empty'),
+        ({'tip_frame': 'base_link'}, "tip_frame: 'base_link' is also the base_frame"),
+        ({'base_frame': 'x', 'tip_frame': 'x'}, 'the two must differ'),
+    ):
+        ok, reason = core.set_parameters(changes)
+        assert not ok and fragment in reason, reason
+    assert core.params['base_frame'] == 'base_link' and core.params['tip_frame'] == 'rdsr_tip'
+    assert core.set_parameters({'gravity': [0.0, 9.81, 0.0]}) == (True, '')
+    with pytest.raises(ValueError, match='the two must differ'):
+        ModelCore(F, Recorder(), {'tip_frame': 'base_link'})
+
+
+def test_diagnostic_values_never_read_inf_or_nan(core):
+    core, out = core
+    assert core.set_parameters({'max_iterations': 1, 'warm_start': False}) == (True, '')
+    inputs = [
+        command(1, [0.120, 0.190, 0.190, 0.290, 0.360, 0.360]),
+        command(2, S[:2] + [np.nan] + S[3:]),
+        command(3, S[:2] + [-np.inf] + S[3:]),
+        command(4, [0.08, 0.32, 0.32, 0.165, 0.66, 0.66]),
+    ]
+    for msg in inputs:
+        assert not core.on_rod_lengths(msg)
+        _, message, values = out.status()
+        assert not NON_FINITE_WORD.search(' '.join([message, *values.values()])), values

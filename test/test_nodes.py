@@ -277,6 +277,10 @@ if INNER:
             ('robot_description', '/nonexistent.yaml', 'cannot read'),
             ('zanna_order', 3, None),
             ('solver_tolerance', 1.0, None),
+            ('no_such_parameter', 1, "['no_such_parameter']"),
+            ('gravity', [1e308, 0.0, 0.0], 'gravity'),
+            ('base_frame', '', 'base_frame: must not be empty'),
+            ('tip_frame', 'base_link', 'the two must differ'),
         ],
     )
     def test_invalid_parameters_are_rejected(system, name, value, reason):
@@ -419,3 +423,25 @@ if INNER:
         good = sensor.core.calibration.voltages_for(np.full(18, 0.05))
         probe.voltages.publish(msgs.float_array(factory(), good))
         assert probe.wait(lambda r: r['pss_lengths/measured'])
+
+    def test_a_far_future_prediction_does_not_stall_the_pairing(system):
+        _, sensor, probe = system
+        calibration = sensor.core.calibration
+        volts = calibration.voltages_for(np.full(18, 0.05))
+        far = (2**31 - 1) * 10**9
+        probe.predicted.publish(
+            msgs.joint_state(factory(), far, SENSOR_NAMES, position=np.full(18, 0.05))
+        )
+        time.sleep(0.1)
+        for _ in range(3):
+            probe.clear()
+            stamp = time.time_ns()
+            probe.predicted.publish(
+                msgs.joint_state(factory(), stamp, SENSOR_NAMES, position=np.full(18, 0.049))
+            )
+            time.sleep(0.01)
+            probe.voltages.publish(msgs.float_array(factory(), volts))
+            assert probe.wait(lambda r: any(
+                m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == stamp
+                for m in r['pss_lengths/error']))
+        assert len(sensor.core.pending) <= 1

@@ -138,3 +138,98 @@ def test_ok_statuses_are_rate_limited_but_errors_are_not(core):
     assert 1 <= len(statuses) <= 2                         # one per 0.1 s of stamps
     core.on_voltages(msgs.float_array(F, volts[:3]), 101 * MS)
     assert msgs.diagnostic_level(last(out, 'diagnostics').status[0]) == msgs.ERROR
+
+
+def volts_msg(core, lengths):
+    return msgs.float_array(F, core.calibration.voltages_for(np.asarray(lengths, dtype=float)))
+
+
+def prediction(stamp, value=0.05):
+    return msgs.joint_state(F, stamp, NAMES, position=np.full(18, value))
+
+
+def errors_at(out, stamp):
+    return [m for t, m in out if t == 'pss_lengths/error' and msgs.stamp_ns(m) == stamp]
+
+
+def test_a_far_future_prediction_is_a_warning_not_a_stall(core):
+    core, out = core
+    rest = np.full(18, 0.05)
+    far = (2**31 - 1) * 10**9
+    core.on_voltages(volts_msg(core, rest), 1000 * MS)
+    for k in range(5000):
+        assert core.on_predicted(prediction(far))
+    assert len(core.pending) <= core.params['max_pending']
+    for k in range(1, 4):
+        stamp = 1000 * MS + k * 10 * MS
+        assert core.on_predicted(prediction(stamp, 0.049))
+        core.on_voltages(volts_msg(core, rest), stamp + MS)
+        assert np.allclose(errors_at(out, stamp)[-1].position, 0.001)
+        assert len(core.pending) == 0 and len(core.measured) <= 6  # 50 ms of 10 ms samples
+    warnings = [m.status[0].message for t, m in out if t == 'diagnostics']
+    assert any('more than max_stamp_gap (1 s): not paired' in w for w in warnings)
+    assert core.unpaired == 5000
+
+
+def test_pending_predictions_are_bounded_without_measurements(core):
+    core, out = core
+    assert core.set_parameters({'max_pending': 100}) == (True, '')
+    for k in range(1000):
+        core.on_predicted(prediction(k * MS))
+    assert len(core.pending) == 100 and core.unpaired == 900
+    assert 'more than max_pending (100)' in last(out, 'diagnostics').status[0].message
+
+
+def test_a_measurement_stamp_jump_restarts_the_pairing(core):
+    core, out = core
+    rest = np.full(18, 0.05)
+    core.on_voltages(volts_msg(core, rest), 1000 * MS)
+    core.on_voltages(volts_msg(core, rest), (2**31 - 1) * 10**9)   # a clock glitch
+    status = last(out, 'diagnostics').status[0]
+    assert msgs.diagnostic_level(status) == msgs.WARN and 'pairing restarted' in status.message
+    core.on_voltages(volts_msg(core, rest), 1010 * MS)             # and back
+    core.on_predicted(prediction(1015 * MS, 0.049))
+    core.on_voltages(volts_msg(core, rest), 1020 * MS)
+    assert np.allclose(errors_at(out, 1015 * MS)[-1].position, 0.001)
+    assert core.restarts == 2
+
+
+def test_implausible_lengths_are_flagged_per_channel_and_left_out(core):
+    core, out = core
+    rest = np.full(18, 0.05)
+    data = core.calibration.voltages_for(rest + 0.001)
+    data[3], data[7] = 4.99, 4.9999999999                        # 10 m and 1e9 m
+    assert core.on_voltages(msgs.float_array(F, data), 1000 * MS)
+    status = last(out, 'diagnostics').status[0]
+    values = {kv.key: kv.value for kv in status.values}
+    assert msgs.diagnostic_level(status) == msgs.WARN
+    assert 'S4 reads' in status.message
+    assert 'outside the plausible range [0.025, 0.1] m' in status.message
+    assert '1 more' in status.message
+    assert values['S4 implausible'] == values['S8 implausible'] == '1'
+    assert values['implausible'] == '2'
+    measured = last(out, 'pss_lengths/measured')
+    assert list(measured.name) == [n for n in NAMES if n not in ('S4', 'S8')]
+    assert np.allclose(measured.position, 0.051)
+    core.on_predicted(prediction(1000 * MS))
+    core.flush()
+    error = last(out, 'pss_lengths/error')
+    assert list(error.name) == list(measured.name) and np.allclose(error.position, 0.001)
+    assert core.errors.count == 1 and list(core.errors.counts[[3, 7]]) == [0, 0]
+    assert np.allclose(np.delete(core.errors.rmse, [3, 7]), 0.001)
+    values = {kv.key: kv.value for kv in last(out, 'diagnostics').status[0].values}
+    assert 'S4 rmse_mm' not in values and values['S1 rmse_mm'] == '1.000'
+
+
+def test_bad_stamps_are_rejected(core):
+    core, out = core
+    rest = np.full(18, 0.05)
+    assert not core.on_voltages(volts_msg(core, rest), 2**64 - 1)
+    status = last(out, 'diagnostics').status[0]
+    assert msgs.diagnostic_level(status) == msgs.ERROR
+    assert 'does not fit builtin_interfaces/Time' in status.message
+    assert not [t for t, _ in out if t == 'pss_lengths/measured']
+    bad = prediction(0)
+    bad.header.stamp.sec, bad.header.stamp.nanosec = 2**31 - 1, 2**32 - 1
+    assert not core.on_predicted(bad) and not core.pending
+    assert 'header.stamp' in last(out, 'diagnostics').status[0].message

@@ -168,3 +168,30 @@ def test_500_random_paper_configurations_converge(two_module):
             else:
                 previous[grams] = result
     assert not failures
+
+
+def test_a_failing_solve_stops_at_its_time_budget(two_module):
+    problem = StaticsProblem(two_module, Scene(gravity=HANGING))
+    slow = problem.rest_lengths * np.array([0.5, 2.0, 2.0, 0.5, 2.0, 2.0])  # fails after ~0.1 s
+    unlimited = StaticsSolver(problem).solve(slow)
+    assert not unlimited.converged and 'budget' not in unlimited.reason
+    budgeted = StaticsSolver(problem, SolverOptions(time_budget=0.002)).solve(slow)
+    assert not budgeted.converged and budgeted.x is None
+    assert budgeted.reason.startswith('gave up at the time budget of 2 ms')
+    assert budgeted.iterations < unlimited.iterations
+    assert StaticsSolver(problem, SolverOptions(time_budget=1.0)).solve(S_COMMAND).converged
+
+
+def test_rod_length_bounds_are_options(two_module):
+    problem = StaticsProblem(two_module, Scene())
+    strict = StaticsSolver(problem, SolverOptions(min_length_ratio=0.9, max_length_ratio=1.1))
+    with pytest.raises(ValueError, match=r'rod_lengths\[rod_1\]: 0.14 m outside the accepted '
+                                         r'range \[0.144, 0.176\] m'):
+        strict.solve([0.14, 0.16, 0.16, 0.33, 0.33, 0.33])
+    with pytest.raises(ValueError, match=r'rod_lengths\[rod_2\]: not finite, outside'):
+        strict.solve([0.16, np.inf, 0.16, 0.33, 0.33, 0.33])
+    assert strict.solve([0.15, 0.16, 0.17, 0.33, 0.33, 0.33]).converged
+    for bad in ({'min_length_ratio': 0.0}, {'max_length_ratio': 0.9}, {'time_budget': -1.0},
+                {'time_budget': np.inf}):
+        with pytest.raises(ValueError, match=next(iter(bad))):
+            SolverOptions(**bad)

@@ -18,14 +18,14 @@ from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseArray, PoseStamped, WrenchStamped
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
 from ..messages import MessageFactory
 from ..model_core import ModelCore
 from ..parameters import MODEL_PARAMETERS
-from .ros_glue import create_publishers, declare_parameters, guarded, parameter_callback, spin
+from .ros_glue import (create_publishers, declare_parameters, DeclaredParametersNode, guarded,
+                       parameter_callback, spin)
 
 OUTPUTS = {
     'backbone': PoseArray,
@@ -37,7 +37,7 @@ OUTPUTS = {
 }
 
 
-class ModelNode(Node):
+class ModelNode(DeclaredParametersNode):
     """Thin wiring of topics and parameters to a ModelCore."""
 
     def __init__(self, **kwargs):

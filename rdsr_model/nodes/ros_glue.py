@@ -28,6 +28,7 @@ from rcl_interfaces.msg import (
     ParameterType,
     SetParametersResult,
 )
+from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
@@ -51,6 +52,7 @@ def declare_parameters(node: Node, specs: tuple[ParameterSpec, ...]) -> dict:
             name=spec.name,
             type=_TYPES[type(spec.default)],
             description=spec.description,
+            additional_constraints=spec.constraints,
             read_only=spec.read_only,
         )
         if (
@@ -68,6 +70,18 @@ def declare_parameters(node: Node, specs: tuple[ParameterSpec, ...]) -> dict:
         value = node.declare_parameter(spec.name, spec.default, descriptor).value
         values[spec.name] = list(value) if isinstance(spec.default, list) else value
     return values
+
+
+class DeclaredParametersNode(Node):
+    """A node whose parameter services name the undeclared parameters they refuse."""
+
+    def set_parameters_atomically(self, parameter_list):
+        """Set the parameters as rclpy does; an undeclared one is named in the exception."""
+        # rclpy's own check exhausts a generator before listing it: "parameter(s): []".
+        undeclared = [p.name for p in parameter_list if not self.has_parameter(p.name)]
+        if undeclared:
+            raise ParameterNotDeclaredException(undeclared)
+        return super().set_parameters_atomically(parameter_list)
 
 
 def parameter_callback(apply: Callable[[dict], tuple[bool, str]]) -> Callable:

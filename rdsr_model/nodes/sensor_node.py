@@ -17,14 +17,14 @@
 from __future__ import annotations
 
 from diagnostic_msgs.msg import DiagnosticArray
-from rclpy.node import Node
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ..messages import MessageFactory
 from ..parameters import SENSOR_PARAMETERS
 from ..sensor_core import SensorCore
-from .ros_glue import create_publishers, declare_parameters, guarded, parameter_callback, spin
+from .ros_glue import (create_publishers, declare_parameters, DeclaredParametersNode, guarded,
+                       parameter_callback, spin)
 
 OUTPUTS = {
     'pss_lengths/measured': JointState,
@@ -33,7 +33,7 @@ OUTPUTS = {
 }
 
 
-class SensorNode(Node):
+class SensorNode(DeclaredParametersNode):
     """Thin wiring of topics and parameters to a SensorCore."""
 
     def __init__(self, **kwargs):
