@@ -67,9 +67,10 @@ class Calibration:
         bad = ~np.isfinite(v) | (v <= low) | (v >= high)
         if np.any(bad):
             i = int(np.flatnonzero(bad)[0])
+            value = f'{float(v[i])!r} V' if np.isfinite(v[i]) else 'not a finite number,'
+            accepted = f'({low:g}, {high:g}) V' if np.isfinite(high) else f'above {low:g} V'
             raise ValueError(
-                f'data[{i}] ({self.names[i]}): {v[i]!r} V outside the circuit range '
-                f'({low}, {high}) V'
+                f'data[{i}] ({self.names[i]}): {value} outside the circuit range {accepted}'
             )
         relative = self.resistance(v) / self.rest_resistance - 1.0
         strain = (relative - self.offset) / self.gain

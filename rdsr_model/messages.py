@@ -189,7 +189,9 @@ def stamp_ns(msg) -> int:
             or not isinstance(value, (int, np.integer))
             or not low <= value <= high
         ):
-            raise ValueError(f'header.stamp.{field}: {value!r}; accepted: an integer in '
+            shown = repr(value) if not isinstance(value, float) or np.isfinite(value) else (
+                'not a finite number')
+            raise ValueError(f'header.stamp.{field}: {shown}; accepted: an integer in '
                              f'[{low}, {high}] ({kind})')
     return check_stamp(int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec), 'header.stamp')
 

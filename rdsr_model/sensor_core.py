@@ -164,6 +164,9 @@ class SensorCore:
         except (ValueError, AttributeError, TypeError) as err:
             self.report(0, msgs.WARN, f'pss_lengths/predicted rejected: {err}')
             return False
+        if self.measured and stamp - self.measured[-1][0] > self.gap_ns:
+            self._far_ahead(stamp)
+            return True
         if len(self.pending) >= self.params['max_pending']:
             dropped, _ = self.pending.popleft()
             self.unpaired += 1
@@ -201,6 +204,17 @@ class SensorCore:
         )
         return np.where(bad, np.nan, lengths)
 
+    def _far_ahead(self, stamp: int) -> None:
+        """Count and report a prediction too far ahead of the newest measurement to wait for."""
+        self.unpaired += 1
+        self.report(
+            stamp,
+            msgs.WARN,
+            f'prediction stamped {(stamp - self.measured[-1][0]) / 1e9:.6g} s after the newest '
+            f"measurement, more than max_stamp_gap ({self.params['max_stamp_gap']:g} s): "
+            'not paired',
+        )
+
     def _restart(self, stamp: int, jump: int) -> None:
         """Pair what can be paired, then start pairing afresh from the sample at ``stamp``."""
         self._pair(final=True)
@@ -229,14 +243,7 @@ class SensorCore:
                 if not stamps or stamp - stamps[-1] <= self.gap_ns:
                     break
                 self.pending.popleft()
-                self.unpaired += 1
-                self.report(
-                    stamp,
-                    msgs.WARN,
-                    f'prediction stamped {(stamp - stamps[-1]) / 1e9:.6g} s after the newest '
-                    f"measurement, more than max_stamp_gap ({self.params['max_stamp_gap']:g} "
-                    's): not paired',
-                )
+                self._far_ahead(stamp)
                 continue
             self.pending.popleft()
             candidates = [i for i in (after - 1, after) if 0 <= i < len(stamps)]

@@ -148,6 +148,11 @@ class StaticsSolver:
         load) from the last good state, and finally from the straight, unloaded
         state.
         """
+        # Trial states far from any equilibrium overflow; the runs report non-finite residuals.
+        with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+            return self._solve(lengths, initial)
+
+    def _solve(self, lengths, initial: StaticResult | None) -> StaticResult:
         start = time.perf_counter()
         p = self.problem
         lengths = self.check_lengths(lengths)

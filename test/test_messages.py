@@ -101,6 +101,7 @@ def test_stamp_fields_outside_their_types_are_rejected():
         (0, -1, r'header.stamp.nanosec: -1'),
         (1.5, 0, r'header.stamp.sec: 1.5'),
         (True, 0, r'header.stamp.sec: True'),
+        (0, float('nan'), r'header.stamp.nanosec: not a finite number; accepted'),
     ):
         msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
         with pytest.raises(ValueError, match=fragment):
