@@ -1,0 +1,459 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Seeded fuzzing of the transport-free cores with hostile messages (issue 9).
+
+Bursts of generated inputs, every bad class mixed with good ones, go to a
+ModelCore and a SensorCore, with rosbags message classes and, when installed,
+rclpy ones. Checked on every input: no exception escapes, every published number
+is finite and every stamp fits builtin_interfaces/Time, no diagnostic value reads
+inf or nan, and every bad input is diagnosed (a False return with an ERROR or
+WARN status, or a WARN for inputs that are used but flagged). Checked after every
+burst: a good input is answered bitwise as a fresh core answers it. A twin model
+core that only sees the good inputs must answer every good command bitwise alike:
+bad inputs leave no trace, also with warm starts.
+"""
+
+import math
+from collections import Counter
+
+import numpy as np
+import pytest
+from conftest import message_numbers, NON_FINITE_WORD
+from rosbags.typesys import Stores, get_typestore
+
+from rdsr_model import messages as msgs
+from rdsr_model.model_core import ModelCore
+from rdsr_model.sensor_core import SensorCore
+
+SEED = 9
+MS = 1_000_000
+S = 10**9
+FAR = (2**31 - 1) * S
+RODS = [f'rod_{i}' for i in range(1, 7)]
+SENSORS = [f'S{i}' for i in range(1, 19)]
+ANSWERS = ('backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted')
+BAD_STAMPS = [(2**31 - 1, 2**32 - 1), (2**31, 0), (-(2**31) - 1, 0), (0, 2**32), (0, -1),
+              (1.5, 0), (0, float('nan')), (True, 0)]
+# In the rod-length range, but no equilibrium is found from any state: factors of the rest
+# lengths. ([1, 1, 1, 2, 0.5, 0.5] is not one: from some warm starts it converges.)
+INFEASIBLE = [[0.5, 2.0, 2.0, 0.5, 2.0, 2.0], [0.6, 1.5, 1.5, 1.5, 0.6, 0.6],
+              [2.0, 2.0, 2.0, 0.5, 0.5, 0.5], [2.0, 0.5, 2.0, 0.5, 2.0, 0.5]]
+
+
+def factories():
+    out = [pytest.param(msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY)),
+                        id='rosbags')]
+    try:
+        msgs.MessageFactory.for_rclpy().new('std_msgs/msg/Header')
+    except ImportError:
+        return out
+    return out + [pytest.param(msgs.MessageFactory.for_rclpy(), id='rclpy')]
+
+
+class Outputs:
+    """Records what a core publishes and checks it as it comes."""
+
+    def __init__(self):
+        self.items = []
+
+    def __call__(self, topic, msg):
+        numbers = message_numbers(msg)
+        assert all(math.isfinite(v) for v in numbers), f'{topic}: non-finite output'
+        headers = [msg.header] if hasattr(msg, 'header') else []
+        headers += [m.header for m in getattr(msg, 'markers', [])]
+        for header in headers:
+            sec, nanosec = header.stamp.sec, header.stamp.nanosec
+            assert isinstance(sec, int) and msgs.SEC_RANGE[0] <= sec <= msgs.SEC_RANGE[1]
+            assert isinstance(nanosec, int) and 0 <= nanosec < S, f'{topic}: bad stamp'
+        if topic == 'diagnostics':
+            for status in msg.status:
+                text = ' '.join(kv.value for kv in status.values)
+                assert not NON_FINITE_WORD.search(text), text
+        self.items.append((topic, msg, numbers))
+
+    def take(self):
+        items, self.items = self.items, []
+        return items
+
+
+def answers(items):
+    return {topic: numbers for topic, _, numbers in items if topic in ANSWERS}
+
+
+def statuses(items):
+    """Return (level, message) of every status published."""
+    return [(msgs.diagnostic_level(s), s.message)
+            for topic, m, _ in items if topic == 'diagnostics' for s in m.status]
+
+
+def diagnosed(items, fragment, levels=(msgs.WARN, msgs.ERROR)):
+    """Tell whether a status of one of the levels, its message holding fragment, went out."""
+    return any(level in levels and fragment in message for level, message in statuses(items))
+
+
+def set_stamp(msg, sec, nanosec):
+    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+    return msg
+
+
+# -- the model core -------------------------------------------------------------
+
+
+class ModelInputs:
+    """
+    Generates model-core inputs: (class, handler, message, expectation).
+
+    The handler is a ModelCore method name; the expectation 'answer' (a shape),
+    'load' (kept), 'fail' (a solver failure), ('reject', fragment) or ('refuse',
+    fragment) for a parameter change.
+    """
+
+    def __init__(self, factory, rng, rest):
+        self.f, self.rng, self.rest = factory, rng, rest
+        self.clock = 10 * S
+
+    def command(self, stamp, lengths, names=RODS):
+        return msgs.joint_state(self.f, stamp, names, position=np.asarray(lengths, dtype=float))
+
+    def good_lengths(self):
+        return self.rest * (1.0 + self.rng.uniform(-0.04, 0.04, 6))
+
+    def wrench(self, stamp, frame, values):
+        return msgs.wrench_stamped(self.f, stamp, frame, values)
+
+    def next(self):
+        rng, f = self.rng, self.f
+        self.clock += int(rng.integers(1, 20)) * MS
+        t = self.clock
+        kind = CLASSES_MODEL[rng.choice(len(CLASSES_MODEL), p=WEIGHTS_MODEL)]
+        lengths = self.good_lengths()
+        if kind == 'good_command':
+            order = rng.permutation(6)
+            return kind, ROD, self.command(t, lengths[order], [RODS[i] for i in order]), 'answer'
+        if kind == 'far_future_command':
+            return kind, ROD, self.command(FAR + int(rng.integers(0, S)), lengths), 'answer'
+        if kind == 'good_wrench':
+            frame = str(rng.choice(['base_link', 'rdsr_tip']))
+            values = rng.uniform(-1.0, 1.0, 6) * [2.0, 2.0, 2.0, 0.05, 0.05, 0.05]
+            return kind, LOAD, self.wrench(t, frame, values), 'load'
+        if kind == 'infeasible_command':
+            factors = INFEASIBLE[rng.integers(len(INFEASIBLE))]
+            return kind, ROD, self.command(t, self.rest * factors), 'fail'
+        if kind == 'bad_value':
+            i = rng.integers(6)
+            lengths[i] = rng.choice([np.nan, np.inf, -np.inf, 1e308, -1e308, 1e20, 5e-324, 0.0,
+                                     -0.1, 0.3 * self.rest[i], 0.49 * self.rest[i],
+                                     2.01 * self.rest[i]])
+            return kind, ROD, self.command(t, lengths), ('reject', 'rod_lengths rejected')
+        if kind == 'wrong_size':
+            msg = self.command(t, lengths)
+            msg.position = f.floats(rng.uniform(0.1, 0.3, int(rng.choice([0, 1, 5, 7, 100]))))
+            return kind, ROD, msg, ('reject', 'position:')
+        if kind == 'bad_names':
+            names = list(RODS)
+            case = rng.integers(4)
+            if case == 0:
+                names[rng.integers(6)] = str(rng.choice(['rod_7', '', 'ROD_1', 'rod_1 ', 'ü']))
+            elif case == 1:
+                i, j = rng.choice(6, 2, replace=False)
+                names[i] = names[j]
+            elif case == 2:
+                names, lengths = names[1:], lengths[1:]
+            else:
+                names, lengths = names + ['rod_1'], np.r_[lengths, lengths[0]]
+            return kind, ROD, self.command(t, lengths, names), ('reject', 'name:')
+        if kind == 'bad_stamp_command':
+            sec, nanosec = BAD_STAMPS[rng.integers(len(BAD_STAMPS))]
+            msg = set_stamp(self.command(t, lengths), sec, nanosec)
+            return kind, ROD, msg, ('reject', 'header.stamp')
+        if kind == 'bad_wrench':
+            frame = str(rng.choice(['base_link', 'rdsr_tip']))
+            values = rng.uniform(-1.0, 1.0, 6)
+            values[rng.integers(6)] = rng.choice([np.nan, np.inf, -np.inf, 1e308, -1e308, 1e20,
+                                                  150.0, -101.0, 10.5, -20.0])
+            if np.isfinite(values).all() and math.hypot(*values[:3]) <= 100.0 and (
+                    math.hypot(*values[3:]) <= 10.0):
+                values[0] = 1e20
+            return kind, LOAD, self.wrench(t, frame, values), ('reject', 'wrench')
+        if kind == 'bad_frame':
+            frame = str(rng.choice(['', 'world', 'base_link ', 'BASE_LINK', 'rdsr_tip/']))
+            return kind, LOAD, self.wrench(t, frame, [1.0, 0, 0, 0, 0, 0]), ('reject', 'frame_id')
+        if kind == 'bad_stamp_wrench':
+            sec, nanosec = BAD_STAMPS[rng.integers(len(BAD_STAMPS))]
+            msg = set_stamp(self.wrench(t, 'base_link', [1.0, 0, 0, 0, 0, 0]), sec, nanosec)
+            return kind, LOAD, msg, ('reject', 'header.stamp')
+        name, value, fragment = BAD_PARAMETERS[rng.integers(len(BAD_PARAMETERS))]
+        return kind, 'set_parameters', {name: value}, ('refuse', fragment)
+
+
+ROD, LOAD = 'on_rod_lengths', 'on_tip_wrench'
+CLASSES_MODEL, WEIGHTS_MODEL = zip(*[
+    ('good_command', 0.14), ('far_future_command', 0.01), ('good_wrench', 0.05),
+    ('infeasible_command', 0.004), ('bad_value', 0.15), ('wrong_size', 0.09),
+    ('bad_names', 0.12), ('bad_stamp_command', 0.10), ('bad_wrench', 0.12),
+    ('bad_frame', 0.06), ('bad_stamp_wrench', 0.08), ('bad_parameter', 0.067)])
+WEIGHTS_MODEL = np.array(WEIGHTS_MODEL) / sum(WEIGHTS_MODEL)
+BAD_PARAMETERS = [
+    ('gravity', [1e308, 0.0, 0.0], 'gravity'), ('gravity', [0.0, float('nan'), 0.0], 'gravity'),
+    ('gravity', [9.81, 0.0], 'gravity'), ('base_frame', '', 'base_frame'),
+    ('tip_frame', '', 'tip_frame'), ('tip_frame', 'base_link', 'tip_frame'),
+    ('base_frame', 'rdsr_tip', 'tip_frame'), ('no_such_parameter', 1, 'no_such_parameter'),
+    ('max_tip_force', 1e300, 'max_tip_force'), ('min_rod_length_ratio', 0.0, 'min_rod_length'),
+    ('solve_time_budget', -1.0, 'solve_time_budget'), ('max_iterations', 1.5, 'max_iterations'),
+    ('solve_time_budget', float('inf'), 'solve_time_budget'),
+]
+
+
+def solve(core, command) -> int:
+    """
+    Return the solves a good command took to be answered (fails the test if it is not).
+
+    Only a solve cut short by its time budget may fail; it changes nothing, so the
+    command is sent again.
+    """
+    for attempt in range(1, 6):
+        if core.on_rod_lengths(command):
+            return attempt
+        assert 'time budget' in core.last_error, core.last_error
+    pytest.fail(f'a good command was not answered: {core.last_error}')
+
+
+def probe(core_inputs, factory, stamp, frame):
+    """Return a sane 1.96 N load (200 gf) and a command at the same stamp."""
+    load = msgs.wrench_stamped(factory, stamp, frame, [1.96, 0, 0, 0, 0, 0])
+    command = msgs.joint_state(factory, stamp, RODS, position=core_inputs.rest * 0.98)
+    return load, command
+
+
+@pytest.mark.parametrize('factory', factories())
+def test_model_core_fuzz(factory):
+    rng = np.random.default_rng(SEED)
+    params = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'marker_period': 0.0}
+    cold_params = dict(params, warm_start=False)
+    outs = {name: Outputs() for name in ('warm', 'twin', 'cold')}
+    cores = {'warm': ModelCore(factory, outs['warm'], params),
+             'twin': ModelCore(factory, outs['twin'], params),
+             'cold': ModelCore(factory, outs['cold'], cold_params)}
+    fuzzed = ('warm', 'cold')
+    rest = cores['warm'].estimator.solver(None, None).problem.rest_lengths
+    inputs = ModelInputs(factory, rng, rest)
+    fresh = {}
+    for frame in ('base_link', 'rdsr_tip'):
+        out = Outputs()
+        load, command = probe(inputs, factory, 0, frame)
+        core = ModelCore(factory, out, cold_params)
+        assert core.on_tip_wrench(load)
+        solve(core, command)
+        fresh[frame] = answers(out.take())
+    counts, solves, slow = Counter(), 0, 0
+    for burst in range(50):
+        for _ in range(150):
+            kind, handler, msg, expect = inputs.next()
+            counts[kind] += 1
+            if expect == 'answer':
+                solves += len(cores)
+                slow += sum(solve(cores[n], msg) - 1 for n in cores)
+                items = {n: outs[n].take() for n in cores}
+                assert answers(items['warm']) == answers(items['twin']), kind
+                continue
+            if expect == 'load':
+                assert all(cores[n].on_tip_wrench(msg) for n in cores), kind
+                for n in cores:
+                    outs[n].take()
+                continue
+            for n in fuzzed:
+                core, before = cores[n], dict(cores[n].params)
+                if expect == 'fail':
+                    assert not core.on_rod_lengths(msg), kind
+                    items = outs[n].take()
+                    assert diagnosed(items, 'solver failed', [msgs.ERROR]), statuses(items)
+                    continue
+                action, fragment = expect
+                if action == 'refuse':
+                    ok, reason = getattr(core, handler)(msg)
+                    assert not ok and fragment in reason, (kind, msg, reason)
+                    assert core.params == before
+                    continue
+                assert not getattr(core, handler)(msg), (kind, msg)
+                items = outs[n].take()
+                assert [t for t, _, _ in items] == ['diagnostics'], kind
+                assert diagnosed(items, fragment), (kind, statuses(items))
+        # After the burst: a sane load and a command, answered as a fresh core answers them.
+        frame = ('base_link', 'rdsr_tip')[burst % 2]
+        inputs.clock += 100 * MS
+        load, command = probe(inputs, factory, inputs.clock, frame)
+        for n in cores:
+            assert cores[n].on_tip_wrench(load)
+            solves += 1
+            slow += solve(cores[n], command) - 1
+        got = {n: answers(outs[n].take()) for n in cores}
+        assert got['cold'] == fresh[frame], f'burst {burst}: not the fresh core answer'
+        assert got['warm'] == got['twin'], f'burst {burst}: bad inputs changed a warm answer'
+    total = sum(counts.values())
+    assert set(counts) == set(CLASSES_MODEL) and min(counts.values()) >= 10, counts
+    # Good solves take 1-2 ms: only a loaded machine makes them miss the 20 ms budget.
+    assert total >= 7500 and slow <= 0.2 * solves, (total, solves, slow)
+
+
+# -- the sensor core ------------------------------------------------------------
+
+
+class SensorInputs:
+    """
+    Generates sensor-core inputs: (class, 'voltages' or 'predicted', message, stamp, expect).
+
+    The expectation is 'ok', ('warn', fragment) for an input used but warned about,
+    or ('reject', fragment). ``newest`` follows the stamp of the newest measurement,
+    against which far stamps are far.
+    """
+
+    def __init__(self, factory, rng, calibration):
+        self.f, self.rng, self.cal = factory, rng, calibration
+        self.clock = 10 * S
+        self.newest = None
+
+    def far_from_newest(self, candidates):
+        """Return a candidate stamp more than 1.5 s (max_stamp_gap + margin) from the newest."""
+        far = [c for c in candidates if abs(c - self.newest) > 1.5 * S
+               and msgs.STAMP_RANGE[0] <= c <= msgs.STAMP_RANGE[1]]
+        return far[self.rng.integers(len(far))] if far else None
+
+    def volts(self, lengths):
+        return msgs.float_array(self.f, self.cal.voltages_for(lengths))
+
+    def prediction(self, stamp, lengths, names=SENSORS):
+        return msgs.joint_state(self.f, stamp, names, position=np.asarray(lengths, dtype=float))
+
+    def next(self):
+        rng, cal = self.rng, self.cal
+        self.clock += int(rng.integers(1, 10)) * MS
+        t = self.clock
+        lengths = cal.rest_length * (1.0 + rng.uniform(-0.02, 0.02, 18))
+        kind = CLASSES_SENSOR[rng.choice(len(CLASSES_SENSOR), p=WEIGHTS_SENSOR)]
+        far = None
+        if kind == 'far_voltage_stamp':
+            far = self.far_from_newest([FAR, t + 3600 * S, 0, t - 5 * S])
+        elif kind == 'far_prediction':
+            far = self.far_from_newest([FAR, self.newest + 2 * S, self.newest + 3600 * S])
+        if kind in ('far_voltage_stamp', 'far_prediction') and far is None:
+            kind = 'good_voltages'
+        if kind in ('good_voltages', 'absurd_voltages', 'far_voltage_stamp'):
+            self.newest = far if far is not None else t
+        if kind == 'good_voltages':
+            return kind, 'voltages', self.volts(lengths), t, 'ok'
+        if kind == 'good_prediction':
+            stamp = t - int(rng.integers(0, 30)) * MS
+            return kind, 'predicted', self.prediction(stamp, lengths), None, 'ok'
+        if kind == 'bad_voltages':
+            data = cal.voltages_for(lengths)
+            case = rng.integers(3)
+            if case == 0:
+                data[rng.integers(18)] = rng.choice([np.nan, np.inf, -np.inf])
+            elif case == 1:
+                data[rng.integers(18)] = rng.choice([0.0, -1.0, cal.supply_voltage, 1e308])
+            else:
+                data = data[: int(rng.choice([0, 1, 17]))] if rng.integers(2) else np.r_[
+                    data, data[:int(rng.integers(1, 100))]]
+            return kind, 'voltages', msgs.float_array(self.f, data), t, ('reject', 'daq/voltages')
+        if kind == 'absurd_voltages':
+            data = cal.voltages_for(lengths)
+            i = rng.integers(18)
+            data[i] = rng.choice([4.99, 4.9999999999, cal.voltages_for(2.5 * cal.rest_length)[i]])
+            return kind, 'voltages', msgs.float_array(self.f, data), t, ('warn', 'plausible')
+        if kind == 'bad_voltage_stamp':
+            stamps = [2**64 - 1, -(2**63), 2**31 * S, -(2**31) * S - 1]
+            stamp = stamps[rng.integers(len(stamps))]  # Python ints: numpy would round them
+            return kind, 'voltages', self.volts(lengths), stamp, ('reject', 'stamp')
+        if kind == 'far_voltage_stamp':
+            return kind, 'voltages', self.volts(lengths), far, ('warn', 'pairing restarted')
+        if kind == 'bad_prediction':
+            case = rng.integers(4)
+            if case == 0:
+                lengths[rng.integers(18)] = rng.choice([np.nan, np.inf, -np.inf])
+                msg = self.prediction(t, lengths)
+            elif case == 1:
+                msg = self.prediction(t, lengths[:17], SENSORS[:17])
+            elif case == 2:
+                msg = self.prediction(t, lengths)
+                msg.position = self.f.floats(lengths[: int(rng.integers(0, 18))])
+            else:
+                msg = self.prediction(t, lengths, ['S19'] + SENSORS[1:])
+            return kind, 'predicted', msg, None, ('reject', 'pss_lengths/predicted rejected')
+        if kind == 'bad_prediction_stamp':
+            sec, nanosec = BAD_STAMPS[rng.integers(len(BAD_STAMPS))]
+            msg = set_stamp(self.prediction(t, lengths), sec, nanosec)
+            return kind, 'predicted', msg, None, ('reject', 'header.stamp')
+        expect = ('warn', 'max_stamp_gap') if far > self.newest else ('warn', 'pairing tolerance')
+        return kind, 'predicted', self.prediction(far, lengths), None, expect
+
+
+CLASSES_SENSOR, WEIGHTS_SENSOR = zip(*[
+    ('good_voltages', 0.25), ('good_prediction', 0.2), ('bad_voltages', 0.12),
+    ('absurd_voltages', 0.08), ('bad_voltage_stamp', 0.06), ('far_voltage_stamp', 0.02),
+    ('bad_prediction', 0.12), ('bad_prediction_stamp', 0.08), ('far_prediction', 0.07)])
+WEIGHTS_SENSOR = np.array(WEIGHTS_SENSOR) / sum(WEIGHTS_SENSOR)
+
+
+def sensor_probe(core, inputs, out):
+    """Measure, predict 1 ms later, measure again 9 ms later: the first pair's error."""
+    t = inputs.clock
+    lengths = inputs.cal.rest_length * 1.01
+    assert core.on_voltages(inputs.volts(lengths), t)
+    assert core.on_predicted(inputs.prediction(t + MS, inputs.cal.rest_length))
+    assert core.on_voltages(inputs.volts(lengths), t + 10 * MS)
+    errors = [n for topic, m, n in out.take()
+              if topic == 'pss_lengths/error' and msgs.stamp_ns(m) == t + MS]
+    assert len(errors) == 1, 'the probe was not paired'
+    return errors[0]
+
+
+@pytest.mark.parametrize('factory', factories())
+def test_sensor_core_fuzz(factory):
+    rng = np.random.default_rng(SEED + 1)
+    out = Outputs()
+    core = SensorCore(factory, out, {'diagnostics_period': 0.0})
+    inputs = SensorInputs(factory, rng, core.calibration)
+    inputs.newest = inputs.clock
+    assert core.on_voltages(inputs.volts(core.calibration.rest_length), inputs.clock)
+    out.take()
+    counts = Counter()
+    for burst in range(50):
+        for _ in range(250):
+            kind, topic, msg, stamp, expect = inputs.next()
+            counts[kind] += 1
+            ok = core.on_voltages(msg, stamp) if topic == 'voltages' else core.on_predicted(msg)
+            items = out.take()
+            if expect == 'ok':
+                assert ok and not diagnosed(items, '', [msgs.ERROR]), (kind, statuses(items))
+            else:
+                action, fragment = expect
+                assert ok == (action == 'warn'), (kind, core.last_error)
+                assert diagnosed(items, fragment), (kind, statuses(items))
+                if action == 'reject':
+                    assert [t for t, _, _ in items] == ['diagnostics'], kind
+            assert len(core.pending) <= core.params['max_pending']
+            assert len(core.measured) <= 100, 'measured samples pile up'
+        # After the burst: a good pair, answered as a fresh core answers it.
+        inputs.clock += 2 * S
+        inputs.newest = inputs.clock + 10 * MS
+        fresh_out = Outputs()
+        fresh = SensorCore(factory, fresh_out, {'diagnostics_period': 0.0})
+        fresh_inputs = SensorInputs(factory, None, fresh.calibration)
+        fresh_inputs.clock = inputs.clock
+        assert sensor_probe(core, inputs, out) == sensor_probe(fresh, fresh_inputs, fresh_out)
+    total = sum(counts.values())
+    assert set(counts) == set(CLASSES_SENSOR) and min(counts.values()) >= 100, counts
+    assert total >= 12500, total
