@@ -32,6 +32,7 @@ from . import messages as msgs
 from .bag_io import BagError, BagReader
 from .calibration import load_calibration
 from .model_core import ModelCore
+from .replay import offline
 from .topics import TOPICS
 
 
@@ -53,7 +54,7 @@ def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
                 by_name = dict(zip(names, lengths))
                 predicted[msgs.stamp_ns(msg)] = np.array([by_name[n] for n in nominal.names])
 
-        core = ModelCore(factory, publish, model_parameters)
+        core = ModelCore(factory, publish, offline(model_parameters))
         model = core.estimator.model
         rest = model.rod_paths.rest
         span = {s.name: s.span[1] - s.span[0] for s in model.sensors}

@@ -75,7 +75,10 @@ class _Estimator:
 
     def __init__(self, params: dict):
         path = params['robot_description'] or str(config_path('rdsr_two_module.yaml'))
-        description = load_description(path, _dof_overrides(path, params))
+        try:
+            description = load_description(path, _dof_overrides(path, params))
+        except DescriptionError as err:
+            raise DescriptionError(f'robot_description: {err}') from err
         self.model = RobotModel(description)
         gravity = np.array(params['gravity']) if params['gravity_enabled'] else np.zeros(3)
         self.scene = Scene(gravity=gravity)

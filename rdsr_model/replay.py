@@ -100,6 +100,16 @@ class _Plan:
     notes: list[str]
 
 
+def offline(model_parameters: dict | None) -> dict:
+    """
+    Return the model node's parameters for an offline run: every solve gets the time it needs.
+
+    Live, ``solve_time_budget`` keeps a slow solve from starving the commands behind it;
+    offline that would make the answers depend on the machine's speed.
+    """
+    return {**(model_parameters or {}), 'solve_time_budget': 0.0}
+
+
 def plan_topics(bag: str, topics: dict[str, str], remap: dict[str, str], ignore: list[str],
                 model: dict, sensor: dict) -> _Plan:
     """
@@ -179,7 +189,7 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
     """
     report = ReplayReport()
     try:
-        model_params = with_defaults(MODEL_PARAMETERS, model_parameters)
+        model_params = with_defaults(MODEL_PARAMETERS, offline(model_parameters))
         sensor_params = with_defaults(SENSOR_PARAMETERS, sensor_parameters)
     except ValueError as err:
         raise BagError(f'cannot set up the cores: {err}') from err

@@ -48,10 +48,11 @@ def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluat
     """
     Gather per-command tip and sensor errors from a replayed bag.
 
-    ``missing`` lists, once each, the optional topics the bag lacks and what that costs.
+    Sensor values are kept by name: the sensor node leaves implausible channels out of its
+    errors. ``missing`` lists, once each, the optional topics the bag lacks and what that costs.
     """
     tips, truths, predicted, errors, loads = {}, {}, {}, {}, {}
-    load, active, names = 0.0, phase is None, None
+    load, active, names = 0.0, phase is None, {}
     with BagReader(bag, distro) as reader:
         reader.require({key: TOPICS[key].msgtype for key in NEEDED})
         present = {_NAME[t] for t in reader.topics if t in _NAME}
@@ -79,10 +80,11 @@ def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluat
             elif topic == 'tip/ground_truth':
                 truths[stamp] = np.array([msg.point.x, msg.point.y, msg.point.z])
             else:
-                names, values = msgs.read_joint_positions(msg)
-                (predicted if topic == 'pss_lengths/predicted' else errors)[stamp] = values
+                by_name = dict(zip(*msgs.read_joint_positions(msg)))
+                (predicted if topic == 'pss_lengths/predicted' else errors)[stamp] = by_name
+                names.update(dict.fromkeys(by_name))
     return {'tips': tips, 'truths': truths, 'predicted': predicted, 'errors': errors,
-            'loads': loads, 'sensor_names': names or [], 'missing': missing}
+            'loads': loads, 'sensor_names': list(names), 'missing': missing}
 
 
 def summarize(data: dict, body_length: float) -> dict:
@@ -96,11 +98,13 @@ def summarize(data: dict, body_length: float) -> dict:
         if stamp in data['truths'] and stamp in data['loads']:
             by_load_tip[data['loads'][stamp]].append(np.linalg.norm(tip - data['truths'][stamp]))
     names = data['sensor_names']
-    by_load_sensor = defaultdict(list)
+    by_load_sensor = defaultdict(lambda: {name: [] for name in names})   # (error, measured)
     for stamp, error in data['errors'].items():
         if stamp in data['predicted'] and stamp in data['loads']:
-            measured = data['predicted'][stamp] + error
-            by_load_sensor[data['loads'][stamp]].append((error, measured))
+            pairs = by_load_sensor[data['loads'][stamp]]
+            for name, value in error.items():
+                if name in data['predicted'][stamp]:
+                    pairs[name].append((value, data['predicted'][stamp][name] + value))
     tip = {}
     for load, values in sorted(by_load_tip.items()):
         v = 1e3 * np.array(values)
@@ -108,22 +112,26 @@ def summarize(data: dict, body_length: float) -> dict:
                             'median_mm': float(np.median(v)), 'max_mm': float(v.max()),
                             'mean_percent_of_length': float(v.mean() / (1e3 * body_length) * 100)}
     sensors = {}
-    for load, pairs in sorted(by_load_sensor.items()):
-        error = np.array([e for e, _ in pairs])
-        measured = np.array([m for _, m in pairs])
-        rmse = np.sqrt(np.mean(error**2, axis=0))
-        relative = np.sqrt(np.mean((error / measured) ** 2, axis=0))
-        sensors[f'{load:g}'] = {
-            'n': int(error.shape[0]),
-            'rmse_mm': dict(zip(names, (1e3 * rmse).tolist())),
-            'rmse_percent': dict(zip(names, (1e2 * relative).tolist())),
-            'mean_abs_error_mm': dict(zip(names, (1e3 * np.abs(error).mean(axis=0)).tolist()))}
+    for load, per_sensor in sorted(by_load_sensor.items()):
+        row = {'n': max(len(pairs) for pairs in per_sensor.values()), 'n_per_sensor': {},
+               'rmse_mm': {}, 'rmse_percent': {}, 'mean_abs_error_mm': {}}
+        for name, pairs in per_sensor.items():
+            error, measured = (np.array(v) for v in zip(*pairs)) if pairs else ([], [])
+            row['n_per_sensor'][name] = len(pairs)
+            # A channel without a plausible sample has no error to report: None in JSON.
+            row['rmse_mm'][name] = float(1e3 * np.sqrt(np.mean(error**2))) if pairs else None
+            row['rmse_percent'][name] = (float(1e2 * np.sqrt(np.mean((error / measured) ** 2)))
+                                         if pairs else None)
+            row['mean_abs_error_mm'][name] = (float(1e3 * np.abs(error).mean()) if pairs
+                                              else None)
+        sensors[f'{load:g}'] = row
     if not tip and not sensors:
         raise BagError('nothing to report: no command with a ground truth or a sensor error')
     return {'tip_error': tip, 'sensor_error': sensors, 'missing': data.get('missing', []),
             'body_length_m': body_length,
             '_raw': {'tip': {k: v for k, v in by_load_tip.items()},
-                     'sensor': {k: [e for e, _ in v] for k, v in by_load_sensor.items()}}}
+                     'sensor': {k: {name: [e for e, _ in pairs] for name, pairs in v.items()}
+                                for k, v in by_load_sensor.items()}}}
 
 
 def write_report(bag: str | Path, out_dir: str | Path, body_length: float,
@@ -162,9 +170,8 @@ def _figures(out: Path, raw: dict, summary: dict, names: list[str]) -> None:
         plt.close(fig)
     if raw['sensor']:
         heaviest = max(raw['sensor'])
-        errors = 1e3 * np.array(raw['sensor'][heaviest])
         fig, ax = plt.subplots(figsize=(9, 4))
-        ax.boxplot([errors[:, i] for i in range(errors.shape[1])])
+        ax.boxplot([1e3 * np.array(raw['sensor'][heaviest][n]) for n in names])
         ax.set_xticks(range(1, len(names) + 1), names)
         ax.set_ylabel('sensor length error (mm)')
         ax.set_title(f'Sensor length error, measured - predicted, {heaviest:g} gf (cf. Fig. 7)')
@@ -176,6 +183,7 @@ def _figures(out: Path, raw: dict, summary: dict, names: list[str]) -> None:
         width = 0.8 / len(loads)
         for j, load in enumerate(loads):
             values = [summary['sensor_error'][load]['rmse_percent'][n] for n in names]
+            values = [np.nan if v is None else v for v in values]
             ax.bar(np.arange(len(names)) + j * width, values, width, label=f'{load} gf')
         ax.set_xticks(np.arange(len(names)) + 0.4 - width / 2, names)
         ax.set_ylabel('RMSE (% of measured length, eq. 19)')
@@ -200,6 +208,7 @@ def _markdown(summary: dict, names: list[str]) -> str:
               '|---|' + '---|' * len(summary['sensor_error'])]
     for name in names:
         cells = [f"{row['rmse_mm'][name]:.2f}, {row['rmse_percent'][name]:.2f}"
+                 if row['rmse_mm'][name] is not None else 'no plausible sample'
                  for row in summary['sensor_error'].values()]
         lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
     if summary.get('missing'):

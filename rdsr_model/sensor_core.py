@@ -70,6 +70,14 @@ class RunningError:
         return np.sqrt(self.relative_squares / np.maximum(self.counts, 1))
 
 
+def _calibration(path: str):
+    """Load the calibration the parameter names; DescriptionError names the parameter."""
+    try:
+        return load_calibration(path)
+    except DescriptionError as err:
+        raise DescriptionError(f'calibration: {err}') from err
+
+
 class SensorCore:
     """Converts DAQ voltages and compares them with the predicted sensor lengths."""
 
@@ -82,7 +90,7 @@ class SensorCore:
         self.factory = factory
         self.publish = publish
         self.params = with_defaults(SENSOR_PARAMETERS, parameters)
-        self.calibration = load_calibration(self.params['calibration'])
+        self.calibration = _calibration(self.params['calibration'])
         self.names = list(self.calibration.names)
         self.measured: deque[tuple[int, np.ndarray]] = deque()  # NaN: implausible channel
         self.pending: deque[tuple[int, np.ndarray]] = deque()
@@ -98,7 +106,7 @@ class SensorCore:
             checked = validate(SENSOR_PARAMETERS, changes)
             calibration = self.calibration
             if 'calibration' in checked:
-                calibration = load_calibration(checked['calibration'])
+                calibration = _calibration(checked['calibration'])
         except (ValueError, DescriptionError) as err:
             return False, str(err)
         if calibration.names != self.calibration.names:

@@ -293,6 +293,19 @@ if INNER:
             assert reason in result.reason
         send_and_wait(probe, command(time.time_ns()))  # still serving
 
+    @pytest.mark.parametrize('node, override', [
+        ('model_node', 'bending_order:=99'),                      # outside the range
+        ('model_node', 'robot_description:=/nonexistent.yaml'),   # the core refuses it
+        ('sensor_node', 'calibration:=/nonexistent.yaml'),
+    ])
+    def test_bad_start_up_parameter_is_one_line_and_exit_2(node, override):
+        run = subprocess.run(
+            [sys.executable, '-m', f'rdsr_model.nodes.{node}', '--ros-args', '-p', override],
+            capture_output=True, text=True, timeout=120)
+        assert run.returncode == 2, run.stderr[-2000:]
+        lines = run.stderr.strip().splitlines()
+        assert len(lines) == 1 and override.split(':=')[0] in lines[0], run.stderr[-2000:]
+
     def test_dof_order_change_rebuilds_the_model(system):
         model, _, probe = system
         client = AsyncParameterClient(probe.node, 'model_node')

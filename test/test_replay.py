@@ -188,6 +188,8 @@ def test_report_numbers_match_a_hand_computation(tmp_path):
             (1, 0.0, [0.3, 0, 0], [0.301, 0, 0], [0.050, 0.052], [0.001, -0.002]),
             (2, 0.0, [0.3, 0, 0], [0.3, 0.004, 0.003], [0.049, 0.051], [0.003, 0.000]),
             (3, 100.0, [0.2, 0, 0.1], [0.2, 0, 0.098], [0.050, 0.050], [-0.001, 0.001]),
+            # S2 implausible: the sensor node leaves it out of the error.
+            (4, 100.0, [0.2, 0, 0.1], [0.2, 0, 0.098], [0.050, 0.050], [0.003]),
         ]
         for stamp, grams, tip, truth, predicted, error in cases:
             out.write('tip_wrench', stamp, msgs.wrench_stamped(
@@ -202,7 +204,7 @@ def test_report_numbers_match_a_hand_computation(tmp_path):
             out.write('pss_lengths/predicted', stamp,
                       msgs.joint_state(f, stamp, names, position=predicted))
             out.write('pss_lengths/error', stamp,
-                      msgs.joint_state(f, stamp, names, position=error))
+                      msgs.joint_state(f, stamp, names[:len(error)], position=error))
     summary = summarize(collect(bag), 0.330)
     assert summary['tip_error']['0']['n'] == 2
     assert summary['tip_error']['0']['mean_mm'] == pytest.approx((1.0 + 5.0) / 2)
@@ -214,6 +216,8 @@ def test_report_numbers_match_a_hand_computation(tmp_path):
     rel = np.sqrt(np.mean((np.array([0.001, 0.003]) / measured) ** 2)) * 100
     assert s0['rmse_percent']['S1'] == pytest.approx(rel)
     assert summary['sensor_error']['100']['rmse_mm']['S2'] == pytest.approx(1.0)
+    assert summary['sensor_error']['100']['n_per_sensor'] == {'S1': 2, 'S2': 1}
+    assert summary['sensor_error']['100']['rmse_mm']['S1'] == pytest.approx(np.sqrt(5.0))
     written = write_report(bag, tmp_path / 'report', 0.330)
     assert written['tip_error'] == summary['tip_error']
     half = summarize(collect(bag), 0.165)['tip_error']['0']['mean_percent_of_length']

@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import gc
+import sys
 import time
 from typing import Callable
 
@@ -29,6 +30,7 @@ from rcl_interfaces.msg import (
     SetParametersResult,
 )
 from rclpy.exceptions import ParameterNotDeclaredException
+from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
@@ -121,7 +123,13 @@ def create_publishers(node: Node, outputs: dict) -> dict:
 def spin(make_node: Callable[[], Node], args=None) -> None:
     """Run a node until shutdown, the rclpy way (Jazzy has no ``with rclpy.init()``)."""
     rclpy.init(args=args)
-    node = make_node()
+    try:
+        node = make_node()
+    except (ValueError, ParameterException, NameValidationException) as err:
+        # A bad parameter or name given at start-up: one line, exit 2.
+        print(f'{make_node.__name__}: error: {" ".join(str(err).split())}', file=sys.stderr)
+        rclpy.try_shutdown()
+        raise SystemExit(2) from None
     # Keep the start-up heap (numpy, numba, rclpy) out of the garbage collector's full
     # passes: they otherwise stall a callback for tens of ms every few hundred messages.
     gc.freeze()
