@@ -51,10 +51,10 @@ def run_inner(rates: list[float], seconds: float, node_command: list[str]) -> di
     from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
 
-    from rdsr_model import messages as msgs
-    from rdsr_model.configurations import arc_rod_lengths
-    from rdsr_model.description import load_description
-    from rdsr_model.model import RobotModel
+    from rdsr_model.cores import messages as msgs
+    from rdsr_model.gvs.configurations import arc_rod_lengths
+    from rdsr_model.gvs.description import load_description
+    from rdsr_model.gvs.model import RobotModel
     from rdsr_model.resources import config_path
 
     node_proc = subprocess.Popen(node_command, stdout=subprocess.DEVNULL,

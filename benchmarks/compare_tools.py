@@ -40,14 +40,14 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.optimize import root  # noqa: E402
 
-from rdsr_model.closed_forms import elastica_tip  # noqa: E402
-from rdsr_model.description import load_description  # noqa: E402
-from rdsr_model.model import RobotModel  # noqa: E402
+from rdsr_model.maths.closed_forms import elastica_tip  # noqa: E402
+from rdsr_model.gvs.description import load_description  # noqa: E402
+from rdsr_model.gvs.model import RobotModel  # noqa: E402
 from rdsr_model.resources import config_path  # noqa: E402
-from rdsr_model.scene import Scene  # noqa: E402
-from rdsr_model.shape import ShapeSampler  # noqa: E402
-from rdsr_model.solver import StaticsSolver  # noqa: E402
-from rdsr_model.statics import StaticsProblem  # noqa: E402
+from rdsr_model.gvs.scene import Scene  # noqa: E402
+from rdsr_model.gvs.shape import ShapeSampler  # noqa: E402
+from rdsr_model.gvs.solver import StaticsSolver  # noqa: E402
+from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
 
 GF = 9.80665e-3
 LOADS_GF = (100, 200, 300, 400)

@@ -40,15 +40,15 @@ from pathlib import Path  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-from rdsr_model.configurations import arc_rod_lengths, random_arcs  # noqa: E402
-from rdsr_model.description import load_description  # noqa: E402
-from rdsr_model.model import RobotModel  # noqa: E402
+from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs  # noqa: E402
+from rdsr_model.gvs.description import load_description  # noqa: E402
+from rdsr_model.gvs.model import RobotModel  # noqa: E402
 from rdsr_model.resources import config_path  # noqa: E402
-from rdsr_model.scene import Scene  # noqa: E402
-from rdsr_model.sensors import sensor_lengths  # noqa: E402
-from rdsr_model.shape import ShapeSampler  # noqa: E402
-from rdsr_model.solver import SolverOptions, StaticsSolver  # noqa: E402
-from rdsr_model.statics import StaticsProblem  # noqa: E402
+from rdsr_model.gvs.scene import Scene  # noqa: E402
+from rdsr_model.gvs.sensors import sensor_lengths  # noqa: E402
+from rdsr_model.gvs.shape import ShapeSampler  # noqa: E402
+from rdsr_model.gvs.solver import SolverOptions, StaticsSolver  # noqa: E402
+from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
 
 GF = 9.80665e-3
 GRAVITY = [9.81, 0.0, 0.0]

@@ -25,15 +25,15 @@ from pathlib import Path
 
 import numpy as np
 
-from .bag_io import BagError
-from .description import DescriptionError, load_description
-from .model import RobotModel, matrix_to_quaternion
+from .offline.bag_io import BagError
+from .gvs.description import DescriptionError, load_description
+from .gvs.model import RobotModel, matrix_to_quaternion
 from .resources import config_path
-from .scene import Scene
-from .sensors import sensor_lengths, sensor_strains
-from .shape import ShapeSampler, pose_rows
-from .solver import SolverOptions, StaticsSolver
-from .statics import StaticsProblem
+from .gvs.scene import Scene
+from .gvs.sensors import sensor_lengths, sensor_strains
+from .gvs.shape import ShapeSampler, pose_rows
+from .gvs.solver import SolverOptions, StaticsSolver
+from .gvs.statics import StaticsProblem
 
 
 class _Parser(argparse.ArgumentParser):
@@ -140,7 +140,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _model_spec(name: str):
-    from .parameters import MODEL_PARAMETERS
+    from .cores.parameters import MODEL_PARAMETERS
     return next(spec for spec in MODEL_PARAMETERS if spec.name == name)
 
 
@@ -177,7 +177,7 @@ def strict_json(value):
 
 
 def _node_parameters(args, node: str) -> dict:
-    from .parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
+    from .cores.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
     specs = MODEL_PARAMETERS if node == 'model_node' else SENSOR_PARAMETERS
     return load_ros_parameters(args.params or config_path('params.yaml'), node, specs)
 
@@ -190,8 +190,8 @@ def _body_length(args) -> float:
 
 def replay_command(args) -> int:
     """Replay a bag through the node cores (and write the report)."""
-    from .replay import replay
-    from .report import write_report
+    from .offline.replay import replay
+    from .offline.report import write_report
     if args.report:
         _report_folder('--report', args.report)
     remap = {}
@@ -241,7 +241,7 @@ def _print_tip_summary(summary: dict) -> None:
 
 def simulate_command(args) -> int:
     """Write a simulated recording session."""
-    from .session import SessionOptions, simulate_session
+    from .offline.session import SessionOptions, simulate_session
     if not 1 <= args.configurations <= 100000:
         raise ValueError(f'--configurations: {args.configurations}; accepted range [1, 100000]')
     summary = simulate_session(args.out, SessionOptions(configurations=args.configurations,
@@ -254,7 +254,7 @@ def simulate_command(args) -> int:
 
 def calibrate_command(args) -> int:
     """Fit the PSS calibration from a calibration phase."""
-    from .calibrate import calibrate
+    from .offline.calibration_fit import calibrate
     fit = calibrate(args.bag, args.out, distro=args.distro,
                     model_parameters=_node_parameters(args, 'model_node'))
     gap = max(v['paper_estimate_max_gap_mm'] for v in fit.values())
@@ -270,7 +270,7 @@ def calibrate_command(args) -> int:
 
 def report_command(args) -> int:
     """Write the evaluation report of a replayed bag."""
-    from .report import write_report
+    from .offline.report import write_report
     _report_folder('--out', args.out)
     summary = write_report(args.bag, args.out, _body_length(args), args.distro)
     for note in summary['missing']:
@@ -331,7 +331,7 @@ def solve_command(args, started: float) -> int:
             }
         )
         if args.plot:
-            from .plotting import plot_backbone
+            from .offline.plotting import plot_backbone
 
             plot_backbone(model, q, args.plot)
     if args.json:

@@ -12,18 +12,13 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-import array
-import dataclasses
-import pathlib
-import re
+"""Fixtures shared by the tests: the package root and the two bundled robots."""
 
-import numpy as np
 import pytest
 
-from rdsr_model.description import load_description
-from rdsr_model.model import RobotModel
-
-CONFIG = pathlib.Path(__file__).resolve().parent.parent / 'config'
+from rdsr_model.gvs.description import load_description
+from rdsr_model.gvs.model import RobotModel
+from support import CONFIG
 
 
 @pytest.fixture(scope='session')
@@ -39,44 +34,3 @@ def two_module():
 @pytest.fixture(scope='session')
 def one_module():
     return RobotModel(load_description(CONFIG / 'rdsr_one_module.yaml'))
-
-
-def central_difference(f, x, eps=1e-6):
-    """Columns df/dx_i by central differences."""
-    x = np.asarray(x, dtype=float)
-    cols = []
-    for i in range(x.size):
-        e = np.zeros_like(x)
-        e[i] = eps
-        cols.append((np.asarray(f(x + e)) - np.asarray(f(x - e))) / (2 * eps))
-    return np.stack(cols, axis=-1)
-
-
-NON_FINITE_WORD = re.compile(r'\b[+-]?(inf|infinity|nan)\b', re.IGNORECASE)
-
-
-def message_numbers(msg) -> list[float]:
-    """Every floating-point value of a message (rosbags or rclpy classes), in field order."""
-    out: list[float] = []
-
-    def walk(value):
-        if isinstance(value, float):
-            out.append(value)
-        elif isinstance(value, np.ndarray):
-            if value.dtype.kind == 'f':
-                out.extend(value.ravel().tolist())
-        elif isinstance(value, array.array):
-            if value.typecode in 'fd':
-                out.extend(value.tolist())
-        elif isinstance(value, (list, tuple)):
-            for item in value:
-                walk(item)
-        elif dataclasses.is_dataclass(value):
-            for f in dataclasses.fields(value):
-                walk(getattr(value, f.name))
-        elif hasattr(value, 'get_fields_and_field_types'):
-            for name in value.get_fields_and_field_types():
-                walk(getattr(value, name))
-
-    walk(msg)
-    return out

@@ -17,8 +17,8 @@
 import numpy as np
 import pytest
 
-from conftest import central_difference
-from rdsr_model.configurations import arc_strain
+from support import central_difference
+from rdsr_model.gvs.configurations import arc_strain
 
 
 @pytest.mark.parametrize('angle, plane', [(0.4, 0.0), (1.1, 2.0), (2.5, -0.7)])
@@ -48,8 +48,8 @@ def test_rod_length_jacobian_and_hessian(two_module):
 
 def test_path_quadratures_are_converged(two_module, monkeypatch):
     """Default Gauss points per sensor span and per link against four times as many."""
-    from rdsr_model import model as model_module
-    from rdsr_model.sensors import sensor_lengths
+    from rdsr_model.gvs import model as model_module
+    from rdsr_model.gvs.sensors import sensor_lengths
 
     q = np.random.default_rng(1).normal(size=two_module.dof) * 0.5
     monkeypatch.setattr(

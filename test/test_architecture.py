@@ -12,21 +12,82 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The numeric core and the offline tools import without ROS (no rclpy, no message packages)."""
+"""
+The layers: each imports only those below it, and only nodes/ imports ROS.
 
+maths -> gvs -> cores -> offline -> nodes (and cli); resources.py is a leaf any layer but maths
+and gvs may use. The core and the offline tools import with every ROS package blocked.
+"""
+
+import ast
 import subprocess
 import sys
 
-CORE = ['lie', 'strain_basis', 'description', 'model', 'kinematics', 'statics', 'solver',
-        'sensors', 'shape', 'messages', 'model_core', 'sensor_core', 'replay', 'session',
-        'calibrate', 'report', 'cli']
-BLOCKED = ['rclpy', 'sensor_msgs', 'geometry_msgs', 'std_msgs', 'diagnostic_msgs',
-           'visualization_msgs', 'rcl_interfaces', 'builtin_interfaces']
+import pytest
+
+from support import CONFIG
+
+PACKAGE = CONFIG.parent / 'rdsr_model'
+ALLOWED = {
+    'maths': set(),
+    'gvs': {'maths'},
+    'cores': {'maths', 'gvs', 'resources'},
+    'offline': {'maths', 'gvs', 'cores', 'resources'},
+    'nodes': {'maths', 'gvs', 'cores', 'resources'},
+    'resources': set(),
+    'cli': {'maths', 'gvs', 'cores', 'offline', 'resources'},
+    '__main__': {'cli'},
+    '__init__': set(),          # its public names are loaded lazily, by name
+}
+ROS = {'rclpy', 'rcl_interfaces', 'builtin_interfaces', 'std_msgs', 'geometry_msgs',
+       'sensor_msgs', 'diagnostic_msgs', 'visualization_msgs', 'launch', 'launch_ros'}
+
+
+def modules():
+    """Every module of the package as (dotted name, layer, path)."""
+    for path in sorted(PACKAGE.rglob('*.py')):
+        parts = path.relative_to(PACKAGE.parent).with_suffix('').parts
+        layer = parts[1] if len(parts) > 2 else parts[1]
+        yield '.'.join(parts), layer, path
+
+
+def imports(name, path):
+    """Absolute names of everything a module imports, anywhere in it."""
+    package = name.split('.')[:-1] if path.name != '__init__.py' else name.split('.')
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - node.level + 1] if node.level else []
+            module = '.'.join(base + ([node.module] if node.module else []))
+            yield module
+            if not node.module:
+                yield from (f'{module}.{alias.name}' for alias in node.names)
+
+
+def layer_of(module):
+    parts = module.split('.')
+    return parts[1] if parts[0] == 'rdsr_model' and len(parts) > 1 else None
+
+
+@pytest.mark.parametrize('name, layer, path', list(modules()), ids=lambda v: str(v))
+def test_each_layer_imports_only_those_below_it(name, layer, path):
+    for target in imports(name, path):
+        target_layer = layer_of(target)
+        if target_layer is not None and target_layer != layer:
+            assert target_layer in ALLOWED[layer], f'{name} ({layer}) imports {target}'
+        if layer != 'nodes':
+            assert target.split('.')[0] not in ROS, f'{name} imports {target}; only nodes/ may'
+
+
+def test_every_layer_is_known():
+    assert {layer for _, layer, _ in modules()} == set(ALLOWED)
 
 
 def test_core_imports_without_ros():
+    names = [name for name, layer, _ in modules() if layer != 'nodes' and layer != '__main__']
     code = '; '.join(
-        ['import sys'] + [f'sys.modules[{name!r}] = None' for name in BLOCKED]
-        + [f'import rdsr_model.{module}' for module in CORE] + ['print("ok")'])
+        ['import sys'] + [f'sys.modules[{name!r}] = None' for name in sorted(ROS)]
+        + [f'import {name}' for name in names] + ['print("ok")'])
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == 'ok', out.stderr

@@ -20,7 +20,7 @@ import sys
 
 import pytest
 
-from conftest import CONFIG
+from support import CONFIG
 
 S = '0.150,0.160,0.180,0.310,0.310,0.340'
 

@@ -17,14 +17,14 @@
 import numpy as np
 import pytest
 
-from conftest import CONFIG
-from rdsr_model.description import load_description
-from rdsr_model.closed_forms import circular_arc_tip, elastica_tip
-from rdsr_model.model import RobotModel
-from rdsr_model.scene import Scene
-from rdsr_model.shape import ShapeSampler
-from rdsr_model.solver import StaticsSolver
-from rdsr_model.statics import StaticsProblem
+from support import CONFIG
+from rdsr_model.gvs.description import load_description
+from rdsr_model.maths.closed_forms import circular_arc_tip, elastica_tip
+from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs.scene import Scene
+from rdsr_model.gvs.shape import ShapeSampler
+from rdsr_model.gvs.solver import StaticsSolver
+from rdsr_model.gvs.statics import StaticsProblem
 
 
 def one_module(strains='{stretch: 0, bend_y: 3, bend_z: 3}', intervals=4):

@@ -16,14 +16,14 @@
 
 import numpy as np
 
-from conftest import CONFIG
-from rdsr_model.description import load_description
-from rdsr_model.model import RobotModel
-from rdsr_model.scene import Scene
-from rdsr_model.sensors import sensor_lengths
-from rdsr_model.shape import ShapeSampler
-from rdsr_model.solver import StaticsSolver
-from rdsr_model.statics import StaticsProblem
+from support import CONFIG
+from rdsr_model.gvs.description import load_description
+from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs.scene import Scene
+from rdsr_model.gvs.sensors import sensor_lengths
+from rdsr_model.gvs.shape import ShapeSampler
+from rdsr_model.gvs.solver import StaticsSolver
+from rdsr_model.gvs.statics import StaticsProblem
 
 S_COMMAND = np.array([150, 160, 180, 310, 310, 340]) / 1000
 SCENE = Scene(gravity=[9.81, 0, 0], tip_wrench=[0.3 * 9.80665, 0.5, -0.5, 0, 0, 0])

@@ -28,13 +28,13 @@ import sys
 
 import pytest
 
-from conftest import CONFIG
-from rdsr_model import messages as msgs
-from rdsr_model.bag_checks import _chunks
-from rdsr_model.bag_io import BagError, BagReader, bag_writer
-from rdsr_model.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
-from rdsr_model.replay import replay
-from rdsr_model.session import SessionOptions, simulate_session
+from support import CONFIG
+from rdsr_model.cores import messages as msgs
+from rdsr_model.offline.bag_checks import _chunks
+from rdsr_model.offline.bag_io import BagError, BagReader, bag_writer
+from rdsr_model.cores.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
+from rdsr_model.offline.replay import replay
+from rdsr_model.offline.session import SessionOptions, simulate_session
 
 MODEL = load_ros_parameters(CONFIG / 'params.yaml', 'model_node', MODEL_PARAMETERS)
 SENSOR = load_ros_parameters(CONFIG / 'params.yaml', 'sensor_node', SENSOR_PARAMETERS)

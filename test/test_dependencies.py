@@ -21,7 +21,7 @@ from xml.etree import ElementTree
 import pytest
 import yaml
 
-from conftest import CONFIG
+from support import CONFIG
 
 ROOT = CONFIG.parent
 # Imported module -> (rosdep key, pip requirement); None where that route has no package.
@@ -62,7 +62,7 @@ def imported_modules(folder: str) -> set[str]:
             elif (isinstance(node, ast.Call) and getattr(node.func, 'attr', '') == 'importorskip'
                   and node.args and isinstance(node.args[0], ast.Constant)):
                 found.add(node.args[0].value.split('.')[0])
-    local = {'rdsr_model', 'conftest'} | {p.stem for p in (ROOT / 'test').glob('*.py')}
+    local = {'rdsr_model'} | {p.stem for p in (ROOT / 'test').glob('*.py')}
     return {m for m in found if m not in sys.stdlib_module_names and m not in local}
 
 

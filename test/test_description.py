@@ -20,8 +20,8 @@ import numpy as np
 import pytest
 import yaml
 
-from conftest import CONFIG
-from rdsr_model.description import (
+from support import CONFIG
+from rdsr_model.gvs.description import (
     DescriptionError,
     apply_overrides,
     load_description,

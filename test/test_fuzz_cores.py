@@ -31,12 +31,12 @@ from collections import Counter
 
 import numpy as np
 import pytest
-from conftest import message_numbers, NON_FINITE_WORD
+from support import message_numbers, NON_FINITE_WORD
 from rosbags.typesys import Stores, get_typestore
 
-from rdsr_model import messages as msgs
-from rdsr_model.model_core import ModelCore
-from rdsr_model.sensor_core import SensorCore
+from rdsr_model.cores import messages as msgs
+from rdsr_model.cores.model_core import ModelCore
+from rdsr_model.cores.sensor_core import SensorCore
 
 SEED = 9
 MS = 1_000_000

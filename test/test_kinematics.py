@@ -17,9 +17,9 @@
 import numpy as np
 import pytest
 
-from conftest import central_difference
-from rdsr_model import kinematics
-from rdsr_model.configurations import arc_strain
+from support import central_difference
+from rdsr_model.gvs import kinematics
+from rdsr_model.gvs.configurations import arc_strain
 
 
 @pytest.mark.parametrize('kernel', [True, False], ids=['compiled', 'numpy'])

@@ -17,12 +17,12 @@
 import numpy as np
 import pytest
 
-from conftest import CONFIG
-from rdsr_model import kinematics
-from rdsr_model.description import load_description
-from rdsr_model.model import RobotModel
-from rdsr_model.scene import PointWrench, Scene
-from rdsr_model.statics import StaticsProblem
+from support import CONFIG
+from rdsr_model.gvs import kinematics
+from rdsr_model.gvs.description import load_description
+from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs.scene import PointWrench, Scene
+from rdsr_model.gvs.statics import StaticsProblem
 
 numba = pytest.importorskip('numba', reason='numba not installed: only the numpy path runs')
 

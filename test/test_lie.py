@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from conftest import central_difference
-from rdsr_model import lie
+from support import central_difference
+from rdsr_model.maths import lie
 
 ANGLES = [
     0.0,
@@ -129,7 +129,7 @@ def test_exactly_zero_twist_is_finite():
 def test_matrix_to_quaternion_round_trips_every_case():
     from scipy.spatial.transform import Rotation
 
-    from rdsr_model.model import matrix_to_quaternion, quaternion_to_matrix
+    from rdsr_model.gvs.model import matrix_to_quaternion, quaternion_to_matrix
 
     rng = np.random.default_rng(8)
     quats = rng.normal(size=(200, 4))

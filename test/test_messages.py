@@ -18,7 +18,7 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from rdsr_model import messages as msgs
+from rdsr_model.cores import messages as msgs
 
 
 def factories():

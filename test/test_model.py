@@ -17,10 +17,10 @@
 import numpy as np
 import pytest
 
-from conftest import CONFIG
-from rdsr_model import kinematics
-from rdsr_model.description import load_description
-from rdsr_model.model import RobotModel, matrix_to_quaternion, quaternion_to_matrix
+from support import CONFIG
+from rdsr_model.gvs import kinematics
+from rdsr_model.gvs.description import load_description
+from rdsr_model.gvs.model import RobotModel, matrix_to_quaternion, quaternion_to_matrix
 
 
 def test_coordinates_partition_q_by_link(two_module):

@@ -16,13 +16,13 @@
 
 import numpy as np
 import pytest
-from conftest import message_numbers, NON_FINITE_WORD
+from support import message_numbers, NON_FINITE_WORD
 from rosbags.typesys import Stores, get_typestore
 
-from rdsr_model import messages as msgs
-from rdsr_model.model_core import ModelCore
-from rdsr_model.parameters import MODEL_PARAMETERS
-from rdsr_model.shape import ShapeSampler
+from rdsr_model.cores import messages as msgs
+from rdsr_model.cores.model_core import ModelCore
+from rdsr_model.cores.parameters import MODEL_PARAMETERS
+from rdsr_model.gvs.shape import ShapeSampler
 
 F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
 RODS = [f'rod_{i}' for i in range(1, 7)]
@@ -154,9 +154,9 @@ def test_loads_frames_and_staleness(core):
 
 
 def test_tip_load_matches_a_direct_solve(core):
-    from rdsr_model.scene import Scene
-    from rdsr_model.solver import StaticsSolver
-    from rdsr_model.statics import StaticsProblem
+    from rdsr_model.gvs.scene import Scene
+    from rdsr_model.gvs.solver import StaticsSolver
+    from rdsr_model.gvs.statics import StaticsProblem
 
     core, out = core
     core.on_tip_wrench(msgs.wrench_stamped(F, 0, 'base_link', [1.0, 0.5, -0.5, 0, 0, 0]))
@@ -185,9 +185,9 @@ def test_parameters_are_validated_and_rebuild_the_model(core):
 
 def test_params_yaml_matches_the_parameter_tables():
     import yaml
-    from conftest import CONFIG
+    from support import CONFIG
 
-    from rdsr_model.parameters import SENSOR_PARAMETERS
+    from rdsr_model.cores.parameters import SENSOR_PARAMETERS
 
     data = yaml.safe_load((CONFIG / 'params.yaml').read_text())
     for node, specs in (('/model_node', MODEL_PARAMETERS), ('/sensor_node', SENSOR_PARAMETERS)):

@@ -88,8 +88,8 @@ if INNER:
     from std_msgs.msg import Float64MultiArray
     from visualization_msgs.msg import MarkerArray
 
-    from rdsr_model import messages as msgs
-    from rdsr_model.model_core import ModelCore
+    from rdsr_model.cores import messages as msgs
+    from rdsr_model.cores.model_core import ModelCore
     from rdsr_model.nodes.model_node import ModelNode
     from rdsr_model.nodes.sensor_node import SensorNode
 

@@ -29,14 +29,14 @@ from rosbags.interfaces import QosReliability
 from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-from conftest import CONFIG
-from rdsr_model import messages as msgs
-from rdsr_model.bag_io import BagError, BagReader, rosbag2_qos
-from rdsr_model.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
-from rdsr_model.replay import replay
-from rdsr_model.report import collect
-from rdsr_model.session import SessionOptions, simulate_session
-from rdsr_model.topics import RELIABLE, SENSOR_DATA, QosProfile
+from support import CONFIG
+from rdsr_model.cores import messages as msgs
+from rdsr_model.offline.bag_io import BagError, BagReader, rosbag2_qos
+from rdsr_model.cores.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
+from rdsr_model.offline.replay import replay
+from rdsr_model.offline.report import collect
+from rdsr_model.offline.session import SessionOptions, simulate_session
+from rdsr_model.cores.topics import RELIABLE, SENSOR_DATA, QosProfile
 
 MODEL = load_ros_parameters(CONFIG / 'params.yaml', 'model_node', MODEL_PARAMETERS)
 SENSOR = load_ros_parameters(CONFIG / 'params.yaml', 'sensor_node', SENSOR_PARAMETERS)

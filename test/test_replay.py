@@ -19,17 +19,17 @@ import shutil
 import numpy as np
 import pytest
 
-from conftest import CONFIG
-from rdsr_model import messages as msgs
-from rdsr_model.bag_io import BagError, BagReader, bag_writer
-from rdsr_model.calibrate import calibrate
-from rdsr_model.calibration import load_calibration
-from rdsr_model.model_core import ModelCore
-from rdsr_model.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
-from rdsr_model.replay import replay
-from rdsr_model.report import collect, summarize, write_report
-from rdsr_model.sensor_core import SensorCore
-from rdsr_model.session import SessionOptions, simulate_session
+from support import CONFIG
+from rdsr_model.cores import messages as msgs
+from rdsr_model.offline.bag_io import BagError, BagReader, bag_writer
+from rdsr_model.offline.calibration_fit import calibrate
+from rdsr_model.cores.pss_calibration import load_calibration
+from rdsr_model.cores.model_core import ModelCore
+from rdsr_model.cores.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
+from rdsr_model.offline.replay import replay
+from rdsr_model.offline.report import collect, summarize, write_report
+from rdsr_model.cores.sensor_core import SensorCore
+from rdsr_model.offline.session import SessionOptions, simulate_session
 
 MODEL = load_ros_parameters(CONFIG / 'params.yaml', 'model_node', MODEL_PARAMETERS)
 SENSOR = load_ros_parameters(CONFIG / 'params.yaml', 'sensor_node', SENSOR_PARAMETERS)

@@ -17,7 +17,7 @@
 import numpy as np
 import pytest
 
-from rdsr_model.scene import PointWrench, Scene
+from rdsr_model.gvs.scene import PointWrench, Scene
 
 
 def test_only_nonzero_loads_count():

@@ -18,11 +18,11 @@ import numpy as np
 import pytest
 from rosbags.typesys import Stores, get_typestore
 
-from conftest import CONFIG
-from rdsr_model import messages as msgs
-from rdsr_model.calibration import load_calibration
-from rdsr_model.description import DescriptionError
-from rdsr_model.sensor_core import SensorCore
+from support import CONFIG
+from rdsr_model.cores import messages as msgs
+from rdsr_model.cores.pss_calibration import load_calibration
+from rdsr_model.gvs.description import DescriptionError
+from rdsr_model.cores.sensor_core import SensorCore
 
 F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
 NAMES = [f'S{i}' for i in range(1, 19)]

@@ -17,13 +17,13 @@
 import numpy as np
 import pytest
 
-from conftest import CONFIG
-from rdsr_model.configurations import arc_rod_lengths, random_arcs
-from rdsr_model.description import load_description
-from rdsr_model.model import RobotModel
-from rdsr_model.scene import Scene
-from rdsr_model.solver import SolverError, SolverOptions, StaticsSolver
-from rdsr_model.statics import StaticsProblem
+from support import CONFIG
+from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs
+from rdsr_model.gvs.description import load_description
+from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs.scene import Scene
+from rdsr_model.gvs.solver import SolverError, SolverOptions, StaticsSolver
+from rdsr_model.gvs.statics import StaticsProblem
 
 S_COMMAND = np.array([150, 160, 180, 310, 310, 340]) / 1000
 C_COMMAND = np.array([160, 145, 160, 290, 290, 320]) / 1000

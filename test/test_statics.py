@@ -17,13 +17,13 @@
 import numpy as np
 import pytest
 
-from conftest import CONFIG, central_difference
-from rdsr_model import kinematics
-from rdsr_model.description import load_description
-from rdsr_model.model import RobotModel
-from rdsr_model.scene import PointWrench, Scene
-from rdsr_model.solver import StaticsSolver
-from rdsr_model.statics import StaticsProblem
+from support import CONFIG, central_difference
+from rdsr_model.gvs import kinematics
+from rdsr_model.gvs.description import load_description
+from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs.scene import PointWrench, Scene
+from rdsr_model.gvs.solver import StaticsSolver
+from rdsr_model.gvs.statics import StaticsProblem
 
 SCENES = {
     'unloaded': Scene(),
@@ -102,7 +102,7 @@ def test_no_loads_means_no_kinematics(two_module, monkeypatch):
     def forbidden(*args, **kwargs):
         raise AssertionError('kinematics evaluated in a scene without loads')
 
-    monkeypatch.setattr('rdsr_model.statics.generalized_load', forbidden)
+    monkeypatch.setattr('rdsr_model.gvs.statics.generalized_load', forbidden)
     result = StaticsSolver(problem).solve([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
     assert result.converged
 

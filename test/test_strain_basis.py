@@ -15,7 +15,7 @@
 import numpy as np
 from numpy.polynomial import legendre
 
-from rdsr_model.strain_basis import StrainBasis
+from rdsr_model.maths.strain_basis import StrainBasis
 
 
 def test_layout_and_scaling():

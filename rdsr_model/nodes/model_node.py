@@ -21,9 +21,9 @@ from geometry_msgs.msg import PoseArray, PoseStamped, WrenchStamped
 from sensor_msgs.msg import JointState
 from visualization_msgs.msg import MarkerArray
 
-from ..messages import MessageFactory
-from ..model_core import ModelCore
-from ..parameters import MODEL_PARAMETERS
+from ..cores.messages import MessageFactory
+from ..cores.model_core import ModelCore
+from ..cores.parameters import MODEL_PARAMETERS
 from .ros_glue import (create_publishers, declare_parameters, DeclaredParametersNode, guarded,
                        parameter_callback, spin)
 

@@ -34,8 +34,8 @@ from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
-from ..messages import ERROR
-from ..parameters import ParameterSpec
+from ..cores.messages import ERROR
+from ..cores.parameters import ParameterSpec
 
 _TYPES = {
     bool: ParameterType.PARAMETER_BOOL,

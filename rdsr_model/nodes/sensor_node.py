@@ -20,9 +20,9 @@ from diagnostic_msgs.msg import DiagnosticArray
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ..messages import MessageFactory
-from ..parameters import SENSOR_PARAMETERS
-from ..sensor_core import SensorCore
+from ..cores.messages import MessageFactory
+from ..cores.parameters import SENSOR_PARAMETERS
+from ..cores.sensor_core import SensorCore
 from .ros_glue import (create_publishers, declare_parameters, DeclaredParametersNode, guarded,
                        parameter_callback, spin)
 

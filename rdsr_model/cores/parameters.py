@@ -108,7 +108,7 @@ class ParameterSpec:
 
 def load_ros_parameters(path, node_name: str, specs: tuple[ParameterSpec, ...]) -> dict[str, Any]:
     """Read one node's parameters from a standard ``/node: ros__parameters:`` YAML file."""
-    from .description import DescriptionError, read_yaml
+    from ..gvs.description import DescriptionError, read_yaml
     data = read_yaml(path)
     for key in (f'/{node_name}', node_name, '/**'):
         if isinstance(data, dict) and isinstance(data.get(key), dict):

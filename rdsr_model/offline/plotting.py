@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .model import RobotModel
-from .sensors import sensor_strains
-from .shape import ShapeSampler
+from ..gvs.model import RobotModel
+from ..gvs.sensors import sensor_strains
+from ..gvs.shape import ShapeSampler
 
 
 def plot_backbone(model: RobotModel, q: np.ndarray, path: str, samples: int = 80) -> None:

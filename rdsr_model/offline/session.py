@@ -29,18 +29,18 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from . import messages as msgs
+from ..cores import messages as msgs
 from .bag_io import bag_writer
-from .calibration import Calibration, load_calibration
-from .configurations import arc_rod_lengths, random_arcs
-from .description import load_description
-from .model import RobotModel
-from .resources import config_path
-from .scene import Scene
-from .sensors import sensor_lengths
-from .shape import ShapeSampler
-from .solver import StaticsSolver
-from .statics import StaticsProblem
+from ..cores.pss_calibration import Calibration, load_calibration
+from ..gvs.configurations import arc_rod_lengths, random_arcs
+from ..gvs.description import load_description
+from ..gvs.model import RobotModel
+from ..resources import config_path
+from ..gvs.scene import Scene
+from ..gvs.sensors import sensor_lengths
+from ..gvs.shape import ShapeSampler
+from ..gvs.solver import StaticsSolver
+from ..gvs.statics import StaticsProblem
 
 GF = 9.80665e-3          # N per gram-force
 GRAVITY = np.array([9.81, 0.0, 0.0])

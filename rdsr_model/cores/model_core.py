@@ -32,14 +32,14 @@ from typing import Any, Callable
 import numpy as np
 
 from . import messages as msgs
-from .description import DescriptionError, load_description, read_yaml
-from .model import RobotModel
+from ..gvs.description import DescriptionError, load_description, read_yaml
+from ..gvs.model import RobotModel
 from .parameters import MODEL_PARAMETERS, check_model_parameters, validate, with_defaults
-from .resources import config_path
-from .scene import Scene
-from .shape import ShapeSampler
-from .solver import SolverOptions, StaticResult, StaticsSolver
-from .statics import StaticsProblem
+from ..resources import config_path
+from ..gvs.scene import Scene
+from ..gvs.shape import ShapeSampler
+from ..gvs.solver import SolverOptions, StaticResult, StaticsSolver
+from ..gvs.statics import StaticsProblem
 
 TOPICS = (
     'backbone',

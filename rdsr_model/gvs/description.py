@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from .strain_basis import STRAIN_NAMES
+from ..maths.strain_basis import STRAIN_NAMES
 
 
 class DescriptionError(ValueError):

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .lie import skew
+from ..maths.lie import skew
 
 
 @dataclass(frozen=True)

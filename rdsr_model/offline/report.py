@@ -29,9 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import messages as msgs
+from ..cores import messages as msgs
 from .bag_io import BagError, BagReader
-from .topics import TOPICS
+from ..cores.topics import TOPICS
 
 GF = 9.80665e-3
 NEEDED = ('tip_pose', 'pss_lengths/predicted')

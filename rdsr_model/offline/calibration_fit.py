@@ -28,12 +28,12 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from . import messages as msgs
+from ..cores import messages as msgs
 from .bag_io import BagError, BagReader
-from .calibration import load_calibration
-from .model_core import ModelCore
+from ..cores.pss_calibration import load_calibration
+from ..cores.model_core import ModelCore
 from .replay import offline
-from .topics import TOPICS
+from ..cores.topics import TOPICS
 
 
 def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',

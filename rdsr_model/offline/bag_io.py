@@ -48,7 +48,7 @@ from .bag_checks import (
     mcap_chunks_without_crc,
     sqlite_quick_check,
 )
-from .topics import QosProfile, by_name, resolve
+from ..cores.topics import QosProfile, by_name, resolve
 
 DISTROS = {'jazzy': (Stores.ROS2_JAZZY, 9), 'humble': (Stores.ROS2_HUMBLE, 8)}
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}

@@ -37,7 +37,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
-from .lie import _EXP_SERIES, _TANGENT_SERIES, SERIES_THRESHOLD
+from ..maths.lie import _EXP_SERIES, _TANGENT_SERIES, SERIES_THRESHOLD
 
 _TANGENT = np.ascontiguousarray(_TANGENT_SERIES)
 _EXP = np.ascontiguousarray(_EXP_SERIES)

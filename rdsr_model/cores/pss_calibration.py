@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .description import DescriptionError, Reader, read_yaml
-from .resources import config_path
+from ..gvs.description import DescriptionError, Reader, read_yaml
+from ..resources import config_path
 
 
 @dataclass(frozen=True)

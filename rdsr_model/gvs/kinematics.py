@@ -38,7 +38,15 @@ from typing import Iterator
 
 import numpy as np
 
-from .lie import TangentMap, ad, ad_transpose_wrench, adjoint, adjoint_inverse, exp_se3, skew
+from ..maths.lie import (
+    TangentMap,
+    ad,
+    ad_transpose_wrench,
+    adjoint,
+    adjoint_inverse,
+    exp_se3,
+    skew,
+)
 
 REST_STRAIN = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
 

@@ -33,8 +33,8 @@ from typing import Any, Callable
 import numpy as np
 
 from . import messages as msgs
-from .calibration import load_calibration
-from .description import DescriptionError
+from .pss_calibration import load_calibration
+from ..gvs.description import DescriptionError
 from .parameters import SENSOR_PARAMETERS, validate, with_defaults
 
 TOPICS = ('pss_lengths/measured', 'pss_lengths/error', 'diagnostics')

@@ -24,7 +24,7 @@ from .actuation import PathPoint, PathSet
 from .description import RigidLink, RobotDescription, SoftLink
 from .elasticity import body_stiffness, generalized_stiffness, rod_bending_stiffness
 from .kinematics import StationTree, TreeBuilder, collocation_points
-from .strain_basis import StrainBasis
+from ..maths.strain_basis import StrainBasis
 
 PATH_POINTS_PER_LINK = 8
 PATH_POINTS_PER_SENSOR = 6

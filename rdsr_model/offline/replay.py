@@ -31,13 +31,13 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import messages as msgs
+from ..cores import messages as msgs
 from .bag_io import BagError, BagReader, bag_writer, one_line
-from .description import DescriptionError
-from .model_core import STATUS_NAME as MODEL_STATUS, ModelCore
-from .parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, with_defaults
-from .sensor_core import STATUS_NAME as SENSOR_STATUS, SensorCore
-from .topics import DIAGNOSTICS, NODES, TOPICS, core_topic, outputs, resolve
+from ..gvs.description import DescriptionError
+from ..cores.model_core import STATUS_NAME as MODEL_STATUS, ModelCore
+from ..cores.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, with_defaults
+from ..cores.sensor_core import STATUS_NAME as SENSOR_STATUS, SensorCore
+from ..cores.topics import DIAGNOSTICS, NODES, TOPICS, core_topic, outputs, resolve
 
 OUR_STATUSES = {MODEL_STATUS, SENSOR_STATUS}
 ABSENT = {
