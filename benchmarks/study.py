@@ -45,8 +45,7 @@ from rdsr_model.gvs.description import load_description  # noqa: E402
 from rdsr_model.gvs.model import RobotModel  # noqa: E402
 from rdsr_model.resources import config_path  # noqa: E402
 from rdsr_model.gvs.scene import Scene  # noqa: E402
-from rdsr_model.gvs.sensors import sensor_lengths  # noqa: E402
-from rdsr_model.gvs.shape import ShapeSampler  # noqa: E402
+from rdsr_model.gvs.sampling import ShapeSampler, sensor_lengths  # noqa: E402
 from rdsr_model.gvs.solver import SolverOptions, StaticsSolver  # noqa: E402
 from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
 

@@ -27,11 +27,11 @@ import numpy as np
 
 from .offline.bag_io import BagError
 from .gvs.description import DescriptionError, load_description
-from .gvs.model import RobotModel, matrix_to_quaternion
+from .gvs.model import RobotModel
+from .maths.rotations import matrix_to_quaternion
 from .resources import config_path
 from .gvs.scene import Scene
-from .gvs.sensors import sensor_lengths, sensor_strains
-from .gvs.shape import ShapeSampler, pose_rows
+from .gvs.sampling import ShapeSampler, pose_rows, sensor_lengths, strains_of
 from .gvs.solver import SolverOptions, StaticsSolver
 from .gvs.statics import StaticsProblem
 
@@ -316,7 +316,7 @@ def solve_command(args, started: float) -> int:
         q = result.q
         samples, tip = ShapeSampler(model, args.samples).poses(q)
         lengths = sensor_lengths(model, q)
-        strains = sensor_strains(model, q)
+        strains = strains_of(model, lengths)
         report.update(
             {
                 'tip_position': tip[:3, 3].tolist(),

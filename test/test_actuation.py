@@ -49,7 +49,7 @@ def test_rod_length_jacobian_and_hessian(two_module):
 def test_path_quadratures_are_converged(two_module, monkeypatch):
     """Default Gauss points per sensor span and per link against four times as many."""
     from rdsr_model.gvs import model as model_module
-    from rdsr_model.gvs.sensors import sensor_lengths
+    from rdsr_model.gvs.sampling import sensor_lengths
 
     q = np.random.default_rng(1).normal(size=two_module.dof) * 0.5
     monkeypatch.setattr(

@@ -22,7 +22,7 @@ from rdsr_model.gvs.description import load_description
 from rdsr_model.maths.closed_forms import circular_arc_tip, elastica_tip
 from rdsr_model.gvs.model import RobotModel
 from rdsr_model.gvs.scene import Scene
-from rdsr_model.gvs.shape import ShapeSampler
+from rdsr_model.gvs.sampling import ShapeSampler
 from rdsr_model.gvs.solver import StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
 

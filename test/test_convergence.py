@@ -20,8 +20,7 @@ from support import CONFIG
 from rdsr_model.gvs.description import load_description
 from rdsr_model.gvs.model import RobotModel
 from rdsr_model.gvs.scene import Scene
-from rdsr_model.gvs.sensors import sensor_lengths
-from rdsr_model.gvs.shape import ShapeSampler
+from rdsr_model.gvs.sampling import ShapeSampler, sensor_lengths
 from rdsr_model.gvs.solver import StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
 

@@ -129,7 +129,7 @@ def test_exactly_zero_twist_is_finite():
 def test_matrix_to_quaternion_round_trips_every_case():
     from scipy.spatial.transform import Rotation
 
-    from rdsr_model.gvs.model import matrix_to_quaternion, quaternion_to_matrix
+    from rdsr_model.maths.rotations import matrix_to_quaternion, quaternion_to_matrix
 
     rng = np.random.default_rng(8)
     quats = rng.normal(size=(200, 4))

@@ -20,7 +20,8 @@ import pytest
 from support import CONFIG
 from rdsr_model.gvs import kinematics
 from rdsr_model.gvs.description import load_description
-from rdsr_model.gvs.model import RobotModel, matrix_to_quaternion, quaternion_to_matrix
+from rdsr_model.gvs.model import RobotModel
+from rdsr_model.maths.rotations import matrix_to_quaternion, quaternion_to_matrix
 
 
 def test_coordinates_partition_q_by_link(two_module):

@@ -22,7 +22,7 @@ from rosbags.typesys import Stores, get_typestore
 from rdsr_model.cores import messages as msgs
 from rdsr_model.cores.model_core import ModelCore
 from rdsr_model.cores.parameters import MODEL_PARAMETERS
-from rdsr_model.gvs.shape import ShapeSampler
+from rdsr_model.gvs.sampling import ShapeSampler
 
 F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
 RODS = [f'rod_{i}' for i in range(1, 7)]

@@ -17,7 +17,7 @@
 import numpy as np
 
 from rdsr_model.gvs.configurations import arc_strain
-from rdsr_model.gvs.sensors import sensor_lengths, sensor_strains
+from rdsr_model.gvs.sampling import sensor_lengths, sensor_strains
 
 
 def test_rest_lengths(two_module):

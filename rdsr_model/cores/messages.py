@@ -28,7 +28,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..gvs.model import matrix_to_quaternion, quaternion_to_matrix
+from ..maths.rotations import matrix_to_quaternion, quaternion_to_matrix
 
 OK, WARN, ERROR, STALE = 0, 1, 2, 3
 

@@ -37,7 +37,7 @@ from ..gvs.model import RobotModel
 from .parameters import MODEL_PARAMETERS, check_model_parameters, validate, with_defaults
 from ..resources import config_path
 from ..gvs.scene import Scene
-from ..gvs.shape import ShapeSampler
+from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
 from ..gvs.solver import SolverOptions, StaticResult, StaticsSolver
 from ..gvs.statics import StaticsProblem
 
@@ -91,11 +91,10 @@ class _Estimator:
             time_budget=params['solve_time_budget'],
         )
         self.solvers: dict[str | None, StaticsSolver] = {}
-        self.sampler = _Sampler(self.model, params['backbone_samples'])
+        self.sampler = ShapeSampler(self.model, params['backbone_samples'], span_points=2)
         self.actuated = np.array([rod.actuated for rod in self.model.rods], dtype=bool)
         self.rod_names = [rod.name for rod in self.model.rods if rod.actuated]
         self.sensor_names = [sensor.name for sensor in self.model.sensors]
-        self.sensor_rest = self.model.sensor_rest_lengths
 
     def warm_up(self) -> None:
         """
@@ -108,7 +107,7 @@ class _Estimator:
         for wrench in (None, np.r_[1e-3, np.zeros(5)]):
             problem = StaticsProblem(self.model, self.scene.with_changes(tip_wrench=wrench))
             StaticsSolver(problem, untimed).solve(problem.rest_lengths * 1.001)
-        self.sampler.poses(np.zeros(self.model.dof))
+        self.sampler.shape(np.zeros(self.model.dof))
 
     def solver(self, frame: str | None, wrench: np.ndarray | None) -> StaticsSolver:
         """Return the solver for a tip load in 'base' or 'tip' axes, or none (frame None)."""
@@ -150,29 +149,6 @@ def _dof_overrides(path: str, params: dict) -> list[str]:
                 f'robot.links.{i}.discretization.zanna_order={params["zanna_order"]}',
             ]
     return out
-
-
-class _Sampler:
-    """Backbone samples, tip and sensor end points from one pose recursion."""
-
-    def __init__(self, model: RobotModel, samples: int):
-        self.model = model
-        self.count = samples
-        arcs = list(np.linspace(0.0, model.total_length, samples))
-        for sensor in model.sensors:
-            start = model.link_start[sensor.link]
-            arcs += [start + sensor.span[0], start + sensor.span[1]]
-        self.shape = ShapeSampler(model, np.array(arcs))
-        self.offsets = np.repeat(
-            np.array([s.offset for s in model.sensors]).reshape(-1, 3), 2, axis=0
-        )
-
-    def poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Backbone poses, tip pose, and sensor end points (2 per sensor, base frame)."""
-        poses, tip = self.shape.poses(q)
-        ends = poses[self.count:]
-        points = ends[:, :3, 3] + np.einsum('nij,nj->ni', ends[:, :3, :3], self.offsets)
-        return poses[: self.count], tip, points
 
 
 class ModelCore:
@@ -325,8 +301,8 @@ class ModelCore:
         est, f, frame = self.estimator, self.factory, self.params['base_frame']
         model = est.model
         q = result.q
-        backbone, tip, sensor_points = est.sampler.poses(q)
-        lengths = model.sensor_paths.lengths(q) if model.sensor_paths is not None else np.zeros(0)
+        backbone, tip, spans = est.sampler.shape(q)
+        lengths = sensor_lengths(model, q)
         poses = msgs.pose_array(f, stamp, frame, backbone)
         self.publish('backbone', poses)
         self.publish('tip_pose', msgs.pose_stamped(f, stamp, frame, tip))
@@ -334,9 +310,9 @@ class ModelCore:
         self.publish('rod_forces', msgs.joint_state(f, stamp, est.rod_names, effort=forces))
         if msgs.due(stamp, self._last_markers, self.params['marker_period']):
             self._last_markers = stamp
-            strains = (lengths - est.sensor_rest) / est.sensor_rest
+            strains = strains_of(model, lengths)
             line_points = [p.position for p in poses.poses]
-            markers = self._markers(stamp, line_points, sensor_points, strains)
+            markers = self._markers(stamp, line_points, spans.reshape(-1, 3), strains)
             self.publish('backbone_markers', markers)
         self.publish(
             'pss_lengths/predicted',

@@ -98,9 +98,6 @@ def compiled_kernels(enabled: bool) -> Iterator[None]:
         use_compiled(before)
 
 
-GAUSS_2_POINTS = (0.5 - np.sqrt(3.0) / 6.0, 0.5 + np.sqrt(3.0) / 6.0)
-
-
 @dataclass(frozen=True)
 class StationTree:
     """
@@ -181,13 +178,6 @@ class TreeBuilder:
             lo,
             hi,
         )
-
-
-def collocation_points(start: float, length: float, fourth_order: bool) -> tuple[float, float]:
-    """Local abscissae of the step's collocation points."""
-    if fourth_order:
-        return start + GAUSS_2_POINTS[0] * length, start + GAUSS_2_POINTS[1] * length
-    return start + 0.5 * length, start + 0.5 * length
 
 
 @dataclass

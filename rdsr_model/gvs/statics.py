@@ -31,7 +31,8 @@ from __future__ import annotations
 import numpy as np
 
 from .description import RigidLink
-from .kinematics import GAUSS_2_POINTS, generalized_load
+from .kinematics import generalized_load
+from ..maths.quadrature import GAUSS_2_POINTS
 from .model import RobotModel
 from .scene import Scene
 

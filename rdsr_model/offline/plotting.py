@@ -19,8 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..gvs.model import RobotModel
-from ..gvs.sensors import sensor_strains
-from ..gvs.shape import ShapeSampler
+from ..gvs.sampling import ShapeSampler, sensor_strains
 
 
 def plot_backbone(model: RobotModel, q: np.ndarray, path: str, samples: int = 80) -> None:
@@ -30,18 +29,14 @@ def plot_backbone(model: RobotModel, q: np.ndarray, path: str, samples: int = 80
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    poses, _ = ShapeSampler(model, samples).poses(q)
+    poses, _, spans = ShapeSampler(model, samples, span_points=8).shape(q)
     fig = plt.figure(figsize=(6, 6))
     ax = fig.add_subplot(projection='3d')
     ax.plot(*poses[:, :3, 3].T, color='0.2', lw=2, label='backbone')
     strains = sensor_strains(model, q)
     limit = max(float(np.max(np.abs(strains))) if strains.size else 0.0, 1e-6)
     cmap = plt.get_cmap('coolwarm')
-    for sensor, strain in zip(model.sensors, strains):
-        start = model.link_start[sensor.link]
-        arc = np.linspace(start + sensor.span[0], start + sensor.span[1], 8)
-        g, _ = ShapeSampler(model, arc).poses(q)
-        points = g[:, :3, 3] + np.einsum('nij,j->ni', g[:, :3, :3], sensor.offset)
+    for sensor, strain, points in zip(model.sensors, strains, spans):
         ax.plot(*points.T, color=cmap(0.5 + 0.5 * strain / limit), lw=3)
         ax.text(*points[-1], sensor.name, fontsize=6)
     tip = poses[-1, :3, 3]

@@ -37,8 +37,7 @@ from ..gvs.description import load_description
 from ..gvs.model import RobotModel
 from ..resources import config_path
 from ..gvs.scene import Scene
-from ..gvs.sensors import sensor_lengths
-from ..gvs.shape import ShapeSampler
+from ..gvs.sampling import ShapeSampler, sensor_lengths
 from ..gvs.solver import StaticsSolver
 from ..gvs.statics import StaticsProblem
 

@@ -1,0 +1,95 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What is sampled from a solution for output.
+
+Backbone poses, the tip, and the sensors' lengths, strains (eq. 17 over each span) and span
+points.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..maths.rotations import matrix_to_quaternion
+from .kinematics import station_poses
+from .model import RobotModel
+
+
+class ShapeSampler:
+    """
+    Poses at fixed arc-length samples (m from the base) of the backbone, and the tip.
+
+    With span_points > 0, also that many evenly spaced points along each sensor's span, on
+    the sensor's own line (offset from the backbone), from the same pose recursion.
+    """
+
+    def __init__(self, model: RobotModel, samples: int | np.ndarray = 34, span_points: int = 0):
+        if np.ndim(samples) == 0:
+            if int(samples) < 2:
+                raise ValueError(f'samples: {samples}; accepted range [2, ...)')
+            samples = np.linspace(0.0, model.total_length, int(samples))
+        self.model = model
+        self.arc_length = np.asarray(samples, dtype=float)
+        self.span_points = span_points
+        arcs = list(self.arc_length)
+        for sensor in model.sensors if span_points else ():
+            start = model.link_start[sensor.link]
+            arcs += list(np.linspace(start + sensor.span[0], start + sensor.span[1], span_points))
+        points = [model.locate(s) for s in arcs]
+        last = len(model.links) - 1
+        points.append((last, model.links[last].length))
+        self.tree, stations, _ = model.build_tree(points)
+        self.stations = stations[: self.arc_length.size]
+        self.span_stations = stations[self.arc_length.size: -1]
+        self.tip_station = stations[-1]
+        self.offsets = np.repeat(np.array([s.offset for s in model.sensors]).reshape(-1, 3),
+                                 span_points, axis=0)
+
+    def poses(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return SE(3) matrices (N, 4, 4) at the samples, and the tip pose (4, 4)."""
+        poses = station_poses(self.tree, q, self.model.base)
+        return poses[self.stations], poses[self.tip_station]
+
+    def shape(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return the sample poses, the tip pose, and the span points (sensors x points, 3)."""
+        poses = station_poses(self.tree, q, self.model.base)
+        ends = poses[self.span_stations]
+        points = ends[:, :3, 3] + np.einsum('nij,nj->ni', ends[:, :3, :3], self.offsets)
+        return (poses[self.stations], poses[self.tip_station],
+                points.reshape(len(self.model.sensors), self.span_points, 3))
+
+
+def pose_rows(poses: np.ndarray) -> np.ndarray:
+    """Return (N, 4, 4) poses as (N, 7) rows x, y, z, qx, qy, qz, qw."""
+    return np.hstack([poses[:, :3, 3], matrix_to_quaternion(poses[:, :3, :3])])
+
+
+def sensor_lengths(model: RobotModel, q: np.ndarray) -> np.ndarray:
+    """Return the lengths (m) of the sensors S1..Sn, each span with its own Gauss points."""
+    if model.sensor_paths is None:
+        return np.zeros(0)
+    return model.sensor_paths.lengths(q)
+
+
+def strains_of(model: RobotModel, lengths: np.ndarray) -> np.ndarray:
+    """Return the engineering strains (l - l0) / l0 of sensor lengths, l0 the span length."""
+    rest = model.sensor_rest_lengths
+    return (lengths - rest) / rest
+
+
+def sensor_strains(model: RobotModel, q: np.ndarray) -> np.ndarray:
+    """Return the sensors' engineering strains at q."""
+    return strains_of(model, sensor_lengths(model, q))
