@@ -26,7 +26,8 @@ from pathlib import Path
 import numpy as np
 
 from .offline.bag_io import BagError
-from .gvs.description import DescriptionError, load_description
+from .gvs.description import load_description
+from .gvs.yaml_config import ConfigError
 from .gvs.model import RobotModel
 from .maths.rotations import matrix_to_quaternion
 from .resources import config_path
@@ -384,7 +385,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.command == 'solve':
             return solve_command(args, started)
         return commands[args.command](args)
-    except (DescriptionError, ValueError, BagError) as err:
+    except (ConfigError, ValueError, BagError) as err:
         print(f'rdsr_model: error: {err}', file=sys.stderr)
         return 2
     except BrokenPipeError:     # the reader (e.g. head) went away

@@ -22,7 +22,7 @@ import yaml
 
 from support import CONFIG
 from rdsr_model.gvs.description import (
-    DescriptionError,
+    ConfigError,
     apply_overrides,
     load_description,
     parse_description,
@@ -110,7 +110,7 @@ def mutate(raw, dotted, value):
     ],
 )
 def test_bad_values_name_the_key_and_the_range(raw, dotted, value, message):
-    with pytest.raises(DescriptionError, match=message):
+    with pytest.raises(ConfigError, match=message):
         parse_description(mutate(raw, dotted, value))
 
 
@@ -118,7 +118,7 @@ def test_missing_key_is_named(raw):
     data = copy.deepcopy(raw)
     del data['robot']['links'][2]['body']['youngs_modulus']
     with pytest.raises(
-        DescriptionError, match=r'robot.links\[2\].body.youngs_modulus: missing required key'
+        ConfigError, match=r'robot.links\[2\].body.youngs_modulus: missing required key'
     ):
         parse_description(data)
 
@@ -127,14 +127,14 @@ def test_overrides_by_index_and_by_name(raw):
     a = parse_description(mutate(raw, 'robot.links.0.body.density', '1200'))
     b = parse_description(mutate(raw, 'robot.links.module_1.body.density', '1200'))
     assert a.links[0].body.density == b.links[0].body.density == 1200.0
-    with pytest.raises(DescriptionError, match='no list item'):
+    with pytest.raises(ConfigError, match='no list item'):
         mutate(raw, 'robot.links.module_9.body.density', '1')
 
 
 def test_unreadable_and_invalid_files(tmp_path):
-    with pytest.raises(DescriptionError, match='cannot read'):
+    with pytest.raises(ConfigError, match='cannot read'):
         load_description(tmp_path / 'missing.yaml')
     bad = tmp_path / 'bad.yaml'
     bad.write_text('robot: [unclosed')
-    with pytest.raises(DescriptionError, match='invalid YAML'):
+    with pytest.raises(ConfigError, match='invalid YAML'):
         load_description(bad)

@@ -21,7 +21,7 @@ from rosbags.typesys import Stores, get_typestore
 from support import CONFIG
 from rdsr_model.cores import messages as msgs
 from rdsr_model.cores.pss_calibration import load_calibration
-from rdsr_model.gvs.description import DescriptionError
+from rdsr_model.gvs.yaml_config import ConfigError
 from rdsr_model.cores.sensor_core import SensorCore
 
 F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
@@ -71,7 +71,7 @@ def test_direct_circuit(tmp_path):
 def test_bad_calibration_names_the_key(tmp_path, old, new, fragment):
     path = tmp_path / 'cal.yaml'
     path.write_text((CONFIG / 'pss_calibration.yaml').read_text().replace(old, new))
-    with pytest.raises(DescriptionError, match=fragment):
+    with pytest.raises(ConfigError, match=fragment):
         load_calibration(path)
 
 

@@ -32,7 +32,8 @@ from typing import Any, Callable
 import numpy as np
 
 from . import messages as msgs
-from ..gvs.description import DescriptionError, load_description, read_yaml
+from ..gvs.description import load_description
+from ..gvs.yaml_config import ConfigError, read_yaml
 from ..gvs.model import RobotModel
 from .parameters import MODEL_PARAMETERS, check_model_parameters, validate, with_defaults
 from ..resources import config_path
@@ -77,8 +78,8 @@ class _Estimator:
         path = params['robot_description'] or str(config_path('rdsr_two_module.yaml'))
         try:
             description = load_description(path, _dof_overrides(path, params))
-        except DescriptionError as err:
-            raise DescriptionError(f'robot_description: {err}') from err
+        except ConfigError as err:
+            raise ConfigError(f'robot_description: {err}') from err
         self.model = RobotModel(description)
         gravity = np.array(params['gravity']) if params['gravity_enabled'] else np.zeros(3)
         self.scene = Scene(gravity=gravity)
@@ -187,7 +188,7 @@ class ModelCore:
             try:
                 estimator = _Estimator(params)
                 estimator.warm_up()
-            except (DescriptionError, ValueError, OSError) as err:
+            except (ConfigError, ValueError, OSError) as err:
                 return False, f'rejected: {err}'
             if estimator.model.dof != self.estimator.model.dof:
                 self.last_good = None

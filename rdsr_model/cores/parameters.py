@@ -25,6 +25,8 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from ..gvs.yaml_config import ConfigError, check_integer, check_number, read_yaml
+
 
 @dataclass(frozen=True)
 class ParameterSpec:
@@ -61,15 +63,12 @@ class ParameterSpec:
             if not isinstance(value, bool):
                 raise ValueError(f'{self.name}: expected true or false, got {value!r}')
             return value
+        low = -math.inf if self.low is None else self.low
+        high = math.inf if self.high is None else self.high
         if kind is int:
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ValueError(f'{self.name}: expected an integer, got {value!r}')
+            value = check_integer(self.name, value, low, high)
         elif kind is float:
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ValueError(f'{self.name}: expected a number, got {value!r}')
-            value = float(value)
-            if not math.isfinite(value):
-                raise ValueError(f'{self.name}: {value!r} is not finite')
+            value = check_number(self.name, value, low, high)
         elif kind is str:
             if not isinstance(value, str):
                 raise ValueError(f'{self.name}: expected a string, got {value!r}')
@@ -94,10 +93,6 @@ class ParameterSpec:
                     f'{self.name}: {value!r}; accepted: a Euclidean norm of at most {self.high}'
                 )
             return value
-        if self.low is not None and self.high is not None and not self.low <= value <= self.high:
-            raise ValueError(
-                f'{self.name}: {value!r} outside the accepted range [{self.low}, {self.high}]'
-            )
         if self.step and (value - self.low) % self.step:
             raise ValueError(
                 f'{self.name}: {value!r}; accepted values {self.low} to {self.high} '
@@ -108,7 +103,6 @@ class ParameterSpec:
 
 def load_ros_parameters(path, node_name: str, specs: tuple[ParameterSpec, ...]) -> dict[str, Any]:
     """Read one node's parameters from a standard ``/node: ros__parameters:`` YAML file."""
-    from ..gvs.description import DescriptionError, read_yaml
     data = read_yaml(path)
     for key in (f'/{node_name}', node_name, '/**'):
         if isinstance(data, dict) and isinstance(data.get(key), dict):
@@ -117,8 +111,8 @@ def load_ros_parameters(path, node_name: str, specs: tuple[ParameterSpec, ...]) 
                 try:
                     return validate(specs, params)
                 except ValueError as err:
-                    raise DescriptionError(f'{path}: /{node_name}: {err}') from err
-    raise DescriptionError(f'{path}: no /{node_name}: ros__parameters: section')
+                    raise ConfigError(f'{path}: /{node_name}: {err}') from err
+    raise ConfigError(f'{path}: no /{node_name}: ros__parameters: section')
 
 
 def with_defaults(specs: tuple[ParameterSpec, ...], values: dict[str, Any] | None) -> dict:

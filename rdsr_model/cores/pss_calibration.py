@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..gvs.description import DescriptionError, Reader, read_yaml
+from ..gvs.yaml_config import ConfigError, Reader, read_yaml
 from ..resources import config_path
 
 
@@ -88,19 +88,19 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
     top = Reader(data, '').child('pss_calibration')
     names = top.get('channels')
     if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
-        raise DescriptionError('pss_calibration.channels: expected a list of sensor names')
+        raise ConfigError('pss_calibration.channels: expected a list of sensor names')
     if len(set(names)) != len(names):
-        raise DescriptionError('pss_calibration.channels: sensor names must be unique')
+        raise ConfigError('pss_calibration.channels: sensor names must be unique')
     circuit = top.child('circuit')
     kind = circuit.get('type')
     if kind not in ('voltage_divider', 'direct'):
-        raise DescriptionError(
+        raise ConfigError(
             f'pss_calibration.circuit.type: {kind!r}; accepted values voltage_divider, direct'
         )
     base = top.child('defaults')
     overrides = top.get('sensors', {}) or {}
     if not isinstance(overrides, dict) or not set(overrides) <= set(names):
-        raise DescriptionError(
+        raise ConfigError(
             f'pss_calibration.sensors: keys must be channel names, got {list(overrides)}'
         )
     rows = []
@@ -116,7 +116,7 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
             )
         )
         if rows[-1][2] == 0.0:
-            raise DescriptionError(f'pss_calibration.sensors.{name}.gain: must be nonzero')
+            raise ConfigError(f'pss_calibration.sensors.{name}.gain: must be nonzero')
     rest_length, rest_resistance, gain, offset = (np.array(col) for col in zip(*rows))
     divider = kind == 'voltage_divider'
     return Calibration(

@@ -34,7 +34,7 @@ import numpy as np
 
 from . import messages as msgs
 from .pss_calibration import load_calibration
-from ..gvs.description import DescriptionError
+from ..gvs.yaml_config import ConfigError
 from .parameters import SENSOR_PARAMETERS, validate, with_defaults
 
 TOPICS = ('pss_lengths/measured', 'pss_lengths/error', 'diagnostics')
@@ -71,11 +71,11 @@ class RunningError:
 
 
 def _calibration(path: str):
-    """Load the calibration the parameter names; DescriptionError names the parameter."""
+    """Load the calibration the parameter names; ConfigError names the parameter."""
     try:
         return load_calibration(path)
-    except DescriptionError as err:
-        raise DescriptionError(f'calibration: {err}') from err
+    except ConfigError as err:
+        raise ConfigError(f'calibration: {err}') from err
 
 
 class SensorCore:
@@ -107,7 +107,7 @@ class SensorCore:
             calibration = self.calibration
             if 'calibration' in checked:
                 calibration = _calibration(checked['calibration'])
-        except (ValueError, DescriptionError) as err:
+        except (ValueError, ConfigError) as err:
             return False, str(err)
         if calibration.names != self.calibration.names:
             self.errors = RunningError(len(calibration.names))

@@ -17,21 +17,15 @@
 from __future__ import annotations
 
 import copy
-import difflib
 import math
-import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from ..maths.strain_basis import STRAIN_NAMES
-
-
-class DescriptionError(ValueError):
-    """A robot description key is missing, mistyped or out of range."""
+from .yaml_config import ConfigError, Reader, parse_yaml, read_yaml
 
 
 @dataclass(frozen=True)
@@ -117,106 +111,11 @@ class RobotDescription:
         return [link for link in self.links if isinstance(link, SoftLink)]
 
 
-class Reader:
-    """Typed access to a YAML mapping that names the full key on error."""
-
-    def __init__(self, data: Any, path: str):
-        if not isinstance(data, dict):
-            raise DescriptionError(f'{path}: expected a mapping, got {type(data).__name__}')
-        self.data = data
-        self.path = path
-        self.asked: list[str] = []
-
-    def key(self, name: str) -> str:
-        """Return the full dotted key of ``name``."""
-        return f'{self.path}.{name}' if self.path else name
-
-    def reject_unknown(self) -> None:
-        """Raise DescriptionError for a key nothing asked for, naming the nearest known one."""
-        for name in self.data:
-            if name not in self.asked:
-                near = difflib.get_close_matches(str(name), self.asked, 1, 0.6)
-                hint = (f'did you mean {self.key(near[0])}?' if near
-                        else f'accepted: {", ".join(self.asked)}')
-                raise DescriptionError(f'{self.key(str(name))}: unknown key; {hint}')
-
-    def get(self, name: str, default: Any = ...) -> Any:
-        """Return the raw value of ``name``; DescriptionError if missing without a default."""
-        if name not in self.asked:
-            self.asked.append(name)
-        if name not in self.data:
-            if default is ...:
-                raise DescriptionError(f'{self.key(name)}: missing required key')
-            return default
-        return self.data[name]
-
-    def child(self, name: str) -> 'Reader':
-        """Return a reader of the mapping under ``name``."""
-        return Reader(self.get(name), self.key(name))
-
-    def number(
-        self,
-        name: str,
-        low: float = -math.inf,
-        high: float = math.inf,
-        default: Any = ...,
-        low_open: bool = False,
-    ) -> float:
-        """Return a finite number in [low, high] (or (low, high] with ``low_open``)."""
-        value = self.get(name, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise DescriptionError(
-                f'{self.key(name)}: expected a number, got {value!r} ({type(value).__name__})'
-            )
-        value = float(value)
-        too_low = value <= low if low_open else value < low
-        if not math.isfinite(value) or too_low or value > high:
-            bracket = '(' if low_open else '['
-            raise DescriptionError(
-                f'{self.key(name)}: {value!r} outside the accepted range {bracket}{low}, {high}]'
-            )
-        return value
-
-    def integer(self, name: str, low: int, high: int, default: Any = ...) -> int:
-        """Return an integer in [low, high]."""
-        value = self.get(name, default)
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise DescriptionError(f'{self.key(name)}: expected an integer, got {value!r}')
-        if not low <= value <= high:
-            raise DescriptionError(
-                f'{self.key(name)}: {value} outside the accepted range [{low}, {high}]'
-            )
-        return value
-
-    def vector(self, name: str, size: int, default: Any = ...) -> np.ndarray:
-        """Return a list of ``size`` finite numbers as an array."""
-        value = self.get(name, default)
-        if (
-            not isinstance(value, (list, tuple))
-            or len(value) != size
-            or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)
-        ):
-            raise DescriptionError(
-                f'{self.key(name)}: expected a list of {size} numbers, got {value!r}'
-            )
-        out = np.array(value, dtype=float)
-        if not np.all(np.isfinite(out)):
-            raise DescriptionError(f'{self.key(name)}: values must be finite, got {value!r}')
-        return out
-
-    def boolean(self, name: str, default: Any = ...) -> bool:
-        """Return a YAML true or false as a bool."""
-        value = self.get(name, default)
-        if not isinstance(value, bool):
-            raise DescriptionError(f'{self.key(name)}: expected true or false, got {value!r}')
-        return value
-
-
 def _body(r: Reader) -> Body:
     inner = r.number('inner_radius', 0.0, 1.0)
     outer = r.number('outer_radius', 0.0, 1.0, low_open=True)
     if inner >= outer:
-        raise DescriptionError(
+        raise ConfigError(
             f'{r.key("inner_radius")}: {inner} must be below outer_radius {outer}, '
             f'range [0, {outer})'
         )
@@ -236,7 +135,7 @@ def _rods(r: Reader, body: Body) -> RodSet:
     low, high = body.inner_radius + radius, body.outer_radius - radius
     offset = r.number('offset_radius', 0.0, 1.0, low_open=True)
     if not low <= offset <= high:
-        raise DescriptionError(
+        raise ConfigError(
             f'{r.key("offset_radius")}: {offset} puts the rod outside the body; '
             f'accepted range [{low:.6g}, {high:.6g}] m'
         )
@@ -259,7 +158,7 @@ def _sensors(r: Reader, body: Body, length: float) -> SensorSet:
     radius = r.number('radius', 0.0, body.outer_radius)
     spans = r.get('spans')
     if not isinstance(spans, list) or not spans:
-        raise DescriptionError(f'{r.key("spans")}: expected a list of [start, end] pairs in m')
+        raise ConfigError(f'{r.key("spans")}: expected a list of [start, end] pairs in m')
     parsed = []
     for i, span in enumerate(spans):
         key = f'{r.key("spans")}[{i}]'
@@ -268,14 +167,14 @@ def _sensors(r: Reader, body: Body, length: float) -> SensorSet:
             or len(span) != 2
             or not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in span)
         ):
-            raise DescriptionError(f'{key}: expected [start, end] in m, got {span!r}')
+            raise ConfigError(f'{key}: expected [start, end] in m, got {span!r}')
         start, end = float(span[0]), float(span[1])
         if not 0.0 <= start < end <= length:
-            raise DescriptionError(
+            raise ConfigError(
                 f'{key}: [{start}, {end}] must satisfy 0 <= start < end <= {length}'
             )
         if parsed and start < parsed[-1][1]:
-            raise DescriptionError(
+            raise ConfigError(
                 f'{key}: [{start}, {end}] overlaps the previous span ending at {parsed[-1][1]}; '
                 f'spans must be ordered and disjoint'
             )
@@ -287,13 +186,13 @@ def _sensors(r: Reader, body: Body, length: float) -> SensorSet:
 def _strains(r: Reader) -> dict[str, int]:
     strains = r.get('strains')
     if not isinstance(strains, dict) or not strains:
-        raise DescriptionError(
+        raise ConfigError(
             f'{r.key("strains")}: expected a mapping strain name -> Legendre order'
         )
     sr = Reader(strains, r.key('strains'))
     for name in strains:
         if name not in STRAIN_NAMES:
-            raise DescriptionError(
+            raise ConfigError(
                 f'{sr.key(str(name))}: unknown strain; accepted: {", ".join(STRAIN_NAMES)}'
             )
     return {name: sr.integer(name, 0, 12) for name in STRAIN_NAMES if name in strains}
@@ -309,7 +208,7 @@ def _soft_link(r: Reader, name: str) -> SoftLink:
     disc = Reader(r.get('discretization', {}), r.key('discretization'))
     order = disc.integer('zanna_order', 2, 4, default=4)
     if order not in (2, 4):
-        raise DescriptionError(f'{disc.key("zanna_order")}: {order}; accepted values 2 or 4')
+        raise ConfigError(f'{disc.key("zanna_order")}: {order}; accepted values 2 or 4')
     link = SoftLink(
         name=name,
         length=length,
@@ -333,10 +232,10 @@ def parse_description(data: dict) -> RobotDescription:
     quaternion = base.vector('orientation', 4, default=[0.0, 0.0, 0.0, 1.0])
     norm = np.linalg.norm(quaternion)
     if abs(norm - 1.0) > 1e-6:
-        raise DescriptionError(f'{base.key("orientation")}: quaternion norm {norm:.6g}, must be 1')
+        raise ConfigError(f'{base.key("orientation")}: quaternion norm {norm:.6g}, must be 1')
     raw_links = robot.get('links')
     if not isinstance(raw_links, list) or not raw_links:
-        raise DescriptionError(f'{robot.key("links")}: expected a non-empty list of links')
+        raise ConfigError(f'{robot.key("links")}: expected a non-empty list of links')
     links: list[SoftLink | RigidLink] = []
     for i, raw in enumerate(raw_links):
         r = Reader(raw, f'{robot.key("links")}[{i}]')
@@ -353,10 +252,10 @@ def parse_description(data: dict) -> RobotDescription:
                 )
             )
         else:
-            raise DescriptionError(f'{r.key("type")}: {kind!r}; accepted values soft or rigid')
+            raise ConfigError(f'{r.key("type")}: {kind!r}; accepted values soft or rigid')
         r.reject_unknown()
     if isinstance(links[0], RigidLink):
-        raise DescriptionError(f'{robot.key("links")}[0].type: the first link must be soft')
+        raise ConfigError(f'{robot.key("links")}[0].type: the first link must be soft')
     _check_rod_lengths(links, robot.key('links'))
     scene = Reader(top.get('scene', {}), 'scene')
     description = RobotDescription(
@@ -379,7 +278,7 @@ def _check_rod_lengths(links: list, key: str) -> None:
         span += link.length
         if isinstance(link, SoftLink) and link.rods is not None:
             if abs(link.rods.rest_length - span) > 1e-6:
-                raise DescriptionError(
+                raise ConfigError(
                     f'{key}[{i}].rods.rest_length: {link.rods.rest_length} m, but the rods cross '
                     f'{span:.6g} m of straight links from the base; accepted value {span:.6g} m'
                 )
@@ -399,7 +298,7 @@ def _set_dotted(data: dict, dotted: str, value: Any) -> None:
             elif part in names:
                 index = names.index(part)
             else:
-                raise DescriptionError(f'{where}: no list item with that index or name')
+                raise ConfigError(f'{where}: no list item with that index or name')
             if last:
                 node[index] = value
             else:
@@ -412,29 +311,7 @@ def _set_dotted(data: dict, dotted: str, value: Any) -> None:
                     node[part] = {}
                 node = node[part]
         else:
-            raise DescriptionError(f'{where}: cannot descend into a {type(node).__name__}')
-
-
-class _Loader(yaml.SafeLoader):
-    """YAML 1.1 safe loading, but with YAML 1.2 numbers: 1e3, 1E-5 and .5 are floats."""
-
-
-_Loader.add_implicit_resolver(
-    'tag:yaml.org,2002:float',
-    re.compile(r'^[-+]?(\.[0-9]+|[0-9]+(\.[0-9]*)?)([eE][-+]?[0-9]+)?$'
-               r'|^[-+]?\.(inf|Inf|INF)$|^\.(nan|NaN|NAN)$'),
-    list('-+0123456789.'))
-
-
-def _parse_yaml(text: str, where: str) -> Any:
-    """Parse YAML; DescriptionError naming ``where``, the line and the column, on one line."""
-    try:
-        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
-    except yaml.YAMLError as err:
-        mark = getattr(err, 'problem_mark', None)
-        at = f' at line {mark.line + 1}, column {mark.column + 1}' if mark else ''
-        problem = getattr(err, 'problem', None) or type(err).__name__
-        raise DescriptionError(f'{where}: invalid YAML{at}: {problem}') from err
+            raise ConfigError(f'{where}: cannot descend into a {type(node).__name__}')
 
 
 def apply_overrides(data: dict, overrides: list[str]) -> dict:
@@ -442,21 +319,10 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
     data = copy.deepcopy(data)
     for item in overrides:
         if '=' not in item:
-            raise DescriptionError(f'--set {item!r}: expected dotted.key=value')
+            raise ConfigError(f'--set {item!r}: expected dotted.key=value')
         key, text = item.split('=', 1)
-        _set_dotted(data, key.strip(), _parse_yaml(text, f'--set {key.strip()}'))
+        _set_dotted(data, key.strip(), parse_yaml(text, f'--set {key.strip()}'))
     return data
-
-
-def read_yaml(path: str | Path) -> Any:
-    """Read a YAML document; DescriptionError if it cannot be read or parsed."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as err:
-        reason = getattr(err, 'strerror', None) or 'not UTF-8 text'
-        raise DescriptionError(f'{path}: cannot read ({reason})') from err
-    return _parse_yaml(text, str(path))
 
 
 def load_description(path: str | Path, overrides: list[str] | None = None) -> RobotDescription:

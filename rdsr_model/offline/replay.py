@@ -33,7 +33,7 @@ from pathlib import Path
 
 from ..cores import messages as msgs
 from .bag_io import BagError, BagReader, bag_writer, one_line
-from ..gvs.description import DescriptionError
+from ..gvs.yaml_config import ConfigError
 from ..cores.model_core import STATUS_NAME as MODEL_STATUS, ModelCore
 from ..cores.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, with_defaults
 from ..cores.sensor_core import STATUS_NAME as SENSOR_STATUS, SensorCore
@@ -216,7 +216,7 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
                 model = ModelCore(factory, publish, model_params)
                 sensor = (SensorCore(factory, publish, sensor_params)
                           if 'daq/voltages' in plan.inputs.values() else None)
-            except (DescriptionError, ValueError) as err:
+            except (ConfigError, ValueError) as err:
                 raise BagError(f'cannot set up the cores: {err}') from err
             for done, message in enumerate(reader.messages(), start=1):
                 report.messages += 1
