@@ -78,7 +78,7 @@ class Outputs:
             sec, nanosec = header.stamp.sec, header.stamp.nanosec
             assert isinstance(sec, int) and msgs.SEC_RANGE[0] <= sec <= msgs.SEC_RANGE[1]
             assert isinstance(nanosec, int) and 0 <= nanosec < S, f'{topic}: bad stamp'
-        if topic == 'diagnostics':
+        if topic == '/diagnostics':
             for status in msg.status:
                 text = ' '.join(kv.value for kv in status.values)
                 assert not NON_FINITE_WORD.search(text), text
@@ -96,7 +96,7 @@ def answers(items):
 def statuses(items):
     """Return (level, message) of every status published."""
     return [(msgs.diagnostic_level(s), s.message)
-            for topic, m, _ in items if topic == 'diagnostics' for s in m.status]
+            for topic, m, _ in items if topic == '/diagnostics' for s in m.status]
 
 
 def diagnosed(items, fragment, levels=(msgs.WARN, msgs.ERROR)):
@@ -289,7 +289,7 @@ def test_model_core_fuzz(factory):
                     continue
                 assert not getattr(core, handler)(msg), (kind, msg)
                 items = outs[n].take()
-                assert [t for t, _, _ in items] == ['diagnostics'], kind
+                assert [t for t, _, _ in items] == ['/diagnostics'], kind
                 assert diagnosed(items, fragment), (kind, statuses(items))
         # After the burst: a sane load and a command, answered as a fresh core answers them.
         frame = ('base_link', 'rdsr_tip')[burst % 2]
@@ -443,7 +443,7 @@ def test_sensor_core_fuzz(factory):
                 assert ok == (action == 'warn'), (kind, core.last_error)
                 assert diagnosed(items, fragment), (kind, statuses(items))
                 if action == 'reject':
-                    assert [t for t, _, _ in items] == ['diagnostics'], kind
+                    assert [t for t, _, _ in items] == ['/diagnostics'], kind
             assert len(core.pending) <= core.params['max_pending']
             assert len(core.measured) <= 100, 'measured samples pile up'
         # After the burst: a good pair, answered as a fresh core answers it.

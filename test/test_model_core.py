@@ -43,7 +43,7 @@ class Recorder:
         return [m for t, m in self.items if t == topic][-1]
 
     def status(self):
-        status = self.last('diagnostics').status[0]
+        status = self.last('/diagnostics').status[0]
         return (
             msgs.diagnostic_level(status),
             status.message,
@@ -71,9 +71,9 @@ def test_outputs_per_command(core):
         'rod_forces',
         'backbone_markers',
         'pss_lengths/predicted',
-        'diagnostics',
+        '/diagnostics',
     ]
-    for topic in ('backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted', 'diagnostics'):
+    for topic in ('backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted', '/diagnostics'):
         assert msgs.stamp_ns(out.last(topic)) == 10**9
     assert all(msgs.stamp_ns(m) == 10**9 for m in out.last('backbone_markers').markers)
     result = core.last_good
@@ -113,7 +113,7 @@ def test_bad_commands_keep_the_last_estimate(core, lengths, names, fragment):
     good = core.last_good
     out.items.clear()
     assert not core.on_rod_lengths(command(2, lengths, names))
-    assert out.topics() == ['diagnostics']
+    assert out.topics() == ['/diagnostics']
     level, message, values = out.status()
     assert level == msgs.ERROR and fragment in message
     assert core.last_good is good and values['last_error'] == message
@@ -125,7 +125,7 @@ def test_solver_failure_publishes_no_shape(core):
     assert core.set_parameters({'max_iterations': 1, 'warm_start': False}) == (True, '')
     out.items.clear()
     assert not core.on_rod_lengths(command(1, [0.120, 0.190, 0.190, 0.290, 0.360, 0.360]))
-    assert out.topics() == ['diagnostics']
+    assert out.topics() == ['/diagnostics']
     assert 'solver failed' in out.status()[1]
 
 
@@ -207,11 +207,11 @@ def test_markers_and_ok_statuses_are_rate_limited_by_stamp():
     topics = out.topics()
     assert topics.count('backbone') == topics.count('pss_lengths/predicted') == 100
     assert topics.count('backbone_markers') == 4       # at 0, 33, 66 and 99 ms
-    assert topics.count('diagnostics') == 1            # OK statuses: at most one per 0.1 s
+    assert topics.count('/diagnostics') == 1            # OK statuses: at most one per 0.1 s
     assert not core.on_rod_lengths(command(start + 100 * ms, S[:5], RODS[:5]))
-    assert out.topics()[-1] == 'diagnostics'           # an error goes at once
+    assert out.topics()[-1] == '/diagnostics'           # an error goes at once
     assert core.on_rod_lengths(command(0, S))          # stamps back in time: a new recording
-    assert out.topics()[-3:] == ['backbone_markers', 'pss_lengths/predicted', 'diagnostics']
+    assert out.topics()[-3:] == ['backbone_markers', 'pss_lengths/predicted', '/diagnostics']
 
 
 ANSWERS = ('backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted')
@@ -267,7 +267,7 @@ def test_stamps_that_time_cannot_hold_are_rejected(core):
     msg.header.stamp.sec, msg.header.stamp.nanosec = 2**31 - 1, 2**32 - 1
     out.items.clear()
     assert not core.on_rod_lengths(msg)
-    assert out.topics() == ['diagnostics']
+    assert out.topics() == ['/diagnostics']
     level, message, _ = out.status()
     assert level == msgs.ERROR and 'header.stamp' in message
     assert 'does not fit builtin_interfaces/Time' in message

@@ -26,6 +26,7 @@ from rdsr_model.offline.calibration_fit import calibrate
 from rdsr_model.cores.pss_calibration import load_calibration
 from rdsr_model.cores.model_core import ModelCore
 from rdsr_model.cores.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
+from rdsr_model.cores.topics import resolve
 from rdsr_model.offline.replay import replay
 from rdsr_model.offline.report import collect, summarize, write_report
 from rdsr_model.cores.sensor_core import SensorCore
@@ -77,7 +78,7 @@ def test_replayed_outputs_equal_the_cores_driven_directly(session, tmp_path):
         factory = msgs.MessageFactory.for_typestore(reader.typestore)
 
         def publish(topic, msg):
-            direct.append(('/' + topic, msg))
+            direct.append((resolve(topic), msg))
             if topic == 'pss_lengths/predicted':
                 sensor.on_predicted(msg)
         model = ModelCore(factory, publish, MODEL)

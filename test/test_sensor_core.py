@@ -115,7 +115,7 @@ def test_prediction_without_a_near_measurement_is_counted(core):
 def test_bad_voltages_are_reported(core, data, fragment):
     core, out = core
     assert not core.on_voltages(msgs.float_array(F, data), 0)
-    status = last(out, 'diagnostics').status[0]
+    status = last(out, '/diagnostics').status[0]
     assert msgs.diagnostic_level(status) == msgs.ERROR and fragment in status.message
     assert core.on_voltages(msgs.float_array(F, [2.5] * 18), 1)
 
@@ -123,7 +123,7 @@ def test_bad_voltages_are_reported(core, data, fragment):
 def test_bad_prediction_is_reported(core):
     core, out = core
     assert not core.on_predicted(msgs.joint_state(F, 0, NAMES[:3], position=np.full(3, 0.05)))
-    assert 'missing' in last(out, 'diagnostics').status[0].message
+    assert 'missing' in last(out, '/diagnostics').status[0].message
 
 
 def test_ok_statuses_are_rate_limited_but_errors_are_not(core):
@@ -133,11 +133,11 @@ def test_ok_statuses_are_rate_limited_but_errors_are_not(core):
         core.on_voltages(msgs.float_array(F, volts), k * 2 * MS)
         core.on_predicted(msgs.joint_state(F, k * 2 * MS + MS, NAMES, position=np.full(18, 0.05)))
     core.on_voltages(msgs.float_array(F, volts), 100 * MS)
-    statuses = [m.status[0] for t, m in out if t == 'diagnostics']
+    statuses = [m.status[0] for t, m in out if t == '/diagnostics']
     assert core.errors.count == 50
     assert 1 <= len(statuses) <= 2                         # one per 0.1 s of stamps
     core.on_voltages(msgs.float_array(F, volts[:3]), 101 * MS)
-    assert msgs.diagnostic_level(last(out, 'diagnostics').status[0]) == msgs.ERROR
+    assert msgs.diagnostic_level(last(out, '/diagnostics').status[0]) == msgs.ERROR
 
 
 def volts_msg(core, lengths):
@@ -166,7 +166,7 @@ def test_a_far_future_prediction_is_a_warning_not_a_stall(core):
         core.on_voltages(volts_msg(core, rest), stamp + MS)
         assert np.allclose(errors_at(out, stamp)[-1].position, 0.001)
         assert len(core.pending) == 0 and len(core.measured) <= 6  # 50 ms of 10 ms samples
-    warnings = [m.status[0].message for t, m in out if t == 'diagnostics']
+    warnings = [m.status[0].message for t, m in out if t == '/diagnostics']
     assert any('more than max_stamp_gap (1 s): not paired' in w for w in warnings)
     assert core.unpaired == 5000
 
@@ -177,7 +177,7 @@ def test_pending_predictions_are_bounded_without_measurements(core):
     for k in range(1000):
         core.on_predicted(prediction(k * MS))
     assert len(core.pending) == 100 and core.unpaired == 900
-    assert 'more than max_pending (100)' in last(out, 'diagnostics').status[0].message
+    assert 'more than max_pending (100)' in last(out, '/diagnostics').status[0].message
 
 
 def test_a_measurement_stamp_jump_restarts_the_pairing(core):
@@ -185,7 +185,7 @@ def test_a_measurement_stamp_jump_restarts_the_pairing(core):
     rest = np.full(18, 0.05)
     core.on_voltages(volts_msg(core, rest), 1000 * MS)
     core.on_voltages(volts_msg(core, rest), (2**31 - 1) * 10**9)   # a clock glitch
-    status = last(out, 'diagnostics').status[0]
+    status = last(out, '/diagnostics').status[0]
     assert msgs.diagnostic_level(status) == msgs.WARN and 'pairing restarted' in status.message
     core.on_voltages(volts_msg(core, rest), 1010 * MS)             # and back
     core.on_predicted(prediction(1015 * MS, 0.049))
@@ -200,7 +200,7 @@ def test_implausible_lengths_are_flagged_per_channel_and_left_out(core):
     data = core.calibration.voltages_for(rest + 0.001)
     data[3], data[7] = 4.99, 4.9999999999                        # 10 m and 1e9 m
     assert core.on_voltages(msgs.float_array(F, data), 1000 * MS)
-    status = last(out, 'diagnostics').status[0]
+    status = last(out, '/diagnostics').status[0]
     values = {kv.key: kv.value for kv in status.values}
     assert msgs.diagnostic_level(status) == msgs.WARN
     assert 'S4 reads' in status.message
@@ -217,7 +217,7 @@ def test_implausible_lengths_are_flagged_per_channel_and_left_out(core):
     assert list(error.name) == list(measured.name) and np.allclose(error.position, 0.001)
     assert core.errors.count == 1 and list(core.errors.counts[[3, 7]]) == [0, 0]
     assert np.allclose(np.delete(core.errors.rmse, [3, 7]), 0.001)
-    values = {kv.key: kv.value for kv in last(out, 'diagnostics').status[0].values}
+    values = {kv.key: kv.value for kv in last(out, '/diagnostics').status[0].values}
     assert 'S4 rmse_mm' not in values and values['S1 rmse_mm'] == '1.000'
 
 
@@ -225,11 +225,11 @@ def test_bad_stamps_are_rejected(core):
     core, out = core
     rest = np.full(18, 0.05)
     assert not core.on_voltages(volts_msg(core, rest), 2**64 - 1)
-    status = last(out, 'diagnostics').status[0]
+    status = last(out, '/diagnostics').status[0]
     assert msgs.diagnostic_level(status) == msgs.ERROR
     assert 'does not fit builtin_interfaces/Time' in status.message
     assert not [t for t, _ in out if t == 'pss_lengths/measured']
     bad = prediction(0)
     bad.header.stamp.sec, bad.header.stamp.nanosec = 2**31 - 1, 2**32 - 1
     assert not core.on_predicted(bad) and not core.pending
-    assert 'header.stamp' in last(out, 'diagnostics').status[0].message
+    assert 'header.stamp' in last(out, '/diagnostics').status[0].message

@@ -87,7 +87,8 @@ class MessageFactory:
             int,
         )
 
-    def _class(self, msgtype: str) -> type:
+    def message_class(self, msgtype: str) -> type:
+        """Return the class of a message type, e.g. 'sensor_msgs/msg/JointState'."""
         if msgtype not in self._classes:
             self._classes[msgtype] = self._lookup(msgtype)
         return self._classes[msgtype]
@@ -96,14 +97,14 @@ class MessageFactory:
         """Build a message of type ``msgtype`` with every field set (defaults for the rest)."""
         values = self._defaults(msgtype, fields)
         values.update(fields)
-        return self._class(msgtype)(**values)
+        return self.message_class(msgtype)(**values)
 
     def points(self, xyz: np.ndarray) -> list:
         """Build geometry_msgs/Point messages from rows x, y, z."""
         rows = np.asarray(xyz, dtype=float).tolist()
         if not self._fill_in_place:
             return [self.new('geometry_msgs/msg/Point', x=x, y=y, z=z) for x, y, z in rows]
-        point, out = self._class('geometry_msgs/msg/Point'), []
+        point, out = self.message_class('geometry_msgs/msg/Point'), []
         for x, y, z in rows:
             p = point()
             p.x, p.y, p.z = x, y, z
@@ -120,7 +121,7 @@ class MessageFactory:
                              orientation=self.new('geometry_msgs/msg/Quaternion', x=q[0], y=q[1],
                                                   z=q[2], w=q[3]))
                     for p, q in rows]
-        pose, out = self._class('geometry_msgs/msg/Pose'), []
+        pose, out = self.message_class('geometry_msgs/msg/Pose'), []
         for (x, y, z), (qx, qy, qz, qw) in rows:
             m = pose()
             position, orientation = m.position, m.orientation

@@ -32,6 +32,8 @@ from typing import Any, Callable
 import numpy as np
 
 from . import messages as msgs
+from .diagnostics import StatusReporter
+from .markers import backbone_markers
 from ..gvs.description import load_description
 from ..gvs.yaml_config import ConfigError, read_yaml
 from ..gvs.model import RobotModel
@@ -42,15 +44,6 @@ from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
 from ..gvs.solver import SolverOptions, StaticResult, StaticsSolver
 from ..gvs.statics import StaticsProblem
 
-TOPICS = (
-    'backbone',
-    'tip_pose',
-    'rod_forces',
-    'pss_lengths/predicted',
-    'backbone_markers',
-    'diagnostics',
-)
-STATUS_NAME = 'rdsr_model: statics'
 _REBUILD = {
     'robot_description',
     'bending_order',
@@ -169,10 +162,10 @@ class ModelCore:
         self.estimator.warm_up()
         self.last_good: StaticResult | None = None
         self.load: tuple[int, str, np.ndarray] | None = None  # stamp, 'base'|'tip', wrench
-        self.last_error = ''
+        self.status = StatusReporter(factory, publish, 'model_node',
+                                     self.params['diagnostics_period'])
         self.solved = 0
         self.failed = 0
-        self._last_status: int | None = None    # stamp of the last OK status published
         self._last_markers: int | None = None   # stamp of the last marker array published
 
     # -- parameters ---------------------------------------------------------
@@ -194,6 +187,7 @@ class ModelCore:
                 self.last_good = None
             self.estimator = estimator
         self.params = params
+        self.status.period = params['diagnostics_period']
         return True, ''
 
     # -- inputs -------------------------------------------------------------
@@ -313,33 +307,13 @@ class ModelCore:
             self._last_markers = stamp
             strains = strains_of(model, lengths)
             line_points = [p.position for p in poses.poses]
-            markers = self._markers(stamp, line_points, spans.reshape(-1, 3), strains)
+            markers = backbone_markers(f, stamp, frame, line_points, spans.reshape(-1, 3),
+                                       strains)
             self.publish('backbone_markers', markers)
         self.publish(
             'pss_lengths/predicted',
             msgs.joint_state(f, stamp, est.sensor_names, position=lengths),
         )
-
-    def _markers(self, stamp: int, line_points: list, sensor_points: np.ndarray,
-                 strains: np.ndarray):
-        """Backbone line, and the sensor spans coloured blue (shortened) to red (stretched)."""
-        f, frame = self.factory, self.params['base_frame']
-        head = msgs.header(f, stamp, frame)
-        identity = msgs.pose(f, np.eye(4), np.array([0.0, 0.0, 0.0, 1.0]))
-        vec = 'geometry_msgs/msg/Vector3'
-        marker = 'visualization_msgs/msg/Marker'
-        line = f.new(marker, header=head, ns='backbone', id=0, type=4, action=0, pose=identity,
-                     scale=f.new(vec, x=0.004, y=0.0, z=0.0),
-                     color=msgs.color(f, (0.2, 0.2, 0.2, 1.0)), points=line_points)
-        limit = max(0.05, float(np.max(np.abs(strains)))) if strains.size else 0.05
-        colors = []
-        for t in 0.5 + 0.5 * np.clip(strains / limit, -1.0, 1.0):
-            colors += [msgs.color(f, (t, 0.2, 1.0 - t, 1.0))] * 2
-        spans = f.new(marker, header=head, ns='pss', id=1, type=5, action=0, pose=identity,
-                      scale=f.new(vec, x=0.003, y=0.0, z=0.0),
-                      color=msgs.color(f, (1.0, 1.0, 1.0, 1.0)),
-                      points=f.points(sensor_points), colors=colors)
-        return f.new('visualization_msgs/msg/MarkerArray', markers=[line, spans])
 
     def report(
         self,
@@ -350,21 +324,10 @@ class ModelCore:
         result: StaticResult | None = None,
         elapsed: float | None = None,
     ) -> None:
-        """
-        Publish the statics status (also used by the transports for unexpected errors).
-
-        Warnings and errors go at once; OK statuses at most once per diagnostics_period.
-        """
-        if level != msgs.OK:
-            self.last_error = message
-            self.failed += level == msgs.ERROR
-        elif not msgs.due(stamp, self._last_status, self.params['diagnostics_period']):
-            return
-        else:
-            self._last_status = stamp
+        """Publish the statics status (also used by the transports for unexpected errors)."""
+        self.failed += level == msgs.ERROR
         values = {
             'load': load_state or 'n/a',
-            'last_error': self.last_error,
             'has_estimate': self.last_good is not None,
             'solved': self.solved,
             'failed': self.failed,
@@ -379,7 +342,9 @@ class ModelCore:
             )
         if elapsed is not None:
             values['callback_time_ms'] = f'{1e3 * elapsed:.3f}'
-        status = dict(
-            level=level, name=STATUS_NAME, message=message, hardware_id='rdsr_model', values=values
-        )
-        self.publish('diagnostics', msgs.diagnostic_array(self.factory, stamp, [status]))
+        self.status.report(stamp, level, message, values)
+
+    @property
+    def last_error(self) -> str:
+        """Return the last warning or error reported."""
+        return self.status.last_error

@@ -33,12 +33,10 @@ from typing import Any, Callable
 import numpy as np
 
 from . import messages as msgs
+from .diagnostics import StatusReporter
 from .pss_calibration import load_calibration
 from ..gvs.yaml_config import ConfigError
 from .parameters import SENSOR_PARAMETERS, validate, with_defaults
-
-TOPICS = ('pss_lengths/measured', 'pss_lengths/error', 'diagnostics')
-STATUS_NAME = 'rdsr_model: sensors'
 
 
 class RunningError:
@@ -98,8 +96,8 @@ class SensorCore:
         self.implausible = np.zeros(len(self.names), dtype=int)  # samples per sensor
         self.unpaired = 0
         self.restarts = 0
-        self.last_error = ''
-        self._last_status: int | None = None
+        self.status = StatusReporter(factory, publish, 'sensor_node',
+                                     self.params['diagnostics_period'])
 
     def set_parameters(self, changes: dict) -> tuple[bool, str]:
         try:
@@ -116,6 +114,7 @@ class SensorCore:
             self.pending.clear()
         self.calibration, self.names = calibration, list(calibration.names)
         self.params.update(checked)
+        self.status.period = self.params['diagnostics_period']
         return True, ''
 
     @property
@@ -282,24 +281,13 @@ class SensorCore:
             self.measured.popleft()
 
     def report(self, stamp: int, level: int, message: str) -> None:
-        """
-        Publish the sensor status (also used by the transports for unexpected errors).
-
-        Warnings and errors go at once; OK statuses at most once per diagnostics_period.
-        """
-        if level != msgs.OK:
-            self.last_error = message
-        elif not msgs.due(stamp, self._last_status, self.params['diagnostics_period']):
-            return
-        else:
-            self._last_status = stamp
+        """Publish the sensor status (also used by the transports for unexpected errors)."""
         values = {
             'pairs': self.errors.count,
             'unpaired': self.unpaired,
             'pending': len(self.pending),
             'pairing_restarts': self.restarts,
             'implausible': int(self.implausible.sum()),
-            'last_error': self.last_error,
         }
         errors = self.errors
         for i, name in enumerate(self.names):
@@ -308,7 +296,9 @@ class SensorCore:
             if errors.counts[i]:
                 values[f'{name} rmse_mm'] = f'{1e3 * errors.rmse[i]:.3f}'
                 values[f'{name} rmse_percent'] = f'{1e2 * errors.relative_rmse[i]:.3f}'
-        status = dict(
-            level=level, name=STATUS_NAME, message=message, hardware_id='rdsr_model', values=values
-        )
-        self.publish('diagnostics', msgs.diagnostic_array(self.factory, stamp, [status]))
+        self.status.report(stamp, level, message, values)
+
+    @property
+    def last_error(self) -> str:
+        """Return the last warning or error reported."""
+        return self.status.last_error

@@ -90,11 +90,6 @@ def by_name(name: str) -> Topic | None:
     return next((t for t in _TABLE if t.fully_qualified == name), None)
 
 
-def core_topic(key: str) -> Topic:
-    """Return the topic a core publishes under ``key`` (the cores say 'diagnostics')."""
-    return DIAGNOSTICS if key == 'diagnostics' else TOPICS[key]
-
-
 _TOKEN = r'[A-Za-z_][A-Za-z0-9_]*'
 _NAME = re.compile(rf'/?{_TOKEN}(/{_TOKEN})*')
 

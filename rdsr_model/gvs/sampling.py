@@ -32,7 +32,7 @@ class ShapeSampler:
     """
     Poses at fixed arc-length samples (m from the base) of the backbone, and the tip.
 
-    With span_points > 0, also that many evenly spaced points along each sensor's span, on
+    With ``span_points`` > 0, also that many evenly spaced points along each sensor's span, on
     the sensor's own line (offset from the backbone), from the same pose recursion.
     """
 

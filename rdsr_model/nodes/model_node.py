@@ -16,25 +16,11 @@
 
 from __future__ import annotations
 
-from diagnostic_msgs.msg import DiagnosticArray
-from geometry_msgs.msg import PoseArray, PoseStamped, WrenchStamped
-from sensor_msgs.msg import JointState
-from visualization_msgs.msg import MarkerArray
-
 from ..cores.messages import MessageFactory
 from ..cores.model_core import ModelCore
 from ..cores.parameters import MODEL_PARAMETERS
 from .ros_glue import (create_publishers, declare_parameters, DeclaredParametersNode, guarded,
-                       parameter_callback, spin)
-
-OUTPUTS = {
-    'backbone': PoseArray,
-    'tip_pose': PoseStamped,
-    'rod_forces': JointState,
-    'pss_lengths/predicted': JointState,
-    'backbone_markers': MarkerArray,
-    'diagnostics': DiagnosticArray,
-}
+                       parameter_callback, spin, subscribe)
 
 
 class ModelNode(DeclaredParametersNode):
@@ -43,17 +29,15 @@ class ModelNode(DeclaredParametersNode):
     def __init__(self, **kwargs):
         super().__init__('model_node', **kwargs)
         params = declare_parameters(self, MODEL_PARAMETERS)
-        self._outputs = create_publishers(self, OUTPUTS)
-        self.core = ModelCore(MessageFactory.for_rclpy(), self._publish, params)
+        factory = MessageFactory.for_rclpy()
+        self._outputs = create_publishers(self, factory)
+        self.core = ModelCore(factory, self._publish, params)
         self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters))
-        self.create_subscription(
-            JointState,
-            params['rod_lengths_topic'],
-            guarded(self, self.core.on_rod_lengths, self.core.report), params['queue_depth'])
-        self.create_subscription(
-            WrenchStamped,
-            params['tip_wrench_topic'],
-            guarded(self, self.core.on_tip_wrench, self.core.report), params['queue_depth'])
+        depth = params['queue_depth']
+        subscribe(self, factory, 'rod_lengths', params['rod_lengths_topic'],
+                  guarded(self, self.core.on_rod_lengths, self.core.report), depth)
+        subscribe(self, factory, 'tip_wrench', params['tip_wrench_topic'],
+                  guarded(self, self.core.on_tip_wrench, self.core.report), depth)
 
     def _publish(self, topic: str, msg) -> None:
         self._outputs[topic].publish(msg)

@@ -33,9 +33,11 @@ from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ..cores.messages import ERROR
+from ..cores.messages import ERROR, MessageFactory
 from ..cores.parameters import ParameterSpec
+from ..cores.topics import TOPICS, QosProfile, outputs
 
 _TYPES = {
     bool: ParameterType.PARAMETER_BOOL,
@@ -113,11 +115,31 @@ def guarded(node: Node, handler: Callable, report: Callable[[int, int, str], Non
     return callback
 
 
-def create_publishers(node: Node, outputs: dict) -> dict:
-    """Create publishers by core topic name; the core's 'diagnostics' goes to /diagnostics."""
-    return {topic: node.create_publisher(kind, '/diagnostics' if topic == 'diagnostics' else topic,
-                                         10)
-            for topic, kind in outputs.items()}
+def qos(profile: QosProfile, depth: int | None = None) -> QoSProfile:
+    """Return the rclpy QoS of a topic-table profile (its depth, or ``depth``)."""
+    return QoSProfile(
+        history=(HistoryPolicy.KEEP_LAST if profile.history == 'keep_last'
+                 else HistoryPolicy.KEEP_ALL),
+        depth=profile.depth if depth is None else depth,
+        reliability=(ReliabilityPolicy.RELIABLE if profile.reliability == 'reliable'
+                     else ReliabilityPolicy.BEST_EFFORT),
+        durability=(DurabilityPolicy.VOLATILE if profile.durability == 'volatile'
+                    else DurabilityPolicy.TRANSIENT_LOCAL))
+
+
+def create_publishers(node: Node, factory: MessageFactory) -> dict:
+    """Create the publishers of the topics the node publishes (topic table: name, type, QoS)."""
+    return {topic.name: node.create_publisher(factory.message_class(topic.msgtype), topic.name,
+                                              qos(topic.qos))
+            for topic in outputs(node.get_name()).values()}
+
+
+def subscribe(node: Node, factory: MessageFactory, key: str, name: str, callback: Callable,
+              depth: int):
+    """Subscribe ``name`` as the table's topic ``key`` (its type and QoS), ``depth`` deep."""
+    topic = TOPICS[key]
+    return node.create_subscription(factory.message_class(topic.msgtype), name, callback,
+                                    qos(topic.qos, depth))
 
 
 def spin(make_node: Callable[[], Node], args=None) -> None:

@@ -16,21 +16,11 @@
 
 from __future__ import annotations
 
-from diagnostic_msgs.msg import DiagnosticArray
-from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
-
 from ..cores.messages import MessageFactory
 from ..cores.parameters import SENSOR_PARAMETERS
 from ..cores.sensor_core import SensorCore
 from .ros_glue import (create_publishers, declare_parameters, DeclaredParametersNode, guarded,
-                       parameter_callback, spin)
-
-OUTPUTS = {
-    'pss_lengths/measured': JointState,
-    'pss_lengths/error': JointState,
-    'diagnostics': DiagnosticArray,
-}
+                       parameter_callback, spin, subscribe)
 
 
 class SensorNode(DeclaredParametersNode):
@@ -39,17 +29,16 @@ class SensorNode(DeclaredParametersNode):
     def __init__(self, **kwargs):
         super().__init__('sensor_node', **kwargs)
         params = declare_parameters(self, SENSOR_PARAMETERS)
-        self._outputs = create_publishers(self, OUTPUTS)
-        self.core = SensorCore(MessageFactory.for_rclpy(), self._publish, params)
+        factory = MessageFactory.for_rclpy()
+        self._outputs = create_publishers(self, factory)
+        self.core = SensorCore(factory, self._publish, params)
         self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters))
-        self.create_subscription(
-            Float64MultiArray,
-            params['voltages_topic'],
-            guarded(self, self._on_voltages, self.core.report), params['queue_depth'])
-        self.create_subscription(
-            JointState,
-            'pss_lengths/predicted',
-            guarded(self, self.core.on_predicted, self.core.report), params['queue_depth'])
+        depth = params['queue_depth']
+        # The DAQ's samples come best effort (sensor data), which a reliable reader would miss.
+        subscribe(self, factory, 'daq/voltages', params['voltages_topic'],
+                  guarded(self, self._on_voltages, self.core.report), depth)
+        subscribe(self, factory, 'pss_lengths/predicted', 'pss_lengths/predicted',
+                  guarded(self, self.core.on_predicted, self.core.report), depth)
 
     def _on_voltages(self, msg) -> None:
         # Float64MultiArray carries no stamp: the receive time on the node's clock stands in.

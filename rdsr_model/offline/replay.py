@@ -34,12 +34,13 @@ from pathlib import Path
 from ..cores import messages as msgs
 from .bag_io import BagError, BagReader, bag_writer, one_line
 from ..gvs.yaml_config import ConfigError
-from ..cores.model_core import STATUS_NAME as MODEL_STATUS, ModelCore
+from ..cores.diagnostics import STATUS_NAMES
+from ..cores.model_core import ModelCore
 from ..cores.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, with_defaults
-from ..cores.sensor_core import STATUS_NAME as SENSOR_STATUS, SensorCore
-from ..cores.topics import DIAGNOSTICS, NODES, TOPICS, core_topic, outputs, resolve
+from ..cores.sensor_core import SensorCore
+from ..cores.topics import DIAGNOSTICS, NODES, TOPICS, outputs, resolve
 
-OUR_STATUSES = {MODEL_STATUS, SENSOR_STATUS}
+OUR_STATUSES = set(STATUS_NAMES.values())
 ABSENT = {
     'tip_wrench': 'replayed without tip loads',
     'daq/voltages': 'no measured sensor lengths and no sensor errors',
@@ -206,7 +207,7 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
             clock = {'t': 0}
 
             def publish(topic, msg):
-                name = core_topic(topic).fully_qualified
+                name = resolve(topic)
                 writer.write(name, clock['t'], msg)
                 report.outputs[name] = report.outputs.get(name, 0) + 1
                 if topic == 'pss_lengths/predicted' and sensor is not None:
