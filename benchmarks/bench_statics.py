@@ -46,8 +46,7 @@ from rdsr_model.resources import config_path  # noqa: E402
 from rdsr_model.gvs.scene import Scene  # noqa: E402
 from rdsr_model.gvs.solver import StaticsSolver  # noqa: E402
 from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
-
-GF = 9.80665e-3
+from rdsr_model.maths.units import GRAM_FORCE  # noqa: E402
 
 
 def trajectory(model: RobotModel, steps: int, rng: np.random.Generator) -> np.ndarray:
@@ -79,7 +78,7 @@ def main() -> None:
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     model = RobotModel(load_description(config_path('rdsr_two_module.yaml')))
-    scene = Scene(gravity=[9.81, 0.0, 0.0], tip_wrench=[200 * GF, 0, 0, 0, 0, 0])
+    scene = Scene(gravity=[9.81, 0.0, 0.0], tip_wrench=[200 * GRAM_FORCE, 0, 0, 0, 0, 0])
     problem = StaticsProblem(model, scene)
     solver = StaticsSolver(problem)
     tol = solver.options.tolerance

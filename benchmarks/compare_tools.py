@@ -48,8 +48,8 @@ from rdsr_model.gvs.scene import Scene  # noqa: E402
 from rdsr_model.gvs.sampling import ShapeSampler  # noqa: E402
 from rdsr_model.gvs.solver import StaticsSolver  # noqa: E402
 from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
+from rdsr_model.maths.units import GRAM_FORCE  # noqa: E402
 
-GF = 9.80665e-3
 LOADS_GF = (100, 200, 300, 400)
 
 
@@ -113,14 +113,14 @@ def pyelastica(force: np.ndarray, sigma: np.ndarray, n_elem: int) -> tuple[float
 
 def main() -> None:
     sigma = one_module(3).screw_stiffness(0)
-    pyelastica(np.array([0.0, 0.0, -GF]), sigma, 10)          # compile PyElastica's kernels
+    pyelastica(np.array([0.0, 0.0, -GRAM_FORCE]), sigma, 10)    # compile PyElastica's kernels
     print('one-module cantilever, free rods, transverse tip load; errors against the '
           'closed-form elastica')
     print('load | ours b1 / b2 / b3: ms (tip error mm) | FD hybr: ms (mm) | '
           'PyElastica n=40 / n=80: s (mm) | ours b3 vs FD | PyElastica n=80 vs ours')
     ratios_fd, ratios_pe = [], []
     for grams in LOADS_GF:
-        force = np.array([0.0, 0.0, -grams * GF])
+        force = np.array([0.0, 0.0, -grams * GRAM_FORCE])
         reference = elastica_tip(sigma[1, 1], sigma[0, 0], 0.160, force)
         mine = {}
         for order in (1, 2, 3):

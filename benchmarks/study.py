@@ -48,8 +48,8 @@ from rdsr_model.gvs.scene import Scene  # noqa: E402
 from rdsr_model.gvs.sampling import ShapeSampler, sensor_lengths  # noqa: E402
 from rdsr_model.gvs.solver import SolverOptions, StaticsSolver  # noqa: E402
 from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
+from rdsr_model.maths.units import GRAM_FORCE  # noqa: E402
 
-GF = 9.80665e-3
 GRAVITY = [9.81, 0.0, 0.0]
 S_COMMAND = np.array([150, 160, 180, 310, 310, 340]) / 1000
 C_COMMAND = np.array([160, 145, 160, 290, 290, 320]) / 1000
@@ -115,7 +115,7 @@ def solve_all(setting: Setting, problems: list, repeats: int = 3) -> dict:
         key = grams
         if key not in solvers:
             scene = Scene(gravity=GRAVITY if setting.gravity else [0, 0, 0],
-                          tip_wrench=[grams * GF, 0, 0, 0, 0, 0] if grams else None,
+                          tip_wrench=[grams * GRAM_FORCE, 0, 0, 0, 0, 0] if grams else None,
                           rod_stiffness=setting.rod_stiffness)
             solvers[key] = StaticsSolver(StaticsProblem(model, scene), options)
         solver = solvers[key]

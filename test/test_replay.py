@@ -30,6 +30,7 @@ from rdsr_model.cores.topics import resolve
 from rdsr_model.offline.replay import replay
 from rdsr_model.offline.report import collect, summarize, write_report
 from rdsr_model.cores.sensor_core import SensorCore
+from rdsr_model.maths.units import GRAM_FORCE
 from rdsr_model.offline.session import SessionOptions, simulate_session
 
 MODEL = load_ros_parameters(CONFIG / 'params.yaml', 'model_node', MODEL_PARAMETERS)
@@ -194,7 +195,7 @@ def test_report_numbers_match_a_hand_computation(tmp_path):
         ]
         for stamp, grams, tip, truth, predicted, error in cases:
             out.write('tip_wrench', stamp, msgs.wrench_stamped(
-                f, stamp, 'base_link', [grams * 9.80665e-3, 0, 0, 0, 0, 0]))
+                f, stamp, 'base_link', [grams * GRAM_FORCE, 0, 0, 0, 0, 0]))
             out.write('rod_lengths', stamp, msgs.joint_state(f, stamp, rods, position=[0.16] * 6))
             g = np.eye(4)
             g[:3, 3] = tip

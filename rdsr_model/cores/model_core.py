@@ -34,8 +34,8 @@ import numpy as np
 from . import messages as msgs
 from .diagnostics import StatusReporter
 from .markers import backbone_markers
-from ..gvs.description import load_description
-from ..gvs.yaml_config import ConfigError, read_yaml
+from ..gvs.description import load_description, with_discretization
+from ..gvs.yaml_config import ConfigError
 from ..gvs.model import RobotModel
 from .parameters import MODEL_PARAMETERS, check_model_parameters, validate, with_defaults
 from ..resources import config_path
@@ -70,7 +70,8 @@ class _Estimator:
     def __init__(self, params: dict):
         path = params['robot_description'] or str(config_path('rdsr_two_module.yaml'))
         try:
-            description = load_description(path, _dof_overrides(path, params))
+            description = with_discretization(load_description(path), strain_orders(params),
+                                              params['intervals'], params['zanna_order'])
         except ConfigError as err:
             raise ConfigError(f'robot_description: {err}') from err
         self.model = RobotModel(description)
@@ -120,29 +121,12 @@ class _Estimator:
         return solver
 
 
-def _dof_overrides(path: str, params: dict) -> list[str]:
-    """--set style overrides of every soft link's strains and discretization."""
-    data = read_yaml(path)
-    strains = {
-        'stretch': params['stretch_order'],
-        'bend_y': params['bending_order'],
-        'bend_z': params['bending_order'],
-    }
-    if params['torsion_order'] >= 0:
-        strains['torsion'] = params['torsion_order']
-    if params['shear_order'] >= 0:
-        strains['shear_y'] = strains['shear_z'] = params['shear_order']
-    text = '{' + ', '.join(f'{k}: {v}' for k, v in strains.items()) + '}'
-    out = []
-    links = data.get('robot', {}).get('links', []) if isinstance(data, dict) else []
-    for i, link in enumerate(links):
-        if isinstance(link, dict) and link.get('type') == 'soft':
-            out += [
-                f'robot.links.{i}.strains={text}',
-                f'robot.links.{i}.discretization.intervals={params["intervals"]}',
-                f'robot.links.{i}.discretization.zanna_order={params["zanna_order"]}',
-            ]
-    return out
+def strain_orders(params: dict) -> dict[str, int]:
+    """Return the strain orders the DOF parameters ask for (-1: a strain not modelled)."""
+    orders = {'stretch': params['stretch_order'], 'bend_y': params['bending_order'],
+              'bend_z': params['bending_order'], 'torsion': params['torsion_order'],
+              'shear_y': params['shear_order'], 'shear_z': params['shear_order']}
+    return {name: order for name, order in orders.items() if order >= 0}
 
 
 class ModelCore:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -98,7 +98,6 @@ class RobotDescription:
     base_orientation: np.ndarray  # quaternion x, y, z, w
     links: tuple[SoftLink | RigidLink, ...]
     gravity: np.ndarray
-    raw: dict
 
     @property
     def length(self) -> float:
@@ -264,7 +263,6 @@ def parse_description(data: dict) -> RobotDescription:
         base_orientation=quaternion / norm,
         links=tuple(links),
         gravity=scene.vector('gravity', 3, default=[0.0, 0.0, 0.0]),
-        raw=copy.deepcopy(data),
     )
     for reader in (top, robot, base, scene):
         reader.reject_unknown()
@@ -312,6 +310,25 @@ def _set_dotted(data: dict, dotted: str, value: Any) -> None:
                 node = node[part]
         else:
             raise ConfigError(f'{where}: cannot descend into a {type(node).__name__}')
+
+
+def with_discretization(description: RobotDescription, strains: dict[str, int], intervals: int,
+                        zanna_order: int) -> RobotDescription:
+    """
+    Return the description with every soft link's strain orders and discretization replaced.
+
+    ``strains`` maps strain names to Legendre orders (the strains absent are not modelled).
+    """
+    unknown = sorted(set(strains) - set(STRAIN_NAMES))
+    if unknown:
+        raise ConfigError(f'strains: unknown {unknown}; accepted: {", ".join(STRAIN_NAMES)}')
+    if zanna_order not in (2, 4):
+        raise ConfigError(f'zanna_order: {zanna_order}; accepted values 2 or 4')
+    orders = {name: int(strains[name]) for name in STRAIN_NAMES if name in strains}
+    links = tuple(replace(link, strains=dict(orders), intervals=intervals,
+                          zanna_order=zanna_order) if isinstance(link, SoftLink) else link
+                  for link in description.links)
+    return replace(description, links=links)
 
 
 def apply_overrides(data: dict, overrides: list[str]) -> dict:

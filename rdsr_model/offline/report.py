@@ -32,8 +32,8 @@ import numpy as np
 from ..cores import messages as msgs
 from .bag_io import BagError, BagReader
 from ..cores.topics import TOPICS
+from ..maths.units import GRAM_FORCE
 
-GF = 9.80665e-3
 NEEDED = ('tip_pose', 'pss_lengths/predicted')
 OPTIONAL = {'tip/ground_truth': 'no tip errors',
             'pss_lengths/error': 'no sensor errors (the bag has no DAQ samples)',
@@ -70,7 +70,7 @@ def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluat
             msg = reader.deserialize(message)
             stamp = msgs.stamp_ns(msg)
             if topic == 'tip_wrench':
-                load = float(np.linalg.norm(msgs.read_wrench(msg)[1][:3]) / GF)
+                load = float(np.linalg.norm(msgs.read_wrench(msg)[1][:3]) / GRAM_FORCE)
             elif not active:
                 continue
             elif topic == 'rod_lengths':

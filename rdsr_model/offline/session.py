@@ -40,8 +40,8 @@ from ..gvs.scene import Scene
 from ..gvs.sampling import ShapeSampler, sensor_lengths
 from ..gvs.solver import StaticsSolver
 from ..gvs.statics import StaticsProblem
+from ..maths.units import GRAM_FORCE
 
-GF = 9.80665e-3          # N per gram-force
 GRAVITY = np.array([9.81, 0.0, 0.0])
 
 
@@ -88,7 +88,7 @@ def simulate_session(out, options: SessionOptions = SessionOptions(), distro: st
     def solve(lengths, grams, previous):
         solver = solvers.get(grams)
         if solver is None:
-            wrench = [grams * GF, 0, 0, 0, 0, 0] if grams else None
+            wrench = [grams * GRAM_FORCE, 0, 0, 0, 0, 0] if grams else None
             scene = Scene(gravity=GRAVITY, tip_wrench=wrench)
             solver = solvers[grams] = StaticsSolver(StaticsProblem(model, scene))
         return solver.solve(lengths, previous).require()
@@ -114,7 +114,8 @@ def simulate_session(out, options: SessionOptions = SessionOptions(), distro: st
             result = solve(lengths, grams, previous)
             previous = result
             bag.write('tip_wrench', stamp,
-                      msgs.wrench_stamped(f, stamp, 'base_link', [grams * GF, 0, 0, 0, 0, 0]))
+                      msgs.wrench_stamped(f, stamp, 'base_link',
+                                          [grams * GRAM_FORCE, 0, 0, 0, 0, 0]))
             command = msgs.joint_state(f, stamp, [rod.name for rod in model.rods],
                                        position=lengths)
             bag.write('rod_lengths', stamp, command)
