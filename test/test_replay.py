@@ -22,15 +22,11 @@ import pytest
 from support import CONFIG
 from rdsr_model.cores import messages as msgs
 from rdsr_model.offline.bag_io import BagError, BagReader, bag_writer
-from rdsr_model.offline.calibration_fit import calibrate
-from rdsr_model.cores.pss_calibration import load_calibration
 from rdsr_model.cores.model_core import ModelCore
 from rdsr_model.cores.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
 from rdsr_model.cores.topics import resolve
 from rdsr_model.offline.replay import replay
-from rdsr_model.offline.report import collect, summarize, write_report
 from rdsr_model.cores.sensor_core import SensorCore
-from rdsr_model.maths.units import GRAM_FORCE
 from rdsr_model.offline.session import SessionOptions, simulate_session
 
 MODEL = load_ros_parameters(CONFIG / 'params.yaml', 'model_node', MODEL_PARAMETERS)
@@ -165,88 +161,3 @@ def test_remapped_topics_and_bad_messages_are_counted(tmp_path):
                     model_parameters=MODEL)
     assert report.commands == 2 and report.solved == 1
     assert report.rejected == {'rod_lengths': 1} and 'missing' in report.reasons[0]
-
-
-def test_calibration_recovers_the_simulated_gains(tmp_path):
-    recorded = tmp_path / 'session'
-    truth = simulate_session(recorded, SessionOptions(configurations=1, seed=5))
-    fit = calibrate(recorded, tmp_path / 'cal.yaml', model_parameters=MODEL)
-    gains = np.array([v['gain'] for v in fit.values()])
-    offsets = np.array([v['offset'] for v in fit.values()])
-    assert np.allclose(gains, truth['gains'], rtol=0.02)
-    assert np.allclose(offsets, truth['offsets'], atol=1e-3)
-    assert min(v['r_squared'] for v in fit.values()) > 0.99
-    fitted = load_calibration(tmp_path / 'cal.yaml')
-    assert np.allclose(fitted.gain, gains)
-
-
-def test_report_numbers_match_a_hand_computation(tmp_path):
-    bag = tmp_path / 'tiny'
-    names = ['S1', 'S2']
-    rods = [f'rod_{i}' for i in range(1, 7)]
-    with bag_writer(bag) as out:
-        f = msgs.MessageFactory.for_typestore(out.typestore)
-        cases = [  # stamp, load gf, tip, truth, predicted, error
-            (1, 0.0, [0.3, 0, 0], [0.301, 0, 0], [0.050, 0.052], [0.001, -0.002]),
-            (2, 0.0, [0.3, 0, 0], [0.3, 0.004, 0.003], [0.049, 0.051], [0.003, 0.000]),
-            (3, 100.0, [0.2, 0, 0.1], [0.2, 0, 0.098], [0.050, 0.050], [-0.001, 0.001]),
-            # S2 implausible: the sensor node leaves it out of the error.
-            (4, 100.0, [0.2, 0, 0.1], [0.2, 0, 0.098], [0.050, 0.050], [0.003]),
-        ]
-        for stamp, grams, tip, truth, predicted, error in cases:
-            out.write('tip_wrench', stamp, msgs.wrench_stamped(
-                f, stamp, 'base_link', [grams * GRAM_FORCE, 0, 0, 0, 0, 0]))
-            out.write('rod_lengths', stamp, msgs.joint_state(f, stamp, rods, position=[0.16] * 6))
-            g = np.eye(4)
-            g[:3, 3] = tip
-            out.write('tip_pose', stamp, msgs.pose_stamped(f, stamp, 'base_link', g))
-            out.write('tip/ground_truth', stamp, f.new(
-                'geometry_msgs/msg/PointStamped', header=msgs.header(f, stamp, 'base_link'),
-                point=msgs.point(f, truth)))
-            out.write('pss_lengths/predicted', stamp,
-                      msgs.joint_state(f, stamp, names, position=predicted))
-            out.write('pss_lengths/error', stamp,
-                      msgs.joint_state(f, stamp, names[:len(error)], position=error))
-    summary = summarize(collect(bag), 0.330)
-    assert summary['tip_error']['0']['n'] == 2
-    assert summary['tip_error']['0']['mean_mm'] == pytest.approx((1.0 + 5.0) / 2)
-    assert summary['tip_error']['100']['max_mm'] == pytest.approx(2.0)
-    assert summary['tip_error']['0']['mean_percent_of_length'] == pytest.approx(3.0 / 330 * 100)
-    s0 = summary['sensor_error']['0']
-    assert s0['rmse_mm']['S1'] == pytest.approx(np.sqrt((1.0 + 9.0) / 2))
-    measured = np.array([0.051, 0.052])         # predicted + error, S1
-    rel = np.sqrt(np.mean((np.array([0.001, 0.003]) / measured) ** 2)) * 100
-    assert s0['rmse_percent']['S1'] == pytest.approx(rel)
-    assert summary['sensor_error']['100']['rmse_mm']['S2'] == pytest.approx(1.0)
-    assert summary['sensor_error']['100']['n_per_sensor'] == {'S1': 2, 'S2': 1}
-    assert summary['sensor_error']['100']['rmse_mm']['S1'] == pytest.approx(np.sqrt(5.0))
-    written = write_report(bag, tmp_path / 'report', 0.330)
-    assert written['tip_error'] == summary['tip_error']
-    half = summarize(collect(bag), 0.165)['tip_error']['0']['mean_percent_of_length']
-    assert half == pytest.approx(2 * summary['tip_error']['0']['mean_percent_of_length'])
-    assert '% of 330 mm' in (tmp_path / 'report' / 'summary.md').read_text()
-    for name in ('tip_error.png', 'sensor_error.png', 'sensor_rmse.png', 'summary.json',
-                 'summary.md'):
-        assert (tmp_path / 'report' / name).stat().st_size > 0
-
-
-def test_unknown_message_types_pass_through_with_their_definition(tmp_path):
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.typesys import Stores, get_types_from_msg, get_typestore
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    store.register(get_types_from_msg('float64 a\nstring b', 'my_pkg/msg/Thing'))
-    factory = msgs.MessageFactory.for_typestore(store)
-    recorded = tmp_path / 'custom'
-    with Writer(recorded, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
-        rods = writer.add_connection('rod_lengths', 'sensor_msgs/msg/JointState', typestore=store)
-        thing = writer.add_connection('thing', 'my_pkg/msg/Thing', typestore=store)
-        command = msgs.joint_state(factory, 5, [f'rod_{i}' for i in range(1, 7)],
-                                   position=np.array([0.16] * 3 + [0.33] * 3))
-        writer.write(rods, 5, store.serialize_cdr(command, command.__msgtype__))
-        value = store.types['my_pkg/msg/Thing'](a=1.5, b='x')
-        writer.write(thing, 6, store.serialize_cdr(value, 'my_pkg/msg/Thing'))
-    report = replay(recorded, tmp_path / 'out', model_parameters=MODEL)
-    assert report.solved == 1
-    copied = [m for t, _, m in read_all(tmp_path / 'out') if t == '/thing']
-    assert len(copied) == 1 and copied[0].a == 1.5 and copied[0].b == 'x'

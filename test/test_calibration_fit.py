@@ -1,0 +1,38 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Calibration fitting recovers the gains and offsets a simulated session was made with."""
+
+import numpy as np
+
+from rdsr_model.cores.parameters import MODEL_PARAMETERS, load_ros_parameters
+from rdsr_model.cores.pss_calibration import load_calibration
+from rdsr_model.offline.calibration_fit import calibrate
+from rdsr_model.offline.session import SessionOptions, simulate_session
+from support import CONFIG
+
+MODEL = load_ros_parameters(CONFIG / 'params.yaml', 'model_node', MODEL_PARAMETERS)
+
+
+def test_calibration_recovers_the_simulated_gains(tmp_path):
+    recorded = tmp_path / 'session'
+    truth = simulate_session(recorded, SessionOptions(configurations=1, seed=5))
+    fit = calibrate(recorded, tmp_path / 'cal.yaml', model_parameters=MODEL)
+    gains = np.array([v['gain'] for v in fit.values()])
+    offsets = np.array([v['offset'] for v in fit.values()])
+    assert np.allclose(gains, truth['gains'], rtol=0.02)
+    assert np.allclose(offsets, truth['offsets'], atol=1e-3)
+    assert min(v['r_squared'] for v in fit.values()) > 0.99
+    fitted = load_calibration(tmp_path / 'cal.yaml')
+    assert np.allclose(fitted.gain, gains)

@@ -1,0 +1,73 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The evaluation report (Figs. 5, 7, 8 and eq. 19) against a hand computation."""
+
+import numpy as np
+import pytest
+
+from rdsr_model.cores import messages as msgs
+from rdsr_model.maths.units import GRAM_FORCE
+from rdsr_model.offline.bag_io import bag_writer
+from rdsr_model.offline.report import collect, summarize, write_report
+
+
+def test_report_numbers_match_a_hand_computation(tmp_path):
+    bag = tmp_path / 'tiny'
+    names = ['S1', 'S2']
+    rods = [f'rod_{i}' for i in range(1, 7)]
+    with bag_writer(bag) as out:
+        f = msgs.MessageFactory.for_typestore(out.typestore)
+        cases = [  # stamp, load gf, tip, truth, predicted, error
+            (1, 0.0, [0.3, 0, 0], [0.301, 0, 0], [0.050, 0.052], [0.001, -0.002]),
+            (2, 0.0, [0.3, 0, 0], [0.3, 0.004, 0.003], [0.049, 0.051], [0.003, 0.000]),
+            (3, 100.0, [0.2, 0, 0.1], [0.2, 0, 0.098], [0.050, 0.050], [-0.001, 0.001]),
+            # S2 implausible: the sensor node leaves it out of the error.
+            (4, 100.0, [0.2, 0, 0.1], [0.2, 0, 0.098], [0.050, 0.050], [0.003]),
+        ]
+        for stamp, grams, tip, truth, predicted, error in cases:
+            out.write('tip_wrench', stamp, msgs.wrench_stamped(
+                f, stamp, 'base_link', [grams * GRAM_FORCE, 0, 0, 0, 0, 0]))
+            out.write('rod_lengths', stamp, msgs.joint_state(f, stamp, rods, position=[0.16] * 6))
+            g = np.eye(4)
+            g[:3, 3] = tip
+            out.write('tip_pose', stamp, msgs.pose_stamped(f, stamp, 'base_link', g))
+            out.write('tip/ground_truth', stamp, f.new(
+                'geometry_msgs/msg/PointStamped', header=msgs.header(f, stamp, 'base_link'),
+                point=msgs.point(f, truth)))
+            out.write('pss_lengths/predicted', stamp,
+                      msgs.joint_state(f, stamp, names, position=predicted))
+            out.write('pss_lengths/error', stamp,
+                      msgs.joint_state(f, stamp, names[:len(error)], position=error))
+    summary = summarize(collect(bag), 0.330)
+    assert summary['tip_error']['0']['n'] == 2
+    assert summary['tip_error']['0']['mean_mm'] == pytest.approx((1.0 + 5.0) / 2)
+    assert summary['tip_error']['100']['max_mm'] == pytest.approx(2.0)
+    assert summary['tip_error']['0']['mean_percent_of_length'] == pytest.approx(3.0 / 330 * 100)
+    s0 = summary['sensor_error']['0']
+    assert s0['rmse_mm']['S1'] == pytest.approx(np.sqrt((1.0 + 9.0) / 2))
+    measured = np.array([0.051, 0.052])         # predicted + error, S1
+    rel = np.sqrt(np.mean((np.array([0.001, 0.003]) / measured) ** 2)) * 100
+    assert s0['rmse_percent']['S1'] == pytest.approx(rel)
+    assert summary['sensor_error']['100']['rmse_mm']['S2'] == pytest.approx(1.0)
+    assert summary['sensor_error']['100']['n_per_sensor'] == {'S1': 2, 'S2': 1}
+    assert summary['sensor_error']['100']['rmse_mm']['S1'] == pytest.approx(np.sqrt(5.0))
+    written = write_report(bag, tmp_path / 'report', 0.330)
+    assert written['tip_error'] == summary['tip_error']
+    half = summarize(collect(bag), 0.165)['tip_error']['0']['mean_percent_of_length']
+    assert half == pytest.approx(2 * summary['tip_error']['0']['mean_percent_of_length'])
+    assert '% of 330 mm' in (tmp_path / 'report' / 'summary.md').read_text()
+    for name in ('tip_error.png', 'sensor_error.png', 'sensor_rmse.png', 'summary.json',
+                 'summary.md'):
+        assert (tmp_path / 'report' / name).stat().st_size > 0
