@@ -227,6 +227,7 @@ def due(stamp: int, last: int | None, period: float) -> bool:
 
 
 def header(factory: MessageFactory, stamp: int, frame_id: str):
+    """Return a std_msgs/Header; ValueError if the stamp (ns) does not fit a Time."""
     sec, nanosec = divmod(check_stamp(stamp), 1_000_000_000)
     return factory.new(
         'std_msgs/msg/Header',
@@ -271,6 +272,7 @@ def read_pose(msg) -> np.ndarray:
 
 
 def joint_state(factory: MessageFactory, stamp: int, names: list[str], position=(), effort=()):
+    """Return a sensor_msgs/JointState with positions (m) or efforts (N) by name."""
     return factory.new(
         'sensor_msgs/msg/JointState',
         header=header(factory, stamp, ''),
@@ -282,11 +284,13 @@ def joint_state(factory: MessageFactory, stamp: int, names: list[str], position=
 
 
 def pose(factory: MessageFactory, g: np.ndarray, quaternion: np.ndarray | None = None):
+    """Return the geometry_msgs/Pose of a 4x4 matrix (a known quaternion saves the work)."""
     quaternion = matrix_to_quaternion(g[:3, :3]) if quaternion is None else quaternion
     return factory.poses(g[None, :3, 3], np.asarray(quaternion)[None])[0]
 
 
 def pose_array(factory: MessageFactory, stamp: int, frame_id: str, poses: np.ndarray):
+    """Return a geometry_msgs/PoseArray of (N, 4, 4) poses."""
     return factory.new(
         'geometry_msgs/msg/PoseArray',
         header=header(factory, stamp, frame_id),
@@ -295,6 +299,7 @@ def pose_array(factory: MessageFactory, stamp: int, frame_id: str, poses: np.nda
 
 
 def pose_stamped(factory: MessageFactory, stamp: int, frame_id: str, g: np.ndarray):
+    """Return a geometry_msgs/PoseStamped of a 4x4 pose."""
     return factory.new(
         'geometry_msgs/msg/PoseStamped',
         header=header(factory, stamp, frame_id),
@@ -303,6 +308,7 @@ def pose_stamped(factory: MessageFactory, stamp: int, frame_id: str, g: np.ndarr
 
 
 def wrench_stamped(factory: MessageFactory, stamp: int, frame_id: str, wrench) -> Any:
+    """Return a geometry_msgs/WrenchStamped of fx, fy, fz, mx, my, mz (N, N m)."""
     f = [float(v) for v in wrench]
     vec = 'geometry_msgs/msg/Vector3'
     return factory.new(
@@ -317,14 +323,17 @@ def wrench_stamped(factory: MessageFactory, stamp: int, frame_id: str, wrench) -
 
 
 def float_array(factory: MessageFactory, data) -> Any:
+    """Return a std_msgs/Float64MultiArray of the values (no layout)."""
     return factory.new('std_msgs/msg/Float64MultiArray', data=factory.floats(data))
 
 
 def point(factory: MessageFactory, p) -> Any:
+    """Return a geometry_msgs/Point at x, y, z (m)."""
     return factory.new('geometry_msgs/msg/Point', x=float(p[0]), y=float(p[1]), z=float(p[2]))
 
 
 def color(factory: MessageFactory, rgba) -> Any:
+    """Return a std_msgs/ColorRGBA."""
     r, g, b, a = (float(v) for v in rgba)
     return factory.new('std_msgs/msg/ColorRGBA', r=r, g=g, b=b, a=a)
 

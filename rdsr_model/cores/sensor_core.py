@@ -53,6 +53,7 @@ class RunningError:
         self.relative_squares = np.zeros(size)
 
     def add(self, error: np.ndarray, measured: np.ndarray) -> None:
+        """Add one pair: the error and the measured length (m) per sensor."""
         ok = np.isfinite(error)
         self.count += 1
         self.counts += ok
@@ -61,10 +62,12 @@ class RunningError:
 
     @property
     def rmse(self) -> np.ndarray:
+        """Return the RMSE per sensor (m)."""
         return np.sqrt(self.squares / np.maximum(self.counts, 1))
 
     @property
     def relative_rmse(self) -> np.ndarray:
+        """Return the RMSE relative to the measured length per sensor (eq. 19)."""
         return np.sqrt(self.relative_squares / np.maximum(self.counts, 1))
 
 
@@ -100,6 +103,7 @@ class SensorCore:
                                      self.params['diagnostics_period'])
 
     def set_parameters(self, changes: dict) -> tuple[bool, str]:
+        """Apply parameter changes atomically; (False, reason) leaves everything as it was."""
         try:
             checked = validate(SENSOR_PARAMETERS, changes)
             calibration = self.calibration
@@ -119,10 +123,12 @@ class SensorCore:
 
     @property
     def tolerance_ns(self) -> int:
+        """Return the pairing tolerance (ns)."""
         return int(self.params['pairing_tolerance'] * 1e9)
 
     @property
     def gap_ns(self) -> int:
+        """Return the largest stamp distance before a stamp counts as far (ns)."""
         return int(self.params['max_stamp_gap'] * 1e9)
 
     def on_voltages(self, msg, stamp: int) -> bool:
@@ -158,6 +164,7 @@ class SensorCore:
         return True
 
     def on_predicted(self, msg) -> bool:
+        """Queue a predicted sensor set for pairing; reject (with a diagnostic) a bad one."""
         try:
             stamp = msgs.stamp_ns(msg)
             names, lengths = msgs.read_joint_positions(msg)

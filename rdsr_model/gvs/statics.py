@@ -162,6 +162,7 @@ class StaticsProblem:
         return x[: self.dof], forces
 
     def residual(self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0) -> np.ndarray:
+        """Return the residual r(x) of eq. (12) alone (loads scaled by ``load_scale``)."""
         return self.evaluate(x, lengths, load_scale, jacobian=False)[0]
 
     def evaluate(

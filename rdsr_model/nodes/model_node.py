@@ -44,6 +44,7 @@ class ModelNode(DeclaredParametersNode):
 
 
 def main(args=None) -> None:
+    """Run the model node (``ros2 run rdsr_model model_node``)."""
     spin(ModelNode, args)
 
 

@@ -49,6 +49,7 @@ class SensorNode(DeclaredParametersNode):
 
 
 def main(args=None) -> None:
+    """Run the sensor node (``ros2 run rdsr_model sensor_node``)."""
     spin(SensorNode, args)
 
 
