@@ -12,6 +12,61 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""GVS statics of rod-driven soft continuum robots (ROS-free core)."""
+"""
+GVS statics of rod-driven soft continuum robots: the flat public API.
+
+    from rdsr_model import load_description, RobotModel, Scene, StaticsProblem, StaticsSolver
+    model = RobotModel(load_description('config/rdsr_two_module.yaml'))
+    solver = StaticsSolver(StaticsProblem(model, Scene(gravity=[9.81, 0, 0])))
+    result = solver.solve([0.150, 0.160, 0.180, 0.310, 0.310, 0.340]).require()
+
+The names live in the layer packages (``maths``, ``gvs``, ``cores``, ``offline``) and are
+loaded on first use, so ``import rdsr_model`` stays cheap and pulls in no optional package.
+"""
+
+import importlib
 
 __version__ = '0.1.0'
+
+# Public name -> the module that defines it.
+_API = {
+    'ConfigError': 'gvs.yaml_config',
+    'RobotDescription': 'gvs.description',
+    'load_description': 'gvs.description',
+    'RobotModel': 'gvs.model',
+    'PointWrench': 'gvs.scene',
+    'Scene': 'gvs.scene',
+    'StaticsProblem': 'gvs.statics',
+    'SolverOptions': 'gvs.solver',
+    'StaticResult': 'gvs.solver',
+    'StaticsSolver': 'gvs.solver',
+    'ShapeSampler': 'gvs.sampling',
+    'sensor_lengths': 'gvs.sampling',
+    'sensor_strains': 'gvs.sampling',
+    'arc_rod_lengths': 'gvs.configurations',
+    'random_arcs': 'gvs.configurations',
+    'MessageFactory': 'cores.messages',
+    'ModelCore': 'cores.model_core',
+    'SensorCore': 'cores.sensor_core',
+    'BagError': 'offline.bag_io',
+    'replay': 'offline.replay',
+    'SessionOptions': 'offline.session',
+    'simulate_session': 'offline.session',
+    'calibrate': 'offline.calibration_fit',
+    'write_report': 'offline.report',
+}
+__all__ = sorted(_API)
+
+
+def __getattr__(name: str):
+    """Load a public name from its layer on first use (PEP 562)."""
+    if name not in _API:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+    value = getattr(importlib.import_module(f'.{_API[name]}', __name__), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    """List the public API with the module's own names."""
+    return sorted(list(globals()) + __all__)

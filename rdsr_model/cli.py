@@ -25,16 +25,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .offline.bag_io import BagError
 from .gvs.description import load_description
-from .gvs.yaml_config import ConfigError
 from .gvs.model import RobotModel
-from .maths.rotations import matrix_to_quaternion
-from .resources import config_path
-from .gvs.scene import Scene
 from .gvs.sampling import ShapeSampler, pose_rows, sensor_lengths, strains_of
+from .gvs.scene import Scene
 from .gvs.solver import SolverOptions, StaticsSolver
 from .gvs.statics import StaticsProblem
+from .gvs.yaml_config import ConfigError
+from .maths.rotations import matrix_to_quaternion
+from .offline.bag_io import BagError
+from .resources import config_path
 
 
 class _Parser(argparse.ArgumentParser):

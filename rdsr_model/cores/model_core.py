@@ -31,18 +31,18 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..gvs.description import load_description, with_discretization
+from ..gvs.model import RobotModel
+from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
+from ..gvs.scene import Scene
+from ..gvs.solver import SolverOptions, StaticResult, StaticsSolver
+from ..gvs.statics import StaticsProblem
+from ..gvs.yaml_config import ConfigError
+from ..resources import config_path
 from . import messages as msgs
 from .diagnostics import StatusReporter
 from .markers import backbone_markers
-from ..gvs.description import load_description, with_discretization
-from ..gvs.yaml_config import ConfigError
-from ..gvs.model import RobotModel
 from .parameters import MODEL_PARAMETERS, check_model_parameters, validate, with_defaults
-from ..resources import config_path
-from ..gvs.scene import Scene
-from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
-from ..gvs.solver import SolverOptions, StaticResult, StaticsSolver
-from ..gvs.statics import StaticsProblem
 
 _REBUILD = {
     'robot_description',

@@ -32,11 +32,11 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..gvs.yaml_config import ConfigError
 from . import messages as msgs
 from .diagnostics import StatusReporter
-from .pss_calibration import load_calibration
-from ..gvs.yaml_config import ConfigError
 from .parameters import SENSOR_PARAMETERS, validate, with_defaults
+from .pss_calibration import load_calibration
 
 
 class RunningError:

@@ -20,13 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..maths.quadrature import collocation_points, gauss_legendre
+from ..maths.rotations import quaternion_to_matrix
+from ..maths.strain_basis import StrainBasis
 from .actuation import PathPoint, PathSet
 from .description import RigidLink, RobotDescription, SoftLink
 from .elasticity import body_stiffness, generalized_stiffness, rod_bending_stiffness
 from .kinematics import StationTree, TreeBuilder
-from ..maths.quadrature import collocation_points, gauss_legendre
-from ..maths.rotations import quaternion_to_matrix
-from ..maths.strain_basis import StrainBasis
 
 PATH_POINTS_PER_LINK = 8
 PATH_POINTS_PER_SENSOR = 6

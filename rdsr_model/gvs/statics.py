@@ -30,9 +30,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..maths.quadrature import GAUSS_2_POINTS
 from .description import RigidLink
 from .kinematics import generalized_load
-from ..maths.quadrature import GAUSS_2_POINTS
 from .model import RobotModel
 from .scene import Scene
 

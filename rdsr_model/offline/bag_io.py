@@ -42,13 +42,13 @@ from rosbags.interfaces import (
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
+from ..cores.topics import QosProfile, by_name, resolve
 from .bag_checks import (
     add_mcap_chunk_crcs,
     blank_damaged_chunks,
     mcap_chunks_without_crc,
     sqlite_quick_check,
 )
-from ..cores.topics import QosProfile, by_name, resolve
 
 DISTROS = {'jazzy': (Stores.ROS2_JAZZY, 9), 'humble': (Stores.ROS2_HUMBLE, 8)}
 STORAGES = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}

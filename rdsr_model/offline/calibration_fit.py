@@ -29,11 +29,11 @@ import numpy as np
 import yaml
 
 from ..cores import messages as msgs
-from .bag_io import BagError, BagReader
-from ..cores.pss_calibration import load_calibration
 from ..cores.model_core import ModelCore
-from .replay import offline
+from ..cores.pss_calibration import load_calibration
 from ..cores.topics import TOPICS
+from .bag_io import BagError, BagReader
+from .replay import offline
 
 
 def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',

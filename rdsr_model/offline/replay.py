@@ -32,13 +32,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ..cores import messages as msgs
-from .bag_io import BagError, BagReader, bag_writer, one_line
-from ..gvs.yaml_config import ConfigError
 from ..cores.diagnostics import STATUS_NAMES
 from ..cores.model_core import ModelCore
 from ..cores.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, with_defaults
 from ..cores.sensor_core import SensorCore
 from ..cores.topics import DIAGNOSTICS, NODES, TOPICS, outputs, resolve
+from ..gvs.yaml_config import ConfigError
+from .bag_io import BagError, BagReader, bag_writer, one_line
 
 OUR_STATUSES = set(STATUS_NAMES.values())
 ABSENT = {

@@ -30,9 +30,9 @@ from pathlib import Path
 import numpy as np
 
 from ..cores import messages as msgs
-from .bag_io import BagError, BagReader
 from ..cores.topics import TOPICS
 from ..maths.units import GRAM_FORCE
+from .bag_io import BagError, BagReader
 
 NEEDED = ('tip_pose', 'pss_lengths/predicted')
 OPTIONAL = {'tip/ground_truth': 'no tip errors',

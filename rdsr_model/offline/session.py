@@ -30,17 +30,17 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from ..cores import messages as msgs
-from .bag_io import bag_writer
 from ..cores.pss_calibration import Calibration, load_calibration
 from ..gvs.configurations import arc_rod_lengths, random_arcs
 from ..gvs.description import load_description
 from ..gvs.model import RobotModel
-from ..resources import config_path
-from ..gvs.scene import Scene
 from ..gvs.sampling import ShapeSampler, sensor_lengths
+from ..gvs.scene import Scene
 from ..gvs.solver import StaticsSolver
 from ..gvs.statics import StaticsProblem
 from ..maths.units import GRAM_FORCE
+from ..resources import config_path
+from .bag_io import bag_writer
 
 GRAVITY = np.array([9.81, 0.0, 0.0])
 
