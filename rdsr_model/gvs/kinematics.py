@@ -252,8 +252,8 @@ def generalized_load(
     """
     Q_e = sum_s J_s^T F_s (eq. 15) and dQ_e/dq (None unless ``jacobian``).
 
-    Runs the compiled kernel when numba is present (and RDSR_MODEL_NUMBA is not
-    0), else the vectorised numpy version ``generalized_load_numpy``.
+    Runs the compiled kernel when it is in use (``use_compiled``; by default when numba is
+    present), else the vectorised numpy version ``generalized_load_numpy``.
     """
     if _KERNEL is None:
         return generalized_load_numpy(tree, q, base, dead, follower, jacobian)
