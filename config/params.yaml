@@ -23,6 +23,8 @@
     zanna_order: 4
     solver_tolerance: 1.0e-10
     max_iterations: 40
+    max_material_strain: 0.5       # beyond: WARN, the linear material law is not credible
+    max_rod_force: 30.0            # N; beyond: WARN (still published)
     solve_time_budget: 0.02        # s; a failing solve gives up after this
     warm_start: true
     backbone_samples: 34

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .gvs.checks import ValidityCheck, stability
 from .gvs.description import load_description
 from .gvs.model import RobotModel
 from .gvs.sampling import ShapeSampler, pose_rows, sensor_lengths, strains_of
@@ -331,6 +332,9 @@ def solve_command(args, started: float) -> int:
                 'q': dict(zip(model.coordinate_names(), q.tolist())),
             }
         )
+        check = stability(problem, result.x, rods)
+        report.update(stable=check.stable, min_stiffness_eigenvalue=check.min_eigenvalue,
+                      warnings=ValidityCheck(model).warnings(q, result.rod_forces))
         if args.plot:
             from .offline.plotting import plot_backbone
 
@@ -363,6 +367,10 @@ def _print_summary(report: dict) -> None:
         f"(start-up {report['startup_s']:.2f} s)"
     )
     if report['converged']:
+        print(f"stability: {'stable' if report['stable'] else 'UNSTABLE'} (smallest scaled "
+              f"stiffness eigenvalue {report['min_stiffness_eigenvalue']:.3g})")
+        for warning in report['warnings']:
+            print(f'warning: {warning}')
         print('tip position (m): ' + ', '.join(f'{v:.5f}' for v in report['tip_position']))
         print(
             'rod forces (N):   '

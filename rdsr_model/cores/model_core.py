@@ -31,6 +31,7 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..gvs.checks import Stability, ValidityCheck, ValidityLimits, stability
 from ..gvs.description import load_description, with_discretization
 from ..gvs.model import RobotModel
 from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
@@ -46,6 +47,8 @@ from .parameters import MODEL_PARAMETERS, check_model_parameters, validate, with
 
 _REBUILD = {
     'robot_description',
+    'max_material_strain',
+    'max_rod_force',
     'bending_order',
     'stretch_order',
     'torsion_order',
@@ -87,6 +90,9 @@ class _Estimator:
         )
         self.solvers: dict[str | None, StaticsSolver] = {}
         self.sampler = ShapeSampler(self.model, params['backbone_samples'], span_points=2)
+        self.validity = ValidityCheck(self.model, ValidityLimits(
+            max_material_strain=params['max_material_strain'],
+            max_rod_force=params['max_rod_force']))
         self.actuated = np.array([rod.actuated for rod in self.model.rods], dtype=bool)
         self.rod_names = [rod.name for rod in self.model.rods if rod.actuated]
         self.sensor_names = [sensor.name for sensor in self.model.sensors]
@@ -220,9 +226,18 @@ class ModelCore:
         self.last_good = result
         self.solved += 1
         self._publish_estimate(stamp, result)
-        level = msgs.WARN if load_state == 'stale' else msgs.OK
-        message = 'tip load stale, solved without it' if load_state == 'stale' else 'converged'
-        self.report(stamp, level, message, load_state, result, time.perf_counter() - started)
+        check = stability(solver.problem, result.x, lengths)
+        concerns = est.validity.warnings(result.q, result.rod_forces)
+        if not check.stable:
+            concerns.insert(0, f'unstable equilibrium (smallest scaled stiffness eigenvalue '
+                               f'{check.min_eigenvalue:.3g})')
+        if load_state == 'stale':
+            concerns.insert(0, 'tip load stale, solved without it')
+        # Still published: the model's answer, flagged where it is past its limits.
+        level = msgs.WARN if concerns else msgs.OK
+        message = '; '.join(concerns) if concerns else 'converged'
+        self.report(stamp, level, message, load_state, result, time.perf_counter() - started,
+                    check)
         return True
 
     # -- internals ----------------------------------------------------------
@@ -307,6 +322,7 @@ class ModelCore:
         load_state: str = '',
         result: StaticResult | None = None,
         elapsed: float | None = None,
+        check: Stability | None = None,
     ) -> None:
         """Publish the statics status (also used by the transports for unexpected errors)."""
         self.failed += level == msgs.ERROR
@@ -324,6 +340,9 @@ class ModelCore:
                 condition=msgs.number(result.condition),
                 solve_time_ms=f'{1e3 * result.solve_time_s:.3f}',
             )
+        if check is not None:
+            values.update(stable=check.stable,
+                          min_stiffness_eigenvalue=msgs.number(check.min_eigenvalue))
         if elapsed is not None:
             values['callback_time_ms'] = f'{1e3 * elapsed:.3f}'
         self.status.report(stamp, level, message, values)

@@ -181,6 +181,12 @@ MODEL_PARAMETERS = (
     ParameterSpec('zanna_order', 4, 'Zanna collocation order: 2 or 4', 2, 4, step=2),
     ParameterSpec('solver_tolerance', 1e-10, 'scaled residual tolerance', 1e-14, 1e-4),
     ParameterSpec('max_iterations', 40, 'Newton steps per run', 1, 1000),
+    ParameterSpec('max_material_strain', 0.5,
+                  'surface strain beyond which the linear material law is not credible (a '
+                  'WARN, the estimate is still published)', 0.01, 10.0),
+    ParameterSpec('max_rod_force', 30.0,
+                  'rod force (N) beyond which an estimate is flagged (WARN, still published)',
+                  0.01, 1e4),
     ParameterSpec('solve_time_budget', 0.02,
                   'wall time (s) after which a solve gives up and reports it; 0: no limit',
                   0.0, 10.0),

@@ -65,8 +65,8 @@ class Stability:
 class ValidityLimits:
     """Where the model stops being credible (SI units)."""
 
-    max_material_strain: float = 0.3    # silicone, a linear law
-    max_rod_force: float = 20.0         # N, pulling or pushing
+    max_material_strain: float = 0.5    # silicone: a linear law is credible to about 50 %
+    max_rod_force: float = 30.0         # N, pulling or pushing
 
 
 def stability(problem: StaticsProblem, x: np.ndarray, lengths: np.ndarray) -> Stability:
