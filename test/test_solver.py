@@ -21,8 +21,19 @@ from support import CONFIG
 from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs
 from rdsr_model.gvs.description import load_description
 from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs import solver as solver_module
 from rdsr_model.gvs.scene import Scene
-from rdsr_model.gvs.solver import SolverError, SolverOptions, StaticsSolver
+from rdsr_model.gvs.solver import (
+    CONVERGED,
+    LINE_SEARCH_TRIALS,
+    NOT_FINITE,
+    SINGULAR,
+    STALLED,
+    Newton,
+    SolverError,
+    SolverOptions,
+    StaticsSolver,
+)
 from rdsr_model.gvs.statics import StaticsProblem
 
 S_COMMAND = np.array([150, 160, 180, 310, 310, 340]) / 1000
@@ -195,3 +206,55 @@ def test_rod_length_bounds_are_options(two_module):
                 {'time_budget': np.inf}):
         with pytest.raises(ValueError, match=next(iter(bad))):
             SolverOptions(**bad)
+
+
+def test_newton_names_why_it_stops(two_module, monkeypatch):
+    problem = StaticsProblem(two_module, Scene(gravity=HANGING))
+    start = np.zeros(problem.size)
+    solved = StaticsSolver(problem).solve(S_COMMAND).require()
+
+    def run(x0, deadline=np.inf, **options):
+        newton = Newton(problem, SolverOptions(**options), deadline)
+        return newton.run(x0, S_COMMAND, 1.0), newton
+
+    converged, newton = run(solved.x)
+    assert converged.reason == CONVERGED and converged.converged
+    assert (newton.iterations, newton.jacobians) == (0, 1)
+    with np.errstate(invalid='ignore'):
+        assert run(np.full(problem.size, np.nan))[0].reason == NOT_FINITE
+    capped, newton = run(start, max_iterations=1)
+    assert capped.reason == 'no convergence in 1 iterations' and newton.iterations >= 1
+    late = run(start, deadline=0.0, time_budget=0.001)[0]
+    assert late.reason == 'gave up at the time budget of 1 ms' and not late.converged
+    one_bend = [f'robot.links.{m}.strains={{bend_y: 1}}' for m in ('module_1', 'module_2')]
+    flat = StaticsProblem(
+        RobotModel(load_description(CONFIG / 'rdsr_two_module.yaml', one_bend)), Scene()
+    )
+    assert Newton(flat, SolverOptions()).run(np.zeros(flat.size), S_COMMAND, 1.0).reason == (
+        SINGULAR  # 6 length rows, 2 coordinates: B has rank 2
+    )
+    step = solver_module.newton_step
+    monkeypatch.setattr(solver_module, 'newton_step', lambda p, f, r: -step(p, f, r))
+    uphill, newton = run(start)
+    assert uphill.reason == STALLED and newton.iterations == LINE_SEARCH_TRIALS
+
+
+def test_warm_start_handle_is_reused_only_while_current(two_module):
+    problem = StaticsProblem(two_module, Scene(gravity=HANGING, tip_wrench=[1.0, 0, 0, 0, 0, 0]))
+    solver = StaticsSolver(problem)
+    first = solver.solve(S_COMMAND).require()
+    handle = first.warm_start
+    command = S_COMMAND + np.r_[1, -1, 0, 1, 0, -1] * 1e-3
+    exact = solver.solve(command, first).require()
+    predicted = handle.predict(problem, command)
+    assert np.abs(predicted - exact.x).max() < 0.1 * np.abs(first.x - exact.x).max()
+    other = StaticsProblem(two_module, problem.scene)
+    assert handle.predict(other, command) is None, 'another problem'
+    warm = StaticsSolver(other).solve(command, first).require()
+    assert warm.iterations < StaticsSolver(other).solve(command).iterations, 'x still helps'
+    problem.set_tip_wrench([0.5, 0, 0, 0, 0, 0])
+    assert handle.predict(problem, command) is None, 'another load version'
+    assert solver.solve(command, first).require().warm_start.predict(problem, command) is not None
+    failed = StaticsSolver(problem, SolverOptions(max_iterations=1, continuation_depth=0))
+    far = problem.rest_lengths * np.array([0.5, 2.0, 2.0, 0.5, 2.0, 2.0])
+    assert failed.solve(far).warm_start is None

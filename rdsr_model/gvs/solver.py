@@ -12,12 +12,52 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Newton solver for the statics, with line search, warm start and continuation."""
+"""
+Newton solver for the statics, with line search, warm start and continuation.
+
+The unknowns are x = (q, u) and the residual r(x) is the equilibrium (12) with
+the length rows (16)-(17), r = (K q + B u - Q_e, l(q) - l_cmd); its analytic
+Jacobian J comes with it (statics.py). The loads enter scaled by s in [0, 1].
+Steps solve the scaled system
+
+    (R J C) y = -R r,    dx = C y,
+
+R = diag(1 / row scale) (stiffness diagonal, rest lengths), C = diag(column
+scale) (1 for q, the backbone's axial stiffness for u). Convergence is
+|R r|_inf <= tolerance; the line search's merit is m = |R r|_2^2.
+
+One Newton run (``Newton``: ``init``, then ``step`` until ``terminate``):
+
+- step: dx from the last factorisation of R J C, damped to alpha = min(1,
+  max_step / |dq|_inf);
+- line search: backtrack alpha by halves until m decreases (Armijo, 1e-4) or
+  the trial converges; a stale factorisation gets one trial only;
+- Jacobian reuse: a trial is evaluated with its J when the step is damped or
+  the last step contracted |R r|_inf by less than ``REFRESH_RATIO``, and the
+  accepted trial is refactored; otherwise the factorisation is kept (a chord
+  step), and refreshed at x after a slow or failed chord step;
+- terminate: line search stalled, residual not finite, singular Jacobian,
+  converged, time budget, iteration cap (checked in this order).
+
+One solve (``StaticsSolver.solve``) tries these starts in turn:
+
+1. the tangent predictor: from a converged result of this same problem (same
+   load version), x + dx with its factorisation and r shifted by the command
+   change; no evaluation;
+2. that result's x, itself;
+3. the straight, unloaded state; cold solves first meet the command at s = 0,
+   then add the loads.
+
+A failed run from a solved state (l0, s0) is followed by continuation: the
+step to (l_cmd, 1) is halved, at most ``continuation_depth`` times.
+"""
 
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg.lapack import dgecon, dgetrf, dgetrs
@@ -25,6 +65,14 @@ from scipy.linalg.lapack import dgecon, dgetrf, dgetrs
 from .statics import StaticsProblem
 
 REFRESH_RATIO = 0.05  # refresh the Jacobian after a step that contracts the residual less
+LINE_SEARCH_TRIALS = 12
+ARMIJO = 1e-4  # sufficient decrease of the merit, per unit step
+
+CONVERGED = 'converged'
+STALLED = 'line search failed to reduce the residual'
+NOT_FINITE = 'non-finite residual'
+SINGULAR = 'singular Jacobian'
+CONTINUATION_EXHAUSTED = 'continuation exhausted'
 
 
 class SolverError(RuntimeError):
@@ -33,6 +81,8 @@ class SolverError(RuntimeError):
 
 @dataclass(frozen=True)
 class SolverOptions:
+    """Tolerance, limits and strategy of a solve; checked on construction."""
+
     tolerance: float = 1e-10  # on the scaled residual (rad, strain, relative length)
     max_iterations: int = 40  # per Newton run
     max_step: float = 0.5  # largest change of one coordinate per iteration
@@ -62,6 +112,72 @@ class SolverOptions:
             raise ValueError(f'time_budget: {self.time_budget}; accepted: 0 (no limit) or more')
 
 
+class Factor(NamedTuple):
+    """LU factors of the scaled Jacobian R J C, and its 1-norm."""
+
+    lu: np.ndarray
+    piv: np.ndarray
+    norm_1: float
+
+
+def factorise(problem: StaticsProblem, jac: np.ndarray) -> Factor | None:
+    """Factor the scaled Jacobian R J C; None if singular or not finite."""
+    scaled = jac * problem.jacobian_scale
+    lu, piv, info = dgetrf(scaled)
+    if info != 0 or not np.isfinite(lu).all():
+        return None
+    return Factor(lu, piv, np.abs(scaled).sum(axis=0).max())
+
+
+def newton_step(problem: StaticsProblem, factor: Factor, r: np.ndarray) -> np.ndarray:
+    """Return dx = C y, where (R J C) y = -R r."""
+    y, _ = dgetrs(factor.lu, factor.piv, -r / problem.row_scale)
+    return problem.col_scale * y
+
+
+def condition(factor: Factor | None) -> float:
+    """Estimate the 1-norm condition number of R J C; inf without a factorisation."""
+    if factor is None:
+        return float('inf')
+    rcond, info = dgecon(factor.lu, factor.norm_1, norm='1')
+    return 1.0 / rcond if info == 0 and rcond > 0 else float('inf')
+
+
+@dataclass(frozen=True, eq=False, repr=False)
+class WarmStart:
+    """
+    What a later solve may reuse from a converged one; opaque to callers.
+
+    The solved x at the command ``lengths``, and r(x) with the factorisation
+    of R J C at x, valid for ``problem`` at ``load_version`` only. Its arrays
+    belong to it: nothing modifies them.
+    """
+
+    problem: StaticsProblem
+    load_version: int
+    lengths: np.ndarray
+    x: np.ndarray
+    residual: np.ndarray
+    factor: Factor
+
+    def fits(self, problem: StaticsProblem) -> bool:
+        """Tell whether x has the size of the problem's unknowns."""
+        return self.x.size == problem.size
+
+    def predict(self, problem: StaticsProblem, lengths: np.ndarray) -> np.ndarray | None:
+        """
+        Return the tangent predictor for a new command, or None if the handle is stale.
+
+        The length rows of r shift by the command change; one Newton step with the
+        saved factorisation follows. Only for the same problem at the same load version.
+        """
+        if self.problem is not problem or self.load_version != problem.load_version:
+            return None
+        r = self.residual.copy()
+        r[problem.dof:] += self.lengths - lengths
+        return self.x + newton_step(problem, self.factor, r)
+
+
 @dataclass
 class StaticResult:
     """Outcome of a solve. ``x`` is None unless converged: no shape without convergence."""
@@ -78,12 +194,11 @@ class StaticResult:
     lengths: np.ndarray
     x: np.ndarray | None = None
     problem: StaticsProblem | None = field(default=None, repr=False)
-    _factor: tuple | None = field(default=None, repr=False)  # LU of the scaled Jacobian at x
-    _residual: np.ndarray | None = field(default=None, repr=False)
-    _load_version: int = field(default=0, repr=False)
+    warm_start: WarmStart | None = field(default=None, repr=False)  # None unless converged
 
     @property
     def q(self) -> np.ndarray:
+        """Return the generalized coordinates; raise SolverError unless converged."""
         return self.require().x[: self.problem.dof]
 
     @property
@@ -92,21 +207,173 @@ class StaticResult:
         return self.problem.split(self.require().x)[1]
 
     def require(self) -> 'StaticResult':
+        """Return this result if converged; raise SolverError with the reason otherwise."""
         if not self.converged:
             raise SolverError(self.reason)
         return self
 
 
-@dataclass
-class _Run:
+@dataclass(slots=True)
+class NewtonState:
+    """Iteration state of one Newton run, for the command and load scale it solves."""
+
+    lengths: np.ndarray
+    load_scale: float
     x: np.ndarray
-    converged: bool
-    iterations: int
-    jacobians: int
-    norm: float
+    r: np.ndarray
+    norm: float  # |R r|_inf
+    factor: Factor | None  # of R J C, at x if fresh, else at an earlier iterate
+    fresh: bool = True
+    slow: bool = False  # the last step contracted the norm by less than REFRESH_RATIO
+    stalled: bool = False  # the line search found no decrease with a fresh factor
+    iterations: int = 0  # residual evaluations of trial points
+    jacobians: int = 1
+
+
+class Run(NamedTuple):
+    """Outcome of one Newton run, or of a continuation that gave up before running."""
+
     reason: str
+    x: np.ndarray
+    norm: float = np.inf
     residual: np.ndarray | None = None
-    factor: tuple | None = None
+    factor: Factor | None = None
+
+    @property
+    def converged(self) -> bool:
+        """Tell whether the run met the tolerance."""
+        return self.reason == CONVERGED
+
+
+class Newton:
+    """Newton's method with Jacobian reuse and a line search on r(x) = 0 (module docstring)."""
+
+    def __init__(
+        self, problem: StaticsProblem, options: SolverOptions, deadline: float = np.inf
+    ):
+        self.problem = problem
+        self.options = options
+        self.deadline = deadline  # perf_counter time at which runs give up
+        self.iterations = 0  # over all runs
+        self.jacobians = 0
+
+    def expired(self) -> bool:
+        """Tell whether the time budget is used up."""
+        return time.perf_counter() > self.deadline
+
+    def budget_reason(self) -> str:
+        """Say that a solve gave up at its time budget."""
+        return f'gave up at the time budget of {1e3 * self.options.time_budget:g} ms'
+
+    def run(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float) -> Run:
+        """Iterate from x0 until a check stops the run; count its work."""
+        state = self.init(x0, lengths, load_scale)
+        while (reason := self.terminate(state)) is None:
+            self.step(state)
+        self.iterations += state.iterations
+        self.jacobians += state.jacobians
+        return Run(reason=reason, x=state.x, norm=state.norm, residual=state.r,
+                   factor=state.factor)
+
+    def init(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float) -> NewtonState:
+        """Evaluate r and J at x0 and factor R J C."""
+        x = x0.copy()
+        r, jac = self.problem.evaluate(x, lengths, load_scale)
+        norm = self.problem.scaled_norm(r)
+        factor = factorise(self.problem, jac) if math.isfinite(norm) else None
+        return NewtonState(lengths=lengths, load_scale=load_scale, x=x, r=r, norm=norm,
+                           factor=factor)
+
+    def terminate(self, s: NewtonState) -> str | None:
+        """Return why the run stops at this state, or None to take another step."""
+        if s.stalled:
+            return STALLED
+        if not math.isfinite(s.norm):
+            return NOT_FINITE
+        if s.factor is None:
+            return SINGULAR
+        if s.norm <= self.options.tolerance:
+            return CONVERGED
+        if self.expired():
+            return self.budget_reason()
+        if s.iterations >= self.options.max_iterations:
+            return f'no convergence in {self.options.max_iterations} iterations'
+        return None
+
+    def step(self, s: NewtonState) -> None:
+        """Take one damped Newton step with a line search; refactor or reuse J."""
+        dx = newton_step(self.problem, s.factor, s.r)
+        trial = self.line_search(s, dx, self.damping(dx))
+        if trial is None:
+            if s.fresh:
+                s.stalled = True
+            else:
+                self.refresh(s)  # retry from x with J(x)
+            return
+        x, r, jac = trial
+        norm = self.problem.scaled_norm(r)
+        s.slow = norm > REFRESH_RATIO * s.norm
+        s.x, s.r, s.norm = x, r, norm
+        if jac is not None:
+            s.factor, s.fresh = factorise(self.problem, jac), True
+            return
+        s.fresh = False
+        if s.slow and s.norm > self.options.tolerance:
+            self.refresh(s)
+
+    def damping(self, dx: np.ndarray) -> float:
+        """Return the step length alpha <= 1 that changes no coordinate of q by over max_step."""
+        dof = self.problem.dof
+        biggest = np.max(np.abs(dx[:dof])) if dof else 0.0
+        return min(1.0, self.options.max_step / biggest) if biggest > 0 else 1.0
+
+    def line_search(self, s: NewtonState, dx: np.ndarray, alpha: float) -> tuple | None:
+        """
+        Backtrack along dx until the merit decreases enough or the trial converges.
+
+        Return the accepted (x, r, J or None); None if no trial is accepted. A trial
+        gets its J when it will be refactored: the step is damped or the last was slow.
+        """
+        p, tolerance = self.problem, self.options.tolerance
+        merit = p.merit(s.r)
+        for _ in range(LINE_SEARCH_TRIALS):
+            want_jacobian = alpha < 1.0 or s.slow
+            x = s.x + alpha * dx
+            r, jac = p.evaluate(x, s.lengths, s.load_scale, jacobian=want_jacobian)
+            s.iterations += 1
+            s.jacobians += want_jacobian
+            merit_t = p.merit(r)
+            if math.isfinite(merit_t) and (
+                merit_t <= (1.0 - ARMIJO * alpha) * merit or p.scaled_norm(r) <= tolerance
+            ):
+                return x, r, jac
+            if not s.fresh:
+                return None
+            alpha *= 0.5
+        return None
+
+    def refresh(self, s: NewtonState) -> None:
+        """Re-evaluate r and J at x and refactor."""
+        s.r, jac = self.problem.evaluate(s.x, s.lengths, s.load_scale)
+        s.jacobians += 1
+        s.norm = self.problem.scaled_norm(s.r)
+        if math.isfinite(s.norm):
+            s.factor, s.fresh = factorise(self.problem, jac), True
+        else:
+            s.factor, s.fresh = None, False
+
+
+class _Start(NamedTuple):
+    """A start of a solve; ``lengths``, ``load_scale``: the solved state it is, if any."""
+
+    x: np.ndarray
+    lengths: np.ndarray | None = None  # None: not a solved state (the predictor)
+    load_scale: float = 1.0
+
+    @property
+    def cold(self) -> bool:
+        """Tell whether this is the straight, unloaded state."""
+        return self.lengths is not None and self.load_scale == 0.0
 
 
 class StaticsSolver:
@@ -115,9 +382,9 @@ class StaticsSolver:
     def __init__(self, problem: StaticsProblem, options: SolverOptions | None = None):
         self.problem = problem
         self.options = options or SolverOptions()
-        self._deadline = np.inf  # perf_counter time at which the current solve gives up
 
     def check_lengths(self, lengths) -> np.ndarray:
+        """Return the command as an array; raise ValueError naming a rod out of range."""
         p = self.problem
         lengths = np.asarray(lengths, dtype=float).reshape(-1)
         if lengths.size != p.active_index.size:
@@ -154,217 +421,100 @@ class StaticsSolver:
 
     def _solve(self, lengths, initial: StaticResult | None) -> StaticResult:
         start = time.perf_counter()
-        p = self.problem
         lengths = self.check_lengths(lengths)
         budget = self.options.time_budget
-        self._deadline = start + budget if budget > 0.0 else np.inf
-        attempts = []
-        warm = (
-            self.options.warm_start
-            and initial is not None
-            and initial.converged
-            and initial.x is not None
-            and initial.x.size == p.size
-        )
-        if (
-            warm
-            and initial.problem is p
-            and initial._load_version == p.load_version
-            and initial._factor is not None
-        ):
-            r0 = initial._residual.copy()
-            r0[p.dof:] += initial.lengths - lengths
-            attempts.append((initial.x + self._step(initial._factor, r0), None, None))
-        if warm:
-            attempts.append((initial.x.copy(), initial.lengths.copy(), 1.0))
-        attempts.append((np.zeros(p.size), p.rest_lengths.copy(), 0.0))
-        self._counts = [0, 0]
+        newton = Newton(self.problem, self.options, start + budget if budget > 0.0 else np.inf)
         steps = 0
-        for x0, l0, s0 in attempts:
-            if l0 is not None and s0 == 0.0 and p.tree is not None:
-                # Cold: meet the lengths without loads (no kinematics), then load.
-                unloaded = self._newton(x0, lengths, 0.0)
-                if unloaded.converged:
-                    x0, l0 = unloaded.x, lengths
-            run = self._newton(x0, lengths, 1.0)
-            if run.converged or self._expired():
-                break
-            if l0 is None:
-                continue
-            run, n = self._continue(x0, l0, s0, lengths, 1.0, self.options.continuation_depth)
+        for origin in self._starts(lengths, initial):
+            run, n = self._attempt(newton, origin, lengths)
             steps += n
-            if run.converged or self._expired():
+            if run.converged or newton.expired():
                 break
-        return self._result(run, lengths, steps, time.perf_counter() - start)
+        return self._result(newton, run, lengths, steps, time.perf_counter() - start)
 
-    def _expired(self) -> bool:
-        """Tell whether this solve has used up its time budget."""
-        return time.perf_counter() > self._deadline
+    def _starts(self, lengths: np.ndarray, initial: StaticResult | None) -> list[_Start]:
+        """List the starts: tangent predictor, warm state, straight and unloaded."""
+        p = self.problem
+        warm = initial.warm_start if self.options.warm_start and initial is not None else None
+        starts = []
+        if warm is not None and warm.fits(p):
+            predicted = warm.predict(p, lengths)
+            if predicted is not None:
+                starts.append(_Start(x=predicted))
+            starts.append(_Start(x=warm.x, lengths=warm.lengths, load_scale=1.0))
+        starts.append(_Start(x=np.zeros(p.size), lengths=p.rest_lengths, load_scale=0.0))
+        return starts
 
-    def _continue(self, x0, l0, s0, l1, s1, depth) -> tuple[_Run, int]:
-        """Reach (l1, s1) from the solved state x0 at (l0, s0) by halving the step."""
-        if self._expired():
-            return _Run(x0, False, 0, 0, np.inf, self._budget_reason()), 0
+    def _attempt(self, newton: Newton, origin: _Start, lengths: np.ndarray) -> tuple[Run, int]:
+        """Run Newton from a start, then continuation from it if it is a solved state."""
+        x0, l0 = origin.x, origin.lengths
+        if origin.cold and self.problem.tree is not None:
+            # Cold: meet the lengths without loads (no kinematics), then load.
+            unloaded = newton.run(x0, lengths, 0.0)
+            if unloaded.converged:
+                x0, l0 = unloaded.x, lengths
+        run = newton.run(x0, lengths, 1.0)
+        if run.converged or newton.expired() or l0 is None:
+            return run, 0
+        return self._continue(
+            newton, x0, (l0, origin.load_scale), (lengths, 1.0), self.options.continuation_depth
+        )
+
+    def _continue(self, newton: Newton, x0, start, end, depth) -> tuple[Run, int]:
+        """Reach ``end`` = (l1, s1) from x0 solved at ``start`` = (l0, s0) by halving the step."""
+        if newton.expired():
+            return Run(reason=newton.budget_reason(), x=x0), 0
         if depth == 0:
-            return _Run(x0, False, 0, 0, np.inf, 'continuation exhausted'), 0
-        lm, sm = 0.5 * (l0 + l1), 0.5 * (s0 + s1)
+            return Run(reason=CONTINUATION_EXHAUSTED, x=x0), 0
+        (l0, s0), (l1, s1) = start, end
+        middle = (0.5 * (l0 + l1), 0.5 * (s0 + s1))
         steps = 0
-        mid = self._newton(x0, lm, sm)
+        mid = newton.run(x0, *middle)
         if not mid.converged:
-            mid, n = self._continue(x0, l0, s0, lm, sm, depth - 1)
+            mid, n = self._continue(newton, x0, start, middle, depth - 1)
             steps += n
             if not mid.converged:
                 return mid, steps
-        end = self._newton(mid.x, l1, s1)
+        run = newton.run(mid.x, l1, s1)
         steps += 1
-        if not end.converged:
-            end, n = self._continue(mid.x, lm, sm, l1, s1, depth - 1)
+        if not run.converged:
+            run, n = self._continue(newton, mid.x, middle, end, depth - 1)
             steps += n
-        return end, steps
+        return run, steps
 
-    def _budget_reason(self) -> str:
-        return f'gave up at the time budget of {1e3 * self.options.time_budget:g} ms'
-
-    def _factor(self, jac: np.ndarray) -> tuple | None:
-        """
-        Factor the scaled Jacobian R J C; None if singular or not finite.
-
-        Rows are scaled by the residual scales, columns by the unknowns'; returns the LU
-        factors and the 1-norm.
-        """
-        p = self.problem
-        scaled = jac * p.jacobian_scale
-        lu, piv, info = dgetrf(scaled)
-        if info != 0 or not np.isfinite(lu).all():
-            return None
-        return lu, piv, np.abs(scaled).sum(axis=0).max()
-
-    def _step(self, factor: tuple, r: np.ndarray) -> np.ndarray:
-        lu, piv, _ = factor
-        y, _ = dgetrs(lu, piv, -r / self.problem.row_scale)
-        return self.problem.col_scale * y
-
-    def _newton(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float) -> _Run:
-        """
-        Newton with Jacobian reuse and a backtracking line search on the scaled residual.
-
-        Far from the solution (a damped step, or the last step contracted the
-        residual by less than ``REFRESH_RATIO``) trials are evaluated with their
-        Jacobian; near it, trials are evaluated without one and the steps reuse
-        the last factorisation.
-        """
-        run = self._newton_run(x0, lengths, load_scale)
-        self._counts[0] += run.iterations
-        self._counts[1] += run.jacobians
-        return run
-
-    def _newton_run(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float) -> _Run:
-        p, opt = self.problem, self.options
-        x = x0.copy()
-        r, jac = p.evaluate(x, lengths, load_scale)
-        norm = p.scaled_norm(r)
-        factor = self._factor(jac) if np.isfinite(norm) else None
-        fresh, slow, steps, jacobians = True, False, 0, 1
-        while True:
-            if not np.isfinite(norm):
-                return _Run(x, False, steps, jacobians, norm, 'non-finite residual', r)
-            if factor is None:
-                return _Run(x, False, steps, jacobians, norm, 'singular Jacobian', r)
-            if norm <= opt.tolerance:
-                return _Run(x, True, steps, jacobians, norm, 'converged', r, factor)
-            if self._expired():
-                return _Run(x, False, steps, jacobians, norm, self._budget_reason(), r, factor)
-            if steps >= opt.max_iterations:
-                return _Run(
-                    x,
-                    False,
-                    steps,
-                    jacobians,
-                    norm,
-                    f'no convergence in {opt.max_iterations} iterations',
-                    r,
-                    factor,
-                )
-            dx = self._step(factor, r)
-            biggest = np.max(np.abs(dx[: p.dof])) if p.dof else 0.0
-            alpha = min(1.0, opt.max_step / biggest) if biggest > 0 else 1.0
-            merit = p.merit(r)
-            accepted = False
-            for _ in range(12):
-                want_jacobian = alpha < 1.0 or slow
-                trial = x + alpha * dx
-                r_t, jac_t = p.evaluate(trial, lengths, load_scale, jacobian=want_jacobian)
-                steps += 1
-                jacobians += want_jacobian
-                merit_t = p.merit(r_t)
-                if np.isfinite(merit_t) and (
-                    merit_t <= (1.0 - 1e-4 * alpha) * merit or p.scaled_norm(r_t) <= opt.tolerance
-                ):
-                    accepted = True
-                    break
-                if not fresh:
-                    break
-                alpha *= 0.5
-            if accepted:
-                norm_t = p.scaled_norm(r_t)
-                slow = norm_t > REFRESH_RATIO * norm
-                x, r, norm = trial, r_t, norm_t
-                if jac_t is not None:
-                    factor, fresh = self._factor(jac_t), True
-                    continue
-                fresh = False
-                if not slow or norm <= opt.tolerance:
-                    continue
-            elif fresh:
-                return _Run(
-                    x,
-                    False,
-                    steps,
-                    jacobians,
-                    norm,
-                    'line search failed to reduce the residual',
-                    r,
-                    factor,
-                )
-            # Refresh the Jacobian at x (after a slow step, or to retry a failed stale step).
-            r, jac = p.evaluate(x, lengths, load_scale)
-            jacobians += 1
-            norm = p.scaled_norm(r)
-            factor, fresh = (self._factor(jac), True) if np.isfinite(norm) else (None, False)
-
-    def _result(self, run: _Run, lengths, steps, elapsed) -> StaticResult:
-        iterations, jacobians = self._counts
-        condition = float('inf')
-        if run.factor is not None:
-            lu, _, anorm = run.factor
-            rcond, info = dgecon(lu, anorm, norm='1')
-            condition = 1.0 / rcond if info == 0 and rcond > 0 else float('inf')
+    def _result(self, newton: Newton, run: Run, lengths, steps, elapsed) -> StaticResult:
         unscaled = (
             float(np.linalg.norm(run.residual)) if run.residual is not None else float('inf')
         )
         reason = run.reason
-        if not run.converged and self._expired():
-            reason = self._budget_reason()
         if not run.converged:
             residual = f'{run.norm:.3g}' if np.isfinite(run.norm) else 'not finite'
             reason = (
                 f'{run.reason} (scaled residual {residual} > tolerance '
                 f'{self.options.tolerance:g}; command may be infeasible)'
             )
+        warm = None
+        if run.converged:
+            warm = WarmStart(
+                problem=self.problem,
+                load_version=self.problem.load_version,
+                lengths=lengths.copy(),
+                x=run.x,  # the run's own arrays, shared with no one
+                residual=run.residual,
+                factor=run.factor,
+            )
         return StaticResult(
             converged=run.converged,
             reason=reason,
-            iterations=iterations,
-            jacobian_evaluations=jacobians,
+            iterations=newton.iterations,
+            jacobian_evaluations=newton.jacobians,
             residual_norm=float(run.norm),
             residual_norm_unscaled=unscaled,
-            condition=condition,
+            condition=condition(run.factor),
             solve_time_s=elapsed,
             continuation_steps=steps,
             lengths=lengths.copy(),
             x=run.x.copy() if run.converged else None,
             problem=self.problem,
-            _factor=run.factor if run.converged else None,
-            _residual=run.residual.copy() if run.converged else None,
-            _load_version=self.problem.load_version,
+            warm_start=warm,
         )
