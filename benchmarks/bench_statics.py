@@ -38,7 +38,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.optimize import root  # noqa: E402
 
-from rdsr_model import kinematics  # noqa: E402
+from rdsr_model.gvs import kinematics  # noqa: E402
 from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs  # noqa: E402
 from rdsr_model.gvs.description import load_description  # noqa: E402
 from rdsr_model.gvs.model import RobotModel  # noqa: E402

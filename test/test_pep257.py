@@ -26,3 +26,13 @@ def test_pep257(package_root, monkeypatch):
     monkeypatch.chdir(package_root)
     rc = main(argv=PATHS)
     assert rc == 0, 'Found code style errors / warnings'
+
+
+@pytest.mark.linter
+@pytest.mark.pep257
+def test_public_api_has_docstrings(package_root, monkeypatch):
+    """The package's public modules, classes, methods and functions all carry docstrings."""
+    main = pytest.importorskip('ament_pep257.main', reason='ament_pep257 not installed').main
+    monkeypatch.chdir(package_root)
+    rc = main(argv=['rdsr_model', '--add-select', 'D100,D101,D102,D103,D104,D106'])
+    assert rc == 0, 'Found public names without a docstring'
