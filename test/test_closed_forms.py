@@ -25,6 +25,7 @@ from rdsr_model.gvs.scene import Scene
 from rdsr_model.gvs.sampling import ShapeSampler
 from rdsr_model.gvs.solver import StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
+from rdsr_model.maths.units import GRAM_FORCE
 
 
 def one_module(strains='{stretch: 0, bend_y: 3, bend_z: 3}', intervals=4):
@@ -65,7 +66,7 @@ def test_tip_moment_gives_a_circular_arc(frame, angle):
 def elastica_reference():
     model = one_module('{bend_y: 3, bend_z: 3}')
     sigma = model.screw_stiffness(0)
-    force = np.array([0.0, 0.0, -0.200 * 9.80665])  # 200 gf transverse
+    force = np.array([0.0, 0.0, -200 * GRAM_FORCE])  # 200 gf transverse
     return force, elastica_tip(sigma[1, 1], sigma[0, 0], 0.160, force)
 
 

@@ -23,9 +23,10 @@ from rdsr_model.gvs.scene import Scene
 from rdsr_model.gvs.sampling import ShapeSampler, sensor_lengths
 from rdsr_model.gvs.solver import StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
+from rdsr_model.maths.units import GRAM_FORCE
 
 S_COMMAND = np.array([150, 160, 180, 310, 310, 340]) / 1000
-SCENE = Scene(gravity=[9.81, 0, 0], tip_wrench=[0.3 * 9.80665, 0.5, -0.5, 0, 0, 0])
+SCENE = Scene(gravity=[9.81, 0, 0], tip_wrench=[300 * GRAM_FORCE, 0.5, -0.5, 0, 0, 0])
 
 
 def solve(order, intervals):

@@ -35,10 +35,10 @@ from rdsr_model.gvs.solver import (
     StaticsSolver,
 )
 from rdsr_model.gvs.statics import StaticsProblem
+from rdsr_model.maths.units import GRAM_FORCE
 
 S_COMMAND = np.array([150, 160, 180, 310, 310, 340]) / 1000
 C_COMMAND = np.array([160, 145, 160, 290, 290, 320]) / 1000
-GF = 9.80665e-3  # N per gram-force
 HANGING = np.array([9.81, 0.0, 0.0])  # backbone hangs along gravity
 
 
@@ -51,7 +51,7 @@ def mean_curvatures(model, q):
 
 
 @pytest.mark.parametrize(
-    'scene', [Scene(), Scene(gravity=HANGING, tip_wrench=[300 * GF, 0, 0, 0, 0, 0])]
+    'scene', [Scene(), Scene(gravity=HANGING, tip_wrench=[300 * GRAM_FORCE, 0, 0, 0, 0, 0])]
 )
 def test_s_and_c_commands(two_module, scene):
     solver = StaticsSolver(StaticsProblem(two_module, scene))
@@ -108,7 +108,7 @@ def test_tip_loads_up_to_500_gf_in_every_direction(two_module, direction):
     previous = None
     for grams in (100, 300, 500):
         force = np.zeros(6)
-        force[axis] = (1 if direction[0] == '+' else -1) * grams * GF
+        force[axis] = (1 if direction[0] == '+' else -1) * grams * GRAM_FORCE
         solver.problem = StaticsProblem(two_module, Scene(gravity=HANGING, tip_wrench=force))
         result = solver.solve(S_COMMAND, previous).require()
         assert np.all(np.isfinite(result.x))
@@ -164,7 +164,8 @@ def test_out_of_range_command_names_the_rod(two_module):
 def test_500_random_paper_configurations_converge(two_module):
     rng = np.random.default_rng(2024)
     problems = {
-        g: StaticsProblem(two_module, Scene(gravity=HANGING, tip_wrench=[g * GF, 0, 0, 0, 0, 0]))
+        g: StaticsProblem(two_module,
+                          Scene(gravity=HANGING, tip_wrench=[g * GRAM_FORCE, 0, 0, 0, 0, 0]))
         for g in (0, 100, 200, 300)
     }
     solvers = {g: StaticsSolver(p) for g, p in problems.items()}
