@@ -1,0 +1,77 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+The launch file, as far as it can be tested without ROS launch (no wheels of it exist here).
+
+It is loaded with stand-ins for launch, launch_ros and ament_index_python that record what it
+asks for; every node must name an installed executable and a parameter file that has a
+``/<node>: ros__parameters:`` section for it.
+"""
+
+import ast
+import importlib.util
+import sys
+import types
+from pathlib import Path
+
+import yaml
+
+from support import CONFIG
+
+ROOT = CONFIG.parent
+
+
+class _Recorded:
+    def __init__(self, *args, **kwargs):
+        self.args, self.kwargs = args, kwargs
+
+
+def load_launch(monkeypatch):
+    share = types.ModuleType('ament_index_python.packages')
+    share.get_package_share_directory = lambda package: str(ROOT)
+    launch = types.ModuleType('launch')
+    launch.LaunchDescription = _Recorded
+    actions = types.ModuleType('launch_ros.actions')
+    actions.Node = _Recorded
+    for name, module in {'ament_index_python': types.ModuleType('ament_index_python'),
+                         'ament_index_python.packages': share, 'launch': launch,
+                         'launch_ros': types.ModuleType('launch_ros'),
+                         'launch_ros.actions': actions}.items():
+        monkeypatch.setitem(sys.modules, name, module)
+    spec = importlib.util.spec_from_file_location('launch_file', ROOT / 'launch' /
+                                                  'rdsr_model.launch.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.generate_launch_description()
+
+
+def console_scripts():
+    tree = ast.parse((ROOT / 'setup.py').read_text())
+    call = next(n for n in ast.walk(tree) if isinstance(n, ast.Call)
+                and getattr(n.func, 'id', '') == 'setup')
+    points = next(ast.literal_eval(k.value) for k in call.keywords if k.arg == 'entry_points')
+    return {entry.split('=')[0].strip() for entry in points['console_scripts']}
+
+
+def test_every_launched_node_exists_with_its_parameters(monkeypatch):
+    description = load_launch(monkeypatch)
+    nodes = [node.kwargs for node in description.args[0]]
+    assert {n['name'] for n in nodes} == {'model_node', 'sensor_node'}
+    scripts = console_scripts()
+    for node in nodes:
+        assert node['package'] == 'rdsr_model' and node['executable'] in scripts
+        for path in node['parameters']:
+            sections = yaml.safe_load(Path(path).read_text())
+            assert 'ros__parameters' in sections[f"/{node['name']}"], path
