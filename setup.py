@@ -44,6 +44,7 @@ setup(
         'ros': [
             'ros-jazzy-rclpy[fastrtps]',
             'ros-rcl-interfaces',
+            'ros-builtin-interfaces',
             'ros-jazzy-std-msgs',
             'ros-jazzy-geometry-msgs',
             'ros-jazzy-sensor-msgs',

@@ -184,10 +184,14 @@ def _node_parameters(args, node: str) -> dict:
     return load_ros_parameters(args.params or config_path('params.yaml'), node, specs)
 
 
-def _body_length(args) -> float:
-    """Return the straight length (m) of the model node's robot: tip errors are relative to it."""
-    path = _node_parameters(args, 'model_node')['robot_description']
-    return load_description(path or config_path('rdsr_two_module.yaml')).length
+def _report_options(args) -> dict:
+    """Return what the report needs of the model node's parameters (robot, input names, bounds)."""
+    params = _node_parameters(args, 'model_node')
+    path = params['robot_description'] or config_path('rdsr_two_module.yaml')
+    return dict(body_length=load_description(path).length,
+                inputs={'rod_lengths': params['rod_lengths_topic'],
+                        'tip_wrench': params['tip_wrench_topic']},
+                max_tip_force=params['max_tip_force'])
 
 
 def replay_command(args) -> int:
@@ -229,7 +233,7 @@ def replay_command(args) -> int:
     for note in report.notes:
         print(f'note: {note}')
     if args.report:
-        summary = write_report(args.out, args.report, _body_length(args), args.distro)
+        summary = write_report(args.out, args.report, distro=args.distro, **_report_options(args))
         _print_tip_summary(summary)
         print(f'report written to {args.report}')
     return 0
@@ -258,6 +262,7 @@ def calibrate_command(args) -> int:
     """Fit the PSS calibration from a calibration phase."""
     from .offline.calibration_fit import calibrate
     fit = calibrate(args.bag, args.out, distro=args.distro,
+                    voltages_topic=_node_parameters(args, 'sensor_node')['voltages_topic'],
                     model_parameters=_node_parameters(args, 'model_node'))
     gap = max(v['paper_estimate_max_gap_mm'] for v in fit.values())
     print('sensor  gain     offset    R^2')
@@ -274,7 +279,7 @@ def report_command(args) -> int:
     """Write the evaluation report of a replayed bag."""
     from .offline.report import write_report
     _report_folder('--out', args.out)
-    summary = write_report(args.bag, args.out, _body_length(args), args.distro)
+    summary = write_report(args.bag, args.out, distro=args.distro, **_report_options(args))
     for note in summary['missing']:
         print(f'note: {note}')
     _print_tip_summary(summary)
@@ -399,3 +404,6 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:     # the reader (e.g. head) went away
         sys.stderr.close()
         return 0
+    except OSError as err:      # a file or folder that cannot be written or read
+        print(f'rdsr_model: error: {err.filename or ""}: {err.strerror or err}', file=sys.stderr)
+        return 2

@@ -39,6 +39,8 @@ ALLOWED = {
     '__main__': {'cli'},
     '__init__': set(),          # its public names are loaded lazily, by name
 }
+# resources.py asks ament_index_python for the installed share folder when it is there, and falls
+# back to the source tree: an optional import, so it is not in this list.
 ROS = {'rclpy', 'rcl_interfaces', 'builtin_interfaces', 'std_msgs', 'geometry_msgs',
        'sensor_msgs', 'diagnostic_msgs', 'visualization_msgs', 'launch', 'launch_ros'}
 
@@ -47,8 +49,7 @@ def modules():
     """Every module of the package as (dotted name, layer, path)."""
     for path in sorted(PACKAGE.rglob('*.py')):
         parts = path.relative_to(PACKAGE.parent).with_suffix('').parts
-        layer = parts[1] if len(parts) > 2 else parts[1]
-        yield '.'.join(parts), layer, path
+        yield '.'.join(parts), parts[1], path
 
 
 def imports(name, path):

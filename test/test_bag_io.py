@@ -25,7 +25,7 @@ from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from rdsr_model.cores import messages as msgs
 from rdsr_model.cores.parameters import MODEL_PARAMETERS, load_ros_parameters
-from rdsr_model.offline.bag_checks import _chunks, mcap_chunks_without_crc
+from rdsr_model.offline.bag_checks import _chunks, mcap_records_without_crc
 from rdsr_model.offline.bag_io import BagError, BagReader, bag_writer
 from rdsr_model.offline.replay import replay
 from support import CONFIG
@@ -58,7 +58,7 @@ def test_written_names_are_fully_qualified_with_the_table_qos_and_chunk_crcs(tmp
     assert qos['/my/other'] == []          # not in the table: no profile is made up
     mcap = next((tmp_path / 'bag').glob('*.mcap'))
     data = mcap.read_bytes()
-    assert mcap_chunks_without_crc(mcap) == 0
+    assert mcap_records_without_crc(mcap) == 0
     for crc_at, _, records in _chunks(data):
         assert struct.unpack_from('<I', data, crc_at)[0] == zlib.crc32(records)
 
@@ -121,3 +121,15 @@ def test_unknown_message_types_pass_through_with_their_definition(tmp_path):
     assert report.solved == 1
     copied = [m for t, _, m in read_all(tmp_path / 'out') if t == '/thing']
     assert len(copied) == 1 and copied[0].a == 1.5 and copied[0].b == 'x'
+
+
+def test_messages_outside_chunks_count_as_unchecked(tmp_path):
+    """An unchunked MCAP (rosbag2's fastwrite preset) has nothing a CRC covers."""
+    from rdsr_model.offline.bag_checks import MAGIC, MESSAGE, DATA_END
+
+    def record(opcode, body):
+        return bytes([opcode]) + struct.pack('<Q', len(body)) + body
+    message = struct.pack('<HIQQ', 1, 0, 5, 5) + b'payload'
+    loose = tmp_path / 'loose.mcap'
+    loose.write_bytes(MAGIC + record(MESSAGE, message) * 3 + record(DATA_END, bytes(4)) + MAGIC)
+    assert mcap_records_without_crc(loose) == 3

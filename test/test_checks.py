@@ -89,10 +89,9 @@ def test_an_inverted_section_is_flagged(two_module):
 
 
 def test_rod_buckling_in_the_channel(two_module):
-    rods = two_module.links[0].rods
-    bending = rods.youngs_modulus * np.pi * rods.radius**4 / 4
-    expected = 2 * np.sqrt(two_module.links[0].body.youngs_modulus * bending)
-    assert np.allclose(rod_buckling_loads(two_module), expected)
+    # Table II: NiTi rods, E 10 GPa, r 0.65 mm, in silicone of E 110 kPa: 2 sqrt(k E I).
+    expected = 24.8369
+    assert np.allclose(rod_buckling_loads(two_module), expected, atol=1e-4)
     pushed = np.array([0, 0, -1.01 * expected, 0, 0, 0])
     warnings = ValidityCheck(two_module).warnings(np.zeros(two_module.dof), pushed)
     assert [w for w in warnings if 'buckling' in w] == [

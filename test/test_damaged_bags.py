@@ -116,7 +116,13 @@ def test_truncations_are_errors(bags, storage, tmp_path):
 
 
 @pytest.mark.parametrize('storage', STORAGES)
-def test_random_bit_flips_never_give_a_wrong_answer(bags, storage, tmp_path):
+def test_random_bit_flips_fail_cleanly_or_changed_nothing(bags, storage, tmp_path):
+    """
+    Every flip is one line of error with nothing written, or (MCAP) the clean replay exactly.
+
+    SQLite has no checksums: a flip inside a message that still decodes goes unseen there, so
+    for it the test holds the replays to failing cleanly, never with a traceback.
+    """
     clean = bags[storage]
     storage, bag, reference = clean
     size = data_file(bag).stat().st_size

@@ -15,6 +15,7 @@
 """Every third-party module the package imports is declared in package.xml and setup.py."""
 
 import ast
+import re
 import sys
 from xml.etree import ElementTree
 
@@ -34,6 +35,7 @@ PROVIDERS = {
     'rosbags': ('python3-rosbags-pip', 'rosbags'),
     'rclpy': ('rclpy', 'ros-jazzy-rclpy'),
     'rcl_interfaces': ('rcl_interfaces', 'ros-rcl-interfaces'),
+    'builtin_interfaces': ('builtin_interfaces', 'ros-builtin-interfaces'),
     'std_msgs': ('std_msgs', 'ros-jazzy-std-msgs'),
     'geometry_msgs': ('geometry_msgs', 'ros-jazzy-geometry-msgs'),
     'sensor_msgs': ('sensor_msgs', 'ros-jazzy-sensor-msgs'),
@@ -66,6 +68,24 @@ def imported_modules(folder: str) -> set[str]:
     return {m for m in found if m not in sys.stdlib_module_names and m not in local}
 
 
+def message_packages(folder: str, used: bool = True) -> set[str]:
+    """
+    Message packages named by type ('sensor_msgs/msg/JointState'), imported by name at run time.
+
+    The tests name made-up types too (``used`` False: none are counted there).
+    """
+    found = set()
+    if not used:
+        return found
+    for path in (ROOT / folder).rglob('*.py'):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.Constant) and isinstance(node.value, str):
+                match = re.fullmatch(r'([a-z_]+)/msg/[A-Za-z0-9]+', node.value)
+                if match:
+                    found.add(match.group(1))
+    return found
+
+
 def declared_rosdep() -> tuple[set[str], set[str]]:
     """Return the runtime and the test keys of package.xml."""
     root = ElementTree.parse(ROOT / 'package.xml').getroot()
@@ -90,7 +110,10 @@ def declared_pip() -> set[str]:
 def test_every_imported_module_is_declared(folder):
     runtime, test_keys = declared_rosdep()
     pip = declared_pip()
-    for module in sorted(imported_modules(folder)):
+    modules = imported_modules(folder) | message_packages(folder, folder != 'test')
+    if folder == 'rdsr_model':
+        assert not modules & TEST_ONLY, f'the package imports test tools: {modules & TEST_ONLY}'
+    for module in sorted(modules):
         assert module in PROVIDERS, (
             f'{folder} imports {module}: declare it in package.xml and setup.py, then add it '
             'to PROVIDERS here')
@@ -105,7 +128,7 @@ def test_every_imported_module_is_declared(folder):
 def test_every_declared_key_is_used_and_pip_keys_have_a_rosdep_rule():
     runtime, test_keys = declared_rosdep()
     used = {PROVIDERS[m][0] for folder in ('rdsr_model', 'launch', 'test')
-            for m in imported_modules(folder)}
+            for m in imported_modules(folder) | message_packages(folder, folder != 'test')}
     assert (runtime | test_keys) - used == set(), 'declared but never imported'
     rules = yaml.safe_load((ROOT / 'rosdep' / 'rdsr_model.yaml').read_text())
     for key in runtime | test_keys:

@@ -306,6 +306,16 @@ if INNER:
         lines = run.stderr.strip().splitlines()
         assert len(lines) == 1 and override.split(':=')[0] in lines[0], run.stderr[-2000:]
 
+    def test_a_renamed_node_still_publishes_every_output():
+        node = ModelNode(cli_args=['--ros-args', '-r', '__node:=left_model'])
+        try:
+            assert node.get_name() == 'left_model'
+            assert sorted(node._outputs) == sorted(
+                ['backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted',
+                 'backbone_markers', '/diagnostics'])
+        finally:
+            node.destroy_node()
+
     def test_dof_order_change_rebuilds_the_model(system):
         model, _, probe = system
         client = AsyncParameterClient(probe.node, 'model_node')

@@ -123,16 +123,22 @@ def test_recorded_bag_replays_in_full(session, tmp_path, distro, storage):
     report = replay(recorded, tmp_path / 'out', **kwargs)
     commands = len(SMALL.calibration_steps_mm) + len(SMALL.loads_gf)
     assert report.commands == report.solved == commands and not report.rejected
-    unchecked = ['MCAP chunk(s) of the input carry no CRC' in note for note in report.notes]
+    unchecked = ['MCAP record(s) of the input carry no CRC' in note for note in report.notes]
     assert unchecked == ([True] if storage == 'mcap' else []) and report.dropped == {}
     assert report.outputs['/pss_lengths/error'] > 0
     replay(relative, tmp_path / 'out_relative', **kwargs)
     assert outputs_of(tmp_path / 'out', distro) == outputs_of(tmp_path / 'out_relative', distro)
-    # The loads were applied: under 300 gf the tip is far from where it is unloaded.
-    tips = collect(tmp_path / 'out', distro)
-    truth = np.array(list(tips['truths'].values()))
-    tip = np.array([tips['tips'][s] for s in tips['truths']])
-    assert np.max(np.linalg.norm(tip - truth, axis=1)) < 0.01
+    # The loads were applied: without them the 300 gf tips are far from the loaded truth.
+    unloaded = tmp_path / 'unloaded'
+    record(unloaded, [row for row in session if row[0] != '/tip_wrench'], distro, storage)
+    replay(unloaded, tmp_path / 'out_unloaded', **kwargs)
+    loaded, bare = collect(tmp_path / 'out', distro), collect(tmp_path / 'out_unloaded', distro)
+    heavy = [s for s, grams in loaded['loads'].items() if grams == 300]
+    assert heavy
+    for stamp in heavy:
+        truth = loaded['truths'][stamp]
+        assert np.linalg.norm(loaded['tips'][stamp] - truth) < 0.01
+        assert np.linalg.norm(bare['tips'][stamp] - truth) > 0.01
 
 
 def test_output_bag_offers_the_live_qos(session, tmp_path):

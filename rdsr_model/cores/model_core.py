@@ -223,12 +223,16 @@ class ModelCore:
         if not result.converged:
             self.report(stamp, msgs.ERROR, f'solver failed: {result.reason}', load_state, result)
             return False
-        self.last_good = result
+        try:
+            check = stability(solver.problem, result.x, lengths)
+            concerns = est.validity.warnings(result.q, result.rod_forces)
+        except (ValueError, np.linalg.LinAlgError) as err:
+            check, concerns = None, [f'equilibrium checks failed: {err}']
+        if check is None or check.stable:
+            self.last_good = result     # warm starts stay on stable branches
         self.solved += 1
         self._publish_estimate(stamp, result)
-        check = stability(solver.problem, result.x, lengths)
-        concerns = est.validity.warnings(result.q, result.rod_forces)
-        if not check.stable:
+        if check is not None and not check.stable:
             concerns.insert(0, f'unstable equilibrium (smallest scaled stiffness eigenvalue '
                                f'{check.min_eigenvalue:.3g})')
         if load_state == 'stale':

@@ -39,6 +39,7 @@ what it can be trusted for.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,7 +56,11 @@ POINTS_PER_INTERVAL = 4    # abscissae sampled along each integration interval
 
 @dataclass(frozen=True)
 class Stability:
-    """Whether an equilibrium is stable, and its smallest scaled stiffness eigenvalue."""
+    """
+    Whether an equilibrium is stable, and its smallest scaled stiffness eigenvalue.
+
+    The eigenvalue is infinite when the rods leave no direction free (as many rods as DOF).
+    """
 
     stable: bool
     min_eigenvalue: float
@@ -77,6 +82,8 @@ def stability(problem: StaticsProblem, x: np.ndarray, lengths: np.ndarray) -> St
     tangent = scale[:, None] * jac[:n, :n] * scale[None, :]
     constraints = jac[n:, :n] * scale[None, :]
     basis = null_space(constraints) if constraints.size else np.eye(n)
+    if basis.shape[1] == 0:
+        return Stability(stable=True, min_eigenvalue=math.inf)   # the rods fix every coordinate
     reduced = basis.T @ tangent @ basis
     if np.allclose(reduced, reduced.T, rtol=1e-9, atol=1e-12 * np.abs(reduced).max()):
         smallest = float(np.linalg.eigvalsh(0.5 * (reduced + reduced.T))[0])

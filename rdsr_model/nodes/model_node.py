@@ -30,7 +30,7 @@ class ModelNode(DeclaredParametersNode):
         super().__init__('model_node', **kwargs)
         params = declare_parameters(self, MODEL_PARAMETERS)
         factory = MessageFactory.for_rclpy()
-        self._outputs = create_publishers(self, factory)
+        self._outputs = create_publishers(self, factory, 'model_node')
         self.core = ModelCore(factory, self._publish, params)
         self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters))
         depth = params['queue_depth']

@@ -127,11 +127,15 @@ def qos(profile: QosProfile, depth: int | None = None) -> QoSProfile:
                     else DurabilityPolicy.TRANSIENT_LOCAL))
 
 
-def create_publishers(node: Node, factory: MessageFactory) -> dict:
-    """Create the publishers of the topics the node publishes (topic table: name, type, QoS)."""
+def create_publishers(node: Node, factory: MessageFactory, source: str) -> dict:
+    """
+    Create the publishers of the topics ``source`` publishes (topic table: name, type, QoS).
+
+    ``source`` is the table's name for the node ('model_node'), whatever it is renamed to.
+    """
     return {topic.name: node.create_publisher(factory.message_class(topic.msgtype), topic.name,
                                               qos(topic.qos))
-            for topic in outputs(node.get_name()).values()}
+            for topic in outputs(source).values()}
 
 
 def subscribe(node: Node, factory: MessageFactory, key: str, name: str, callback: Callable,

@@ -30,7 +30,7 @@ class SensorNode(DeclaredParametersNode):
         super().__init__('sensor_node', **kwargs)
         params = declare_parameters(self, SENSOR_PARAMETERS)
         factory = MessageFactory.for_rclpy()
-        self._outputs = create_publishers(self, factory)
+        self._outputs = create_publishers(self, factory, 'sensor_node')
         self.core = SensorCore(factory, self._publish, params)
         self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters))
         depth = params['queue_depth']

@@ -31,11 +31,11 @@ from contextlib import closing
 from pathlib import Path
 
 MAGIC = b'\x89MCAP0\r\n'
-CHUNK, DATA_END, PADDING = 0x06, 0x0F, 0x80     # 0x80-0xFF: user opcodes, skipped by readers
+MESSAGE, CHUNK, DATA_END, PADDING = 0x05, 0x06, 0x0F, 0x80   # 0x80-0xFF: user opcodes
 
 
-def _chunks(data: bytes | bytearray):
-    """Yield (offset of the CRC field, compression, records) of every chunk in the data section."""
+def _records(data: bytes | bytearray):
+    """Yield (opcode, offset of the body, body length) of every record in the data section."""
     if data[:8] != MAGIC:
         raise ValueError('not an MCAP file (bad magic)')
     at = 8
@@ -46,12 +46,18 @@ def _chunks(data: bytes | bytearray):
             raise ValueError(f'record at offset {at} runs past the end of the file')
         if opcode == DATA_END:
             return
+        yield opcode, body, length
+        at = body + length
+
+
+def _chunks(data: bytes | bytearray):
+    """Yield (offset of the CRC field, compression, records) of every chunk in the data section."""
+    for opcode, body, length in _records(data):
         if opcode == CHUNK:
             size = struct.unpack_from('<I', data, body + 28)[0]
             compression = bytes(data[body + 32: body + 32 + size]).decode('ascii', 'replace')
             start = body + 32 + size + 8
             yield body + 24, compression, data[start: body + length]
-        at = body + length
 
 
 def add_mcap_chunk_crcs(path: str | Path) -> int:
@@ -94,10 +100,15 @@ def blank_damaged_chunks(path: str | Path) -> int:
     return blanked
 
 
-def mcap_chunks_without_crc(path: str | Path) -> int:
-    """Count the chunks of an MCAP file that carry no CRC (their damage goes unnoticed)."""
+def mcap_records_without_crc(path: str | Path) -> int:
+    """
+    Count what of an MCAP file no CRC covers: chunks without one, and messages outside chunks.
+
+    Damage there goes unnoticed (rosbag2's ``fastwrite`` preset writes no chunks at all).
+    """
     data = Path(path).read_bytes()
-    return sum(not struct.unpack_from('<I', data, crc_at)[0] for crc_at, _, _ in _chunks(data))
+    loose = sum(opcode == MESSAGE for opcode, _, _ in _records(data))
+    return loose + sum(not struct.unpack_from('<I', data, at)[0] for at, _, _ in _chunks(data))
 
 
 def sqlite_quick_check(path: str | Path) -> str:

@@ -46,7 +46,7 @@ from ..cores.topics import QosProfile, by_name, resolve
 from .bag_checks import (
     add_mcap_chunk_crcs,
     blank_damaged_chunks,
-    mcap_chunks_without_crc,
+    mcap_records_without_crc,
     sqlite_quick_check,
 )
 
@@ -115,7 +115,7 @@ class BagReader:
     fails its quick check, or fewer or more messages than metadata.yaml announces. With
     ``skip_corrupt`` the damaged uncompressed chunks are read as empty (from a scratch copy;
     ``blanked`` counts them) and a count mismatch is recorded in ``shortfall`` (topic ->
-    messages missing) instead. ``unchecked`` counts the MCAP chunks that carry no CRC.
+    messages missing) instead. ``unchecked`` counts the MCAP records no CRC covers.
     """
 
     def __init__(self, path: str | Path, distro: str = 'jazzy', skip_corrupt: bool = False):
@@ -169,7 +169,7 @@ class BagReader:
         for file in files:
             try:
                 if file.suffix == '.mcap':
-                    self.unchecked += mcap_chunks_without_crc(file)
+                    self.unchecked += mcap_records_without_crc(file)
                 elif file.suffix == '.db3' and (verdict := sqlite_quick_check(file)) != 'ok':
                     raise BagError(f'{file}: damaged SQLite file ({one_line(verdict)})')
             except (OSError, ValueError) as err:
@@ -243,7 +243,12 @@ class BagReader:
 
     def deserialize(self, message: BagMessage) -> Any:
         """Decode a message with the pinned typestore (or the bag's own definitions)."""
-        return self._reader.deserialize(message.rawdata, message.msgtype)
+        try:
+            return self._reader.deserialize(message.rawdata, message.msgtype)
+        except Exception as err:  # noqa: B902 - rosbags raises many kinds for a damaged message
+            raise BagError(f'{self.path}: the {message.msgtype} message on {message.topic} at log '
+                           f'time {message.timestamp} ns cannot be decoded ({one_line(err)})'
+                           ) from err
 
 
 class BagWriter:

@@ -31,18 +31,26 @@ import yaml
 from ..cores import messages as msgs
 from ..cores.model_core import ModelCore
 from ..cores.pss_calibration import load_calibration
-from ..cores.topics import TOPICS
+from ..cores.parameters import MODEL_PARAMETERS, with_defaults
+from ..cores.topics import TOPICS, resolve
 from .bag_io import BagError, BagReader
 from .replay import offline
 
 
 def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
               calibration: str | Path | None = None, model_parameters: dict | None = None,
+              voltages_topic: str = TOPICS['daq/voltages'].name,
               phase: str = 'calibration') -> dict:
-    """Fit gain and offset per sensor and write a calibration YAML; returns the fit."""
+    """
+    Fit gain and offset per sensor and write a calibration YAML; returns the fit.
+
+    The commands are read from the model node's ``rod_lengths_topic`` and the samples from
+    ``voltages_topic``, as the live nodes would.
+    """
     nominal = load_calibration(calibration)
-    used = {TOPICS[key].fully_qualified: key
-            for key in ('rod_lengths', 'daq/voltages', 'session/phase')}
+    commands = with_defaults(MODEL_PARAMETERS, model_parameters)['rod_lengths_topic']
+    used = {resolve(commands): 'rod_lengths', resolve(voltages_topic): 'daq/voltages',
+            TOPICS['session/phase'].fully_qualified: 'session/phase'}
     predicted: dict[int, np.ndarray] = {}
     with BagReader(bag, distro) as reader:
         reader.require({name: TOPICS[key].msgtype for name, key in used.items()})

@@ -199,12 +199,13 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
                            sensor_params)
         report.notes = plan.notes
         if reader.unchecked:
-            report.notes.append(f'{reader.unchecked} MCAP chunk(s) of the input carry no CRC: '
+            report.notes.append(f'{reader.unchecked} MCAP record(s) of the input carry no CRC: '
                                 'damage to their messages cannot be detected')
         bar = Progress(reader.message_count, progress)
         with bag_writer(out_bag, distro, storage, overwrite) as writer:
             factory = msgs.MessageFactory.for_typestore(writer.typestore)
             clock = {'t': 0}
+            offered: dict[str, list | None] = {}     # the input's QoS, by bag topic
 
             def publish(topic, msg):
                 name = resolve(topic)
@@ -237,8 +238,10 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
                 if topic in plan.ours and _earlier_output(msg, topic):
                     report.dropped[topic] = report.dropped.get(topic, 0) + 1
                     continue
+                if message.topic not in offered:
+                    offered[message.topic] = reader.offered_qos(message.topic) or None
                 writer.write_raw(topic, message.msgtype, message.timestamp, message.rawdata,
-                                 message.connection, reader.offered_qos(message.topic) or None)
+                                 message.connection, offered[message.topic])
                 role = plan.inputs.get(topic)
                 if role in ('rod_lengths', 'tip_wrench', 'daq/voltages'):
                     _dispatch(msg, message.timestamp, role, model, sensor, report)

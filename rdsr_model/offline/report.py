@@ -24,13 +24,14 @@ at each command, in gram-force.
 from __future__ import annotations
 
 import json
+import math
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
 from ..cores import messages as msgs
-from ..cores.topics import TOPICS
+from ..cores.topics import TOPICS, resolve
 from ..maths.units import GRAM_FORCE
 from .bag_io import BagError, BagReader
 
@@ -39,38 +40,52 @@ OPTIONAL = {'tip/ground_truth': 'no tip errors',
             'pss_lengths/error': 'no sensor errors (the bag has no DAQ samples)',
             'tip_wrench': 'every command counted at 0 gf',
             'session/phase': 'every command reported, the calibration phase included'}
-_NAME = {TOPICS[key].fully_qualified: key for key in (
-    'tip_wrench', 'rod_lengths', 'tip_pose', 'tip/ground_truth', 'pss_lengths/predicted',
-    'pss_lengths/error', 'session/phase')}
 
 
-def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluation') -> dict:
+def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluation',
+            inputs: dict[str, str] | None = None,
+            max_tip_force: float = math.inf) -> dict:
     """
     Gather per-command tip and sensor errors from a replayed bag.
 
     Sensor values are kept by name: the sensor node leaves implausible channels out of its
-    errors. ``missing`` lists, once each, the optional topics the bag lacks and what that costs.
+    errors. ``inputs`` gives the names the model read its commands and loads from (default: the
+    topic table's); a load the model would refuse (not finite, or a force beyond
+    ``max_tip_force``) and a message with a stamp that does not fit are skipped, as the cores
+    skip them. ``missing`` lists, once each, the optional topics the bag lacks and their cost.
     """
+    roles = {TOPICS[key].fully_qualified: key for key in (
+        'tip_pose', 'tip/ground_truth', 'pss_lengths/predicted', 'pss_lengths/error',
+        'session/phase', 'tip_wrench', 'rod_lengths')}
+    for key, name in (inputs or {}).items():
+        roles = {t: r for t, r in roles.items() if r != key}
+        roles[resolve(name)] = key
+    names_of = {r: t for t, r in roles.items()}
     tips, truths, predicted, errors, loads = {}, {}, {}, {}, {}
     load, active, names = 0.0, phase is None, {}
     with BagReader(bag, distro) as reader:
-        reader.require({key: TOPICS[key].msgtype for key in NEEDED})
-        present = {_NAME[t] for t in reader.topics if t in _NAME}
-        reader.require({key: TOPICS[key].msgtype for key in OPTIONAL if key in present})
-        missing = [f'no {TOPICS[key].fully_qualified}: {cost}' for key, cost in OPTIONAL.items()
+        reader.require({names_of[key]: TOPICS[key].msgtype for key in NEEDED})
+        present = {roles[t] for t in reader.topics if t in roles}
+        reader.require({names_of[key]: TOPICS[key].msgtype for key in OPTIONAL if key in present})
+        missing = [f'no {names_of[key]}: {cost}' for key, cost in OPTIONAL.items()
                    if key not in present]
         active = active or 'session/phase' not in present
         for message in reader.messages():
-            topic = _NAME.get(message.topic)
+            topic = roles.get(message.topic)
             if topic is None:
                 continue
             if topic == 'session/phase':
                 active = reader.deserialize(message).data == phase
                 continue
             msg = reader.deserialize(message)
-            stamp = msgs.stamp_ns(msg)
+            try:
+                stamp = msgs.stamp_ns(msg)
+            except ValueError:
+                continue
             if topic == 'tip_wrench':
-                load = float(np.linalg.norm(msgs.read_wrench(msg)[1][:3]) / GRAM_FORCE)
+                force = msgs.read_wrench(msg)[1][:3]
+                if np.all(np.isfinite(force)) and np.linalg.norm(force) <= max_tip_force:
+                    load = float(np.linalg.norm(force) / GRAM_FORCE)
             elif not active:
                 continue
             elif topic == 'rod_lengths':
@@ -135,11 +150,12 @@ def summarize(data: dict, body_length: float) -> dict:
 
 
 def write_report(bag: str | Path, out_dir: str | Path, body_length: float,
-                 distro: str = 'jazzy') -> dict:
-    """Write the PNG figures, summary.json and summary.md of a replayed bag."""
+                 distro: str = 'jazzy', inputs: dict[str, str] | None = None,
+                 max_tip_force: float = math.inf) -> dict:
+    """Write the PNG figures, summary.json and summary.md of a replayed bag (see ``collect``)."""
     out = Path(out_dir)
+    data = collect(bag, distro, inputs=inputs, max_tip_force=max_tip_force)
     out.mkdir(parents=True, exist_ok=True)
-    data = collect(bag, distro)
     summary = summarize(data, body_length)
     raw = summary.pop('_raw')
     names = data['sensor_names']
