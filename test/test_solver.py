@@ -259,3 +259,40 @@ def test_warm_start_handle_is_reused_only_while_current(two_module):
     failed = StaticsSolver(problem, SolverOptions(max_iterations=1, continuation_depth=0))
     far = problem.rest_lengths * np.array([0.5, 2.0, 2.0, 0.5, 2.0, 2.0])
     assert failed.solve(far).warm_start is None
+
+
+def test_cold_solves_follow_the_load_from_the_unloaded_state():
+    """
+    The equilibria issue's case: every strain, command C, gravity and 300 gf along -z.
+
+    A cold solve used to land on another equilibrium (the tip 221 mm away at full load); it now
+    returns the one reached by following the load from zero, at every fraction of it.
+    """
+    from rdsr_model.gvs.description import load_description, with_discretization
+    from rdsr_model.gvs.model import RobotModel
+    from rdsr_model.gvs.sampling import ShapeSampler
+    from support import CONFIG
+
+    description = with_discretization(
+        load_description(CONFIG / 'rdsr_two_module.yaml', ['robot.links.connector.mass=0']),
+        {'torsion': 3, 'bend_y': 5, 'bend_z': 5, 'stretch': 3, 'shear_y': 3, 'shear_z': 3},
+        intervals=8, zanna_order=4)
+    model = RobotModel(description)
+    gravity = np.array([0.0, 0.0, -9.80665])
+    tip = np.array([0.0, 0.0, -300 * GRAM_FORCE, 0, 0, 0])
+    full = StaticsProblem(model, Scene(gravity=gravity, tip_wrench=tip))
+    newton = Newton(full, SolverOptions())
+    x = newton.run(np.zeros(full.size), C_COMMAND, 0.0).x
+    path = {}
+    for k in range(1, 41):                      # the reference: 40 small steps of the load
+        run = newton.run(x, C_COMMAND, k / 40)
+        assert run.converged
+        x = path[k / 40] = run.x
+    sampler = ShapeSampler(model, 2)
+    for fraction in (0.1, 0.3, 0.5, 0.7, 0.9, 1.0):
+        scene = Scene(gravity=fraction * gravity, tip_wrench=fraction * tip)
+        cold = StaticsSolver(StaticsProblem(model, scene)).solve(C_COMMAND).require()
+        reference = path[min(path, key=lambda s: abs(s - fraction))]
+        tips = [sampler.poses(q)[1][:3, 3] for q in (cold.q, reference[:model.dof])]
+        assert np.linalg.norm(tips[0] - tips[1]) < 1e-9, fraction
+    assert np.allclose(tips[0], [0.11996, -0.06584, -0.20921], atol=1e-5)

@@ -46,7 +46,10 @@ One solve (``StaticsSolver.solve``) tries these starts in turn:
    change; no evaluation;
 2. that result's x, itself;
 3. the straight, unloaded state; cold solves first meet the command at s = 0,
-   then add the loads.
+   then follow the loads from s = 0 to 1 on that equilibrium's branch
+   (``_follow_load``: tangent predictor, a corrector that must stay close to it,
+   adaptive steps), so a cold solve returns the equilibrium connected to the
+   unloaded state; a step that cannot be made small enough is a limit point.
 
 A failed run from a solved state (l0, s0) is followed by continuation: the
 step to (l_cmd, 1) is halved, at most ``continuation_depth`` times.
@@ -73,6 +76,10 @@ STALLED = 'line search failed to reduce the residual'
 NOT_FINITE = 'non-finite residual'
 SINGULAR = 'singular Jacobian'
 CONTINUATION_EXHAUSTED = 'continuation exhausted'
+LIMIT_POINT = 'limit point: the load path turns back (snap-through)'
+LOAD_STEP_ITERATIONS = 8  # a corrector that needs more has likely left the branch
+LOAD_STEP_DRIFT = 0.25  # largest coordinate change from the prediction on one load step
+LOAD_STEP_EASY = 3  # a step this easy lets the next one double
 
 
 class SolverError(RuntimeError):
@@ -449,16 +456,59 @@ class StaticsSolver:
         """Run Newton from a start, then continuation from it if it is a solved state."""
         x0, l0 = origin.x, origin.lengths
         if origin.cold and self.problem.tree is not None:
-            # Cold: meet the lengths without loads (no kinematics), then load.
+            # Cold: meet the lengths without loads (no kinematics), then follow the load.
             unloaded = newton.run(x0, lengths, 0.0)
             if unloaded.converged:
-                x0, l0 = unloaded.x, lengths
+                return self._follow_load(newton, unloaded, lengths)
         run = newton.run(x0, lengths, 1.0)
         if run.converged or newton.expired() or l0 is None:
             return run, 0
         return self._continue(
             newton, x0, (l0, origin.load_scale), (lengths, 1.0), self.options.continuation_depth
         )
+
+    def _follow_load(self, newton: Newton, unloaded: Run, lengths: np.ndarray
+                     ) -> tuple[Run, int]:
+        """
+        Follow the loads from s = 0 to 1 on the branch of the unloaded equilibrium.
+
+        Each step predicts along the tangent dx/ds = J^-1 Q_e (the loads enter r linearly in
+        s, so dr/ds = r(x, 1) - r(x, 0)), from the last factorisation, then corrects by
+        Newton. A step is kept when the corrector converges within ``LOAD_STEP_ITERATIONS``
+        iterations and within ``LOAD_STEP_DRIFT`` (largest coordinate change) of the
+        prediction: a longer way means another branch. Otherwise the step halves; an easy step
+        lets the next one double. Halving below 2^-``continuation_depth`` reports a limit point.
+        """
+        p = self.problem
+        run, s, ds, steps = unloaded, 0.0, 1.0, 0
+        smallest = 0.5 ** self.options.continuation_depth
+        while s < 1.0:
+            if newton.expired():
+                return Run(reason=newton.budget_reason(), x=run.x), steps
+            target = min(1.0, s + ds)
+            predicted = run.x + (target - s) * self._load_tangent(run, lengths)
+            before = newton.iterations
+            trial = newton.run(predicted, lengths, target)
+            drift = float(np.max(np.abs(trial.x[:p.dof] - predicted[:p.dof])))
+            if (trial.converged and newton.iterations - before <= LOAD_STEP_ITERATIONS
+                    and drift <= LOAD_STEP_DRIFT):
+                run, s, steps = trial, target, steps + 1
+                if newton.iterations - before <= LOAD_STEP_EASY:
+                    ds = 2.0 * ds
+            elif ds > smallest:
+                ds = 0.5 * ds
+            else:
+                return Run(reason=f'{LIMIT_POINT} near {s:.3g} of the load', x=run.x), steps
+        return run, steps
+
+    def _load_tangent(self, run: Run, lengths: np.ndarray) -> np.ndarray:
+        """Return dx/ds = -J^-1 dr/ds at a solved state, from its last factorisation."""
+        p = self.problem
+        loaded = p.evaluate(run.x, lengths, 1.0, jacobian=False)[0]
+        unloaded = p.evaluate(run.x, lengths, 0.0, jacobian=False)[0]
+        if run.factor is None:
+            return np.zeros(p.size)
+        return newton_step(p, run.factor, loaded - unloaded)
 
     def _continue(self, newton: Newton, x0, start, end, depth) -> tuple[Run, int]:
         """Reach ``end`` = (l1, s1) from x0 solved at ``start`` = (l0, s0) by halving the step."""
