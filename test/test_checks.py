@@ -97,3 +97,20 @@ def test_rod_buckling_in_the_channel(two_module):
     assert [w for w in warnings if 'buckling' in w] == [
         f'rod_3: pushed with {1.01 * expected:.2f} N, beyond its buckling load in the channel '
         f'({expected:.2f} N)']
+
+
+def test_the_solvers_last_jacobian_gives_the_same_verdict(two_module, column):
+    """The node tests stability with the solver's last J: close to the exact one, same sign."""
+    problem = StaticsProblem(two_module, Scene(gravity=[9.81, 0, 0],
+                                               tip_wrench=[1.96, 0, 0, 0, 0, 0]))
+    lengths = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+    result = StaticsSolver(problem).solve(lengths).require()
+    exact = stability(problem, result.x, lengths)
+    reused = stability(problem, result.x, lengths, result.jacobian)
+    assert reused.stable == exact.stable
+    assert reused.min_eigenvalue == pytest.approx(exact.min_eigenvalue, rel=1e-3)
+    for force in (1.0, 3.0):                  # either side of the column's buckling load
+        column_problem = StaticsProblem(column, Scene(tip_wrench=[-force, 0, 0, 0, 0, 0]))
+        solved = StaticsSolver(column_problem).solve(NO_RODS).require()
+        assert (stability(column_problem, solved.x, NO_RODS, solved.jacobian).stable
+                == stability(column_problem, solved.x, NO_RODS).stable)

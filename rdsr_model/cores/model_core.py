@@ -224,7 +224,9 @@ class ModelCore:
             self.report(stamp, msgs.ERROR, f'solver failed: {result.reason}', load_state, result)
             return False
         try:
-            check = stability(solver.problem, result.x, lengths)
+            # The solver's last Jacobian (within a Newton step of x) spares an evaluation on
+            # the callback's path; the sign it gives is the one that matters.
+            check = stability(solver.problem, result.x, lengths, result.jacobian)
             concerns = est.validity.warnings(result.q, result.rod_forces)
         except (ValueError, np.linalg.LinAlgError) as err:
             check, concerns = None, [f'equilibrium checks failed: {err}']

@@ -74,9 +74,15 @@ class ValidityLimits:
     max_rod_force: float = 30.0         # N, pulling or pushing
 
 
-def stability(problem: StaticsProblem, x: np.ndarray, lengths: np.ndarray) -> Stability:
-    """Return the stability of the equilibrium x = (q, u) of ``problem`` at the rod ``lengths``."""
-    _, jac = problem.evaluate(x, lengths)
+def stability(problem: StaticsProblem, x: np.ndarray, lengths: np.ndarray,
+              jacobian: np.ndarray | None = None) -> Stability:
+    """
+    Return the stability of the equilibrium x = (q, u) of ``problem`` at the rod ``lengths``.
+
+    ``jacobian``: the residual's Jacobian there if known (a solver's last one, within a Newton
+    step of x, saves its evaluation); else it is evaluated.
+    """
+    jac = problem.evaluate(x, lengths)[1] if jacobian is None else jacobian
     n = problem.dof
     scale = 1.0 / np.sqrt(np.abs(np.diag(problem.stiffness)))
     tangent = scale[:, None] * jac[:n, :n] * scale[None, :]
@@ -112,26 +118,36 @@ class ValidityCheck:
         self.model = model
         self.limits = limits
         angles = np.linspace(0.0, 2 * np.pi, SURFACE_ANGLES, endpoint=False)
-        ring = np.stack([np.zeros_like(angles), np.cos(angles), np.sin(angles)], axis=1)
-        self.links = []     # (link, abscissae, Phi at them, outer-surface offsets)
+        self.cos, self.sin = np.cos(angles), np.sin(angles)
+        self.links = []     # (link, its rows of the samples, abscissae, outer radius)
+        phis, start = [], 0
         for i in model.bases:
             link = model.links[i]
             x = np.linspace(0.0, link.length, link.intervals * POINTS_PER_INTERVAL + 1)
-            self.links.append((link, x, model.phi(i, x), link.body.outer_radius * ring))
+            phis.append(model.phi(i, x))
+            self.links.append((link, slice(start, start + x.size), x, link.body.outer_radius))
+            start += x.size
+        self.phi = np.concatenate(phis)     # every link's samples: one product per check
         self.buckling = rod_buckling_loads(model)
 
     def warnings(self, q: np.ndarray, rod_forces: np.ndarray) -> list[str]:
         """Return one warning per limit the equilibrium (q, rod forces) passes."""
         out = []
-        for link, x, phi, surface in self.links:
-            xi = phi @ q + REST_STRAIN
-            tangents = xi[:, None, 3:] + np.cross(xi[:, None, :3], surface[None])
-            axial = tangents[..., 0].min(axis=1)
-            if np.any(axial <= 0.0):
-                at = x[int(np.argmin(axial))]
+        xi = self.phi @ q + REST_STRAIN
+        for link, rows, x, radius in self.links:
+            # A fibre at d = r (0, cos a, sin a): nu + omega x d, written out (d_x = 0).
+            w, v = xi[rows, :3], xi[rows, 3:]
+            dy, dz = radius * self.cos, radius * self.sin
+            axial = v[:, 0:1] + w[:, 1:2] * dz - w[:, 2:3] * dy
+            lateral_y = v[:, 1:2] - w[:, 0:1] * dz
+            lateral_z = v[:, 2:3] + w[:, 0:1] * dy
+            least = axial.min(axis=1)
+            if np.any(least <= 0.0):
+                at = x[int(np.argmin(least))]
                 out.append(f'{link.name}: the section inverts at {1e3 * at:.1f} mm (an outer '
                            'fibre turns past the section plane)')
-            strain = np.abs(np.linalg.norm(tangents, axis=2) - 1.0).max()
+            stretch = np.sqrt(axial**2 + lateral_y**2 + lateral_z**2)
+            strain = np.abs(stretch - 1.0).max()
             if strain > self.limits.max_material_strain:
                 out.append(f'{link.name}: surface strain {strain:.2f} beyond the linear material '
                            f'law (max_material_strain {self.limits.max_material_strain:g})')

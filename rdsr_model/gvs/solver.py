@@ -120,11 +120,12 @@ class SolverOptions:
 
 
 class Factor(NamedTuple):
-    """LU factors of the scaled Jacobian R J C, and its 1-norm."""
+    """LU factors of the scaled Jacobian R J C, its 1-norm, and J itself (unscaled)."""
 
     lu: np.ndarray
     piv: np.ndarray
     norm_1: float
+    jacobian: np.ndarray
 
 
 def factorise(problem: StaticsProblem, jac: np.ndarray) -> Factor | None:
@@ -133,7 +134,7 @@ def factorise(problem: StaticsProblem, jac: np.ndarray) -> Factor | None:
     lu, piv, info = dgetrf(scaled)
     if info != 0 or not np.isfinite(lu).all():
         return None
-    return Factor(lu, piv, np.abs(scaled).sum(axis=0).max())
+    return Factor(lu, piv, np.abs(scaled).sum(axis=0).max(), jac)
 
 
 def newton_step(problem: StaticsProblem, factor: Factor, r: np.ndarray) -> np.ndarray:
@@ -202,6 +203,8 @@ class StaticResult:
     x: np.ndarray | None = None
     problem: StaticsProblem | None = field(default=None, repr=False)
     warm_start: WarmStart | None = field(default=None, repr=False)  # None unless converged
+    # J at the iterate of the last factorisation: the solution, or a step before it.
+    jacobian: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def q(self) -> np.ndarray:
@@ -567,4 +570,5 @@ class StaticsSolver:
             x=run.x.copy() if run.converged else None,
             problem=self.problem,
             warm_start=warm,
+            jacobian=run.factor.jacobian if warm is not None else None,
         )
