@@ -78,7 +78,7 @@ SINGULAR = 'singular Jacobian'
 CONTINUATION_EXHAUSTED = 'continuation exhausted'
 LIMIT_POINT = 'limit point: the load path turns back (snap-through)'
 LOAD_STEP_ITERATIONS = 8  # a corrector that needs more has likely left the branch
-LOAD_STEP_DRIFT = 0.25  # largest coordinate change from the prediction on one load step
+LOAD_STEP_DRIFT = 0.5  # largest coordinate change from the prediction on one load step
 LOAD_STEP_EASY = 3  # a step this easy lets the next one double
 
 
@@ -476,7 +476,7 @@ class StaticsSolver:
         Follow the loads from s = 0 to 1 on the branch of the unloaded equilibrium.
 
         Each step predicts along the tangent dx/ds = J^-1 Q_e (the loads enter r linearly in
-        s, so dr/ds = r(x, 1) - r(x, 0)), from the last factorisation, then corrects by
+        s), from the last factorisation, then corrects by
         Newton. A step is kept when the corrector converges within ``LOAD_STEP_ITERATIONS``
         iterations and within ``LOAD_STEP_DRIFT`` (largest coordinate change) of the
         prediction: a longer way means another branch. Otherwise the step halves; an easy step
@@ -489,7 +489,7 @@ class StaticsSolver:
             if newton.expired():
                 return Run(reason=newton.budget_reason(), x=run.x), steps
             target = min(1.0, s + ds)
-            predicted = run.x + (target - s) * self._load_tangent(run, lengths)
+            predicted = run.x + (target - s) * self._load_tangent(run, lengths, s)
             before = newton.iterations
             trial = newton.run(predicted, lengths, target)
             drift = float(np.max(np.abs(trial.x[:p.dof] - predicted[:p.dof])))
@@ -504,14 +504,17 @@ class StaticsSolver:
                 return Run(reason=f'{LIMIT_POINT} near {s:.3g} of the load', x=run.x), steps
         return run, steps
 
-    def _load_tangent(self, run: Run, lengths: np.ndarray) -> np.ndarray:
-        """Return dx/ds = -J^-1 dr/ds at a solved state, from its last factorisation."""
+    def _load_tangent(self, run: Run, lengths: np.ndarray, s: float) -> np.ndarray:
+        """
+        Return dx/ds = -J^-1 dr/ds at a state solved at load scale s < 1.
+
+        r is linear in s, so dr/ds = (r(x, 1) - r(x, s)) / (1 - s), and r(x, s) is the run's.
+        """
         p = self.problem
-        loaded = p.evaluate(run.x, lengths, 1.0, jacobian=False)[0]
-        unloaded = p.evaluate(run.x, lengths, 0.0, jacobian=False)[0]
         if run.factor is None:
             return np.zeros(p.size)
-        return newton_step(p, run.factor, loaded - unloaded)
+        loaded = p.evaluate(run.x, lengths, 1.0, jacobian=False)[0]
+        return newton_step(p, run.factor, (loaded - run.residual) / (1.0 - s))
 
     def _continue(self, newton: Newton, x0, start, end, depth) -> tuple[Run, int]:
         """Reach ``end`` = (l1, s1) from x0 solved at ``start`` = (l0, s0) by halving the step."""

@@ -146,8 +146,9 @@ def plan_topics(bag: str, topics: dict[str, str], remap: dict[str, str], ignore:
               TOPICS['tip/ground_truth'].fully_qualified: 'tip/ground_truth',
               TOPICS['session/phase'].fully_qualified: 'session/phase'}
     ours = {t.fully_qualified: t for node in NODES for t in outputs(node).values()}
-    for topic in sorted(ignored & set(inputs)):
-        raise BagError(f'--ignore {topic}: that is the {inputs[topic]} input')
+    clash = sorted(ignored & set(inputs))
+    if clash:
+        raise BagError(f'--ignore {clash[0]}: that is the {inputs[clash[0]]} input')
     notes = []
     for topic, role in inputs.items():
         msgtype = TOPICS[role].msgtype
