@@ -15,6 +15,8 @@
     max_rod_length_ratio: 2.0
     queue_depth: 100
     load_timeout: 0.5
+    strains: auto                  # auto | paper | full | custom (the orders below)
+    strain_tolerance: 0.0005       # m; auto: largest estimated tip error against full
     bending_order: 3
     stretch_order: 0
     torsion_order: -1

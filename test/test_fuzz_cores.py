@@ -242,13 +242,14 @@ def probe(core_inputs, factory, stamp, frame):
 def test_model_core_fuzz(factory):
     rng = np.random.default_rng(SEED)
     params = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'marker_period': 0.0}
-    cold_params = dict(params, warm_start=False)
+    # Cold solves of the richer strain sets can take 60 ms: no time budget, so none fails.
+    cold_params = dict(params, warm_start=False, solve_time_budget=0.0)
     outs = {name: Outputs() for name in ('warm', 'twin', 'cold')}
     cores = {'warm': ModelCore(factory, outs['warm'], params),
              'twin': ModelCore(factory, outs['twin'], params),
              'cold': ModelCore(factory, outs['cold'], cold_params)}
     fuzzed = ('warm', 'cold')
-    rest = cores['warm'].estimator.solver(None, None).problem.rest_lengths
+    rest = cores['warm'].estimator.model.rod_paths.rest
     inputs = ModelInputs(factory, rng, rest)
     fresh = {}
     for frame in ('base_link', 'rdsr_tip'):

@@ -177,8 +177,13 @@ def test_parameters_are_validated_and_rebuild_the_model(core):
     assert not ok and 'cannot read' in reason
     ok, reason = core.set_parameters({'no_such': 1})
     assert not ok and 'unknown parameter' in reason
+    ok, reason = core.set_parameters({'strains': 'fast'})
+    assert not ok and "strains: 'fast'; accepted: auto, paper, full, custom" in reason
+    assert core.set_parameters({'strains': 'paper'}) == (True, '')
     assert core.estimator.model.dof == 18
     assert core.set_parameters({'bending_order': 1, 'torsion_order': 0}) == (True, '')
+    assert core.estimator.model.dof == 18       # the orders are the custom preset's
+    assert core.set_parameters({'strains': 'custom'}) == (True, '')
     assert core.estimator.model.dof == 2 * (2 * 2 + 1 + 1)
     assert core.on_rod_lengths(command(1))
 
@@ -289,10 +294,10 @@ def test_a_failing_solve_gives_up_within_its_time_budget(core):
     slow = [0.08, 0.32, 0.32, 0.165, 0.66, 0.66]  # [0.5, 2, 2, 0.5, 2, 2] x rest: fails slowly
     assert core.set_parameters({'solve_time_budget': 0.0}) == (True, '')
     assert not core.on_rod_lengths(command(1, slow))
-    unlimited = core.estimator.solvers[None]
+    unlimited = core.estimator.selector
     steps = int(out.status()[2]['iterations'])
     assert core.set_parameters({'solve_time_budget': 0.005}) == (True, '')
-    assert core.estimator.solvers.get(None) is not unlimited
+    assert core.estimator.selector is not unlimited
     assert not core.on_rod_lengths(command(2, slow))
     level, message, values = out.status()
     assert level == msgs.ERROR and 'time budget of 5 ms' in message

@@ -321,7 +321,8 @@ if INNER:
         client = AsyncParameterClient(probe.node, 'model_node')
         assert client.wait_for_services(timeout_sec=10.0)
         assert (
-            _wait_future(client.set_parameters([Parameter('bending_order', value=5)]))
+            _wait_future(client.set_parameters([Parameter('strains', value='custom'),
+                                                 Parameter('bending_order', value=5)]))
             .results[0]
             .successful
         )

@@ -27,17 +27,19 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
-from typing import Any, Callable
+from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
 from ..gvs.checks import Stability, ValidityCheck, ValidityLimits, stability
-from ..gvs.description import load_description, with_discretization
+from ..gvs.description import load_description
 from ..gvs.model import RobotModel
 from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
 from ..gvs.scene import Scene
 from ..gvs.solver import SolverOptions, StaticResult, StaticsSolver
 from ..gvs.statics import StaticsProblem
+from ..gvs.strain_presets import StrainSet, ladder_of
+from ..gvs.strain_selection import Selection, StrainSelector
 from ..gvs.yaml_config import ConfigError
 from ..resources import config_path
 from . import messages as msgs
@@ -49,6 +51,8 @@ _REBUILD = {
     'robot_description',
     'max_material_strain',
     'max_rod_force',
+    'strains',
+    'strain_tolerance',
     'bending_order',
     'stretch_order',
     'torsion_order',
@@ -66,20 +70,34 @@ _REBUILD = {
     'backbone_samples',
 }
 
+_PHYSICS = _REBUILD - {'max_material_strain', 'max_rod_force', 'solver_tolerance',
+                       'max_iterations', 'solve_time_budget', 'min_rod_length_ratio',
+                       'max_rod_length_ratio', 'warm_start', 'backbone_samples'}
+
+
+class _Rung(NamedTuple):
+    """What the outputs of one rung's answers need: its model, sampler and validity check."""
+
+    model: RobotModel
+    sampler: ShapeSampler
+    validity: ValidityCheck
+
 
 class _Estimator:
-    """Model, problems per tip-load frame, solvers and samplers for one parameter set."""
+    """The strain selector and the output helpers of its rungs, for one parameter set."""
 
     def __init__(self, params: dict):
         path = params['robot_description'] or str(config_path('rdsr_two_module.yaml'))
+        custom = StrainSet.of('custom', params['intervals'], params['zanna_order'],
+                              **strain_orders(params))
         try:
-            description = with_discretization(load_description(path), strain_orders(params),
-                                              params['intervals'], params['zanna_order'])
+            description = load_description(path)
+            ladder = ladder_of(params['strains'], custom)
+            for strains in ladder:
+                strains.apply(description)      # a bad order is a robot_description error
         except ConfigError as err:
             raise ConfigError(f'robot_description: {err}') from err
-        self.model = RobotModel(description)
         gravity = np.array(params['gravity']) if params['gravity_enabled'] else np.zeros(3)
-        self.scene = Scene(gravity=gravity)
         self.options = SolverOptions(
             tolerance=params['solver_tolerance'],
             max_iterations=params['max_iterations'],
@@ -88,51 +106,52 @@ class _Estimator:
             max_length_ratio=params['max_rod_length_ratio'],
             time_budget=params['solve_time_budget'],
         )
-        self.solvers: dict[str | None, StaticsSolver] = {}
-        self.sampler = ShapeSampler(self.model, params['backbone_samples'], span_points=2)
-        self.validity = ValidityCheck(self.model, ValidityLimits(
-            max_material_strain=params['max_material_strain'],
-            max_rod_force=params['max_rod_force']))
-        self.actuated = np.array([rod.actuated for rod in self.model.rods], dtype=bool)
-        self.rod_names = [rod.name for rod in self.model.rods if rod.actuated]
-        self.sensor_names = [sensor.name for sensor in self.model.sensors]
+        self.selector = StrainSelector(description, Scene(gravity=gravity), self.options,
+                                       ladder, params['strain_tolerance'])
+        self.limits = ValidityLimits(max_material_strain=params['max_material_strain'],
+                                     max_rod_force=params['max_rod_force'])
+        self.samples = params['backbone_samples']
+        self.rungs: dict[int, _Rung] = {}
+        model = self.rung(0).model
+        self.actuated = np.array([rod.actuated for rod in model.rods], dtype=bool)
+        self.rod_names = [rod.name for rod in model.rods if rod.actuated]
+        self.sensor_names = [sensor.name for sensor in model.sensors]
+
+    @property
+    def model(self) -> RobotModel:
+        """Return the model of the current rung (rods and sensors are those of every rung)."""
+        return self.rung(self.selector.current).model
+
+    def rung(self, k: int) -> _Rung:
+        """Return the output helpers of rung k, built on first use."""
+        if k not in self.rungs:
+            model = self.selector.rung(k).model
+            self.rungs[k] = _Rung(model, ShapeSampler(model, self.samples, span_points=2),
+                                  ValidityCheck(model, self.limits))
+        return self.rungs[k]
 
     def warm_up(self) -> None:
         """
-        Solve near rest, with and without a tip load, and sample a shape.
+        Build every rung, solve near rest with and without a tip load, and sample a shape.
 
-        So the compiled kernels are loaded before the first command, whose solve
-        would otherwise spend its time budget on loading them.
+        So the models are built and the compiled kernels loaded before the first command,
+        whose solve would otherwise spend its time budget on them.
         """
         untimed = replace(self.options, time_budget=0.0)
-        for wrench in (None, np.r_[1e-3, np.zeros(5)]):
-            problem = StaticsProblem(self.model, self.scene.with_changes(tip_wrench=wrench))
-            StaticsSolver(problem, untimed).solve(problem.rest_lengths * 1.001)
-        self.sampler.shape(np.zeros(self.model.dof))
-
-    def solver(self, frame: str | None, wrench: np.ndarray | None) -> StaticsSolver:
-        """Return the solver for a tip load in 'base' or 'tip' axes, or none (frame None)."""
-        solver = self.solvers.get(frame)
-        if solver is None:
-            scene = (
-                self.scene
-                if frame is None
-                else self.scene.with_changes(tip_wrench=wrench, tip_frame=frame)
-            )
-            solver = self.solvers[frame] = StaticsSolver(
-                StaticsProblem(self.model, scene), self.options
-            )
-        elif frame is not None and not np.array_equal(solver.problem.scene.tip_wrench, wrench):
-            solver.problem.set_tip_wrench(wrench)
-        return solver
+        for k in range(len(self.selector.ladder)):
+            model = self.selector.rung(k).model
+            for wrench in (None, np.r_[1e-3, np.zeros(5)]):
+                problem = StaticsProblem(model, self.selector.scene.with_changes(
+                    tip_wrench=wrench))
+                StaticsSolver(problem, untimed).solve(problem.rest_lengths * 1.001)
+            self.rung(k).sampler.shape(np.zeros(model.dof))
 
 
 def strain_orders(params: dict) -> dict[str, int]:
-    """Return the strain orders the DOF parameters ask for (-1: a strain not modelled)."""
-    orders = {'stretch': params['stretch_order'], 'bend_y': params['bending_order'],
-              'bend_z': params['bending_order'], 'torsion': params['torsion_order'],
-              'shear_y': params['shear_order'], 'shear_z': params['shear_order']}
-    return {name: order for name, order in orders.items() if order >= 0}
+    """Return the strain orders the custom-strain parameters ask for (-1: not modelled)."""
+    return {'stretch': params['stretch_order'], 'bend_y': params['bending_order'],
+            'bend_z': params['bending_order'], 'torsion': params['torsion_order'],
+            'shear_y': params['shear_order'], 'shear_z': params['shear_order']}
 
 
 class ModelCore:
@@ -173,8 +192,8 @@ class ModelCore:
                 estimator.warm_up()
             except (ConfigError, ValueError, OSError) as err:
                 return False, f'rejected: {err}'
-            if estimator.model.dof != self.estimator.model.dof:
-                self.last_good = None
+            if _PHYSICS & set(checked):
+                self.last_good = None     # other physics: the next solve follows its load path
             self.estimator = estimator
         self.params = params
         self.status.period = params['diagnostics_period']
@@ -214,26 +233,32 @@ class ModelCore:
             self.report(stamp, msgs.ERROR, f'rod_lengths rejected: {err}')
             return False
         load_state, frame, wrench = self._load_for(stamp)
-        solver = est.solver(frame, wrench)
         try:
-            result = solver.solve(lengths, self.last_good)
+            selection = est.selector.solve(lengths, frame, wrench, self.last_good)
         except ValueError as err:
             self.report(stamp, msgs.ERROR, f'rod_lengths rejected: {err}', load_state)
             return False
+        result = selection.result
         if not result.converged:
-            self.report(stamp, msgs.ERROR, f'solver failed: {result.reason}', load_state, result)
+            self.report(stamp, msgs.ERROR, f'solver failed: {result.reason}', load_state, result,
+                        selection=selection)
             return False
+        rung = est.rung(selection.rung)
         try:
             # The solver's last Jacobian (within a Newton step of x) spares an evaluation on
             # the callback's path; the sign it gives is the one that matters.
-            check = stability(solver.problem, result.x, lengths, result.jacobian)
-            concerns = est.validity.warnings(result.q, result.rod_forces)
+            check = stability(result.problem, result.x, lengths, result.jacobian)
+            concerns = rung.validity.warnings(result.q, result.rod_forces)
         except (ValueError, np.linalg.LinAlgError) as err:
             check, concerns = None, [f'equilibrium checks failed: {err}']
         if check is None or check.stable:
             self.last_good = result     # warm starts stay on stable branches
         self.solved += 1
-        self._publish_estimate(stamp, result)
+        self._publish_estimate(stamp, result, rung)
+        if selection.estimate is not None and selection.estimate > est.selector.tolerance:
+            concerns.insert(0, f'strains: estimated tip error {1e3 * selection.estimate:.3g} mm '
+                               f'against the full strain model, above strain_tolerance '
+                               f'{1e3 * est.selector.tolerance:.3g} mm')
         if check is not None and not check.stable:
             concerns.insert(0, f'unstable equilibrium (smallest scaled stiffness eigenvalue '
                                f'{check.min_eigenvalue:.3g})')
@@ -243,7 +268,7 @@ class ModelCore:
         level = msgs.WARN if concerns else msgs.OK
         message = '; '.join(concerns) if concerns else 'converged'
         self.report(stamp, level, message, load_state, result, time.perf_counter() - started,
-                    check)
+                    check, selection)
         return True
 
     # -- internals ----------------------------------------------------------
@@ -297,11 +322,11 @@ class ModelCore:
             return kind, None, None
         return kind, kind, wrench
 
-    def _publish_estimate(self, stamp: int, result: StaticResult) -> None:
+    def _publish_estimate(self, stamp: int, result: StaticResult, rung: _Rung) -> None:
         est, f, frame = self.estimator, self.factory, self.params['base_frame']
-        model = est.model
+        model = rung.model
         q = result.q
-        backbone, tip, spans = est.sampler.shape(q)
+        backbone, tip, spans = rung.sampler.shape(q)
         lengths = sensor_lengths(model, q)
         poses = msgs.pose_array(f, stamp, frame, backbone)
         self.publish('backbone', poses)
@@ -329,6 +354,7 @@ class ModelCore:
         result: StaticResult | None = None,
         elapsed: float | None = None,
         check: Stability | None = None,
+        selection: Selection | None = None,
     ) -> None:
         """Publish the statics status (also used by the transports for unexpected errors)."""
         self.failed += level == msgs.ERROR
@@ -349,6 +375,13 @@ class ModelCore:
         if check is not None:
             values.update(stable=check.stable,
                           min_stiffness_eigenvalue=msgs.number(check.min_eigenvalue))
+        if selection is not None:
+            values.update(strains=f'{self.params["strains"]}: {selection.strains.label()}',
+                          dof=selection.result.problem.dof)
+            if selection.estimate is not None:
+                values['strain_error_estimate_mm'] = f'{1e3 * selection.estimate:.3f}'
+            if selection.decided:
+                values['strain_decision_ms'] = f'{1e3 * selection.decision_time_s:.3f}'
         if elapsed is not None:
             values['callback_time_ms'] = f'{1e3 * elapsed:.3f}'
         self.status.report(stamp, level, message, values)

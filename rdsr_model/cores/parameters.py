@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from ..gvs.strain_presets import PRESETS
 from ..gvs.yaml_config import ConfigError, check_integer, check_number, read_yaml
 
 
@@ -35,7 +36,7 @@ class ParameterSpec:
 
     Numbers lie in [low, high] (in steps of ``step`` from low, when set); lists of
     numbers have a Euclidean norm of at most ``high``; ``nonempty`` strings must not
-    be empty.
+    be empty; strings with ``choices`` must be one of them.
     """
 
     name: str
@@ -46,10 +47,13 @@ class ParameterSpec:
     step: int = 0
     read_only: bool = False
     nonempty: bool = False
+    choices: tuple[str, ...] = ()
 
     @property
     def constraints(self) -> str:
         """Describe the accepted values in words, for the ROS descriptor; empty if any."""
+        if self.choices:
+            return f'one of: {", ".join(self.choices)}'
         if self.nonempty:
             return 'must not be empty'
         if isinstance(self.default, list) and self.high is not None:
@@ -74,6 +78,9 @@ class ParameterSpec:
                 raise ValueError(f'{self.name}: expected a string, got {value!r}')
             if self.nonempty and not value:
                 raise ValueError(f'{self.name}: must not be empty')
+            if self.choices and value not in self.choices:
+                raise ValueError(
+                    f'{self.name}: {value!r}; accepted: {", ".join(self.choices)}')
             return value
         elif kind is list:
             if (
@@ -173,12 +180,23 @@ MODEL_PARAMETERS = (
     ParameterSpec(
         'load_timeout', 0.5, 'a tip load older than this (s) is stale and ignored', 0.0, 3600.0
     ),
-    ParameterSpec('bending_order', 3, 'Legendre order of the bend_y and bend_z strains', 0, 8),
-    ParameterSpec('stretch_order', 0, 'Legendre order of the stretch strain', 0, 8),
-    ParameterSpec('torsion_order', -1, 'Legendre order of the torsion strain; -1: none', -1, 8),
-    ParameterSpec('shear_order', -1, 'Legendre order of the shear strains; -1: none', -1, 8),
-    ParameterSpec('intervals', 4, 'integration intervals per soft module', 1, 64),
-    ParameterSpec('zanna_order', 4, 'Zanna collocation order: 2 or 4', 2, 4, step=2),
+    ParameterSpec('strains', 'auto',
+                  'strain preset: auto (the cheapest within strain_tolerance of full), paper '
+                  "(the paper's 18 DOF), full (all six strains), custom (the *_order, intervals "
+                  'and zanna_order parameters)', choices=PRESETS),
+    ParameterSpec('strain_tolerance', 5e-4,
+                  'auto: largest estimated tip error (m) against the full strain model',
+                  1e-6, 0.1),
+    ParameterSpec('bending_order', 3, 'custom strains: Legendre order of bend_y and bend_z',
+                  0, 8),
+    ParameterSpec('stretch_order', 0, 'custom strains: Legendre order of stretch', 0, 8),
+    ParameterSpec('torsion_order', -1, 'custom strains: Legendre order of torsion; -1: none',
+                  -1, 8),
+    ParameterSpec('shear_order', -1, 'custom strains: Legendre order of shear_y and shear_z; '
+                  '-1: none', -1, 8),
+    ParameterSpec('intervals', 4, 'custom strains: integration intervals per soft module', 1, 64),
+    ParameterSpec('zanna_order', 4, 'custom strains: Zanna collocation order, 2 or 4', 2, 4,
+                  step=2),
     ParameterSpec('solver_tolerance', 1e-10, 'scaled residual tolerance', 1e-14, 1e-4),
     ParameterSpec('max_iterations', 40, 'Newton steps per run', 1, 1000),
     ParameterSpec('max_material_strain', 0.5,

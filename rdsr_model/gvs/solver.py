@@ -414,9 +414,13 @@ class StaticsSolver:
             )
         return lengths
 
-    def solve(self, lengths, initial: StaticResult | None = None) -> StaticResult:
+    def solve(self, lengths, initial: StaticResult | None = None,
+              guess: np.ndarray | None = None) -> StaticResult:
         """
         Solve for rod lengths (m, actuated rods in order).
+
+        ``guess``, an x of this problem near the wanted equilibrium (e.g. another
+        discretisation's answer, enriched), is tried first when given.
 
         Warm-starts from ``initial`` when given and converged: when it solved
         this same problem, the first step reuses its factored Jacobian (a
@@ -427,15 +431,18 @@ class StaticsSolver:
         """
         # Trial states far from any equilibrium overflow; the runs report non-finite residuals.
         with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
-            return self._solve(lengths, initial)
+            return self._solve(lengths, initial, guess)
 
-    def _solve(self, lengths, initial: StaticResult | None) -> StaticResult:
+    def _solve(self, lengths, initial: StaticResult | None, guess) -> StaticResult:
         start = time.perf_counter()
         lengths = self.check_lengths(lengths)
         budget = self.options.time_budget
         newton = Newton(self.problem, self.options, start + budget if budget > 0.0 else np.inf)
         steps = 0
-        for origin in self._starts(lengths, initial):
+        starts = self._starts(lengths, initial)
+        if guess is not None:
+            starts.insert(0, _Start(x=np.array(guess, dtype=float).reshape(self.problem.size)))
+        for origin in starts:
             run, n = self._attempt(newton, origin, lengths)
             steps += n
             if run.converged or newton.expired():

@@ -1,0 +1,192 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Strain presets and the auto selection, against the full six-strain model."""
+
+import numpy as np
+import pytest
+
+from rdsr_model.gvs.description import load_description
+from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs.sampling import ShapeSampler
+from rdsr_model.gvs.scene import Scene
+from rdsr_model.gvs.solver import SolverOptions, StaticsSolver
+from rdsr_model.gvs.statics import StaticsProblem
+from rdsr_model.gvs.strain_presets import FULL, LADDER, PAPER, StrainSet, embedding, ladder_of
+from rdsr_model.gvs.strain_selection import CARRY_LIMIT, RECHECK_LENGTH, StrainSelector
+from rdsr_model.maths.units import GRAM_FORCE
+from support import CONFIG
+
+HANGING = [9.81, 0.0, 0.0]
+STRAIGHT = np.array([0.160, 0.160, 0.160, 0.330, 0.330, 0.330])
+S = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+SCENES = {   # name: rods, gravity, tip force (N, base axes)
+    'straight, hanging, 200 gf side load': (STRAIGHT, HANGING, [0, 200 * GRAM_FORCE, 0]),
+    'S, hanging, 300 gf side load': (S, HANGING, [0, 0, 300 * GRAM_FORCE]),
+    'S, hanging, gravity only': (S, HANGING, [0, 0, 0]),
+    'S, no loads': (S, [0, 0, 0], [0, 0, 0]),
+}
+
+
+@pytest.fixture(scope='module')
+def description():
+    return load_description(CONFIG / 'rdsr_two_module.yaml')
+
+
+def tip_of(description, strains, rods, gravity, force):
+    """Solve cold (on the load path) with a strain set; return the tip (m) and the result."""
+    model = RobotModel(strains.apply(description))
+    wrench = np.r_[force, 0, 0, 0] if np.any(force) else None
+    problem = StaticsProblem(model, Scene(gravity=gravity, tip_wrench=wrench))
+    result = StaticsSolver(problem).solve(rods).require()
+    return ShapeSampler(model, 2).poses(result.q)[1][:3, 3], result
+
+
+@pytest.fixture(scope='module')
+def errors(description):
+    """Tip error (m) of every rung against the full model, per scene, from cold solves."""
+    out = {}
+    for name, (rods, gravity, force) in SCENES.items():
+        tips = [tip_of(description, rung, rods, gravity, force)[0] for rung in LADDER]
+        out[name] = [float(np.linalg.norm(tip - tips[-1])) for tip in tips]
+    return out
+
+
+def test_the_presets(description):
+    assert [s.name for s in LADDER] == ['paper', 'shear', 'medium', 'full']
+    assert ladder_of('auto') == LADDER and ladder_of('paper') == (PAPER,)
+    assert ladder_of('full') == (FULL,)
+    assert RobotModel(PAPER.apply(description)).dof == 18       # the paper's 18 DOF
+    assert RobotModel(FULL.apply(description)).dof == 2 * (4 + 12 + 4 + 8)
+    assert PAPER.label() == 'b3 e0 n4' and FULL.label() == 'tw3 b5 e3 sh3 n8'
+    with pytest.raises(ValueError, match="strains: 'fast'; accepted: auto, paper, full, custom"):
+        ladder_of('fast')
+
+
+def test_each_rung_is_nested_in_the_next(description):
+    models = [RobotModel(s.apply(description)) for s in LADDER]
+    for low, high in zip(models, models[1:]):
+        columns = embedding(low, high)
+        assert len(set(columns)) == low.dof
+        names = high.coordinate_names()
+        assert [names[c] for c in columns] == low.coordinate_names()
+    with pytest.raises(ValueError, match='is not a coordinate of the richer model'):
+        embedding(models[-1], models[0])
+
+
+def test_an_embedded_answer_is_the_same_strain_field(description):
+    low, high = (RobotModel(s.apply(description)) for s in (PAPER, FULL))
+    q = np.random.default_rng(1).normal(scale=0.1, size=low.dof)
+    q_high = np.zeros(high.dof)
+    q_high[embedding(low, high)] = q
+    x = np.linspace(0.0, 0.160, 7)
+    assert np.allclose(high.phi(0, x) @ q_high, low.phi(0, x) @ q, atol=1e-14)
+
+
+def test_the_paper_strains_miss_shear_and_torsion_under_load(description, errors):
+    """The issue's measurements: 13.3 mm straight; shear alone closes that, not the S case."""
+    paper_error = errors['straight, hanging, 200 gf side load'][0]
+    assert paper_error == pytest.approx(13.3e-3, abs=0.1e-3)
+    shear_only = StrainSet.of('shear only', 4, stretch=0, bend_y=3, bend_z=3, shear_y=1,
+                              shear_z=1)
+    rods, gravity, force = SCENES['straight, hanging, 200 gf side load']
+    full_tip = tip_of(description, FULL, rods, gravity, force)[0]
+    tip = tip_of(description, shear_only, rods, gravity, force)[0]
+    assert np.linalg.norm(tip - full_tip) < 0.2e-3
+    rods, gravity, force = S, HANGING, [300 * GRAM_FORCE, 0, 0]      # the hanging weight
+    full_tip = tip_of(description, FULL, rods, gravity, force)[0]
+    assert np.linalg.norm(tip_of(description, PAPER, rods, gravity, force)[0]
+                          - full_tip) == pytest.approx(61.7e-3, abs=0.3e-3)
+    assert np.linalg.norm(tip_of(description, shear_only, rods, gravity, force)[0]
+                          - full_tip) > 1e-3
+    assert errors['S, no loads'][0] < 1e-6      # unloaded, the rods fix the shape
+
+
+@pytest.mark.parametrize('scene', list(SCENES))
+def test_the_estimate_tracks_the_error(description, errors, scene):
+    rods, gravity, force = SCENES[scene]
+    selector = StrainSelector(description, Scene(gravity=gravity), SolverOptions(), LADDER)
+    frame, wrench = ('base', np.r_[force, 0, 0, 0]) if np.any(force) else (None, None)
+    for k in range(len(LADDER) - 1):
+        result = selector._solve(k, rods, frame, wrench, None)
+        estimate = selector._estimate(k, result, rods, frame, wrench)
+        actual = errors[scene][k]
+        if actual < 2e-3:
+            assert estimate == pytest.approx(actual, rel=0.15, abs=5e-6)
+        else:
+            assert estimate > 1e-3
+
+
+@pytest.mark.parametrize('scene', list(SCENES))
+def test_auto_picks_the_cheapest_rung_within_the_tolerance(description, errors, scene):
+    rods, gravity, force = SCENES[scene]
+    tolerance = 5e-4
+    cheapest = next(k for k, e in enumerate(errors[scene]) if e < tolerance)
+    selector = StrainSelector(description, Scene(gravity=gravity), SolverOptions(), LADDER,
+                              tolerance)
+    chosen = selector.solve(rods, 'base', np.r_[force, 0, 0, 0])
+    assert chosen.decided and chosen.rung == cheapest
+    assert chosen.estimate <= tolerance
+    _, direct = tip_of(description, LADDER[cheapest], rods, gravity, force)
+    assert np.allclose(chosen.result.x, direct.x, atol=1e-8)
+
+
+def test_decisions_wait_for_a_material_change(description):
+    selector = StrainSelector(description, Scene(gravity=HANGING), SolverOptions(), LADDER)
+    wrench = np.r_[0, 0, 2.0, 0, 0, 0]
+    first = selector.solve(S, 'base', wrench)
+    assert first.decided
+
+    def decided(rods, frame, load):
+        return selector.solve(rods, frame, load, first.result).decided
+
+    assert not decided(S, 'base', wrench)
+    assert not decided(S + 0.5 * RECHECK_LENGTH, 'base', wrench)
+    assert not decided(S, 'base', 1.05 * wrench)
+    assert decided(S, 'base', 1.2 * wrench)         # each decision is the next reference
+    assert decided(S, 'tip', 1.2 * wrench)
+    assert decided(S, None, None)
+    assert not decided(S, 'base', np.zeros(6))      # a zero load is no load
+    assert decided(S + 1.5 * RECHECK_LENGTH, None, None)
+
+
+def test_a_fixed_preset_never_estimates(description):
+    selector = StrainSelector(description, Scene(gravity=HANGING), SolverOptions(), (PAPER,))
+    chosen = selector.solve(S, 'base', np.r_[0, 0, 2.0, 0, 0, 0])
+    assert not chosen.decided and chosen.estimate is None and chosen.strains is PAPER
+    _, direct = tip_of(description, PAPER, S, HANGING, [0, 0, 2.0])
+    assert np.allclose(chosen.result.x, direct.x, atol=1e-10)
+
+
+@pytest.mark.parametrize('rods, gravity, force', list(SCENES.values()) + [
+    (np.array([0.160, 0.145, 0.160, 0.290, 0.290, 0.320]), [0, 0, -9.81], [0, 0, -2.94])])
+def test_a_warm_start_from_another_rung_reaches_the_same_answer(description, rods, gravity,
+                                                                  force):
+    """
+    Climbing starts from an answer below within CARRY_LIMIT: it lands where the load path does.
+
+    The last scene is the issue's hard case, where the paper's answer is 286 mm off and
+    Newton from it lands on another equilibrium.
+    """
+    selector = StrainSelector(description, Scene(gravity=gravity), SolverOptions(), LADDER)
+    frame, wrench = ('base', np.r_[force, 0, 0, 0]) if np.any(force) else (None, None)
+    below = selector._solve(0, rods, frame, wrench, None)
+    for k in range(1, len(LADDER)):
+        cold = selector._solve(k, rods, frame, wrench, None)
+        if selector._estimate(k - 1, below, rods, frame, wrench) <= CARRY_LIMIT:
+            carried = selector._solve(k, rods, frame, wrench, below)
+            assert np.allclose(carried.x, cold.x, atol=1e-8)
+        below = cold
+    back = selector._solve(0, rods, frame, wrench, cold)
+    assert np.allclose(back.x, selector._solve(0, rods, frame, wrench, None).x, atol=1e-8)
