@@ -17,6 +17,7 @@
     load_timeout: 0.5
     strains: auto                  # auto | paper | full | custom (the orders below)
     strain_tolerance: 0.0005       # m; auto: largest estimated tip error against full
+    strain_sensor_tolerance: 0.0001  # m; auto: and sensor-length error; 0: not used
     bending_order: 3
     stretch_order: 0
     torsion_order: -1

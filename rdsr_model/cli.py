@@ -27,15 +27,20 @@ import numpy as np
 
 from .gvs.checks import ValidityCheck, stability
 from .gvs.description import load_description
-from .gvs.model import RobotModel
 from .gvs.sampling import ShapeSampler, pose_rows, sensor_lengths, strains_of
 from .gvs.scene import Scene
 from .gvs.solver import SolverOptions, StaticsSolver
 from .gvs.statics import StaticsProblem
+from .gvs.strain_presets import PRESETS, ladder_of
+from .gvs.strain_selection import StrainSelector
 from .gvs.yaml_config import ConfigError
 from .maths.rotations import matrix_to_quaternion
 from .offline.bag_io import BagError
 from .resources import config_path
+
+
+STRAIN_COMPARISON = ('paper', 'full', 'auto')     # the presets a report compares
+STRAIN_TOLERANCES = ('strain_tolerance', 'strain_sensor_tolerance')
 
 
 class _Parser(argparse.ArgumentParser):
@@ -99,6 +104,7 @@ def build_parser() -> argparse.ArgumentParser:
                        help=f'backbone samples ({samples.low:g} to {samples.high:g})')
     solve.add_argument('--tolerance', type=float, default=tolerance.default,
                        help=f'scaled residual tolerance ({tolerance.low:g} to {tolerance.high:g})')
+    _strain_options(solve, "custom: the description's own strains")
     solve.add_argument('--json', action='store_true', help='print one JSON object')
     solve.add_argument('--plot', metavar='PNG', help='draw the backbone with the sensors marked')
     distro = dict(choices=('jazzy', 'humble'), default='jazzy',
@@ -113,6 +119,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument('--ignore', action='append', default=[], metavar='TOPIC',
                      help='a topic of an input\'s type that is not that input (copied as is)')
     rep.add_argument('--params', help='ROS parameter YAML (default: the bundled params.yaml)')
+    _strain_options(rep, "custom: the *_order parameters; default: the parameters' strains",
+                    default=None)
     rep.add_argument('--calibration', help='PSS calibration YAML for the sensor core')
     rep.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     rep.add_argument('--distro', **distro)
@@ -131,6 +139,8 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument('bag')
     cal.add_argument('--out', required=True, help='calibration YAML to write')
     cal.add_argument('--params', help='ROS parameter YAML (default: the bundled params.yaml)')
+    _strain_options(cal, 'custom: the *_order parameters; default full: the calibration is '
+                    'fitted to the most faithful model, offline time is cheap', default='full')
     cal.add_argument('--distro', **distro)
     rpt = sub.add_parser('report', help='write the evaluation report of a replayed bag')
     rpt.add_argument('bag')
@@ -139,6 +149,31 @@ def build_parser() -> argparse.ArgumentParser:
                                       '(default: the bundled params.yaml)')
     rpt.add_argument('--distro', **distro)
     return parser
+
+
+def _strain_options(parser, custom: str, default: str | None = 'auto') -> None:
+    """Add --strains and the strain tolerances, with the model node's table as the reference."""
+    parser.add_argument('--strains', choices=PRESETS, default=default,
+                        help='strain preset: auto (the cheapest within the strain tolerances of '
+                             "full), paper (the paper's 18 DOF), full (all six strains); "
+                             + custom)
+    for name, what in zip(STRAIN_TOLERANCES, ('tip error', 'sensor-length error')):
+        spec = _model_spec(name)
+        parser.add_argument(f"--{name.replace('_', '-')}", type=float, default=None,
+                            metavar='M', help=f'auto: largest estimated {what} against full, m '
+                            f'({spec.low:g} to {spec.high:g}; default {spec.default:g}'
+                            + ('; 0: not used)' if spec.low == 0 else ')'))
+
+
+def _strain_tolerances(args) -> dict:
+    """Return the strain tolerances given on the command line, checked against the table."""
+    out = {}
+    for name in STRAIN_TOLERANCES:
+        value = getattr(args, name, None)
+        if value is not None:
+            _in_range(f"--{name.replace('_', '-')}", value, _model_spec(name))
+            out[name] = value
+    return out
 
 
 def _model_spec(name: str):
@@ -179,9 +214,15 @@ def strict_json(value):
 
 
 def _node_parameters(args, node: str) -> dict:
+    """Return a node's parameters from --params, with --strains and the strain tolerances."""
     from .cores.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
     specs = MODEL_PARAMETERS if node == 'model_node' else SENSOR_PARAMETERS
-    return load_ros_parameters(args.params or config_path('params.yaml'), node, specs)
+    params = load_ros_parameters(args.params or config_path('params.yaml'), node, specs)
+    if node == 'model_node':
+        if getattr(args, 'strains', None) is not None:
+            params['strains'] = args.strains
+        params.update(_strain_tolerances(args))
+    return params
 
 
 def _report_options(args) -> dict:
@@ -191,7 +232,8 @@ def _report_options(args) -> dict:
     return dict(body_length=load_description(path).length,
                 inputs={'rod_lengths': params['rod_lengths_topic'],
                         'tip_wrench': params['tip_wrench_topic']},
-                max_tip_force=params['max_tip_force'])
+                max_tip_force=params['max_tip_force'], model_parameters=params,
+                presets=STRAIN_COMPARISON)
 
 
 def replay_command(args) -> int:
@@ -263,7 +305,7 @@ def calibrate_command(args) -> int:
     from .offline.calibration_fit import calibrate
     fit = calibrate(args.bag, args.out, distro=args.distro,
                     voltages_topic=_node_parameters(args, 'sensor_node')['voltages_topic'],
-                    model_parameters=_node_parameters(args, 'model_node'))
+                    model_parameters=_node_parameters(args, 'model_node'), strains=args.strains)
     gap = max(v['paper_estimate_max_gap_mm'] for v in fit.values())
     print('sensor  gain     offset    R^2')
     for name, v in fit.items():
@@ -293,21 +335,28 @@ def solve_command(args, started: float) -> int:
     _in_range('--tolerance', args.tolerance, _model_spec('solver_tolerance'))
     if args.plot:
         _writable_file('--plot', args.plot)
+    given = _strain_tolerances(args)
+    tolerances = [given.get(name, _model_spec(name).default) for name in STRAIN_TOLERANCES]
     robot = args.robot or str(config_path('rdsr_two_module.yaml'))
     description = load_description(robot, args.set)
-    model = RobotModel(description)
-    scene = Scene.from_description(
-        description, tip_wrench=args.tip_wrench, tip_frame=args.tip_frame
-    )
+    scene = Scene.from_description(description)
     if args.gravity is not None:
         scene = scene.with_changes(gravity=args.gravity)
-    problem = StaticsProblem(model, scene)
-    solver = StaticsSolver(problem, SolverOptions(tolerance=args.tolerance))
+    selector = StrainSelector(description, scene, SolverOptions(tolerance=args.tolerance),
+                              ladder_of(args.strains), *tolerances)
+    frame = args.tip_frame if args.tip_wrench is not None else None
+    problem = selector.rung(0).solver(frame, args.tip_wrench).problem
     rods = _rod_command(args.rods, problem, description.name)
-    # Load the compiled kernels on a throwaway problem, so that solve_time_s is the solve's own.
-    StaticsSolver(StaticsProblem(model, scene)).solve(problem.rest_lengths)
+    # Build every rung and load the compiled kernels, so that solve_time_s is the solve's own.
+    for k in range(len(selector.ladder)):
+        rung = selector.rung(k)
+        StaticsSolver(StaticsProblem(rung.model, problem.scene)).solve(problem.rest_lengths)
     startup = time.perf_counter() - started
-    result = solver.solve(rods)
+    begun = time.perf_counter()
+    selection = selector.solve(rods, frame, args.tip_wrench)
+    elapsed = time.perf_counter() - begun
+    result, model = selection.result, selector.rung(selection.rung).model
+    estimate = selection.estimate
     report = {
         'converged': result.converged,
         'reason': result.reason,
@@ -315,9 +364,15 @@ def solve_command(args, started: float) -> int:
         'residual_norm': result.residual_norm,
         'residual_norm_unscaled': result.residual_norm_unscaled,
         'condition': result.condition,
-        'solve_time_s': result.solve_time_s,
+        'solve_time_s': elapsed,
         'startup_s': startup,
         'continuation_steps': result.continuation_steps,
+        'strains': {'preset': args.strains, 'set': selection.strains.label(), 'dof': model.dof,
+                    'estimated_tip_error_m': estimate and estimate.tip,
+                    'estimated_sensor_error_m': estimate and estimate.sensors,
+                    'tolerance_m': selector.tolerance,
+                    'sensor_tolerance_m': selector.sensor_tolerance,
+                    'decision_time_s': selection.decision_time_s},
     }
     if result.converged:
         q = result.q
@@ -337,7 +392,7 @@ def solve_command(args, started: float) -> int:
                 'q': dict(zip(model.coordinate_names(), q.tolist())),
             }
         )
-        check = stability(problem, result.x, rods)
+        check = stability(result.problem, result.x, rods)
         report.update(stable=check.stable, min_stiffness_eigenvalue=check.min_eigenvalue,
                       warnings=ValidityCheck(model).warnings(q, result.rod_forces))
         if args.plot:
@@ -371,6 +426,12 @@ def _print_summary(report: dict) -> None:
         f"residual {report['residual_norm']:.2e}, {1e3 * report['solve_time_s']:.2f} ms "
         f"(start-up {report['startup_s']:.2f} s)"
     )
+    strains = report['strains']
+    estimate = strains['estimated_tip_error_m']
+    print(f"strains: {strains['preset']}: {strains['set']} ({strains['dof']} DOF)"
+          + (f", estimated errors against full: tip {1e3 * estimate:.3f} mm, sensors "
+             f"{1e3 * strains['estimated_sensor_error_m']:.3f} mm"
+             if estimate is not None else ''))
     if report['converged']:
         print(f"stability: {'stable' if report['stable'] else 'UNSTABLE'} (smallest scaled "
               f"stiffness eigenvalue {report['min_stiffness_eigenvalue']:.3g})")

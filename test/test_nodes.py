@@ -322,7 +322,7 @@ if INNER:
         assert client.wait_for_services(timeout_sec=10.0)
         assert (
             _wait_future(client.set_parameters([Parameter('strains', value='custom'),
-                                                 Parameter('bending_order', value=5)]))
+                                                Parameter('bending_order', value=5)]))
             .results[0]
             .successful
         )

@@ -19,7 +19,7 @@ import pytest
 
 from rdsr_model.gvs.description import load_description
 from rdsr_model.gvs.model import RobotModel
-from rdsr_model.gvs.sampling import ShapeSampler
+from rdsr_model.gvs.sampling import ShapeSampler, sensor_lengths
 from rdsr_model.gvs.scene import Scene
 from rdsr_model.gvs.solver import SolverOptions, StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
@@ -55,11 +55,14 @@ def tip_of(description, strains, rods, gravity, force):
 
 @pytest.fixture(scope='module')
 def errors(description):
-    """Tip error (m) of every rung against the full model, per scene, from cold solves."""
+    """Tip and largest sensor-length errors (m) of every rung against full, from cold solves."""
     out = {}
     for name, (rods, gravity, force) in SCENES.items():
-        tips = [tip_of(description, rung, rods, gravity, force)[0] for rung in LADDER]
-        out[name] = [float(np.linalg.norm(tip - tips[-1])) for tip in tips]
+        solved = [tip_of(description, rung, rods, gravity, force) for rung in LADDER]
+        sensors = [sensor_lengths(result.problem.model, result.q) for _, result in solved]
+        out[name] = [(float(np.linalg.norm(tip - solved[-1][0])),
+                      float(np.abs(lengths - sensors[-1]).max()))
+                     for (tip, _), lengths in zip(solved, sensors)]
     return out
 
 
@@ -96,7 +99,7 @@ def test_an_embedded_answer_is_the_same_strain_field(description):
 
 def test_the_paper_strains_miss_shear_and_torsion_under_load(description, errors):
     """The issue's measurements: 13.3 mm straight; shear alone closes that, not the S case."""
-    paper_error = errors['straight, hanging, 200 gf side load'][0]
+    paper_error = errors['straight, hanging, 200 gf side load'][0][0]
     assert paper_error == pytest.approx(13.3e-3, abs=0.1e-3)
     shear_only = StrainSet.of('shear only', 4, stretch=0, bend_y=3, bend_z=3, shear_y=1,
                               shear_z=1)
@@ -110,7 +113,7 @@ def test_the_paper_strains_miss_shear_and_torsion_under_load(description, errors
                           - full_tip) == pytest.approx(61.7e-3, abs=0.3e-3)
     assert np.linalg.norm(tip_of(description, shear_only, rods, gravity, force)[0]
                           - full_tip) > 1e-3
-    assert errors['S, no loads'][0] < 1e-6      # unloaded, the rods fix the shape
+    assert max(errors['S, no loads'][0]) < 1e-6      # unloaded, the rods fix the shape
 
 
 @pytest.mark.parametrize('scene', list(SCENES))
@@ -121,23 +124,26 @@ def test_the_estimate_tracks_the_error(description, errors, scene):
     for k in range(len(LADDER) - 1):
         result = selector._solve(k, rods, frame, wrench, None)
         estimate = selector._estimate(k, result, rods, frame, wrench)
-        actual = errors[scene][k]
-        if actual < 2e-3:
-            assert estimate == pytest.approx(actual, rel=0.15, abs=5e-6)
-        else:
-            assert estimate > 1e-3
+        for guess, actual in zip(estimate, errors[scene][k]):
+            if actual < 5e-4:        # near the tolerances: close
+                assert guess == pytest.approx(actual, rel=0.15, abs=5e-6)
+            else:                    # far: the right size
+                assert 0.5 * actual < guess < 2 * actual
 
 
+@pytest.mark.parametrize('sensor_tolerance', [1e-4, 0.0])
 @pytest.mark.parametrize('scene', list(SCENES))
-def test_auto_picks_the_cheapest_rung_within_the_tolerance(description, errors, scene):
+def test_auto_picks_the_cheapest_rung_within_the_tolerances(description, errors, scene,
+                                                             sensor_tolerance):
     rods, gravity, force = SCENES[scene]
     tolerance = 5e-4
-    cheapest = next(k for k, e in enumerate(errors[scene]) if e < tolerance)
+    cheapest = next(k for k, (tip, sensors) in enumerate(errors[scene])
+                    if tip < tolerance and (sensor_tolerance == 0 or sensors < sensor_tolerance))
     selector = StrainSelector(description, Scene(gravity=gravity), SolverOptions(), LADDER,
-                              tolerance)
+                              tolerance, sensor_tolerance)
     chosen = selector.solve(rods, 'base', np.r_[force, 0, 0, 0])
     assert chosen.decided and chosen.rung == cheapest
-    assert chosen.estimate <= tolerance
+    assert chosen.estimate.tip <= tolerance and selector.within(chosen.estimate)
     _, direct = tip_of(description, LADDER[cheapest], rods, gravity, force)
     assert np.allclose(chosen.result.x, direct.x, atol=1e-8)
 
@@ -171,8 +177,8 @@ def test_a_fixed_preset_never_estimates(description):
 
 @pytest.mark.parametrize('rods, gravity, force', list(SCENES.values()) + [
     (np.array([0.160, 0.145, 0.160, 0.290, 0.290, 0.320]), [0, 0, -9.81], [0, 0, -2.94])])
-def test_a_warm_start_from_another_rung_reaches_the_same_answer(description, rods, gravity,
-                                                                  force):
+def test_a_warm_start_from_another_rung_reaches_the_same_answer(
+        description, rods, gravity, force):
     """
     Climbing starts from an answer below within CARRY_LIMIT: it lands where the load path does.
 
@@ -184,7 +190,7 @@ def test_a_warm_start_from_another_rung_reaches_the_same_answer(description, rod
     below = selector._solve(0, rods, frame, wrench, None)
     for k in range(1, len(LADDER)):
         cold = selector._solve(k, rods, frame, wrench, None)
-        if selector._estimate(k - 1, below, rods, frame, wrench) <= CARRY_LIMIT:
+        if selector._estimate(k - 1, below, rods, frame, wrench).tip <= CARRY_LIMIT:
             carried = selector._solve(k, rods, frame, wrench, below)
             assert np.allclose(carried.x, cold.x, atol=1e-8)
         below = cold

@@ -53,6 +53,7 @@ _REBUILD = {
     'max_rod_force',
     'strains',
     'strain_tolerance',
+    'strain_sensor_tolerance',
     'bending_order',
     'stretch_order',
     'torsion_order',
@@ -107,7 +108,8 @@ class _Estimator:
             time_budget=params['solve_time_budget'],
         )
         self.selector = StrainSelector(description, Scene(gravity=gravity), self.options,
-                                       ladder, params['strain_tolerance'])
+                                       ladder, params['strain_tolerance'],
+                                       params['strain_sensor_tolerance'])
         self.limits = ValidityLimits(max_material_strain=params['max_material_strain'],
                                      max_rod_force=params['max_rod_force'])
         self.samples = params['backbone_samples']
@@ -255,10 +257,13 @@ class ModelCore:
             self.last_good = result     # warm starts stay on stable branches
         self.solved += 1
         self._publish_estimate(stamp, result, rung)
-        if selection.estimate is not None and selection.estimate > est.selector.tolerance:
-            concerns.insert(0, f'strains: estimated tip error {1e3 * selection.estimate:.3g} mm '
-                               f'against the full strain model, above strain_tolerance '
-                               f'{1e3 * est.selector.tolerance:.3g} mm')
+        if selection.estimate is not None and not est.selector.within(selection.estimate):
+            concerns.insert(0, f'strains: estimated errors against the full strain model, tip '
+                               f'{1e3 * selection.estimate.tip:.3g} mm and sensors '
+                               f'{1e3 * selection.estimate.sensors:.3g} mm, beyond '
+                               f'strain_tolerance {1e3 * est.selector.tolerance:.3g} mm or '
+                               f'strain_sensor_tolerance '
+                               f'{1e3 * est.selector.sensor_tolerance:.3g} mm')
         if check is not None and not check.stable:
             concerns.insert(0, f'unstable equilibrium (smallest scaled stiffness eigenvalue '
                                f'{check.min_eigenvalue:.3g})')
@@ -379,7 +384,9 @@ class ModelCore:
             values.update(strains=f'{self.params["strains"]}: {selection.strains.label()}',
                           dof=selection.result.problem.dof)
             if selection.estimate is not None:
-                values['strain_error_estimate_mm'] = f'{1e3 * selection.estimate:.3f}'
+                values.update(strain_tip_error_estimate_mm=f'{1e3 * selection.estimate.tip:.3f}',
+                              strain_sensor_error_estimate_mm=(
+                                  f'{1e3 * selection.estimate.sensors:.3f}'))
             if selection.decided:
                 values['strain_decision_ms'] = f'{1e3 * selection.decision_time_s:.3f}'
         if elapsed is not None:

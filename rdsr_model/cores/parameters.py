@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..gvs.strain_presets import PRESETS
+from ..gvs.strain_selection import SENSOR_TOLERANCE, TIP_TOLERANCE
 from ..gvs.yaml_config import ConfigError, check_integer, check_number, read_yaml
 
 
@@ -184,9 +185,12 @@ MODEL_PARAMETERS = (
                   'strain preset: auto (the cheapest within strain_tolerance of full), paper '
                   "(the paper's 18 DOF), full (all six strains), custom (the *_order, intervals "
                   'and zanna_order parameters)', choices=PRESETS),
-    ParameterSpec('strain_tolerance', 5e-4,
+    ParameterSpec('strain_tolerance', TIP_TOLERANCE,
                   'auto: largest estimated tip error (m) against the full strain model',
                   1e-6, 0.1),
+    ParameterSpec('strain_sensor_tolerance', SENSOR_TOLERANCE,
+                  'auto: largest estimated sensor-length error (m) against the full strain '
+                  'model; 0: not used', 0.0, 0.1),
     ParameterSpec('bending_order', 3, 'custom strains: Legendre order of bend_y and bend_z',
                   0, 8),
     ParameterSpec('stretch_order', 0, 'custom strains: Legendre order of stretch', 0, 8),

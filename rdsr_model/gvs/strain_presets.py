@@ -63,7 +63,7 @@ class StrainSet:
         return ' '.join(parts + [f'n{self.intervals}'])
 
     def apply(self, description: RobotDescription) -> RobotDescription:
-        """Return the description with every soft link discretised this way (``DESCRIBED``: as is)."""
+        """Return the description with every soft link discretised so; ``DESCRIBED``: as is."""
         if not self.orders:
             return description
         return with_discretization(description, self.strains, self.intervals, self.zanna_order)

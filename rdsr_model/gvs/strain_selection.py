@@ -22,20 +22,24 @@ one Newton step of the top model's equilibrium (12) from it,
 
     x^+ = x^ - J_top(x^)^-1 r_top(x^),
 
-is quadratically close to the top's equilibrium when x^ is close. The estimate is the distance
-between the tips of x^+ (top model) and x_k (rung k). It costs one residual, one analytic
+is quadratically close to the top's equilibrium when x^ is close. The estimates are the distance
+between the tips of x^+ (top model) and x_k (rung k), and the largest difference of their
+sensor lengths. A rung is within the tolerances when its tip estimate is at most ``tolerance``
+(default 0.5 mm) and, unless ``sensor_tolerance`` is 0, its sensor estimate at most that
+(default 0.1 mm, about the sensors' noise: the paper's strains miss the stretch gradient of a
+hanging body by 0.26 mm of sensor length). An estimate costs one residual, one analytic
 Jacobian and one LU of the top model (about 0.9 ms on the two-module robot).
 
 Decisions are taken when the scene changes materially: the first command, a change of the
 tip-load frame, a tip force or moment that moved by more than ``RECHECK_LOAD`` of its size (or
 ``RECHECK_FORCE``, ``RECHECK_MOMENT``), or a rod more than ``RECHECK_LENGTH`` from the command
 of the last decision. Between decisions the rung stays, and a warm solve costs what that rung
-costs. At a decision the current rung is estimated; while the estimate exceeds the tolerance
+costs. At a decision the current rung is estimated; while it is not within the tolerances
 the next rung is solved and estimated: from the answer below, enriched, when that was
-estimated within ``CARRY_LIMIT``, else cold (on its load path: from a worse answer, Newton
+estimated within ``CARRY_LIMIT`` at the tip, else cold (on its load path: from a worse answer, Newton
 landed on another equilibrium in 6 of 31 random bent, loaded scenes, always from estimates
-above 40 mm). If the current rung was within the tolerance, the rungs below are tried, from
-the answer above, while they are. The rung chosen is the lowest within the tolerance
+above 40 mm). If the current rung was within the tolerances, the rungs below are tried, from
+the answer above, while they are. The rung chosen is the lowest within the tolerances
 whose next lower rung is not, wherever the search started: with estimates that fall along the
 ladder (they do, by a factor 8 or more per rung on every study scene), that is the cheapest,
 and the same as a fresh start would choose.
@@ -46,17 +50,20 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from .description import RobotDescription
 from .model import RobotModel
-from .sampling import ShapeSampler
+from .sampling import ShapeSampler, sensor_lengths
 from .scene import Scene
 from .solver import SolverOptions, StaticResult, StaticsSolver, factorise, newton_step
 from .statics import StaticsProblem
 from .strain_presets import StrainSet, embedding
 
+TIP_TOLERANCE = 5e-4      # m, the default
+SENSOR_TOLERANCE = 1e-4   # m, the default; about the PSS' noise
 RECHECK_LOAD = 0.1        # relative change of the tip force or moment
 RECHECK_FORCE = 0.02      # N
 RECHECK_MOMENT = 0.002    # N m
@@ -93,6 +100,17 @@ class Rung:
         return self.tip_sampler.poses(q)[1][:3, 3]
 
 
+class Estimate(NamedTuple):
+    """Estimated errors of a rung's answer against the top rung's (m)."""
+
+    tip: float
+    sensors: float   # the largest over the sensors' lengths; 0 without sensors
+
+
+EXACT = Estimate(0.0, 0.0)
+UNKNOWN = Estimate(math.inf, math.inf)
+
+
 @dataclass(frozen=True)
 class Selection:
     """A solve on one rung, with the estimate that chose it."""
@@ -100,9 +118,9 @@ class Selection:
     result: StaticResult
     rung: int
     strains: StrainSet
-    estimate: float | None  # m: estimated tip error against the top rung; None if not taken
-    decided: bool           # whether this solve took a decision
-    decision_time_s: float  # spent on estimates and on other rungs' solves
+    estimate: Estimate | None   # against the top rung, at the last decision; None: not taken
+    decided: bool               # whether this solve took a decision
+    decision_time_s: float      # spent on estimates and on other rungs' solves
 
 
 class StrainSelector:
@@ -113,19 +131,24 @@ class StrainSelector:
     """
 
     def __init__(self, description: RobotDescription, scene: Scene, options: SolverOptions,
-                 ladder: tuple[StrainSet, ...], tolerance: float = 5e-4):
+                 ladder: tuple[StrainSet, ...], tolerance: float = TIP_TOLERANCE,
+                 sensor_tolerance: float = SENSOR_TOLERANCE):
         if not ladder:
             raise ValueError('strains: the ladder is empty')
         if not 0.0 < tolerance < math.inf:
             raise ValueError(f'strain_tolerance: {tolerance}; accepted range (0, inf) m')
+        if not 0.0 <= sensor_tolerance < math.inf:
+            raise ValueError(f'strain_sensor_tolerance: {sensor_tolerance}; accepted: 0 (not '
+                             'used) or more, m')
         self.description = description
         self.scene = scene
         self.options = options
         self.ladder = tuple(ladder)
         self.tolerance = tolerance
+        self.sensor_tolerance = sensor_tolerance
         self.rungs: dict[int, Rung] = {}
         self.current = 0
-        self.estimate: float | None = None
+        self.estimate: Estimate | None = None
         self._decided_at: tuple | None = None   # (lengths, frame, wrench) of the last decision
 
     @property
@@ -158,9 +181,9 @@ class StrainSelector:
                              False, 0.0)
         started = time.perf_counter()
         k, estimate = self.current, self._estimate(self.current, result, lengths, frame, wrench)
-        within = estimate <= self.tolerance
-        while estimate > self.tolerance and k + 1 < len(self.ladder):
-            start = result if estimate <= CARRY_LIMIT else None
+        within = self.within(estimate)
+        while not self.within(estimate) and k + 1 < len(self.ladder):
+            start = result if estimate.tip <= CARRY_LIMIT else None
             climbed = self._solve(k + 1, lengths, frame, wrench, start)
             if not climbed.converged:
                 break
@@ -171,13 +194,18 @@ class StrainSelector:
             if not lower.converged:
                 break
             lower_estimate = self._estimate(k - 1, lower, lengths, frame, wrench)
-            if lower_estimate > self.tolerance:
+            if not self.within(lower_estimate):
                 break
             k, result, estimate = k - 1, lower, lower_estimate
         self.current, self.estimate = k, estimate
         self._decided_at = (lengths.copy(), frame, None if wrench is None else wrench.copy())
         return Selection(result, k, self.ladder[k], estimate, True,
                          time.perf_counter() - started)
+
+    def within(self, estimate: Estimate) -> bool:
+        """Tell whether an estimate meets the tip tolerance, and the sensors' if one is set."""
+        return estimate.tip <= self.tolerance and (
+            self.sensor_tolerance == 0.0 or estimate.sensors <= self.sensor_tolerance)
 
     def _solve(self, k: int, lengths, frame, wrench, previous: StaticResult | None
                ) -> StaticResult:
@@ -202,22 +230,24 @@ class StrainSelector:
             x[:model.dof] = previous.q[embedding(model, source)]
         return x
 
-    def _estimate(self, k: int, result: StaticResult, lengths, frame, wrench) -> float:
-        """Return the estimated tip error (m) of rung k's answer against the top rung."""
+    def _estimate(self, k: int, result: StaticResult, lengths, frame, wrench) -> Estimate:
+        """Return the estimated tip and sensor errors of rung k's answer against the top rung."""
         top = len(self.ladder) - 1
         if k == top:
-            return 0.0
+            return EXACT
         reference = self.rung(top)
         problem = reference.solver(frame, wrench).problem
         x = self._carry(result, reference.model)
         r, jac = problem.evaluate(x, lengths)
         factor = factorise(problem, jac)
         if factor is None:
-            return math.inf
-        stepped = x + newton_step(problem, factor, r)
-        own = self.rung(k).tip(result.q)
-        error = float(np.linalg.norm(reference.tip(stepped[:reference.model.dof]) - own))
-        return error if math.isfinite(error) else math.inf
+            return UNKNOWN
+        stepped = (x + newton_step(problem, factor, r))[:reference.model.dof]
+        own, q = self.rung(k), result.q
+        tip = float(np.linalg.norm(reference.tip(stepped) - own.tip(q)))
+        sensors = np.abs(sensor_lengths(reference.model, stepped) - sensor_lengths(own.model, q))
+        estimate = Estimate(tip, float(sensors.max(initial=0.0)))
+        return estimate if all(map(math.isfinite, estimate)) else UNKNOWN
 
     def _material(self, lengths, frame, wrench) -> bool:
         """Tell whether the scene moved materially since the last decision."""

@@ -40,12 +40,14 @@ from .replay import offline
 def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
               calibration: str | Path | None = None, model_parameters: dict | None = None,
               voltages_topic: str = TOPICS['daq/voltages'].name,
-              phase: str = 'calibration') -> dict:
+              phase: str = 'calibration', strains: str = 'full') -> dict:
     """
     Fit gain and offset per sensor and write a calibration YAML; returns the fit.
 
     The commands are read from the model node's ``rod_lengths_topic`` and the samples from
-    ``voltages_topic``, as the live nodes would.
+    ``voltages_topic``, as the live nodes would. The true lengths come from the ``strains``
+    preset, by default the full six-strain model: what a poorer model misses would otherwise
+    go into the gains and offsets.
     """
     nominal = load_calibration(calibration)
     commands = with_defaults(MODEL_PARAMETERS, model_parameters)['rod_lengths_topic']
@@ -62,7 +64,7 @@ def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
                 by_name = dict(zip(names, lengths))
                 predicted[msgs.stamp_ns(msg)] = np.array([by_name[n] for n in nominal.names])
 
-        core = ModelCore(factory, publish, offline(model_parameters))
+        core = ModelCore(factory, publish, dict(offline(model_parameters), strains=strains))
         model = core.estimator.model
         rest = model.rod_paths.rest
         span = {s.name: s.span[1] - s.span[0] for s in model.sensors}

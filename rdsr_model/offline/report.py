@@ -31,9 +31,12 @@ from pathlib import Path
 import numpy as np
 
 from ..cores import messages as msgs
+from ..cores.model_core import ModelCore
+from ..cores.parameters import MODEL_PARAMETERS, with_defaults
 from ..cores.topics import TOPICS, resolve
 from ..maths.units import GRAM_FORCE
 from .bag_io import BagError, BagReader
+from .replay import offline
 
 NEEDED = ('tip_pose', 'pss_lengths/predicted')
 OPTIONAL = {'tip/ground_truth': 'no tip errors',
@@ -149,14 +152,78 @@ def summarize(data: dict, body_length: float) -> dict:
                                 for k, v in by_load_sensor.items()}}}
 
 
+def compare_presets(bag: str | Path, data: dict, model_parameters: dict | None,
+                    distro: str = 'jazzy', presets: tuple[str, ...] = ('paper', 'full', 'auto')
+                    ) -> dict:
+    """
+    Tip and sensor errors of each strain preset on the commands and loads of a bag.
+
+    Each preset's model core is driven with the bag's commands and loads, as the replay drives
+    it; its tips are compared with the ground truth and its predicted sensor lengths with the
+    measured ones (the replay's predicted plus error), per load, over the commands of ``data``
+    (from ``collect``).
+    """
+    params = with_defaults(MODEL_PARAMETERS, offline(model_parameters))
+    inputs = {resolve(params['rod_lengths_topic']): 'on_rod_lengths',
+              resolve(params['tip_wrench_topic']): 'on_tip_wrench'}
+    measured = {stamp: {name: data['predicted'][stamp][name] + value
+                        for name, value in error.items() if name in data['predicted'][stamp]}
+                for stamp, error in data['errors'].items() if stamp in data['predicted']}
+    out = {}
+    with BagReader(bag, distro) as reader:
+        factory = msgs.MessageFactory.for_typestore(reader.typestore)
+        for preset in presets:
+            tips, predicted = {}, {}
+
+            def publish(topic, msg, tips=tips, predicted=predicted):
+                if topic == 'tip_pose':
+                    tips[msgs.stamp_ns(msg)] = msgs.read_pose(msg.pose)[:3, 3]
+                elif topic == 'pss_lengths/predicted':
+                    predicted[msgs.stamp_ns(msg)] = dict(zip(*msgs.read_joint_positions(msg)))
+
+            core = ModelCore(factory, publish, dict(params, strains=preset))
+            for message in reader.messages():
+                handler = inputs.get(message.topic)
+                if handler is not None:
+                    getattr(core, handler)(reader.deserialize(message))
+            out[preset] = _preset_errors(data, tips, predicted, measured)
+    return out
+
+
+def _preset_errors(data: dict, tips: dict, predicted: dict, measured: dict) -> dict:
+    """Return per load: tip error mean and max (mm), sensor RMSE over all sensors (mm)."""
+    tip, sensor = defaultdict(list), defaultdict(list)
+    for stamp, load in data['loads'].items():
+        if stamp in tips and stamp in data['truths']:
+            tip[load].append(np.linalg.norm(tips[stamp] - data['truths'][stamp]))
+        if stamp in predicted and stamp in measured:
+            sensor[load] += [measured[stamp][n] - predicted[stamp][n] for n in measured[stamp]]
+    rows = {}
+    for load in sorted(set(tip) | set(sensor)):
+        t, e = 1e3 * np.array(tip[load]), 1e3 * np.array(sensor[load])
+        rows[f'{load:g}'] = {
+            'tip_mean_mm': float(t.mean()) if t.size else None,
+            'tip_max_mm': float(t.max()) if t.size else None,
+            'sensor_rmse_mm': float(np.sqrt(np.mean(e**2))) if e.size else None}
+    return rows
+
+
 def write_report(bag: str | Path, out_dir: str | Path, body_length: float,
                  distro: str = 'jazzy', inputs: dict[str, str] | None = None,
-                 max_tip_force: float = math.inf) -> dict:
-    """Write the PNG figures, summary.json and summary.md of a replayed bag (see ``collect``)."""
+                 max_tip_force: float = math.inf, model_parameters: dict | None = None,
+                 presets: tuple[str, ...] = ()) -> dict:
+    """
+    Write the PNG figures, summary.json and summary.md of a replayed bag (see ``collect``).
+
+    With ``presets``, also each strain preset's errors on the bag (``compare_presets``), run
+    with ``model_parameters``.
+    """
     out = Path(out_dir)
     data = collect(bag, distro, inputs=inputs, max_tip_force=max_tip_force)
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(data, body_length)
+    if presets:
+        summary['strain_presets'] = compare_presets(bag, data, model_parameters, distro, presets)
     raw = summary.pop('_raw')
     names = data['sensor_names']
     _figures(out, raw, summary, names)
@@ -210,6 +277,14 @@ def _figures(out: Path, raw: dict, summary: dict, names: list[str]) -> None:
         plt.close(fig)
 
 
+def _preset_cell(row: dict) -> str:
+    if row.get('tip_mean_mm') is None:
+        return 'n/a'
+    sensor = row.get('sensor_rmse_mm')
+    return (f"{row['tip_mean_mm']:.2f} / {row['tip_max_mm']:.2f}"
+            + (f', sensors {sensor:.3f}' if sensor is not None else ''))
+
+
 def _markdown(summary: dict, names: list[str]) -> str:
     lines = ['# Evaluation report', '', '## Tip position error (Fig. 5)', '',
              '| load (gf) | n | mean (mm) | median (mm) | max (mm) | mean (% of '
@@ -227,6 +302,15 @@ def _markdown(summary: dict, names: list[str]) -> str:
                  if row['rmse_mm'][name] is not None else 'no plausible sample'
                  for row in summary['sensor_error'].values()]
         lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+    if summary.get('strain_presets'):
+        lines += ['', '## Strain presets on this session', '',
+                  'Each preset replayed on the same commands and loads: tip error against the '
+                  'ground truth, mean / max (mm), and the sensor RMSE over all sensors (mm).', '',
+                  '| preset | ' + ' | '.join(f'{load} gf' for load in summary['tip_error'])
+                  + ' |', '|---|' + '---|' * len(summary['tip_error'])]
+        for preset, rows in summary['strain_presets'].items():
+            cells = [_preset_cell(rows.get(load, {})) for load in summary['tip_error']]
+            lines.append(f'| {preset} | ' + ' | '.join(cells) + ' |')
     if summary.get('missing'):
         lines += ['', '## Not in the bag', ''] + [f'- {note}' for note in summary['missing']]
     lines += ['', 'Figures: tip_error.png, sensor_error.png, sensor_rmse.png.', '']

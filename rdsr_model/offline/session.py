@@ -38,6 +38,7 @@ from ..gvs.sampling import ShapeSampler, sensor_lengths
 from ..gvs.scene import Scene
 from ..gvs.solver import StaticsSolver
 from ..gvs.statics import StaticsProblem
+from ..gvs.strain_presets import FULL, StrainSet
 from ..maths.units import GRAM_FORCE
 from ..resources import config_path
 from .bag_io import bag_writer
@@ -62,6 +63,7 @@ class SessionOptions:
     calibration_steps_mm: tuple[float, ...] = tuple(
         [-float(k) for k in range(0, 11)] + [float(k) for k in range(-9, 11)])
     start_ns: int = 1_800_000_000 * 10**9
+    truth_strains: StrainSet = FULL   # the strains the "real" robot has
 
 
 def true_calibration(nominal: Calibration, rng: np.random.Generator,
@@ -77,7 +79,8 @@ def simulate_session(out, options: SessionOptions = SessionOptions(), distro: st
                      storage: str = 'mcap', overwrite: bool = False) -> dict:
     """Write a simulated session bag; returns what was simulated (for tests and reports)."""
     rng = np.random.default_rng(options.seed)
-    model = RobotModel(load_description(config_path('rdsr_two_module.yaml')))
+    description = load_description(config_path('rdsr_two_module.yaml'))
+    model = RobotModel(options.truth_strains.apply(description))
     nominal = load_calibration()
     truth = true_calibration(nominal, rng, options)
     drift = options.drift_v_per_s * rng.uniform(-1.0, 1.0, len(nominal.names))
