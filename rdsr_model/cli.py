@@ -318,6 +318,7 @@ def solve_command(args, started: float) -> int:
         'solve_time_s': result.solve_time_s,
         'startup_s': startup,
         'continuation_steps': result.continuation_steps,
+        'limit_points': list(result.limit_points),
     }
     if result.converged:
         q = result.q

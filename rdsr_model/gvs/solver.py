@@ -49,7 +49,10 @@ One solve (``StaticsSolver.solve``) tries these starts in turn:
    then follow the loads from s = 0 to 1 on that equilibrium's branch
    (``_follow_load``: tangent predictor, a corrector that must stay close to it,
    adaptive steps), so a cold solve returns the equilibrium connected to the
-   unloaded state; a step that cannot be made small enough is a limit point.
+   unloaded state. A step that cannot be made small enough is a limit point: the
+   path is then followed by pseudo-arclength continuation in (x, s) past the folds
+   (``_pass_limit_points``), and the result lists the load fractions at which s
+   turned back; a fold the arc steps cannot pass either is reported.
 
 A failed run from a solved state (l0, s0) is followed by continuation: the
 step to (l_cmd, 1) is halved, at most ``continuation_depth`` times.
@@ -80,6 +83,8 @@ LIMIT_POINT = 'limit point: the load path turns back (snap-through)'
 LOAD_STEP_ITERATIONS = 8  # a corrector that needs more has likely left the branch
 LOAD_STEP_DRIFT = 0.5  # largest coordinate change from the prediction on one load step
 LOAD_STEP_EASY = 3  # a step this easy lets the next one double
+ARC_STEPS = 400  # arc-length steps a load path may take
+PATH_UNFINISHED = f'the load path did not reach the full load in {ARC_STEPS} arc-length steps'
 
 
 class SolverError(RuntimeError):
@@ -151,6 +156,35 @@ def condition(factor: Factor | None) -> float:
     return 1.0 / rcond if info == 0 and rcond > 0 else float('inf')
 
 
+def _solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
+    """Solve a (bordered) system by LU; None if singular or not finite."""
+    lu, piv, info = dgetrf(matrix)
+    if info != 0 or not np.isfinite(lu).all():
+        return None
+    return dgetrs(lu, piv, rhs)[0]
+
+
+def _fold_load(before: np.ndarray, after: np.ndarray, rate_before: float,
+               rate_after: float) -> float:
+    """
+    Return the load scale at the fold between two path points z = (y, s).
+
+    s along the step is the cubic Hermite interpolant of s and ds/da (the tangents' s
+    components) over the chord; the fold is its extremum, where ds/da changes sign.
+    """
+    s0, s1, chord = before[-1], after[-1], float(np.linalg.norm(after - before))
+    d0, d1 = chord * rate_before, chord * rate_after  # ds/dtau, tau = a / chord in [0, 1]
+    # d/dtau of the Hermite cubic: a tau^2 + b tau + c.
+    roots = np.roots([6.0 * (s0 - s1) + 3.0 * (d0 + d1), -6.0 * (s0 - s1) - 4.0 * d0 - 2.0 * d1,
+                      d0])
+    # d0, d1 have opposite signs: one root in [0, 1]; take the one nearest it.
+    tau = float(np.clip(min(roots, key=lambda r: abs(r - np.clip(r.real, 0.0, 1.0))).real,
+                        0.0, 1.0))
+    h00, h10 = 2 * tau**3 - 3 * tau**2 + 1, tau**3 - 2 * tau**2 + tau
+    h01, h11 = -2 * tau**3 + 3 * tau**2, tau**3 - tau**2
+    return float(h00 * s0 + h10 * d0 + h01 * s1 + h11 * d1)
+
+
 @dataclass(frozen=True, eq=False, repr=False)
 class WarmStart:
     """
@@ -201,6 +235,8 @@ class StaticResult:
     continuation_steps: int
     lengths: np.ndarray
     x: np.ndarray | None = None
+    # Load fractions at which the load path turned back (snap-through folds it passed).
+    limit_points: tuple[float, ...] = ()
     problem: StaticsProblem | None = field(default=None, repr=False)
     warm_start: WarmStart | None = field(default=None, repr=False)  # None unless converged
     # J at the iterate of the last factorisation: the solution, or a step before it.
@@ -248,6 +284,7 @@ class Run(NamedTuple):
     norm: float = np.inf
     residual: np.ndarray | None = None
     factor: Factor | None = None
+    limit_points: tuple[float, ...] = ()  # load fractions of the folds on the way
 
     @property
     def converged(self) -> bool:
@@ -480,7 +517,8 @@ class StaticsSolver:
         Newton. A step is kept when the corrector converges within ``LOAD_STEP_ITERATIONS``
         iterations and within ``LOAD_STEP_DRIFT`` (largest coordinate change) of the
         prediction: a longer way means another branch. Otherwise the step halves; an easy step
-        lets the next one double. Halving below 2^-``continuation_depth`` reports a limit point.
+        lets the next one double. Below 2^-``continuation_depth`` the load path turns back (or
+        nearly): pseudo-arclength continuation takes over from the last solved state.
         """
         p = self.problem
         run, s, ds, steps = unloaded, 0.0, 1.0, 0
@@ -501,20 +539,113 @@ class StaticsSolver:
             elif ds > smallest:
                 ds = 0.5 * ds
             else:
-                return Run(reason=f'{LIMIT_POINT} near {s:.3g} of the load', x=run.x), steps
+                run, n = self._pass_limit_points(newton, run, lengths, s, ds)
+                return run, steps + n
         return run, steps
 
     def _load_tangent(self, run: Run, lengths: np.ndarray, s: float) -> np.ndarray:
-        """
-        Return dx/ds = -J^-1 dr/ds at a state solved at load scale s < 1.
-
-        r is linear in s, so dr/ds = (r(x, 1) - r(x, s)) / (1 - s), and r(x, s) is the run's.
-        """
+        """Return dx/ds = -J^-1 dr/ds at a solved state; dr/ds = (-Q_e, 0) (``load_rate``)."""
         p = self.problem
         if run.factor is None:
             return np.zeros(p.size)
-        loaded = p.evaluate(run.x, lengths, 1.0, jacobian=False)[0]
-        return newton_step(p, run.factor, (loaded - run.residual) / (1.0 - s))
+        return newton_step(p, run.factor, p.load_rate(run.x))
+
+    def _pass_limit_points(self, newton: Newton, run: Run, lengths: np.ndarray, s: float,
+                           ds: float) -> tuple[Run, int]:
+        """
+        Follow the load path from the state ``run`` solved at s by pseudo-arclength, to s = 1.
+
+        In scaled coordinates z = (C^-1 x, s), each step predicts z + h t along the unit
+        tangent t, then corrects orthogonally to t (``_arc_corrector``, the caps of a load
+        step); h starts as the natural step that failed, halves on failure, down to
+        2^-``continuation_depth`` of the first, and doubles after an easy step. Each new
+        tangent solves [R J C, R dr/ds; t_prev^T] t = (0, 1), so the path keeps its
+        orientation through folds; where the s component of t changes sign the load turned
+        back (``_fold_load``). The step that crosses s = 1 is interpolated to s = 1 and solved
+        there.
+        """
+        p = self.problem
+        tangent = np.append(self._load_tangent(run, lengths, s) / p.col_scale, 1.0)
+        h = ds * float(np.linalg.norm(tangent))
+        tangent /= np.linalg.norm(tangent)
+        smallest = h * 0.5 ** self.options.continuation_depth
+        point, folds = np.append(run.x / p.col_scale, s), []
+        for steps in range(ARC_STEPS):
+            if newton.expired():
+                return Run(reason=newton.budget_reason(), x=p.col_scale * point[:-1]), steps
+            corrected = self._arc_corrector(newton, lengths, point + h * tangent, tangent)
+            if corrected is not None and corrected[0][-1] >= 1.0:
+                final = self._land(newton, lengths, point, corrected[0])
+                if final is not None:
+                    return final._replace(limit_points=tuple(folds)), steps + 1
+                corrected = None
+            if corrected is None:
+                if h <= smallest:
+                    return Run(reason=f'{LIMIT_POINT} near {point[-1]:.3g} of the load',
+                               x=p.col_scale * point[:-1]), steps
+                h *= 0.5
+                continue
+            new, following, easy = corrected
+            if following[-1] * tangent[-1] < 0.0:
+                folds.append(_fold_load(point, new, tangent[-1], following[-1]))
+            point, tangent = new, following
+            if easy:
+                h *= 2.0
+        return Run(reason=PATH_UNFINISHED, x=p.col_scale * point[:-1]), ARC_STEPS
+
+    def _arc_corrector(self, newton: Newton, lengths: np.ndarray, predicted: np.ndarray,
+                       tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool] | None:
+        """
+        Solve (R r(C y, s), t . (z - z_pred)) = 0 by Newton from the prediction z_pred = (y, s).
+
+        Return the solved z, the unit tangent there (oriented along ``tangent``) and whether
+        the step was easy; None unless it converged within ``LOAD_STEP_ITERATIONS`` and
+        within ``LOAD_STEP_DRIFT`` of the prediction (a longer way means another branch).
+        """
+        p, n = self.problem, self.problem.dof
+        bordered = np.empty((p.size + 1, p.size + 1))
+        bordered[-1] = tangent
+        point = predicted.copy()
+        for iteration in range(LOAD_STEP_ITERATIONS + 1):
+            x = p.col_scale * point[:-1]
+            r, jac = p.evaluate(x, lengths, point[-1])
+            newton.jacobians += 1
+            norm = p.scaled_norm(r)
+            if not math.isfinite(norm) or newton.expired():
+                return None
+            bordered[:-1, :-1] = jac * p.jacobian_scale
+            bordered[:-1, -1] = p.load_rate(x) / p.row_scale
+            if norm <= self.options.tolerance:
+                break
+            step = _solve(bordered, np.append(-r / p.row_scale, tangent @ (predicted - point)))
+            if iteration == LOAD_STEP_ITERATIONS or step is None:
+                return None
+            point += newton.damping(p.col_scale * step[:-1]) * step
+            newton.iterations += 1
+        unit = np.zeros(p.size + 1)
+        unit[-1] = 1.0
+        following = _solve(bordered, unit)
+        if following is None or np.max(np.abs(point[:n] - predicted[:n])) > LOAD_STEP_DRIFT:
+            return None
+        return point, following / np.linalg.norm(following), iteration <= LOAD_STEP_EASY
+
+    def _land(self, newton: Newton, lengths: np.ndarray, before: np.ndarray,
+              after: np.ndarray) -> Run | None:
+        """
+        Solve at s = 1 from the chord between path points either side of it.
+
+        None if Newton fails or leaves the branch (the caps of a load step).
+        """
+        p = self.problem
+        weight = (1.0 - before[-1]) / (after[-1] - before[-1])
+        start = p.col_scale * (before[:-1] + weight * (after[:-1] - before[:-1]))
+        iterations = newton.iterations
+        final = newton.run(start, lengths, 1.0)
+        drift = float(np.max(np.abs(final.x[:p.dof] - start[:p.dof])))
+        if (final.converged and newton.iterations - iterations <= LOAD_STEP_ITERATIONS
+                and drift <= LOAD_STEP_DRIFT):
+            return final
+        return None
 
     def _continue(self, newton: Newton, x0, start, end, depth) -> tuple[Run, int]:
         """Reach ``end`` = (l1, s1) from x0 solved at ``start`` = (l0, s0) by halving the step."""
@@ -571,6 +702,7 @@ class StaticsSolver:
             continuation_steps=steps,
             lengths=lengths.copy(),
             x=run.x.copy() if run.converged else None,
+            limit_points=run.limit_points,
             problem=self.problem,
             warm_start=warm,
             jacobian=run.factor.jacobian if warm is not None else None,

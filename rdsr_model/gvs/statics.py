@@ -200,6 +200,18 @@ class StaticsProblem:
                 jac[:n, :n] -= d_load
         return r, jac
 
+    def load_rate(self, x: np.ndarray) -> np.ndarray:
+        """
+        Return dr/ds, the residual's rate of change with the load scale: (-Q_e(q), 0).
+
+        The loads enter r linearly in s (eq. 12), so this does not depend on s.
+        """
+        rate = np.zeros(self.size)
+        if self.tree is not None:
+            rate[:self.dof] = -generalized_load(self.tree, x[:self.dof], self.model.base,
+                                                self.dead, self.follower, False)[0]
+        return rate
+
     def merit(self, r: np.ndarray) -> float:
         """Squared 2-norm of the scaled residual, for the line search."""
         scaled = r / self.row_scale
