@@ -367,6 +367,7 @@ def solve_command(args, started: float) -> int:
         'solve_time_s': elapsed,
         'startup_s': startup,
         'continuation_steps': result.continuation_steps,
+        'limit_points': list(result.limit_points),
         'strains': {'preset': args.strains, 'set': selection.strains.label(), 'dof': model.dof,
                     'estimated_tip_error_m': estimate and estimate.tip,
                     'estimated_sensor_error_m': estimate and estimate.sensors,
