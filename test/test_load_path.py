@@ -39,7 +39,7 @@ FOLD_ERROR = 5e-4  # the solver's fold estimate (interpolated between arc steps)
 
 @pytest.fixture(scope='module')
 def every_strain():
-    """Make the two-module robot with every strain, connector mass 0 (66 DOF)."""
+    """Make the two-module robot with every strain, connector mass 0 (56 DOF)."""
     description = load_description(CONFIG / 'rdsr_two_module.yaml',
                                    ['robot.links.connector.mass=0'])
     return RobotModel(with_discretization(description, EVERY_STRAIN, 8, 4))
