@@ -22,6 +22,15 @@ Solve-time benchmark of the statics core (prints figures; not a test).
   finite-difference Jacobian on the same residual (the paper's fsolve approach),
   warm- and cold-started alike. Ratios are of medians measured in this run.
 
+Then what the load path and the ``auto`` strain preset cost (markdown tables):
+- load path: a cold solve (the solver as is: meet the command unloaded, then follow the
+  load) against one Newton run from the straight state at the full load (``Newton`` alone,
+  no path), on the cold set above and on the hard cases (S and C, horizontal, 300 gf down,
+  paper and full strains): times, and whether the one run reaches the same equilibrium;
+- presets: warm, load-change, rod-step and cold solves on every rung of ``LADDER`` and on
+  ``auto`` (with and without a decision, and its first solve), hanging with the 200 gf
+  tip load along gravity and with 200 gf across it (+z).
+
 Run on one core: ``taskset -c 0 python benchmarks/bench_statics.py``.
 """
 
@@ -34,18 +43,24 @@ for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
 
 import argparse  # noqa: E402
 import time  # noqa: E402
+from typing import NamedTuple  # noqa: E402
 
 import numpy as np  # noqa: E402
 from scipy.optimize import root  # noqa: E402
 
 from rdsr_model.gvs import kinematics  # noqa: E402
+from rdsr_model.gvs.checks import stability  # noqa: E402
 from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs  # noqa: E402
-from rdsr_model.gvs.description import load_description  # noqa: E402
+from rdsr_model.gvs.description import load_description, RobotDescription  # noqa: E402
 from rdsr_model.gvs.model import RobotModel  # noqa: E402
 from rdsr_model.resources import config_path  # noqa: E402
+from rdsr_model.gvs.sampling import ShapeSampler  # noqa: E402
 from rdsr_model.gvs.scene import Scene  # noqa: E402
-from rdsr_model.gvs.solver import StaticsSolver  # noqa: E402
+from rdsr_model.gvs.solver import Newton, SolverOptions, StaticsSolver  # noqa: E402
 from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
+from rdsr_model.gvs.strain_presets import FULL, LADDER, PAPER  # noqa: E402
+from rdsr_model.gvs.strain_selection import (  # noqa: E402
+    RECHECK_LENGTH, RECHECK_LOAD, StrainSelector)
 from rdsr_model.maths.units import GRAM_FORCE  # noqa: E402
 
 
@@ -70,14 +85,265 @@ def stats(times: list[float]) -> tuple[float, float]:
     return float(np.median(t)), float(np.percentile(t, 95))
 
 
+S_COMMAND = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+C_COMMAND = np.array([0.160, 0.145, 0.160, 0.290, 0.290, 0.320])
+HANGING = (9.81, 0.0, 0.0)
+HORIZONTAL = (0.0, 0.0, -9.81)
+LOAD_CHANGE = 1.2      # the tip load's change of a load event
+ROD_STEP = 3e-3        # m: the largest rod change of a step event
+
+
+def ms(times) -> float:
+    """Return the median of times (s) in ms; nan if there are none."""
+    return 1e3 * float(np.median(times)) if len(times) else float('nan')
+
+
+def mean_ms(times) -> float:
+    """Return the mean of times (s) in ms."""
+    return 1e3 * float(np.mean(times))
+
+
+def of(k: int, n: int) -> str:
+    """Say 'k of n', or yes/no for a single case."""
+    return ('yes' if k else 'no') if n == 1 else f'{k} of {n}'
+
+
+def one_newton_run(problem: StaticsProblem, options: SolverOptions, lengths: np.ndarray):
+    """Return one Newton run from the straight state at the full load: no load path."""
+    with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+        return Newton(problem, options).run(np.zeros(problem.size), lengths, 1.0)
+
+
+def load_path_cost(problem: StaticsProblem, commands, repeats: int) -> dict:
+    """Time cold solves (load path) and one Newton run (no path) on the same commands."""
+    solver = StaticsSolver(problem)
+    sampler = ShapeSampler(problem.model, 2)
+    out = dict(path=[], run=[], steps=[], n=len(commands), converged=0, stable=0,
+               path_stable=0, tip_mm=[])
+    for lengths in commands:
+        for _ in range(repeats):
+            t0 = time.perf_counter()
+            result = solver.solve(lengths)
+            out['path'].append(time.perf_counter() - t0)
+            t0 = time.perf_counter()
+            run = one_newton_run(problem, solver.options, lengths)
+            out['run'].append(time.perf_counter() - t0)
+        result.require()
+        out['steps'].append(result.continuation_steps)
+        out['path_stable'] += stability(problem, result.x, lengths).stable
+        if run.converged:
+            out['converged'] += 1
+            out['stable'] += stability(problem, run.x, lengths).stable
+            tip = sampler.poses(run.x[:problem.dof])[1][:3, 3] - sampler.poses(result.q)[1][:3, 3]
+            out['tip_mm'].append(1e3 * float(np.linalg.norm(tip)))
+    return out
+
+
+def print_load_path(rows: list[tuple[str, int, dict]]) -> None:
+    """Print the load path table."""
+    print(
+        '\n### Load path: cold solve against one Newton run at the full load\n\n'
+        'Medians of this run. Cold solve: `StaticsSolver.solve` from straight (meet the command '
+        'unloaded, then follow the load). Measured against: one `Newton(problem, options).run` '
+        'from the straight state at the full load, no path, on the same commands.\n'
+    )
+    print('| case | DOF | cold solve, load path | load steps (median / max) | one Newton run, '
+          'no path | ratio | no-path converged | no-path tip from the load path\'s (max) | '
+          'stable: load path / no path |')
+    print('|---|---|---|---|---|---|---|---|---|')
+    for name, dof, c in rows:
+        tip = f'{max(c["tip_mm"]):.3f} mm' if c['tip_mm'] else '-'
+        print(
+            f'| {name} | {dof} | {ms(c["path"]):.2f} ms | {np.median(c["steps"]):g} / '
+            f'{max(c["steps"])} | {ms(c["run"]):.2f} ms | {ms(c["path"]) / ms(c["run"]):.1f}x | '
+            f'{of(c["converged"], c["n"])} | {tip} | {of(c["path_stable"], c["n"])} / '
+            f'{of(c["stable"], c["n"]) if c["converged"] else "-"} |'
+        )
+
+
+def load_path_tables(description: RobotDescription, cold_commands, repeats: int) -> None:
+    """Measure the load path's cost on the benchmark's cold set and on the hard cases."""
+    hanging = Scene(gravity=HANGING, tip_wrench=[200 * GRAM_FORCE, 0, 0, 0, 0, 0])
+    horizontal = Scene(gravity=HORIZONTAL, tip_wrench=[0, 0, -300 * GRAM_FORCE, 0, 0, 0])
+    paper = RobotModel(description)
+    rows = [(f'benchmark\'s cold set: {len(cold_commands)} random configurations, hanging, '
+             '200 gf along gravity', paper.dof,
+             load_path_cost(StaticsProblem(paper, hanging), cold_commands, 1))]
+    for strains in (PAPER, FULL):
+        model = RobotModel(strains.apply(description))
+        problem = StaticsProblem(model, horizontal)
+        for name, lengths in (('S', S_COMMAND), ('C', C_COMMAND)):
+            rows.append((f'{name}, horizontal, 300 gf down, {strains.name} strains '
+                         f'({repeats} repeats)', model.dof,
+                         load_path_cost(problem, [lengths], repeats)))
+    print_load_path(rows)
+
+
+class Solve(NamedTuple):
+    """What the tables need of one timed solve (no arrays: the runs keep little memory)."""
+
+    time: float
+    decided: bool
+    rung: int
+    strains: str
+    decision_time: float
+
+
+class Timed:
+    """Solves of one kind, timed."""
+
+    def __init__(self):
+        self.solves: list[Solve] = []
+        self.failed = 0
+
+    @property
+    def times(self) -> list[float]:
+        """Return the time (s) of each solve."""
+        return [solve.time for solve in self.solves]
+
+    def solve(self, selector: StrainSelector, *args):
+        """Time one solve; return its result if converged, else None."""
+        t0 = time.perf_counter()
+        selection = selector.solve(*args)
+        elapsed = time.perf_counter() - t0
+        self.solves.append(Solve(elapsed, selection.decided, selection.rung,
+                                 selection.strains.name, selection.decision_time_s))
+        self.failed += not selection.result.converged
+        return selection.result if selection.result.converged else None
+
+
+def drive(selector: StrainSelector, wrench, commands, events, cold_commands, fresh=None
+          ) -> dict[str, Timed]:
+    """
+    Run the preset protocol on one selector; return the timed solves by kind.
+
+    warm: each trajectory step from the last answer. load: the tip load times LOAD_CHANGE at an
+    event's command; step: the rods moved by ``events``' steps from there (after the load is
+    back). cold: each command from straight; from a fresh selector if ``fresh`` makes one.
+    """
+    kinds = {kind: Timed() for kind in ('warm', 'load', 'step', 'cold')}
+    previous = selector.solve(commands[0], 'base', wrench).result.require()
+    at = {int(k) for k, _ in events}
+    answers = {0: previous}
+    for k, lengths in enumerate(commands[1:], 1):
+        previous = kinds['warm'].solve(selector, lengths, 'base', wrench, previous) or previous
+        if k in at:
+            answers[k] = previous
+    for k, step in events:
+        base = selector.solve(commands[k], 'base', wrench, answers[k]).result.require()
+        kinds['load'].solve(selector, commands[k], 'base', LOAD_CHANGE * wrench, base)
+        back = selector.solve(commands[k], 'base', wrench, base).result.require()
+        kinds['step'].solve(selector, commands[k] + step, 'base', wrench, back)
+    for lengths in cold_commands:
+        kinds['cold'].solve(fresh() if fresh else selector, lengths, 'base', wrench)
+    return kinds
+
+
+def against(auto: Timed, fixed: list[dict[str, Timed]], kind: str, keep) -> tuple:
+    """Return auto's solves of a kind that ``keep`` keeps, and the same solves on its rung."""
+    mine, theirs, rungs, decision = [], [], {}, []
+    for i, solve in enumerate(auto.solves):
+        if keep(solve):
+            mine.append(solve.time)
+            theirs.append(fixed[solve.rung][kind].solves[i].time)
+            rungs[solve.strains] = rungs.get(solve.strains, 0) + 1
+            decision.append(solve.decision_time)
+    used = ', '.join(f'{name} {n}' for name, n in sorted(
+        rungs.items(), key=lambda item: [s.name for s in LADDER].index(item[0])))
+    return mine, theirs, used, decision
+
+
+def preset_table(description: RobotDescription, title: str, wrench: np.ndarray, commands,
+                 events, cold_commands) -> None:
+    """Measure and print the costs of every rung and of auto in one scene."""
+    scene, options = Scene(gravity=HANGING), SolverOptions()
+    fixed_selectors = [StrainSelector(description, scene, options, (s,)) for s in LADDER]
+    auto = StrainSelector(description, scene, options, LADDER)
+    for k in range(len(LADDER)):
+        auto.rung(k)
+
+    def fresh() -> StrainSelector:
+        selector = StrainSelector(description, scene, options, LADDER)
+        selector.rungs.update(auto.rungs)     # rungs already built
+        return selector
+
+    fixed = [drive(s, wrench, commands, events, cold_commands) for s in fixed_selectors]
+    mine = drive(auto, wrench, commands, events, cold_commands, fresh)
+    print(
+        f'\n### Preset costs: {title}\n\nMedians of this run: {len(commands) - 1} warm 1 mm '
+        f'steps (the warm trajectory\'s first), {len(events)} load events (tip load x'
+        f'{LOAD_CHANGE:g} at a trajectory point) and rod steps ({1e3 * ROD_STEP:g} mm largest, '
+        f'from there), {len(cold_commands)} cold solves (the cold set\'s first). Fixed presets '
+        'are measured against paper.\n'
+    )
+    print(f'| preset | DOF | warm, 1 mm rod step | tip load x{LOAD_CHANGE:g} | '
+          f'{1e3 * ROD_STEP:g} mm rod step | cold, from straight |')
+    print('|---|---|---|---|---|---|')
+    base = {kind: ms(fixed[0][kind].times) for kind in ('warm', 'load', 'step', 'cold')}
+    for k, strains in enumerate(LADDER):
+        cells = []
+        for kind in ('warm', 'load', 'step', 'cold'):
+            t = ms(fixed[k][kind].times)
+            cells.append(f'{t:.2f} ms' + (f' ({t / base[kind]:.1f}x)' if k else ''))
+        dof = auto.rung(k).model.dof
+        print(f'| {strains.name} ({strains.label()}) | {dof} | ' + ' | '.join(cells) + ' |')
+    rows = (
+        ('warm 1 mm step, no decision (within the recheck thresholds: '
+         f'{1e3 * RECHECK_LENGTH:g} mm, {100 * RECHECK_LOAD:g} % load)', 'warm',
+         lambda s: not s.decided, ms),
+        (f'warm 1 mm step that decides (past {1e3 * RECHECK_LENGTH:g} mm from the last '
+         'decision)', 'warm', lambda s: s.decided, ms),
+        ('every warm 1 mm step, decisions included: **mean**', 'warm', lambda s: True, mean_ms),
+        (f'tip load x{LOAD_CHANGE:g} (decides)', 'load', lambda s: True, ms),
+        (f'{1e3 * ROD_STEP:g} mm rod step (decides)', 'step', lambda s: True, ms),
+        ('first solve, fresh selector with rungs built (decides)', 'cold', lambda s: True, ms),
+    )
+    print('\n| auto solve | solves | median | p95 | rungs used | of it, decision (median) | '
+          'measured against: the same solves on the rung used (fixed preset) | ratio |')
+    print('|---|---|---|---|---|---|---|---|')
+    for name, kind, keep, stat in rows:
+        t, ref, used, decision = against(mine[kind], fixed, kind, keep)
+        if not t:
+            print(f'| {name} | 0 | - | - | - | - | - | - |')
+            continue
+        what = 'cold solves' if kind == 'cold' else 'same steps'
+        print(f'| {name} | {len(t)} | {stat(t):.2f} ms | {1e3 * np.percentile(t, 95):.2f} ms | '
+              f'{used} | {stat(decision):.2f} ms | {stat(ref):.2f} ms ({what}) | '
+              f'{stat(t) / stat(ref):.1f}x |')
+    failed = sum(timed.failed for runs in fixed + [mine] for timed in runs.values())
+    if failed:
+        print(f'\n{failed} solves failed (their times are included).')
+
+
+def preset_tables(description: RobotDescription, commands, cold_commands, events: int,
+                  rng: np.random.Generator) -> None:
+    """Measure the presets' costs hanging with the tip load along gravity, and across it."""
+    at = np.linspace(1, len(commands) - 1, events).astype(int)
+    steps = rng.uniform(-1.0, 1.0, size=(events, commands.shape[1]))
+    steps *= ROD_STEP / np.max(np.abs(steps), axis=1, keepdims=True)
+    events = list(zip(at, steps))
+    for title, wrench in (
+        ('hanging (gravity along +x), 200 gf tip load along +x', [200 * GRAM_FORCE, 0, 0]),
+        ('hanging (gravity along +x), 200 gf side load along +z', [0, 0, 200 * GRAM_FORCE]),
+    ):
+        preset_table(description, title, np.r_[wrench, 0, 0, 0], commands, events,
+                     cold_commands)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--warm-steps', type=int, default=300)
     parser.add_argument('--cold', type=int, default=100)
     parser.add_argument('--seed', type=int, default=1)
+    parser.add_argument('--repeats', type=int, default=20, help='of each hard load-path case')
+    parser.add_argument('--preset-steps', type=int, default=200, help='warm steps per preset')
+    parser.add_argument('--preset-events', type=int, default=40,
+                        help='load changes and rod steps per preset')
+    parser.add_argument('--preset-cold', type=int, default=40, help='cold solves per preset')
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
-    model = RobotModel(load_description(config_path('rdsr_two_module.yaml')))
+    description = load_description(config_path('rdsr_two_module.yaml'))
+    model = RobotModel(description)
     scene = Scene(gravity=[9.81, 0.0, 0.0], tip_wrench=[200 * GRAM_FORCE, 0, 0, 0, 0, 0])
     problem = StaticsProblem(model, scene)
     solver = StaticsSolver(problem)
@@ -104,9 +370,10 @@ def main() -> None:
         tip_diff.append(np.max(np.abs(fd.x - result.x)))
         previous, x_fd = result, fd.x
 
-    cold, cold_fd, cold_fail_fd = [], [], 0
+    cold, cold_fd, cold_fail_fd, cold_commands = [], [], 0, []
     for _ in range(args.cold):
         lengths = arc_rod_lengths(model, random_arcs(model, rng))
+        cold_commands.append(lengths)
         t0 = time.perf_counter()
         result = solver.solve(lengths)
         cold.append(time.perf_counter() - t0)
@@ -140,6 +407,9 @@ def main() -> None:
         f'speed-up over the FD baseline: warm {fm / wm:.1f}x, cold {bm / cm:.1f}x   '
         '[target >= 10x]'
     )
+    load_path_tables(description, cold_commands, args.repeats)
+    preset_tables(description, commands[:args.preset_steps + 1], cold_commands[:args.preset_cold],
+                  args.preset_events, rng)
 
 
 if __name__ == '__main__':
