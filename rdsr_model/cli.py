@@ -311,8 +311,8 @@ def calibrate_command(args) -> int:
     for name, v in fit.items():
         print(f"{name:<6} {v['gain']:8.4f} {v['offset']:+9.5f} {v['r_squared']:.5f}")
     print(f'the paper\'s rod-length/3 estimate differs from the model\'s sensor length by up to '
-          f'{gap:.3f} mm over the calibration phase (the two agree while the modules stay '
-          'straight, as they do when all rods move together)')
+          f'{gap:.3f} mm over the calibration phase (it assumes a uniform stretch: all rods move '
+          'together, but a hanging body stretches under its own weight, most near the base)')
     print(f'wrote {args.out}')
     return 0
 

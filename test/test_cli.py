@@ -58,6 +58,8 @@ def test_solve_json_has_the_documented_fields(tmp_path):
         'sensor_lengths',
         'backbone',
         'q',
+        'limit_points',
+        'strains',
     ):
         assert key in report
     assert report['converged'] is True
@@ -65,8 +67,19 @@ def test_solve_json_has_the_documented_fields(tmp_path):
     assert sorted(report['rod_forces']) == [f'rod_{i}' for i in range(1, 7)]
     assert list(report['sensor_lengths']) == [f'S{i}' for i in range(1, 19)]
     assert all(len(row) == 7 for row in report['backbone'])
-    assert len(report['q']) == 18
+    strains = report['strains']
+    assert strains['preset'] == 'auto' and len(report['q']) == strains['dof'] > 18
+    assert strains['estimated_tip_error_m'] <= strains['tolerance_m'] == 5e-4
+    assert strains['estimated_sensor_error_m'] <= strains['sensor_tolerance_m'] == 1e-4
     assert (tmp_path / 'b.png').stat().st_size > 10000
+
+
+@pytest.mark.parametrize('preset, dof', [('paper', 18), ('full', 56)])
+def test_a_fixed_strain_preset(preset, dof):
+    out = run('solve', '--rods', S, '--gravity', '9.81,0,0', '--strains', preset, '--json')
+    report = json.loads(out.stdout)
+    assert report['converged'] and len(report['q']) == report['strains']['dof'] == dof
+    assert report['strains']['estimated_tip_error_m'] is None
 
 
 def test_set_overrides_a_description_key():
@@ -106,6 +119,13 @@ def test_set_overrides_a_description_key():
         (['solve', '--rods', S, '--samples', '1'], '--samples: 1; accepted range [2, 1000]'),
         (['solve', '--rods', S, '--samples', '100000'], 'accepted range [2, 1000]'),
         (['solve', '--rods', S, '--tolerance', '1e-300'], '--tolerance'),
+        (['solve', '--rods', S, '--strain-tolerance', '0'],
+         '--strain-tolerance: 0; accepted range [1e-06, 0.1]'),
+        (['solve', '--rods', S, '--strain-sensor-tolerance', 'nan'],
+         '--strain-sensor-tolerance: nan'),
+        (['solve', '--rods', S, '--strains', 'fast'], "invalid choice: 'fast'"),
+        (['replay', 'in', '--out', 'out', '--strain-tolerance', '1'],
+         '--strain-tolerance: 1; accepted range'),
     ],
 )
 def test_bad_arguments_give_one_line_and_exit_2(args, fragment):

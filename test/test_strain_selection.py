@@ -55,7 +55,7 @@ def tip_of(description, strains, rods, gravity, force):
 
 @pytest.fixture(scope='module')
 def errors(description):
-    """Tip and largest sensor-length errors (m) of every rung against full, from cold solves."""
+    """Tip and largest sensor-length error (m) of each rung against full, per scene."""
     out = {}
     for name, (rods, gravity, force) in SCENES.items():
         solved = [tip_of(description, rung, rods, gravity, force) for rung in LADDER]
@@ -133,8 +133,8 @@ def test_the_estimate_tracks_the_error(description, errors, scene):
 
 @pytest.mark.parametrize('sensor_tolerance', [1e-4, 0.0])
 @pytest.mark.parametrize('scene', list(SCENES))
-def test_auto_picks_the_cheapest_rung_within_the_tolerances(description, errors, scene,
-                                                             sensor_tolerance):
+def test_auto_picks_the_cheapest_rung_within_the_tolerances(
+        description, errors, scene, sensor_tolerance):
     rods, gravity, force = SCENES[scene]
     tolerance = 5e-4
     cheapest = next(k for k, (tip, sensors) in enumerate(errors[scene])

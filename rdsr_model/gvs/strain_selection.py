@@ -36,13 +36,12 @@ tip-load frame, a tip force or moment that moved by more than ``RECHECK_LOAD`` o
 of the last decision. Between decisions the rung stays, and a warm solve costs what that rung
 costs. At a decision the current rung is estimated; while it is not within the tolerances
 the next rung is solved and estimated: from the answer below, enriched, when that was
-estimated within ``CARRY_LIMIT`` at the tip, else cold (on its load path: from a worse answer, Newton
-landed on another equilibrium in 6 of 31 random bent, loaded scenes, always from estimates
-above 40 mm). If the current rung was within the tolerances, the rungs below are tried, from
-the answer above, while they are. The rung chosen is the lowest within the tolerances
-whose next lower rung is not, wherever the search started: with estimates that fall along the
-ladder (they do, by a factor 8 or more per rung on every study scene), that is the cheapest,
-and the same as a fresh start would choose.
+estimated within ``CARRY_LIMIT`` at the tip, else cold (on its load path: from a worse
+answer, Newton landed on another equilibrium in 6 of 31 random bent, loaded scenes, always
+from estimates above 40 mm). If the current rung was within the tolerances, the rungs below
+are tried, from the answer above, while they are. The rung chosen is the lowest within the
+tolerances whose next lower rung is not, wherever the search started: with estimates that
+fall along the ladder, that is the cheapest, and the same as a fresh start would choose.
 """
 
 from __future__ import annotations
