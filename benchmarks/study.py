@@ -57,7 +57,8 @@ from rdsr_model.gvs.scene import Scene  # noqa: E402
 from rdsr_model.gvs.solver import SolverOptions, StaticsSolver  # noqa: E402
 from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
 from rdsr_model.gvs.strain_presets import FULL, LADDER, PAPER, StrainSet  # noqa: E402
-from rdsr_model.gvs.strain_selection import StrainSelector  # noqa: E402
+from rdsr_model.gvs.strain_selection import (  # noqa: E402
+    SENSOR_TOLERANCE, TIP_TOLERANCE, StrainSelector)
 from rdsr_model.maths.units import GRAM_FORCE  # noqa: E402
 from rdsr_model.resources import config_path  # noqa: E402
 
@@ -66,7 +67,6 @@ HANGING = (9.81, 0.0, 0.0)
 HORIZONTAL = (0.0, 0.0, -9.81)
 S_COMMAND = np.array([150, 160, 180, 310, 310, 340]) / 1000
 C_COMMAND = np.array([160, 145, 160, 290, 290, 320]) / 1000
-AUTO_TOLERANCE = 5e-4
 README_BEGIN, README_END = '<!-- study:begin -->', '<!-- study:end -->'
 
 
@@ -75,6 +75,20 @@ def strains(name: str = '', tw: int = -1, b: int = 3, e: int = 0, sh: int = -1, 
     """Return a strain set: orders of torsion, bending, stretch, shear; intervals; Zanna."""
     return StrainSet.of(name, n, z, torsion=tw, bend_y=b, bend_z=b, stretch=e,
                         shear_y=sh, shear_z=sh)
+
+
+FULL_ORDERS = dict(tw=FULL.strains['torsion'], b=FULL.strains['bend_y'],
+                   e=FULL.strains['stretch'], sh=FULL.strains['shear_y'], n=FULL.intervals)
+
+
+def full_with(name: str = '', **change: int) -> StrainSet:
+    """Return ``FULL`` with some orders (tw, b, e, sh; -1: none) or n, z changed."""
+    return strains(name, **{**FULL_ORDERS, **change})
+
+
+def around(order: int) -> tuple[int, ...]:
+    """Return the orders a sweep tries around ``FULL``'s: down to 0, and one above."""
+    return tuple(k for k in range(order + 2) if k != order)
 
 
 @dataclass(frozen=True)
@@ -119,9 +133,9 @@ AMBIGUOUS = 1e-3   # m
 VARIANTS = (   # the per-scene table's columns: (heading, setting)
     ('paper', PAPER_SET),
     ('full', FULL_SET),
-    ('full, no shear', Setting(strains('no shear', tw=3, b=5, e=3, n=8))),
-    ('full, no torsion', Setting(strains('no torsion', b=5, e=3, sh=3, n=8))),
-    ('full, stretch order 0', Setting(strains('stretch 0', tw=3, b=5, e=0, sh=3, n=8))),
+    ('full, no shear', Setting(full_with('no shear', sh=-1))),
+    ('full, no torsion', Setting(full_with('no torsion', tw=-1))),
+    ('full, stretch order 0', Setting(full_with('stretch 0', e=0))),
 )
 
 
@@ -266,18 +280,15 @@ def sweep() -> list[tuple[str, Setting]]:
             for n, z in ((2, 4), (8, 4), (4, 2), (2, 2))]
     out += [('paper: stretch x bending x intervals', Setting(strains(b=b, e=e, n=n)))
             for b, e, n in ((3, 3, 8), (4, 3, 8), (5, 5, 16))]
-    out += [('full (tw3 b5 e3 sh3 n8)', FULL_SET)]
+    out += [(f'full ({FULL.label()})', FULL_SET)]
     out += [('auto ladder', Setting(rung)) for rung in LADDER[1:3]]
     out += [('full: omitted strain', s) for _, s in VARIANTS[2:]]
-    out += [('full: torsion order', Setting(strains(tw=t, b=5, e=3, sh=3, n=8)))
-            for t in (0, 1, 2, 4)]
-    out += [('full: bending order', Setting(strains(tw=3, b=b, e=3, sh=3, n=8)))
-            for b in (3, 4, 6)]
-    out += [('full: stretch order', Setting(strains(tw=3, b=5, e=e, sh=3, n=8)))
-            for e in (1, 2, 4)]
-    out += [('full: shear order', Setting(strains(tw=3, b=5, e=3, sh=s, n=8)))
-            for s in (0, 1, 2, 4)]
-    out += [('full: intervals x Zanna order', Setting(strains(tw=3, b=5, e=3, sh=3, n=n, z=z)))
+    o = FULL_ORDERS
+    out += [('full: torsion order', Setting(full_with(tw=t))) for t in around(o['tw'])]
+    out += [('full: bending order', Setting(full_with(b=b))) for b in around(o['b'])[2:]]
+    out += [('full: stretch order', Setting(full_with(e=e))) for e in around(o['e'])[1:]]
+    out += [('full: shear order', Setting(full_with(sh=s))) for s in around(o['sh'])]
+    out += [('full: intervals x Zanna order', Setting(full_with(n=n, z=z)))
             for n, z in ((4, 4), (12, 4), (8, 2))]
     out += [('full: tolerance', replace(FULL_SET, tolerance=t)) for t in (1e-6, 1e-8, 1e-12)]
     out += [('six strains, cheaper', Setting(strains(tw=t, b=b, e=e, sh=s, n=n)))
@@ -319,7 +330,7 @@ def solve_auto(setting: Setting, problems: list[Case], ladder_check: bool = Fals
         scene = scene_of(setting, case, with_load=False)
         wrench = case.wrench() if setting.tip_load else None
         frame = None if wrench is None else 'base'
-        selector = StrainSelector(DESCRIPTION, scene, options, LADDER, AUTO_TOLERANCE)
+        selector = StrainSelector(DESCRIPTION, scene, options, LADDER)
         first = selector.solve(case.lengths, frame, wrench)   # builds models, caches
         best = (np.inf, 0.0, np.inf, np.inf)
         for _ in range(repeats):
@@ -337,7 +348,7 @@ def solve_auto(setting: Setting, problems: list[Case], ladder_check: bool = Fals
                     min(best[2], warm_s), min(best[3], again_s))
         rung = selector.rung(first.rung)
         out['rung'].append(first.rung)
-        out['estimate'].append(np.nan if first.estimate is None else first.estimate)
+        out['estimate'].append(np.nan if first.estimate is None else first.estimate.tip)
         out['tips'].append(rung.tip(first.result.q) if first.result.converged
                            else np.full(3, np.nan))
         out['cold_ms'].append(1e3 * best[0])
@@ -355,7 +366,7 @@ def solve_auto(setting: Setting, problems: list[Case], ladder_check: bool = Fals
                     estimates.append(np.nan)
                     tips.append(np.full(3, np.nan))
                     continue
-                estimates.append(selector._estimate(k, result, case.lengths, frame, wrench))
+                estimates.append(selector._estimate(k, result, case.lengths, frame, wrench).tip)
                 tips.append(selector.rung(k).tip(result.q))
             out['rung_estimates'].append(estimates)
             out['rung_tips'].append(tips)
@@ -520,8 +531,9 @@ def markdown(rows, front, scene_rows, auto, effect_rows, problems, meta) -> str:
         worst = max(costs, key=costs.get)
         lines.append(f'| {scene} | ' + ' | '.join(f'{v:+.2f}' for v in costs.values())
                      + f' | {worst.replace("full, ", "")} |')
-    lines += ['', f'The `auto` preset (ladder {", ".join(s.name for s in LADDER)}; tolerance '
-              f'{AUTO_TOLERANCE * 1e3:.1f} mm on the estimated tip error against `full`), a '
+    lines += ['', f'The `auto` preset (ladder {", ".join(s.name for s in LADDER)}; tolerances '
+              f'{TIP_TOLERANCE * 1e3:.1f} mm on the estimated tip error and '
+              f'{SENSOR_TOLERANCE * 1e3:.1f} mm on the sensor lengths against `full`), a '
               'fresh selector per case: the rungs it chose, its largest estimate and its '
               'largest actual error (against the reference, mm), the median time of its first '
               'solve (of which decisions), of a warm 1 mm step, and of a warm 3 mm step (a '

@@ -74,7 +74,7 @@ def test_solve_json_has_the_documented_fields(tmp_path):
     assert (tmp_path / 'b.png').stat().st_size > 10000
 
 
-@pytest.mark.parametrize('preset, dof', [('paper', 18), ('full', 56)])
+@pytest.mark.parametrize('preset, dof', [('paper', 18), ('full', 62), ('custom', 18)])
 def test_a_fixed_strain_preset(preset, dof):
     out = run('solve', '--rods', S, '--gravity', '9.81,0,0', '--strains', preset, '--json')
     report = json.loads(out.stdout)
@@ -195,6 +195,14 @@ def test_session_calibrate_replay_report(tmp_path):
     commands = 31 + 4    # the calibration phase's steps, then one configuration under 4 loads
     assert f'{commands} commands, {commands} solved, 0 inputs rejected' in done.stdout
     assert (report / 'summary.md').exists() and (out / 'metadata.yaml').exists()
+    # The session's robot is the full model: its sensors are predicted to the noise, the paper's
+    # strains are 0.2 mm off (the stretch gradient), and auto is held to 0.1 mm.
+    presets = json.loads((report / 'summary.json').read_text())['strain_presets']
+    assert list(presets) == ['paper', 'full', 'auto']
+    for load in ('0', '300'):
+        sensor = {name: rows[load]['sensor_rmse_mm'] for name, rows in presets.items()}
+        assert sensor['full'] < 0.06 and sensor['auto'] < sensor['full'] + 0.1
+        assert sensor['paper'] > 0.15
     again = run('replay', str(bag), '--out', str(out), '--quiet')
     assert again.returncode == 2 and 'refusing to overwrite' in again.stderr
     bad = run('replay', str(bag), '--out', str(tmp_path / 'x'), '--remap', 'nonsense')

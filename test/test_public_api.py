@@ -14,6 +14,7 @@
 
 """The flat public API: every advertised name resolves, and importing it is cheap."""
 
+import importlib
 import subprocess
 import sys
 
@@ -26,8 +27,10 @@ from support import CONFIG
 @pytest.mark.parametrize('name', rdsr_model.__all__)
 def test_every_public_name_resolves_to_its_layer(name):
     value = getattr(rdsr_model, name)
-    assert value.__module__.startswith('rdsr_model.') and value.__module__.count('.') == 2
-    assert value.__doc__
+    layer = importlib.import_module(f'rdsr_model.{rdsr_model._API[name]}')
+    assert getattr(layer, name) is value and layer.__name__.count('.') == 2
+    if callable(value):         # classes and functions; the constants are documented in place
+        assert value.__module__ == layer.__name__ and value.__doc__
 
 
 def test_unknown_names_are_attribute_errors():

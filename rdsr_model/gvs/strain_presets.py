@@ -16,8 +16,9 @@
 Strain sets: which strains a solve models, at which Legendre orders (eq. 8), on how many intervals.
 
 ``PAPER`` is the paper's discretisation (18 DOF on two modules). ``FULL`` has all six strains
-at orders where the tip is within 0.2 mm of a model twice as rich (torsion 6, bending 8,
-stretch 6, shear 6, 16 intervals) on every study scene. ``LADDER`` orders the sets ``auto``
+(62 DOF): on the study's 56 compared cases its tip is within 0.042 mm of a converged model (torsion
+6, bending 8, stretch 6, shear 6, 16 intervals), where torsion and shear of order 3 were 0.52 mm off.
+``LADDER`` orders the sets ``auto``
 chooses from by cost; each one's coordinates are a subset of the next one's, so an answer of
 one rung is a state of every rung above it (``embedding``).
 """
@@ -70,7 +71,7 @@ class StrainSet:
 
 
 PAPER = StrainSet.of('paper', 4, stretch=0, bend_y=3, bend_z=3)
-FULL = StrainSet.of('full', 8, torsion=3, bend_y=5, bend_z=5, stretch=3, shear_y=3, shear_z=3)
+FULL = StrainSet.of('full', 8, torsion=4, bend_y=5, bend_z=5, stretch=3, shear_y=4, shear_z=4)
 LADDER = (
     PAPER,
     StrainSet.of('shear', 4, torsion=1, bend_y=3, bend_z=3, stretch=0, shear_y=1, shear_z=1),
