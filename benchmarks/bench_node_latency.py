@@ -167,8 +167,12 @@ def main() -> None:
     if os.environ.get(INNER) == '1':
         nodes = {
             'echo (rclpy alone)': [sys.executable, os.path.join(HERE, 'echo_node.py')],
-            'model node': [sys.executable, '-m', 'rdsr_model.nodes.model_node', '--ros-args',
-                           '-p', 'gravity_enabled:=true'],
+            'model node (strains auto, the default)': [
+                sys.executable, '-m', 'rdsr_model.nodes.model_node', '--ros-args',
+                '-p', 'gravity_enabled:=true'],
+            'model node (strains paper)': [
+                sys.executable, '-m', 'rdsr_model.nodes.model_node', '--ros-args',
+                '-p', 'gravity_enabled:=true', '-p', 'strains:=paper'],
         }
         print(json.dumps({name: run_inner(args.rates, args.seconds, command)
                           for name, command in nodes.items()}))
