@@ -16,11 +16,11 @@
 Strain sets: which strains a solve models, at which Legendre orders (eq. 8), on how many intervals.
 
 ``PAPER`` is the paper's discretisation (18 DOF on two modules). ``FULL`` has all six strains
-(62 DOF): on the study's 56 compared cases its tip is within 0.042 mm of a converged model (torsion
-6, bending 8, stretch 6, shear 6, 16 intervals), where torsion and shear of order 3 were 0.52 mm off.
-``LADDER`` orders the sets ``auto``
-chooses from by cost; each one's coordinates are a subset of the next one's, so an answer of
-one rung is a state of every rung above it (``embedding``).
+(62 DOF): on the study's 56 compared cases its tip is within 0.042 mm of a converged model
+(torsion 6, bending 8, stretch 6, shear 6, 16 intervals), where torsion and shear of order 3
+were 0.52 mm off. ``LADDER`` orders the sets ``auto`` chooses from by cost; each one's
+coordinates are a subset of the next one's, so an answer of one rung is a state of every rung
+above it (``embedding``).
 """
 
 from __future__ import annotations
