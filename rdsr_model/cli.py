@@ -27,12 +27,15 @@ import numpy as np
 
 from .gvs.checks import ValidityCheck, stability
 from .gvs.description import load_description
+from .gvs.model import RobotModel
 from .gvs.sampling import ShapeSampler, pose_rows, sensor_lengths, strains_of
 from .gvs.scene import Scene
 from .gvs.solver import SolverOptions, StaticsSolver
 from .gvs.statics import StaticsProblem
 from .gvs.strain_presets import PRESETS, ladder_of
 from .gvs.strain_selection import StrainSelector
+from .gvs.tip_load_estimation import WRENCH_NAMES, EstimatorOptions, TipLoadEstimator
+from .gvs.yaml_config import read_yaml
 from .gvs.yaml_config import ConfigError
 from .maths.rotations import matrix_to_quaternion
 from .offline.bag_io import BagError
@@ -72,13 +75,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog='rdsr_model', description='GVS statics of rod-driven soft robots.')
     sub = parser.add_subparsers(dest='command', required=True, parser_class=_Parser)
     solve = sub.add_parser('solve', help='solve the statics for one rod-length command')
-    solve.add_argument(
-        '--robot', default=None, help='robot description YAML (default: bundled two-module)'
-    )
-    solve.add_argument(
-        '--rods', type=_floats(None, '--rods'),
-        help='lengths of the actuated rods in m, comma-separated (omit for a robot without)'
-    )
+    _robot_options(solve)
     solve.add_argument(
         '--tip-wrench',
         type=_floats(6, '--tip-wrench'),
@@ -86,27 +83,33 @@ def build_parser() -> argparse.ArgumentParser:
         help='tip wrench (N, N m), base-frame axes unless --tip-frame tip',
     )
     solve.add_argument('--tip-frame', choices=('base', 'tip'), default='base')
-    solve.add_argument(
-        '--gravity',
-        type=_floats(3, '--gravity'),
-        metavar='gx,gy,gz',
-        help="gravity (m/s^2, base frame); default: the description's scene",
-    )
-    solve.add_argument(
-        '--set',
-        action='append',
-        default=[],
-        metavar='dotted.key=value',
-        help='override a description key, e.g. robot.links.module_1.body.density=1100',
-    )
-    samples, tolerance = _model_spec('backbone_samples'), _model_spec('solver_tolerance')
-    solve.add_argument('--samples', type=int, default=samples.default,
-                       help=f'backbone samples ({samples.low:g} to {samples.high:g})')
-    solve.add_argument('--tolerance', type=float, default=tolerance.default,
-                       help=f'scaled residual tolerance ({tolerance.low:g} to {tolerance.high:g})')
     _strain_options(solve, "custom: the description's own strains")
     solve.add_argument('--json', action='store_true', help='print one JSON object')
     solve.add_argument('--plot', metavar='PNG', help='draw the backbone with the sensors marked')
+    est = sub.add_parser('estimate', help='estimate the tip load from measured sensor lengths')
+    _robot_options(est)
+    est.add_argument('--sensors', type=_named_floats('--sensors'), metavar='S1=l1,...',
+                     help='measured sensor lengths in m, by name')
+    est.add_argument('--sensors-file', metavar='YAML',
+                     help='measured sensor lengths in m, a mapping name: length')
+    est.add_argument('--rod-forces', type=_floats(None, '--rod-forces'), metavar='f1,...',
+                     help='measured forces of the actuated rods (N, positive pulls)')
+    est.add_argument('--estimate', choices=('force', 'wrench'), default='force',
+                     help='the tip force, or the force and the moment (default force)')
+    est.add_argument('--unknowns', metavar='fx,fy,...',
+                     help='estimate this subset of fx, fy, fz, mx, my, mz instead')
+    est.add_argument('--tip-frame', choices=('base', 'tip'), default='base',
+                     help='axes of the estimated wrench: base (a dead load) or tip (follower)')
+    est.add_argument('--strains', choices=('full', 'paper', 'custom'), default='full',
+                     help="the estimator's strain field (default full; custom: the "
+                          "description's own)")
+    defaults = EstimatorOptions()
+    for name, unit in (('sensor_noise', 'm'), ('rod_force_noise', 'N'), ('prior_std', 'N')):
+        est.add_argument(f"--{name.replace('_', '-')}", type=float,
+                         default=getattr(defaults, name), metavar=unit.upper(),
+                         help=f'{name.replace("_", " ")} ({unit}; default '
+                              f'{getattr(defaults, name):g})')
+    est.add_argument('--json', action='store_true', help='print one JSON object')
     distro = dict(choices=('jazzy', 'humble'), default='jazzy',
                   help='message definitions; humble writes version-8 bags')
     rep = sub.add_parser('replay', help='replay a recorded bag through the node cores')
@@ -149,6 +152,45 @@ def build_parser() -> argparse.ArgumentParser:
                                       '(default: the bundled params.yaml)')
     rpt.add_argument('--distro', **distro)
     return parser
+
+
+def _robot_options(parser) -> None:
+    """Add the options that say which robot, command and scene: --robot, --rods, --gravity..."""
+    parser.add_argument(
+        '--robot', default=None, help='robot description YAML (default: bundled two-module)')
+    parser.add_argument(
+        '--rods', type=_floats(None, '--rods'),
+        help='lengths of the actuated rods in m, comma-separated (omit for a robot without)')
+    parser.add_argument('--gravity', type=_floats(3, '--gravity'), metavar='gx,gy,gz',
+                        help="gravity (m/s^2, base frame); default: the description's scene")
+    parser.add_argument('--set', action='append', default=[], metavar='dotted.key=value',
+                        help='override a description key, e.g. '
+                             'robot.links.module_1.body.density=1100')
+    samples, tolerance = _model_spec('backbone_samples'), _model_spec('solver_tolerance')
+    parser.add_argument('--samples', type=int, default=samples.default,
+                        help=f'backbone samples ({samples.low:g} to {samples.high:g})')
+    parser.add_argument('--tolerance', type=float, default=tolerance.default,
+                        help=f'scaled residual tolerance ({tolerance.low:g} to '
+                             f'{tolerance.high:g})')
+
+
+def _named_floats(name: str):
+    """Make an argparse type: comma-separated NAME=number pairs, finite, each name once."""
+    def parse(text: str) -> dict[str, float]:
+        out = {}
+        for item in text.split(','):
+            key, sep, value = item.partition('=')
+            try:
+                number = float(value)
+            except ValueError:
+                number = math.nan
+            if not sep or not key.strip() or not math.isfinite(number) or key.strip() in out:
+                raise argparse.ArgumentTypeError(
+                    f'{name}: expected NAME=number pairs, each name once, got {item!r}')
+            out[key.strip()] = number
+        return out
+
+    return parse
 
 
 def _strain_options(parser, custom: str, default: str | None = 'auto') -> None:
@@ -376,35 +418,122 @@ def solve_command(args, started: float) -> int:
                     'decision_time_s': selection.decision_time_s},
     }
     if result.converged:
-        q = result.q
-        samples, tip = ShapeSampler(model, args.samples).poses(q)
-        lengths = sensor_lengths(model, q)
-        strains = strains_of(model, lengths)
-        report.update(
-            {
-                'tip_position': tip[:3, 3].tolist(),
-                'tip_orientation': matrix_to_quaternion(tip[:3, :3]).tolist(),
-                'rod_forces': dict(
-                    zip([rod.name for rod in model.rods], result.rod_forces.tolist())
-                ),
-                'sensor_lengths': dict(zip([s.name for s in model.sensors], lengths.tolist())),
-                'sensor_strains': dict(zip([s.name for s in model.sensors], strains.tolist())),
-                'backbone': pose_rows(samples).tolist(),
-                'q': dict(zip(model.coordinate_names(), q.tolist())),
-            }
-        )
-        check = stability(result.problem, result.x, rods)
-        report.update(stable=check.stable, min_stiffness_eigenvalue=check.min_eigenvalue,
-                      warnings=ValidityCheck(model).warnings(q, result.rod_forces))
+        report.update(_shape_fields(model, result, rods, args.samples))
         if args.plot:
             from .offline.plotting import plot_backbone
 
-            plot_backbone(model, q, args.plot)
+            plot_backbone(model, result.q, args.plot)
     if args.json:
         print(json.dumps(strict_json(report), indent=2, allow_nan=False))
     else:
         _print_summary(report)
     return 0 if result.converged else 1
+
+
+def _shape_fields(model: RobotModel, result, rods: np.ndarray, samples: int) -> dict:
+    """Return what a converged answer reports: tip, forces, sensors, backbone, q and checks."""
+    q = result.q
+    poses, tip = ShapeSampler(model, samples).poses(q)
+    lengths = sensor_lengths(model, q)
+    strains = strains_of(model, lengths)
+    check = stability(result.problem, result.x, rods)
+    return {
+        'tip_position': tip[:3, 3].tolist(),
+        'tip_orientation': matrix_to_quaternion(tip[:3, :3]).tolist(),
+        'rod_forces': dict(zip([rod.name for rod in model.rods], result.rod_forces.tolist())),
+        'sensor_lengths': dict(zip([s.name for s in model.sensors], lengths.tolist())),
+        'sensor_strains': dict(zip([s.name for s in model.sensors], strains.tolist())),
+        'backbone': pose_rows(poses).tolist(),
+        'q': dict(zip(model.coordinate_names(), q.tolist())),
+        'stable': check.stable,
+        'min_stiffness_eigenvalue': check.min_eigenvalue,
+        'warnings': ValidityCheck(model).warnings(q, result.rod_forces),
+    }
+
+
+def estimate_command(args, started: float) -> int:
+    """Estimate the tip load from measured sensor lengths and print it."""
+    _in_range('--samples', args.samples, _model_spec('backbone_samples'))
+    _in_range('--tolerance', args.tolerance, _model_spec('solver_tolerance'))
+    if (args.sensors is None) == (args.sensors_file is None):
+        raise ValueError('--sensors, --sensors-file: give exactly one')
+    unknowns = (tuple(u.strip() for u in args.unknowns.split(',')) if args.unknowns
+                else WRENCH_NAMES[:3] if args.estimate == 'force' else WRENCH_NAMES)
+    options = EstimatorOptions(unknowns=unknowns, sensor_noise=args.sensor_noise,
+                               rod_force_noise=args.rod_force_noise, prior_std=args.prior_std)
+    description = load_description(args.robot or str(config_path('rdsr_two_module.yaml')),
+                                   args.set)
+    model = RobotModel(ladder_of(args.strains)[0].apply(description))
+    gravity = description.gravity if args.gravity is None else args.gravity
+    estimator = TipLoadEstimator(model, gravity, args.tip_frame,
+                                 SolverOptions(tolerance=args.tolerance), options)
+    rods = _rod_command(args.rods, estimator.problem, description.name)
+    measured = _measured_sensors(args, [s.name for s in model.sensors])
+    StaticsSolver(StaticsProblem(model, estimator.problem.scene)).solve(
+        estimator.problem.rest_lengths)          # loads the compiled kernels
+    startup = time.perf_counter() - started
+    estimate = estimator.estimate(rods, measured, args.rod_forces)
+    spread = np.sqrt(np.diag(estimate.covariance))
+    report = {
+        'converged': estimate.converged,
+        'reason': estimate.reason,
+        'frame': args.tip_frame,
+        'unknowns': list(unknowns),
+        'wrench': dict(zip(WRENCH_NAMES, estimate.wrench.tolist())),
+        'std': dict(zip(WRENCH_NAMES, spread.tolist())),
+        'covariance': estimate.covariance.tolist(),
+        'observability': {
+            'singular_values': estimate.observability.singular_values.tolist(),
+            'weak': list(estimate.observability.weak),
+            'weak_std': options.weak_std},
+        'iterations': estimate.iterations,
+        'sensor_residual_rms_m': estimate.sensor_residual_rms,
+        'solve_time_s': estimate.solve_time_s,
+        'startup_s': startup,
+        'strains': {'preset': args.strains, 'set': ladder_of(args.strains)[0].label(),
+                    'dof': model.dof},
+    }
+    if estimate.converged:
+        report.update(_shape_fields(model, estimate.result, rods, args.samples))
+    if args.json:
+        print(json.dumps(strict_json(report), indent=2, allow_nan=False))
+    else:
+        _print_estimate(report)
+    return 0 if estimate.converged else 1
+
+
+def _measured_sensors(args, names: list[str]) -> np.ndarray:
+    """Return the measured lengths in the model's sensor order; ValueError names what is off."""
+    if args.sensors is not None:
+        given, where = args.sensors, '--sensors'
+    else:
+        given, where = read_yaml(args.sensors_file), args.sensors_file
+        if not isinstance(given, dict) or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
+                for v in given.values()):
+            raise ValueError(f'{where}: expected a mapping sensor name: length in m')
+    unknown = sorted(set(given) - set(names))
+    missing = [n for n in names if n not in given]
+    if unknown or missing:
+        raise ValueError(f'{where}: unknown {unknown}, missing {missing}; expected '
+                         f'{names[0]}..{names[-1]}')
+    return np.array([float(given[n]) for n in names])
+
+
+def _print_estimate(report: dict) -> None:
+    state = 'converged' if report['converged'] else 'FAILED'
+    print(f"{state}: {report['reason']}; {report['iterations']} iterations, "
+          f"{1e3 * report['solve_time_s']:.2f} ms (start-up {report['startup_s']:.2f} s)")
+    if not report['converged']:
+        return
+    for name in report['unknowns']:
+        unit = 'N' if name.startswith('f') else 'N m'
+        print(f"  {name} = {report['wrench'][name]:+.4f} {unit} (std {report['std'][name]:.4f})")
+    print(f"frame: {report['frame']}; sensor residual rms "
+          f"{1e3 * report['sensor_residual_rms_m']:.4f} mm")
+    for weak in report['observability']['weak']:
+        print(f'weakly observable: {weak} (the prior answers it, not the data)')
+    print('tip position (m): ' + ', '.join(f'{v:.5f}' for v in report['tip_position']))
 
 
 def _rod_command(rods, problem: StaticsProblem, robot: str) -> np.ndarray:
@@ -459,6 +588,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == 'solve':
             return solve_command(args, started)
+        if args.command == 'estimate':
+            return estimate_command(args, started)
         return commands[args.command](args)
     except (ConfigError, ValueError, BagError) as err:
         print(f'rdsr_model: error: {err}', file=sys.stderr)

@@ -214,3 +214,56 @@ def test_session_calibrate_replay_report(tmp_path):
         assert bad.returncode == 2 and bad.stderr.strip().splitlines() == [
             f'rdsr_model: error: {args[-2]} {tmp_path / "file"}: exists and is not a folder']
     assert not (tmp_path / 'y').exists()
+
+
+def measured_sensors(wrench, *extra):
+    """Return the full model's sensor lengths under a tip wrench, as --sensors text."""
+    out = run('solve', '--rods', S, '--gravity', '9.81,0,0', '--strains', 'full',
+              '--tip-wrench', ','.join(map(str, wrench)), '--json', *extra)
+    report = json.loads(out.stdout)
+    return report['sensor_lengths'], report['rod_forces']
+
+
+def test_estimate_gives_the_load_back_as_strict_json(tmp_path):
+    sensors, forces = measured_sensors([0.5, 1.2, -0.8, 0, 0, 0])
+    text = ','.join(f'{k}={v!r}' for k, v in sensors.items())
+    out = run('estimate', '--rods', S, '--gravity', '9.81,0,0', '--sensors', text, '--json')
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    for key in ('converged', 'wrench', 'std', 'covariance', 'observability', 'iterations',
+                'sensor_residual_rms_m', 'solve_time_s', 'tip_position', 'rod_forces',
+                'backbone', 'stable'):
+        assert key in report
+    assert report['converged'] and report['unknowns'] == ['fx', 'fy', 'fz']
+    got = [report['wrench'][k] for k in ('fx', 'fy', 'fz', 'mx', 'my', 'mz')]
+    assert got == pytest.approx([0.5, 1.2, -0.8, 0, 0, 0], abs=1e-3)
+    assert len(report['covariance']) == 6 and report['std']['mx'] == 0.0
+    assert report['observability']['weak'] == []
+    # The same from a file, with the rod forces, estimating the wrench.
+    (tmp_path / 'sensors.yaml').write_text(
+        '\n'.join(f'{k}: {v!r}' for k, v in sensors.items()))
+    out = run('estimate', '--rods', S, '--gravity', '9.81,0,0', '--sensors-file',
+              str(tmp_path / 'sensors.yaml'), '--estimate', 'wrench', '--rod-forces',
+              ','.join(repr(forces[f'rod_{i}']) for i in range(1, 7)), '--json')
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report['unknowns'] == ['fx', 'fy', 'fz', 'mx', 'my', 'mz']
+    assert report['wrench']['fy'] == pytest.approx(1.2, abs=1e-3)
+    assert report['std']['fx'] > 0 and report['std']['mz'] > 0
+
+
+@pytest.mark.parametrize('args, fragment', [
+    ([], '--sensors, --sensors-file: give exactly one'),
+    (['--sensors', 'S1=0.05,S1=0.05'], '--sensors: expected NAME=number pairs, each name once'),
+    (['--sensors', 'S1=nan'], "--sensors: expected NAME=number pairs, each name once, got "
+                              "'S1=nan'"),
+    (['--sensors', 'S1=0.05'], "--sensors: unknown [], missing ['S2'"),
+    (['--sensors', 'S1=0.05', '--unknowns', 'fx,tz'], "unknowns: ['fx', 'tz']; accepted"),
+    (['--sensors', 'S1=0.05', '--sensor-noise', '0'], 'sensor_noise: 0.0; accepted range'),
+    (['--sensors-file', '/nonexistent.yaml'], 'cannot read'),
+])
+def test_estimate_bad_arguments_give_one_line_and_exit_2(args, fragment):
+    out = run('estimate', '--rods', S, *args)
+    assert out.returncode == 2, out.stdout + out.stderr
+    lines = out.stderr.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0], out.stderr

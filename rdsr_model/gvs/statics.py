@@ -38,9 +38,14 @@ from .scene import Scene
 
 
 class StaticsProblem:
-    """Residual and Jacobian of one robot in one scene."""
+    """
+    Residual and Jacobian of one robot in one scene.
 
-    def __init__(self, model: RobotModel, scene: Scene):
+    ``tip_load``: keep a tip load even while the scene's is zero (or absent), so that
+    ``set_tip_wrench`` and ``tip_wrench_rate`` work from zero, as a tip-load estimate needs.
+    """
+
+    def __init__(self, model: RobotModel, scene: Scene, tip_load: bool = False):
         self.model = model
         self.scene = scene
         self.active = np.array(
@@ -66,7 +71,8 @@ class StaticsProblem:
         self.tree = None
         self.load_version = 0
         self._tip = None  # (index of the tip load among the point loads, 0 dead / 1 follower)
-        if scene.has_loads:
+        self._tip_load = tip_load
+        if scene.has_loads or tip_load:
             self._build_loads()
 
     def _build_loads(self) -> None:
@@ -101,15 +107,11 @@ class StaticsProblem:
                             np.concatenate([np.zeros(3), weight * scene.gravity]),
                             True,
                         )
-        if scene.has_tip_wrench:
+        if scene.has_tip_wrench or self._tip_load:
             last = len(model.links) - 1
             tip_point = len(points)
-            add(
-                last,
-                model.links[last].length,
-                _moment_first(scene.tip_wrench),
-                scene.tip_frame == 'base',
-            )
+            wrench = scene.tip_wrench if scene.tip_wrench is not None else np.zeros(6)
+            add(last, model.links[last].length, _moment_first(wrench), scene.tip_frame == 'base')
         names = [link.name for link in model.links]
         for pw in scene.point_wrenches:
             if pw.link not in names:
@@ -126,7 +128,7 @@ class StaticsProblem:
         self.tree = tree
         self._stations = stations
         self._point_loads = (np.array(dead), np.array(follower))
-        if scene.has_tip_wrench:
+        if scene.has_tip_wrench or self._tip_load:
             self._tip = (tip_point, 0 if scene.tip_frame == 'base' else 1)
         self._assemble_loads()
 
@@ -210,6 +212,27 @@ class StaticsProblem:
         if self.tree is not None:
             rate[:self.dof] = -generalized_load(self.tree, x[:self.dof], self.model.base,
                                                 self.dead, self.follower, False)[0]
+        return rate
+
+    def tip_wrench_rate(self, x: np.ndarray) -> np.ndarray:
+        """
+        Return dr/dw (size, 6) for the tip wrench w = (fx, fy, fz, mx, my, mz), in its frame.
+
+        Q_e is linear in the loads (eq. 15), so column i is -Q_e(q) of the unit wrench e_i at
+        the tip alone; it does not depend on w.
+        """
+        if self._tip is None:
+            raise ValueError('tip_wrench: this problem was built without a tip load')
+        point, kind = self._tip
+        station = self._stations[point]
+        rate = np.zeros((self.size, 6))
+        empty = np.zeros((self.tree.size, 6))
+        for i, unit in enumerate(np.eye(6)):
+            rows = empty.copy()
+            rows[station] = _moment_first(unit)
+            dead, follower = (rows, empty) if kind == 0 else (empty, rows)
+            rate[:self.dof, i] = -generalized_load(self.tree, x[:self.dof], self.model.base,
+                                                   dead, follower, False)[0]
         return rate
 
     def merit(self, r: np.ndarray) -> float:

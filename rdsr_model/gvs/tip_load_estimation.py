@@ -1,0 +1,282 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Tip-load sensing: the tip wrench from the measured sensor lengths (the paper's future work).
+
+The unknowns z are a subset of the tip wrench w = (fx, fy, fz, mx, my, mz), moments divided by
+the body length L so that every unknown is a force (N) at the tip. For a rod command l, measured
+sensor lengths s_m (standard deviation sigma_s each), tare offsets c and, optionally, measured
+rod forces f_m (sigma_f), the estimate minimises
+
+    |(s_m - c - s(q))/sigma_s|^2 + |(f_m - u)/sigma_f|^2 + |(z - z_p)/sigma_p|^2
+
+subject to the statics r(x; w) = 0 (eq. 12), x = (q, u), by Gauss-Newton on z. The
+sensitivities come from the implicit function theorem at the solved x: dx/dz = -J^-1 dr/dz
+with dr/dw from ``StaticsProblem.tip_wrench_rate``, ds/dz = (ds/dq)(dq/dz), du/dz from the
+same dx/dz: no finite differences. Each iteration solves the statics warm from the last.
+
+With A the whitened sensitivities stacked on the prior's, the covariance of z is (A^T A)^-1.
+Observability is read from the data alone: the singular values of the whitened measurement
+sensitivities; along a right singular vector v with singular value sv the data fix z to
+1 / sv (N), and a direction where that exceeds ``weak_std`` is weakly observable, answered by the
+prior, not by noise.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg.lapack import dgetrf, dgetrs
+
+from .model import RobotModel
+from .sampling import sensor_lengths
+from .scene import Scene
+from .solver import SolverOptions, StaticResult, StaticsSolver
+from .statics import StaticsProblem
+
+WRENCH_NAMES = ('fx', 'fy', 'fz', 'mx', 'my', 'mz')
+CONVERGED = 'converged'
+LINE_SEARCH_TRIALS = 8
+
+
+@dataclass(frozen=True)
+class EstimatorOptions:
+    """What is estimated, the noise and the prior; checked on construction."""
+
+    unknowns: tuple[str, ...] = ('fx', 'fy', 'fz')
+    sensor_noise: float = 1e-4       # m, standard deviation of a measured sensor length
+    rod_force_noise: float = 0.05    # N, of a measured rod force
+    prior_std: float = 10.0          # N (moments / L); inf: no prior
+    weak_std: float = 0.5            # N: a direction the data fix less well is weakly observable
+    max_iterations: int = 20
+    step_tolerance: float = 1e-5     # N: converged when no unknown would move more,
+    relative_tolerance: float = 1e-2  # or more than this of its standard deviation
+    max_step: float = 1.0            # N, largest change of an unknown on one step
+
+    def __post_init__(self):
+        unknown = [u for u in self.unknowns if u not in WRENCH_NAMES]
+        if unknown or not self.unknowns or len(set(self.unknowns)) != len(self.unknowns):
+            raise ValueError(f'unknowns: {list(self.unknowns)}; accepted: distinct names of '
+                             f'{", ".join(WRENCH_NAMES)}')
+        for name in ('sensor_noise', 'rod_force_noise', 'weak_std', 'step_tolerance',
+                     'relative_tolerance', 'max_step'):
+            value = getattr(self, name)
+            if not 0.0 < value < math.inf:
+                raise ValueError(f'{name}: {value}; accepted range (0, inf)')
+        if not 0.0 < self.prior_std <= math.inf:
+            raise ValueError(f'prior_std: {self.prior_std}; accepted range (0, inf]')
+        if not 1 <= self.max_iterations <= 1000:
+            raise ValueError(f'max_iterations: {self.max_iterations}; accepted range [1, 1000]')
+
+    @property
+    def index(self) -> np.ndarray:
+        """Return the indices of the unknowns in (fx, fy, fz, mx, my, mz)."""
+        return np.array([WRENCH_NAMES.index(u) for u in self.unknowns])
+
+
+@dataclass(frozen=True)
+class Observability:
+    """Singular values (1/N) of the whitened data sensitivities and the weak directions."""
+
+    singular_values: np.ndarray
+    directions: np.ndarray          # rows: right singular vectors over the unknowns
+    weak: tuple[str, ...]           # e.g. '0.99 mx + 0.12 fz', one per weak direction
+
+
+@dataclass(frozen=True)
+class TipLoadEstimate:
+    """An estimate of the tip wrench, with its covariance and the shape it causes."""
+
+    converged: bool
+    reason: str
+    wrench: np.ndarray               # fx, fy, fz (N), mx, my, mz (N m); not estimated: 0
+    covariance: np.ndarray           # 6 x 6 in N and N m; rows of what is not estimated: 0
+    observability: Observability
+    iterations: int
+    sensor_residual_rms: float       # m, measured minus predicted after the fit
+    solve_time_s: float
+    result: StaticResult | None = field(default=None, repr=False)   # the shape, when converged
+
+
+class TipLoadEstimator:
+    """Estimates the tip wrench of one robot, in 'base' or 'tip' axes, warm from the last."""
+
+    def __init__(self, model: RobotModel, gravity=(0.0, 0.0, 0.0), frame: str = 'base',
+                 solver_options: SolverOptions | None = None,
+                 options: EstimatorOptions | None = None):
+        if model.sensor_paths is None:
+            raise ValueError(f'{model.description.name}: no sensors to estimate a load from')
+        self.model = model
+        self.options = options or EstimatorOptions()
+        self.problem = StaticsProblem(model, Scene(gravity=gravity, tip_frame=frame),
+                                      tip_load=True)
+        self.solver = StaticsSolver(self.problem, solver_options)
+        self.unit = np.array([1.0, 1.0, 1.0] + [model.total_length] * 3)  # w = unit * z
+
+    def estimate(self, lengths, measured, rod_forces=None, offsets=None,
+                 previous: TipLoadEstimate | None = None) -> TipLoadEstimate:
+        """
+        Estimate the tip wrench for a rod command and measured sensor lengths (m, S1..Sn).
+
+        ``rod_forces`` (N, the actuated rods), when measured, join the data; ``offsets`` (m)
+        are the tare offsets, subtracted from the measurements; ``previous`` warm-starts.
+        """
+        started = time.perf_counter()
+        opts, index = self.options, self.options.index
+        lengths = self.solver.check_lengths(lengths)
+        data = self._data(measured, rod_forces, offsets)
+        z, last = np.zeros(index.size), None
+        if previous is not None and previous.converged:
+            z, last = previous.wrench[index] / self.unit[index], previous.result
+        linear = self._linearise(z, lengths, data, last)
+        if linear[0] is None:
+            return self._failed(f'statics failed at the first load: {linear[2]}', 0, started)
+        for iteration in range(1, opts.max_iterations + 1):
+            result, rows, residual = linear
+            design, target = self._system(z, rows, residual)
+            cost = float(target @ target)
+            step = np.linalg.lstsq(design, -target, rcond=None)[0]        # Gauss-Newton
+            spread = np.sqrt(np.diag(np.linalg.pinv(design.T @ design)))
+            small = np.maximum(opts.step_tolerance, opts.relative_tolerance * spread)
+            if np.all(np.abs(step) <= small):
+                break                   # z is the estimate, linearised where it is
+            step *= min(1.0, opts.max_step / np.max(np.abs(step)))
+            for _ in range(LINE_SEARCH_TRIALS):     # a shorter step until the cost falls
+                trial = self._linearise(z + step, lengths, data, result)
+                if trial[0] is not None:
+                    trial_target = self._system(z + step, trial[1], trial[2])[1]
+                    if trial_target @ trial_target <= cost:
+                        break
+                step *= 0.5
+            else:
+                if trial[0] is None:
+                    return self._failed(f'statics failed at the trial load: {trial[2]}',
+                                        iteration, started)
+                break       # no shorter step lowers the cost: z is the minimum found
+            z, linear = z + step, trial
+            if np.all(np.abs(step) <= small):
+                break                   # the line search took a step this small: done
+        else:
+            return self._failed(f'no convergence in {opts.max_iterations} iterations',
+                                opts.max_iterations, started)
+        result, rows, residual = linear
+        design = self._system(z, rows, residual)[0]
+        scale = self.unit[index]
+        covariance = np.zeros((6, 6))
+        covariance[np.ix_(index, index)] = scale[:, None] * np.linalg.pinv(
+            design.T @ design) * scale[None, :]
+        wrench = np.zeros(6)
+        wrench[index] = scale * z
+        n_sensors = data['sensors'].size
+        fitted = residual[:n_sensors] * opts.sensor_noise
+        return TipLoadEstimate(
+            converged=True, reason=CONVERGED, wrench=wrench, covariance=covariance,
+            observability=self._observability(rows), iterations=iteration,
+            sensor_residual_rms=float(np.sqrt(np.mean(fitted**2))),
+            solve_time_s=time.perf_counter() - started, result=result)
+
+    def tare(self, lengths, measured) -> np.ndarray:
+        """Return per-sensor offsets (m): measured minus predicted, the tip known unloaded."""
+        self.problem.set_tip_wrench(np.zeros(6))
+        result = self.solver.solve(lengths).require()
+        return np.asarray(measured, dtype=float) - sensor_lengths(self.model, result.q)
+
+    # -- steps --------------------------------------------------------------
+    def _data(self, measured, rod_forces, offsets) -> dict:
+        """Check and gather the measurements; ValueError names the field and its size."""
+        n = len(self.model.sensors)
+        measured = np.asarray(measured, dtype=float).reshape(-1)
+        if measured.size != n or not np.all(np.isfinite(measured)):
+            raise ValueError(f'sensors: expected {n} finite lengths in m (S1..S{n}), got '
+                             f'{measured.size}')
+        offsets = np.zeros(n) if offsets is None else np.asarray(offsets, dtype=float)
+        if offsets.shape != (n,) or not np.all(np.isfinite(offsets)):
+            raise ValueError(f'offsets: expected {n} finite values in m')
+        rods = self.problem.active_index.size
+        if rod_forces is not None:
+            rod_forces = np.asarray(rod_forces, dtype=float).reshape(-1)
+            if rod_forces.size != rods or not np.all(np.isfinite(rod_forces)):
+                raise ValueError(f'rod_forces: expected {rods} finite forces in N '
+                                 f'({", ".join(self.problem.rod_names)})')
+        return {'sensors': measured - offsets, 'rod_forces': rod_forces}
+
+    def _linearise(self, z: np.ndarray, lengths, data: dict, last: StaticResult | None):
+        """
+        Solve the statics at z; return the result, the whitened rows d(residual)/dz, residual.
+
+        The residual is (predicted - measured) / sigma, so a Gauss-Newton step solves
+        rows dz = -residual (with the prior's rows below).
+        """
+        opts, p, index = self.options, self.problem, self.options.index
+        wrench = np.zeros(6)
+        wrench[index] = self.unit[index] * z
+        p.set_tip_wrench(wrench)
+        result = self.solver.solve(lengths, last)
+        if not result.converged:
+            return None, None, result.reason
+        x, n = result.x, p.dof
+        _, jac = p.evaluate(x, lengths)
+        rate = p.tip_wrench_rate(x)[:, index] * self.unit[index]       # dr/dz
+        # dx/dz = -J^-1 dr/dz, solved as (R J C) y = R dr/dz, dx = -C y (the solver's scaling).
+        lu, piv, info = dgetrf(jac * p.jacobian_scale)
+        if info != 0:
+            return None, None, 'singular Jacobian at the trial load'
+        dx = -p.col_scale[:, None] * dgetrs(lu, piv, rate / p.row_scale[:, None])[0]
+        predicted, ds_dq = self.model.sensor_paths.lengths_and_jacobian(x[:n])[:2]
+        rows = [ds_dq @ dx[:n] / opts.sensor_noise]
+        residual = [(predicted - data['sensors']) / opts.sensor_noise]
+        if data['rod_forces'] is not None:
+            rows.append(dx[n:] / opts.rod_force_noise)
+            residual.append((x[n:] - data['rod_forces']) / opts.rod_force_noise)
+        return result, np.vstack(rows), np.concatenate(residual)
+
+    def _system(self, z: np.ndarray, rows: np.ndarray, residual: np.ndarray
+                ) -> tuple[np.ndarray, np.ndarray]:
+        """Return the whitened rows and residual of the data with the prior's (zero mean) below."""
+        if math.isinf(self.options.prior_std):
+            return rows, residual
+        k = z.size
+        return (np.vstack([rows, np.eye(k) / self.options.prior_std]),
+                np.concatenate([residual, z / self.options.prior_std]))
+
+    def _observability(self, rows: np.ndarray) -> Observability:
+        _, values, directions = np.linalg.svd(rows, full_matrices=False)
+        k = rows.shape[1]
+        values = np.concatenate([values, np.zeros(k - values.size)])
+        if directions.shape[0] < k:       # fewer data than unknowns: complete the basis
+            directions = np.linalg.svd(np.vstack([rows, np.zeros((k, k))]))[2]
+        weak = tuple(self._describe(v) for sv, v in zip(values, directions)
+                     if sv == 0.0 or 1.0 / sv > self.options.weak_std)
+        return Observability(values, directions, weak)
+
+    def _describe(self, direction: np.ndarray) -> str:
+        """Return a direction over the unknowns as words: '0.99 mx + 0.12 fz'."""
+        order = np.argsort(-np.abs(direction))
+        sign = 1.0 if direction[order[0]] >= 0 else -1.0
+        terms = [f'{sign * direction[i]:+.2f} {self.options.unknowns[i]}' for i in order
+                 if abs(direction[i]) >= 0.1]
+        return ' '.join(terms).lstrip('+').replace(' +', ' + ').replace(' -', ' - ')
+
+    def _failed(self, reason: str, iterations: int, started: float) -> TipLoadEstimate:
+        k = self.options.index.size
+        return TipLoadEstimate(
+            converged=False, reason=reason, wrench=np.full(6, np.nan),
+            covariance=np.full((6, 6), np.nan),
+            observability=Observability(np.full(k, np.nan), np.full((k, k), np.nan), ()),
+            iterations=iterations, sensor_residual_rms=math.nan,
+            solve_time_s=time.perf_counter() - started)

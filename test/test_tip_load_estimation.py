@@ -1,0 +1,198 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Tip-load sensing: recovery, sensitivities, covariance and observability."""
+
+import numpy as np
+import pytest
+from scipy.stats import chi2
+
+from rdsr_model.gvs.description import load_description
+from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs.sampling import sensor_lengths
+from rdsr_model.gvs.scene import Scene
+from rdsr_model.gvs.solver import StaticsSolver
+from rdsr_model.gvs.statics import StaticsProblem
+from rdsr_model.gvs.strain_presets import LADDER
+from rdsr_model.gvs.tip_load_estimation import EstimatorOptions, TipLoadEstimator
+from support import CONFIG, central_difference
+
+HANGING = [9.81, 0.0, 0.0]
+S = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+STRAIGHT = np.array([0.160, 0.160, 0.160, 0.330, 0.330, 0.330])
+WRENCH = ('fx', 'fy', 'fz', 'mx', 'my', 'mz')
+
+
+@pytest.fixture(scope='module')
+def medium():
+    """Make the two-module robot with torsion, shear and stretch (the ladder's medium rung)."""
+    return RobotModel(LADDER[2].apply(load_description(CONFIG / 'rdsr_two_module.yaml')))
+
+
+def truth(model, rods, wrench, frame='base'):
+    """Solve the statics under a known tip wrench; return the sensor lengths and the result."""
+    problem = StaticsProblem(model, Scene(gravity=HANGING, tip_wrench=wrench, tip_frame=frame))
+    result = StaticsSolver(problem).solve(rods).require()
+    return sensor_lengths(model, result.q), result
+
+
+@pytest.mark.parametrize('frame', ['base', 'tip'])
+def test_the_tip_wrench_rate_is_the_derivative_of_the_residual(medium, frame):
+    problem = StaticsProblem(medium, Scene(gravity=HANGING, tip_frame=frame), tip_load=True)
+    _, result = truth(medium, S, [0.3, -0.5, 0.8, 0.01, -0.02, 0.01], frame)
+
+    def residual(w):
+        problem.set_tip_wrench(w)
+        return problem.residual(result.x, S)
+
+    numeric = central_difference(residual, np.array([0.3, -0.5, 0.8, 0.01, -0.02, 0.01]), 1e-4)
+    assert np.allclose(problem.tip_wrench_rate(result.x), numeric, rtol=1e-7, atol=1e-9)
+
+
+def test_the_sensitivities_are_those_of_whole_solves(medium):
+    """Rows of the fit (implicit function theorem) against finite differences of solves."""
+    estimator = TipLoadEstimator(medium, HANGING, options=EstimatorOptions(unknowns=WRENCH))
+    w0 = np.array([0.4, 0.9, -0.6, 0.005, -0.01, 0.02])
+    z0 = w0 / estimator.unit
+    measured = sensor_lengths(medium, truth(medium, S, w0)[1].q)
+    data = estimator._data(measured, None, None)
+    _, rows, _ = estimator._linearise(z0, S, data, None)
+
+    def predicted(z):
+        return sensor_lengths(medium, truth(medium, S, z * estimator.unit)[1].q) / 1e-4
+
+    assert np.allclose(rows, central_difference(predicted, z0, 1e-4), rtol=1e-5, atol=1e-5)
+
+
+@pytest.mark.parametrize('unknowns, wrench', [
+    (('fx', 'fy', 'fz'), [0.5, 1.2, -0.8, 0, 0, 0]),
+    (WRENCH, [0.5, 1.2, -0.8, 0.02, -0.03, 0.015]),
+])
+def test_noise_free_data_give_the_load_back(medium, unknowns, wrench):
+    measured, result = truth(medium, S, wrench)
+    estimator = TipLoadEstimator(medium, HANGING, options=EstimatorOptions(
+        unknowns=unknowns, prior_std=np.inf, relative_tolerance=1e-6))
+    estimate = estimator.estimate(S, measured)
+    assert estimate.converged, estimate.reason
+    assert np.allclose(estimate.wrench, wrench, atol=1e-5)
+    assert np.allclose(estimate.result.x, result.x, atol=1e-8)
+    assert estimate.sensor_residual_rms < 1e-9
+    again = estimator.estimate(S, measured, previous=estimate)      # warm: one linearisation
+    assert again.iterations == 1 and np.allclose(again.wrench, wrench, atol=1e-5)
+
+
+def test_the_covariance_matches_the_scatter(medium):
+    """Over 200 noisy samples, the 95 % ellipsoid holds 90-99 % of the estimates."""
+    rng = np.random.default_rng(3)
+    wrench = np.array([0.3, 1.0, -0.7, 0, 0, 0])
+    clean, _ = truth(medium, S, wrench)
+    options = EstimatorOptions(sensor_noise=1e-4, prior_std=np.inf)
+    estimator = TipLoadEstimator(medium, HANGING, options=options)
+    inside, previous, errors = 0, None, []
+    limit = chi2.ppf(0.95, 3)
+    for _ in range(200):
+        noisy = clean + options.sensor_noise * rng.standard_normal(clean.size)
+        estimate = estimator.estimate(S, noisy, previous=previous)
+        assert estimate.converged, estimate.reason
+        error = (estimate.wrench - wrench)[:3]
+        inside += error @ np.linalg.solve(estimate.covariance[:3, :3], error) <= limit
+        errors.append(error)
+        previous = estimate
+    assert 0.90 <= inside / 200 <= 0.99
+    spread = np.cov(np.array(errors).T)
+    assert np.allclose(np.sqrt(np.diag(spread)), np.sqrt(np.diag(estimate.covariance[:3, :3])),
+                       rtol=0.2)
+
+
+@pytest.mark.parametrize('rung', [0, 2])
+def test_an_unobservable_moment_is_reported_not_answered_with_noise(rung, medium):
+    """
+    Straight, hanging with a weight: a moment about the axis changes no sensor's length.
+
+    The paper's strains have no torsion at all, so the moment stays unobservable under noise.
+    With torsion (medium), it is unobservable where no transverse load bends the section: a
+    transverse load makes the twist turn the bent section under the sensors, so noise that
+    reads as one makes the moment weakly observable, and the fit says so.
+    """
+    model = medium if rung == 2 else RobotModel(
+        LADDER[rung].apply(load_description(CONFIG / 'rdsr_two_module.yaml')))
+    clean, _ = truth(model, STRAIGHT, [0.5, 0, 0, 0, 0, 0])
+    options = EstimatorOptions(unknowns=('fy', 'fz', 'mx'), prior_std=1.0)
+    estimator = TipLoadEstimator(model, HANGING, options=options)
+    noise = 0.0 if rung else options.sensor_noise
+    noisy = clean + noise * np.random.default_rng(5).standard_normal(clean.size)
+    estimate = estimator.estimate(STRAIGHT, noisy)
+    assert estimate.converged, estimate.reason
+    assert estimate.observability.weak == ('1.00 mx',)
+    mx_std = np.sqrt(estimate.covariance[3, 3]) / estimator.unit[3]
+    if noise == 0.0:
+        assert estimate.observability.singular_values[-1] < 1e-6
+        assert mx_std == pytest.approx(options.prior_std, rel=1e-3)   # the prior's
+        assert abs(estimate.wrench[3]) < 1e-6    # the prior's mean, not the noise
+    else:               # the noise bends the fit a little: the data still add next to nothing
+        assert mx_std > 0.8 * options.prior_std
+        assert abs(estimate.wrench[3]) / estimator.unit[3] < 2 * mx_std
+    for axis in (1, 2):                          # the transverse force is observed
+        assert abs(estimate.wrench[axis]) <= 4 * np.sqrt(estimate.covariance[axis, axis]) < 0.1
+    if rung == 2:
+        noisy = clean + options.sensor_noise * np.random.default_rng(5).standard_normal(
+            clean.size)
+        weakly = estimator.estimate(STRAIGHT, noisy)
+        spread = np.sqrt(np.diag(weakly.covariance))
+        assert spread[3] / estimator.unit[3] > 5 * max(spread[1], spread[2])
+
+
+def test_measured_rod_forces_make_the_axial_force_observable(medium):
+    """The issue's figures: sensors move ~0.035 mm/N axially, rod forces 0.58 N/N."""
+    clean, result = truth(medium, STRAIGHT, [1.0, 0, 0, 0, 0, 0])
+    estimator = TipLoadEstimator(medium, HANGING)
+    alone = estimator.estimate(STRAIGHT, clean)
+    assert any(w.startswith('1.00 fx') for w in alone.observability.weak)
+    forces = result.rod_forces[estimator.problem.active_index]
+    both = estimator.estimate(STRAIGHT, clean, rod_forces=forces)
+    assert both.observability.weak == ()
+    assert np.sqrt(both.covariance[0, 0]) < 0.2 * np.sqrt(alone.covariance[0, 0])
+
+
+def test_tare_offsets_are_removed(medium):
+    offsets = np.random.default_rng(2).normal(scale=5e-4, size=len(medium.sensors))
+    unloaded, _ = truth(medium, S, None)
+    estimator = TipLoadEstimator(medium, HANGING, options=EstimatorOptions(
+        prior_std=np.inf, relative_tolerance=1e-6))
+    tared = estimator.tare(S, unloaded + offsets)
+    assert np.allclose(tared, offsets, atol=1e-12)
+    loaded, _ = truth(medium, S, [0.2, -0.6, 0.9, 0, 0, 0])
+    estimate = estimator.estimate(S, loaded + offsets, offsets=tared)
+    assert np.allclose(estimate.wrench, [0.2, -0.6, 0.9, 0, 0, 0], atol=1e-5)
+
+
+@pytest.mark.parametrize('kwargs, fragment', [
+    ({'measured': np.zeros(5)}, 'sensors: expected 18 finite lengths in m'),
+    ({'measured': np.full(18, np.nan)}, 'sensors: expected 18 finite lengths'),
+    ({'rod_forces': np.zeros(2)}, 'rod_forces: expected 6 finite forces in N (rod_1'),
+    ({'offsets': np.zeros(3)}, 'offsets: expected 18 finite values in m'),
+])
+def test_bad_measurements_name_the_field(medium, kwargs, fragment):
+    args = dict(measured=np.full(18, 0.05), rod_forces=None, offsets=None)
+    args.update(kwargs)
+    estimator = TipLoadEstimator(medium, HANGING)
+    with pytest.raises(ValueError, match=fragment.replace('(', r'\(')):
+        estimator.estimate(S, args['measured'], args['rod_forces'], args['offsets'])
+
+
+def test_options_are_checked():
+    with pytest.raises(ValueError, match="unknowns: \\['fx', 'tz'\\]; accepted"):
+        EstimatorOptions(unknowns=('fx', 'tz'))
+    with pytest.raises(ValueError, match='sensor_noise: 0.0; accepted range'):
+        EstimatorOptions(sensor_noise=0.0)
