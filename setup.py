@@ -64,6 +64,7 @@ setup(
             'rdsr_model = rdsr_model.cli:main',
             'model_node = rdsr_model.nodes.model_node:main',
             'sensor_node = rdsr_model.nodes.sensor_node:main',
+            'estimator_node = rdsr_model.nodes.estimator_node:main',
         ]
     },
 )

@@ -44,3 +44,26 @@
     min_length_ratio: 0.5          # plausible measured lengths: [0.5, 2] x rest length
     max_length_ratio: 2.0
     diagnostics_period: 0.1
+/estimator_node:
+  ros__parameters:
+    robot_description: ''
+    rod_lengths_topic: rod_lengths
+    measured_topic: pss_lengths/measured
+    rod_forces_topic: rod_forces/measured
+    tare_topic: tip_wrench/tare     # std_msgs/Empty: the next measurement is the unloaded tare
+    queue_depth: 100
+    base_frame: base_link
+    tip_frame: rdsr_tip
+    estimate_frame: base            # base | tip: the axes of tip_wrench/estimated
+    estimate: force                 # force | wrench (force and moment)
+    strains: full                   # full | paper
+    gravity_enabled: true
+    gravity: [9.81, 0.0, 0.0]
+    sensor_noise: 0.0001            # m, per sensor length
+    rod_force_noise: 0.05           # N
+    prior_std: 10.0                 # N (moments / body length)
+    weak_std: 0.5                   # N: a direction known worse than this is weakly observable
+    use_rod_forces: true
+    rod_force_timeout: 0.5          # s
+    solver_tolerance: 1.0e-10
+    diagnostics_period: 0.1

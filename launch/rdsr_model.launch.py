@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Start the model and sensor nodes with config/params.yaml."""
+"""Start the model, sensor and tip-load estimator nodes with config/params.yaml."""
 
 import os
 
@@ -35,6 +35,12 @@ def generate_launch_description():
                 package='rdsr_model',
                 executable='sensor_node',
                 name='sensor_node',
+                parameters=[params],
+            ),
+            Node(
+                package='rdsr_model',
+                executable='estimator_node',
+                name='estimator_node',
                 parameters=[params],
             ),
         ]

@@ -192,10 +192,11 @@ def test_params_yaml_matches_the_parameter_tables():
     import yaml
     from support import CONFIG
 
-    from rdsr_model.cores.parameters import SENSOR_PARAMETERS
+    from rdsr_model.cores.parameters import ESTIMATOR_PARAMETERS, SENSOR_PARAMETERS
 
     data = yaml.safe_load((CONFIG / 'params.yaml').read_text())
-    for node, specs in (('/model_node', MODEL_PARAMETERS), ('/sensor_node', SENSOR_PARAMETERS)):
+    for node, specs in (('/model_node', MODEL_PARAMETERS), ('/sensor_node', SENSOR_PARAMETERS),
+                        ('/estimator_node', ESTIMATOR_PARAMETERS)):
         values = data[node]['ros__parameters']
         assert set(values) == {spec.name for spec in specs}
         for spec in specs:

@@ -90,6 +90,8 @@ if INNER:
 
     from rdsr_model.cores import messages as msgs
     from rdsr_model.cores.model_core import ModelCore
+    from rdsr_model.cores.estimator_core import EstimatorCore
+    from rdsr_model.nodes.estimator_node import EstimatorNode
     from rdsr_model.nodes.model_node import ModelNode
     from rdsr_model.nodes.sensor_node import SensorNode
 
@@ -105,6 +107,8 @@ if INNER:
             '/diagnostics': DiagnosticArray,
             'pss_lengths/measured': JointState,
             'pss_lengths/error': JointState,
+            'tip_wrench/estimated': WrenchStamped,
+            'tip_wrench/estimated/covariance': Float64MultiArray,
         }
 
         def __init__(self):
@@ -117,6 +121,7 @@ if INNER:
             self.wrench = self.node.create_publisher(WrenchStamped, 'tip_wrench', 10)
             self.voltages = self.node.create_publisher(Float64MultiArray, 'daq/voltages', 10)
             self.predicted = self.node.create_publisher(JointState, 'pss_lengths/predicted', 10)
+            self.measured = self.node.create_publisher(JointState, 'pss_lengths/measured', 10)
 
         def _recorder(self, topic):
             def record(msg):
@@ -163,16 +168,17 @@ if INNER:
         every = [Parameter('marker_period', value=0.0), Parameter('diagnostics_period', value=0.0)]
         model = ModelNode(parameter_overrides=every)
         sensor = SensorNode(parameter_overrides=every[1:])
+        estimator = EstimatorNode(parameter_overrides=every[1:])
         probe = Probe()
         executor = SingleThreadedExecutor()
-        for node in (model, sensor, probe.node):
+        for node in (model, sensor, estimator, probe.node):
             executor.add_node(node)
         thread = threading.Thread(target=executor.spin, daemon=True)
         thread.start()
         probe.wait_for_subscribers()
         yield model, sensor, probe
         executor.shutdown()
-        for node in (model, sensor, probe.node):
+        for node in (model, sensor, estimator, probe.node):
             node.destroy_node()
         rclpy.try_shutdown()
         thread.join(timeout=5)
@@ -195,6 +201,32 @@ if INNER:
         probe.clear()
         probe.rods.publish(msg)
         assert probe.wait(lambda r: r[topic] and r['/diagnostics']), f'no {topic} output'
+
+    def test_the_estimator_node_answers_as_its_core(system):
+        _, _, probe = system
+        stamp = time.time_ns()
+        lengths = np.linspace(0.048, 0.052, 18)
+        measured = msgs.joint_state(factory(), stamp, SENSOR_NAMES, position=lengths)
+        probe.clear()
+        probe.rods.publish(command(stamp))
+        time.sleep(0.3)
+        probe.measured.publish(measured)
+        assert probe.wait(lambda r: r['tip_wrench/estimated']
+                          and r['tip_wrench/estimated/covariance']), 'no estimate'
+        direct = []
+        core = EstimatorCore(factory(), lambda t, m: direct.append((t, m)), {})
+        core.on_rod_lengths(command(stamp))
+        assert core.on_measured(measured)
+        expected = dict(direct)
+        with probe.lock:
+            wrench = probe.received['tip_wrench/estimated'][-1]
+            covariance = probe.received['tip_wrench/estimated/covariance'][-1]
+        assert msgs.stamp_ns(wrench) == stamp and wrench.header.frame_id == 'base_link'
+        assert np.allclose(msgs.read_wrench(wrench)[1],
+                           msgs.read_wrench(expected['tip_wrench/estimated'])[1], atol=1e-9)
+        assert np.allclose(covariance.data,
+                           expected['tip_wrench/estimated/covariance'].data, rtol=1e-9)
+        assert probe.diagnostics('rdsr_model: tip load')
 
     def test_outputs_match_the_core_and_carry_the_command_stamp(system):
         model, _, probe = system

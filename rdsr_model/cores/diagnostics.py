@@ -26,7 +26,8 @@ from typing import Any, Callable
 from . import messages as msgs
 from .topics import DIAGNOSTICS
 
-STATUS_NAMES = {'model_node': 'rdsr_model: statics', 'sensor_node': 'rdsr_model: sensors'}
+STATUS_NAMES = {'model_node': 'rdsr_model: statics', 'sensor_node': 'rdsr_model: sensors',
+                'estimator_node': 'rdsr_model: tip load'}
 HARDWARE_ID = 'rdsr_model'
 
 

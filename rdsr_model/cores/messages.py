@@ -327,6 +327,18 @@ def float_array(factory: MessageFactory, data) -> Any:
     return factory.new('std_msgs/msg/Float64MultiArray', data=factory.floats(data))
 
 
+def matrix_array(factory: MessageFactory, matrix: np.ndarray, labels=('row', 'column')) -> Any:
+    """Return a std_msgs/Float64MultiArray of a matrix, row-major, its layout's dims labelled."""
+    rows, columns = matrix.shape
+    dims = [factory.new('std_msgs/msg/MultiArrayDimension', label=labels[0], size=rows,
+                        stride=rows * columns),
+            factory.new('std_msgs/msg/MultiArrayDimension', label=labels[1], size=columns,
+                        stride=columns)]
+    layout = factory.new('std_msgs/msg/MultiArrayLayout', dim=dims, data_offset=0)
+    return factory.new('std_msgs/msg/Float64MultiArray', layout=layout,
+                       data=factory.floats(np.asarray(matrix, dtype=float).reshape(-1)))
+
+
 def point(factory: MessageFactory, p) -> Any:
     """Return a geometry_msgs/Point at x, y, z (m)."""
     return factory.new('geometry_msgs/msg/Point', x=float(p[0]), y=float(p[1]), z=float(p[2]))

@@ -27,6 +27,7 @@ from typing import Any
 
 from ..gvs.strain_presets import PRESETS
 from ..gvs.strain_selection import SENSOR_TOLERANCE, TIP_TOLERANCE
+from ..gvs.tip_load_estimation import EstimatorOptions
 from ..gvs.yaml_config import ConfigError, check_integer, check_number, read_yaml
 
 
@@ -248,6 +249,51 @@ SENSOR_PARAMETERS = (
     ParameterSpec('max_length_ratio', 2.0,
                   'longest plausible measured length, as a multiple of the rest length; '
                   'longer channels are flagged and left out of the errors', 1.0, 1000.0),
+    ParameterSpec('diagnostics_period', 0.1,
+                  'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0),
+)
+
+
+_ESTIMATOR_DEFAULTS = EstimatorOptions()
+ESTIMATOR_PARAMETERS = (
+    ParameterSpec(
+        'robot_description', '', 'robot description YAML; empty: the bundled two-module robot'
+    ),
+    ParameterSpec('rod_lengths_topic', 'rod_lengths',
+                  'sensor_msgs/JointState rod-length commands (m)', read_only=True),
+    ParameterSpec('measured_topic', 'pss_lengths/measured',
+                  'sensor_msgs/JointState measured sensor lengths (m)', read_only=True),
+    ParameterSpec('rod_forces_topic', 'rod_forces/measured',
+                  'sensor_msgs/JointState measured rod forces (effort, N)', read_only=True),
+    ParameterSpec('tare_topic', 'tip_wrench/tare',
+                  'std_msgs/Empty: tare on the next measurement (the tip known unloaded)',
+                  read_only=True),
+    ParameterSpec('queue_depth', 100, 'depth of the input subscriptions (keep last)', 1, 10000,
+                  read_only=True),
+    ParameterSpec('base_frame', 'base_link', 'frame of base-axes estimates', nonempty=True),
+    ParameterSpec('tip_frame', 'rdsr_tip', 'frame of tip-axes estimates; not the base frame',
+                  nonempty=True),
+    ParameterSpec('estimate_frame', 'base', 'axes of the estimated wrench: base or tip',
+                  choices=('base', 'tip')),
+    ParameterSpec('estimate', 'force', 'unknowns: the tip force, or the force and the moment',
+                  choices=('force', 'wrench')),
+    ParameterSpec('strains', 'full', "the estimator's strain preset", choices=('full', 'paper')),
+    ParameterSpec('gravity_enabled', False, 'simulate gravity'),
+    ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)', high=100.0),
+    ParameterSpec('sensor_noise', _ESTIMATOR_DEFAULTS.sensor_noise,
+                  'standard deviation of a measured sensor length (m)', 1e-7, 0.01),
+    ParameterSpec('rod_force_noise', _ESTIMATOR_DEFAULTS.rod_force_noise,
+                  'standard deviation of a measured rod force (N)', 1e-4, 100.0),
+    ParameterSpec('prior_std', _ESTIMATOR_DEFAULTS.prior_std,
+                  'prior standard deviation of each unknown (N; moments / body length)',
+                  1e-3, 1e6),
+    ParameterSpec('weak_std', _ESTIMATOR_DEFAULTS.weak_std,
+                  'a direction the data fix worse than this (N) is weakly observable',
+                  1e-4, 1e3),
+    ParameterSpec('use_rod_forces', True, 'use measured rod forces when they come'),
+    ParameterSpec('rod_force_timeout', 0.5,
+                  'measured rod forces older than this (s) are stale and left out', 0.0, 3600.0),
+    ParameterSpec('solver_tolerance', 1e-10, 'scaled residual tolerance', 1e-14, 1e-4),
     ParameterSpec('diagnostics_period', 0.1,
                   'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0),
 )

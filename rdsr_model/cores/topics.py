@@ -63,6 +63,8 @@ class Topic:
 _TABLE = (
     Topic('rod_lengths', 'sensor_msgs/msg/JointState', 'actuation'),
     Topic('tip_wrench', 'geometry_msgs/msg/WrenchStamped', 'actuation'),
+    Topic('rod_forces/measured', 'sensor_msgs/msg/JointState', 'actuation'),
+    Topic('tip_wrench/tare', 'std_msgs/msg/Empty', 'actuation'),
     Topic('daq/voltages', 'std_msgs/msg/Float64MultiArray', 'daq', SENSOR_DATA),
     Topic('tip/ground_truth', 'geometry_msgs/msg/PointStamped', 'reference'),
     Topic('session/phase', 'std_msgs/msg/String', 'reference'),
@@ -73,6 +75,9 @@ _TABLE = (
     Topic('backbone_markers', 'visualization_msgs/msg/MarkerArray', 'model_node'),
     Topic('pss_lengths/measured', 'sensor_msgs/msg/JointState', 'sensor_node'),
     Topic('pss_lengths/error', 'sensor_msgs/msg/JointState', 'sensor_node'),
+    Topic('tip_wrench/estimated', 'geometry_msgs/msg/WrenchStamped', 'estimator_node'),
+    Topic('tip_wrench/estimated/covariance', 'std_msgs/msg/Float64MultiArray',
+          'estimator_node'),
     Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'nodes'),
 )
 TOPICS = {topic.name: topic for topic in _TABLE}

@@ -1,0 +1,237 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Transport-free core of the tip-load estimator node.
+
+Each measured set of sensor lengths (``pss_lengths/measured``) is paired with the last rod
+command and, when fresh, the last measured rod forces, and turns into an estimate of the tip
+load (``gvs/tip_load_estimation.py``), warm from the last good one: ``tip_wrench/estimated``
+(stamped with the measurement's stamp, in ``base_frame`` or ``tip_frame`` axes), its
+covariance, and a status with the observability. A tare request makes the next measurement the
+unloaded reference. Bad input never raises, is reported, and changes no later estimate.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Callable
+
+import numpy as np
+
+from ..gvs.description import load_description
+from ..gvs.model import RobotModel
+from ..gvs.solver import SolverError, SolverOptions
+from ..gvs.strain_presets import ladder_of
+from ..gvs.tip_load_estimation import (WRENCH_NAMES, EstimatorOptions, TipLoadEstimate,
+                                       TipLoadEstimator)
+from ..gvs.yaml_config import ConfigError
+from ..resources import config_path
+from . import messages as msgs
+from .diagnostics import StatusReporter
+from .parameters import (ESTIMATOR_PARAMETERS, check_model_parameters, validate,
+                         with_defaults)
+
+_KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_rod_forces',
+         'rod_force_timeout'}      # changes that need no new estimator
+
+
+def _estimator(params: dict) -> TipLoadEstimator:
+    """Build the estimator a parameter set describes; ConfigError names the parameter."""
+    path = params['robot_description'] or str(config_path('rdsr_two_module.yaml'))
+    try:
+        description = ladder_of(params['strains'])[0].apply(load_description(path))
+    except ConfigError as err:
+        raise ConfigError(f'robot_description: {err}') from err
+    unknowns = WRENCH_NAMES[:3] if params['estimate'] == 'force' else WRENCH_NAMES
+    options = EstimatorOptions(unknowns=unknowns, sensor_noise=params['sensor_noise'],
+                               rod_force_noise=params['rod_force_noise'],
+                               prior_std=params['prior_std'], weak_std=params['weak_std'])
+    gravity = params['gravity'] if params['gravity_enabled'] else [0.0, 0.0, 0.0]
+    return TipLoadEstimator(RobotModel(description), gravity, params['estimate_frame'],
+                            SolverOptions(tolerance=params['solver_tolerance']), options)
+
+
+class EstimatorCore:
+    """Estimates the tip load from measured sensor lengths and publishes it with its spread."""
+
+    def __init__(self, factory: msgs.MessageFactory, publish: Callable[[str, Any], None],
+                 parameters: dict | None = None):
+        self.factory = factory
+        self.publish = publish
+        self.params = with_defaults(ESTIMATOR_PARAMETERS, parameters)
+        check_model_parameters(self.params)
+        self.estimator = _estimator(self.params)
+        model = self.estimator.model
+        self.rod_names = [rod.name for rod in model.rods if rod.actuated]
+        self.sensor_names = [sensor.name for sensor in model.sensors]
+        self.command: np.ndarray | None = None
+        self.rod_forces: tuple[int, np.ndarray] | None = None      # stamp, forces
+        self.offsets = np.zeros(len(self.sensor_names))
+        self.tare_requested = False
+        self.last_good: TipLoadEstimate | None = None
+        self.estimated = 0
+        self.failed = 0
+        self.status = StatusReporter(factory, publish, 'estimator_node',
+                                     self.params['diagnostics_period'])
+
+    # -- parameters ---------------------------------------------------------
+    def set_parameters(self, changes: dict) -> tuple[bool, str]:
+        """Apply parameter changes atomically; (False, reason) leaves everything as it was."""
+        try:
+            checked = validate(ESTIMATOR_PARAMETERS, changes)
+            params = dict(self.params, **checked)
+            check_model_parameters(params)
+            estimator = self.estimator
+            if set(checked) - _KEEP:
+                estimator = _estimator(params)
+        except (ValueError, ConfigError, OSError) as err:
+            return False, f'rejected: {err}'
+        if estimator is not self.estimator:
+            if [s.name for s in estimator.model.sensors] != self.sensor_names:
+                return False, 'rejected: robot_description: another robot needs a new node'
+            self.estimator, self.last_good = estimator, None
+        self.params = params
+        self.status.period = params['diagnostics_period']
+        return True, ''
+
+    # -- inputs -------------------------------------------------------------
+    def on_rod_lengths(self, msg) -> bool:
+        """Keep the rod command the next measurements are paired with."""
+        try:
+            msgs.stamp_ns(msg)
+            self.command = self._by_name(msg, self.rod_names, 'position')
+        except (ValueError, AttributeError, TypeError) as err:
+            self.report(self._stamp_or_now(msg), msgs.ERROR, f'rod_lengths rejected: {err}')
+            return False
+        return True
+
+    def on_rod_forces(self, msg) -> bool:
+        """Keep measured rod forces (effort, N) for the next measurements."""
+        try:
+            stamp = msgs.stamp_ns(msg)
+            self.rod_forces = (stamp, self._by_name(msg, self.rod_names, 'effort'))
+        except (ValueError, AttributeError, TypeError) as err:
+            self.report(self._stamp_or_now(msg), msgs.ERROR,
+                        f'rod_forces/measured rejected: {err}')
+            return False
+        return True
+
+    def on_tare(self, msg=None) -> None:
+        """Tare on the next measurement: the tip is known to be unloaded then."""
+        self.tare_requested = True
+
+    def on_measured(self, msg) -> bool:
+        """Estimate the tip load for a measurement; True if an estimate was published."""
+        started = time.perf_counter()
+        stamp = self._stamp_or_now(msg)
+        try:
+            msgs.stamp_ns(msg)
+            measured = self._by_name(msg, self.sensor_names, 'position')
+        except (ValueError, AttributeError, TypeError) as err:
+            self.report(stamp, msgs.ERROR, f'pss_lengths/measured rejected: {err}')
+            return False
+        if self.command is None:
+            self.report(stamp, msgs.WARN, 'no rod_lengths command yet: nothing to estimate')
+            return False
+        try:
+            if self.tare_requested:
+                self.offsets = self.estimator.tare(self.command, measured)
+                self.tare_requested, self.last_good = False, None
+                self.report(stamp, msgs.OK, 'tared: the tip taken as unloaded now')
+            estimate = self.estimator.estimate(self.command, measured, self._fresh_forces(stamp),
+                                               self.offsets, self.last_good)
+        except (ValueError, ArithmeticError, SolverError) as err:
+            self.report(stamp, msgs.ERROR, f'estimate rejected: {err}')
+            return False
+        if not estimate.converged:
+            self.report(stamp, msgs.ERROR, f'estimate failed: {estimate.reason}', estimate)
+            return False
+        self.last_good = estimate
+        self.estimated += 1
+        frame = self.params['base_frame' if self.params['estimate_frame'] == 'base'
+                            else 'tip_frame']
+        self.publish('tip_wrench/estimated',
+                     msgs.wrench_stamped(self.factory, stamp, frame, estimate.wrench))
+        self.publish('tip_wrench/estimated/covariance',
+                     msgs.matrix_array(self.factory, estimate.covariance))
+        weak = estimate.observability.weak
+        level = msgs.WARN if weak else msgs.OK
+        message = ('weakly observable: ' + '; '.join(weak)) if weak else 'estimated'
+        self.report(stamp, level, message, estimate, time.perf_counter() - started)
+        return True
+
+    # -- internals ----------------------------------------------------------
+    @staticmethod
+    def _stamp_or_now(msg) -> int:
+        try:
+            return msgs.stamp_ns(msg)
+        except (AttributeError, TypeError, ValueError):
+            return time.time_ns()
+
+    @staticmethod
+    def _by_name(msg, names: list[str], field: str) -> np.ndarray:
+        """Return the message's values of ``field`` in the order of ``names``."""
+        given = list(msg.name)
+        values = np.asarray(getattr(msg, field), dtype=float).reshape(-1)
+        if len(set(given)) != len(given):
+            raise ValueError(f'name: duplicate names in {given}')
+        unknown = sorted(set(given) - set(names))
+        missing = [n for n in names if n not in given]
+        if unknown or missing:
+            raise ValueError(f'name: unknown {unknown}, missing {missing}; expected {names}')
+        if values.size != len(given):
+            raise ValueError(f'{field}: {values.size} values for {len(given)} names')
+        by_name = dict(zip(given, values))
+        bad = [n for n in names if not np.isfinite(by_name[n])]
+        if bad:
+            raise ValueError(f'{field}[{bad[0]}]: not a finite number')
+        return np.array([by_name[n] for n in names])
+
+    def _fresh_forces(self, stamp: int) -> np.ndarray | None:
+        if not self.params['use_rod_forces'] or self.rod_forces is None:
+            return None
+        forces_stamp, forces = self.rod_forces
+        if abs(stamp - forces_stamp) > self.params['rod_force_timeout'] * 1e9:
+            return None
+        return forces
+
+    def report(self, stamp: int, level: int, message: str,
+               estimate: TipLoadEstimate | None = None, elapsed: float | None = None) -> None:
+        """Publish the estimator status (also used by the transports for unexpected errors)."""
+        self.failed += level == msgs.ERROR
+        values = {'estimated': self.estimated, 'failed': self.failed,
+                  'has_estimate': self.last_good is not None,
+                  'rod_forces': self._fresh_forces(stamp) is not None,
+                  'tared': bool(np.any(self.offsets != 0.0))}
+        if estimate is not None:
+            values.update(converged=estimate.converged, iterations=estimate.iterations,
+                          solve_time_ms=f'{1e3 * estimate.solve_time_s:.3f}')
+            if estimate.converged:
+                observability = estimate.observability
+                values.update(
+                    sensor_residual_rms_mm=f'{1e3 * estimate.sensor_residual_rms:.4f}',
+                    singular_values=' '.join(msgs.number(v) for v in
+                                             observability.singular_values),
+                    weak=('; '.join(observability.weak) or 'none'),
+                    **{f'std_{name}': msgs.number(float(np.sqrt(estimate.covariance[i, i])))
+                       for i, name in enumerate(WRENCH_NAMES)})
+        if elapsed is not None:
+            values['callback_time_ms'] = f'{1e3 * elapsed:.3f}'
+        self.status.report(stamp, level, message, values)
+
+    @property
+    def last_error(self) -> str:
+        """Return the last warning or error reported."""
+        return self.status.last_error

@@ -1,0 +1,173 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The tip-load estimator core with rosbags message classes (no ROS needed)."""
+
+import numpy as np
+import pytest
+from rosbags.typesys import Stores, get_typestore
+
+from rdsr_model.cores import messages as msgs
+from rdsr_model.cores.estimator_core import EstimatorCore
+from rdsr_model.gvs.sampling import sensor_lengths
+from rdsr_model.gvs.scene import Scene
+from rdsr_model.gvs.solver import StaticsSolver
+from rdsr_model.gvs.statics import StaticsProblem
+
+F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
+RODS = [f'rod_{i}' for i in range(1, 7)]
+SENSORS = [f'S{i}' for i in range(1, 19)]
+S = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+LOAD = np.array([0.4, 1.1, -0.7, 0, 0, 0])
+PARAMS = {'gravity_enabled': True, 'diagnostics_period': 0.0}
+
+
+class Recorder:
+    def __init__(self):
+        self.items = []
+
+    def __call__(self, topic, msg):
+        self.items.append((topic, msg))
+
+    def take(self):
+        items, self.items = self.items, []
+        return items
+
+    def status(self, items):
+        status = [m for t, m in items if t == '/diagnostics'][-1].status[0]
+        return msgs.diagnostic_level(status), status.message, {
+            kv.key: kv.value for kv in status.values}
+
+
+@pytest.fixture
+def core():
+    out = Recorder()
+    return EstimatorCore(F, out, PARAMS), out
+
+
+def measurement(core, wrench, offsets=0.0):
+    """Return the sensor lengths and rod forces the estimator's own model gives for a load."""
+    model = core.estimator.model
+    problem = StaticsProblem(model, Scene(gravity=[9.81, 0, 0], tip_wrench=wrench))
+    result = StaticsSolver(problem).solve(S).require()
+    return sensor_lengths(model, result.q) + offsets, result.rod_forces
+
+
+def joint_state(stamp, names, **fields):
+    return msgs.joint_state(F, stamp, names, **fields)
+
+
+def test_an_estimate_is_published_with_its_covariance(core):
+    core, out = core
+    lengths, _ = measurement(core, LOAD)
+    assert core.on_rod_lengths(joint_state(1, RODS, position=S))
+    assert core.on_measured(joint_state(5 * 10**8, SENSORS, position=lengths))
+    items = out.take()
+    assert [t for t, _ in items] == ['tip_wrench/estimated', 'tip_wrench/estimated/covariance',
+                                     '/diagnostics']
+    wrench = items[0][1]
+    assert msgs.stamp_ns(wrench) == 5 * 10**8 and wrench.header.frame_id == 'base_link'
+    frame, values = msgs.read_wrench(wrench)
+    assert np.allclose(values, LOAD, atol=1e-3)
+    covariance = items[1][1]
+    assert [(d.label, d.size, d.stride) for d in covariance.layout.dim] == [
+        ('row', 6, 36), ('column', 6, 6)]
+    matrix = np.array(covariance.data).reshape(6, 6)
+    assert np.allclose(matrix, core.last_good.covariance) and np.all(matrix[3:, :] == 0.0)
+    level, message, values = out.status(items)
+    assert level == msgs.OK and message == 'estimated' and values['weak'] == 'none'
+    assert float(values['std_fy']) == pytest.approx(np.sqrt(matrix[1, 1]), rel=1e-3)
+
+
+def test_rod_forces_join_the_data_while_fresh(core):
+    core, out = core
+    lengths, forces = measurement(core, LOAD)
+    core.on_rod_lengths(joint_state(1, RODS, position=S))
+    core.on_measured(joint_state(2, SENSORS, position=lengths))
+    alone = np.sqrt(np.diag(core.last_good.covariance))
+    assert core.on_rod_forces(joint_state(3, RODS[::-1], effort=forces[::-1]))
+    core.on_measured(joint_state(4, SENSORS, position=lengths))
+    both = np.sqrt(np.diag(core.last_good.covariance))
+    assert np.all(both[:3] < alone[:3]) and out.status(out.take())[2]['rod_forces'] == 'True'
+    core.on_measured(joint_state(4 + 10**9, SENSORS, position=lengths))     # 1 s later: stale
+    assert np.allclose(np.sqrt(np.diag(core.last_good.covariance))[:3], alone[:3], rtol=1e-3)
+
+
+def test_a_tare_removes_the_offsets(core):
+    core, out = core
+    offsets = np.random.default_rng(4).normal(scale=3e-4, size=18)
+    unloaded, _ = measurement(core, None, offsets)
+    loaded, _ = measurement(core, LOAD, offsets)
+    core.on_rod_lengths(joint_state(1, RODS, position=S))
+    core.on_measured(joint_state(2, SENSORS, position=loaded))
+    assert not np.allclose(core.last_good.wrench, LOAD, atol=0.05)      # the offsets mislead
+    core.on_tare(F.new('std_msgs/msg/Empty'))
+    core.on_measured(joint_state(3, SENSORS, position=unloaded))
+    assert any('tared' in s.message for t, m in out.take() if t == '/diagnostics'
+               for s in m.status)
+    assert np.allclose(core.last_good.wrench, 0.0, atol=1e-6)
+    core.on_measured(joint_state(4, SENSORS, position=loaded))
+    assert np.allclose(core.last_good.wrench, LOAD, atol=1e-3)
+
+
+@pytest.mark.parametrize('handler, msg, fragment', [
+    ('on_measured', joint_state(2, SENSORS[:17], position=np.full(17, 0.05)),
+     "pss_lengths/measured rejected: name: unknown [], missing ['S18']"),
+    ('on_measured', joint_state(2, SENSORS, position=np.r_[np.nan, np.full(17, 0.05)]),
+     'pss_lengths/measured rejected: position[S1]: not a finite number'),
+    ('on_rod_lengths', joint_state(2, RODS + ['rod_7'], position=np.full(7, 0.2)),
+     "rod_lengths rejected: name: unknown ['rod_7']"),
+    ('on_rod_lengths', joint_state(2, RODS, position=np.full(6, 5.0)),
+     'estimate rejected: rod_lengths[rod_1]: 5.0 m outside the accepted range'),
+    ('on_rod_forces', joint_state(2, RODS, effort=np.full(5, 1.0)),
+     'rod_forces/measured rejected: effort: 5 values for 6 names'),
+])
+def test_bad_input_is_reported_and_changes_no_later_estimate(core, handler, msg, fragment):
+    core, out = core
+    lengths, _ = measurement(core, LOAD)
+    fresh = EstimatorCore(F, Recorder(), PARAMS)
+    for c in (core, fresh):
+        c.on_rod_lengths(joint_state(1, RODS, position=S))
+    getattr(core, handler)(msg)
+    if handler == 'on_rod_lengths' and 'estimate' in fragment:
+        assert not core.on_measured(joint_state(3, SENSORS, position=lengths))
+        core.on_rod_lengths(joint_state(4, RODS, position=S))
+    messages = [s.message for t, m in out.take() if t == '/diagnostics' for s in m.status]
+    assert any(fragment in m for m in messages), messages
+    for c in (core, fresh):
+        assert c.on_measured(joint_state(5, SENSORS, position=lengths))
+    assert np.array_equal(core.last_good.wrench, fresh.last_good.wrench)
+
+
+def test_no_command_no_estimate(core):
+    core, out = core
+    lengths, _ = measurement(core, LOAD)
+    assert not core.on_measured(joint_state(1, SENSORS, position=lengths))
+    level, message, _ = out.status(out.take())
+    assert level == msgs.WARN and 'no rod_lengths command yet' in message
+
+
+def test_parameters_rebuild_and_are_checked(core):
+    core, out = core
+    lengths, _ = measurement(core, LOAD)
+    ok, reason = core.set_parameters({'estimate': 'torque'})
+    assert not ok and "estimate: 'torque'; accepted: force, wrench" in reason
+    ok, reason = core.set_parameters({'tip_frame': 'base_link'})
+    assert not ok and 'tip_frame' in reason
+    assert core.set_parameters({'estimate': 'wrench', 'estimate_frame': 'tip'}) == (True, '')
+    core.on_rod_lengths(joint_state(1, RODS, position=S))
+    assert core.on_measured(joint_state(2, SENSORS, position=lengths))
+    wrench = out.take()[0][1]
+    assert wrench.header.frame_id == 'rdsr_tip'
+    assert core.last_good.covariance[5, 5] > 0.0          # the moment is estimated too
