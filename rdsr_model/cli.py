@@ -130,6 +130,8 @@ def build_parser() -> argparse.ArgumentParser:
     rep.add_argument('--overwrite', action='store_true')
     rep.add_argument('--skip-corrupt', action='store_true',
                      help='replay what can be read of a damaged bag; skipped messages are counted')
+    rep.add_argument('--no-estimator', action='store_true',
+                     help='do not run the tip-load estimator on the measured sensor lengths')
     rep.add_argument('--quiet', action='store_true', help='no progress bar')
     sim = sub.add_parser('simulate-session', help='make a simulated recording session bag')
     sim.add_argument('--out', required=True)
@@ -257,8 +259,10 @@ def strict_json(value):
 
 def _node_parameters(args, node: str) -> dict:
     """Return a node's parameters from --params, with --strains and the strain tolerances."""
-    from .cores.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, load_ros_parameters
-    specs = MODEL_PARAMETERS if node == 'model_node' else SENSOR_PARAMETERS
+    from .cores.parameters import (ESTIMATOR_PARAMETERS, MODEL_PARAMETERS, SENSOR_PARAMETERS,
+                                   load_ros_parameters)
+    specs = {'model_node': MODEL_PARAMETERS, 'sensor_node': SENSOR_PARAMETERS,
+             'estimator_node': ESTIMATOR_PARAMETERS}[node]
     params = load_ros_parameters(args.params or config_path('params.yaml'), node, specs)
     if node == 'model_node':
         if getattr(args, 'strains', None) is not None:
@@ -298,10 +302,14 @@ def replay_command(args) -> int:
     report = replay(args.in_bag, args.out, distro=args.distro, storage=args.storage, remap=remap,
                     ignore=args.ignore, model_parameters=_node_parameters(args, 'model_node'),
                     sensor_parameters=sensor, progress=not args.quiet,
+                    estimator_parameters=(None if args.no_estimator
+                                          else _node_parameters(args, 'estimator_node')),
                     overwrite=args.overwrite, skip_corrupt=args.skip_corrupt)
     rejected = sum(report.rejected.values())
     print(f'replayed {report.messages} messages: {report.commands} commands, {report.solved} '
           f'solved, {rejected} inputs rejected {report.rejected or ""}'.rstrip())
+    if not args.no_estimator:
+        print(f'tip loads estimated: {report.estimated}')
     for reason in report.reasons[:10]:
         print(f'  rejected: {reason}')
     print('outputs: ' + ', '.join(f'{k} {v}' for k, v in sorted(report.outputs.items())))

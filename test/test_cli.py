@@ -197,7 +197,14 @@ def test_session_calibrate_replay_report(tmp_path):
     assert (report / 'summary.md').exists() and (out / 'metadata.yaml').exists()
     # The session's robot is the full model: its sensors are predicted to the noise, the paper's
     # strains are 0.2 mm off (the stretch gradient), and auto is held to 0.1 mm.
-    presets = json.loads((report / 'summary.json').read_text())['strain_presets']
+    summary = json.loads((report / 'summary.json').read_text())
+    # The estimator ran on the measured lengths: hanging weights are axial, which the sensors
+    # barely see; the transverse components are near the noise.
+    assert 'tip loads estimated: ' in done.stdout and (report / 'force_error.png').exists()
+    assert set(summary['force_error']) == {'0', '100', '200', '300'}
+    for row in summary['force_error'].values():
+        assert row['n'] > 0 and max(row['rmse_n']['y'], row['rmse_n']['z']) < 0.05
+    presets = summary['strain_presets']
     assert list(presets) == ['paper', 'full', 'auto']
     for load in ('0', '300'):
         sensor = {name: rows[load]['sensor_rmse_mm'] for name, rows in presets.items()}

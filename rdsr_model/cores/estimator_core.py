@@ -166,10 +166,11 @@ class EstimatorCore:
                      msgs.wrench_stamped(self.factory, stamp, frame, estimate.wrench))
         self.publish('tip_wrench/estimated/covariance',
                      msgs.matrix_array(self.factory, estimate.covariance))
+        # A weak direction is a property of the scene (the axial force of a straight robot),
+        # not a fault: said in every status, at the OK statuses' rate.
         weak = estimate.observability.weak
-        level = msgs.WARN if weak else msgs.OK
-        message = ('weakly observable: ' + '; '.join(weak)) if weak else 'estimated'
-        self.report(stamp, level, message, estimate, time.perf_counter() - started)
+        message = 'estimated' + ('; weakly observable: ' + '; '.join(weak) if weak else '')
+        self.report(stamp, msgs.OK, message, estimate, time.perf_counter() - started)
         return True
 
     # -- internals ----------------------------------------------------------

@@ -82,7 +82,7 @@ _TABLE = (
 )
 TOPICS = {topic.name: topic for topic in _TABLE}
 DIAGNOSTICS = TOPICS['/diagnostics']
-NODES = ('model_node', 'sensor_node')
+NODES = ('model_node', 'sensor_node', 'estimator_node')
 
 
 def outputs(node: str) -> dict[str, Topic]:

@@ -33,8 +33,10 @@ from pathlib import Path
 
 from ..cores import messages as msgs
 from ..cores.diagnostics import STATUS_NAMES
+from ..cores.estimator_core import EstimatorCore
 from ..cores.model_core import ModelCore
-from ..cores.parameters import MODEL_PARAMETERS, SENSOR_PARAMETERS, with_defaults
+from ..cores.parameters import (ESTIMATOR_PARAMETERS, MODEL_PARAMETERS, SENSOR_PARAMETERS,
+                                with_defaults)
 from ..cores.sensor_core import SensorCore
 from ..cores.topics import DIAGNOSTICS, NODES, TOPICS, outputs, resolve
 from ..gvs.yaml_config import ConfigError
@@ -46,6 +48,8 @@ ABSENT = {
     'daq/voltages': 'no measured sensor lengths and no sensor errors',
     'tip/ground_truth': 'the report will have no tip errors',
 }
+OPTIONAL = {'rod_forces/measured': 'tip loads estimated from the sensors alone'}
+ESTIMATOR_INPUTS = {'rod_forces_topic': 'rod_forces/measured', 'tare_topic': 'tip_wrench/tare'}
 
 
 @dataclass
@@ -55,6 +59,7 @@ class ReplayReport:
     messages: int = 0
     commands: int = 0
     solved: int = 0
+    estimated: int = 0                                       # tip-load estimates
     rejected: dict[str, int] = field(default_factory=dict)   # input topic -> count
     reasons: list[str] = field(default_factory=list)
     outputs: dict[str, int] = field(default_factory=dict)
@@ -67,6 +72,7 @@ class ReplayReport:
     def as_dict(self) -> dict:
         """Return the report as plain data (the first 20 reasons)."""
         return {'messages': self.messages, 'commands': self.commands, 'solved': self.solved,
+                'estimated': self.estimated,
                 'rejected': self.rejected, 'reasons': self.reasons[:20], 'outputs': self.outputs,
                 'dropped': self.dropped, 'skipped': self.skipped, 'unread': self.unread,
                 'damaged_chunks': self.damaged_chunks, 'notes': self.notes}
@@ -112,13 +118,14 @@ def offline(model_parameters: dict | None) -> dict:
 
 
 def plan_topics(bag: str, topics: dict[str, str], remap: dict[str, str], ignore: list[str],
-                model: dict, sensor: dict) -> _Plan:
+                model: dict, sensor: dict, estimator: dict | None = None) -> _Plan:
     """
     Match the bag's topics to the live names; BagError for anything that would replay partly.
 
     ``topics`` maps the bag's fully-qualified names to types; ``remap`` renames bag topics to
     live names (as ``ros2 bag play --remap``); ``ignore`` names topics that are not inputs
-    although their type says they could be.
+    although their type says they could be. With ``estimator`` (its parameters), its own
+    inputs (measured rod forces, tare requests) are inputs too.
     """
     def name(text: str, what: str) -> str:
         try:
@@ -145,6 +152,8 @@ def plan_topics(bag: str, topics: dict[str, str], remap: dict[str, str], ignore:
               name(sensor['voltages_topic'], 'voltages_topic'): 'daq/voltages',
               TOPICS['tip/ground_truth'].fully_qualified: 'tip/ground_truth',
               TOPICS['session/phase'].fully_qualified: 'session/phase'}
+    for parameter, role in ESTIMATOR_INPUTS.items() if estimator is not None else ():
+        inputs[name(estimator[parameter], parameter)] = role
     ours = {t.fully_qualified: t for node in NODES for t in outputs(node).values()}
     clash = sorted(ignored & set(inputs))
     if clash:
@@ -165,8 +174,8 @@ def plan_topics(bag: str, topics: dict[str, str], remap: dict[str, str], ignore:
         if role == 'rod_lengths' or (candidates and role in ABSENT):
             raise BagError(f'{bag}: no {topic} topic ({msgtype})'
                            f'{hint or "; the bag has " + listing}')
-        if role in ABSENT:
-            notes.append(f'no {topic} in the bag: {ABSENT[role]}')
+        if role in ABSENT or role in OPTIONAL:
+            notes.append(f'no {topic} in the bag: {ABSENT.get(role) or OPTIONAL[role]}')
     for topic, msgtype in present.items():
         if topic in ours and ours[topic].msgtype != msgtype:
             raise BagError(f'{bag}: topic {topic} ({msgtype}) collides with the output '
@@ -178,10 +187,14 @@ def plan_topics(bag: str, topics: dict[str, str], remap: dict[str, str], ignore:
 def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
            storage: str = 'mcap', remap: dict[str, str] | None = None,
            ignore: list[str] | None = None, model_parameters: dict | None = None,
-           sensor_parameters: dict | None = None, progress: bool = False,
-           overwrite: bool = False, skip_corrupt: bool = False) -> ReplayReport:
+           sensor_parameters: dict | None = None, estimator_parameters: dict | None = None,
+           progress: bool = False, overwrite: bool = False,
+           skip_corrupt: bool = False) -> ReplayReport:
     """
     Replay IN_BAG through the model and sensor cores into OUT_BAG.
+
+    With ``estimator_parameters`` (None: not run), the tip-load estimator core runs on the
+    sensor core's measured lengths too, as the live estimator node does.
 
     ``remap`` maps the bag's topic names to the live names (e.g. {'/robot/rods': 'rod_lengths'}).
     Raises BagError for an unreadable or damaged bag (a CRC mismatch, fewer messages than the
@@ -193,11 +206,13 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
     try:
         model_params = with_defaults(MODEL_PARAMETERS, offline(model_parameters))
         sensor_params = with_defaults(SENSOR_PARAMETERS, sensor_parameters)
+        estimator_params = (None if estimator_parameters is None else
+                            with_defaults(ESTIMATOR_PARAMETERS, estimator_parameters))
     except ValueError as err:
         raise BagError(f'cannot set up the cores: {err}') from err
     with BagReader(in_bag, distro, skip_corrupt) as reader:
         plan = plan_topics(str(in_bag), reader.topics, remap or {}, ignore or [], model_params,
-                           sensor_params)
+                           sensor_params, estimator_params)
         report.notes = plan.notes
         if reader.unchecked:
             report.notes.append(f'{reader.unchecked} MCAP record(s) of the input carry no CRC: '
@@ -214,11 +229,15 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
                 report.outputs[name] = report.outputs.get(name, 0) + 1
                 if topic == 'pss_lengths/predicted' and sensor is not None:
                     sensor.on_predicted(msg)
+                elif topic == 'pss_lengths/measured' and estimator is not None:
+                    report.estimated += estimator.on_measured(msg)
 
             try:
                 model = ModelCore(factory, publish, model_params)
                 sensor = (SensorCore(factory, publish, sensor_params)
                           if 'daq/voltages' in plan.inputs.values() else None)
+                estimator = (EstimatorCore(factory, publish, estimator_params)
+                             if estimator_params is not None and sensor is not None else None)
             except (ConfigError, ValueError) as err:
                 raise BagError(f'cannot set up the cores: {err}') from err
             for done, message in enumerate(reader.messages(), start=1):
@@ -246,6 +265,9 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
                 role = plan.inputs.get(topic)
                 if role in ('rod_lengths', 'tip_wrench', 'daq/voltages'):
                     _dispatch(msg, message.timestamp, role, model, sensor, report)
+                if estimator is not None and role in ('rod_lengths', 'rod_forces/measured',
+                                                      'tip_wrench/tare'):
+                    _estimator_input(msg, message.timestamp, role, estimator, report)
             if sensor is not None:
                 sensor.flush()
         report.unread = {plan.live[t]: n for t, n in reader.shortfall.items()}
@@ -274,6 +296,15 @@ def _dispatch(msg, timestamp, role, model, sensor, report) -> None:
         reason = sensor.last_error
     if not ok:
         _reject(report, role, f'{timestamp}: {reason}')
+
+
+def _estimator_input(msg, timestamp, role, estimator: EstimatorCore, report) -> None:
+    if role == 'rod_lengths':
+        estimator.on_rod_lengths(msg)       # a bad command is the model's rejection already
+    elif role == 'tip_wrench/tare':
+        estimator.on_tare(msg)
+    elif not estimator.on_rod_forces(msg):
+        _reject(report, role, f'{timestamp}: {estimator.last_error}')
 
 
 def _reject(report: ReplayReport, topic: str, reason: str) -> None:

@@ -18,7 +18,8 @@ The evaluation report of a replayed bag, as the paper's Figs. 5, 7 and 8 and eq.
 Tip error: model tip_pose against tip/ground_truth of the same stamp, per load. Sensor
 error: pss_lengths/error (measured - predicted) per sensor and load, and the RMSE, absolute
 and relative to the measured length (eq. 19). Loads are read from the tip_wrench in force
-at each command, in gram-force.
+at each command, in gram-force. Force error: tip_wrench/estimated (the estimator's) against
+the tip_wrench in force, per axis and load, where both are in the same frame.
 """
 
 from __future__ import annotations
@@ -59,13 +60,14 @@ def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluat
     """
     roles = {TOPICS[key].fully_qualified: key for key in (
         'tip_pose', 'tip/ground_truth', 'pss_lengths/predicted', 'pss_lengths/error',
-        'session/phase', 'tip_wrench', 'rod_lengths')}
+        'session/phase', 'tip_wrench', 'rod_lengths', 'tip_wrench/estimated')}
     for key, name in (inputs or {}).items():
         roles = {t: r for t, r in roles.items() if r != key}
         roles[resolve(name)] = key
     names_of = {r: t for t, r in roles.items()}
-    tips, truths, predicted, errors, loads = {}, {}, {}, {}, {}
+    tips, truths, predicted, errors, loads, forces = {}, {}, {}, {}, {}, []
     load, active, names = 0.0, phase is None, {}
+    known = ('', np.zeros(3))       # the tip load in force: frame, force (N)
     with BagReader(bag, distro) as reader:
         reader.require({names_of[key]: TOPICS[key].msgtype for key in NEEDED})
         present = {roles[t] for t in reader.topics if t in roles}
@@ -86,9 +88,11 @@ def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluat
             except ValueError:
                 continue
             if topic == 'tip_wrench':
-                force = msgs.read_wrench(msg)[1][:3]
+                frame, wrench = msgs.read_wrench(msg)
+                force = wrench[:3]
                 if np.all(np.isfinite(force)) and np.linalg.norm(force) <= max_tip_force:
                     load = float(np.linalg.norm(force) / GRAM_FORCE)
+                    known = (frame, force)
             elif not active:
                 continue
             elif topic == 'rod_lengths':
@@ -97,12 +101,17 @@ def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluat
                 tips[stamp] = msgs.read_pose(msg.pose)[:3, 3]
             elif topic == 'tip/ground_truth':
                 truths[stamp] = np.array([msg.point.x, msg.point.y, msg.point.z])
+            elif topic == 'tip_wrench/estimated':
+                frame, wrench = msgs.read_wrench(msg)
+                if frame == known[0]:
+                    forces.append((10.0 * round(load / 10.0), wrench[:3] - known[1]))
             else:
                 by_name = dict(zip(*msgs.read_joint_positions(msg)))
                 (predicted if topic == 'pss_lengths/predicted' else errors)[stamp] = by_name
                 names.update(dict.fromkeys(by_name))
     return {'tips': tips, 'truths': truths, 'predicted': predicted, 'errors': errors,
-            'loads': loads, 'sensor_names': list(names), 'missing': missing}
+            'loads': loads, 'sensor_names': list(names), 'missing': missing,
+            'force_errors': forces}
 
 
 def summarize(data: dict, body_length: float) -> dict:
@@ -145,9 +154,20 @@ def summarize(data: dict, body_length: float) -> dict:
         sensors[f'{load:g}'] = row
     if not tip and not sensors:
         raise BagError('nothing to report: no command with a ground truth or a sensor error')
-    return {'tip_error': tip, 'sensor_error': sensors, 'missing': data.get('missing', []),
-            'body_length_m': body_length,
+    by_load_force = defaultdict(list)
+    for load, error in data.get('force_errors', []):
+        by_load_force[load].append(error)
+    force = {}
+    for load, values in sorted(by_load_force.items()):
+        e = np.array(values)
+        force[f'{load:g}'] = {'n': int(len(e)),
+                              'rmse_n': dict(zip('xyz', np.sqrt(np.mean(e**2, axis=0)).tolist())),
+                              'mean_n': dict(zip('xyz', e.mean(axis=0).tolist())),
+                              'max_norm_n': float(np.linalg.norm(e, axis=1).max())}
+    return {'tip_error': tip, 'sensor_error': sensors, 'force_error': force,
+            'missing': data.get('missing', []), 'body_length_m': body_length,
             '_raw': {'tip': {k: v for k, v in by_load_tip.items()},
+                     'force': {k: np.array(v) for k, v in by_load_force.items()},
                      'sensor': {k: {name: [e for e, _ in pairs] for name, pairs in v.items()}
                                 for k, v in by_load_sensor.items()}}}
 
@@ -251,6 +271,23 @@ def _figures(out: Path, raw: dict, summary: dict, names: list[str]) -> None:
         fig.tight_layout()
         fig.savefig(out / 'tip_error.png', dpi=120)
         plt.close(fig)
+    if raw['force']:
+        loads = sorted(raw['force'])
+        fig, ax = plt.subplots(figsize=(7, 4))
+        width = 0.8 / 3
+        for j, axis in enumerate('xyz'):
+            ax.boxplot([raw['force'][k][:, j] for k in loads], widths=0.8 * width,
+                       positions=np.arange(len(loads)) + (j - 1) * width, patch_artist=True,
+                       boxprops={'facecolor': f'C{j}'}, medianprops={'color': 'k'},
+                       showfliers=False, label=f'f{axis}')
+        ax.set_xticks(range(len(loads)), [f'{k:g} gf' for k in loads])
+        ax.axhline(0.0, color='0.5', lw=0.8)
+        ax.set_ylabel('estimated - known tip force (N)')
+        ax.set_title('Tip-force estimate error per axis and load (base axes)')
+        ax.legend()
+        fig.tight_layout()
+        fig.savefig(out / 'force_error.png', dpi=120)
+        plt.close(fig)
     if raw['sensor']:
         heaviest = max(raw['sensor'])
         fig, ax = plt.subplots(figsize=(9, 4))
@@ -302,6 +339,16 @@ def _markdown(summary: dict, names: list[str]) -> str:
                  if row['rmse_mm'][name] is not None else 'no plausible sample'
                  for row in summary['sensor_error'].values()]
         lines.append(f'| {name} | ' + ' | '.join(cells) + ' |')
+    if summary.get('force_error'):
+        lines += ['', '## Tip-force estimate error', '',
+                  'tip_wrench/estimated against the tip_wrench in force, base axes: RMSE per axis '
+                  '(N), mean (bias) per axis (N), and the largest error norm.', '',
+                  '| load (gf) | n | RMSE x / y / z (N) | mean x / y / z (N) | max norm (N) |',
+                  '|---|---|---|---|---|']
+        for load, row in summary['force_error'].items():
+            rmse = ' / '.join(f"{row['rmse_n'][a]:.3f}" for a in 'xyz')
+            mean = ' / '.join(f"{row['mean_n'][a]:+.3f}" for a in 'xyz')
+            lines.append(f"| {load} | {row['n']} | {rmse} | {mean} | {row['max_norm_n']:.3f} |")
     if summary.get('strain_presets'):
         lines += ['', '## Strain presets on this session', '',
                   'Each preset replayed on the same commands and loads: tip error against the '
@@ -313,5 +360,6 @@ def _markdown(summary: dict, names: list[str]) -> str:
             lines.append(f'| {preset} | ' + ' | '.join(cells) + ' |')
     if summary.get('missing'):
         lines += ['', '## Not in the bag', ''] + [f'- {note}' for note in summary['missing']]
-    lines += ['', 'Figures: tip_error.png, sensor_error.png, sensor_rmse.png.', '']
+    lines += ['', 'Figures: tip_error.png, sensor_error.png, sensor_rmse.png'
+              + (', force_error.png' if summary.get('force_error') else '') + '.', '']
     return '\n'.join(lines)
