@@ -196,3 +196,44 @@ def test_options_are_checked():
         EstimatorOptions(unknowns=('fx', 'tz'))
     with pytest.raises(ValueError, match='sensor_noise: 0.0; accepted range'):
         EstimatorOptions(sensor_noise=0.0)
+
+
+@pytest.mark.parametrize('frame', ['base', 'tip'])
+def test_the_tip_wrench_rate_is_six_unit_loads_in_one_call(medium, frame):
+    """The batched rate against one generalized_load call per unit wrench, compiled or not."""
+    from rdsr_model.gvs.kinematics import compiled_kernels, generalized_load
+    problem = StaticsProblem(medium, Scene(gravity=HANGING, tip_frame=frame), tip_load=True)
+    x = truth(medium, S, [0.3, -0.5, 0.8, 0.01, -0.02, 0.01], frame)[1].x
+    point, kind = problem._tip
+    for compiled in (True, False):
+        with compiled_kernels(compiled):
+            rate = problem.tip_wrench_rate(x)
+            for i, unit in enumerate(np.eye(6)):
+                rows = [np.zeros((problem.tree.size, 6)) for _ in range(2)]
+                rows[kind][problem._stations[point]] = np.concatenate([unit[3:], unit[:3]])
+                single = generalized_load(problem.tree, x[:problem.dof], medium.base, *rows,
+                                          False)[0]
+                assert np.allclose(rate[:problem.dof, i], -single, rtol=0, atol=1e-12)
+    assert not rate[problem.dof:].any()
+
+
+def test_warm_estimates_are_solved_at_the_wrench_they_report(medium):
+    """Along a slow stream, warm estimates: the shape solves the statics at the wrench."""
+    rng = np.random.default_rng(11)
+    estimator = TipLoadEstimator(medium, HANGING)
+    problem = StaticsProblem(medium, Scene(gravity=HANGING), tip_load=True)
+    previous = None
+    for step in range(6):
+        rods = S + 1e-3 * step * np.array([1, -1, 0.5, -0.5, 1, 0])
+        wrench = np.array([0.3 + 0.02 * step, -0.5, 0.6 - 0.02 * step, 0, 0, 0])
+        clean = truth(medium, rods, wrench)[0]
+        measured = clean + 1e-4 * rng.standard_normal(clean.size)
+        estimate = estimator.estimate(rods, measured, previous=previous)
+        cold = estimator.estimate(rods, measured)
+        assert estimate.converged and cold.converged
+        problem.set_tip_wrench(estimate.wrench)
+        assert problem.scaled_norm(problem.residual(estimate.result.x, rods)) <= 1e-10
+        spread = np.sqrt(np.diag(estimate.covariance))[:3]
+        assert np.all(np.abs(estimate.wrench - cold.wrench)[:3] <= 0.03 * spread)
+        assert np.allclose(estimate.covariance, cold.covariance, rtol=0.02, atol=1e-12)
+        previous = estimate

@@ -60,7 +60,17 @@ def _load_kernels():
     return generalized_load_kernel, station_poses_kernel
 
 
+def _load_cases_kernel():
+    """Return the compiled kernel of several load cases at once, or None without numba."""
+    try:
+        from .kinematics_numba import generalized_loads_kernel
+    except ImportError:
+        return None
+    return generalized_loads_kernel
+
+
 _COMPILED = _load_kernels()
+_CASES_KERNEL = _load_cases_kernel()
 _KERNEL, _POSES_KERNEL = _COMPILED if os.environ.get('RDSR_MODEL_NUMBA', '1') != '0' else (
     None, None)
 
@@ -260,6 +270,23 @@ def generalized_load(
     load, d_load = _KERNEL(*tree.arrays, np.ascontiguousarray(q, dtype=float), base, dead,
                            follower, jacobian)
     return load, (d_load if jacobian else None)
+
+
+def generalized_loads(
+    tree: StationTree, q: np.ndarray, base: np.ndarray, dead: np.ndarray, follower: np.ndarray
+) -> np.ndarray:
+    """
+    Return Q_e (eq. 15) of k load cases at one q, dead and follower (k, S, 6): rows (k, n).
+
+    Row i is ``generalized_load(tree, q, base, dead[i], follower[i], False)[0]``; compiled, the
+    poses are computed once for all the cases.
+    """
+    if _KERNEL is None or _CASES_KERNEL is None:
+        return np.array([generalized_load_numpy(tree, q, base, d, f, False)[0]
+                         for d, f in zip(dead, follower)]).reshape(len(dead), q.size)
+    return _CASES_KERNEL(*tree.arrays, np.ascontiguousarray(q, dtype=float), base,
+                         np.ascontiguousarray(dead, dtype=float),
+                         np.ascontiguousarray(follower, dtype=float))
 
 
 def generalized_load_numpy(

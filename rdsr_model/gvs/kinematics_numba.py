@@ -475,3 +475,22 @@ def generalized_load_kernel(parent, phi1, phi2, half_length, commutator, rest, c
     d_load = _load_jacobian(tree, omega, d_omega, coef_c, coef_d, ad_powers, s_vec, wrench,
                             d_wrench)
     return load, d_load
+
+
+@njit(cache=True, fastmath=True, error_model='numpy')
+def generalized_loads_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi,
+                             q, base, dead, follower):
+    """
+    Return Q_e (eq. 15) of each of k load cases, dead and follower (k, S, 6): (k, n).
+
+    One forward pass serves every case; each case's backward pass is that of
+    ``generalized_load_kernel`` without the Jacobian, so row i equals its Q_e of case i.
+    """
+    tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
+    n = q.size
+    poses, omega, d_omega, ad_inv, coef_c, _, _, _ = _forward(tree, q, base, False)
+    loads = np.zeros((dead.shape[0], n))
+    for k in range(dead.shape[0]):
+        wrench, _ = _subtree_wrenches(tree, poses, ad_inv, dead[k], follower[k])
+        loads[k] = _load_without_jacobian(tree, omega, d_omega, coef_c, wrench, n)
+    return loads

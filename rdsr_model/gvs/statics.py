@@ -32,7 +32,7 @@ import numpy as np
 
 from ..maths.quadrature import GAUSS_2_POINTS
 from .description import RigidLink
-from .kinematics import generalized_load
+from .kinematics import generalized_load, generalized_loads
 from .model import RobotModel
 from .scene import Scene
 
@@ -219,20 +219,18 @@ class StaticsProblem:
         Return dr/dw (size, 6) for the tip wrench w = (fx, fy, fz, mx, my, mz), in its frame.
 
         Q_e is linear in the loads (eq. 15), so column i is -Q_e(q) of the unit wrench e_i at
-        the tip alone; it does not depend on w.
+        the tip alone; it does not depend on w. The six come from one call
+        (``generalized_loads``: the poses once, six backward passes).
         """
         if self._tip is None:
             raise ValueError('tip_wrench: this problem was built without a tip load')
         point, kind = self._tip
-        station = self._stations[point]
+        # The six unit wrenches at the tip station, moment first, as six load cases of one call.
+        cases = np.zeros((2, 6, self.tree.size, 6))
+        cases[kind, :, self._stations[point]] = [_moment_first(unit) for unit in np.eye(6)]
         rate = np.zeros((self.size, 6))
-        empty = np.zeros((self.tree.size, 6))
-        for i, unit in enumerate(np.eye(6)):
-            rows = empty.copy()
-            rows[station] = _moment_first(unit)
-            dead, follower = (rows, empty) if kind == 0 else (empty, rows)
-            rate[:self.dof, i] = -generalized_load(self.tree, x[:self.dof], self.model.base,
-                                                   dead, follower, False)[0]
+        rate[:self.dof] = -generalized_loads(self.tree, x[:self.dof], self.model.base,
+                                             cases[0], cases[1]).T
         return rate
 
     def merit(self, r: np.ndarray) -> float:

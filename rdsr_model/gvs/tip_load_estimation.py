@@ -25,7 +25,12 @@ rod forces f_m (sigma_f), the estimate minimises
 subject to the statics r(x; w) = 0 (eq. 12), x = (q, u), by Gauss-Newton on z. The
 sensitivities come from the implicit function theorem at the solved x: dx/dz = -J^-1 dr/dz
 with dr/dw from ``StaticsProblem.tip_wrench_rate``, ds/dz = (ds/dq)(dq/dz), du/dz from the
-same dx/dz: no finite differences. Each iteration solves the statics warm from the last.
+same dx/dz: no finite differences. Each iteration solves the statics warm from the last: chord
+steps with the last solution's factorisation of J (residuals only), then J once at the solution,
+for exact sensitivities and the next solve's chord. A line-search trial is solved without J;
+when the step was short (``LAST_STEP`` tolerances) and the next step its rows give is within the
+tolerance, the trial is the estimate: solved at the reported wrench, its covariance from the
+rows one short step back.
 
 With A the whitened sensitivities stacked on the prior's, the covariance of z is (A^T A)^-1.
 Observability is read from the data alone: the singular values of the whitened measurement
@@ -38,20 +43,25 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.linalg.lapack import dgetrf, dgetrs
+from scipy.linalg.lapack import dgetrs
 
 from .model import RobotModel
 from .sampling import sensor_lengths
 from .scene import Scene
-from .solver import SolverOptions, StaticResult, StaticsSolver
+from .solver import (CONVERGED as SOLVED, Newton, Run, SolverOptions, StaticResult,
+                     StaticsSolver, condition, factorise, newton_step)
 from .statics import StaticsProblem
 
 WRENCH_NAMES = ('fx', 'fy', 'fz', 'mx', 'my', 'mz')
 CONVERGED = 'converged'
 LINE_SEARCH_TRIALS = 8
+CHORD_STEPS = 16            # chord steps a warm solve may take before the solver takes over
+CHORD_CONTRACTION = 0.5     # each must shrink the scaled residual by this factor at least,
+CHORD_FIRST = 0.9           # the first (the tangent predictor, where r is most nonlinear) this
+LAST_STEP = 10.0            # a step this many tolerances long may end the fit unrelinearised
 
 
 @dataclass(frozen=True)
@@ -157,9 +167,9 @@ class TipLoadEstimator:
                 break                   # z is the estimate, linearised where it is
             step *= min(1.0, opts.max_step / np.max(np.abs(step)))
             for _ in range(LINE_SEARCH_TRIALS):     # a shorter step until the cost falls
-                trial = self._linearise(z + step, lengths, data, result)
+                trial = self._linearise(z + step, lengths, data, result, rows=False)
                 if trial[0] is not None:
-                    trial_target = self._system(z + step, trial[1], trial[2])[1]
+                    trial_target = self._system(z + step, rows, trial[2])[1]
                     if trial_target @ trial_target <= cost:
                         break
                 step *= 0.5
@@ -168,9 +178,19 @@ class TipLoadEstimator:
                     return self._failed(f'statics failed at the trial load: {trial[2]}',
                                         iteration, started)
                 break       # no shorter step lowers the cost: z is the minimum found
-            z, linear = z + step, trial
-            if np.all(np.abs(step) <= small):
-                break                   # the line search took a step this small: done
+            z = z + step
+            if np.all(np.abs(step) <= LAST_STEP * small):
+                # A short step: these rows hold at z (to ~|step| / N), so the next step they
+                # give is the next Gauss-Newton step; within the tolerance, z is the estimate,
+                # solved where it is, without the Jacobian and rows there.
+                following = np.linalg.lstsq(design, -trial_target, rcond=None)[0]
+                if np.all(np.abs(following) <= small):
+                    linear = trial[0], rows, trial[2]
+                    break
+            linear = self._linearise_solved(trial[0], lengths, data)
+            if linear[0] is None:
+                return self._failed(f'statics failed at the trial load: {linear[2]}',
+                                    iteration, started)
         else:
             return self._failed(f'no convergence in {opts.max_iterations} iterations',
                                 opts.max_iterations, started)
@@ -215,35 +235,121 @@ class TipLoadEstimator:
                                  f'({", ".join(self.problem.rod_names)})')
         return {'sensors': measured - offsets, 'rod_forces': rod_forces}
 
-    def _linearise(self, z: np.ndarray, lengths, data: dict, last: StaticResult | None):
+    def _linearise(self, z: np.ndarray, lengths, data: dict, last: StaticResult | None,
+                   rows: bool = True):
         """
         Solve the statics at z; return the result, the whitened rows d(residual)/dz, residual.
 
         The residual is (predicted - measured) / sigma, so a Gauss-Newton step solves
-        rows dz = -residual (with the prior's rows below).
+        rows dz = -residual (with the prior's rows below). ``rows`` False: the solve and the
+        residual alone (rows None; the result's factorisation may be of J elsewhere).
         """
-        opts, p, index = self.options, self.problem, self.options.index
         wrench = np.zeros(6)
+        index = self.options.index
         wrench[index] = self.unit[index] * z
-        p.set_tip_wrench(wrench)
-        result = self.solver.solve(lengths, last)
+        self.problem.set_tip_wrench(wrench)
+        result = self._solve(lengths, last, exact=rows)
         if not result.converged:
             return None, None, result.reason
+        return self._measure(result, data, rows)
+
+    def _linearise_solved(self, result: StaticResult, lengths, data: dict):
+        """Return ``_linearise`` of a result solved at the load set, J refactored at its x."""
+        result = self._refactored(result, lengths)
+        if not result.converged:
+            return None, None, result.reason
+        return self._measure(result, data, True)
+
+    def _measure(self, result: StaticResult, data: dict, rows: bool):
+        """Return the result, the rows (None unless ``rows``; J factored at x) and residual."""
+        opts, p, index = self.options, self.problem, self.options.index
         x, n = result.x, p.dof
-        _, jac = p.evaluate(x, lengths)
-        rate = p.tip_wrench_rate(x)[:, index] * self.unit[index]       # dr/dz
-        # dx/dz = -J^-1 dr/dz, solved as (R J C) y = R dr/dz, dx = -C y (the solver's scaling).
-        lu, piv, info = dgetrf(jac * p.jacobian_scale)
-        if info != 0:
-            return None, None, 'singular Jacobian at the trial load'
-        dx = -p.col_scale[:, None] * dgetrs(lu, piv, rate / p.row_scale[:, None])[0]
         predicted, ds_dq = self.model.sensor_paths.lengths_and_jacobian(x[:n])[:2]
-        rows = [ds_dq @ dx[:n] / opts.sensor_noise]
         residual = [(predicted - data['sensors']) / opts.sensor_noise]
         if data['rod_forces'] is not None:
-            rows.append(dx[n:] / opts.rod_force_noise)
             residual.append((x[n:] - data['rod_forces']) / opts.rod_force_noise)
+        if not rows:
+            return result, None, np.concatenate(residual)
+        factor = result.warm_start.factor       # of R J C at x (``_solve``)
+        rate = p.tip_wrench_rate(x)[:, index] * self.unit[index]       # dr/dz
+        # dx/dz = -J^-1 dr/dz, solved as (R J C) y = R dr/dz, dx = -C y (the solver's scaling).
+        dx = -p.col_scale[:, None] * dgetrs(factor.lu, factor.piv, rate / p.row_scale[:, None])[0]
+        rows = [ds_dq @ dx[:n] / opts.sensor_noise]
+        if data['rod_forces'] is not None:
+            rows.append(dx[n:] / opts.rod_force_noise)
         return result, np.vstack(rows), np.concatenate(residual)
+
+    def _solve(self, lengths: np.ndarray, last: StaticResult | None,
+               exact: bool = True) -> StaticResult:
+        """
+        Solve the statics at the load set; ``exact``: the result's factorisation is of J at x.
+
+        From a solution of this problem (``last``, whatever its load), whose factorisation is
+        of J at or near its x: chord steps with that factorisation, the residual alone
+        evaluated (``_chord``); a small change of the load or of the command costs a few
+        residuals where a Newton step costs a Jacobian. Failing that, the solver (its starts,
+        continuation). Then, when ``exact``, J at the solution, once: the sensitivities need
+        it exact, and the next solve starts from it.
+        """
+        p, options = self.problem, self.solver.options
+        started = time.perf_counter()
+        warm = last.warm_start if last is not None and options.warm_start else None
+        if warm is not None and warm.problem is p and warm.fits(p):
+            newton = Newton(p, options)
+            with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+                run = self._chord(newton, warm, lengths)
+            if run is not None:
+                factor = warm.factor
+                if exact:
+                    factor = factorise(p, p.evaluate(run.x, lengths)[1])
+                    newton.jacobians += 1
+                if factor is not None:
+                    return self.solver._result(newton, run._replace(factor=factor), lengths, 0,
+                                               time.perf_counter() - started)
+        result = self.solver.solve(lengths, last)
+        return self._refactored(result, lengths) if exact else result
+
+    def _refactored(self, result: StaticResult, lengths: np.ndarray) -> StaticResult:
+        """Return a converged result with its factorisation of J at its x (one evaluation)."""
+        if not result.converged:
+            return result
+        factor = factorise(self.problem, self.problem.evaluate(result.x, lengths)[1])
+        if factor is None:
+            return replace(result, converged=False, x=None, warm_start=None, jacobian=None,
+                           reason='singular Jacobian at the solution')
+        return replace(result, warm_start=replace(result.warm_start, factor=factor),
+                       jacobian=factor.jacobian, condition=condition(factor),
+                       jacobian_evaluations=result.jacobian_evaluations + 1)
+
+    def _chord(self, newton: Newton, warm, lengths: np.ndarray) -> Run | None:
+        """
+        Solve r(x) = 0 by chord steps dx = -J0^-1 r(x), J0 the factorisation of ``warm``.
+
+        Converges linearly, at the rate of J's change since (~0.1 per step for a 1 mm rod or
+        a 0.1 N tip change); None, to leave it to the solver, unless every step contracts
+        the scaled residual by ``CHORD_CONTRACTION`` (the first, the tangent predictor, by
+        ``CHORD_FIRST``), stays within the solver's ``max_step``, and the tolerance is met
+        within ``CHORD_STEPS``.
+        """
+        p, options = self.problem, self.solver.options
+        x = warm.x.copy()
+        r = p.residual(x, lengths)
+        norm = p.scaled_norm(r)
+        for _ in range(CHORD_STEPS + 1):
+            if norm <= options.tolerance:
+                return Run(reason=SOLVED, x=x, norm=norm, residual=r)
+            if newton.iterations == CHORD_STEPS:
+                return None
+            dx = newton_step(p, warm.factor, r)
+            if newton.damping(dx) < 1.0:
+                return None
+            x = x + dx
+            r = p.residual(x, lengths)
+            newton.iterations += 1
+            last, norm = norm, p.scaled_norm(r)
+            if not norm <= (CHORD_FIRST if newton.iterations == 1 else CHORD_CONTRACTION) * last:
+                return None
+        return None
 
     def _system(self, z: np.ndarray, rows: np.ndarray, residual: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,198 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Warm streaming benchmark of the tip-load estimate (prints a markdown table; not a test).
+
+Two-module robot hanging under gravity. The rod command and the tip force move slowly: each
+step every rod changes by up to 1 mm and every force component by up to 0.02 N (uniform random
+walks). The truth is solved with FULL strains; the measured sensor lengths are its lengths
+plus 0.1 mm of Gaussian noise. Estimators of (fx, fy, fz) on the paper, medium (LADDER[2]) and
+full strains each warm-start from their own last estimate; the first estimate (cold) is not
+timed.
+
+Before / after: the estimator as it was at ``--before`` (a git revision, default the commit
+this work started from) is loaded from git in the same process, its ``tip_load_estimation``
+and ``statics`` modules both, next to the current one, and both run on the same data, step by
+step in turn, so the ratio is of medians of this run. Without git (or with ``--before ''``)
+only the current estimator runs.
+
+Run on one core: ``taskset -c 0 python benchmarks/bench_estimation.py``.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
+    os.environ.setdefault(_var, '1')
+
+import argparse  # noqa: E402
+import importlib.util  # noqa: E402
+import pathlib  # noqa: E402
+import subprocess  # noqa: E402
+import sys  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+import rdsr_model.gvs  # noqa: E402
+from rdsr_model.gvs.description import load_description  # noqa: E402
+from rdsr_model.gvs.model import RobotModel  # noqa: E402
+from rdsr_model.gvs.sampling import sensor_lengths  # noqa: E402
+from rdsr_model.gvs.scene import Scene  # noqa: E402
+from rdsr_model.gvs.solver import StaticsSolver  # noqa: E402
+from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
+from rdsr_model.gvs.strain_presets import FULL, LADDER, PAPER  # noqa: E402
+from rdsr_model.gvs.tip_load_estimation import TipLoadEstimator  # noqa: E402
+from rdsr_model.resources import config_path  # noqa: E402
+
+BEFORE = '3d3b78d'          # the commit the estimator speed-up started from
+HANGING = (9.81, 0.0, 0.0)
+START = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+START_FORCE = np.array([0.3, 0.5, -0.4])
+ROD_STEP = 1e-3             # m per rod per step, at most
+FORCE_STEP = 0.02           # N per component per step, at most
+NOISE = 1e-4                # m, sensor noise
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+
+
+def load_before(revision: str):
+    """
+    Return the TipLoadEstimator class of ``revision``, or None without git.
+
+    Its ``statics`` and ``tip_load_estimation`` modules are read with ``git show`` and loaded
+    as modules of the package (``rdsr_model.gvs._before_*``), the estimator importing the old
+    ``StaticsProblem``; every other module is the current one (unchanged by this work).
+    """
+    sources = {}
+    for name in ('statics', 'tip_load_estimation'):
+        try:
+            sources[name] = subprocess.run(
+                ['git', '-C', str(ROOT), 'show', f'{revision}:rdsr_model/gvs/{name}.py'],
+                check=True, capture_output=True, text=True).stdout
+        except (OSError, subprocess.CalledProcessError):
+            return None
+    sources['tip_load_estimation'] = sources['tip_load_estimation'].replace(
+        'from .statics import', 'from ._before_statics import')
+    for name in ('statics', 'tip_load_estimation'):
+        full = f'rdsr_model.gvs._before_{name}'
+        spec = importlib.util.spec_from_loader(full, loader=None)
+        module = importlib.util.module_from_spec(spec)
+        module.__package__ = 'rdsr_model.gvs'
+        module.__file__ = str(pathlib.Path(rdsr_model.gvs.__file__).parent / f'_before_{name}.py')
+        sys.modules[full] = module
+        exec(compile(sources[name], f'{revision}:{name}.py', 'exec'), module.__dict__)
+    return sys.modules['rdsr_model.gvs._before_tip_load_estimation'].TipLoadEstimator
+
+
+def streams(steps: int, seed: int):
+    """Return the rod commands (steps, 6) and the tip forces (steps, 3), slowly moving."""
+    rng = np.random.default_rng(seed)
+    walk = np.cumsum(rng.uniform(-ROD_STEP, ROD_STEP, size=(steps, START.size)), axis=0)
+    rods = START + 0.02 * np.tanh(walk / 0.02)
+    forces = START_FORCE + np.cumsum(
+        rng.uniform(-FORCE_STEP, FORCE_STEP, size=(steps, 3)), axis=0)
+    return rods, forces
+
+
+def measurements(description, rods, forces, seed: int) -> np.ndarray:
+    """Solve the truth (FULL strains) warm along the streams; return noisy sensor lengths."""
+    model = RobotModel(FULL.apply(description))
+    problem = StaticsProblem(model, Scene(gravity=HANGING), tip_load=True)
+    solver = StaticsSolver(problem)
+    rng = np.random.default_rng(seed + 1)
+    out, last = [], None
+    for lengths, force in zip(rods, forces):
+        problem.set_tip_wrench(np.concatenate([force, np.zeros(3)]))
+        last = solver.solve(lengths, last).require()
+        out.append(sensor_lengths(model, last.q))
+    clean = np.array(out)
+    return clean + NOISE * rng.standard_normal(clean.shape)
+
+
+def run(description, classes: dict, rods, forces, measured) -> dict:
+    """Estimate along the streams with each class on each strain set, in turn at each step."""
+    rows = {}
+    for strains in (PAPER, LADDER[2], FULL):
+        model = RobotModel(strains.apply(description))
+        estimators = {name: cls(model, HANGING) for name, cls in classes.items()}
+        previous = {name: None for name in classes}
+        record = {name: dict(times=[], iterations=[], errors=[], wrench=[], std=[], failed=0)
+                  for name in classes}
+        for step, (lengths, force, data) in enumerate(zip(rods, forces, measured)):
+            for name, estimator in estimators.items():
+                estimate = estimator.estimate(lengths, data, previous=previous[name])
+                if not estimate.converged:
+                    record[name]['failed'] += 1
+                    previous[name] = None
+                    continue
+                previous[name] = estimate
+                if step == 0:
+                    continue                    # cold: not timed
+                record[name]['times'].append(estimate.solve_time_s)
+                record[name]['iterations'].append(estimate.iterations)
+                record[name]['errors'].append(estimate.wrench[:3] - force)
+                record[name]['wrench'].append(estimate.wrench[:3])
+                record[name]['std'].append(np.sqrt(np.diag(estimate.covariance)[:3]))
+        rows[strains.name] = (model.dof, record)
+    return rows
+
+
+def report(rows: dict, steps: int) -> None:
+    """Print the table: per strain set and implementation, times, iterations, RMSE."""
+    print(f'\n### Tip-load estimate, warm, streaming ({steps - 1} timed steps, one core)\n')
+    print('Truth: FULL strains; 1 mm per rod and 0.02 N per force component per step; 0.1 mm '
+          'sensor noise; (fx, fy, fz) estimated, each warm from its last estimate.\n')
+    print('| strains | DOF | code | median | p95 | ratio (median, before / now) | '
+          'iterations (mean / max) | RMSE fx / fy / fz (N) | failed | now - before (max, '
+          'in std) |')
+    print('|---|---|---|---|---|---|---|---|---|---|')
+    for strains, (dof, record) in rows.items():
+        medians = {name: 1e3 * float(np.median(r['times'])) for name, r in record.items()}
+        for name, r in record.items():
+            t = 1e3 * np.array(r['times'])
+            rmse = np.sqrt(np.mean(np.array(r['errors'])**2, axis=0))
+            ratio = apart = ''
+            if name == 'now' and 'before' in medians:
+                ratio = f'{medians["before"] / medians["now"]:.2f}x'
+                if len(r['wrench']) == len(record['before']['wrench']):
+                    apart = np.abs(np.array(r['wrench']) - record['before']['wrench'])
+                    apart = f'{np.max(apart / np.array(r["std"])):.4f}'
+            print(f'| {strains} | {dof} | {name} | {np.median(t):.2f} ms | '
+                  f'{np.percentile(t, 95):.2f} ms | {ratio} | '
+                  f'{np.mean(r["iterations"]):.2f} / {max(r["iterations"])} | '
+                  f'{rmse[0]:.3f} / {rmse[1]:.3f} / {rmse[2]:.3f} | {r["failed"]} | {apart} |')
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
+    parser.add_argument('--steps', type=int, default=161, help='stream length (first untimed)')
+    parser.add_argument('--seed', type=int, default=7)
+    parser.add_argument('--before', default=BEFORE,
+                        help="git revision to compare with ('': none)")
+    args = parser.parse_args()
+    description = load_description(config_path('rdsr_two_module.yaml'))
+    classes = {'now': TipLoadEstimator}
+    before = load_before(args.before) if args.before else None
+    if before is not None:
+        classes = {'before': before, 'now': TipLoadEstimator}
+    elif args.before:
+        print(f'(git revision {args.before} not readable: no before / now ratio)')
+    rods, forces = streams(args.steps, args.seed)
+    measured = measurements(description, rods, forces, args.seed)
+    report(run(description, classes, rods, forces, measured), args.steps)
+
+
+if __name__ == '__main__':
+    main()
