@@ -66,4 +66,5 @@
     use_rod_forces: true
     rod_force_timeout: 0.5          # s
     solver_tolerance: 1.0e-10
+    solve_time_budget: 0.05         # s per statics solve of the fit; 0: no limit
     diagnostics_period: 0.1

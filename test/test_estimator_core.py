@@ -110,8 +110,12 @@ def test_a_tare_removes_the_offsets(core):
     unloaded, _ = measurement(core, None, offsets)
     loaded, _ = measurement(core, LOAD, offsets)
     core.on_rod_lengths(joint_state(1, RODS, position=S))
-    core.on_measured(joint_state(2, SENSORS, position=loaded))
-    assert not np.allclose(core.last_good.wrench, LOAD, atol=0.05)      # the offsets mislead
+    assert core.on_measured(joint_state(2, SENSORS, position=loaded))
+    items = out.take()
+    level, message, _ = out.status(items)          # offsets the model cannot explain
+    assert level == msgs.WARN and message.startswith('estimate implausible: the data misfit')
+    assert not np.allclose(msgs.read_wrench(items[0][1])[1], LOAD, atol=0.05)
+    assert core.last_good is None                  # not a warm start
     core.on_tare(F.new('std_msgs/msg/Empty'))
     core.on_measured(joint_state(3, SENSORS, position=unloaded))
     assert any('tared' in s.message for t, m in out.take() if t == '/diagnostics'

@@ -34,8 +34,8 @@ from ..gvs.description import load_description
 from ..gvs.model import RobotModel
 from ..gvs.solver import SolverError, SolverOptions
 from ..gvs.strain_presets import ladder_of
-from ..gvs.tip_load_estimation import (WRENCH_NAMES, EstimatorOptions, TipLoadEstimate,
-                                       TipLoadEstimator)
+from ..gvs.tip_load_estimation import (PLAUSIBLE_MISFIT, WRENCH_NAMES, EstimatorOptions,
+                                       TipLoadEstimate, TipLoadEstimator)
 from ..gvs.yaml_config import ConfigError
 from ..resources import config_path
 from . import messages as msgs
@@ -59,8 +59,10 @@ def _estimator(params: dict) -> TipLoadEstimator:
                                rod_force_noise=params['rod_force_noise'],
                                prior_std=params['prior_std'], weak_std=params['weak_std'])
     gravity = params['gravity'] if params['gravity_enabled'] else [0.0, 0.0, 0.0]
-    return TipLoadEstimator(RobotModel(description), gravity, params['estimate_frame'],
-                            SolverOptions(tolerance=params['solver_tolerance']), options)
+    solver = SolverOptions(tolerance=params['solver_tolerance'],
+                           time_budget=params['solve_time_budget'])
+    return TipLoadEstimator(RobotModel(description), gravity, params['estimate_frame'], solver,
+                            options)
 
 
 class EstimatorCore:
@@ -158,7 +160,8 @@ class EstimatorCore:
         if not estimate.converged:
             self.report(stamp, msgs.ERROR, f'estimate failed: {estimate.reason}', estimate)
             return False
-        self.last_good = estimate
+        if estimate.plausible:
+            self.last_good = estimate       # warm starts only from fits that explain their data
         self.estimated += 1
         frame = self.params['base_frame' if self.params['estimate_frame'] == 'base'
                             else 'tip_frame']
@@ -170,7 +173,13 @@ class EstimatorCore:
         # not a fault: said in every status, at the OK statuses' rate.
         weak = estimate.observability.weak
         message = 'estimated' + ('; weakly observable: ' + '; '.join(weak) if weak else '')
-        self.report(stamp, msgs.OK, message, estimate, time.perf_counter() - started)
+        level = msgs.OK
+        if not estimate.plausible:
+            level = msgs.WARN
+            message = (f'estimate implausible: the data misfit is {estimate.misfit:.3g} noise '
+                       f'deviations (at most {PLAUSIBLE_MISFIT:g} expected): another '
+                       'equilibrium, or the model or the calibration is off')
+        self.report(stamp, level, message, estimate, time.perf_counter() - started)
         return True
 
     # -- internals ----------------------------------------------------------
@@ -223,6 +232,7 @@ class EstimatorCore:
                 observability = estimate.observability
                 values.update(
                     sensor_residual_rms_mm=f'{1e3 * estimate.sensor_residual_rms:.4f}',
+                    misfit=f'{estimate.misfit:.3g}',
                     singular_values=' '.join(msgs.number(v) for v in
                                              observability.singular_values),
                     weak=('; '.join(observability.weak) or 'none'),

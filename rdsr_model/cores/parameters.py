@@ -294,6 +294,9 @@ ESTIMATOR_PARAMETERS = (
     ParameterSpec('rod_force_timeout', 0.5,
                   'measured rod forces older than this (s) are stale and left out', 0.0, 3600.0),
     ParameterSpec('solver_tolerance', 1e-10, 'scaled residual tolerance', 1e-14, 1e-4),
+    ParameterSpec('solve_time_budget', 0.05,
+                  'wall time (s) after which a statics solve of the fit gives up; 0: no limit',
+                  0.0, 10.0),
     ParameterSpec('diagnostics_period', 0.1,
                   'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0),
 )

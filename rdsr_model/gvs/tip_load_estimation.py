@@ -58,6 +58,8 @@ from .statics import StaticsProblem
 WRENCH_NAMES = ('fx', 'fy', 'fz', 'mx', 'my', 'mz')
 CONVERGED = 'converged'
 LINE_SEARCH_TRIALS = 8
+PLAUSIBLE_MISFIT = 3.0    # rms of the whitened residual beyond which a fit does not explain
+#                           its data: another equilibrium, or a model or calibration that is off
 CHORD_STEPS = 16            # chord steps a warm solve may take before the solver takes over
 CHORD_CONTRACTION = 0.5     # each must shrink the scaled residual by this factor at least,
 CHORD_FIRST = 0.9           # the first (the tangent predictor, where r is most nonlinear) this
@@ -121,6 +123,12 @@ class TipLoadEstimate:
     sensor_residual_rms: float       # m, measured minus predicted after the fit
     solve_time_s: float
     result: StaticResult | None = field(default=None, repr=False)   # the shape, when converged
+    misfit: float = math.nan         # rms of the whitened data residual: about 1 when it fits
+
+    @property
+    def plausible(self) -> bool:
+        """Tell whether the data fit as their noise says they should (misfit within bounds)."""
+        return self.misfit <= PLAUSIBLE_MISFIT
 
 
 class TipLoadEstimator:
@@ -147,12 +155,27 @@ class TipLoadEstimator:
         are the tare offsets, subtracted from the measurements; ``previous`` warm-starts.
         """
         started = time.perf_counter()
-        opts, index = self.options, self.options.index
+        index = self.options.index
         lengths = self.solver.check_lengths(lengths)
         data = self._data(measured, rod_forces, offsets)
-        z, last = np.zeros(index.size), None
-        if previous is not None and previous.converged:
-            z, last = previous.wrench[index] / self.unit[index], previous.result
+        fresh = np.zeros(index.size)
+        if previous is None or not previous.converged:
+            return self._fit(lengths, data, fresh, None, started)
+        first = self._fit(lengths, data, previous.wrench[index] / self.unit[index],
+                          previous.result, started)
+        if first.converged and first.plausible:
+            return first
+        # From the last estimate the statics can land on another equilibrium (a load far
+        # from the last one): fresh, from no load and the straight robot, on the load path.
+        again = self._fit(lengths, data, fresh, None, started)
+        if again.converged and (not first.converged or again.misfit < first.misfit):
+            return again
+        return first
+
+    def _fit(self, lengths, data: dict, z: np.ndarray, last: StaticResult | None,
+             started: float) -> TipLoadEstimate:
+        """Fit from the load z (scaled unknowns) and the statics state ``last`` (None: cold)."""
+        opts, index = self.options, self.options.index
         linear = self._linearise(z, lengths, data, last)
         if linear[0] is None:
             return self._failed(f'statics failed at the first load: {linear[2]}', 0, started)
@@ -204,11 +227,12 @@ class TipLoadEstimator:
         wrench[index] = scale * z
         n_sensors = data['sensors'].size
         fitted = residual[:n_sensors] * opts.sensor_noise
+        misfit = float(np.sqrt(np.mean(residual**2)))
         return TipLoadEstimate(
             converged=True, reason=CONVERGED, wrench=wrench, covariance=covariance,
             observability=self._observability(rows), iterations=iteration,
             sensor_residual_rms=float(np.sqrt(np.mean(fitted**2))),
-            solve_time_s=time.perf_counter() - started, result=result)
+            solve_time_s=time.perf_counter() - started, result=result, misfit=misfit)
 
     def tare(self, lengths, measured) -> np.ndarray:
         """Return per-sensor offsets (m): measured minus predicted, the tip known unloaded."""

@@ -109,7 +109,7 @@ class _Plan:
 
 def offline(model_parameters: dict | None) -> dict:
     """
-    Return the model node's parameters for an offline run: every solve gets the time it needs.
+    Return a node's parameters for an offline run: every solve gets the time it needs.
 
     Live, ``solve_time_budget`` keeps a slow solve from starving the commands behind it;
     offline that would make the answers depend on the machine's speed.
@@ -207,7 +207,7 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
         model_params = with_defaults(MODEL_PARAMETERS, offline(model_parameters))
         sensor_params = with_defaults(SENSOR_PARAMETERS, sensor_parameters)
         estimator_params = (None if estimator_parameters is None else
-                            with_defaults(ESTIMATOR_PARAMETERS, estimator_parameters))
+                            with_defaults(ESTIMATOR_PARAMETERS, offline(estimator_parameters)))
     except ValueError as err:
         raise BagError(f'cannot set up the cores: {err}') from err
     with BagReader(in_bag, distro, skip_corrupt) as reader:
