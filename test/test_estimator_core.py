@@ -125,9 +125,25 @@ def test_a_tare_removes_the_offsets(core):
     assert np.allclose(core.last_good.wrench, LOAD, atol=1e-3)
 
 
+def test_a_measurement_without_some_channels_is_used(core):
+    core, out = core
+    lengths, _ = measurement(core, LOAD)
+    core.on_rod_lengths(joint_state(1, RODS, position=S))
+    keep = [i for i in range(18) if i not in (4, 11)]      # the sensor node left S5, S12 out
+    assert core.on_measured(joint_state(2, [SENSORS[i] for i in keep], position=lengths[keep]))
+    assert np.allclose(core.last_good.wrench, LOAD, atol=1e-3)
+    assert out.status(out.take())[2]['left_out'] == 'S5 S12'
+    core.on_tare(F.new('std_msgs/msg/Empty'))        # a tare without S5 keeps S5's offset
+    unloaded, _ = measurement(core, None)
+    core.on_measured(joint_state(3, SENSORS[1:], position=unloaded[1:]))
+    assert np.isfinite(core.offsets).all() and core.offsets[0] == 0.0
+
+
 @pytest.mark.parametrize('handler, msg, fragment', [
-    ('on_measured', joint_state(2, SENSORS[:17], position=np.full(17, 0.05)),
-     "pss_lengths/measured rejected: name: unknown [], missing ['S18']"),
+    ('on_measured', joint_state(2, [], position=np.zeros(0)),
+     'pss_lengths/measured rejected: name: unknown [], missing'),
+    ('on_measured', joint_state(2, SENSORS + ['S19'], position=np.full(19, 0.05)),
+     "pss_lengths/measured rejected: name: unknown ['S19']"),
     ('on_measured', joint_state(2, SENSORS, position=np.r_[np.nan, np.full(17, 0.05)]),
      'pss_lengths/measured rejected: position[S1]: not a finite number'),
     ('on_rod_lengths', joint_state(2, RODS + ['rod_7'], position=np.full(7, 0.2)),

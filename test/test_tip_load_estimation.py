@@ -165,6 +165,17 @@ def test_measured_rod_forces_make_the_axial_force_observable(medium):
     assert np.sqrt(both.covariance[0, 0]) < 0.2 * np.sqrt(alone.covariance[0, 0])
 
 
+def test_sensors_not_measured_are_left_out(medium):
+    measured, _ = truth(medium, S, [0.2, -0.6, 0.9, 0, 0, 0])
+    estimator = TipLoadEstimator(medium, HANGING, options=EstimatorOptions(
+        prior_std=np.inf, relative_tolerance=1e-6))
+    full = estimator.estimate(S, measured)
+    measured[[2, 7, 15]] = np.nan
+    partial = estimator.estimate(S, measured)
+    assert partial.converged and np.allclose(partial.wrench, [0.2, -0.6, 0.9, 0, 0, 0], atol=1e-5)
+    assert np.all(np.diag(partial.covariance)[:3] > np.diag(full.covariance)[:3])   # less data
+
+
 def test_tare_offsets_are_removed(medium):
     offsets = np.random.default_rng(2).normal(scale=5e-4, size=len(medium.sensors))
     unloaded, _ = truth(medium, S, None)
@@ -178,8 +189,9 @@ def test_tare_offsets_are_removed(medium):
 
 
 @pytest.mark.parametrize('kwargs, fragment', [
-    ({'measured': np.zeros(5)}, 'sensors: expected 18 finite lengths in m'),
-    ({'measured': np.full(18, np.nan)}, 'sensors: expected 18 finite lengths'),
+    ({'measured': np.zeros(5)}, 'sensors: expected 18 lengths in m (S1..S18; NaN: not measured'),
+    ({'measured': np.full(18, np.nan)}, 'at least one measured'),
+    ({'measured': np.r_[np.inf, np.full(17, 0.05)]}, 'sensors: expected 18 lengths'),
     ({'rod_forces': np.zeros(2)}, 'rod_forces: expected 6 finite forces in N (rod_1'),
     ({'offsets': np.zeros(3)}, 'offsets: expected 18 finite values in m'),
 ])

@@ -82,6 +82,7 @@ class EstimatorCore:
         self.rod_forces: tuple[int, np.ndarray] | None = None      # stamp, forces
         self.offsets = np.zeros(len(self.sensor_names))
         self.tare_requested = False
+        self.left_out: list[str] = []           # sensors missing from the last measurement
         self.last_good: TipLoadEstimate | None = None
         self.estimated = 0
         self.failed = 0
@@ -140,16 +141,18 @@ class EstimatorCore:
         stamp = self._stamp_or_now(msg)
         try:
             msgs.stamp_ns(msg)
-            measured = self._by_name(msg, self.sensor_names, 'position')
+            measured = self._by_name(msg, self.sensor_names, 'position', partial=True)
         except (ValueError, AttributeError, TypeError) as err:
             self.report(stamp, msgs.ERROR, f'pss_lengths/measured rejected: {err}')
             return False
+        self.left_out = [n for n, v in zip(self.sensor_names, measured) if np.isnan(v)]
         if self.command is None:
             self.report(stamp, msgs.WARN, 'no rod_lengths command yet: nothing to estimate')
             return False
         try:
             if self.tare_requested:
-                self.offsets = self.estimator.tare(self.command, measured)
+                tared = self.estimator.tare(self.command, measured)
+                self.offsets = np.where(np.isnan(tared), self.offsets, tared)   # unmeasured: kept
                 self.tare_requested, self.last_good = False, None
                 self.report(stamp, msgs.OK, 'tared: the tip taken as unloaded now')
             estimate = self.estimator.estimate(self.command, measured, self._fresh_forces(stamp),
@@ -191,23 +194,28 @@ class EstimatorCore:
             return time.time_ns()
 
     @staticmethod
-    def _by_name(msg, names: list[str], field: str) -> np.ndarray:
-        """Return the message's values of ``field`` in the order of ``names``."""
+    def _by_name(msg, names: list[str], field: str, partial: bool = False) -> np.ndarray:
+        """
+        Return the message's values of ``field`` in the order of ``names``.
+
+        ``partial``: a name may be missing (the sensor node leaves implausible channels out),
+        and is NaN then, but not all of them.
+        """
         given = list(msg.name)
         values = np.asarray(getattr(msg, field), dtype=float).reshape(-1)
         if len(set(given)) != len(given):
             raise ValueError(f'name: duplicate names in {given}')
         unknown = sorted(set(given) - set(names))
         missing = [n for n in names if n not in given]
-        if unknown or missing:
+        if unknown or (missing and not partial) or not given:
             raise ValueError(f'name: unknown {unknown}, missing {missing}; expected {names}')
         if values.size != len(given):
             raise ValueError(f'{field}: {values.size} values for {len(given)} names')
         by_name = dict(zip(given, values))
-        bad = [n for n in names if not np.isfinite(by_name[n])]
+        bad = [n for n in given if not np.isfinite(by_name[n])]
         if bad:
             raise ValueError(f'{field}[{bad[0]}]: not a finite number')
-        return np.array([by_name[n] for n in names])
+        return np.array([by_name.get(n, np.nan) for n in names])
 
     def _fresh_forces(self, stamp: int) -> np.ndarray | None:
         if not self.params['use_rod_forces'] or self.rod_forces is None:
@@ -222,6 +230,7 @@ class EstimatorCore:
         """Publish the estimator status (also used by the transports for unexpected errors)."""
         self.failed += level == msgs.ERROR
         values = {'estimated': self.estimated, 'failed': self.failed,
+                  'left_out': ' '.join(self.left_out) or 'none',
                   'has_estimate': self.last_good is not None,
                   'rod_forces': self._fresh_forces(stamp) is not None,
                   'tared': bool(np.any(self.offsets != 0.0))}

@@ -151,8 +151,9 @@ class TipLoadEstimator:
         """
         Estimate the tip wrench for a rod command and measured sensor lengths (m, S1..Sn).
 
-        ``rod_forces`` (N, the actuated rods), when measured, join the data; ``offsets`` (m)
-        are the tare offsets, subtracted from the measurements; ``previous`` warm-starts.
+        A length that is NaN was not measured: that sensor is left out of the fit. ``rod_forces``
+        (N, the actuated rods), when measured, join the data; ``offsets`` (m) are the tare
+        offsets, subtracted from the measurements; ``previous`` warm-starts.
         """
         started = time.perf_counter()
         index = self.options.index
@@ -235,7 +236,7 @@ class TipLoadEstimator:
             solve_time_s=time.perf_counter() - started, result=result, misfit=misfit)
 
     def tare(self, lengths, measured) -> np.ndarray:
-        """Return per-sensor offsets (m): measured minus predicted, the tip known unloaded."""
+        """Return per-sensor offsets (m), measured minus predicted, unloaded; NaN: not measured."""
         self.problem.set_tip_wrench(np.zeros(6))
         result = self.solver.solve(lengths).require()
         return np.asarray(measured, dtype=float) - sensor_lengths(self.model, result.q)
@@ -245,9 +246,10 @@ class TipLoadEstimator:
         """Check and gather the measurements; ValueError names the field and its size."""
         n = len(self.model.sensors)
         measured = np.asarray(measured, dtype=float).reshape(-1)
-        if measured.size != n or not np.all(np.isfinite(measured)):
-            raise ValueError(f'sensors: expected {n} finite lengths in m (S1..S{n}), got '
-                             f'{measured.size}')
+        used = ~np.isnan(measured)
+        if measured.size != n or np.any(np.isinf(measured)) or not np.any(used):
+            raise ValueError(f'sensors: expected {n} lengths in m (S1..S{n}; NaN: not measured, '
+                             f'at least one measured), got {measured.size}')
         offsets = np.zeros(n) if offsets is None else np.asarray(offsets, dtype=float)
         if offsets.shape != (n,) or not np.all(np.isfinite(offsets)):
             raise ValueError(f'offsets: expected {n} finite values in m')
@@ -257,7 +259,7 @@ class TipLoadEstimator:
             if rod_forces.size != rods or not np.all(np.isfinite(rod_forces)):
                 raise ValueError(f'rod_forces: expected {rods} finite forces in N '
                                  f'({", ".join(self.problem.rod_names)})')
-        return {'sensors': measured - offsets, 'rod_forces': rod_forces}
+        return {'sensors': (measured - offsets)[used], 'used': used, 'rod_forces': rod_forces}
 
     def _linearise(self, z: np.ndarray, lengths, data: dict, last: StaticResult | None,
                    rows: bool = True):
@@ -289,6 +291,8 @@ class TipLoadEstimator:
         opts, p, index = self.options, self.problem, self.options.index
         x, n = result.x, p.dof
         predicted, ds_dq = self.model.sensor_paths.lengths_and_jacobian(x[:n])[:2]
+        used = data['used']
+        predicted, ds_dq = predicted[used], ds_dq[used]
         residual = [(predicted - data['sensors']) / opts.sensor_noise]
         if data['rod_forces'] is not None:
             residual.append((x[n:] - data['rod_forces']) / opts.rod_force_noise)
