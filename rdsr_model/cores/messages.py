@@ -24,6 +24,7 @@ messages.
 from __future__ import annotations
 
 import importlib
+import time
 from typing import Any, Callable
 
 import numpy as np
@@ -246,6 +247,39 @@ def read_joint_positions(msg) -> tuple[list[str], np.ndarray]:
     if positions.size != len(names):
         raise ValueError(f'position: {positions.size} values for {len(names)} names')
     return names, positions
+
+
+def values_by_name(msg, names: list[str], field: str = 'position',
+                   partial: bool = False) -> np.ndarray:
+    """
+    Return a JointState's ``field`` values in the order of ``names``; ValueError names the field.
+
+    Every name once, none unknown, every value finite. ``partial``: names may be missing (NaN
+    then), but not all of them.
+    """
+    given = [str(n) for n in msg.name]
+    values = np.asarray(getattr(msg, field), dtype=float).reshape(-1)
+    if values.size != len(given):
+        raise ValueError(f'{field}: {values.size} values for {len(given)} names')
+    if len(set(given)) != len(given):
+        raise ValueError(f'name: duplicate names in {given}')
+    unknown = sorted(set(given) - set(names))
+    missing = [n for n in names if n not in given]
+    if unknown or (missing and not partial) or not given:
+        raise ValueError(f'name: unknown {unknown}, missing {missing}; expected {names}')
+    by_name = dict(zip(given, values))
+    bad = [n for n in names if n in by_name and not np.isfinite(by_name[n])]
+    if bad:
+        raise ValueError(f'{field}[{bad[0]}]: not a finite number')
+    return np.array([by_name.get(n, np.nan) for n in names])
+
+
+def stamp_or_now(msg) -> int:
+    """Return a message's stamp (ns), or the wall clock's when it has none that fits."""
+    try:
+        return stamp_ns(msg)
+    except (AttributeError, TypeError, ValueError):
+        return time.time_ns()
 
 
 def read_wrench(msg) -> tuple[str, np.ndarray]:

@@ -218,19 +218,19 @@ class ModelCore:
                 )
             self._check_wrench(wrench)
         except (ValueError, AttributeError, TypeError) as err:
-            self.report(self._stamp_or_now(msg), msgs.WARN, f'tip_wrench rejected: {err}')
+            self.report(msgs.stamp_or_now(msg), msgs.WARN, f'tip_wrench rejected: {err}')
             return False
         self.load = (stamp, kind, wrench)
         return True
 
     def on_rod_lengths(self, msg) -> bool:
         """Solve for a command; True if a shape was published."""
-        stamp = self._stamp_or_now(msg)
+        stamp = msgs.stamp_or_now(msg)
         started = time.perf_counter()
         est = self.estimator
         try:
             msgs.stamp_ns(msg)  # a stamp that Time cannot hold is bad input
-            lengths = self._command(msg, est.rod_names)
+            lengths = msgs.values_by_name(msg, est.rod_names)
         except (ValueError, AttributeError, TypeError) as err:
             self.report(stamp, msgs.ERROR, f'rod_lengths rejected: {err}')
             return False
@@ -277,13 +277,6 @@ class ModelCore:
         return True
 
     # -- internals ----------------------------------------------------------
-    @staticmethod
-    def _stamp_or_now(msg) -> int:
-        try:
-            return msgs.stamp_ns(msg)
-        except (AttributeError, TypeError, ValueError):
-            return time.time_ns()
-
     def _check_wrench(self, wrench: np.ndarray) -> None:
         """Raise ValueError, naming the field, for a wrench not finite or beyond the bounds."""
         if not np.all(np.isfinite(wrench)):
@@ -298,22 +291,6 @@ class ModelCore:
                     f'wrench.{part}: {values.tolist()} {unit}; accepted a magnitude of at most '
                     f'{bound:g} {unit} ({name})'
                 )
-
-    @staticmethod
-    def _command(msg, rod_names: list[str]) -> np.ndarray:
-        names, positions = msgs.read_joint_positions(msg)
-        if len(set(names)) != len(names):
-            raise ValueError(f'name: duplicate names in {names}')
-        unknown = sorted(set(names) - set(rod_names))
-        missing = [n for n in rod_names if n not in names]
-        if unknown or missing:
-            raise ValueError(f'name: unknown {unknown}, missing {missing}; expected {rod_names}')
-        by_name = dict(zip(names, positions))
-        lengths = np.array([by_name[n] for n in rod_names])
-        bad = [n for n in rod_names if not np.isfinite(by_name[n])]
-        if bad:
-            raise ValueError(f'position[{bad[0]}]: not a finite number')
-        return lengths
 
     def _load_for(self, stamp: int) -> tuple[str, str | None, np.ndarray | None]:
         if not self.params['tip_load_enabled']:
