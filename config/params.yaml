@@ -63,6 +63,8 @@
     rod_force_noise: 0.05           # N
     prior_std: 10.0                 # N (moments / body length)
     weak_std: 0.5                   # N: a direction known worse than this is weakly observable
+    min_length_ratio: 0.5           # plausible measured lengths: [0.5, 2] x rest length
+    max_length_ratio: 2.0
     use_rod_forces: true
     rod_force_timeout: 0.5          # s
     solver_tolerance: 1.0e-10

@@ -149,7 +149,9 @@ def test_a_measurement_without_some_channels_is_used(core):
     ('on_rod_lengths', joint_state(2, RODS + ['rod_7'], position=np.full(7, 0.2)),
      "rod_lengths rejected: name: unknown ['rod_7']"),
     ('on_rod_lengths', joint_state(2, RODS, position=np.full(6, 5.0)),
-     'estimate rejected: rod_lengths[rod_1]: 5.0 m outside the accepted range'),
+     'rod_lengths rejected: rod_lengths[rod_1]: 5.0 m outside the accepted range'),
+    ('on_measured', joint_state(2, SENSORS, position=np.r_[0.2, np.full(17, 0.05)]),
+     'pss_lengths/measured rejected: position[S1]: 0.2 m outside the plausible range'),
     ('on_rod_forces', joint_state(2, RODS, effort=np.full(5, 1.0)),
      'rod_forces/measured rejected: effort: 5 values for 6 names'),
 ])
@@ -159,10 +161,7 @@ def test_bad_input_is_reported_and_changes_no_later_estimate(core, handler, msg,
     fresh = EstimatorCore(F, Recorder(), PARAMS)
     for c in (core, fresh):
         c.on_rod_lengths(joint_state(1, RODS, position=S))
-    getattr(core, handler)(msg)
-    if handler == 'on_rod_lengths' and 'estimate' in fragment:
-        assert not core.on_measured(joint_state(3, SENSORS, position=lengths))
-        core.on_rod_lengths(joint_state(4, RODS, position=S))
+    assert not getattr(core, handler)(msg)
     messages = [s.message for t, m in out.take() if t == '/diagnostics' for s in m.status]
     assert any(fragment in m for m in messages), messages
     for c in (core, fresh):

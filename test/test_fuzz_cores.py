@@ -449,3 +449,127 @@ def test_sensor_core_fuzz(factory):
     total = sum(counts.values())
     assert set(counts) == set(CLASSES_SENSOR) and min(counts.values()) >= 100, counts
     assert total >= 12500, total
+
+
+# -- the estimator core ---------------------------------------------------------
+
+
+def test_estimator_core_fuzz():
+    """
+    Bad inputs to the estimator core are rejected and change no later estimate.
+
+    The fuzzed core gets every input; its twin only the good ones. After every good
+    measurement both publish the same estimate, bitwise.
+    """
+    from rdsr_model.cores.estimator_core import EstimatorCore
+    from rdsr_model.gvs.sampling import sensor_lengths
+    from rdsr_model.gvs.scene import Scene
+    from rdsr_model.gvs.solver import StaticsSolver
+    from rdsr_model.gvs.statics import StaticsProblem
+
+    factory = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
+    rng = np.random.default_rng(SEED)
+    params = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'solve_time_budget': 0.0}
+    outs = {'fuzzed': Outputs(), 'twin': Outputs()}
+    cores = {name: EstimatorCore(factory, outs[name], params) for name in outs}
+    model = cores['twin'].estimator.model
+    rods = [rod.name for rod in model.rods]
+    sensors = [s.name for s in model.sensors]
+    command = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+    truths = []
+    for force in ([0, 0, 0], [0.5, 1.0, -0.5], [-0.3, 0.2, 1.5]):
+        problem = StaticsProblem(model, Scene(gravity=[9.81, 0, 0],
+                                              tip_wrench=np.r_[force, 0, 0, 0]))
+        result = StaticsSolver(problem).solve(command).require()
+        truths.append((sensor_lengths(model, result.q), result.rod_forces))
+    clock = 10 * S
+    counts = Counter()
+
+    def state(stamp, names, **fields):
+        return msgs.joint_state(factory, stamp, names, **fields)
+
+    def bad_values(values, rest):
+        out = np.array(values, dtype=float)
+        i = rng.integers(out.size)
+        out[i] = rng.choice([np.nan, np.inf, -np.inf, 1e300, -1e300, 0.0, -0.1, 0.3 * rest[i],
+                             2.1 * rest[i]])
+        return out
+
+    def bad_names(names, values):
+        names, values = list(names), list(values)
+        case = rng.integers(4)
+        if case == 0:
+            names[rng.integers(len(names))] = str(rng.choice(['rod_7', 'S19', '', 's1']))
+        elif case == 1:
+            i, j = rng.choice(len(names), 2, replace=False)
+            names[i] = names[j]
+        elif case == 2:
+            names, values = [], []
+        else:
+            values = values[:-1]
+        return names, np.array(values, dtype=float)
+
+    sensor_rest = model.sensor_rest_lengths
+    rod_rest = model.rod_paths.rest
+    for step in range(600):
+        clock += int(rng.integers(1, 20)) * MS
+        lengths, forces = truths[rng.integers(len(truths))]
+        measured = lengths + 1e-4 * rng.standard_normal(lengths.size)
+        kind = str(rng.choice(['good_measured', 'good_command', 'good_forces', 'tare',
+                               'bad_measured', 'bad_measured_names', 'bad_command',
+                               'bad_command_names', 'bad_forces', 'bad_stamp', 'bad_parameter'],
+                              p=[0.2, 0.05, 0.05, 0.02, 0.15, 0.1, 0.1, 0.08, 0.1, 0.1, 0.05]))
+        counts[kind] += 1
+        if kind.startswith('good') or kind == 'tare':
+            msg = {'good_measured': state(clock, sensors, position=measured),
+                   'good_command': state(clock, rods, position=command),
+                   'good_forces': state(clock, rods, effort=forces),
+                   'tare': factory.new('std_msgs/msg/Empty')}[kind]
+            handler = {'good_measured': 'on_measured', 'good_command': 'on_rod_lengths',
+                       'good_forces': 'on_rod_forces', 'tare': 'on_tare'}[kind]
+            got = [getattr(cores[n], handler)(msg) for n in cores]
+            if kind == 'good_measured':
+                assert got[0] == got[1], kind
+                items = {n: outs[n].take() for n in cores}
+                assert answers_of(items['fuzzed']) == answers_of(items['twin']), step
+            continue
+        core = cores['fuzzed']
+        if kind == 'bad_parameter':
+            name, value = [('sensor_noise', 0.0), ('estimate', 'torque'), ('strains', 'auto'),
+                           ('prior_std', float('nan')), ('tip_frame', 'base_link'),
+                           ('min_length_ratio', 2.0), ('no_such', 1)][rng.integers(7)]
+            before = dict(core.params)
+            ok, reason = core.set_parameters({name: value})
+            assert not ok and name in reason and core.params == before, (name, reason)
+            continue
+        if kind == 'bad_measured':
+            msg, handler = state(clock, sensors, position=bad_values(measured, sensor_rest)), \
+                'on_measured'
+        elif kind == 'bad_measured_names':
+            names, values = bad_names(sensors, measured)
+            msg, handler = state(clock, names, position=values), 'on_measured'
+        elif kind == 'bad_command':
+            msg, handler = state(clock, rods, position=bad_values(command, rod_rest)), \
+                'on_rod_lengths'
+        elif kind == 'bad_command_names':
+            names, values = bad_names(rods, command)
+            msg, handler = state(clock, names, position=values), 'on_rod_lengths'
+        elif kind == 'bad_forces':
+            names, values = bad_names(rods, forces)
+            msg, handler = state(clock, names, effort=values), 'on_rod_forces'
+        else:
+            msg = state(clock, sensors, position=measured)
+            set_stamp(msg, *BAD_STAMPS[rng.integers(len(BAD_STAMPS))])
+            handler = 'on_measured'
+        ok = getattr(core, handler)(msg)
+        items = outs['fuzzed'].take()
+        assert not ok, (kind, msg)
+        assert [t for t, _, _ in items] == ['/diagnostics'], (kind, items)
+        assert diagnosed(items, 'rejected', [msgs.ERROR]), (kind, statuses(items))
+    assert min(counts.values()) >= 5, counts
+    assert cores['twin'].estimated > 50
+
+
+def answers_of(items):
+    return {topic: numbers for topic, _, numbers in items
+            if topic in ('tip_wrench/estimated', 'tip_wrench/estimated/covariance')}

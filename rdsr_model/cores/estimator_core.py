@@ -43,8 +43,8 @@ from .diagnostics import StatusReporter
 from .parameters import (ESTIMATOR_PARAMETERS, check_model_parameters, validate,
                          with_defaults)
 
-_KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_rod_forces',
-         'rod_force_timeout'}      # changes that need no new estimator
+_KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_rod_forces', 'rod_force_timeout',
+         'min_length_ratio', 'max_length_ratio'}      # changes that need no new estimator
 
 
 def _estimator(params: dict) -> TipLoadEstimator:
@@ -114,9 +114,10 @@ class EstimatorCore:
         """Keep the rod command the next measurements are paired with."""
         try:
             msgs.stamp_ns(msg)
-            self.command = self._by_name(msg, self.rod_names, 'position')
+            self.command = self.estimator.solver.check_lengths(
+                msgs.values_by_name(msg, self.rod_names))
         except (ValueError, AttributeError, TypeError) as err:
-            self.report(self._stamp_or_now(msg), msgs.ERROR, f'rod_lengths rejected: {err}')
+            self.report(msgs.stamp_or_now(msg), msgs.ERROR, f'rod_lengths rejected: {err}')
             return False
         return True
 
@@ -124,9 +125,9 @@ class EstimatorCore:
         """Keep measured rod forces (effort, N) for the next measurements."""
         try:
             stamp = msgs.stamp_ns(msg)
-            self.rod_forces = (stamp, self._by_name(msg, self.rod_names, 'effort'))
+            self.rod_forces = (stamp, msgs.values_by_name(msg, self.rod_names, 'effort'))
         except (ValueError, AttributeError, TypeError) as err:
-            self.report(self._stamp_or_now(msg), msgs.ERROR,
+            self.report(msgs.stamp_or_now(msg), msgs.ERROR,
                         f'rod_forces/measured rejected: {err}')
             return False
         return True
@@ -138,10 +139,10 @@ class EstimatorCore:
     def on_measured(self, msg) -> bool:
         """Estimate the tip load for a measurement; True if an estimate was published."""
         started = time.perf_counter()
-        stamp = self._stamp_or_now(msg)
+        stamp = msgs.stamp_or_now(msg)
         try:
             msgs.stamp_ns(msg)
-            measured = self._by_name(msg, self.sensor_names, 'position', partial=True)
+            measured = self._plausible(msgs.values_by_name(msg, self.sensor_names, partial=True))
         except (ValueError, AttributeError, TypeError) as err:
             self.report(stamp, msgs.ERROR, f'pss_lengths/measured rejected: {err}')
             return False
@@ -186,36 +187,17 @@ class EstimatorCore:
         return True
 
     # -- internals ----------------------------------------------------------
-    @staticmethod
-    def _stamp_or_now(msg) -> int:
-        try:
-            return msgs.stamp_ns(msg)
-        except (AttributeError, TypeError, ValueError):
-            return time.time_ns()
-
-    @staticmethod
-    def _by_name(msg, names: list[str], field: str, partial: bool = False) -> np.ndarray:
-        """
-        Return the message's values of ``field`` in the order of ``names``.
-
-        ``partial``: a name may be missing (the sensor node leaves implausible channels out),
-        and is NaN then, but not all of them.
-        """
-        given = list(msg.name)
-        values = np.asarray(getattr(msg, field), dtype=float).reshape(-1)
-        if len(set(given)) != len(given):
-            raise ValueError(f'name: duplicate names in {given}')
-        unknown = sorted(set(given) - set(names))
-        missing = [n for n in names if n not in given]
-        if unknown or (missing and not partial) or not given:
-            raise ValueError(f'name: unknown {unknown}, missing {missing}; expected {names}')
-        if values.size != len(given):
-            raise ValueError(f'{field}: {values.size} values for {len(given)} names')
-        by_name = dict(zip(given, values))
-        bad = [n for n in given if not np.isfinite(by_name[n])]
-        if bad:
-            raise ValueError(f'{field}[{bad[0]}]: not a finite number')
-        return np.array([by_name.get(n, np.nan) for n in names])
+    def _plausible(self, measured: np.ndarray) -> np.ndarray:
+        """Return measured lengths; ValueError for one outside the plausible length ratios."""
+        rest = self.estimator.model.sensor_rest_lengths
+        low, high = self.params['min_length_ratio'] * rest, self.params['max_length_ratio'] * rest
+        bad = np.flatnonzero(~np.isnan(measured) & ((measured < low) | (measured > high)))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(f'position[{self.sensor_names[i]}]: {float(measured[i])!r} m outside '
+                             f'the plausible range [{low[i]:.6g}, {high[i]:.6g}] m '
+                             '(min_length_ratio, max_length_ratio)')
+        return measured
 
     def _fresh_forces(self, stamp: int) -> np.ndarray | None:
         if not self.params['use_rod_forces'] or self.rod_forces is None:

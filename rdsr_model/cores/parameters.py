@@ -142,6 +142,14 @@ def validate(specs: tuple[ParameterSpec, ...], values: dict[str, Any]) -> dict[s
     return out
 
 
+LENGTH_RATIOS = (   # plausible measured sensor lengths: the sensor and estimator nodes' bound
+    ParameterSpec('min_length_ratio', 0.5,
+                  'shortest plausible measured length, as a fraction of the rest length; '
+                  'shorter channels are flagged and left out', 0.0, 1.0),
+    ParameterSpec('max_length_ratio', 2.0,
+                  'longest plausible measured length, as a multiple of the rest length; '
+                  'longer channels are flagged and left out', 1.0, 1000.0),
+)
 MODEL_PARAMETERS = (
     ParameterSpec(
         'robot_description', '', 'robot description YAML; empty: the bundled two-module robot'
@@ -243,12 +251,7 @@ SENSOR_PARAMETERS = (
     ParameterSpec('max_pending', 1000,
                   'predictions waiting for a measurement at most; beyond, the oldest goes '
                   'unpaired', 1, 1000000),
-    ParameterSpec('min_length_ratio', 0.5,
-                  'shortest plausible measured length, as a fraction of the rest length; '
-                  'shorter channels are flagged and left out of the errors', 0.0, 1.0),
-    ParameterSpec('max_length_ratio', 2.0,
-                  'longest plausible measured length, as a multiple of the rest length; '
-                  'longer channels are flagged and left out of the errors', 1.0, 1000.0),
+    *LENGTH_RATIOS,
     ParameterSpec('diagnostics_period', 0.1,
                   'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0),
 )
@@ -290,6 +293,7 @@ ESTIMATOR_PARAMETERS = (
     ParameterSpec('weak_std', _ESTIMATOR_DEFAULTS.weak_std,
                   'a direction the data fix worse than this (N) is weakly observable',
                   1e-4, 1e3),
+    *LENGTH_RATIOS,
     ParameterSpec('use_rod_forces', True, 'use measured rod forces when they come'),
     ParameterSpec('rod_force_timeout', 0.5,
                   'measured rod forces older than this (s) are stale and left out', 0.0, 3600.0),
