@@ -51,12 +51,14 @@
     measured_topic: pss_lengths/measured
     rod_forces_topic: rod_forces/measured
     tare_topic: tip_wrench/tare     # std_msgs/Empty: the next measurement is the unloaded tare
+    calibration: ''                 # PSS calibration YAML: starts from its tare, records new ones
+    record_tare: true
     queue_depth: 100
     base_frame: base_link
     tip_frame: rdsr_tip
     estimate_frame: base            # base | tip: the axes of tip_wrench/estimated
     estimate: force                 # force | wrench (force and moment)
-    strains: full                   # full | paper
+    strains: medium                 # paper | shear | medium | full
     gravity_enabled: true
     gravity: [9.81, 0.0, 0.0]
     sensor_noise: 0.0001            # m, per sensor length

@@ -35,8 +35,7 @@ from .gvs.statics import StaticsProblem
 from .gvs.strain_presets import PRESETS, ladder_of
 from .gvs.strain_selection import StrainSelector
 from .gvs.tip_load_estimation import WRENCH_NAMES, EstimatorOptions, TipLoadEstimator
-from .gvs.yaml_config import read_yaml
-from .gvs.yaml_config import ConfigError
+from .gvs.yaml_config import ConfigError, read_yaml
 from .maths.rotations import matrix_to_quaternion
 from .offline.bag_io import BagError
 from .resources import config_path
@@ -100,9 +99,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help='estimate this subset of fx, fy, fz, mx, my, mz instead')
     est.add_argument('--tip-frame', choices=('base', 'tip'), default='base',
                      help='axes of the estimated wrench: base (a dead load) or tip (follower)')
-    est.add_argument('--strains', choices=('full', 'paper', 'custom'), default='full',
+    est.add_argument('--strains', choices=[p for p in PRESETS if p != 'auto'], default='full',
                      help="the estimator's strain field (default full; custom: the "
                           "description's own)")
+    est.add_argument('--calibration', metavar='YAML',
+                     help='PSS calibration file whose recorded tare offsets are subtracted')
     defaults = EstimatorOptions()
     for name, unit in (('sensor_noise', 'm'), ('rod_force_noise', 'N'), ('prior_std', 'N')):
         est.add_argument(f"--{name.replace('_', '-')}", type=float,
@@ -297,13 +298,15 @@ def replay_command(args) -> int:
             raise ValueError(f'--remap {old}: given twice')
         remap[old] = new
     sensor = _node_parameters(args, 'sensor_node')
+    estimator = None if args.no_estimator else _node_parameters(args, 'estimator_node')
     if args.calibration:
         sensor['calibration'] = args.calibration
+        if estimator is not None:
+            estimator['calibration'] = args.calibration     # its tare, if it records one
     report = replay(args.in_bag, args.out, distro=args.distro, storage=args.storage, remap=remap,
                     ignore=args.ignore, model_parameters=_node_parameters(args, 'model_node'),
                     sensor_parameters=sensor, progress=not args.quiet,
-                    estimator_parameters=(None if args.no_estimator
-                                          else _node_parameters(args, 'estimator_node')),
+                    estimator_parameters=estimator,
                     overwrite=args.overwrite, skip_corrupt=args.skip_corrupt)
     rejected = sum(report.rejected.values())
     print(f'replayed {report.messages} messages: {report.commands} commands, {report.solved} '
@@ -476,11 +479,13 @@ def estimate_command(args, started: float) -> int:
     estimator = TipLoadEstimator(model, gravity, args.tip_frame,
                                  SolverOptions(tolerance=args.tolerance), options)
     rods = _rod_command(args.rods, estimator.problem, description.name)
+    from .cores.pss_calibration import tare_offsets
+    offsets = tare_offsets(args.calibration or '', [s.name for s in model.sensors])
     measured = _measured_sensors(args, [s.name for s in model.sensors])
     StaticsSolver(StaticsProblem(model, estimator.problem.scene)).solve(
         estimator.problem.rest_lengths)          # loads the compiled kernels
     startup = time.perf_counter() - started
-    estimate = estimator.estimate(rods, measured, args.rod_forces)
+    estimate = estimator.estimate(rods, measured, args.rod_forces, offsets)
     spread = np.sqrt(np.diag(estimate.covariance))
     report = {
         'converged': estimate.converged,
@@ -496,6 +501,7 @@ def estimate_command(args, started: float) -> int:
             'weak_std': options.weak_std},
         'iterations': estimate.iterations,
         'sensor_residual_rms_m': estimate.sensor_residual_rms,
+        'tared': bool(np.any(offsets != 0.0)),
         'solve_time_s': estimate.solve_time_s,
         'startup_s': startup,
         'strains': {'preset': args.strains, 'set': ladder_of(args.strains)[0].label(),

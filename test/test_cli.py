@@ -259,8 +259,27 @@ def test_estimate_gives_the_load_back_as_strict_json(tmp_path):
     assert report['std']['fx'] > 0 and report['std']['mz'] > 0
 
 
+def test_estimate_subtracts_the_tare_a_calibration_file_records(tmp_path):
+    from rdsr_model.cores.pss_calibration import record_tare
+    sensors, _ = measured_sensors([0.0, 0.6, 0.3, 0, 0, 0])
+    offsets = {name: 2e-4 * (-1) ** i for i, name in enumerate(sensors)}
+    calibration = tmp_path / 'calibration.yaml'
+    calibration.write_text((CONFIG / 'pss_calibration.yaml').read_text())
+    record_tare(calibration, offsets, [float(v) for v in S.split(',')], 0)
+    text = ','.join(f'{k}={v + offsets[k]!r}' for k, v in sensors.items())
+    reports = [json.loads(run('estimate', '--rods', S, '--gravity', '9.81,0,0', '--sensors', text,
+                              '--strains', 'medium', '--json', *extra).stdout)
+               for extra in ((), ('--calibration', str(calibration)))]
+    assert [r['tared'] for r in reports] == [False, True]
+    assert reports[1]['strains']['set'] == 'tw2 b4 e2 sh2 n4'
+    assert [reports[1]['wrench'][k] for k in ('fy', 'fz')] == pytest.approx([0.6, 0.3], abs=0.02)
+    assert reports[0]['sensor_residual_rms_m'] > 10 * reports[1]['sensor_residual_rms_m']
+
+
 @pytest.mark.parametrize('args, fragment', [
     ([], '--sensors, --sensors-file: give exactly one'),
+    (['--sensors', 'S1=0.05', '--calibration', '/nonexistent.yaml'],
+     'calibration: /nonexistent.yaml: cannot read'),
     (['--sensors', 'S1=0.05,S1=0.05'], '--sensors: expected NAME=number pairs, each name once'),
     (['--sensors', 'S1=nan'], "--sensors: expected NAME=number pairs, each name once, got "
                               "'S1=nan'"),

@@ -20,10 +20,13 @@ from rosbags.typesys import Stores, get_typestore
 
 from rdsr_model.cores import messages as msgs
 from rdsr_model.cores.estimator_core import EstimatorCore
+from rdsr_model.cores.pss_calibration import load_calibration
+from rdsr_model.gvs.yaml_config import ConfigError
 from rdsr_model.gvs.sampling import sensor_lengths
 from rdsr_model.gvs.scene import Scene
 from rdsr_model.gvs.solver import StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
+from rdsr_model.resources import config_path
 
 F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
 RODS = [f'rod_{i}' for i in range(1, 7)]
@@ -31,6 +34,7 @@ SENSORS = [f'S{i}' for i in range(1, 19)]
 S = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
 LOAD = np.array([0.4, 1.1, -0.7, 0, 0, 0])
 PARAMS = {'gravity_enabled': True, 'diagnostics_period': 0.0}
+CONFIG = config_path('pss_calibration.yaml').parent
 
 
 class Recorder:
@@ -190,3 +194,61 @@ def test_parameters_rebuild_and_are_checked(core):
     wrench = out.take()[0][1]
     assert wrench.header.frame_id == 'rdsr_tip'
     assert core.last_good.covariance[5, 5] > 0.0          # the moment is estimated too
+
+
+def tared_core(tmp_path, **params):
+    """Return a core with a copy of the bundled calibration, the unloaded and loaded data."""
+    path = tmp_path / 'pss_calibration.yaml'
+    path.write_text((CONFIG / 'pss_calibration.yaml').read_text())
+    out = Recorder()
+    core = EstimatorCore(F, out, dict(PARAMS, calibration=str(path), **params))
+    offsets = np.random.default_rng(5).normal(scale=3e-4, size=18)
+    unloaded, _ = measurement(core, None, offsets)
+    loaded, _ = measurement(core, LOAD, offsets)
+    core.on_rod_lengths(joint_state(1, RODS, position=S))
+    core.on_tare(F.new('std_msgs/msg/Empty'))
+    core.on_measured(joint_state(3, SENSORS, position=unloaded))
+    return core, out, path, offsets, loaded
+
+
+def test_a_tare_is_recorded_in_the_calibration_file_and_read_back(tmp_path):
+    core, out, path, offsets, loaded = tared_core(tmp_path)
+    assert path.read_text().startswith('# Piecewise soft sensor (PSS) calibration')
+    calibration = load_calibration(path)
+    assert np.array_equal(calibration.gain, load_calibration(CONFIG / 'pss_calibration.yaml').gain)
+    recorded = np.array([calibration.tare[name] for name in SENSORS])
+    assert np.array_equal(recorded, core.offsets)
+    assert np.allclose(recorded, offsets, atol=1e-9)
+    # A node started later from the file answers as the tared one does.
+    later = EstimatorCore(F, Recorder(), dict(PARAMS, calibration=str(path)))
+    later.on_rod_lengths(joint_state(1, RODS, position=S))
+    for each in (core, later):
+        assert each.on_measured(joint_state(4, SENSORS, position=loaded))
+    assert np.array_equal(later.last_good.wrench, core.last_good.wrench)
+    assert np.allclose(later.last_good.wrench, LOAD, atol=1e-3)
+
+
+def test_a_tare_is_not_recorded_when_not_wanted_or_not_writable(tmp_path):
+    core, out, path, _, _ = tared_core(tmp_path, record_tare=False)
+    assert 'tare' not in path.read_text() and np.any(core.offsets != 0.0)
+    core.set_parameters({'record_tare': True})
+    path.unlink()                                  # the file went away since the start
+    core.on_tare(F.new('std_msgs/msg/Empty'))
+    lengths, _ = measurement(core, None, core.offsets)
+    core.on_measured(joint_state(5, SENSORS, position=lengths))
+    assert core.last_error.startswith(f'tare not recorded in {path}: ')
+    assert 'cannot read' in core.last_error and not path.exists()
+    assert np.allclose(core.last_good.wrench, 0.0, atol=1e-6)     # tared all the same
+
+
+def test_a_bad_recorded_tare_is_rejected_naming_it(tmp_path, core):
+    path = tmp_path / 'cal.yaml'
+    path.write_text((CONFIG / 'pss_calibration.yaml').read_text()
+                    + '  tare:\n    offsets: {S1: 0.2}\n')
+    with pytest.raises(ConfigError, match=r'tare.offsets.S1: 0.2 .*\[-0.05, 0.05\]'):
+        EstimatorCore(F, Recorder(), dict(PARAMS, calibration=str(path)))
+    path.write_text((CONFIG / 'pss_calibration.yaml').read_text()
+                    + '  tare:\n    offsets: {S19: 0.001}\n')
+    core, _ = core
+    ok, reason = core.set_parameters({'calibration': str(path)})
+    assert not ok and 'tare offset of S19, not a sensor of the robot (S1..S18)' in reason

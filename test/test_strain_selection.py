@@ -69,11 +69,11 @@ def errors(description):
 def test_the_presets(description):
     assert [s.name for s in LADDER] == ['paper', 'shear', 'medium', 'full']
     assert ladder_of('auto') == LADDER and ladder_of('paper') == (PAPER,)
-    assert ladder_of('full') == (FULL,)
+    assert ladder_of('full') == (FULL,) and ladder_of('medium') == (LADDER[2],)
     assert RobotModel(PAPER.apply(description)).dof == 18       # the paper's 18 DOF
     assert RobotModel(FULL.apply(description)).dof == 2 * (5 + 12 + 4 + 10)
     assert PAPER.label() == 'b3 e0 n4' and FULL.label() == 'tw4 b5 e3 sh4 n8'
-    with pytest.raises(ValueError, match="strains: 'fast'; accepted: auto, paper, full, custom"):
+    with pytest.raises(ValueError, match="strains: 'fast'; accepted: auto, paper, shear, medium, full, custom"):
         ladder_of('fast')
 
 

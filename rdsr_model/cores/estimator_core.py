@@ -20,7 +20,8 @@ command and, when fresh, the last measured rod forces, and turns into an estimat
 load (``gvs/tip_load_estimation.py``), warm from the last good one: ``tip_wrench/estimated``
 (stamped with the measurement's stamp, in ``base_frame`` or ``tip_frame`` axes), its
 covariance, and a status with the observability. A tare request makes the next measurement the
-unloaded reference. Bad input never raises, is reported, and changes no later estimate.
+unloaded reference; with a ``calibration`` file the core starts from the tare recorded there and
+records each new one in it. Bad input never raises, is reported, and changes no later estimate.
 """
 
 from __future__ import annotations
@@ -40,11 +41,13 @@ from ..gvs.yaml_config import ConfigError
 from ..resources import config_path
 from . import messages as msgs
 from .diagnostics import StatusReporter
+from .pss_calibration import record_tare, tare_offsets
 from .parameters import (ESTIMATOR_PARAMETERS, check_model_parameters, validate,
                          with_defaults)
 
 _KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_rod_forces', 'rod_force_timeout',
-         'min_length_ratio', 'max_length_ratio'}      # changes that need no new estimator
+         'min_length_ratio', 'max_length_ratio', 'calibration', 'record_tare'}
+#         (changes that need no new estimator)
 
 
 def _estimator(params: dict) -> TipLoadEstimator:
@@ -80,7 +83,7 @@ class EstimatorCore:
         self.sensor_names = [sensor.name for sensor in model.sensors]
         self.command: np.ndarray | None = None
         self.rod_forces: tuple[int, np.ndarray] | None = None      # stamp, forces
-        self.offsets = np.zeros(len(self.sensor_names))
+        self.offsets = tare_offsets(self.params['calibration'], self.sensor_names)
         self.tare_requested = False
         self.left_out: list[str] = []           # sensors missing from the last measurement
         self.last_good: TipLoadEstimate | None = None
@@ -96,16 +99,18 @@ class EstimatorCore:
             checked = validate(ESTIMATOR_PARAMETERS, changes)
             params = dict(self.params, **checked)
             check_model_parameters(params)
-            estimator = self.estimator
+            estimator, offsets = self.estimator, self.offsets
             if set(checked) - _KEEP:
                 estimator = _estimator(params)
+            if 'calibration' in checked:
+                offsets = tare_offsets(params['calibration'], self.sensor_names)
         except (ValueError, ConfigError, OSError) as err:
             return False, f'rejected: {err}'
         if estimator is not self.estimator:
             if [s.name for s in estimator.model.sensors] != self.sensor_names:
                 return False, 'rejected: robot_description: another robot needs a new node'
             self.estimator, self.last_good = estimator, None
-        self.params = params
+        self.params, self.offsets = params, offsets
         self.status.period = params['diagnostics_period']
         return True, ''
 
@@ -156,6 +161,7 @@ class EstimatorCore:
                 self.offsets = np.where(np.isnan(tared), self.offsets, tared)   # unmeasured: kept
                 self.tare_requested, self.last_good = False, None
                 self.report(stamp, msgs.OK, 'tared: the tip taken as unloaded now')
+                self._record_tare(stamp)
             estimate = self.estimator.estimate(self.command, measured, self._fresh_forces(stamp),
                                                self.offsets, self.last_good)
         except (ValueError, ArithmeticError, SolverError) as err:
@@ -198,6 +204,16 @@ class EstimatorCore:
                              f'the plausible range [{low[i]:.6g}, {high[i]:.6g}] m '
                              '(min_length_ratio, max_length_ratio)')
         return measured
+
+    def _record_tare(self, stamp: int) -> None:
+        """Write the tare into the calibration file, when there is one and it is wanted."""
+        path = self.params['calibration']
+        if not path or not self.params['record_tare']:
+            return
+        try:
+            record_tare(path, dict(zip(self.sensor_names, self.offsets)), self.command, stamp)
+        except (ConfigError, OSError) as err:
+            self.report(stamp, msgs.ERROR, f'tare not recorded in {path}: {err}')
 
     def _fresh_forces(self, stamp: int) -> np.ndarray | None:
         if not self.params['use_rod_forces'] or self.rod_forces is None:

@@ -12,14 +12,24 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""PSS calibration: DAQ voltage -> resistance -> strain -> length (the paper's Fig. 6)."""
+"""
+PSS calibration: DAQ voltage -> resistance -> strain -> length (the paper's Fig. 6).
+
+The file may also hold the tip-load estimator's tare (``pss_calibration.tare``): the length
+offsets (m) per sensor, measured minus predicted while the tip was unloaded, with the rod
+command and the stamp they were taken at. The sensor node does not use it.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import os
+import tempfile
+from itertools import takewhile
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import yaml
 
 from ..gvs.yaml_config import ConfigError, Reader, read_yaml
 from ..resources import config_path
@@ -38,6 +48,7 @@ class Calibration:
     rest_resistance: np.ndarray
     gain: np.ndarray
     offset: np.ndarray
+    tare: dict[str, float] = field(default_factory=dict)   # sensor -> length offset (m)
 
     @property
     def voltage_range(self) -> tuple[float, float]:
@@ -118,6 +129,7 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
         if rows[-1][2] == 0.0:
             raise ConfigError(f'pss_calibration.sensors.{name}.gain: must be nonzero')
     rest_length, rest_resistance, gain, offset = (np.array(col) for col in zip(*rows))
+    tare = _tare(top)
     divider = kind == 'voltage_divider'
     return Calibration(
         names=tuple(names),
@@ -135,4 +147,61 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
         rest_resistance=rest_resistance,
         gain=gain,
         offset=offset,
+        tare=tare,
     )
+
+
+TARE_LIMIT = 0.05   # m: a tare offset beyond this is not an offset
+
+
+def _tare(top: Reader) -> dict[str, float]:
+    """Read ``pss_calibration.tare.offsets`` (sensor -> m); empty without a tare."""
+    if top.get('tare', None) is None:
+        return {}
+    offsets = top.child('tare').child('offsets')
+    if not isinstance(offsets.data, dict):
+        raise ConfigError('pss_calibration.tare.offsets: expected a mapping sensor: offset (m)')
+    return {str(name): offsets.number(name, -TARE_LIMIT, TARE_LIMIT) for name in offsets.data}
+
+
+def tare_offsets(path: str | Path, names: list[str]) -> np.ndarray:
+    """Return the tare offsets (m) file ``path`` records, in ``names`` order; '' gives zeros."""
+    if not path:
+        return np.zeros(len(names))
+    try:
+        tare = load_calibration(path).tare
+    except ConfigError as err:
+        raise ConfigError(f'calibration: {err}') from err
+    unknown = sorted(set(tare) - set(names))
+    if unknown:
+        raise ConfigError(f'calibration: {path}: tare offset of {unknown[0]}, not a sensor of '
+                          f'the robot ({names[0]}..{names[-1]})')
+    return np.array([tare.get(name, 0.0) for name in names])
+
+
+def record_tare(path: str | Path, offsets: dict[str, float], rod_lengths, stamp_ns: int) -> None:
+    """
+    Write a tare into the calibration file ``path``, atomically; the rest is kept.
+
+    ``offsets`` are the length offsets (m) by sensor, ``rod_lengths`` the command (m) and
+    ``stamp_ns`` the stamp of the measurement they come from. The file's leading comment
+    lines are kept; ConfigError if it cannot be read, OSError if it cannot be written.
+    """
+    path = Path(path)
+    load_calibration(path)                      # only a valid calibration gets a tare
+    text = path.read_text()
+    data = read_yaml(path)
+    data['pss_calibration']['tare'] = {
+        'stamp_ns': int(stamp_ns), 'rod_lengths': [float(v) for v in rod_lengths],
+        'offsets': {name: float(v) for name, v in offsets.items()}}
+    header = ''.join(f'{line}\n' for line in takewhile(lambda line: line.startswith('#'),
+                                                       text.splitlines()))
+    handle, scratch = tempfile.mkstemp(prefix=f'.{path.name}.', dir=path.parent)
+    try:
+        with os.fdopen(handle, 'w') as out:
+            out.write(header + yaml.safe_dump(data, sort_keys=False))
+        os.chmod(scratch, path.stat().st_mode & 0o7777)
+        os.replace(scratch, path)
+    except BaseException:
+        Path(scratch).unlink(missing_ok=True)
+        raise

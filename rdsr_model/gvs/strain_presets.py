@@ -79,12 +79,12 @@ LADDER = (
     FULL,
 )
 DESCRIBED = StrainSet('custom', (), 0)    # each soft link's strains as its description gives
-PRESETS = ('auto', 'paper', 'full', 'custom')
+PRESETS = ('auto', 'paper', 'shear', 'medium', 'full', 'custom')   # every rung is one too
 
 
 def ladder_of(preset: str, custom: StrainSet = DESCRIBED) -> tuple[StrainSet, ...]:
     """Return the strain sets a preset solves on: ``LADDER`` for auto, else one set."""
-    sets = {'auto': LADDER, 'paper': (PAPER,), 'full': (FULL,), 'custom': (custom,)}
+    sets = {'auto': LADDER, 'custom': (custom,), **{rung.name: (rung,) for rung in LADDER}}
     if preset not in sets:
         raise ValueError(f'strains: {preset!r}; accepted: {", ".join(PRESETS)}')
     return sets[preset]

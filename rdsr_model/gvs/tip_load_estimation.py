@@ -26,8 +26,10 @@ subject to the statics r(x; w) = 0 (eq. 12), x = (q, u), by Gauss-Newton on z. T
 sensitivities come from the implicit function theorem at the solved x: dx/dz = -J^-1 dr/dz
 with dr/dw from ``StaticsProblem.tip_wrench_rate``, ds/dz = (ds/dq)(dq/dz), du/dz from the
 same dx/dz: no finite differences. Each iteration solves the statics warm from the last: chord
-steps with the last solution's factorisation of J (residuals only), then J once at the solution,
-for exact sensitivities and the next solve's chord. A line-search trial is solved without J;
+steps with the last solution's factorisation of J (residuals only, to ``FIT_TOLERANCE``), then J
+once at the solution, for exact sensitivities and the next solve's chord. Warm, the first step
+takes its sensitivities from the last estimate's factorisation instead (a quasi-Newton step,
+no J); the estimate's own are exact, and its state is polished to the solver's tolerance. A line-search trial is solved without J;
 when the step was short (``LAST_STEP`` tolerances) and the next step its rows give is within the
 tolerance, the trial is the estimate: solved at the reported wrench, its covariance from the
 rows one short step back.
@@ -64,6 +66,8 @@ CHORD_STEPS = 16            # chord steps a warm solve may take before the solve
 CHORD_CONTRACTION = 0.5     # each must shrink the scaled residual by this factor at least,
 CHORD_FIRST = 0.9           # the first (the tangent predictor, where r is most nonlinear) this
 LAST_STEP = 10.0            # a step this many tolerances long may end the fit unrelinearised
+FIT_TOLERANCE = 1e-7        # scaled residual of the fit's own solves; the estimate is then
+#                             polished to the solver's tolerance (1e-7 moves a sensor ~1e-9 m)
 
 
 @dataclass(frozen=True)
@@ -177,18 +181,23 @@ class TipLoadEstimator:
              started: float) -> TipLoadEstimate:
         """Fit from the load z (scaled unknowns) and the statics state ``last`` (None: cold)."""
         opts, index = self.options, self.options.index
-        linear = self._linearise(z, lengths, data, last)
+        # Warm, the first rows come from the last solution's factorisation (a quasi-Newton
+        # step: no Jacobian); every later one, and the estimate's, from J at the state.
+        exact = last is None
+        linear = self._linearise(z, lengths, data, last, exact=exact)
         if linear[0] is None:
             return self._failed(f'statics failed at the first load: {linear[2]}', 0, started)
         for iteration in range(1, opts.max_iterations + 1):
-            result, rows, residual = linear
-            design, target = self._system(z, rows, residual)
-            cost = float(target @ target)
-            step = np.linalg.lstsq(design, -target, rcond=None)[0]        # Gauss-Newton
-            spread = np.sqrt(np.diag(np.linalg.pinv(design.T @ design)))
-            small = np.maximum(opts.step_tolerance, opts.relative_tolerance * spread)
+            design, target, step, small = self._gauss_newton(z, linear)
+            if not exact and np.all(np.abs(step) <= small):
+                linear, exact = self._linearise_solved(linear[0], lengths, data), True
+                if linear[0] is None:
+                    return self._failed(f'statics failed at the first load: {linear[2]}', 0,
+                                        started)
+                design, target, step, small = self._gauss_newton(z, linear)
             if np.all(np.abs(step) <= small):
                 break                   # z is the estimate, linearised where it is
+            result, rows, cost = linear[0], linear[1], float(target @ target)
             step *= min(1.0, opts.max_step / np.max(np.abs(step)))
             for _ in range(LINE_SEARCH_TRIALS):     # a shorter step until the cost falls
                 trial = self._linearise(z + step, lengths, data, result, rows=False)
@@ -203,7 +212,7 @@ class TipLoadEstimator:
                                         iteration, started)
                 break       # no shorter step lowers the cost: z is the minimum found
             z = z + step
-            if np.all(np.abs(step) <= LAST_STEP * small):
+            if exact and np.all(np.abs(step) <= LAST_STEP * small):
                 # A short step: these rows hold at z (to ~|step| / N), so the next step they
                 # give is the next Gauss-Newton step; within the tolerance, z is the estimate,
                 # solved where it is, without the Jacobian and rows there.
@@ -211,14 +220,25 @@ class TipLoadEstimator:
                 if np.all(np.abs(following) <= small):
                     linear = trial[0], rows, trial[2]
                     break
-            linear = self._linearise_solved(trial[0], lengths, data)
+            linear, exact = self._linearise_solved(trial[0], lengths, data), True
             if linear[0] is None:
                 return self._failed(f'statics failed at the trial load: {linear[2]}',
                                     iteration, started)
         else:
             return self._failed(f'no convergence in {opts.max_iterations} iterations',
                                 opts.max_iterations, started)
+        if not exact:           # the line search ended the fit on the first, inexact rows
+            self._set_load(z)
+            linear = self._linearise_solved(linear[0], lengths, data)
+            if linear[0] is None:
+                return self._failed(f'statics failed at the estimate: {linear[2]}', iteration,
+                                    started)
         result, rows, residual = linear
+        result = self._polished(result, z, lengths)
+        if not result.converged:
+            return self._failed(f'statics failed at the estimate: {result.reason}', iteration,
+                                started)
+        residual = self._measure(result, data, False)[2]
         design = self._system(z, rows, residual)[0]
         scale = self.unit[index]
         covariance = np.zeros((6, 6))
@@ -262,22 +282,26 @@ class TipLoadEstimator:
         return {'sensors': (measured - offsets)[used], 'used': used, 'rod_forces': rod_forces}
 
     def _linearise(self, z: np.ndarray, lengths, data: dict, last: StaticResult | None,
-                   rows: bool = True):
+                   rows: bool = True, exact: bool = True):
         """
         Solve the statics at z; return the result, the whitened rows d(residual)/dz, residual.
 
         The residual is (predicted - measured) / sigma, so a Gauss-Newton step solves
         rows dz = -residual (with the prior's rows below). ``rows`` False: the solve and the
-        residual alone (rows None; the result's factorisation may be of J elsewhere).
+        residual alone (rows None). ``exact`` False: the rows from the factorisation the solve
+        ended with, which may be of J elsewhere (the last solution's).
         """
+        self._set_load(z)
+        result = self._solve(lengths, last, exact=rows and exact)
+        if not result.converged:
+            return None, None, result.reason
+        return self._measure(result, data, rows)
+
+    def _set_load(self, z: np.ndarray) -> None:
         wrench = np.zeros(6)
         index = self.options.index
         wrench[index] = self.unit[index] * z
         self.problem.set_tip_wrench(wrench)
-        result = self._solve(lengths, last, exact=rows)
-        if not result.converged:
-            return None, None, result.reason
-        return self._measure(result, data, rows)
 
     def _linearise_solved(self, result: StaticResult, lengths, data: dict):
         """Return ``_linearise`` of a result solved at the load set, J refactored at its x."""
@@ -289,11 +313,13 @@ class TipLoadEstimator:
     def _measure(self, result: StaticResult, data: dict, rows: bool):
         """Return the result, the rows (None unless ``rows``; J factored at x) and residual."""
         opts, p, index = self.options, self.problem, self.options.index
-        x, n = result.x, p.dof
-        predicted, ds_dq = self.model.sensor_paths.lengths_and_jacobian(x[:n])[:2]
-        used = data['used']
-        predicted, ds_dq = predicted[used], ds_dq[used]
-        residual = [(predicted - data['sensors']) / opts.sensor_noise]
+        x, n, used, paths = result.x, p.dof, data['used'], self.model.sensor_paths
+        if rows:
+            predicted, ds_dq = paths.lengths_and_jacobian(x[:n])[:2]
+            ds_dq = ds_dq[used]
+        else:
+            predicted = paths.lengths(x[:n])
+        residual = [(predicted[used] - data['sensors']) / opts.sensor_noise]
         if data['rod_forces'] is not None:
             residual.append((x[n:] - data['rod_forces']) / opts.rod_force_noise)
         if not rows:
@@ -325,7 +351,8 @@ class TipLoadEstimator:
         if warm is not None and warm.problem is p and warm.fits(p):
             newton = Newton(p, options)
             with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
-                run = self._chord(newton, warm, lengths)
+                run = self._chord(newton, warm, lengths,
+                                  max(options.tolerance, FIT_TOLERANCE))
             if run is not None:
                 factor = warm.factor
                 if exact:
@@ -349,9 +376,24 @@ class TipLoadEstimator:
                        jacobian=factor.jacobian, condition=condition(factor),
                        jacobian_evaluations=result.jacobian_evaluations + 1)
 
-    def _chord(self, newton: Newton, warm, lengths: np.ndarray) -> Run | None:
+    def _polished(self, result: StaticResult, z: np.ndarray, lengths: np.ndarray
+                  ) -> StaticResult:
+        """Return the result solved at z to the solver's tolerance, by chord steps if they do."""
+        self._set_load(z)
+        if result.residual_norm <= self.solver.options.tolerance:
+            return result
+        started = time.perf_counter()
+        newton = Newton(self.problem, self.solver.options)
+        with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+            run = self._chord(newton, result.warm_start, lengths, self.solver.options.tolerance)
+        if run is None:
+            return self.solver.solve(lengths, result)
+        return self.solver._result(newton, run._replace(factor=result.warm_start.factor),
+                                   lengths, 0, time.perf_counter() - started)
+
+    def _chord(self, newton: Newton, warm, lengths: np.ndarray, tolerance: float) -> Run | None:
         """
-        Solve r(x) = 0 by chord steps dx = -J0^-1 r(x), J0 the factorisation of ``warm``.
+        Solve r(x) = 0 to ``tolerance`` by chord steps dx = -J0^-1 r(x), J0 ``warm``'s LU.
 
         Converges linearly, at the rate of J's change since (~0.1 per step for a 1 mm rod or
         a 0.1 N tip change); None, to leave it to the solver, unless every step contracts
@@ -359,12 +401,12 @@ class TipLoadEstimator:
         ``CHORD_FIRST``), stays within the solver's ``max_step``, and the tolerance is met
         within ``CHORD_STEPS``.
         """
-        p, options = self.problem, self.solver.options
+        p = self.problem
         x = warm.x.copy()
         r = p.residual(x, lengths)
         norm = p.scaled_norm(r)
         for _ in range(CHORD_STEPS + 1):
-            if norm <= options.tolerance:
+            if norm <= tolerance:
                 return Run(reason=SOLVED, x=x, norm=norm, residual=r)
             if newton.iterations == CHORD_STEPS:
                 return None
@@ -378,6 +420,14 @@ class TipLoadEstimator:
             if not norm <= (CHORD_FIRST if newton.iterations == 1 else CHORD_CONTRACTION) * last:
                 return None
         return None
+
+    def _gauss_newton(self, z: np.ndarray, linear: tuple):
+        """Return the whitened system, the Gauss-Newton step and its tolerance per unknown."""
+        design, target = self._system(z, linear[1], linear[2])
+        step = np.linalg.lstsq(design, -target, rcond=None)[0]
+        spread = np.sqrt(np.diag(np.linalg.pinv(design.T @ design)))
+        return design, target, step, np.maximum(self.options.step_tolerance,
+                                                self.options.relative_tolerance * spread)
 
     def _system(self, z: np.ndarray, rows: np.ndarray, residual: np.ndarray
                 ) -> tuple[np.ndarray, np.ndarray]:

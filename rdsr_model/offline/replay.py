@@ -194,7 +194,8 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
     Replay IN_BAG through the model and sensor cores into OUT_BAG.
 
     With ``estimator_parameters`` (None: not run), the tip-load estimator core runs on the
-    sensor core's measured lengths too, as the live estimator node does.
+    sensor core's measured lengths too, as the live estimator node does; it starts from the
+    tare its ``calibration`` file records and records none.
 
     ``remap`` maps the bag's topic names to the live names (e.g. {'/robot/rods': 'rod_lengths'}).
     Raises BagError for an unreadable or damaged bag (a CRC mismatch, fewer messages than the
@@ -206,8 +207,8 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
     try:
         model_params = with_defaults(MODEL_PARAMETERS, offline(model_parameters))
         sensor_params = with_defaults(SENSOR_PARAMETERS, sensor_parameters)
-        estimator_params = (None if estimator_parameters is None else
-                            with_defaults(ESTIMATOR_PARAMETERS, offline(estimator_parameters)))
+        estimator_params = (None if estimator_parameters is None else with_defaults(
+            ESTIMATOR_PARAMETERS, {**offline(estimator_parameters), 'record_tare': False}))
     except ValueError as err:
         raise BagError(f'cannot set up the cores: {err}') from err
     with BagReader(in_bag, distro, skip_corrupt) as reader:
