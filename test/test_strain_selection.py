@@ -73,7 +73,8 @@ def test_the_presets(description):
     assert RobotModel(PAPER.apply(description)).dof == 18       # the paper's 18 DOF
     assert RobotModel(FULL.apply(description)).dof == 2 * (5 + 12 + 4 + 10)
     assert PAPER.label() == 'b3 e0 n4' and FULL.label() == 'tw4 b5 e3 sh4 n8'
-    with pytest.raises(ValueError, match="strains: 'fast'; accepted: auto, paper, shear, medium, full, custom"):
+    with pytest.raises(ValueError, match="strains: 'fast'; accepted: auto, paper, shear, "
+                                         "medium, full, custom"):
         ladder_of('fast')
 
 

@@ -378,21 +378,27 @@ class Newton:
         """
         Backtrack along dx until the merit decreases enough or the trial converges.
 
-        Return the accepted (x, r, J or None); None if no trial is accepted. A trial
-        gets its J when it will be refactored: the step is damped or the last was slow.
+        Return the accepted (x, r, J or None); None if no trial is accepted. The accepted
+        trial gets its J when it will be refactored: the step is damped or the last was
+        slow. The first trial, usually the one accepted, is evaluated with it; a backtracked
+        one gets it only once accepted (on hard cases most trials are rejected).
         """
         p, tolerance = self.problem, self.options.tolerance
         merit = p.merit(s.r)
-        for _ in range(LINE_SEARCH_TRIALS):
+        for trial in range(LINE_SEARCH_TRIALS):
             want_jacobian = alpha < 1.0 or s.slow
             x = s.x + alpha * dx
-            r, jac = p.evaluate(x, s.lengths, s.load_scale, jacobian=want_jacobian)
+            r, jac = p.evaluate(x, s.lengths, s.load_scale,
+                                jacobian=want_jacobian and trial == 0)
             s.iterations += 1
-            s.jacobians += want_jacobian
+            s.jacobians += want_jacobian and trial == 0
             merit_t = p.merit(r)
             if math.isfinite(merit_t) and (
                 merit_t <= (1.0 - ARMIJO * alpha) * merit or p.scaled_norm(r) <= tolerance
             ):
+                if want_jacobian and jac is None:
+                    r, jac = p.evaluate(x, s.lengths, s.load_scale)
+                    s.jacobians += 1
                 return x, r, jac
             if not s.fresh:
                 return None

@@ -29,10 +29,10 @@ same dx/dz: no finite differences. Each iteration solves the statics warm from t
 steps with the last solution's factorisation of J (residuals only, to ``FIT_TOLERANCE``), then J
 once at the solution, for exact sensitivities and the next solve's chord. Warm, the first step
 takes its sensitivities from the last estimate's factorisation instead (a quasi-Newton step,
-no J); the estimate's own are exact, and its state is polished to the solver's tolerance. A line-search trial is solved without J;
-when the step was short (``LAST_STEP`` tolerances) and the next step its rows give is within the
-tolerance, the trial is the estimate: solved at the reported wrench, its covariance from the
-rows one short step back.
+no J); the estimate's own are exact, and its state is polished to the solver's tolerance.
+A line-search trial is solved without J; when the step was short (``LAST_STEP`` tolerances)
+and the next step its rows give is within the tolerance, the trial is the estimate: solved at
+the reported wrench, its covariance from the rows one short step back.
 
 With A the whitened sensitivities stacked on the prior's, the covariance of z is (A^T A)^-1.
 Observability is read from the data alone: the singular values of the whitened measurement
