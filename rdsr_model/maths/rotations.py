@@ -35,29 +35,20 @@ def matrix_to_quaternion(r: np.ndarray) -> np.ndarray:
     """
     Convert rotation matrices (..., 3, 3) to quaternions (..., 4) x, y, z, w with w >= 0.
 
-    Shepperd's method, vectorised: each matrix uses the largest of the four candidate
-    denominators, so the result is accurate for every rotation.
+    Shepperd's method, vectorised: the symmetric matrix M = 4 q q^T has the diagonal
+    (1 + r00 - r11 - r22, ..., 1 + trace) and off-diagonals r_ij + r_ji and r_kj - r_jk, all
+    linear in r; each matrix's q is the row of M with the largest diagonal, divided by twice
+    its square root, so the result is accurate for every rotation.
     """
     r = np.asarray(r, dtype=float)
-    m = r.reshape(-1, 3, 3)
-    d0, d1, d2 = m[:, 0, 0], m[:, 1, 1], m[:, 2, 2]
-    candidates = np.stack([1 + d0 - d1 - d2, 1 - d0 + d1 - d2, 1 - d0 - d1 + d2, 1 + d0 + d1 + d2])
-    k = np.argmax(candidates, axis=0)
-    s = 2.0 * np.sqrt(np.maximum(candidates[k, np.arange(m.shape[0])], 1e-300))
-    sym = {
-        (0, 1): m[:, 0, 1] + m[:, 1, 0], (0, 2): m[:, 0, 2] + m[:, 2, 0],
-        (1, 2): m[:, 1, 2] + m[:, 2, 1],
-    }
-    anti = (m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0], m[:, 1, 0] - m[:, 0, 1])
-    out = np.empty((m.shape[0], 4))
-    rows = [
-        (0.25 * s, sym[0, 1] / s, sym[0, 2] / s, anti[0] / s),
-        (sym[0, 1] / s, 0.25 * s, sym[1, 2] / s, anti[1] / s),
-        (sym[0, 2] / s, sym[1, 2] / s, 0.25 * s, anti[2] / s),
-        (anti[0] / s, anti[1] / s, anti[2] / s, 0.25 * s),
-    ]
-    for case, values in enumerate(rows):
-        pick = k == case
-        out[pick] = np.stack(values, axis=1)[pick]
-    out *= np.where(out[:, 3:] < 0.0, -1.0, 1.0)
-    return out.reshape(r.shape[:-2] + (4,))
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = r.reshape(-1, 9).T
+    diagonal = np.array([1 + r00 - r11 - r22, 1 - r00 + r11 - r22, 1 - r00 - r11 + r22,
+                         1 + r00 + r11 + r22])
+    s01, s02, s12 = r01 + r10, r02 + r20, r12 + r21
+    a0, a1, a2 = r21 - r12, r02 - r20, r10 - r01
+    m = np.array([[diagonal[0], s01, s02, a0], [s01, diagonal[1], s12, a1],
+                  [s02, s12, diagonal[2], a2], [a0, a1, a2, diagonal[3]]])
+    k, n = np.argmax(diagonal, axis=0), np.arange(diagonal.shape[1])
+    q = m[k, :, n] / (2.0 * np.sqrt(np.maximum(diagonal[k, n], 1e-300)))[:, None]
+    q *= np.where(q[:, 3:] < 0.0, -1.0, 1.0)
+    return q.reshape(r.shape[:-2] + (4,))
