@@ -97,7 +97,7 @@ class SolverOptions:
 
     tolerance: float = 1e-10  # on the scaled residual (rad, strain, relative length)
     max_iterations: int = 40  # per Newton run
-    max_step: float = 0.5  # largest change of one coordinate per iteration
+    max_step: float = 2.0  # largest change of one coordinate per iteration (bench_max_step)
     continuation_depth: int = 6  # halvings of the command/load step on failure
     warm_start: bool = True
     min_length_ratio: float = 0.5  # accepted rod lengths, as fractions of the rest lengths
