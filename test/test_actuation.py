@@ -33,17 +33,30 @@ def test_rod_lengths_of_a_constant_curvature_arc(two_module, angle, plane):
         assert lengths[k] == pytest.approx(expected, abs=1e-14)
 
 
-def test_rod_length_jacobian_and_hessian(two_module):
+@pytest.mark.parametrize('strains', ['paper', 'full'])
+def test_rod_length_jacobian_and_hessian(two_module, strains, monkeypatch):
+    """Against differences; the full strains' Hessian is assembled by link, also forced dense."""
+    from rdsr_model.gvs import actuation
+    from rdsr_model.gvs.model import RobotModel
+    from rdsr_model.gvs.strain_presets import ladder_of
+
+    model = RobotModel(ladder_of(strains)[0].apply(two_module.description))
     rng = np.random.default_rng(0)
-    q = rng.normal(size=two_module.dof) * 0.3
+    q = rng.normal(size=model.dof) * 0.3
     forces = rng.normal(size=6)
-    paths = two_module.rod_paths
+    paths = model.rod_paths
+    assert len(paths.blocks) == (1 if strains == 'paper' else 2)     # dense while small
     _, dl, cache = paths.lengths_and_jacobian(q)
     assert np.allclose(dl, central_difference(paths.lengths, q), atol=1e-9)
     hess = paths.force_hessian(forces, cache)
     fd = central_difference(lambda y: paths.lengths_and_jacobian(y)[1].T @ forces, q)
     assert np.allclose(hess, fd, atol=1e-8)
     assert np.allclose(hess, hess.T)
+    monkeypatch.setattr(actuation, 'DENSE_HESSIAN', np.inf)
+    dense = RobotModel(model.description).rod_paths
+    assert len(dense.blocks) == 1
+    assert np.allclose(dense.force_hessian(forces, dense.lengths_and_jacobian(q)[2]), hess,
+                       rtol=0, atol=1e-14)
 
 
 def test_path_quadratures_are_converged(two_module, monkeypatch):

@@ -188,9 +188,7 @@ def test_unloaded_strain_is_constant_per_module(two_module):
     for name, value in zip(low_names, order0.q):
         assert full.q[names.index(name)] == pytest.approx(value, abs=1e-12)
     # Algebraic check: with this strain set, l(q) is affine in q, so l = l0 + A q.
-    a = low.rod_paths.selector @ np.einsum(
-        'pia,pi->pa', low.rod_paths.a, np.tile([1.0, 0, 0], (low.rod_paths.a.shape[0], 1))
-    )
+    a = low.rod_paths.lengths_and_jacobian(np.zeros(low.dof))[1]
     q_alg = np.linalg.solve(a, command - low.rod_paths.rest)
     assert np.allclose(order0.q, q_alg, atol=1e-12)
 

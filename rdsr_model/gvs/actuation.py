@@ -19,12 +19,13 @@ A path at offset d from the backbone has length l = integral |nu + omega x d| dX
 over its span. With xi = Phi q + xi*, the integrand's argument is affine in q:
 v = A q + v*, A = Phi_nu - d~ Phi_omega, v* = (1, 0, 0). So l(q), B = dl/dq and
 the Hessian need the strain only, and every quadrature point is independent:
-they are evaluated all at once.
+they are evaluated all at once, link by link.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -40,27 +41,68 @@ class PathPoint:
     offset: np.ndarray  # (3,) d in the cross-section frame
 
 
+DENSE_HESSIAN = 50_000   # points x n^2 below which one dense block is cheaper (call overhead)
+
+
+class _Block(NamedTuple):
+    """The points start:stop, whose strain basis is nonzero in columns lo:hi of q only."""
+
+    start: int
+    stop: int
+    lo: int
+    hi: int
+    ata: np.ndarray        # (stop - start, (hi - lo)^2): A^T A per point, flattened
+
+
 class PathSet:
-    """Lengths of a set of paths (rods or sensors) as functions of q."""
+    """
+    Lengths of a set of paths (rods or sensors) as functions of q.
+
+    A point's A lives on its link's coordinates alone, so the Hessian of the rod work is
+    block diagonal by link: it is assembled block by block (the points sorted by link), at a
+    cost of the points times the square of one link's coordinates, not of all of them.
+    """
 
     def __init__(
         self, names: list[str], pieces: list[list[PathPoint]], straight_lengths: np.ndarray
     ):
         self.names = list(names)
-        a_rows, weights, index = [], [], []
+        a_rows, weights, index, columns = [], [], [], []
         for k, path in enumerate(pieces):
             for piece in path:
-                a_rows.append(piece.phi[:, 3:, :] - skew(piece.offset) @ piece.phi[:, :3, :])
+                a = piece.phi[:, 3:, :] - skew(piece.offset) @ piece.phi[:, :3, :]
+                used = np.flatnonzero(np.any(a != 0.0, axis=(0, 1)))
+                lo, hi = (int(used[0]), int(used[-1]) + 1) if used.size else (0, 0)
+                a_rows.append(a)
                 weights.append(piece.weights)
                 index.append(np.full(piece.weights.size, k))
-        self.a = np.concatenate(a_rows)  # (P, 3, n)
-        self.weights = np.concatenate(weights)  # (P,)
-        self.index = np.concatenate(index)  # (P,)
+                columns += [(lo, hi)] * piece.weights.size
+        merged: list[list[int]] = []            # overlapping column ranges joined: links
+        for lo, hi in sorted(set(columns)):
+            if merged and lo < merged[-1][1]:
+                merged[-1][1] = max(merged[-1][1], hi)
+            else:
+                merged.append([lo, hi])
+        n = a_rows[0].shape[2]
+        if len(columns) * n * n < DENSE_HESSIAN:
+            merged = [[0, n]]
+        block_of = np.array([next(i for i, (lo, hi) in enumerate(merged)
+                                  if lo <= c_lo and c_hi <= hi) for c_lo, c_hi in columns])
+        order = np.argsort(block_of, kind='stable')       # each block's points contiguous
+        self.a = a = np.concatenate(a_rows)[order]  # (P, 3, n)
+        self.dof = a.shape[2]
+        self.weights = np.concatenate(weights)[order]  # (P,)
+        self.index = np.concatenate(index)[order]  # (P,)
         self.straight = np.asarray(straight_lengths, float)  # rigid parts, (npaths,)
         self.selector = np.zeros((len(names), self.weights.size))
         self.selector[self.index, np.arange(self.weights.size)] = self.weights
-        self.ata = np.einsum('pia,pib->pab', self.a, self.a)
-        self.rest = self.lengths(np.zeros(self.a.shape[2]))
+        self.blocks = []
+        stops = np.cumsum(np.bincount(block_of, minlength=len(merged)))
+        for (lo, hi), start, stop in zip(merged, np.concatenate([[0], stops[:-1]]), stops):
+            part = a[start:stop, :, lo:hi]
+            self.blocks.append(_Block(int(start), int(stop), lo, hi, np.einsum(
+                'pia,pib->pab', part, part).reshape(stop - start, -1)))
+        self.rest = self.lengths(np.zeros(self.dof))
 
     def _tangents(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         v = self.a @ q
@@ -83,7 +125,10 @@ class PathSet:
 
     def force_hessian(self, forces: np.ndarray, cache: dict) -> np.ndarray:
         """sum_k u_k d^2 l_k / dq^2 = d(B u)/dq, using dt/dv = (I - t t^T) / |v|."""
-        c = forces[self.index] * self.weights / cache['norm']
-        at_t = cache['at_t']
-        n = at_t.shape[1]
-        return (c @ self.ata.reshape(c.size, n * n)).reshape(n, n) - (at_t.T * c) @ at_t
+        c_all = forces[self.index] * self.weights / cache['norm']
+        hessian = np.zeros((self.dof, self.dof))
+        for b in self.blocks:
+            c, m = c_all[b.start:b.stop], b.hi - b.lo
+            at_t = cache['at_t'][b.start:b.stop, b.lo:b.hi]
+            hessian[b.lo:b.hi, b.lo:b.hi] += (c @ b.ata).reshape(m, m) - (at_t.T * c) @ at_t
+        return hessian
