@@ -53,6 +53,11 @@ _API = {
     'TipLoadEstimator': 'gvs.tip_load_estimation',
     'EstimatorOptions': 'gvs.tip_load_estimation',
     'TipLoadEstimate': 'gvs.tip_load_estimation',
+    'Identification': 'gvs.identification',
+    'IdentificationOptions': 'gvs.identification',
+    'Observation': 'gvs.identification',
+    'Fit': 'gvs.identification',
+    'resolve_parameter': 'gvs.identification',
     'arc_rod_lengths': 'gvs.configurations',
     'random_arcs': 'gvs.configurations',
     'MessageFactory': 'cores.messages',
@@ -64,6 +69,9 @@ _API = {
     'simulate_session': 'offline.session',
     'calibrate': 'offline.calibration_fit',
     'write_report': 'offline.report',
+    'read_session': 'offline.identification',
+    'read_table': 'offline.identification',
+    'write_overlay': 'offline.identification',
 }
 __all__ = sorted(_API)
 

@@ -186,8 +186,9 @@ def start_values(data: dict, parameters: list[Parameter]) -> np.ndarray:
     """Return each parameter's start: its value (shared keys: their values' geometric mean)."""
     out = []
     for parameter in parameters:
-        theta = [parameter.to_theta(float(_get(data, path))) for path in parameter.paths]
-        out.append(parameter.from_theta(float(np.mean(theta))))
+        given = [float(_get(data, path)) for path in parameter.paths]
+        theta = [parameter.to_theta(value) for value in given]
+        out.append(given[0] if len(set(given)) == 1 else parameter.from_theta(np.mean(theta)))
     return np.array(out)
 
 

@@ -64,6 +64,7 @@ class SessionOptions:
         [-float(k) for k in range(0, 11)] + [float(k) for k in range(-9, 11)])
     start_ns: int = 1_800_000_000 * 10**9
     truth_strains: StrainSet = FULL   # the strains the "real" robot has
+    truth_overrides: tuple[str, ...] = ()   # --set changes of its description, e.g. its E
 
 
 def true_calibration(nominal: Calibration, rng: np.random.Generator,
@@ -79,7 +80,8 @@ def simulate_session(out, options: SessionOptions = SessionOptions(), distro: st
                      storage: str = 'mcap', overwrite: bool = False) -> dict:
     """Write a simulated session bag; returns what was simulated (for tests and reports)."""
     rng = np.random.default_rng(options.seed)
-    description = load_description(config_path('rdsr_two_module.yaml'))
+    description = load_description(config_path('rdsr_two_module.yaml'),
+                                   list(options.truth_overrides))
     model = RobotModel(options.truth_strains.apply(description))
     nominal = load_calibration()
     truth = true_calibration(nominal, rng, options)
