@@ -108,6 +108,15 @@ def test_sensitivities_match_differences_of_whole_solves(clean_bag, strains, nam
     scale = np.abs(numeric).max(axis=0)
     assert np.all(scale > 0)
     assert np.allclose(rows / scale, numeric / scale, atol=1e-6)
+    # dq/dtheta itself, observation by observation.
+    _, rates = fit.state_sensitivities(theta, results)
+    for i, rate in enumerate(rates):
+        def solved_q(t):
+            return fit.evaluate(t, results, rows=False)[0][i].q
+
+        numeric = central_difference(solved_q, theta, eps=1e-5)
+        scale = np.abs(numeric).max()
+        assert np.allclose(rate[:numeric.shape[0]] / scale, numeric / scale, atol=1e-6)
 
 
 def test_a_noise_free_session_gives_the_truth_back(clean_bag):

@@ -331,6 +331,27 @@ class Identification:
         ``previous`` (results of an earlier theta) warm-starts each solve. Raises SolverError
         naming the observation when a solve fails.
         """
+        ev, results = self._solve(theta, previous)
+        residual = np.concatenate([self._residual(ev.model, obs, r.q)
+                                   for obs, r in zip(self.observations, results)])
+        if not rows:
+            return results, residual, None
+        design = np.vstack([self._rows(ev.model, obs, r, dx[:ev.model.dof])
+                            for obs, r, dx in zip(self.observations, results,
+                                                  self._state_rates(ev, theta, results))])
+        return results, residual, design
+
+    def state_sensitivities(self, theta: np.ndarray, previous: list | None = None):
+        """Return the results at theta and dx/dtheta (size, k) of each observation (IFT)."""
+        ev, results = self._solve(theta, previous)
+        return results, self._state_rates(ev, theta, results)
+
+    def _state_rates(self, ev, theta: np.ndarray, results: list) -> list:
+        return [self.state_rates(result, rate)
+                for result, rate in zip(results, self._residual_rates(ev, theta, results))]
+
+    def _solve(self, theta: np.ndarray, previous: list | None):
+        """Return the model at theta and the solved statics of every observation."""
         values = self.values_of(theta)
         ev = _Evaluation(self.data, self.parameters, values, self.options.strains, self.gravity,
                          self.options.solver)
@@ -343,14 +364,7 @@ class Identification:
                 raise RuntimeError(f'data[{i}] ({obs.load_gf:g} gf): the statics failed at '
                                    f'{dict(zip(self.names, values.tolist()))}: {result.reason}')
             results.append(result)
-        residual = np.concatenate([self._residual(ev.model, obs, r.q)
-                                   for obs, r in zip(self.observations, results)])
-        if not rows:
-            return results, residual, None
-        rates = self._residual_rates(ev, theta, results)
-        design = np.vstack([self._rows(ev.model, obs, r, rate)
-                            for obs, r, rate in zip(self.observations, results, rates)])
-        return results, residual, design
+        return ev, results
 
     def _tip(self, q: np.ndarray, jacobian: bool = False):
         """Return the tip position (3,) and, with ``jacobian``, d tip / dq (3, n)."""
@@ -422,10 +436,8 @@ class Identification:
         return -problem.col_scale[:, None] * y
 
     def _rows(self, model: RobotModel, obs: Observation, result: StaticResult,
-              rate: np.ndarray) -> np.ndarray:
-        """Return d(whitened residual)/dtheta of one observation (measurement rows x k)."""
-        n = model.dof
-        dq = self.state_rates(result, rate)[:n]
+              dq: np.ndarray) -> np.ndarray:
+        """Return d(whitened residual)/dtheta of one observation from dq/dtheta."""
         tip_used, sensors_used = self._measured(obs)
         d_tip = self._tip(result.q, jacobian=True)[1]
         rows = [(d_tip @ dq)[tip_used] / self.options.tip_noise]
