@@ -504,7 +504,7 @@ def _fit_report(fit, parameters, observations, set_arguments) -> dict:
                            fit.interval.tolist())},
         'correlation': fit.correlation.tolist(),
         'singular_values': fit.singular_values.tolist(),
-        'unidentifiable': list(fit.unidentifiable),
+        'unidentifiable': list(fit.unidentifiable), 'at_bound': list(fit.at_bound),
         'noise': fit.noise, 'whitened_rms': fit.noise_scale,
         'tip_rms_m': fit.tip_rms_m, 'sensor_rms_m': fit.sensor_rms_m,
         'rms_per_load': {f'{load:g}': row for load, row in fit.rms_per_load.items()},
@@ -520,8 +520,9 @@ def _print_fit(report: dict) -> None:
     for name, row in report['parameters'].items():
         if row['identifiable']:
             low, high = row['interval_95']
+            bound = ', at the bound of its range' if name in report['at_bound'] else ''
             print(f"  {name} = {row['estimate']:.6g} +- {row['std']:.3g} "
-                  f"(95 %: {low:.6g} .. {high:.6g}; start {row['start']:.6g})")
+                  f"(95 %: {low:.6g} .. {high:.6g}; start {row['start']:.6g}{bound})")
         else:
             print(f"  {name} = {row['estimate']:.6g}: unidentifiable from these data (not moved)")
     names = list(report['parameters'])

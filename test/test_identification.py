@@ -47,12 +47,13 @@ E, RHO, NU = ('robot.links.*.body.youngs_modulus', 'robot.links.*.body.density',
 TRUTH = {'youngs_modulus': 1.5e5, 'density': 1250.0}
 
 
-def write_session(path, noisy: bool, seed: int = 3):
+def write_session(path, noisy: bool, seed: int = 3, strains=PAPER, poisson_ratio=None):
     """Write a small session (3 configurations x 4 loads) of a robot stiffer and heavier."""
+    changes = dict(TRUTH, **({'poisson_ratio': poisson_ratio} if poisson_ratio else {}))
     truth = tuple(f'robot.links.{m}.body.{k}={v}' for m in ('module_1', 'module_2')
-                  for k, v in TRUTH.items())
+                  for k, v in changes.items())
     options = SessionOptions(
-        configurations=3, seed=seed, calibration_steps_mm=(0.0, 1.0), truth_strains=PAPER,
+        configurations=3, seed=seed, calibration_steps_mm=(0.0, 1.0), truth_strains=strains,
         camera_noise_m=1.5e-3 if noisy else 0.0, voltage_noise_v=2e-3 if noisy else 0.0,
         drift_v_per_s=0.0, gain_spread=0.0, offset_spread=0.0, truth_overrides=truth)
     simulate_session(path, options, overwrite=True)
@@ -64,8 +65,8 @@ def clean_bag(tmp_path_factory):
     return write_session(tmp_path_factory.mktemp('clean') / 'session.mcap', noisy=False)
 
 
-def observations(bag, calibration=True):
-    model = RobotModel(PAPER.apply(load_description(TWO)))
+def observations(bag, calibration=True, strains=PAPER):
+    model = RobotModel(strains.apply(load_description(TWO)))
     return read_session(bag, model, CONFIG / 'pss_calibration.yaml' if calibration else None)
 
 
@@ -129,6 +130,20 @@ def test_a_noise_free_session_gives_the_truth_back(clean_bag):
     assert np.all(np.abs(fit.values / truth - 1.0) < 0.01)
     assert np.all(np.abs(fit.values / fit.start - 1.0) > 0.1)     # it had to move
     assert fit.tip_rms_m < 1e-7 and fit.sensor_rms_m < 1e-8
+
+
+def test_with_shear_and_torsion_modelled_the_poisson_ratio_is_identified(tmp_path):
+    """Torsion and shear (G = E / 2 (1 + nu)) change the tip and the sensors: nu comes back."""
+    shear = LADDER[1]
+    bag = write_session(tmp_path / 'nu.mcap', noisy=False, strains=shear, poisson_ratio=0.3)
+    data = read_yaml(TWO)
+    parameters = [resolve_parameter(data, name) for name in (E, RHO, NU)]
+    fit = Identification(data, parameters, observations(bag, strains=shear), GRAVITY,
+                         IdentificationOptions(strains=shear)).run()
+    assert fit.converged and not fit.unidentifiable and not fit.at_bound
+    assert fit.start[2] == 0.5
+    truth = np.array([TRUTH['youngs_modulus'], TRUTH['density'], 0.3])
+    assert np.all(np.abs(fit.values / truth - 1.0) < 0.01)
 
 
 def test_a_noisy_session_has_the_truth_in_its_intervals(tmp_path):

@@ -236,10 +236,12 @@ class Fit:
     start: np.ndarray
     values: np.ndarray
     std: np.ndarray                  # delta-method standard errors; inf: unidentifiable
-    interval: np.ndarray             # (k, 2) 95 % intervals (from log space); NaN: none
+    interval: np.ndarray             # (k, 2) 95 % intervals (from log space, within the
+    #                                  description's range); NaN: none
     correlation: np.ndarray          # (k, k), NaN rows for unidentifiable parameters
     singular_values: np.ndarray      # of the whitened sensitivity, in log parameters
     unidentifiable: tuple[str, ...]
+    at_bound: tuple[str, ...]        # at the description's limit (a Poisson ratio of 0.5)
     noise: str                       # 'given' or 'estimated from the residuals'
     noise_scale: float               # rms of the whitened residual (1 when the noise fits)
     iterations: int
@@ -465,17 +467,34 @@ class Identification:
             np.zeros(values.size, dtype=bool)
         return values, directions, keep
 
+    def _direction(self, s: dict, free: np.ndarray) -> np.ndarray:
+        """Return the damped Gauss-Newton step over the ``free`` parameters (others: 0)."""
+        step = np.zeros(s['theta'].size)
+        if not free.any():
+            return step
+        u, values, directions = np.linalg.svd(s['design'][:, free], full_matrices=False)
+        keep = values > self.options.rcond * s['scale']
+        gain = values[keep] / (values[keep] ** 2 + s['damping'])
+        step[free] = -directions[keep].T @ (gain * (u.T @ s['residual'])[keep])
+        return step
+
     def step(self, s: dict) -> None:
-        """Take one damped Gauss-Newton step within the informative directions."""
-        u, values, directions = np.linalg.svd(s['design'], full_matrices=False)
-        _, _, keep = self._split(s['design'])
-        keep = keep[:values.size]
-        g = u.T @ s['residual']
+        """
+        Take one damped Gauss-Newton step within the informative directions.
+
+        A Poisson ratio at its bound (0.5) that the step would push beyond stays there, and
+        the step is taken over the others (an active set).
+        """
         s['iteration'] += 1
+        s['scale'] = float(np.linalg.svd(s['design'], compute_uv=False).max(initial=0.0))
+        high = np.array([p.theta_high for p in self.parameters])
         for _ in range(12):
-            gain = values[keep] / (values[keep] ** 2 + s['damping'])
-            step = -directions[:values.size][keep].T @ (gain * g[keep])
-            trial = np.minimum(s['theta'] + step, [p.theta_high for p in self.parameters])
+            free = np.ones(s['theta'].size, dtype=bool)
+            step = self._direction(s, free)
+            while np.any(pushed := free & (s['theta'] >= high) & (step > 0.0)):
+                free &= ~pushed
+                step = self._direction(s, free)
+            trial = np.minimum(s['theta'] + step, high)
             step = trial - s['theta']
             if np.max(np.abs(step), initial=0.0) <= self.options.step_tolerance:
                 s['step'] = step
@@ -489,7 +508,7 @@ class Identification:
                 s.update(theta=trial, results=results, residual=residual, design=design,
                          cost=cost, step=step, damping=s['damping'] / 10.0)
                 return
-            s['damping'] = max(10.0 * s['damping'], 1e-4 * values[0] ** 2)
+            s['damping'] = max(10.0 * s['damping'], 1e-4 * s['scale'] ** 2)
         s['reason'] = 'no step lowers the cost'
 
     def terminate(self, s: dict) -> str | None:
@@ -534,8 +553,10 @@ class Identification:
         value = self.values_of(theta)
         slope = np.array([p.from_theta(t) + (1.0 if p.leaf == 'poisson_ratio' else 0.0)
                           for p, t in zip(self.parameters, theta)])
+        high = np.array([p.theta_high for p in self.parameters])
         interval = np.column_stack([self.values_of(theta - quantile * std_theta),
-                                    self.values_of(theta + quantile * std_theta)])
+                                    self.values_of(np.minimum(theta + quantile * std_theta,
+                                                              high))])
         interval[bad] = math.nan
         with np.errstate(invalid='ignore', divide='ignore'):
             correlation = cov / np.outer(std_theta, std_theta)
@@ -546,6 +567,7 @@ class Identification:
             converged=reason == CONVERGED, reason=reason, names=self.names, start=s['start'],
             values=value, std=slope * std_theta, interval=interval, correlation=correlation,
             singular_values=values, unidentifiable=unidentifiable,
+            at_bound=tuple(n for n, t, h in zip(self.names, theta, high) if t >= h),
             noise='given' if self.options.noise_known else 'estimated from the residuals',
             noise_scale=math.sqrt(s['cost'] / m) if m else math.nan,
             iterations=s['iteration'], time_s=time.perf_counter() - s['began'],
