@@ -446,6 +446,8 @@ def identify_command(args) -> int:
                                     sensor_noise=args.sensor_noise, noise_known=args.noise_known,
                                     rcond=args.rcond, max_iterations=args.max_iterations)
     table = Path(args.data).suffix.lower() == '.csv'
+    if table and args.calibration:
+        raise ValueError('--calibration: reads DAQ voltages of a bag; a table has none')
     if table:
         observations = read_table(args.data, args.column)
         gravity = description.gravity

@@ -204,6 +204,8 @@ def test_table_i_fit_and_the_paper_parameters(capsys, tmp_path):
                                '--tip-wrench', f'0,0,{-load * GRAM_FORCE},0,0,0')
         assert code == 0
         assert np.allclose(json.loads(out)['tip_position'], tip, atol=1e-9)
+    header = fitted.read_text().split('robot:')[0]
+    assert f"{E} = {e['estimate']:.6g}" in header and 'correlation' in header
     # The --set arguments give the same description.
     fitted_description = load_description(fitted)
     overlaid = load_description(ONE, report['set'])
@@ -212,10 +214,11 @@ def test_table_i_fit_and_the_paper_parameters(capsys, tmp_path):
 
 
 def test_table_i_model_column_fit_is_closer_than_the_paper_parameters(capsys):
-    code, out, _ = run_cli(capsys, 'identify', TABLE, '--robot', ONE, '--params', f'{E},{RHO}',
-                           '--column', 'model', '--strains', 'custom', '--json', '--quiet')
+    code, out, err = run_cli(capsys, 'identify', TABLE, '--robot', ONE, '--params', f'{E},{RHO}',
+                             '--column', 'model', '--strains', 'custom', '--json')
     assert code == 0
     report = json.loads(out)
+    assert err.startswith('iteration 1: ') and err.count('\n') == report['iterations']
     assert report['tip_rms_m'] < 3e-3
     assert 1.5e5 < report['parameters'][E]['estimate'] < 2.5e5
     assert 1e3 * report['tip_rms_m'] < report['forward']['rms_vs_paper_model_column_mm'] / 5
@@ -253,6 +256,7 @@ def test_bad_parameters_name_the_nearest_key(tmp_path):
     (['--params', 'robot.links.*.body.densty'], 'nearest known key: robot.links.*.body.density'),
     (['--params', f'{E},{E}'], 'distinct'),
     (['--params', E, '--tip-noise', '0'], 'tip_noise'),
+    (['--params', E, '--calibration', 'c.yaml'], '--calibration'),
 ])
 def test_bad_identify_arguments_exit_2_with_one_line(capsys, args, fragment):
     code, _, err = run_cli(capsys, 'identify', TABLE, '--robot', ONE, '--quiet', *args)

@@ -188,6 +188,11 @@ def write_overlay(out: str | Path, data: dict, parameters: list[Parameter], fit:
             lines.append(f'#   {name} = {value:.6g} (unidentifiable: not moved)')
         else:
             lines.append(f'#   {name} = {value:.6g} +- {std:.3g} [{low:.6g}, {high:.6g}]')
+    for i in range(len(fit.names)):
+        for j in range(i + 1, len(fit.names)):
+            if math.isfinite(fit.correlation[i, j]):
+                lines.append(f'#   correlation {fit.names[i]} / {fit.names[j]}: '
+                             f'{fit.correlation[i, j]:+.3f}')
     lines.append(f'# tip rms {1e3 * fit.tip_rms_m:.3f} mm'
                  + (f', sensor rms {1e3 * fit.sensor_rms_m:.4f} mm'
                     if math.isfinite(fit.sensor_rms_m) else ''))
