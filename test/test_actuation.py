@@ -52,11 +52,17 @@ def test_rod_length_jacobian_and_hessian(two_module, strains, monkeypatch):
     fd = central_difference(lambda y: paths.lengths_and_jacobian(y)[1].T @ forces, q)
     assert np.allclose(hess, fd, atol=1e-8)
     assert np.allclose(hess, hess.T)
-    monkeypatch.setattr(actuation, 'DENSE_HESSIAN', np.inf)
-    dense = RobotModel(model.description).rod_paths
-    assert len(dense.blocks) == 1
-    assert np.allclose(dense.force_hessian(forces, dense.lengths_and_jacobian(q)[2]), hess,
-                       rtol=0, atol=1e-14)
+    dense_or_blocked = []
+    for limit in (np.inf, 0):             # all dense, all by link
+        monkeypatch.setattr(actuation, 'DENSE_HESSIAN', limit)
+        monkeypatch.setattr(actuation, 'DENSE_TANGENTS', limit)
+        other = RobotModel(model.description).rod_paths
+        assert other.blocked == (limit == 0) and len(other.blocks) == (1 if limit else 2)
+        lengths, jacobian, cache = other.lengths_and_jacobian(q)
+        dense_or_blocked.append((lengths, jacobian, other.force_hessian(forces, cache)))
+    for got in dense_or_blocked:
+        for value, expected in zip(got, (paths.lengths(q), dl, hess)):
+            assert np.allclose(value, expected, rtol=0, atol=1e-14)
 
 
 def test_path_quadratures_are_converged(two_module, monkeypatch):

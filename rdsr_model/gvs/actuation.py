@@ -41,7 +41,9 @@ class PathPoint:
     offset: np.ndarray  # (3,) d in the cross-section frame
 
 
-DENSE_HESSIAN = 50_000   # points x n^2 below which one dense block is cheaper (call overhead)
+DENSE_HESSIAN = 50_000   # points x n^2 below which one dense Hessian block is cheaper
+DENSE_TANGENTS = 20_000  # points x n below which A q and A^T t are cheaper dense
+#                          (both: numpy's call overhead against the flops saved)
 
 
 class _Block(NamedTuple):
@@ -51,7 +53,10 @@ class _Block(NamedTuple):
     stop: int
     lo: int
     hi: int
+    a: np.ndarray          # (stop - start, 3, hi - lo)
     ata: np.ndarray        # (stop - start, (hi - lo)^2): A^T A per point, flattened
+    paths: np.ndarray      # the paths with points here, and where each one's points start
+    path_starts: np.ndarray
 
 
 class PathSet:
@@ -59,8 +64,9 @@ class PathSet:
     Lengths of a set of paths (rods or sensors) as functions of q.
 
     A point's A lives on its link's coordinates alone, so the Hessian of the rod work is
-    block diagonal by link: it is assembled block by block (the points sorted by link), at a
-    cost of the points times the square of one link's coordinates, not of all of them.
+    block diagonal by link: it is assembled block by block (the points sorted by link and
+    path), at a cost of the points times the square of one link's coordinates, not of all
+    of them. On large sets (many modules) A q and dl/dq are assembled by block too.
     """
 
     def __init__(
@@ -86,26 +92,34 @@ class PathSet:
         n = a_rows[0].shape[2]
         if len(columns) * n * n < DENSE_HESSIAN:
             merged = [[0, n]]
+        self.blocked = len(columns) * n >= DENSE_TANGENTS
         block_of = np.array([next(i for i, (lo, hi) in enumerate(merged)
                                   if lo <= c_lo and c_hi <= hi) for c_lo, c_hi in columns])
-        order = np.argsort(block_of, kind='stable')       # each block's points contiguous
+        index = np.concatenate(index)
+        order = np.lexsort((index, block_of))       # by block, then path: contiguous runs
         self.a = a = np.concatenate(a_rows)[order]  # (P, 3, n)
-        self.dof = a.shape[2]
+        self.dof = n
         self.weights = np.concatenate(weights)[order]  # (P,)
-        self.index = np.concatenate(index)[order]  # (P,)
+        self.index = index[order]  # (P,)
         self.straight = np.asarray(straight_lengths, float)  # rigid parts, (npaths,)
         self.selector = np.zeros((len(names), self.weights.size))
         self.selector[self.index, np.arange(self.weights.size)] = self.weights
         self.blocks = []
         stops = np.cumsum(np.bincount(block_of, minlength=len(merged)))
         for (lo, hi), start, stop in zip(merged, np.concatenate([[0], stops[:-1]]), stops):
-            part = a[start:stop, :, lo:hi]
-            self.blocks.append(_Block(int(start), int(stop), lo, hi, np.einsum(
-                'pia,pib->pab', part, part).reshape(stop - start, -1)))
+            part = np.ascontiguousarray(a[start:stop, :, lo:hi])
+            paths, path_starts = np.unique(self.index[start:stop], return_index=True)
+            self.blocks.append(_Block(int(start), int(stop), lo, hi, part, np.einsum(
+                'pia,pib->pab', part, part).reshape(stop - start, -1), paths, path_starts))
         self.rest = self.lengths(np.zeros(self.dof))
 
     def _tangents(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        v = self.a @ q
+        if self.blocked:
+            v = np.empty((self.weights.size, 3))
+            for b in self.blocks:
+                v[b.start:b.stop] = b.a @ q[b.lo:b.hi]
+        else:
+            v = self.a @ q
         v[:, 0] += 1.0
         norm = np.sqrt(np.einsum('pi,pi->p', v, v))
         return v, norm
@@ -119,16 +133,25 @@ class PathSet:
         """l(q) and dl/dq = B(q)^T, with B = integral Phi_xi^T Phi_a dX (eq. 14)."""
         v, norm = self._tangents(q)
         t = v / norm[:, None]
-        at_t = (t[:, None, :] @ self.a)[:, 0, :]  # A^T t per point
-        cache = {'norm': norm, 'at_t': at_t}
-        return self.selector @ norm + self.straight, self.selector @ at_t, cache
+        lengths = self.selector @ norm + self.straight
+        if not self.blocked:
+            at_t = (t[:, None, :] @ self.a)[:, 0, :]  # A^T t per point
+            at_t = [at_t[b.start:b.stop, b.lo:b.hi] for b in self.blocks] + [at_t]
+            return lengths, self.selector @ at_t[-1], {'norm': norm, 'at_t': at_t}
+        jacobian = np.zeros((self.selector.shape[0], self.dof))
+        at_t = []
+        for b in self.blocks:
+            block = (t[b.start:b.stop, None, :] @ b.a)[:, 0, :]
+            weighted = block * self.weights[b.start:b.stop, None]
+            jacobian[b.paths, b.lo:b.hi] += np.add.reduceat(weighted, b.path_starts, axis=0)
+            at_t.append(block)
+        return lengths, jacobian, {'norm': norm, 'at_t': at_t}
 
     def force_hessian(self, forces: np.ndarray, cache: dict) -> np.ndarray:
         """sum_k u_k d^2 l_k / dq^2 = d(B u)/dq, using dt/dv = (I - t t^T) / |v|."""
         c_all = forces[self.index] * self.weights / cache['norm']
         hessian = np.zeros((self.dof, self.dof))
-        for b in self.blocks:
+        for b, at_t in zip(self.blocks, cache['at_t']):
             c, m = c_all[b.start:b.stop], b.hi - b.lo
-            at_t = cache['at_t'][b.start:b.stop, b.lo:b.hi]
             hessian[b.lo:b.hi, b.lo:b.hi] += (c @ b.ata).reshape(m, m) - (at_t.T * c) @ at_t
         return hessian
