@@ -178,7 +178,7 @@ def _identify_parser(sub, distro: dict) -> None:
                           "scene, a bag the model node's parameters (--ros-params)")
     idf.add_argument('--ros-params', help='ROS parameter YAML whose model_node gravity a bag '
                                           'was recorded with (default: the bundled params.yaml)')
-    idf.add_argument('--strains', choices=('full', 'paper', 'custom'), default='full',
+    idf.add_argument('--strains', choices=[p for p in PRESETS if p != 'auto'], default='full',
                      help="the fit's strain field (default full; custom: the description's own)")
     idf.add_argument('--column', choices=('measured', 'model'), default='measured',
                      help="a table's column to fit: measured (X_m, Z_m) or the paper's model "
@@ -433,7 +433,6 @@ def identify_command(args) -> int:
     from .gvs.identification import (Identification, IdentificationOptions, forward_tips,
                                      resolve_parameter, start_values)
     from .gvs.description import apply_overrides, parse_description
-    from .gvs.strain_presets import DESCRIBED, FULL, PAPER
     from .offline.identification import read_session, read_table, set_arguments, write_overlay
     if args.out:
         _writable_file('--out', args.out)
@@ -444,7 +443,7 @@ def identify_command(args) -> int:
     if not all(names) or len(set(names)) != len(names):
         raise ValueError(f'--params {args.params!r}: expected distinct comma-separated keys')
     parameters = [resolve_parameter(data, name) for name in names]
-    strains = {'full': FULL, 'paper': PAPER, 'custom': DESCRIBED}[args.strains]
+    strains = ladder_of(args.strains)[0]
     options = IdentificationOptions(strains=strains, tip_noise=args.tip_noise,
                                     sensor_noise=args.sensor_noise, noise_known=args.noise_known,
                                     rcond=args.rcond, max_iterations=args.max_iterations)
