@@ -103,7 +103,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="the estimator's strain field (default full; custom: the "
                           "description's own)")
     est.add_argument('--calibration', metavar='YAML',
-                     help='PSS calibration file whose recorded tare offsets are subtracted')
+                     help='PSS calibration file: its recorded tare offsets are subtracted, and '
+                          'its length noise per sensor (at least --sensor-noise) is used')
     defaults = EstimatorOptions()
     for name, unit in (('sensor_noise', 'm'), ('rod_force_noise', 'N'), ('prior_std', 'N')):
         est.add_argument(f"--{name.replace('_', '-')}", type=float,
@@ -642,18 +643,22 @@ def estimate_command(args, started: float) -> int:
         raise ValueError('--sensors, --sensors-file: give exactly one')
     unknowns = (tuple(u.strip() for u in args.unknowns.split(',')) if args.unknowns
                 else WRENCH_NAMES[:3] if args.estimate == 'force' else WRENCH_NAMES)
-    options = EstimatorOptions(unknowns=unknowns, sensor_noise=args.sensor_noise,
-                               rod_force_noise=args.rod_force_noise, prior_std=args.prior_std)
+    EstimatorOptions(unknowns=unknowns, sensor_noise=args.sensor_noise,
+                     rod_force_noise=args.rod_force_noise, prior_std=args.prior_std)  # checks
     description = load_description(args.robot or str(config_path('rdsr_two_module.yaml')),
                                    args.set)
     model = RobotModel(ladder_of(args.strains)[0].apply(description))
+    names = [s.name for s in model.sensors]
+    from .cores.pss_calibration import recorded_noise, tare_offsets
+    offsets = tare_offsets(args.calibration or '', names)
+    noise = np.fmax(recorded_noise(args.calibration or '', names), args.sensor_noise)
+    options = EstimatorOptions(unknowns=unknowns, sensor_noise=tuple(noise.tolist()),
+                               rod_force_noise=args.rod_force_noise, prior_std=args.prior_std)
     gravity = description.gravity if args.gravity is None else args.gravity
     estimator = TipLoadEstimator(model, gravity, args.tip_frame,
                                  SolverOptions(tolerance=args.tolerance), options)
     rods = _rod_command(args.rods, estimator.problem, description.name)
-    from .cores.pss_calibration import tare_offsets
-    offsets = tare_offsets(args.calibration or '', [s.name for s in model.sensors])
-    measured = _measured_sensors(args, [s.name for s in model.sensors])
+    measured = _measured_sensors(args, names)
     StaticsSolver(StaticsProblem(model, estimator.problem.scene)).solve(
         estimator.problem.rest_lengths)          # loads the compiled kernels
     startup = time.perf_counter() - started

@@ -36,3 +36,19 @@ def test_calibration_recovers_the_simulated_gains(tmp_path):
     assert min(v['r_squared'] for v in fit.values()) > 0.99
     fitted = load_calibration(tmp_path / 'cal.yaml')
     assert np.allclose(fitted.gain, gains)
+
+
+def test_calibration_records_the_length_noise_of_its_residual(tmp_path):
+    """The residual's spread, as a length, is the DAQ noise the session was made with."""
+    recorded = tmp_path / 'session'
+    options = SessionOptions(configurations=1, seed=6, drift_v_per_s=0.0)
+    simulate_session(recorded, options)
+    fit = calibrate(recorded, tmp_path / 'cal.yaml', model_parameters=MODEL)
+    nominal = load_calibration()
+    # Near rest the divider reads V = Vs / 2, where d(dR/R0)/dV = 4 / Vs.
+    per_volt = 4.0 / nominal.supply_voltage
+    expected = np.array([0.050 * per_volt * options.voltage_noise_v / abs(v['gain'])
+                         for v in fit.values()])
+    noise = np.array([v['length_noise'] for v in fit.values()])
+    assert np.all((0.8 < noise / expected) & (noise / expected < 1.25)), noise / expected
+    assert np.array_equal(load_calibration(tmp_path / 'cal.yaml').length_noise, noise)

@@ -252,3 +252,23 @@ def test_a_bad_recorded_tare_is_rejected_naming_it(tmp_path, core):
     core, _ = core
     ok, reason = core.set_parameters({'calibration': str(path)})
     assert not ok and 'tare offset of S19, not a sensor of the robot (S1..S18)' in reason
+
+
+def test_the_calibration_s_length_noise_weighs_each_sensor(tmp_path, core):
+    """Recorded noise twice sensor_noise doubles every spread; below it, sensor_noise holds."""
+    core, _ = core
+    lengths, _ = measurement(core, LOAD)
+    spreads = []
+    for noise in (None, 2e-4, 1e-5):
+        path = tmp_path / f'cal_{noise}.yaml'
+        text = (CONFIG / 'pss_calibration.yaml').read_text()
+        if noise is not None:
+            text = text.replace('  sensors: {}', '  sensors: {' + ', '.join(
+                f'{name}: {{length_noise: {noise}}}' for name in SENSORS) + '}')
+        path.write_text(text)
+        each = EstimatorCore(F, Recorder(), dict(PARAMS, calibration=str(path)))
+        each.on_rod_lengths(joint_state(1, RODS, position=S))
+        assert each.on_measured(joint_state(2, SENSORS, position=lengths))
+        spreads.append(np.sqrt(np.diag(each.last_good.covariance))[:3])
+    assert np.allclose(spreads[1], 2.0 * spreads[0], rtol=0.02)     # prior aside
+    assert np.array_equal(spreads[2], spreads[0])                    # sensor_noise, 1e-4

@@ -178,7 +178,8 @@ def test_parameters_are_validated_and_rebuild_the_model(core):
     ok, reason = core.set_parameters({'no_such': 1})
     assert not ok and 'unknown parameter' in reason
     ok, reason = core.set_parameters({'strains': 'fast'})
-    assert not ok and "strains: 'fast'; accepted: auto, paper, shear, medium, full, custom" in reason
+    assert not ok and ("strains: 'fast'; accepted: auto, paper, shear, medium, full, custom"
+                       in reason)
     assert core.set_parameters({'strains': 'paper'}) == (True, '')
     assert core.estimator.model.dof == 18
     assert core.set_parameters({'bending_order': 1, 'torsion_order': 0}) == (True, '')

@@ -41,12 +41,12 @@ from ..gvs.yaml_config import ConfigError
 from ..resources import config_path
 from . import messages as msgs
 from .diagnostics import StatusReporter
-from .pss_calibration import record_tare, tare_offsets
+from .pss_calibration import record_tare, recorded_noise, tare_offsets
 from .parameters import (ESTIMATOR_PARAMETERS, check_model_parameters, validate,
                          with_defaults)
 
 _KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_rod_forces', 'rod_force_timeout',
-         'min_length_ratio', 'max_length_ratio', 'calibration', 'record_tare'}
+         'min_length_ratio', 'max_length_ratio', 'record_tare'}
 #         (changes that need no new estimator)
 
 
@@ -57,15 +57,18 @@ def _estimator(params: dict) -> TipLoadEstimator:
         description = ladder_of(params['strains'])[0].apply(load_description(path))
     except ConfigError as err:
         raise ConfigError(f'robot_description: {err}') from err
+    model = RobotModel(description)
     unknowns = WRENCH_NAMES[:3] if params['estimate'] == 'force' else WRENCH_NAMES
-    options = EstimatorOptions(unknowns=unknowns, sensor_noise=params['sensor_noise'],
+    # The calibration's residual per sensor where it records one, sensor_noise at least.
+    noise = np.fmax(recorded_noise(params['calibration'], [s.name for s in model.sensors]),
+                    params['sensor_noise'])
+    options = EstimatorOptions(unknowns=unknowns, sensor_noise=tuple(noise.tolist()),
                                rod_force_noise=params['rod_force_noise'],
                                prior_std=params['prior_std'], weak_std=params['weak_std'])
     gravity = params['gravity'] if params['gravity_enabled'] else [0.0, 0.0, 0.0]
     solver = SolverOptions(tolerance=params['solver_tolerance'],
                            time_budget=params['solve_time_budget'])
-    return TipLoadEstimator(RobotModel(description), gravity, params['estimate_frame'], solver,
-                            options)
+    return TipLoadEstimator(model, gravity, params['estimate_frame'], solver, options)
 
 
 class EstimatorCore:

@@ -15,13 +15,15 @@
 """
 PSS calibration: DAQ voltage -> resistance -> strain -> length (the paper's Fig. 6).
 
-The file may also hold the tip-load estimator's tare (``pss_calibration.tare``): the length
-offsets (m) per sensor, measured minus predicted while the tip was unloaded, with the rod
-command and the stamp they were taken at. The sensor node does not use it.
+The file may also hold, per sensor, the ``length_noise`` (m) the calibration fit left, and
+the tip-load estimator's tare (``pss_calibration.tare``): the length offsets (m) per sensor,
+measured minus predicted while the tip was unloaded, with the rod command and the stamp they
+were taken at. The sensor node uses neither.
 """
 
 from __future__ import annotations
 
+import math
 import os
 import tempfile
 from itertools import takewhile
@@ -49,6 +51,7 @@ class Calibration:
     gain: np.ndarray
     offset: np.ndarray
     tare: dict[str, float] = field(default_factory=dict)   # sensor -> length offset (m)
+    length_noise: np.ndarray | None = None   # m per channel, the fit's residual; NaN: none
 
     @property
     def voltage_range(self) -> tuple[float, float]:
@@ -124,11 +127,13 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
                 r.number('rest_resistance', 0.0, 1e12, low_open=True),
                 r.number('gain', -1e6, 1e6),
                 r.number('offset', -1e3, 1e3),
+                r.number('length_noise', 0.0, 0.01, low_open=True)
+                if 'length_noise' in merged else math.nan,
             )
         )
         if rows[-1][2] == 0.0:
             raise ConfigError(f'pss_calibration.sensors.{name}.gain: must be nonzero')
-    rest_length, rest_resistance, gain, offset = (np.array(col) for col in zip(*rows))
+    rest_length, rest_resistance, gain, offset, noise = (np.array(col) for col in zip(*rows))
     tare = _tare(top)
     divider = kind == 'voltage_divider'
     return Calibration(
@@ -148,6 +153,7 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
         gain=gain,
         offset=offset,
         tare=tare,
+        length_noise=noise,
     )
 
 
@@ -177,6 +183,18 @@ def tare_offsets(path: str | Path, names: list[str]) -> np.ndarray:
         raise ConfigError(f'calibration: {path}: tare offset of {unknown[0]}, not a sensor of '
                           f'the robot ({names[0]}..{names[-1]})')
     return np.array([tare.get(name, 0.0) for name in names])
+
+
+def recorded_noise(path: str | Path, names: list[str]) -> np.ndarray:
+    """Return the length noise (m) file ``path`` records per sensor, NaN where none or ''."""
+    if not path:
+        return np.full(len(names), math.nan)
+    try:
+        calibration = load_calibration(path)
+    except ConfigError as err:
+        raise ConfigError(f'calibration: {err}') from err
+    recorded = dict(zip(calibration.names, calibration.length_noise))
+    return np.array([recorded.get(name, math.nan) for name in names])
 
 
 def record_tare(path: str | Path, offsets: dict[str, float], rod_lengths, stamp_ns: int) -> None:

@@ -75,7 +75,7 @@ class EstimatorOptions:
     """What is estimated, the noise and the prior; checked on construction."""
 
     unknowns: tuple[str, ...] = ('fx', 'fy', 'fz')
-    sensor_noise: float = 1e-4       # m, standard deviation of a measured sensor length
+    sensor_noise: float | tuple[float, ...] = 1e-4   # m, std of a measured length, or per sensor
     rod_force_noise: float = 0.05    # N, of a measured rod force
     prior_std: float = 10.0          # N (moments / L); inf: no prior
     weak_std: float = 0.5            # N: a direction the data fix less well is weakly observable
@@ -92,7 +92,7 @@ class EstimatorOptions:
         for name in ('sensor_noise', 'rod_force_noise', 'weak_std', 'step_tolerance',
                      'relative_tolerance', 'max_step'):
             value = getattr(self, name)
-            if not 0.0 < value < math.inf:
+            if not np.all((0.0 < np.asarray(value)) & (np.asarray(value) < math.inf)):
                 raise ValueError(f'{name}: {value}; accepted range (0, inf)')
         if not 0.0 < self.prior_std <= math.inf:
             raise ValueError(f'prior_std: {self.prior_std}; accepted range (0, inf]')
@@ -145,6 +145,12 @@ class TipLoadEstimator:
             raise ValueError(f'{model.description.name}: no sensors to estimate a load from')
         self.model = model
         self.options = options or EstimatorOptions()
+        noise = np.asarray(self.options.sensor_noise, dtype=float).reshape(-1)
+        n = len(model.sensors)
+        if noise.size not in (1, n):
+            raise ValueError(f'sensor_noise: {noise.size} values; accepted: one, or one per '
+                             f'sensor ({n})')
+        self.sensor_noise = np.broadcast_to(noise, (n,))     # m, per sensor
         self.problem = StaticsProblem(model, Scene(gravity=gravity, tip_frame=frame),
                                       tip_load=True)
         self.solver = StaticsSolver(self.problem, solver_options)
@@ -247,7 +253,7 @@ class TipLoadEstimator:
         wrench = np.zeros(6)
         wrench[index] = scale * z
         n_sensors = data['sensors'].size
-        fitted = residual[:n_sensors] * opts.sensor_noise
+        fitted = residual[:n_sensors] * data['sigma']
         misfit = float(np.sqrt(np.mean(residual**2)))
         return TipLoadEstimate(
             converged=True, reason=CONVERGED, wrench=wrench, covariance=covariance,
@@ -279,7 +285,8 @@ class TipLoadEstimator:
             if rod_forces.size != rods or not np.all(np.isfinite(rod_forces)):
                 raise ValueError(f'rod_forces: expected {rods} finite forces in N '
                                  f'({", ".join(self.problem.rod_names)})')
-        return {'sensors': (measured - offsets)[used], 'used': used, 'rod_forces': rod_forces}
+        return {'sensors': (measured - offsets)[used], 'used': used, 'rod_forces': rod_forces,
+                'sigma': self.sensor_noise[used]}
 
     def _linearise(self, z: np.ndarray, lengths, data: dict, last: StaticResult | None,
                    rows: bool = True, exact: bool = True):
@@ -319,7 +326,7 @@ class TipLoadEstimator:
             ds_dq = ds_dq[used]
         else:
             predicted = paths.lengths(x[:n])
-        residual = [(predicted[used] - data['sensors']) / opts.sensor_noise]
+        residual = [(predicted[used] - data['sensors']) / data['sigma']]
         if data['rod_forces'] is not None:
             residual.append((x[n:] - data['rod_forces']) / opts.rod_force_noise)
         if not rows:
@@ -328,7 +335,7 @@ class TipLoadEstimator:
         rate = p.tip_wrench_rate(x)[:, index] * self.unit[index]       # dr/dz
         # dx/dz = -J^-1 dr/dz, solved as (R J C) y = R dr/dz, dx = -C y (the solver's scaling).
         dx = -p.col_scale[:, None] * dgetrs(factor.lu, factor.piv, rate / p.row_scale[:, None])[0]
-        rows = [ds_dq @ dx[:n] / opts.sensor_noise]
+        rows = [ds_dq @ dx[:n] / data['sigma'][:, None]]
         if data['rod_forces'] is not None:
             rows.append(dx[n:] / opts.rod_force_noise)
         return result, np.vstack(rows), np.concatenate(residual)

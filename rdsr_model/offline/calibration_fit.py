@@ -102,8 +102,12 @@ def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
         gain, offset = np.polyfit(x[:, i], y[:, i], 1)
         residual = y[:, i] - (gain * x[:, i] + offset)
         r2 = 1.0 - residual.var() / y[:, i].var()
+        # The residual's spread in length: dR/R0 = gain * strain, length = l0 (1 + strain).
+        noise = nominal.rest_length[i] * np.sqrt(residual @ residual / max(1, residual.size - 2))
+        noise /= abs(gain)
         length_gap = np.abs(x[:, i] - x_paper[:, i]) * span[name]
         fit[name] = {'gain': float(gain), 'offset': float(offset), 'r_squared': float(r2),
+                     'length_noise': float(max(noise, 1e-9)),
                      'rest_resistance': float(nominal.rest_resistance[i]),
                      'rest_length': float(nominal.rest_length[i]),
                      'paper_estimate_max_gap_mm': float(1e3 * length_gap.max()),
@@ -131,7 +135,8 @@ def _write(out: str | Path, nominal, fit: dict) -> None:
     else:
         circuit['ohms_per_volt'] = nominal.ohms_per_volt
     sensors = {name: {k: v for k, v in values.items()
-                      if k in ('gain', 'offset', 'rest_resistance', 'rest_length', 'r_squared')}
+                      if k in ('gain', 'offset', 'rest_resistance', 'rest_length', 'r_squared',
+                               'length_noise')}
                for name, values in fit.items()}
     data = {'pss_calibration': {
         'channels': list(nominal.names), 'circuit': circuit,
@@ -140,6 +145,7 @@ def _write(out: str | Path, nominal, fit: dict) -> None:
                      'gain': float(np.mean([v['gain'] for v in fit.values()])), 'offset': 0.0},
         'sensors': sensors}}
     header = ('# PSS calibration fitted by `python -m rdsr_model calibrate` from a recorded\n'
-              '# calibration phase: dR/R0 = gain * strain + offset; r_squared is the fit.\n')
+              '# calibration phase: dR/R0 = gain * strain + offset; r_squared is the fit and\n'
+              '# length_noise (m) the spread of its residual as a length.\n')
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     Path(out).write_text(header + yaml.safe_dump(data, sort_keys=False))
