@@ -1,0 +1,615 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Inverse statics: rod lengths l that put the tip at a target, under the current loads.
+
+Unknowns (x, l), x = (q, u). With the statics r(x; l) = 0 (eq. 12 with the length rows
+(16)-(17)), the tip constraint c(q) = (p(q) - p_t, and optionally the orientation) = 0, and
+six rods for three (or five, six) constraints, the redundancy is resolved by
+
+    min  |(l - l_ref) / length_scale|^2 + force_weight |u / force_scale|^2
+    s.t. r(x; l) = 0,  c(q) = 0,  l_min <= l <= l_max,  |u| <= max_rod_force,
+
+l_ref the reference command (the current one). Newton/SQP on the joint system: at (x, l),
+with J = dr/dx factored (the solver's scaled LU), the linearised statics give every state
+as an affine function of the length step d,
+
+    dx = -J^-1 r + S d,    S = dx/dl = J^-1 [0; I]    (implicit function theorem),
+
+so the tip c + C_q dq and the forces u + du are affine in d too (C_q: the tip's geometric
+Jacobian, ``TipKinematics``). Each step solves the quadratic program in d (the objective with
+u linearised; Gauss-Newton Hessian) under the linearised tip constraint, the bounds and a
+trust box |d| <= max_step, by least distance programming (Lawson and Hanson, NNLS). When no d
+meets the tip constraint within them, the step minimises the tip distance instead (phase 1,
+``NEAREST``); the iteration stops there at a stationary point of the tip distance within the
+limits: the target is unreachable, and that tip is the nearest reachable point (local: the
+minimiser reached from the start). x and l are updated together, so one iteration costs one
+residual and Jacobian of the statics, no inner forward solve; the answer is a converged
+equilibrium of its own rod lengths (the result's ``StaticResult``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.linalg.lapack import dgetrs
+from scipy.optimize import nnls
+
+from ..maths.rotations import matrix_to_quaternion, quaternion_to_matrix
+from .kinematics import station_jacobians
+from .model import RobotModel
+from .scene import Scene
+from .solver import (CONVERGED as SOLVED, Newton, Run, SolverOptions, StaticResult,
+                     StaticsSolver, factorise, newton_step)
+from .statics import StaticsProblem
+
+REACHED = 'reached'
+UNREACHABLE = 'unreachable'
+ORIENTATIONS = ('full', 'direction')
+RESTORE_TRIALS = 4      # halvings of a step whose statics residual blows up
+RESTORE_WEIGHT = 10.0   # m of tip error that 1 force_scale of excess force weighs
+FORCE_SLACK = 1e-5      # N: an answer's forces may exceed the limit by this (linearisation)
+
+
+@dataclass(frozen=True)
+class InverseOptions:
+    """
+    Limits, objective weights and tolerances of an inverse solve; checked on construction.
+
+    Rod length limits are ``min_length_ratio``..``max_length_ratio`` of each rod's rest
+    length, or ``length_bounds`` (low, high: one value per actuated rod, m) when given.
+    """
+
+    min_length_ratio: float = 0.8
+    max_length_ratio: float = 1.2
+    length_bounds: tuple[tuple[float, ...], tuple[float, ...]] | None = None
+    max_rod_force: float = 30.0         # N, on |u| of every actuated rod
+    length_scale: float = 1e-3          # m: a rod change this long costs 1 in the objective
+    force_scale: float = 1.0            # N
+    force_weight: float = 0.1           # weight of |u / force_scale|^2 against the lengths
+    orientation: str = 'full'           # with a target orientation: 'full' or 'direction'
+    tip_tolerance: float = 1e-6         # m, reached when the tip is this close
+    orientation_tolerance: float = 1e-5  # rad
+    step_tolerance: float = 1e-7        # m: stationary when no rod would move more
+    max_step: float = 0.02              # m, largest rod length change per iteration
+    max_iterations: int = 60
+
+    def __post_init__(self):
+        for name in ('max_rod_force', 'length_scale', 'force_scale', 'tip_tolerance',
+                     'orientation_tolerance', 'step_tolerance', 'max_step'):
+            value = getattr(self, name)
+            if not 0.0 < value < math.inf:
+                raise ValueError(f'{name}: {value}; accepted range (0, inf)')
+        if not 0.0 <= self.force_weight < math.inf:
+            raise ValueError(f'force_weight: {self.force_weight}; accepted range [0, inf)')
+        if not 0.0 < self.min_length_ratio <= 1.0 <= self.max_length_ratio < math.inf:
+            raise ValueError(f'min_length_ratio, max_length_ratio: {self.min_length_ratio}, '
+                             f'{self.max_length_ratio}; accepted 0 < min <= 1 <= max, finite')
+        if self.orientation not in ORIENTATIONS:
+            raise ValueError(f'orientation: {self.orientation!r}; accepted: '
+                             f'{", ".join(ORIENTATIONS)}')
+        if not 1 <= self.max_iterations <= 10000:
+            raise ValueError(f'max_iterations: {self.max_iterations}; accepted range [1, 10000]')
+        if self.length_bounds is not None:
+            low, high = (np.asarray(b, dtype=float) for b in self.length_bounds)
+            if (low.shape != high.shape or low.ndim != 1 or not np.all(np.isfinite(low))
+                    or not np.all(np.isfinite(high)) or np.any(low <= 0.0)
+                    or np.any(low > high)):
+                raise ValueError('length_bounds: expected (low, high), one finite value per '
+                                 'rod each, 0 < low <= high (m)')
+
+    def bounds(self, rest_lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return the rod length limits (m) for rods of these rest lengths."""
+        if self.length_bounds is None:
+            return self.min_length_ratio * rest_lengths, self.max_length_ratio * rest_lengths
+        low, high = (np.asarray(b, dtype=float) for b in self.length_bounds)
+        if low.size != rest_lengths.size:
+            raise ValueError(f'length_bounds: expected {rest_lengths.size} values each, '
+                             f'got {low.size}')
+        return low, high
+
+
+@dataclass(frozen=True)
+class InverseResult:
+    """
+    Outcome of an inverse solve; ``lengths`` and ``result`` only when the target is reached.
+
+    When it is not (``reachable`` False, converged), ``nearest`` is the nearest reachable tip
+    position within the limits, ``nearest_lengths`` the command that reaches it and
+    ``distance`` its distance to the target. ``converged`` False: the iteration stopped
+    before either answer (``reason`` says why); ``nearest`` is then the closest tip seen.
+    """
+
+    converged: bool
+    reachable: bool
+    reason: str
+    target_position: np.ndarray
+    target_orientation: np.ndarray | None
+    tip_position: np.ndarray            # of the last iterate (the answer when reachable)
+    tip_orientation: np.ndarray         # quaternion x, y, z, w
+    position_error: float               # m, |tip - target|
+    orientation_error: float            # rad; nan without a target orientation
+    rod_forces: np.ndarray              # N, the actuated rods
+    iterations: int
+    solve_time_s: float
+    active_limits: tuple[str, ...]
+    objective: float
+    lengths: np.ndarray | None = None
+    nearest: np.ndarray | None = None
+    nearest_lengths: np.ndarray | None = None
+    distance: float = 0.0
+    result: StaticResult | None = field(default=None, repr=False)
+
+
+class TipKinematics:
+    """Tip pose and its geometric Jacobian in base-frame axes (rows: rotation, then position)."""
+
+    def __init__(self, model: RobotModel):
+        last = len(model.links) - 1
+        self.model = model
+        self.tree, stations, _ = model.build_tree([(last, model.links[last].length)])
+        self.station = stations[0]
+
+    def pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Return the tip pose g (4, 4) and dC/dq (6, n): [R J_w; R J_v], J the body Jacobian (9).
+
+        A change dq turns the tip by R J_w dq (rad, base axes) and moves it by R J_v dq (m).
+        """
+        poses, jacobians = station_jacobians(self.tree, q, self.model.base)
+        pose, body = poses[self.station], jacobians[self.station]
+        rotation = pose[:3, :3]
+        return pose, np.vstack([rotation @ body[:3], rotation @ body[3:]])
+
+
+def rotation_vector(rotation: np.ndarray) -> np.ndarray:
+    """Return the axis-angle vector (rad) of a rotation matrix, angle in [0, pi]."""
+    x, y, z, w = matrix_to_quaternion(rotation)
+    v = np.array([x, y, z])
+    s = float(np.linalg.norm(v))
+    if s < 1e-12:
+        return 2.0 * v / w
+    return 2.0 * math.atan2(s, w) * v / s
+
+
+@dataclass
+class _State:
+    """Iteration state: (x, l), r and the factorisation of R J C there, the tip there."""
+
+    x: np.ndarray
+    lengths: np.ndarray
+    r: np.ndarray
+    norm: float
+    factor: object
+    pose: np.ndarray
+    tip_jacobian: np.ndarray
+    iterations: int = 0
+    nearest: bool = False       # the last step minimised the tip distance (phase 1)
+    step: float = math.inf      # |d|_inf of the last step, m
+    best: tuple | None = None   # (distance, tip, lengths) closest to the target so far
+    hessian: np.ndarray | None = None       # of the Lagrangian in z (BFGS), phase 2
+    multipliers: np.ndarray | None = None   # of the tip constraint, at the last step
+    lagrangian_gradient: np.ndarray | None = None
+    moved: np.ndarray | None = None         # the last step in z
+    radius: float = math.inf                # m, trust box of phase 1 (max_step at most)
+
+
+class InverseStatics:
+    """Rod lengths for tip targets of one robot under gravity and a tip load; warm-starts."""
+
+    def __init__(self, model: RobotModel, gravity=(0.0, 0.0, 0.0), frame: str = 'base',
+                 solver_options: SolverOptions | None = None,
+                 options: InverseOptions | None = None):
+        self.model = model
+        self.options = options or InverseOptions()
+        self.problem = StaticsProblem(model, Scene(gravity=gravity, tip_frame=frame),
+                                      tip_load=True)
+        self.solver = StaticsSolver(self.problem, solver_options)
+        self.kinematics = TipKinematics(model)
+        self.low, self.high = self.options.bounds(self.problem.rest_lengths)
+        self.low = np.maximum(self.low, self.solver.options.min_length_ratio
+                              * self.problem.rest_lengths)
+        self.high = np.minimum(self.high, self.solver.options.max_length_ratio
+                               * self.problem.rest_lengths)
+        self.last: StaticResult | None = None      # the last reached answer, to warm-start
+        self._answer: tuple[int, _State] | None = None   # (load version, its final state)
+        n = self.problem.active_index.size
+        # The columns of -dr/dl = [0; I], scaled by the rows' R.
+        self._unit = np.hstack([np.zeros((n, model.dof)), np.eye(n)]) / self.problem.row_scale
+
+    def set_tip_wrench(self, wrench) -> None:
+        """Set the current tip load (fx, fy, fz, mx, my, mz; N, N m) in the problem's frame."""
+        self.problem.set_tip_wrench(wrench)
+
+    def solve(self, position, orientation=None, reference=None, start=None) -> InverseResult:
+        """
+        Find rod lengths that put the tip at ``position`` (m; with ``orientation``, x, y, z, w).
+
+        ``reference``: the command the objective stays close to (default: the start's).
+        ``start``: rod lengths to start from, solved cold; default: the last answer, else
+        ``reference``, else the rest lengths. ValueError names a bad target or command.
+        """
+        started = time.perf_counter()
+        position, orientation = self._check_target(position, orientation)
+        if reference is not None:
+            reference = self.solver.check_lengths(reference).copy()
+        with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+            state, failure = self.init(start, reference)
+            if state is None:
+                return self._failed(position, orientation, failure, started)
+            if reference is None:
+                reference = state.lengths.copy()
+            while (reason := self.terminate(state, position, orientation)) is None:
+                self.step(state, position, orientation, reference)
+        return self._outcome(state, reason, position, orientation, reference, started)
+
+    # -- init / step / terminate -----------------------------------------------------------
+    def init(self, start, reference) -> tuple[_State | None, str]:
+        """Return the start state: an equilibrium (or the last one, under the current loads)."""
+        if start is not None:
+            initial = self.solver.solve(np.clip(self.solver.check_lengths(start), self.low,
+                                                self.high))
+        elif self._answer is not None and self._answer[0] == self.problem.load_version:
+            last = self._answer[1]
+            return _State(x=last.x, lengths=last.lengths, r=last.r, norm=last.norm,
+                          factor=last.factor, pose=last.pose,
+                          tip_jacobian=last.tip_jacobian), ''
+        elif self.last is not None:
+            initial = self.last
+        else:
+            lengths = self.problem.rest_lengths if reference is None else reference
+            initial = self.solver.solve(np.clip(lengths, self.low, self.high))
+        if not initial.converged:
+            return None, f'statics failed at the start: {initial.reason}'
+        state = self._evaluate(initial.x.copy(), initial.lengths.copy())
+        if state is None:
+            return None, 'singular statics Jacobian at the start'
+        return state, ''
+
+    def step(self, s: _State, position, orientation, reference) -> None:
+        """Take one SQP step on (x, l); restore the statics if the step breaks them."""
+        p, n, ls = self.problem, self.problem.dof, self.options.length_scale
+        dx0 = newton_step(p, s.factor, s.r)
+        # S = dx/dl = J^-1 [0; I], as (R J C) y = R [0; I], S = C y; one column at a time:
+        # OpenBLAS's threaded multi-column solve takes milliseconds on this size.
+        sens = p.col_scale[:, None] * np.column_stack(
+            [dgetrs(s.factor.lu, s.factor.piv, column)[0] for column in self._unit])
+        rows, error = self._constraint(s, position, orientation)
+        c_q = rows @ s.tip_jacobian
+        a, e = c_q @ sens[:n], error - c_q @ dx0[:n]
+        u0, g = s.x[n:] + dx0[n:], sens[n:]
+        gradient = self._gradient(s.lengths, u0, g, reference)
+        if s.multipliers is not None and not s.nearest:
+            self._update_hessian(s, gradient + (a * ls).T @ s.multipliers)
+        d, s.nearest, s.multipliers = self._step_program(s, reference, u0, g, a, e)
+        if not s.nearest:
+            s.lagrangian_gradient = gradient + (a * ls).T @ s.multipliers
+        s.step = float(np.max(np.abs(d)))
+        s.iterations += 1
+        if s.step <= self.options.step_tolerance and s.norm <= self.solver.options.tolerance:
+            return      # stationary at an equilibrium: the state is the answer as it is
+        for _ in range(RESTORE_TRIALS):
+            lengths = np.clip(s.lengths + d, self.low, self.high)
+            x = s.x + dx0 + sens @ (lengths - s.lengths)
+            new = self._evaluate(x, lengths)
+            if new is not None and new.norm <= 1e-3:
+                break
+            d = 0.5 * d
+        else:
+            restored = self.solver.solve(lengths, guess=s.x)
+            new = self._evaluate(restored.x, lengths) if restored.converged else None
+            if new is None:
+                s.norm = math.nan
+                return
+        if s.nearest:
+            # Phase 1 is Gauss-Newton on the tip distance, whose residual need not vanish:
+            # a step that does not shorten it (tips corrected onto the statics) is refused,
+            # and the trust box halves; one that does lets it grow back.
+            if (self._distance(new, position, orientation)
+                    >= self._distance(s, position, orientation)):
+                s.radius *= 0.5
+                s.step = s.radius if s.radius > self.options.step_tolerance else 0.0
+                return
+            s.radius = min(self.options.max_step, 2.0 * s.radius)
+        s.moved = (lengths - s.lengths) / ls
+        s.x, s.lengths, s.r, s.norm = new.x, new.lengths, new.r, new.norm
+        s.factor, s.pose, s.tip_jacobian = new.factor, new.pose, new.tip_jacobian
+
+    def _distance(self, s: _State, position, orientation) -> float:
+        """
+        Return phase 1's merit at s: |tip error|^2 + |force excess / force_scale|^2.
+
+        The tip and the forces are corrected onto r = 0 by the Newton step at s.
+        """
+        n, opts = self.problem.dof, self.options
+        rows, error = self._constraint(s, position, orientation)
+        dx0 = newton_step(self.problem, s.factor, s.r)
+        excess = np.maximum(np.abs(s.x[n:] + dx0[n:]) - opts.max_rod_force, 0.0)
+        tip = error - rows @ s.tip_jacobian @ dx0[:n]
+        return float(tip @ tip + np.sum((RESTORE_WEIGHT * excess / opts.force_scale) ** 2))
+
+    def _gradient(self, lengths, forces, g, reference) -> np.ndarray:
+        """Return the gradient of half the objective in z = l / length_scale."""
+        opts = self.options
+        gz = g * opts.length_scale / opts.force_scale
+        return (lengths - reference) / opts.length_scale + opts.force_weight * gz.T @ (
+            forces / opts.force_scale)
+
+    def _update_hessian(self, s: _State, lagrangian_gradient: np.ndarray) -> None:
+        """
+        Update the Hessian of the Lagrangian (z units) by damped BFGS (Powell).
+
+        The objective's Gauss-Newton Hessian misses the tip constraint's curvature times its
+        multipliers, large when the reference is far: the secant of the Lagrangian's
+        gradient along the last step supplies it.
+        """
+        step, change = s.moved, lagrangian_gradient - s.lagrangian_gradient
+        hs = s.hessian @ step
+        shs = float(step @ hs)
+        if shs <= 1e-300:
+            return
+        sy = float(step @ change)
+        if sy < 0.2 * shs:
+            theta = 0.8 * shs / (shs - sy)
+            change = theta * change + (1.0 - theta) * hs
+            sy = float(step @ change)
+        s.hessian = s.hessian + np.outer(change, change) / sy - np.outer(hs, hs) / shs
+
+    def terminate(self, s: _State, position, orientation) -> str | None:
+        """Return why the iteration stops at this state, or None to take another step."""
+        opts = self.options
+        if not math.isfinite(s.norm):
+            return 'statics failed on the way (non-finite or singular)'
+        distance = float(np.linalg.norm(s.pose[:3, 3] - position))
+        if s.best is None or distance < s.best[0]:
+            s.best = (distance, s.pose[:3, 3].copy(), s.lengths.copy())
+        statics = s.norm <= self.solver.options.tolerance
+        stationary = s.step <= opts.step_tolerance and statics
+        if stationary and not s.nearest and self._on_target(s, position, orientation):
+            return REACHED
+        if stationary and s.nearest:
+            return UNREACHABLE
+        if s.iterations >= opts.max_iterations:
+            return f'no convergence in {opts.max_iterations} iterations'
+        return None
+
+    # -- pieces ---------------------------------------------------------------------------
+    def _evaluate(self, x, lengths) -> _State | None:
+        p = self.problem
+        r, jac = p.evaluate(x, lengths)
+        norm = p.scaled_norm(r)
+        factor = factorise(p, jac) if math.isfinite(norm) else None
+        if factor is None:
+            return None
+        pose, tip_jacobian = self.kinematics.pose_and_jacobian(x[:p.dof])
+        return _State(x=x, lengths=lengths, r=r, norm=norm, factor=factor, pose=pose,
+                      tip_jacobian=tip_jacobian)
+
+    def _constraint(self, s: _State, position, orientation) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Return the rows P picking constraints out of (rotation, position) and the error.
+
+        The error is what the tip must still move: (rotation vector, m) in base axes, the
+        rotation rows scaled by the body length so that every row is in m.
+        """
+        length = self.model.total_length
+        pick = [np.hstack([np.zeros((3, 3)), np.eye(3)])]
+        error = [position - s.pose[:3, 3]]
+        if orientation is not None:
+            rotation = s.pose[:3, :3]
+            if self.options.orientation == 'full':
+                pick.insert(0, length * np.hstack([np.eye(3), np.zeros((3, 3))]))
+                error.insert(0, length * rotation_vector(quaternion_to_matrix(orientation)
+                                                         @ rotation.T))
+            else:   # the tip's x axis onto the target's: two rotation components across it
+                axis, wanted = rotation[:, 0], quaternion_to_matrix(orientation)[:, 0]
+                across = rotation[:, 1:].T
+                turn = np.cross(axis, wanted)
+                angle = math.atan2(float(np.linalg.norm(turn)), float(axis @ wanted))
+                turn = turn / np.linalg.norm(turn) * angle if angle > 1e-15 else turn
+                pick.insert(0, length * np.hstack([across, np.zeros((2, 3))]))
+                error.insert(0, length * across @ turn)
+        return np.vstack(pick), np.concatenate(error)
+
+    def _on_target(self, s: _State, position, orientation) -> bool:
+        opts = self.options
+        if np.linalg.norm(s.pose[:3, 3] - position) > opts.tip_tolerance:
+            return False
+        return (orientation is None
+                or self._orientation_error(s.pose, orientation) <= opts.orientation_tolerance)
+
+    def _orientation_error(self, pose, orientation) -> float:
+        if orientation is None:
+            return math.nan
+        rotation = pose[:3, :3]
+        target = quaternion_to_matrix(orientation)
+        if self.options.orientation == 'full':
+            return float(np.linalg.norm(rotation_vector(target @ rotation.T)))
+        return math.acos(float(np.clip(rotation[:, 0] @ target[:, 0], -1.0, 1.0)))
+
+    def _step_program(self, s: _State, reference, u0, g, a, e):
+        """
+        Return the length step d (m), whether it is a nearest-point (phase 1) step, multipliers.
+
+        In z = d / length_scale: min 1/2 z^T B z + grad^T z (B: the Lagrangian's Hessian,
+        the objective |l + d - l_ref|^2 / ls^2 + w |(u0 + G d) / fs|^2 's Gauss-Newton one at
+        first) subject to A d = e and the bounds on l + d, u0 + G d and |d| (trust box); if no
+        z meets A d = e within them, min |A d - e|^2 under the same bounds (the objective as
+        a 1e-8 regulariser). The multipliers are those of A d = e (None in phase 1).
+        """
+        opts, lengths = self.options, s.lengths
+        ls, fs, w = opts.length_scale, opts.force_scale, opts.force_weight
+        gz = g * ls / fs                              # du / dz in force scales
+        newton = np.eye(lengths.size) + w * gz.T @ gz
+        gradient = (lengths - reference) / ls + w * gz.T @ (u0 / fs)
+        if s.hessian is None or s.nearest:
+            s.hessian = newton
+        box = min(opts.max_step, s.radius)
+        low = np.maximum(self.low - lengths, -box) / ls
+        high = np.minimum(self.high - lengths, box) / ls
+        force = opts.max_rod_force / fs
+        inequality = np.vstack([np.eye(lengths.size), -np.eye(lengths.size), gz, -gz])
+        bound = np.concatenate([high, -low, force - u0 / fs, force + u0 / fs])
+        az = a * ls
+        z = _equality_qp(s.hessian, gradient, az, e, inequality, bound)
+        if z is not None:
+            active = inequality @ z >= bound - 1e-9 * (1.0 + np.abs(bound))
+            normals = np.vstack([az, inequality[active]])
+            multipliers = np.linalg.lstsq(normals.T, -(s.hessian @ z + gradient),
+                                          rcond=None)[0][:az.shape[0]]
+            return ls * z, False, multipliers
+        # Bounds the start already breaks (linearised forces) are kept from getting worse and
+        # pulled back as least-squares rows, weighed by RESTORE_WEIGHT.
+        broken = RESTORE_WEIGHT * inequality[bound < 0.0]
+        excess = RESTORE_WEIGHT * bound[bound < 0.0]
+        nearest = _lsi(az.T @ az + broken.T @ broken + 1e-8 * newton,
+                       -az.T @ e - broken.T @ excess + 1e-8 * gradient,
+                       inequality, np.maximum(bound, 0.0))
+        return (np.zeros(lengths.size) if nearest is None else ls * nearest), True, None
+
+    def _active(self, lengths, forces) -> tuple[str, ...]:
+        names, opts = self.problem.rod_names, self.options
+        slack = 1e-9 + 10.0 * opts.step_tolerance
+        out = [f'{n} min length' for n, v, lo in zip(names, lengths, self.low) if v <= lo + slack]
+        out += [f'{n} max length' for n, v, hi in zip(names, lengths, self.high)
+                if v >= hi - slack]
+        out += [f'{n} max force' for n, f in zip(names, forces)
+                if abs(f) >= opts.max_rod_force * (1.0 - 1e-6)]
+        return tuple(sorted(out))
+
+    def _objective(self, lengths, forces, reference) -> float:
+        opts = self.options
+        return float(np.sum(((lengths - reference) / opts.length_scale) ** 2)
+                     + opts.force_weight * np.sum((forces / opts.force_scale) ** 2))
+
+    def _outcome(self, s: _State, reason, position, orientation, reference, started):
+        n = self.problem.dof
+        forces = s.x[n:].copy()
+        tip = s.pose[:3, 3].copy()
+        distance = float(np.linalg.norm(tip - position))
+        common = dict(
+            target_position=position, target_orientation=orientation, tip_position=tip,
+            tip_orientation=matrix_to_quaternion(s.pose[:3, :3]), position_error=distance,
+            orientation_error=self._orientation_error(s.pose, orientation), rod_forces=forces,
+            iterations=s.iterations, active_limits=self._active(s.lengths, forces),
+            objective=self._objective(s.lengths, forces, reference))
+        over = np.abs(forces) - self.options.max_rod_force
+        if reason == REACHED and np.max(over) > FORCE_SLACK:
+            reason = (f'reached, but the force of {self.problem.rod_names[int(np.argmax(over))]} '
+                      f'exceeds max_rod_force by {np.max(over):.3g} N')
+        if reason == REACHED:
+            result = self._result(s)
+            self.last, self._answer = result, (self.problem.load_version, s)
+            return InverseResult(converged=True, reachable=True, reason=REACHED,
+                                 lengths=s.lengths.copy(), result=result,
+                                 solve_time_s=time.perf_counter() - started, **common)
+        if reason == UNREACHABLE and np.max(over) > FORCE_SLACK:
+            reason = (f'the rod forces cannot be kept within max_rod_force: '
+                      f'{self.problem.rod_names[int(np.argmax(over))]} at '
+                      f'{forces[int(np.argmax(over))]:.3g} N at the stationary point')
+        if reason == UNREACHABLE:
+            what = ('outside the limits or the workspace: nearest reachable tip '
+                    f'({", ".join(f"{v:.6f}" for v in tip)}) m, {1e3 * distance:.3f} mm away')
+            return InverseResult(converged=True, reachable=False, reason=what, nearest=tip,
+                                 nearest_lengths=s.lengths.copy(), distance=distance,
+                                 solve_time_s=time.perf_counter() - started, **common)
+        best = s.best or (distance, tip, s.lengths)
+        return InverseResult(converged=False, reachable=False, reason=reason, nearest=best[1],
+                             nearest_lengths=best[2], distance=best[0],
+                             solve_time_s=time.perf_counter() - started, **common)
+
+    def _result(self, s: _State) -> StaticResult:
+        """Return the forward result of the answer: (x, l) is an equilibrium of its lengths."""
+        newton = Newton(self.problem, self.solver.options)
+        run = Run(reason=SOLVED, x=s.x.copy(), norm=s.norm, residual=s.r, factor=s.factor)
+        return self.solver._result(newton, run, s.lengths.copy(), 0, 0.0)
+
+    def _check_target(self, position, orientation):
+        position = np.asarray(position, dtype=float).reshape(-1)
+        if position.size != 3 or not np.all(np.isfinite(position)):
+            raise ValueError(f'tip: expected 3 finite numbers (m), got {position.tolist()}')
+        if orientation is None:
+            return position, None
+        orientation = np.asarray(orientation, dtype=float).reshape(-1)
+        norm = float(np.linalg.norm(orientation)) if orientation.size == 4 else math.nan
+        if not (np.all(np.isfinite(orientation)) and abs(norm - 1.0) <= 1e-3):
+            raise ValueError(f'orientation: expected a unit quaternion qx, qy, qz, qw (norm '
+                             f'within 1e-3 of 1), got {orientation.tolist()}')
+        return position, orientation / norm
+
+    def _failed(self, position, orientation, reason, started) -> InverseResult:
+        k = self.problem.active_index.size
+        return InverseResult(
+            converged=False, reachable=False, reason=reason, target_position=position,
+            target_orientation=orientation, tip_position=np.full(3, math.nan),
+            tip_orientation=np.full(4, math.nan), position_error=math.nan,
+            orientation_error=math.nan, rod_forces=np.full(k, math.nan), iterations=0,
+            solve_time_s=time.perf_counter() - started, active_limits=(), objective=math.nan,
+            distance=math.nan)
+
+
+def _equality_qp(hessian, gradient, a, e, inequality, bound) -> np.ndarray | None:
+    """
+    Solve min 1/2 z^T H z + g^T z s.t. A z = e, C z <= c; None if infeasible.
+
+    The equality is eliminated by QR of A^T (z = z_p + N w, N a null-space basis), the rest
+    is ``_lsi``; a rank-deficient A (fewer directions than constraints) counts as infeasible.
+    """
+    k = a.shape[0]
+    basis, tri = np.linalg.qr(a.T, mode='complete')
+    diagonal = np.abs(np.diag(tri[:k]))
+    if diagonal.min() <= 1e-10 * max(diagonal.max(), 1e-300):
+        return None
+    particular = basis[:, :k] @ np.linalg.solve(tri[:k].T, e)
+    null = basis[:, k:]
+    if null.shape[1] == 0:
+        ok = np.all(inequality @ particular <= bound + 1e-9)
+        return particular if ok else None
+    w = _lsi(null.T @ hessian @ null, null.T @ (hessian @ particular + gradient),
+             inequality @ null, bound - inequality @ particular)
+    return None if w is None else particular + null @ w
+
+
+def _lsi(hessian, gradient, inequality, bound) -> np.ndarray | None:
+    """
+    Solve min 1/2 z^T H z + g^T z s.t. C z <= c (H positive definite); None if infeasible.
+
+    With H = L L^T and v = L^T (z - z0), z0 = -H^-1 g, it is the least distance program
+    min |v| s.t. (C L^-T) v <= c - C z0, solved by NNLS (Lawson and Hanson, ch. 23).
+    """
+    chol = np.linalg.cholesky(hessian)
+    z0 = -np.linalg.solve(hessian, gradient)
+    g = np.linalg.solve(chol, inequality.T).T          # C L^-T
+    h = bound - inequality @ z0
+    if np.all(h >= 0.0):
+        return z0
+    # LDP: min |v| s.t. G' v >= h', G' = -g, h' = -h; NNLS on E = [G'^T; h'^T], f = e_{n+1}.
+    n = hessian.shape[0]
+    scale = max(1.0, float(np.max(np.abs(h))))
+    matrix = np.vstack([-g.T, -h[None, :] / scale])
+    target = np.zeros(n + 1)
+    target[-1] = 1.0
+    weights, residual = nnls(matrix, target, maxiter=50 * matrix.shape[1])
+    r = matrix @ weights - target
+    if residual <= 1e-10 or abs(r[-1]) <= 1e-12:
+        return None
+    v = -r[:n] / r[-1] * scale
+    z = z0 + np.linalg.solve(chol.T, v)
+    if np.any(inequality @ z > bound + 1e-8 * (1.0 + np.abs(bound))):
+        return None
+    return z
