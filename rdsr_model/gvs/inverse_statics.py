@@ -29,15 +29,21 @@ as an affine function of the length step d,
     dx = -J^-1 r + S d,    S = dx/dl = J^-1 [0; I]    (implicit function theorem),
 
 so the tip c + C_q dq and the forces u + du are affine in d too (C_q: the tip's geometric
-Jacobian, ``TipKinematics``). Each step solves the quadratic program in d (the objective with
-u linearised; Gauss-Newton Hessian) under the linearised tip constraint, the bounds and a
-trust box |d| <= max_step, by least distance programming (Lawson and Hanson, NNLS). When no d
-meets the tip constraint within them, the step minimises the tip distance instead (phase 1,
-``NEAREST``); the iteration stops there at a stationary point of the tip distance within the
-limits: the target is unreachable, and that tip is the nearest reachable point (local: the
-minimiser reached from the start). x and l are updated together, so one iteration costs one
-residual and Jacobian of the statics, no inner forward solve; the answer is a converged
-equilibrium of its own rod lengths (the result's ``StaticResult``).
+Jacobian, ``TipKinematics``). Each step (``init``, ``step``, ``terminate``) solves the quadratic
+program in d: the Lagrangian's Hessian B (the objective's Gauss-Newton Hessian, then damped
+BFGS: it learns the tip constraint's curvature times its multipliers, large when l_ref is far)
+under the linearised tip constraint, the bounds and a trust box |d| <= radius, by least
+distance programming (Lawson and Hanson, NNLS). When no d meets the tip constraint within
+them, the step minimises the tip distance instead (phase 1, Gauss-Newton); a stationary point
+of it within the limits is the answer "unreachable", and its tip the nearest reachable point
+(local: the minimiser reached from the start). A trial is kept when it lowers the merit of its
+phase (phase 1: the distance; phase 2: an l1 penalty, after a second-order correction back
+onto the target), else the box halves. x and l move together, so a step costs one residual
+and Jacobian of the statics, no inner forward solve; the answer is a converged equilibrium of
+its own rod lengths (the result's ``StaticResult``).
+
+Strain field: any model; the paper's 18-DOF preset is the default of the CLI and the node
+(about 1 ms a step), ``full`` (62 DOF) works the same, at about three times the cost.
 """
 
 from __future__ import annotations
@@ -87,7 +93,7 @@ class InverseOptions:
     orientation_tolerance: float = 1e-5  # rad
     step_tolerance: float = 1e-7        # m: stationary when no rod would move more
     max_step: float = 0.02              # m, largest rod length change per iteration
-    max_iterations: int = 60
+    max_iterations: int = 200
 
     def __post_init__(self):
         for name in ('max_rod_force', 'length_scale', 'force_scale', 'tip_tolerance',
@@ -206,7 +212,8 @@ class _State:
     multipliers: np.ndarray | None = None   # of the tip constraint, at the last step
     lagrangian_gradient: np.ndarray | None = None
     moved: np.ndarray | None = None         # the last step in z
-    radius: float = math.inf                # m, trust box of phase 1 (max_step at most)
+    radius: float = math.inf                # m, trust box (max_step at most)
+    penalty: float = 0.0                    # rho of phase 2's merit
 
 
 class InverseStatics:
@@ -283,18 +290,14 @@ class InverseStatics:
 
     def step(self, s: _State, position, orientation, reference) -> None:
         """Take one SQP step on (x, l); restore the statics if the step breaks them."""
-        p, n, ls = self.problem, self.problem.dof, self.options.length_scale
-        dx0 = newton_step(p, s.factor, s.r)
-        # S = dx/dl = J^-1 [0; I], as (R J C) y = R [0; I], S = C y; one column at a time:
-        # OpenBLAS's threaded multi-column solve takes milliseconds on this size.
-        sens = p.col_scale[:, None] * np.column_stack(
-            [dgetrs(s.factor.lu, s.factor.piv, column)[0] for column in self._unit])
+        n, ls = self.problem.dof, self.options.length_scale
+        dx0, sens = self._linearised(s)
         rows, error = self._constraint(s, position, orientation)
         c_q = rows @ s.tip_jacobian
         a, e = c_q @ sens[:n], error - c_q @ dx0[:n]
         u0, g = s.x[n:] + dx0[n:], sens[n:]
         gradient = self._gradient(s.lengths, u0, g, reference)
-        if s.multipliers is not None and not s.nearest:
+        if s.moved is not None and not s.nearest:
             self._update_hessian(s, gradient + (a * ls).T @ s.multipliers)
         d, s.nearest, s.multipliers = self._step_program(s, reference, u0, g, a, e)
         if not s.nearest:
@@ -316,32 +319,76 @@ class InverseStatics:
             if new is None:
                 s.norm = math.nan
                 return
-        if s.nearest:
-            # Phase 1 is Gauss-Newton on the tip distance, whose residual need not vanish:
-            # a step that does not shorten it (tips corrected onto the statics) is refused,
-            # and the trust box halves; one that does lets it grow back.
-            if (self._distance(new, position, orientation)
-                    >= self._distance(s, position, orientation)):
-                s.radius *= 0.5
-                s.step = s.radius if s.radius > self.options.step_tolerance else 0.0
-                return
-            s.radius = min(self.options.max_step, 2.0 * s.radius)
+        small = s.step <= self.options.step_tolerance     # a step that corrects the statics
+        if not (small or s.nearest or self._improves(s, new, position, orientation, reference)):
+            # Second-order correction: the tip constraint's curvature took the trial off the
+            # target; back onto it by the minimum-norm length change of the trial's own rows.
+            corrected = self._back_onto_target(new, position, orientation)
+            if corrected is not None:
+                new, lengths = corrected, corrected.lengths
+        if not (small or self._improves(s, new, position, orientation, reference)):
+            # The linearisation misled (Gauss-Newton on a distance that need not vanish, or
+            # curvature the Hessian misses): the step is refused and the trust box shrinks.
+            s.radius = 0.5 * min(s.radius, s.step)
+            s.step = s.radius if s.radius > self.options.step_tolerance else 0.0
+            s.moved = None      # no secant without a move
+            return
+        s.radius = min(self.options.max_step, 2.0 * s.radius)
         s.moved = (lengths - s.lengths) / ls
         s.x, s.lengths, s.r, s.norm = new.x, new.lengths, new.r, new.norm
         s.factor, s.pose, s.tip_jacobian = new.factor, new.pose, new.tip_jacobian
 
-    def _distance(self, s: _State, position, orientation) -> float:
-        """
-        Return phase 1's merit at s: |tip error|^2 + |force excess / force_scale|^2.
+    def _back_onto_target(self, s: _State, position, orientation) -> _State | None:
+        """Return s moved by the minimum-norm length change that meets the linearised tip."""
+        n = self.problem.dof
+        dx0, sens = self._linearised(s)
+        rows, error = self._constraint(s, position, orientation)
+        c_q = rows @ s.tip_jacobian
+        change = np.linalg.lstsq(c_q @ sens[:n], error - c_q @ dx0[:n], rcond=None)[0]
+        lengths = np.clip(s.lengths + change, self.low, self.high)
+        return self._evaluate(s.x + dx0 + sens @ (lengths - s.lengths), lengths)
 
-        The tip and the forces are corrected onto r = 0 by the Newton step at s.
+    def _linearised(self, s: _State) -> tuple[np.ndarray, np.ndarray]:
         """
-        n, opts = self.problem.dof, self.options
+        Return the Newton step dx0 = -J^-1 r at s and the sensitivities S = dx/dl = J^-1 [0; I].
+
+        S from (R J C) y = R [0; I], S = C y, one column at a time: OpenBLAS's threaded
+        multi-column solve takes milliseconds on this size.
+        """
+        p = self.problem
+        sens = p.col_scale[:, None] * np.column_stack(
+            [dgetrs(s.factor.lu, s.factor.piv, column)[0] for column in self._unit])
+        return newton_step(p, s.factor, s.r), sens
+
+    def _corrected(self, s: _State, position, orientation):
+        """Return the tip constraint's error and the forces at s, corrected onto r = 0."""
+        n = self.problem.dof
         rows, error = self._constraint(s, position, orientation)
         dx0 = newton_step(self.problem, s.factor, s.r)
-        excess = np.maximum(np.abs(s.x[n:] + dx0[n:]) - opts.max_rod_force, 0.0)
-        tip = error - rows @ s.tip_jacobian @ dx0[:n]
-        return float(tip @ tip + np.sum((RESTORE_WEIGHT * excess / opts.force_scale) ** 2))
+        return error - rows @ s.tip_jacobian @ dx0[:n], s.x[n:] + dx0[n:]
+
+    def _improves(self, old: _State, new: _State, position, orientation, reference) -> bool:
+        """
+        Tell whether the step from ``old`` to ``new`` lowers the merit of its phase.
+
+        Phase 1: |tip error|^2 + |RESTORE_WEIGHT force excess / force_scale|^2. Phase 2: the
+        l1 penalty f / 2 + rho |tip error|_1, rho 1.5 times the largest multiplier; a step
+        that keeps the tip within tolerance and lowers f passes too (curvature of the tip
+        constraint would otherwise refuse the last steps).
+        """
+        opts = self.options
+        (e0, u0), (e1, u1) = (self._corrected(s, position, orientation) for s in (old, new))
+        if old.nearest:
+            def merit(e, u):
+                excess = np.maximum(np.abs(u) - opts.max_rod_force, 0.0)
+                return float(e @ e + np.sum((RESTORE_WEIGHT * excess / opts.force_scale) ** 2))
+            return merit(e1, u1) < merit(e0, u0)
+        old.penalty = 1.5 * float(np.max(np.abs(old.multipliers)))
+        f0 = 0.5 * self._objective(old.lengths, u0, reference)
+        f1 = 0.5 * self._objective(new.lengths, u1, reference)
+        if f1 < f0 and np.linalg.norm(e1[-3:]) <= opts.tip_tolerance:
+            return True
+        return f1 + old.penalty * np.sum(np.abs(e1)) < f0 + old.penalty * np.sum(np.abs(e0))
 
     def _gradient(self, lengths, forces, g, reference) -> np.ndarray:
         """Return the gradient of half the objective in z = l / length_scale."""
@@ -380,8 +427,8 @@ class InverseStatics:
             s.best = (distance, s.pose[:3, 3].copy(), s.lengths.copy())
         statics = s.norm <= self.solver.options.tolerance
         stationary = s.step <= opts.step_tolerance and statics
-        if stationary and not s.nearest and self._on_target(s, position, orientation):
-            return REACHED
+        if stationary and self._on_target(s, position, orientation):
+            return REACHED      # (in phase 1 too: at a corner of the limits, say)
         if stationary and s.nearest:
             return UNREACHABLE
         if s.iterations >= opts.max_iterations:
@@ -449,8 +496,8 @@ class InverseStatics:
         In z = d / length_scale: min 1/2 z^T B z + grad^T z (B: the Lagrangian's Hessian,
         the objective |l + d - l_ref|^2 / ls^2 + w |(u0 + G d) / fs|^2 's Gauss-Newton one at
         first) subject to A d = e and the bounds on l + d, u0 + G d and |d| (trust box); if no
-        z meets A d = e within them, min |A d - e|^2 under the same bounds (the objective as
-        a 1e-8 regulariser). The multipliers are those of A d = e (None in phase 1).
+        z meets A d = e within them, min |A d - e|^2 under the same bounds (1e-8 B regularises
+        its Hessian, not its minimiser). The multipliers are those of A d = e (None in phase 1).
         """
         opts, lengths = self.options, s.lengths
         ls, fs, w = opts.length_scale, opts.force_scale, opts.force_weight
@@ -478,7 +525,7 @@ class InverseStatics:
         broken = RESTORE_WEIGHT * inequality[bound < 0.0]
         excess = RESTORE_WEIGHT * bound[bound < 0.0]
         nearest = _lsi(az.T @ az + broken.T @ broken + 1e-8 * newton,
-                       -az.T @ e - broken.T @ excess + 1e-8 * gradient,
+                       -az.T @ e - broken.T @ excess,
                        inequality, np.maximum(bound, 0.0))
         return (np.zeros(lengths.size) if nearest is None else ls * nearest), True, None
 
