@@ -161,7 +161,7 @@ def random_feasible_distances(model, inverse, gravity, target, rng, count):
 
 
 def check_nearest(model, inverse, gravity, target, answer):
-    """The nearest point is reached by its own command, within the limits, and not beaten."""
+    """Check the nearest point: its own command reaches it within the limits; none beats it."""
     assert answer.converged and not answer.reachable and answer.lengths is None
     assert 'nearest reachable tip' in answer.reason
     assert answer.distance > 1e-3
