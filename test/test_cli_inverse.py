@@ -1,0 +1,104 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""Command line ``inverse``: answers checked by ``solve``, unreachable targets, bad input."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from support import NON_FINITE_WORD
+
+GRAVITY = '0,0,-9.81'
+WRENCH = '0.5,0,-1,0,0,0'
+FROM = '0.165,0.155,0.16,0.34,0.32,0.33'
+
+
+def run(*args):
+    return subprocess.run([sys.executable, '-m', 'rdsr_model', *args], capture_output=True,
+                          text=True, timeout=300)
+
+
+def solve_tip(lengths, *extra):
+    """Return the forward ``solve`` JSON of a command (paper strains, the same scene)."""
+    out = run('solve', '--rods', ','.join(f'{v:.17g}' for v in lengths), '--gravity', GRAVITY,
+              '--tip-wrench', WRENCH, '--strains', 'paper', '--json', *extra)
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
+def test_inverse_json_reaches_the_target_by_an_independent_solve():
+    out = run('inverse', '--tip', '0.30,0.05,0.02', '--gravity', GRAVITY, '--tip-wrench',
+              WRENCH, '--from', FROM, '--json')
+    assert out.returncode == 0, out.stderr
+    assert not NON_FINITE_WORD.search(out.stdout)
+    report = json.loads(out.stdout)
+    assert report['reachable'] and report['converged'] and report['nearest'] is None
+    for key in ('rod_lengths', 'tip_position', 'position_error_m', 'rod_forces', 'iterations',
+                'solve_time_s', 'startup_s', 'active_limits', 'strains'):
+        assert key in report
+    assert report['orientation_error_rad'] is None        # no target orientation: null
+    assert report['position_error_m'] <= 1e-6
+    lengths = list(report['rod_lengths'].values())
+    forward = solve_tip(lengths)
+    assert np.linalg.norm(np.subtract(forward['tip_position'], [0.30, 0.05, 0.02])) <= 1e-5
+    np.testing.assert_allclose(list(forward['rod_forces'].values()),
+                               list(report['rod_forces'].values()), atol=1e-6)
+
+
+def test_inverse_with_an_orientation_returns_the_command_that_made_it():
+    made = [0.158, 0.163, 0.161, 0.325, 0.336, 0.331]
+    pose = solve_tip(made)
+    out = run('inverse', '--tip', ','.join(map(repr, pose['tip_position'])), '--orientation',
+              ','.join(map(repr, pose['tip_orientation'])), '--gravity', GRAVITY,
+              '--tip-wrench', WRENCH, '--json')
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report['orientation_error_rad'] <= 1e-5
+    np.testing.assert_allclose(list(report['rod_lengths'].values()), made, atol=1e-6)
+
+
+def test_unreachable_target_exits_1_and_names_the_nearest_point():
+    out = run('inverse', '--tip', '1,0,0', '--gravity', GRAVITY)
+    assert out.returncode == 1, out.stderr
+    assert 'nearest reachable tip' in out.stdout
+    out = run('inverse', '--tip', '1,0,0', '--gravity', GRAVITY, '--json')
+    assert out.returncode == 1
+    report = json.loads(out.stdout)
+    assert not report['reachable'] and report['rod_lengths'] is None
+    assert report['distance_m'] > 0.5
+    forward = run('solve', '--rods', ','.join(
+        f'{v:.17g}' for v in report['nearest_rod_lengths'].values()), '--gravity', GRAVITY,
+        '--strains', 'paper', '--json')
+    tip = json.loads(forward.stdout)['tip_position']
+    assert np.linalg.norm(np.subtract(tip, report['nearest'])) <= 1e-5
+
+
+@pytest.mark.parametrize('args, fragment', [
+    (('--tip', '1,0'), '--tip'),
+    (('--tip', '0.3,0,0', '--from', '0.1,0.1'), 'rod_lengths'),
+    (('--tip', '0.3,0,0', '--orientation', '0,0,0,2'), 'orientation'),
+    (('--tip', '0.3,0,0', '--max-rod-force', '-1'), 'max_rod_force'),
+    (('--tip', '0.3,0,0', '--max-length-ratio', '0.9'), 'max_length_ratio'),
+    (('--tip', '0.3,0,0', '--tolerance', '1'), '--tolerance'),
+    (('--tip', '0.3,0,0', '--tip-wrench', '1,2,3'), '--tip-wrench'),
+])
+def test_inverse_bad_arguments_give_one_line_and_exit_2(args, fragment):
+    out = run('inverse', *args)
+    assert out.returncode == 2
+    assert fragment in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
