@@ -65,6 +65,7 @@ setup(
             'model_node = rdsr_model.nodes.model_node:main',
             'sensor_node = rdsr_model.nodes.sensor_node:main',
             'estimator_node = rdsr_model.nodes.estimator_node:main',
+            'inverse_node = rdsr_model.nodes.inverse_node:main',
         ]
     },
 )

@@ -70,3 +70,29 @@
     solver_tolerance: 1.0e-10
     solve_time_budget: 0.05         # s per statics solve of the fit; 0: no limit
     diagnostics_period: 0.1
+/inverse_node:
+  ros__parameters:
+    robot_description: ''
+    target_topic: tip_pose/target   # geometry_msgs/PoseStamped, in base_frame
+    rod_lengths_topic: rod_lengths  # the current command: the answers stay close to it
+    tip_wrench_topic: tip_wrench
+    queue_depth: 10
+    base_frame: base_link
+    tip_frame: rdsr_tip
+    use_orientation: false          # true: reach the target's orientation too
+    orientation_mode: full          # full | direction (the tip's x axis alone)
+    strains: paper                  # paper (18 DOF, fast) | full
+    gravity_enabled: true
+    gravity: [9.81, 0.0, 0.0]
+    tip_load_enabled: true
+    max_tip_force: 100.0            # N; larger tip loads are rejected
+    max_tip_moment: 10.0            # N m
+    load_timeout: 0.5               # s
+    min_rod_length_ratio: 0.8       # answers command rods within [0.8, 1.2] x rest length
+    max_rod_length_ratio: 1.2
+    max_rod_force: 30.0             # N, |force| of every rod in an answer
+    force_weight: 0.1               # objective: |dl / 1 mm|^2 + force_weight |u / 1 N|^2
+    tip_tolerance: 1.0e-6           # m
+    max_iterations: 200
+    solver_tolerance: 1.0e-10
+    diagnostics_period: 0.1

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Start the model, sensor and tip-load estimator nodes with config/params.yaml."""
+"""Start the model, sensor, tip-load estimator and inverse nodes with config/params.yaml."""
 
 import os
 
@@ -41,6 +41,14 @@ def generate_launch_description():
                 package='rdsr_model',
                 executable='estimator_node',
                 name='estimator_node',
+                parameters=[params],
+            ),
+            # Publishes rod_lengths/target; the actuation stack decides, by a remap, whether
+            # the robot follows it.
+            Node(
+                package='rdsr_model',
+                executable='inverse_node',
+                name='inverse_node',
                 parameters=[params],
             ),
         ]

@@ -68,7 +68,8 @@ def console_scripts():
 def test_every_launched_node_exists_with_its_parameters(monkeypatch):
     description = load_launch(monkeypatch)
     nodes = [node.kwargs for node in description.args[0]]
-    assert {n['name'] for n in nodes} == {'model_node', 'sensor_node', 'estimator_node'}
+    assert {n['name'] for n in nodes} == {'model_node', 'sensor_node', 'estimator_node',
+                                          'inverse_node'}
     scripts = console_scripts()
     for node in nodes:
         assert node['package'] == 'rdsr_model' and node['executable'] in scripts

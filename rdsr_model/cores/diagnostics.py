@@ -27,7 +27,8 @@ from . import messages as msgs
 from .topics import DIAGNOSTICS
 
 STATUS_NAMES = {'model_node': 'rdsr_model: statics', 'sensor_node': 'rdsr_model: sensors',
-                'estimator_node': 'rdsr_model: tip load'}
+                'estimator_node': 'rdsr_model: tip load',
+                'inverse_node': 'rdsr_model: inverse statics'}
 HARDWARE_ID = 'rdsr_model'
 
 

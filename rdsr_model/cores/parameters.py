@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from ..gvs.inverse_statics import ORIENTATIONS, InverseOptions
 from ..gvs.strain_presets import PRESETS
 from ..gvs.strain_selection import SENSOR_TOLERANCE, TIP_TOLERANCE
 from ..gvs.tip_load_estimation import EstimatorOptions
@@ -301,6 +302,64 @@ ESTIMATOR_PARAMETERS = (
     ParameterSpec('solve_time_budget', 0.05,
                   'wall time (s) after which a statics solve of the fit gives up; 0: no limit',
                   0.0, 10.0),
+    ParameterSpec('diagnostics_period', 0.1,
+                  'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0),
+)
+
+
+_INVERSE_DEFAULTS = InverseOptions()
+INVERSE_PARAMETERS = (
+    ParameterSpec(
+        'robot_description', '', 'robot description YAML; empty: the bundled two-module robot'
+    ),
+    ParameterSpec('target_topic', 'tip_pose/target',
+                  'geometry_msgs/PoseStamped tip targets, in the base frame', read_only=True),
+    ParameterSpec('rod_lengths_topic', 'rod_lengths',
+                  'sensor_msgs/JointState current rod lengths (m): the reference of the '
+                  'redundancy objective', read_only=True),
+    ParameterSpec('tip_wrench_topic', 'tip_wrench',
+                  'geometry_msgs/WrenchStamped current tip load', read_only=True),
+    ParameterSpec('queue_depth', 10, 'depth of the input subscriptions (keep last)', 1, 10000,
+                  read_only=True),
+    ParameterSpec('base_frame', 'base_link', 'frame of the targets, and of dead tip loads',
+                  nonempty=True),
+    ParameterSpec('tip_frame', 'rdsr_tip', 'frame of follower tip loads; not the base frame',
+                  nonempty=True),
+    ParameterSpec('use_orientation', False,
+                  "reach the target's orientation too (else its position alone)"),
+    ParameterSpec('orientation_mode', _INVERSE_DEFAULTS.orientation,
+                  "with use_orientation: the full orientation, or the tip's direction (its x "
+                  'axis) alone', choices=ORIENTATIONS),
+    ParameterSpec('strains', 'paper', "the inverse's strain preset (paper: 18 DOF, fast)",
+                  choices=('paper', 'full')),
+    ParameterSpec('gravity_enabled', False, 'simulate gravity'),
+    ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)', high=100.0),
+    ParameterSpec('tip_load_enabled', True, 'solve under the tip_wrench messages'),
+    ParameterSpec('max_tip_force', 100.0,
+                  'largest accepted tip force magnitude (N); larger tip_wrench messages are '
+                  'rejected', 1e-3, 1e4),
+    ParameterSpec('max_tip_moment', 10.0,
+                  'largest accepted tip moment magnitude (N m); larger tip_wrench messages are '
+                  'rejected', 1e-4, 1e3),
+    ParameterSpec('load_timeout', 0.5,
+                  'a tip load older than this (s, by stamps) is stale: solved without it',
+                  0.0, 3600.0),
+    ParameterSpec('min_rod_length_ratio', _INVERSE_DEFAULTS.min_length_ratio,
+                  'shortest rod an answer may command, as a fraction of its rest length',
+                  0.5, 1.0),
+    ParameterSpec('max_rod_length_ratio', _INVERSE_DEFAULTS.max_length_ratio,
+                  'longest rod an answer may command, as a multiple of its rest length',
+                  1.0, 2.0),
+    ParameterSpec('max_rod_force', _INVERSE_DEFAULTS.max_rod_force,
+                  'largest rod force magnitude (N) an answer may need', 0.01, 1e4),
+    ParameterSpec('force_weight', _INVERSE_DEFAULTS.force_weight,
+                  'redundancy objective: weight of |rod forces / 1 N|^2 against |rod changes / '
+                  '1 mm|^2', 0.0, 1e6),
+    ParameterSpec('tip_tolerance', _INVERSE_DEFAULTS.tip_tolerance,
+                  'a target is reached when the tip is this close (m)', 1e-9, 1e-2),
+    ParameterSpec('max_iterations', _INVERSE_DEFAULTS.max_iterations,
+                  'SQP steps per target at most', 1, 10000),
+    ParameterSpec('solver_tolerance', 1e-10, 'statics: scaled residual tolerance', 1e-14, 1e-4),
     ParameterSpec('diagnostics_period', 0.1,
                   'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0),
 )

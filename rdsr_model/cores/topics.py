@@ -46,7 +46,8 @@ class Topic:
     One topic.
 
     ``source`` is who publishes it: 'actuation' (the robot's stack), 'daq' (the sensor
-    acquisition), 'reference' (ground truth and session bookkeeping) or a node of ours.
+    acquisition), 'reference' (ground truth and session bookkeeping), 'planner' (whoever
+    asks for tip targets) or a node of ours.
     """
 
     name: str
@@ -78,11 +79,13 @@ _TABLE = (
     Topic('tip_wrench/estimated', 'geometry_msgs/msg/WrenchStamped', 'estimator_node'),
     Topic('tip_wrench/estimated/covariance', 'std_msgs/msg/Float64MultiArray',
           'estimator_node'),
+    Topic('tip_pose/target', 'geometry_msgs/msg/PoseStamped', 'planner'),
+    Topic('rod_lengths/target', 'sensor_msgs/msg/JointState', 'inverse_node'),
     Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'nodes'),
 )
 TOPICS = {topic.name: topic for topic in _TABLE}
 DIAGNOSTICS = TOPICS['/diagnostics']
-NODES = ('model_node', 'sensor_node', 'estimator_node')
+NODES = ('model_node', 'sensor_node', 'estimator_node', 'inverse_node')
 
 
 def outputs(node: str) -> dict[str, Topic]:

@@ -1,0 +1,255 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Transport-free core of the inverse-statics node.
+
+Each tip target (``tip_pose/target``, PoseStamped in the base frame; its orientation used only
+when ``use_orientation`` says so) turns into the rod lengths that put the tip there under the
+current tip load (``tip_wrench``, as the model node takes it, with ``load_timeout``) and
+gravity (``gvs/inverse_statics.py``), staying close to the current command (``rod_lengths``,
+the reference of the redundancy objective), warm from the last answer. The answer goes out on
+``rod_lengths/target`` (JointState, stamped with the target's stamp), never on
+``rod_lengths``: whether the robot follows it is the actuation stack's decision, made by a
+remap. A target out of reach publishes nothing and says so with the nearest reachable point.
+Bad input never raises, is reported in one line, and changes no later answer.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any, Callable
+
+import numpy as np
+
+from ..gvs.description import load_description
+from ..gvs.inverse_statics import InverseOptions, InverseResult, InverseStatics
+from ..gvs.model import RobotModel
+from ..gvs.solver import SolverError, SolverOptions
+from ..gvs.strain_presets import ladder_of
+from ..gvs.yaml_config import ConfigError
+from ..resources import config_path
+from . import messages as msgs
+from .diagnostics import StatusReporter
+from .parameters import INVERSE_PARAMETERS, check_model_parameters, validate, with_defaults
+
+_KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_orientation', 'tip_load_enabled',
+         'max_tip_force', 'max_tip_moment', 'load_timeout'}   # changes that need no new solver
+
+
+def _inverse(params: dict) -> InverseStatics:
+    """Build the inverse statics a parameter set describes; ConfigError names the parameter."""
+    path = params['robot_description'] or str(config_path('rdsr_two_module.yaml'))
+    try:
+        description = ladder_of(params['strains'])[0].apply(load_description(path))
+    except ConfigError as err:
+        raise ConfigError(f'robot_description: {err}') from err
+    options = InverseOptions(
+        min_length_ratio=params['min_rod_length_ratio'],
+        max_length_ratio=params['max_rod_length_ratio'],
+        max_rod_force=params['max_rod_force'], force_weight=params['force_weight'],
+        orientation=params['orientation_mode'], tip_tolerance=params['tip_tolerance'],
+        max_iterations=params['max_iterations'])
+    gravity = params['gravity'] if params['gravity_enabled'] else [0.0, 0.0, 0.0]
+    inverse = InverseStatics(RobotModel(description), gravity, 'base',
+                             SolverOptions(tolerance=params['solver_tolerance']), options)
+    if not inverse.problem.rod_names:
+        raise ConfigError(f'robot_description: {description.name} has no actuated rods')
+    return inverse
+
+
+class InverseCore:
+    """Turns tip targets into rod-length targets under the current load."""
+
+    def __init__(self, factory: msgs.MessageFactory, publish: Callable[[str, Any], None],
+                 parameters: dict | None = None):
+        self.factory = factory
+        self.publish = publish
+        self.params = with_defaults(INVERSE_PARAMETERS, parameters)
+        check_model_parameters(self.params)
+        self.inverses = {'base': _inverse(self.params)}
+        self.rod_names = self.inverses['base'].problem.rod_names
+        self.command: np.ndarray | None = None          # the current rod lengths
+        self.load: tuple[int, str, np.ndarray] | None = None    # stamp, 'base'|'tip', wrench
+        self.published = 0
+        self.unreachable = 0
+        self.failed = 0
+        self.status = StatusReporter(factory, publish, 'inverse_node',
+                                     self.params['diagnostics_period'])
+
+    # -- parameters ---------------------------------------------------------
+    def set_parameters(self, changes: dict) -> tuple[bool, str]:
+        """Apply parameter changes atomically; (False, reason) leaves everything as it was."""
+        try:
+            checked = validate(INVERSE_PARAMETERS, changes)
+            params = dict(self.params, **checked)
+            check_model_parameters(params)
+            inverses = self.inverses
+            if set(checked) - _KEEP:
+                inverses = {'base': _inverse(params)}
+        except (ValueError, ConfigError, OSError) as err:
+            return False, f'rejected: {err}'
+        if inverses['base'].problem.rod_names != self.rod_names:
+            return False, 'rejected: robot_description: another robot needs a new node'
+        self.inverses, self.params = inverses, params
+        self.status.period = params['diagnostics_period']
+        return True, ''
+
+    # -- inputs -------------------------------------------------------------
+    def on_rod_lengths(self, msg) -> bool:
+        """Keep the current command: the reference the answers stay close to."""
+        try:
+            msgs.stamp_ns(msg)
+            self.command = self.inverses['base'].solver.check_lengths(
+                msgs.values_by_name(msg, self.rod_names))
+        except (ValueError, AttributeError, TypeError) as err:
+            self.report(msgs.stamp_or_now(msg), msgs.ERROR, f'rod_lengths rejected: {err}')
+            return False
+        return True
+
+    def on_tip_wrench(self, msg) -> bool:
+        """Keep the current tip load; reject (with a diagnostic) a bad stamp, frame or value."""
+        try:
+            stamp = msgs.stamp_ns(msg)
+            frame, wrench = msgs.read_wrench(msg)
+            kinds = {self.params['base_frame']: 'base', self.params['tip_frame']: 'tip'}
+            if frame not in kinds:
+                raise ValueError(f"header.frame_id '{frame}' is neither the base frame "
+                                 f"'{self.params['base_frame']}' nor the tip frame "
+                                 f"'{self.params['tip_frame']}'")
+            self._check_wrench(wrench)
+        except (ValueError, AttributeError, TypeError) as err:
+            self.report(msgs.stamp_or_now(msg), msgs.ERROR, f'tip_wrench rejected: {err}')
+            return False
+        self.load = (stamp, kinds[frame], wrench)
+        return True
+
+    def on_target(self, msg) -> bool:
+        """Solve for a tip target; True if a rod-length target was published."""
+        started = time.perf_counter()
+        stamp = msgs.stamp_or_now(msg)
+        try:
+            msgs.stamp_ns(msg)
+            frame = str(msg.header.frame_id)
+            if frame != self.params['base_frame']:
+                raise ValueError(f"header.frame_id '{frame}': targets are in the base frame "
+                                 f"'{self.params['base_frame']}'")
+            g = msgs.read_pose(msg.pose)
+            o = msg.pose.orientation
+            quaternion = np.array([o.x, o.y, o.z, o.w], dtype=float)
+            if not np.all(np.isfinite(g[:3, 3])):
+                raise ValueError('pose.position: values must be finite numbers')
+            orientation = quaternion if self.params['use_orientation'] else None
+            kind, wrench = self._load_for(stamp)
+            inverse = self._inverse_for(kind, wrench)
+            reference = self.command if self.command is not None else (
+                inverse.problem.rest_lengths)
+            answer = inverse.solve(g[:3, 3], orientation, reference=reference)
+        except (ValueError, AttributeError, TypeError) as err:
+            self.report(stamp, msgs.ERROR, f'tip_pose/target rejected: {err}')
+            return False
+        except (ArithmeticError, SolverError, np.linalg.LinAlgError) as err:
+            self.report(stamp, msgs.ERROR, f'inverse statics failed: {err}')
+            return False
+        elapsed = time.perf_counter() - started
+        if not answer.converged:
+            self.report(stamp, msgs.ERROR, f'inverse statics failed: {answer.reason}', answer,
+                        elapsed)
+            return False
+        if not answer.reachable:
+            self.unreachable += 1
+            self.report(stamp, msgs.WARN, f'target not published: {answer.reason}', answer,
+                        elapsed)
+            return False
+        self.published += 1
+        self.publish('rod_lengths/target',
+                     msgs.joint_state(self.factory, stamp, self.rod_names, answer.lengths))
+        self.report(stamp, msgs.OK, 'reached', answer, time.perf_counter() - started)
+        return True
+
+    # -- internals ----------------------------------------------------------
+    def _inverse_for(self, kind: str, wrench: np.ndarray) -> InverseStatics:
+        """
+        Return the inverse statics of the load's frame with the load set.
+
+        A tip-axes (follower) load needs its own problem; each keeps its own warm start.
+        The load is set only when it changed, so the warm start stays valid.
+        """
+        if kind not in self.inverses:
+            base = self.inverses['base']
+            self.inverses[kind] = InverseStatics(base.model, base.problem.scene.gravity, kind,
+                                                 base.solver.options, base.options)
+        inverse = self.inverses[kind]
+        if not np.array_equal(inverse.problem.scene.tip_wrench, wrench):
+            inverse.set_tip_wrench(wrench)
+        return inverse
+
+    def _check_wrench(self, wrench: np.ndarray) -> None:
+        """Raise ValueError, naming the field, for a wrench not finite or beyond the bounds."""
+        if not np.all(np.isfinite(wrench)):
+            raise ValueError('wrench: values must be finite numbers')
+        for part, values, name, unit in (('force', wrench[:3], 'max_tip_force', 'N'),
+                                         ('torque', wrench[3:], 'max_tip_moment', 'N m')):
+            if math.hypot(*values) > self.params[name]:
+                raise ValueError(f'wrench.{part}: {values.tolist()} {unit}; accepted a magnitude '
+                                 f'of at most {self.params[name]:g} {unit} ({name})')
+
+    def _load_for(self, stamp: int) -> tuple[str, np.ndarray]:
+        """Return the load's frame kind and wrench at a stamp: zero when off, absent or stale."""
+        zero = np.zeros(6)
+        if not self.params['tip_load_enabled'] or self.load is None:
+            return 'base', zero
+        load_stamp, kind, wrench = self.load
+        if abs(stamp - load_stamp) > self.params['load_timeout'] * 1e9:
+            return 'base', zero
+        return kind, wrench
+
+    def load_state(self, stamp: int) -> str:
+        """Say which load a target at this stamp is solved under."""
+        if not self.params['tip_load_enabled']:
+            return 'disabled'
+        if self.load is None:
+            return 'none'
+        if abs(stamp - self.load[0]) > self.params['load_timeout'] * 1e9:
+            return 'stale'
+        return self.load[1]
+
+    def report(self, stamp: int, level: int, message: str,
+               answer: InverseResult | None = None, elapsed: float | None = None) -> None:
+        """Publish the inverse node's status (also used by the transports for errors)."""
+        self.failed += level == msgs.ERROR
+        values = {'published': self.published, 'unreachable': self.unreachable,
+                  'failed': self.failed, 'load': self.load_state(stamp),
+                  'reference': 'rod_lengths' if self.command is not None else 'rest lengths'}
+        if answer is not None:
+            values.update(
+                reachable=answer.reachable, converged=answer.converged,
+                iterations=answer.iterations,
+                solve_time_ms=f'{1e3 * answer.solve_time_s:.3f}',
+                position_error_mm=msgs.number(1e3 * answer.position_error),
+                orientation_error_rad=msgs.number(answer.orientation_error),
+                active_limits=', '.join(answer.active_limits) or 'none',
+                max_rod_force_n=msgs.number(float(np.max(np.abs(answer.rod_forces)))))
+            if answer.nearest is not None:
+                values.update(nearest_m=' '.join(msgs.number(v, '.6f') for v in answer.nearest),
+                              distance_mm=msgs.number(1e3 * answer.distance))
+        if elapsed is not None:
+            values['callback_time_ms'] = f'{1e3 * elapsed:.3f}'
+        self.status.report(stamp, level, message, values)
+
+    @property
+    def last_error(self) -> str:
+        """Return the last warning or error reported."""
+        return self.status.last_error
