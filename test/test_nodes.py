@@ -501,3 +501,44 @@ if INNER:
                 m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == stamp
                 for m in r['pss_lengths/error']))
         assert len(sensor.core.pending) <= 1
+
+    def test_the_inverse_node_answers_a_target_as_its_core(system):
+        from rdsr_model.cores.inverse_core import InverseCore
+        from rdsr_model.nodes.inverse_node import InverseNode
+        every = [Parameter('diagnostics_period', value=0.0)]
+        node, probe = InverseNode(parameter_overrides=every), rclpy.create_node('inverse_probe')
+        received, lock = [], threading.Lock()
+
+        def record(msg):
+            with lock:
+                received.append(msg)
+
+        probe.create_subscription(JointState, 'rod_lengths/target', record, 10)
+        targets = probe.create_publisher(PoseStamped, 'tip_pose/target', 10)
+        executor = SingleThreadedExecutor()
+        for each in (node, probe):
+            executor.add_node(each)
+        thread = threading.Thread(target=executor.spin, daemon=True)
+        thread.start()
+        try:
+            goal = np.eye(4)
+            goal[:3, 3] = [0.31, 0.04, -0.05]
+            msg = msgs.pose_stamped(factory(), time.time_ns(), 'base_link', goal)
+            end = time.monotonic() + 20.0
+            while targets.get_subscription_count() == 0 and time.monotonic() < end:
+                time.sleep(0.05)
+            targets.publish(msg)
+            end = time.monotonic() + 20.0
+            while not received and time.monotonic() < end:
+                time.sleep(0.01)
+            assert received, 'no rod_lengths/target'
+            direct = []
+            assert InverseCore(factory(), lambda t, m: direct.append((t, m)), {}).on_target(msg)
+            assert msgs.stamp_ns(received[0]) == msgs.stamp_ns(msg)
+            assert np.array_equal(msgs.values_by_name(received[0], ROD_NAMES),
+                                  msgs.values_by_name(direct[0][1], ROD_NAMES))
+        finally:
+            executor.shutdown()
+            for each in (node, probe):
+                each.destroy_node()
+            thread.join(timeout=5)
