@@ -21,6 +21,7 @@ from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs
 from rdsr_model.gvs.description import load_description
 from rdsr_model.gvs.inverse_statics import (InverseOptions, InverseStatics, TipKinematics,
                                             rotation_vector)
+from rdsr_model.gvs.kinematics import compiled_kernels
 from rdsr_model.gvs.model import RobotModel
 from rdsr_model.gvs.sampling import ShapeSampler
 from rdsr_model.gvs.scene import Scene
@@ -84,6 +85,10 @@ def test_tip_jacobian_matches_finite_differences(paper):
     assert np.max(np.abs(jacobian[3:] - position)) < 1e-7
     assert np.max(np.abs(jacobian[:3] - rotation)) < 1e-6
     assert np.max(np.abs(jacobian)) > 0.1       # not vacuous
+    with compiled_kernels(False):               # the numpy recursion gives the same
+        plain = tip.pose_and_jacobian(q)
+    np.testing.assert_allclose(plain[0], pose, atol=1e-12)
+    np.testing.assert_allclose(plain[1], jacobian, atol=1e-10)
 
 
 @pytest.mark.parametrize('gravity', GRAVITIES)

@@ -57,7 +57,7 @@ from scipy.linalg.lapack import dgetrs
 from scipy.optimize import nnls
 
 from ..maths.rotations import matrix_to_quaternion, quaternion_to_matrix
-from .kinematics import station_jacobians
+from .kinematics import station_pose_jacobians
 from .model import RobotModel
 from .scene import Scene
 from .solver import (CONVERGED as SOLVED, Newton, Run, SolverOptions, StaticResult,
@@ -177,7 +177,7 @@ class TipKinematics:
 
         A change dq turns the tip by R J_w dq (rad, base axes) and moves it by R J_v dq (m).
         """
-        poses, jacobians = station_jacobians(self.tree, q, self.model.base)
+        poses, jacobians = station_pose_jacobians(self.tree, q, self.model.base)
         pose, body = poses[self.station], jacobians[self.station]
         rotation = pose[:3, :3]
         return pose, np.vstack([rotation @ body[:3], rotation @ body[3:]])

@@ -69,7 +69,17 @@ def _load_cases_kernel():
     return generalized_loads_kernel
 
 
+def _load_jacobians_kernel():
+    """Return the compiled kernel of station poses and body Jacobians, or None without numba."""
+    try:
+        from .kinematics_numba import station_jacobians_kernel
+    except ImportError:
+        return None
+    return station_jacobians_kernel
+
+
 _COMPILED = _load_kernels()
+_JACOBIANS_KERNEL = _load_jacobians_kernel()
 _CASES_KERNEL = _load_cases_kernel()
 _KERNEL, _POSES_KERNEL = _COMPILED if os.environ.get('RDSR_MODEL_NUMBA', '1') != '0' else (
     None, None)
@@ -242,6 +252,15 @@ def station_jacobians(
     steps = evaluate_steps(tree, q)
     poses = forward_poses(tree, steps, base)
     return poses, _jacobians(tree, steps, adjoint(poses), adjoint_inverse(poses))
+
+
+def station_pose_jacobians(
+    tree: StationTree, q: np.ndarray, base: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Return ``station_jacobians``, compiled when the compiled kernels are in use."""
+    if _POSES_KERNEL is None or _JACOBIANS_KERNEL is None:
+        return station_jacobians(tree, q, base)
+    return _JACOBIANS_KERNEL(*tree.arrays, np.ascontiguousarray(q, dtype=float), base)
 
 
 def station_poses(tree: StationTree, q: np.ndarray, base: np.ndarray) -> np.ndarray:

@@ -494,3 +494,12 @@ def generalized_loads_kernel(parent, phi1, phi2, half_length, commutator, rest, 
         wrench, _ = _subtree_wrenches(tree, poses, ad_inv, dead[k], follower[k])
         loads[k] = _load_without_jacobian(tree, omega, d_omega, coef_c, wrench, n)
     return loads
+
+
+@njit(cache=True, fastmath=True, error_model='numpy')
+def station_jacobians_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi,
+                             q, base):
+    """Return the poses (S, 4, 4) and body Jacobians (S, 6, n) of every station (eq. 9)."""
+    tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
+    poses, _, _, ad_inv, _, _, _, s_vec = _forward(tree, q, base, True)
+    return poses, _body_jacobians(tree, ad_inv, s_vec)[0]
