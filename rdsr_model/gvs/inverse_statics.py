@@ -67,7 +67,8 @@ from .statics import StaticsProblem
 REACHED = 'reached'
 UNREACHABLE = 'unreachable'
 ORIENTATIONS = ('full', 'direction')
-RESTORE_TRIALS = 4      # halvings of a step whose statics residual blows up
+RESTORE_TRIALS = 4      # halvings of a step whose statics residual blows up,
+RESTORE_NORM = 0.1      # beyond this scaled residual (Newton brings back less)
 RESTORE_WEIGHT = 10.0   # m of tip error that 1 force_scale of excess force weighs
 FORCE_SLACK = 1e-5      # N: an answer's forces may exceed the limit by this (linearisation)
 
@@ -310,7 +311,7 @@ class InverseStatics:
             lengths = np.clip(s.lengths + d, self.low, self.high)
             x = s.x + dx0 + sens @ (lengths - s.lengths)
             new = self._evaluate(x, lengths)
-            if new is not None and new.norm <= 1e-3:
+            if new is not None and new.norm <= RESTORE_NORM:
                 break
             d = 0.5 * d
         else:
