@@ -148,7 +148,7 @@ class InverseResult:
     target_position: np.ndarray
     target_orientation: np.ndarray | None
     tip_position: np.ndarray            # of the last iterate (the answer when reachable)
-    tip_orientation: np.ndarray         # quaternion x, y, z, w
+    tip_rotation: np.ndarray            # 3 x 3, base axes
     position_error: float               # m, |tip - target|
     orientation_error: float            # rad; nan without a target orientation
     rod_forces: np.ndarray              # N, the actuated rods
@@ -161,6 +161,13 @@ class InverseResult:
     nearest_lengths: np.ndarray | None = None
     distance: float = 0.0
     result: StaticResult | None = field(default=None, repr=False)
+
+    @property
+    def tip_orientation(self) -> np.ndarray:
+        """Return the tip's orientation as a quaternion x, y, z, w (nan without a tip)."""
+        if not np.all(np.isfinite(self.tip_rotation)):
+            return np.full(4, math.nan)
+        return matrix_to_quaternion(self.tip_rotation)
 
 
 class TipKinematics:
@@ -321,13 +328,15 @@ class InverseStatics:
                 s.norm = math.nan
                 return
         small = s.step <= self.options.step_tolerance     # a step that corrects the statics
-        if not (small or s.nearest or self._improves(s, new, position, orientation, reference)):
+        before = (e, u0)        # the tip error and forces at s, corrected onto r = 0
+        if not (small or s.nearest
+                or self._improves(s, before, new, position, orientation, reference)):
             # Second-order correction: the tip constraint's curvature took the trial off the
             # target; back onto it by the minimum-norm length change of the trial's own rows.
             corrected = self._back_onto_target(new, position, orientation)
             if corrected is not None:
                 new, lengths = corrected, corrected.lengths
-        if not (small or self._improves(s, new, position, orientation, reference)):
+        if not (small or self._improves(s, before, new, position, orientation, reference)):
             # The linearisation misled (Gauss-Newton on a distance that need not vanish, or
             # curvature the Hessian misses): the step is refused and the trust box shrinks.
             s.radius = 0.5 * min(s.radius, s.step)
@@ -368,9 +377,12 @@ class InverseStatics:
         dx0 = newton_step(self.problem, s.factor, s.r)
         return error - rows @ s.tip_jacobian @ dx0[:n], s.x[n:] + dx0[n:]
 
-    def _improves(self, old: _State, new: _State, position, orientation, reference) -> bool:
+    def _improves(self, old: _State, before, new: _State, position, orientation,
+                  reference) -> bool:
         """
         Tell whether the step from ``old`` to ``new`` lowers the merit of its phase.
+
+        ``before``: the tip error and the forces at ``old``, corrected onto r = 0.
 
         Phase 1: |tip error|^2 + |RESTORE_WEIGHT force excess / force_scale|^2. Phase 2: the
         l1 penalty f / 2 + rho |tip error|_1, rho 1.5 times the largest multiplier; a step
@@ -378,7 +390,7 @@ class InverseStatics:
         constraint would otherwise refuse the last steps).
         """
         opts = self.options
-        (e0, u0), (e1, u1) = (self._corrected(s, position, orientation) for s in (old, new))
+        (e0, u0), (e1, u1) = before, self._corrected(new, position, orientation)
         if old.nearest:
             def merit(e, u):
                 excess = np.maximum(np.abs(u) - opts.max_rod_force, 0.0)
@@ -552,7 +564,7 @@ class InverseStatics:
         distance = float(np.linalg.norm(tip - position))
         common = dict(
             target_position=position, target_orientation=orientation, tip_position=tip,
-            tip_orientation=matrix_to_quaternion(s.pose[:3, :3]), position_error=distance,
+            tip_rotation=s.pose[:3, :3].copy(), position_error=distance,
             orientation_error=self._orientation_error(s.pose, orientation), rod_forces=forces,
             iterations=s.iterations, active_limits=self._active(s.lengths, forces),
             objective=self._objective(s.lengths, forces, reference))
@@ -605,7 +617,7 @@ class InverseStatics:
         return InverseResult(
             converged=False, reachable=False, reason=reason, target_position=position,
             target_orientation=orientation, tip_position=np.full(3, math.nan),
-            tip_orientation=np.full(4, math.nan), position_error=math.nan,
+            tip_rotation=np.full((3, 3), math.nan), position_error=math.nan,
             orientation_error=math.nan, rod_forces=np.full(k, math.nan), iterations=0,
             solve_time_s=time.perf_counter() - started, active_limits=(), objective=math.nan,
             distance=math.nan)
