@@ -60,16 +60,19 @@ def test_inverse_json_reaches_the_target_by_an_independent_solve():
                                list(report['rod_forces'].values()), atol=1e-6)
 
 
-def test_inverse_with_an_orientation_returns_the_command_that_made_it():
-    made = [0.158, 0.163, 0.161, 0.325, 0.336, 0.331]
-    pose = solve_tip(made)
+def test_inverse_with_an_orientation_reaches_it_by_an_independent_solve():
+    pose = solve_tip([0.158, 0.163, 0.161, 0.325, 0.336, 0.331])
     out = run('inverse', '--tip', ','.join(map(repr, pose['tip_position'])), '--orientation',
               ','.join(map(repr, pose['tip_orientation'])), '--gravity', GRAVITY,
               '--tip-wrench', WRENCH, '--json')
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
     assert report['orientation_error_rad'] <= 1e-5
-    np.testing.assert_allclose(list(report['rod_lengths'].values()), made, atol=1e-6)
+    forward = solve_tip(list(report['rod_lengths'].values()))
+    assert np.linalg.norm(np.subtract(forward['tip_position'], pose['tip_position'])) <= 1e-5
+    # Quaternions q and -q are one orientation: compare |<q1, q2>| with 1.
+    dot = abs(np.dot(forward['tip_orientation'], pose['tip_orientation']))
+    assert 2.0 * np.arccos(min(dot, 1.0)) <= 1e-5
 
 
 def test_unreachable_target_exits_1_and_names_the_nearest_point():

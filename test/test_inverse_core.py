@@ -100,8 +100,13 @@ def test_the_orientation_is_used_when_the_parameter_says_so(core):
     goal = forward(core, MADE)
     assert core.set_parameters({'use_orientation': True}) == (True, '')
     assert core.on_target(target(1, goal))
-    lengths = published_lengths(out.take()[0])
-    np.testing.assert_allclose(lengths, MADE, atol=1e-6)    # six constraints, six rods
+    reached = forward(core, published_lengths(out.take()[0]))
+    assert np.linalg.norm(reached[:3, 3] - goal[:3, 3]) <= 1e-5
+    assert np.allclose(reached[:3, :3], goal[:3, :3], atol=1e-5)
+    position_only = InverseCore(F, Recorder(), PARAMS)      # not vacuous: it turns elsewhere
+    assert position_only.on_target(target(1, goal))
+    lengths = position_only.inverses['base'].last.lengths
+    assert not np.allclose(forward(core, lengths)[:3, :3], goal[:3, :3], atol=1e-3)
 
 
 def test_a_follower_load_and_a_stale_one(core):

@@ -126,17 +126,23 @@ def test_orientation_targets(paper):
             inverse.set_tip_wrench(wrench)
             made, pose = witness(paper, rng, gravity, wrench, inverse)
             quaternion = matrix_to_quaternion(pose[:3, :3])
-            answer = inverse.solve(pose[:3, 3], quaternion)
+            answer = inverse.solve(pose[:3, 3], quaternion, reference=inverse.problem.rest_lengths,
+                                   start=inverse.problem.rest_lengths)
             assert answer.reachable, answer.reason
             reached, _ = forward_tip(paper, gravity, wrench, answer.lengths)
             assert np.linalg.norm(reached[:3, 3] - pose[:3, 3]) <= ROUND_TRIP
             if mode == 'full':
                 turn = np.linalg.norm(rotation_vector(reached[:3, :3] @ pose[:3, :3].T))
                 assert turn <= 1e-5
-                # Six constraints on six rods: the command is the one that made the pose.
-                np.testing.assert_allclose(answer.lengths, made, atol=1e-6)
             else:
                 assert reached[:3, 0] @ pose[:3, 0] >= np.cos(1e-5)
+            # The command that made the pose reaches it too: it costs no less.
+            _, result = forward_tip(paper, gravity, wrench, made)
+            forces = result.rod_forces[inverse.problem.active_index]
+            opts, reference = inverse.options, inverse.problem.rest_lengths
+            cost = (np.sum(((made - reference) / opts.length_scale) ** 2)
+                    + opts.force_weight * np.sum((forces / opts.force_scale) ** 2))
+            assert answer.objective <= cost + 1e-9
 
 
 def test_full_strain_preset_round_trip():
