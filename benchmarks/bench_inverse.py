@@ -184,9 +184,10 @@ def main() -> None:
               f'{np.median([b[2] for b in base]):.0f} | {1e3 * max(b[1] for b in base):.2e} | '
               f'{within}/{len(base)} | {base_med / ours_med:.1f} |')
         print(f'| {case} | target | {target:g} | | | | | |')
-    gaps = [b[3] - a.objective for a, b in zip(cold, base_cold)]
-    print(f'\ncold: objective of SLSQP minus ours, median {np.median(gaps):+.3g} '
-          f'(>= 0: ours is as low or lower); baseline forward solves: {baseline.solves}')
+    gaps = [(b[3] - a.objective) / a.objective for a, b in zip(cold, base_cold)]
+    print(f'\ncold: objective of SLSQP relative to ours, median {np.median(gaps):+.2g}, '
+          f'range [{min(gaps):+.2g}, {max(gaps):+.2g}] (0: the same minimum; > 0: ours is '
+          f'lower); baseline forward solves: {baseline.solves}')
 
 
 if __name__ == '__main__':

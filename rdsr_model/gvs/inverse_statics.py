@@ -42,8 +42,9 @@ onto the target), else the box halves. x and l move together, so a step costs on
 and Jacobian of the statics, no inner forward solve; the answer is a converged equilibrium of
 its own rod lengths (the result's ``StaticResult``).
 
-Strain field: any model; the paper's 18-DOF preset is the default of the CLI and the node
-(about 1 ms a step), ``full`` (62 DOF) works the same, at about three times the cost.
+Strain field: any model. The paper's 18-DOF preset is the default of the CLI and the node:
+about 0.4 ms a step, warm 2 ms and cold 10 ms (median, ``benchmarks/bench_inverse.py``);
+``full`` (62 DOF) works the same, warm 4.6 ms and cold 48 ms.
 """
 
 from __future__ import annotations
