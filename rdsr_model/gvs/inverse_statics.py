@@ -72,6 +72,7 @@ RESTORE_TRIALS = 4      # halvings of a step whose statics residual blows up,
 RESTORE_NORM = 0.1      # beyond this scaled residual (Newton brings back less)
 RESTORE_WEIGHT = 10.0   # m of tip error that 1 force_scale of excess force weighs
 FORCE_SLACK = 1e-5      # N: an answer's forces may exceed the limit by this (linearisation)
+DISTANCE_GAIN = 1e-3    # phase 1 stops when a step would shorten the distance by less (x tol)
 
 
 @dataclass(frozen=True)
@@ -223,6 +224,7 @@ class _State:
     moved: np.ndarray | None = None         # the last step in z
     radius: float = math.inf                # m, trust box (max_step at most)
     penalty: float = 0.0                    # rho of phase 2's merit
+    gain: float = math.inf                  # m, phase 1's predicted distance decrease
 
 
 class InverseStatics:
@@ -440,7 +442,9 @@ class InverseStatics:
         if s.best is None or distance < s.best[0]:
             s.best = (distance, s.pose[:3, 3].copy(), s.lengths.copy())
         statics = s.norm <= self.solver.options.tolerance
-        stationary = s.step <= opts.step_tolerance and statics
+        small = s.step <= opts.step_tolerance or (
+            s.nearest and s.gain <= DISTANCE_GAIN * opts.tip_tolerance)
+        stationary = small and statics
         if stationary and self._on_target(s, position, orientation):
             return REACHED      # (in phase 1 too: at a corner of the limits, say)
         if stationary and s.nearest:
@@ -541,7 +545,13 @@ class InverseStatics:
         nearest = _lsi(az.T @ az + broken.T @ broken + 1e-8 * newton,
                        -az.T @ e - broken.T @ excess,
                        inequality, np.maximum(bound, 0.0))
-        return (np.zeros(lengths.size) if nearest is None else ls * nearest), True, None
+        if nearest is None:
+            nearest = np.zeros(lengths.size)
+        # What the step would take off the tip distance, by its linearisation: below
+        # DISTANCE_GAIN tip tolerances (and no force to pull back) the distance is stationary.
+        s.gain = math.inf if broken.size else float(
+            np.linalg.norm(e) - np.linalg.norm(e - az @ nearest))
+        return ls * nearest, True, None
 
     def _active(self, lengths, forces) -> tuple[str, ...]:
         names, opts = self.problem.rod_names, self.options
