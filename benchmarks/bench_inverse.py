@@ -15,7 +15,8 @@
 """
 Inverse statics benchmark: warm and cold solve times against a baseline (markdown; not a test).
 
-Two-module robot, paper strains (18 DOF), hanging under gravity with a 200 gf tip force.
+Two-module robot, hanging under gravity with a 200 gf tip force, on the paper's strains (18
+DOF) or ``--strains`` another preset.
 
 - warm: the target moves 1 mm per step around a circle of 30 mm radius through a reachable
   point; each solve starts from the last answer and stays close to it (the reference).
@@ -26,7 +27,9 @@ Baseline, in the same run, on the same targets: scipy ``minimize`` (SLSQP) on th
 objective, tip constraint and limits, with finite-difference gradients over whole forward
 solves (each warm from the last solve). Times are medians and 95th percentiles of
 ``solve_time_s`` (ours) and wall time (baseline); the ratio is baseline / ours. The targets
-are warm <= 2 ms and cold <= 20 ms (median).
+are warm <= 2 ms and cold <= 20 ms (median). What the strains cost: the answers' rod lengths
+are solved on the full strains (the robot as it is), and the column "full-model tip error"
+says how far that tip lands from the target.
 
 Run on one core: ``taskset -c 0 python benchmarks/bench_inverse.py``.
 """
@@ -48,7 +51,11 @@ from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs  # noqa: 
 from rdsr_model.gvs.description import load_description  # noqa: E402
 from rdsr_model.gvs.inverse_statics import InverseStatics  # noqa: E402
 from rdsr_model.gvs.model import RobotModel  # noqa: E402
-from rdsr_model.gvs.strain_presets import PAPER  # noqa: E402
+from rdsr_model.gvs.sampling import ShapeSampler  # noqa: E402
+from rdsr_model.gvs.scene import Scene  # noqa: E402
+from rdsr_model.gvs.solver import StaticsSolver  # noqa: E402
+from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
+from rdsr_model.gvs.strain_presets import FULL, PRESETS, ladder_of  # noqa: E402
 from rdsr_model.resources import config_path  # noqa: E402
 
 HANGING = (9.81, 0.0, 0.0)
@@ -128,8 +135,11 @@ def main() -> None:
     parser.add_argument('--cold', type=int, default=40, help='cold targets')
     parser.add_argument('--baseline-cold', type=int, default=10, help='of them, for SLSQP')
     parser.add_argument('--baseline-warm', type=int, default=40, help='warm steps for SLSQP')
+    parser.add_argument('--strains', default='paper',
+                        choices=[p for p in PRESETS if p not in ('auto', 'custom')])
     args = parser.parse_args()
-    model = RobotModel(PAPER.apply(load_description(config_path('rdsr_two_module.yaml'))))
+    description = load_description(config_path('rdsr_two_module.yaml'))
+    model = RobotModel(ladder_of(args.strains)[0].apply(description))
     inverse = InverseStatics(model, HANGING)
     inverse.set_tip_wrench(WRENCH)
     rng = np.random.default_rng(1)
@@ -168,22 +178,35 @@ def main() -> None:
         baseline.last = None
         base_cold.append(baseline.solve(point, rest, rest))
 
+    truth = RobotModel(FULL.apply(description))
+    robot = StaticsSolver(StaticsProblem(truth, Scene(gravity=HANGING, tip_wrench=WRENCH)))
+    sampler = ShapeSampler(truth, 2)
+
+    def landed(answers, points) -> str:
+        """Return the full-strain robot's tip distance to the target (mm), median / max."""
+        apart = [np.linalg.norm(sampler.poses(robot.solve(a.lengths).require().q)[1][:3, 3] - p)
+                 for a, p in zip(answers, points) if a.reachable]
+        return f'{1e3 * np.median(apart):.3g} / {1e3 * np.max(apart):.3g}'
+
+    print(f'\n{args.strains} strains, {model.dof} DOF\n')
     print('| case | method | median ms | p95 ms | median iterations | max tip error mm | '
-          'reached | median ratio |')
-    print('|---|---|---|---|---|---|---|---|')
-    for case, ours, base, target in (('warm (1 mm steps)', warm, base_warm, 2.0),
-                                     ('cold (from straight)', cold, base_cold, 20.0)):
+          'reached | median ratio | full-model tip error mm, median / max |')
+    print('|---|---|---|---|---|---|---|---|---|')
+    for case, ours, base, points, target in (
+            ('warm (1 mm steps)', warm, base_warm, circle[1:], 2.0),
+            ('cold (from straight)', cold, base_cold, targets, 20.0)):
         ours_med, ours_p95 = stats([a.solve_time_s for a in ours])
         base_med, base_p95 = stats([b[0] for b in base])
         reached = sum(a.reachable for a in ours)
         print(f'| {case} | inverse statics (SQP, IFT) | {ours_med:.2f} | {ours_p95:.2f} | '
               f'{np.median([a.iterations for a in ours]):.0f} | '
-              f'{1e3 * max(a.position_error for a in ours):.2e} | {reached}/{len(ours)} | 1 |')
+              f'{1e3 * max(a.position_error for a in ours):.2e} | {reached}/{len(ours)} | 1 | '
+              f'{landed(ours, points)} |')
         within = sum(b[1] <= 1e-5 for b in base)
         print(f'| {case} | SLSQP, finite differences | {base_med:.2f} | {base_p95:.2f} | '
               f'{np.median([b[2] for b in base]):.0f} | {1e3 * max(b[1] for b in base):.2e} | '
-              f'{within}/{len(base)} | {base_med / ours_med:.1f} |')
-        print(f'| {case} | target | {target:g} | | | | | |')
+              f'{within}/{len(base)} | {base_med / ours_med:.1f} | |')
+        print(f'| {case} | target | {target:g} | | | | | | |')
     gaps = [(b[3] - a.objective) / a.objective for a, b in zip(cold, base_cold)]
     print(f'\ncold: objective of SLSQP relative to ours, median {np.median(gaps):+.2g}, '
           f'range [{min(gaps):+.2g}, {max(gaps):+.2g}] (0: the same minimum; > 0: ours is '

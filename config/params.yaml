@@ -83,7 +83,7 @@
     tip_frame: rdsr_tip
     use_orientation: false          # true: reach the target's orientation too
     orientation_mode: full          # full | direction (the tip's x axis alone)
-    strains: paper                  # paper (18 DOF, fast) | full
+    strains: medium                 # paper (fast, tens of mm off under load) | shear | medium | full
     gravity_enabled: true
     gravity: [9.81, 0.0, 0.0]
     tip_load_enabled: true

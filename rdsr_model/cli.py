@@ -795,9 +795,9 @@ def _inverse_parser(sub) -> None:
                      help='robot description YAML (default: bundled two-module)')
     inv.add_argument('--set', action='append', default=[], metavar='dotted.key=value',
                      help='override a description key')
-    inv.add_argument('--strains', choices=('paper', 'full', 'custom'), default='paper',
-                     help="strain field (default paper, 18 DOF: fast; custom: the "
-                          "description's own)")
+    inv.add_argument('--strains', choices=[p for p in PRESETS if p != 'auto'], default='medium',
+                     help="strain field (default medium: within 0.6 mm of full under load; "
+                          "paper: fast but tens of mm off; custom: the description's own)")
     defaults = InverseOptions()
     for name, unit, what in (
             ('max_rod_force', 'N', 'largest |force| of a rod'),
@@ -875,6 +875,8 @@ def _inverse_report(answer, names: list[str], model: RobotModel) -> dict:
         'nearest': listed(answer.nearest),
         'nearest_rod_lengths': named(answer.nearest_lengths),
         'distance_m': answer.distance,
+        'stable': answer.stable,
+        'min_stiffness_eigenvalue': answer.min_stiffness_eigenvalue,
         'iterations': answer.iterations,
         'solve_time_s': answer.solve_time_s,
     }

@@ -43,7 +43,7 @@ def solve_tip(lengths, *extra):
 
 def test_inverse_json_reaches_the_target_by_an_independent_solve():
     out = run('inverse', '--tip', '0.30,0.05,0.02', '--gravity', GRAVITY, '--tip-wrench',
-              WRENCH, '--from', FROM, '--json')
+              WRENCH, '--from', FROM, '--strains', 'paper', '--json')
     assert out.returncode == 0, out.stderr
     assert not NON_FINITE_WORD.search(out.stdout)
     report = json.loads(out.stdout)
@@ -64,7 +64,7 @@ def test_inverse_with_an_orientation_reaches_it_by_an_independent_solve():
     pose = solve_tip([0.158, 0.163, 0.161, 0.325, 0.336, 0.331])
     out = run('inverse', '--tip', ','.join(map(repr, pose['tip_position'])), '--orientation',
               ','.join(map(repr, pose['tip_orientation'])), '--gravity', GRAVITY,
-              '--tip-wrench', WRENCH, '--json')
+              '--tip-wrench', WRENCH, '--strains', 'paper', '--json')
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)
     assert report['orientation_error_rad'] <= 1e-5
@@ -86,7 +86,7 @@ def test_unreachable_target_exits_1_and_names_the_nearest_point():
     assert report['distance_m'] > 0.5
     forward = run('solve', '--rods', ','.join(
         f'{v:.17g}' for v in report['nearest_rod_lengths'].values()), '--gravity', GRAVITY,
-        '--strains', 'paper', '--json')
+        '--strains', 'medium', '--json')                 # the inverse's default
     tip = json.loads(forward.stdout)['tip_position']
     assert np.linalg.norm(np.subtract(tip, report['nearest'])) <= 1e-5
 

@@ -30,7 +30,7 @@ RODS = [f'rod_{i}' for i in range(1, 7)]
 MADE = np.array([0.158, 0.163, 0.161, 0.325, 0.336, 0.331])
 LOAD = np.array([0.4, 1.1, -0.7, 0.0, 0.0, 0.0])
 GRAVITY = [9.81, 0.0, 0.0]
-PARAMS = {'gravity_enabled': True, 'diagnostics_period': 0.0}
+PARAMS = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'strains': 'paper'}   # fast
 
 
 class Recorder:
@@ -182,7 +182,7 @@ def test_bad_input_is_reported_and_changes_no_later_answer(core, handler, msg, f
 def test_parameters_rebuild_and_are_checked(core):
     core, out = core
     ok, reason = core.set_parameters({'strains': 'auto'})
-    assert not ok and "strains: 'auto'; accepted: paper, full" in reason
+    assert not ok and "strains: 'auto'; accepted: paper, shear, medium, full" in reason
     ok, reason = core.set_parameters({'max_rod_force': -1.0})
     assert not ok and 'max_rod_force' in reason
     assert core.set_parameters({'max_rod_force': 1.0}) == (True, '')

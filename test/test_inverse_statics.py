@@ -160,6 +160,27 @@ def test_full_strain_preset_round_trip():
         assert np.linalg.norm(reached[:3, 3] - pose[:3, 3]) <= ROUND_TRIP
 
 
+def test_an_unstable_answer_is_none(paper, monkeypatch):
+    """The robot rests only where the equilibrium is stable: otherwise no command, said so."""
+    from rdsr_model.gvs import inverse_statics
+    from rdsr_model.gvs.checks import Stability
+
+    rng = np.random.default_rng(8)
+    gravity, wrench = GRAVITIES[1], random_wrench(rng)
+    inverse = InverseStatics(paper, gravity)
+    inverse.set_tip_wrench(wrench)
+    _, pose = witness(paper, rng, gravity, wrench, inverse)
+    answer = inverse.solve(pose[:3, 3])
+    assert answer.reachable and answer.stable and answer.min_stiffness_eigenvalue > 0.0
+    monkeypatch.setattr(inverse_statics, 'stability', lambda *args: Stability(False, -0.25))
+    inverse = InverseStatics(paper, gravity)
+    inverse.set_tip_wrench(wrench)
+    unstable = inverse.solve(pose[:3, 3])
+    assert not unstable.reachable and not unstable.converged and unstable.lengths is None
+    assert unstable.reason.startswith('the equilibrium that reaches the target is unstable '
+                                      '(smallest scaled stiffness eigenvalue -0.25)')
+
+
 def random_feasible_distances(model, inverse, gravity, target, rng, count):
     """Return the tip distances to ``target`` of random commands within the limits."""
     out = []

@@ -334,8 +334,9 @@ INVERSE_PARAMETERS = (
     ParameterSpec('orientation_mode', _INVERSE_DEFAULTS.orientation,
                   "with use_orientation: the full orientation, or the tip's direction (its x "
                   'axis) alone', choices=ORIENTATIONS),
-    ParameterSpec('strains', 'paper', "the inverse's strain preset (paper: 18 DOF, fast)",
-                  choices=('paper', 'full')),
+    ParameterSpec('strains', 'medium', "the inverse's strain preset (medium: within 0.6 mm of "
+                  'full under load; paper: fast, but tens of mm off)',
+                  choices=('paper', 'shear', 'medium', 'full')),
     ParameterSpec('gravity_enabled', False, 'simulate gravity'),
     ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)', high=100.0),
     ParameterSpec('tip_load_enabled', True, 'solve under the tip_wrench messages'),

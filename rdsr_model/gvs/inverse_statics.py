@@ -58,6 +58,7 @@ from scipy.linalg.lapack import dgetrs
 from scipy.optimize import nnls
 
 from ..maths.rotations import matrix_to_quaternion, quaternion_to_matrix
+from .checks import stability
 from .kinematics import station_pose_jacobians
 from .model import RobotModel
 from .scene import Scene
@@ -141,7 +142,8 @@ class InverseResult:
     When it is not (``reachable`` False, converged), ``nearest`` is the nearest reachable tip
     position within the limits, ``nearest_lengths`` the command that reaches it and
     ``distance`` its distance to the target. ``converged`` False: the iteration stopped
-    before either answer (``reason`` says why); ``nearest`` is then the closest tip seen.
+    before either answer (``reason`` says why); ``nearest`` is then the tip that the closest
+    command seen reaches (solved anew: an iterate need not be an equilibrium).
     """
 
     converged: bool
@@ -163,6 +165,8 @@ class InverseResult:
     nearest_lengths: np.ndarray | None = None
     distance: float = 0.0
     result: StaticResult | None = field(default=None, repr=False)
+    stable: bool | None = None          # of the equilibrium at the answer (or nearest point)
+    min_stiffness_eigenvalue: float = math.nan
 
     @property
     def tip_orientation(self) -> np.ndarray:
@@ -580,6 +584,18 @@ class InverseStatics:
             iterations=s.iterations, active_limits=self._active(s.lengths, forces),
             objective=self._objective(s.lengths, forces, reference))
         over = np.abs(forces) - self.options.max_rod_force
+        if reason in (REACHED, UNREACHABLE) and s.factor is not None:
+            # The robot rests only at a stable equilibrium: an unstable answer is none.
+            check = stability(self.problem, s.x, s.lengths, s.factor.jacobian)
+            common.update(stable=check.stable, min_stiffness_eigenvalue=check.min_eigenvalue)
+            if not check.stable:
+                return InverseResult(
+                    converged=False, reachable=False, solve_time_s=time.perf_counter() - started,
+                    reason=('the equilibrium that ' + ('reaches the target' if reason == REACHED
+                                                       else 'comes nearest')
+                            + f' is unstable (smallest scaled stiffness eigenvalue '
+                              f'{check.min_eigenvalue:.3g}): the robot would not rest there'),
+                    **common)
         if reason == REACHED and np.max(over) > FORCE_SLACK:
             reason = (f'reached, but the force of {self.problem.rod_names[int(np.argmax(over))]} '
                       f'exceeds max_rod_force by {np.max(over):.3g} N')
@@ -600,6 +616,11 @@ class InverseStatics:
                                  nearest_lengths=s.lengths.copy(), distance=distance,
                                  solve_time_s=time.perf_counter() - started, **common)
         best = s.best or (distance, tip, s.lengths)
+        # An iterate need not be an equilibrium: the nearest tip is where its command puts it.
+        landed = self.solver.solve(best[2])
+        if landed.converged:
+            nearest = self.kinematics.pose_and_jacobian(landed.q)[0][:3, 3]
+            best = (float(np.linalg.norm(nearest - position)), nearest, best[2])
         return InverseResult(converged=False, reachable=False, reason=reason, nearest=best[1],
                              nearest_lengths=best[2], distance=best[0],
                              solve_time_s=time.perf_counter() - started, **common)
