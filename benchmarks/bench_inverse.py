@@ -47,6 +47,7 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy.optimize import minimize  # noqa: E402
 
+from rdsr_model.gvs.checks import stability  # noqa: E402
 from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs  # noqa: E402
 from rdsr_model.gvs.description import load_description  # noqa: E402
 from rdsr_model.gvs.inverse_statics import InverseStatics  # noqa: E402
@@ -110,13 +111,19 @@ class Baseline:
 
 
 def witness(model, inverse, rng):
-    """Return the tip of a random arc configuration within the limits (a reachable target)."""
+    """
+    Return the tip of a random arc configuration within the limits (a reachable target).
+
+    Reachable means at a stable equilibrium: on the richer strains some random commands hang
+    the robot at an unstable one (pushed rods), which the robot cannot hold.
+    """
     while True:
         lengths = arc_rod_lengths(model, random_arcs(model, rng))
         if np.any(lengths < inverse.low) or np.any(lengths > inverse.high):
             continue
         result = inverse.solver.solve(lengths)
-        if result.converged and np.max(np.abs(result.x[-6:])) <= inverse.options.max_rod_force:
+        if (result.converged and np.max(np.abs(result.x[-6:])) <= inverse.options.max_rod_force
+                and stability(inverse.problem, result.x, lengths).stable):
             return inverse.kinematics.pose_and_jacobian(result.q)[0][:3, 3]
 
 

@@ -17,6 +17,7 @@
 import numpy as np
 import pytest
 
+from rdsr_model.gvs.checks import stability
 from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs
 from rdsr_model.gvs.description import load_description
 from rdsr_model.gvs.inverse_statics import (InverseOptions, InverseStatics, TipKinematics,
@@ -62,7 +63,8 @@ def witness(model, rng, gravity, wrench, inverse):
         if np.any(lengths < inverse.low) or np.any(lengths > inverse.high):
             continue
         pose, result = forward_tip(model, gravity, wrench, lengths)
-        if np.max(np.abs(result.rod_forces)) <= inverse.options.max_rod_force:
+        if (np.max(np.abs(result.rod_forces)) <= inverse.options.max_rod_force
+                and stability(result.problem, result.x, lengths).stable):   # the robot holds it
             return lengths, pose
 
 
