@@ -157,6 +157,17 @@ def build_parser() -> argparse.ArgumentParser:
                                       '(default: the bundled params.yaml)')
     rpt.add_argument('--distro', **distro)
     _inverse_parser(sub)
+    bat = sub.add_parser('batch', help='run a plan of many jobs on a Dask cluster '
+                                       "(pip install '.[batch]')")
+    bat.add_argument('plan', metavar='PLAN.yaml')
+    bat.add_argument('--out', required=True, metavar='DIR',
+                     help='one folder per job, and the summary over all jobs')
+    bat.add_argument('--scheduler', metavar='ADDRESS',
+                     help='a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (default: a '
+                          'LocalCluster on this machine)')
+    bat.add_argument('--workers', type=int, help='LocalCluster worker processes (default: '
+                                                 'one per core, at most one per job)')
+    bat.add_argument('--quiet', action='store_true', help='no progress bar')
     return parser
 
 
@@ -428,6 +439,31 @@ def report_command(args) -> int:
     _print_tip_summary(summary)
     print(f'report written to {args.out}')
     return 0
+
+
+def batch_command(args) -> int:
+    """Run a batch plan; exit 1 if a job failed."""
+    try:
+        from .batch.run import SchedulerError, run_batch
+    except ImportError as err:
+        raise ValueError(f"batch: needs the Dask extra (pip install '.[batch]'): {err}")
+    if args.workers is not None and args.scheduler:
+        raise ValueError('--workers: sizes the embedded LocalCluster; not with --scheduler')
+    try:
+        summary = run_batch(args.plan, args.out, scheduler=args.scheduler,
+                            workers=args.workers, progress=not args.quiet)
+    except SchedulerError as err:
+        raise ValueError(str(err))
+    print(f"{summary['jobs']} jobs: {summary['ok']} ok ({summary['skipped']} complete before), "
+          f"{summary['failed']} failed; {summary['elapsed_s']:.1f} s")
+    for record in summary['records']:
+        if record['status'] != 'ok':
+            print(f"  failed: {record['id']}: {record['reason']}")
+    for load, row in summary['per_load'].items():
+        print(f"  {load:>5} gf: tip error mean {row['tip_mean_mm']:.2f} mm over "
+              f"{row['jobs']} jobs (worst job {row['tip_worst_job_mean_mm']:.2f} mm)")
+    print(f'summary written to {Path(args.out) / "summary.md"}')
+    return 1 if summary['failed'] else 0
 
 
 def identify_command(args) -> int:
@@ -914,7 +950,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     commands = {'replay': replay_command, 'simulate-session': simulate_command,
                 'calibrate': calibrate_command, 'report': report_command,
-                'identify': identify_command}
+                'identify': identify_command, 'batch': batch_command}
     try:
         if args.command == 'solve':
             return solve_command(args, started)

@@ -35,7 +35,8 @@ ALLOWED = {
     'offline': {'maths', 'gvs', 'cores', 'resources'},
     'nodes': {'maths', 'gvs', 'cores', 'resources'},
     'resources': set(),
-    'cli': {'maths', 'gvs', 'cores', 'offline', 'resources'},
+    'cli': {'maths', 'gvs', 'cores', 'offline', 'resources', 'batch'},
+    'batch': {'maths', 'gvs', 'cores', 'offline', 'resources', 'cli'},   # runs CLI commands
     '__main__': {'cli'},
     '__init__': set(),          # its public names are loaded lazily, by name
 }
