@@ -28,6 +28,8 @@
   <exec_depend>python3-numba</exec_depend>
   <!-- pip only: the key is defined in rosdep/rdsr_model.yaml (see the README) -->
   <exec_depend>python3-rosbags-pip</exec_depend>
+  <!-- optional: batch runs on Dask (pip install '.[batch]'); pip-only, rule in rosdep/ -->
+  <exec_depend>python3-dask-pip</exec_depend>
 
   <test_depend>ament_copyright</test_depend>
   <test_depend>ament_flake8</test_depend>

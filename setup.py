@@ -54,7 +54,7 @@ setup(
         ],
         'test': ['pytest>=7'],
         'study': ['pyelastica>=0.3'],
-        'batch': ['dask[distributed]>=2023.1'],
+        'batch': ['dask>=2023.1', 'distributed>=2023.1'],
     },
     zip_safe=True,
     maintainer='rdsr_model developers',

@@ -167,6 +167,8 @@ def build_parser() -> argparse.ArgumentParser:
                           'LocalCluster on this machine)')
     bat.add_argument('--workers', type=int, help='LocalCluster worker processes (default: '
                                                  'one per core, at most one per job)')
+    bat.add_argument('--connect-timeout', type=float, default=10.0, metavar='S',
+                     help='give up reaching --scheduler after this long (default 10 s)')
     bat.add_argument('--quiet', action='store_true', help='no progress bar')
     return parser
 
@@ -447,11 +449,14 @@ def batch_command(args) -> int:
         from .batch.run import SchedulerError, run_batch
     except ImportError as err:
         raise ValueError(f"batch: needs the Dask extra (pip install '.[batch]'): {err}")
+    if not 0 < args.connect_timeout <= 3600:
+        raise ValueError(f'--connect-timeout: {args.connect_timeout:g}; accepted range (0, 3600]')
     if args.workers is not None and args.scheduler:
         raise ValueError('--workers: sizes the embedded LocalCluster; not with --scheduler')
     try:
         summary = run_batch(args.plan, args.out, scheduler=args.scheduler,
-                            workers=args.workers, progress=not args.quiet)
+                            workers=args.workers, progress=not args.quiet,
+                            timeout=args.connect_timeout)
     except SchedulerError as err:
         raise ValueError(str(err))
     print(f"{summary['jobs']} jobs: {summary['ok']} ok ({summary['skipped']} complete before), "

@@ -14,3 +14,16 @@ python3-rosbags-pip:
   ubuntu:
     pip:
       packages: [rosbags]
+python3-dask-pip:
+  debian:
+    pip:
+      packages: [dask, distributed]
+  fedora:
+    pip:
+      packages: [dask, distributed]
+  osx:
+    pip:
+      packages: [dask, distributed]
+  ubuntu:
+    pip:
+      packages: [dask, distributed]

@@ -93,3 +93,22 @@ def test_core_imports_without_ros():
         + [f'import {name}' for name in names] + ['print("ok")'])
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0 and out.stdout.strip() == 'ok', out.stderr
+
+
+ENGINE = {'dask', 'distributed'}
+
+
+@pytest.mark.parametrize('name, layer, path', list(modules()), ids=lambda v: str(v))
+def test_only_the_batch_layer_imports_the_engine(name, layer, path):
+    for target in imports(name, path):
+        if layer != 'batch':
+            assert target.split('.')[0] not in ENGINE, f'{name} imports {target}; only batch/'
+
+
+def test_everything_imports_without_the_engine():
+    names = [name for name, layer, _ in modules() if layer != 'nodes' and layer != '__main__']
+    code = '; '.join(
+        ['import sys'] + [f'sys.modules[{name!r}] = None' for name in sorted(ENGINE | ROS)]
+        + [f'import {name}' for name in names] + ['print("ok")'])
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == 'ok', out.stderr

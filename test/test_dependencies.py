@@ -33,6 +33,8 @@ PROVIDERS = {
     'matplotlib': ('python3-matplotlib', 'matplotlib'),
     'numba': ('python3-numba', 'numba'),
     'rosbags': ('python3-rosbags-pip', 'rosbags'),
+    'dask': ('python3-dask-pip', 'dask'),                   # the batch extra, pip-only
+    'distributed': ('python3-dask-pip', 'distributed'),
     'rclpy': ('rclpy', 'ros-jazzy-rclpy'),
     'rcl_interfaces': ('rcl_interfaces', 'ros-rcl-interfaces'),
     'builtin_interfaces': ('builtin_interfaces', 'ros-builtin-interfaces'),

@@ -97,22 +97,38 @@ def run_batch(plan_path: str | Path, out: str | Path, *, scheduler: str | None =
 
 
 def _run(client, todo: list[dict], out: Path, retries: int, execute, progress: bool) -> dict:
-    """Submit one task per job and collect the records as they complete."""
+    """
+    Run one task per job and collect the records as they complete.
+
+    No more tasks are out than the cluster has threads: a task waiting on a worker would be
+    counted as lost, too, when that worker dies running another job.
+    """
     from distributed import as_completed
     bar = Progress(len(todo), progress)
-    futures = {client.submit(execute, job, str(out), key=f"rdsr-{job['id']}", pure=False,
-                             retries=0): job for job in todo}
-    records, failed = {}, 0
+    pending, running, records, failed = list(todo), {}, {}, 0
+    finished = as_completed()
+
+    def submit_more():
+        slots = max(1, sum(client.nthreads().values()))
+        while pending and len(running) < slots:
+            job = pending.pop(0)
+            future = client.submit(execute, job, str(out), key=f"rdsr-{job['id']}", pure=False)
+            running[future] = job
+            finished.add(future)
+
     bar.update(0, 0)
-    for future in as_completed(futures):
-        job = futures[future]
+    submit_more()
+    for future in finished:
+        job = running.pop(future)
         try:
             record = future.result()
         except Exception as err:    # the worker died past the retries, or execute raised
             record = _lost(out, job, err, retries)
+        future.release()            # not recomputed when its worker is lost later
         failed += record['status'] != 'ok'
         records[job['id']] = record
         bar.update(len(records), failed)
+        submit_more()
     return records
 
 

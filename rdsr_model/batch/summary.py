@@ -29,7 +29,8 @@ def write_summary(out: str | Path, records: list[dict], elapsed_s: float,
     loads = sorted({load for r in records for load in r.get('tip_error', {})}, key=float)
     over = {}
     for load in loads:
-        means = [r['tip_error'][load]['mean_mm'] for r in records if load in r.get('tip_error', {})]
+        means = [r['tip_error'][load]['mean_mm'] for r in records
+                 if load in r.get('tip_error', {})]
         sensors = [r['sensor_error'][load]['rmse_mean_mm'] for r in records
                    if load in r.get('sensor_error', {})]
         over[load] = {'jobs': len(means), 'tip_mean_mm': float(np.mean(means)),
@@ -117,10 +118,10 @@ def _plot(path: Path, records: list[dict], loads: list[str]) -> None:
         axes[0].legend(fontsize=7)
     for k, (job, name, p) in enumerate(fits):
         low, high = p['interval_95']
-        axes[2].errorbar([p['estimate']], [k], xerr=[[p['estimate'] - low], [high - p['estimate']]],
-                         fmt='o', capsize=3)
-    axes[2].set_yticks(range(len(fits)), [f'{job}\n{name.split(".")[-1]}' for job, name, _ in fits],
-                       fontsize=6)
+        axes[2].errorbar([p['estimate']], [k], fmt='o', capsize=3,
+                         xerr=[[p['estimate'] - low], [high - p['estimate']]])
+    axes[2].set_yticks(range(len(fits)),
+                       [f'{job}\n{name.split(".")[-1]}' for job, name, _ in fits], fontsize=6)
     axes[2].set_xlabel('identified value, 95 % interval')
     axes[2].grid(True, alpha=0.3)
     fig.tight_layout()
