@@ -20,8 +20,8 @@ GVS statics of rod-driven soft continuum robots: the flat public API.
     solver = StaticsSolver(StaticsProblem(model, Scene(gravity=[9.81, 0, 0])))
     result = solver.solve([0.150, 0.160, 0.180, 0.310, 0.310, 0.340]).require()
 
-The names live in the layer packages (``maths``, ``gvs``, ``cores``, ``offline``) and are
-loaded on first use, so ``import rdsr_model`` stays cheap and pulls in no optional package.
+The names live in the layer packages (``maths``, ``gvs``, ``cores``, ``offline``, ``batch``) and
+are loaded on first use, so ``import rdsr_model`` stays cheap and pulls in no optional package.
 """
 
 import importlib
@@ -76,6 +76,11 @@ _API = {
     'read_session': 'offline.identification',
     'read_table': 'offline.identification',
     'write_overlay': 'offline.identification',
+    'load_plan': 'batch.plan',              # the batch layer; Dask only when a batch runs
+    'PlanError': 'batch.plan',
+    'run_batch': 'batch.run',
+    'SchedulerError': 'batch.run',
+    'run_job': 'batch.jobs',
 }
 __all__ = sorted(_API)
 

@@ -445,10 +445,10 @@ def report_command(args) -> int:
 
 def batch_command(args) -> int:
     """Run a batch plan; exit 1 if a job failed."""
-    try:
-        from .batch.run import SchedulerError, run_batch
-    except ImportError as err:
-        raise ValueError(f"batch: needs the Dask extra (pip install '.[batch]'): {err}")
+    import importlib.util
+    if importlib.util.find_spec('distributed') is None:
+        raise ValueError("batch: needs Dask distributed: pip install '.[batch]'")
+    from .batch.run import SchedulerError, run_batch
     if not 0 < args.connect_timeout <= 3600:
         raise ValueError(f'--connect-timeout: {args.connect_timeout:g}; accepted range (0, 3600]')
     if args.workers is not None and args.scheduler:

@@ -94,7 +94,7 @@ def expand(entry, base: Path, where: str) -> list[dict]:
     if not isinstance(product, dict):
         raise PlanError(f'{where}: product: expected a mapping key: [values]')
     for key in list(entry) + list(product):
-        if key not in fields and key not in COMMON:
+        if key not in fields and (key not in COMMON or key in product):
             raise PlanError(f'{where}: unknown key {key!r} for kind {kind}; accepted '
                             + ', '.join(sorted(fields)))
     axes, fixed = {}, {}
