@@ -16,6 +16,10 @@
 
 import sys
 
-from .cli import main
+from .resources import one_blas_thread
+
+one_blas_thread()      # before numpy loads BLAS: small matrices, see resources.py
+
+from .cli import main  # noqa: E402
 
 sys.exit(main())

@@ -12,10 +12,11 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Locate the package's bundled config files (source tree, pip or colcon install)."""
+"""Locate the package's bundled config files (source tree, pip or colcon install); BLAS threads."""
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -52,3 +53,18 @@ def config_dir() -> Path:
 def config_path(name: str) -> Path:
     """Return the path of a bundled config file."""
     return config_dir() / name
+
+
+BLAS_THREADS = ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS')
+
+
+def one_blas_thread() -> None:
+    """
+    Run BLAS on one thread unless the environment says otherwise; call before numpy loads.
+
+    The package's matrices are small (tens of rows): BLAS threads only add latency, and on a
+    busy machine an OpenBLAS pool turned 5 us solves into milliseconds (a replay of the
+    bundled session took 212 s instead of 5.5 s). The nodes and the command line call it.
+    """
+    for variable in BLAS_THREADS:
+        os.environ.setdefault(variable, '1')

@@ -37,7 +37,7 @@ ALLOWED = {
     'resources': set(),
     'cli': {'maths', 'gvs', 'cores', 'offline', 'resources', 'batch'},
     'batch': {'maths', 'gvs', 'cores', 'offline', 'resources', 'cli'},   # runs CLI commands
-    '__main__': {'cli'},
+    '__main__': {'cli', 'resources'},
     '__init__': set(),          # its public names are loaded lazily, by name
 }
 # resources.py asks ament_index_python for the installed share folder when it is there, and falls

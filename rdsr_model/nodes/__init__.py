@@ -14,10 +14,6 @@
 
 """The rclpy nodes: thin layers over the cores, and the only place that imports ROS."""
 
-import os
+from ..resources import one_blas_thread
 
-# The nodes' matrices are small (tens of rows): BLAS threads only add latency, and on a loaded
-# machine an OpenBLAS thread pool can turn a 5 us solve into milliseconds. One thread each,
-# unless the environment says otherwise; set before numpy loads BLAS.
-for _variable in ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS'):
-    os.environ.setdefault(_variable, '1')
+one_blas_thread()      # before numpy loads BLAS: small matrices, see resources.py
