@@ -144,3 +144,27 @@ def test_matrix_to_quaternion_round_trips_every_case():
     assert np.allclose(np.abs(np.sum(got * quats, axis=1)), 1.0, atol=1e-12)
     assert np.allclose([quaternion_to_matrix(q) for q in got], mats, atol=1e-12)
     assert matrix_to_quaternion(np.eye(3)).shape == (4,)
+
+
+def test_compiled_matrix_to_quaternion_matches_numpy():
+    pytest.importorskip('numba', reason='numba not installed: only the numpy path runs')
+    from scipy.spatial.transform import Rotation
+
+    from rdsr_model.maths import rotations
+    from rdsr_model.maths.rotations_numba import matrices_to_quaternions
+
+    rng = np.random.default_rng(9)
+    mats = Rotation.random(500, random_state=9).as_matrix()
+    # Each of Shepperd's four branches, half turns, ties between diagonals, tiny angles.
+    angles = np.r_[np.pi, np.pi - 1e-9, 1e-12, 0.5 * np.pi]
+    axes = np.vstack([np.eye(3), [[1, 1, 0], [1, 1, 1]], rng.normal(size=(3, 3))])
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    turns = Rotation.from_rotvec((angles[:, None, None] * axes[None]).reshape(-1, 3))
+    mats = np.vstack([mats, turns.as_matrix(), np.eye(3)[None]]).reshape(13, -1, 3, 3)
+    reference = rotations.matrix_to_quaternion_numpy(mats)
+    compiled = np.empty((mats[..., 0, 0].size, 4))
+    matrices_to_quaternions(mats.reshape(-1, 3, 3), compiled)
+    assert np.max(np.abs(compiled.reshape(reference.shape) - reference)) <= 1e-12
+    assert rotations.matrix_to_quaternion(mats).shape == (13, mats.shape[1], 4)
+    if rotations.compiled_quaternions():
+        assert np.max(np.abs(rotations.matrix_to_quaternion(mats) - reference)) <= 1e-12

@@ -113,3 +113,34 @@ def test_stamp_fields_outside_their_types_are_rejected():
 def test_numbers_for_diagnostics_never_read_inf_or_nan():
     assert msgs.number(1.5) == '1.500e+00'
     assert msgs.number(float('inf')) == msgs.number(float('nan')) == 'none'
+
+
+def test_rclpy_poses_built_by_slots_equal_those_built_by_fields():
+    serialization = pytest.importorskip('rclpy.serialization', reason='rclpy not installed')
+    factory = msgs.MessageFactory.for_rclpy()
+    try:
+        pose_class = factory.message_class('geometry_msgs/msg/PoseArray')
+    except ImportError:
+        pytest.skip('geometry_msgs not importable')
+    rng = np.random.default_rng(4)
+    xyz, quaternions = rng.normal(size=(7, 3)), rng.normal(size=(7, 4))
+    fast = factory.poses(xyz, quaternions)
+    by_fields = msgs.MessageFactory.for_rclpy()
+    by_fields._raw_slots = _AlwaysFalse()     # the public-field path, as for other layouts
+    slow = by_fields.poses(xyz, quaternions)
+    assert factory._plain(factory.message_class('geometry_msgs/msg/Pose'))
+    assert fast == slow and [type(p) for p in fast] == [type(p) for p in slow]
+    assert fast[3].orientation.w == quaternions[3, 3] and fast[6].position.y == xyz[6, 1]
+    assert factory.points(xyz) == by_fields.points(xyz)
+    # The C conversion rclpy publishes with reads them as it reads the others.
+    header = msgs.header(factory, 5, 'base_link')
+    assert (serialization.serialize_message(pose_class(header=header, poses=fast))
+            == serialization.serialize_message(pose_class(header=header, poses=slow)))
+
+
+class _AlwaysFalse(dict):
+    def __contains__(self, key):
+        return True
+
+    def __getitem__(self, key):
+        return False

@@ -52,6 +52,7 @@ class MessageFactory:
         # rclpy messages construct every field by default, so filling them in place is the
         # cheap way to build many small ones; rosbags dataclasses need every field up front.
         self._fill_in_place = False
+        self._raw_slots: dict[type, bool] = {}
 
     @classmethod
     def for_rclpy(cls) -> 'MessageFactory':
@@ -103,9 +104,12 @@ class MessageFactory:
     def points(self, xyz: np.ndarray) -> list:
         """Build geometry_msgs/Point messages from rows x, y, z."""
         rows = np.asarray(xyz, dtype=float).tolist()
+        point = self.message_class('geometry_msgs/msg/Point')
         if not self._fill_in_place:
-            return [self.new('geometry_msgs/msg/Point', x=x, y=y, z=z) for x, y, z in rows]
-        point, out = self.message_class('geometry_msgs/msg/Point'), []
+            return [point(x=x, y=y, z=z) for x, y, z in rows]
+        if self._plain(point):
+            return [_raw_point(point, x, y, z) for x, y, z in rows]
+        out = []
         for x, y, z in rows:
             p = point()
             p.x, p.y, p.z = x, y, z
@@ -116,13 +120,24 @@ class MessageFactory:
         """Build geometry_msgs/Pose messages from positions and quaternions (x, y, z, w)."""
         rows = zip(np.asarray(xyz, dtype=float).tolist(),
                    np.asarray(quaternions, dtype=float).tolist())
+        pose = self.message_class('geometry_msgs/msg/Pose')
+        point = self.message_class('geometry_msgs/msg/Point')
+        quaternion = self.message_class('geometry_msgs/msg/Quaternion')
         if not self._fill_in_place:
-            return [self.new('geometry_msgs/msg/Pose',
-                             position=self.new('geometry_msgs/msg/Point', x=p[0], y=p[1], z=p[2]),
-                             orientation=self.new('geometry_msgs/msg/Quaternion', x=q[0], y=q[1],
-                                                  z=q[2], w=q[3]))
-                    for p, q in rows]
-        pose, out = self.message_class('geometry_msgs/msg/Pose'), []
+            return [pose(position=point(x=x, y=y, z=z),
+                         orientation=quaternion(x=qx, y=qy, z=qz, w=qw))
+                    for (x, y, z), (qx, qy, qz, qw) in rows]
+        if self._plain(pose) and self._plain(point) and self._plain(quaternion):
+            new, out = object.__new__, []
+            for (x, y, z), (qx, qy, qz, qw) in rows:
+                o = new(quaternion)
+                o._check_fields, o._x, o._y, o._z, o._w = False, qx, qy, qz, qw
+                m = new(pose)
+                m._check_fields, m._position, m._orientation = (
+                    False, _raw_point(point, x, y, z), o)
+                out.append(m)
+            return out
+        out = []
         for (x, y, z), (qx, qy, qz, qw) in rows:
             m = pose()
             position, orientation = m.position, m.orientation
@@ -131,6 +146,22 @@ class MessageFactory:
             out.append(m)
         return out
 
+    def _plain(self, cls: type) -> bool:
+        """
+        Tell whether an rclpy class keeps each field f in a slot '_f' (rosidl_generator_py's).
+
+        Then its messages can be built by writing the slots, which skips the constructor and
+        the setters' checks (the values written are of the field types already); a class laid
+        out otherwise is built through its public fields.
+        """
+        if cls not in self._raw_slots:
+            fields = getattr(cls, '_fields_and_field_types', None)
+            slots = set(getattr(cls, '__slots__', ()))
+            self._raw_slots[cls] = (
+                fields is not None and {'_check_fields'} | {'_' + f for f in fields} == slots
+                and getattr(cls(), '_check_fields', True) is False)
+        return self._raw_slots[cls]
+
     def floats(self, values) -> Any:
         """Convert values to this backend's float64[] field type."""
         return self._sequence(values)
@@ -138,6 +169,13 @@ class MessageFactory:
     def byte(self, value: int) -> Any:
         """Convert an int to this backend's byte field type (diagnostic levels)."""
         return self._byte(value)
+
+
+def _raw_point(cls: type, x: float, y: float, z: float) -> Any:
+    """Return an rclpy Point (or Vector3) built by writing its slots (see ``_plain``)."""
+    p = object.__new__(cls)
+    p._check_fields, p._x, p._y, p._z = False, x, y, z
+    return p
 
 
 def _default(typestore, detail):

@@ -16,7 +16,26 @@
 
 from __future__ import annotations
 
+import os
+
 import numpy as np
+
+
+def _load_kernel():
+    """Return the compiled matrix-to-quaternion kernel, or None without numba."""
+    try:
+        from .rotations_numba import matrices_to_quaternions
+    except ImportError:
+        return None
+    return matrices_to_quaternions
+
+
+_KERNEL = _load_kernel() if os.environ.get('RDSR_MODEL_NUMBA', '1') != '0' else None
+
+
+def compiled_quaternions() -> bool:
+    """Return whether ``matrix_to_quaternion`` runs compiled (numba present, not disabled)."""
+    return _KERNEL is not None
 
 
 def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
@@ -34,6 +53,22 @@ def quaternion_to_matrix(q: np.ndarray) -> np.ndarray:
 def matrix_to_quaternion(r: np.ndarray) -> np.ndarray:
     """
     Convert rotation matrices (..., 3, 3) to quaternions (..., 4) x, y, z, w with w >= 0.
+
+    Compiled when numba is present (unless RDSR_MODEL_NUMBA=0), else
+    :func:`matrix_to_quaternion_numpy`, the reference; both give the same numbers.
+    """
+    if _KERNEL is None:
+        return matrix_to_quaternion_numpy(r)
+    r = np.asarray(r, dtype=float)
+    flat = np.ascontiguousarray(r.reshape(-1, 3, 3))
+    out = np.empty((flat.shape[0], 4))
+    _KERNEL(flat, out)
+    return out.reshape(r.shape[:-2] + (4,))
+
+
+def matrix_to_quaternion_numpy(r: np.ndarray) -> np.ndarray:
+    """
+    Convert rotation matrices (..., 3, 3) to quaternions (..., 4) x, y, z, w; numpy only.
 
     Shepperd's method, vectorised: the symmetric matrix M = 4 q q^T has the diagonal
     (1 + r00 - r11 - r22, ..., 1 + trace) and off-diagonals r_ij + r_ji and r_kj - r_jk, all
