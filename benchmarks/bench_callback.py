@@ -40,6 +40,7 @@ for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
 import argparse  # noqa: E402
 import gc  # noqa: E402
 import time  # noqa: E402
+import tracemalloc  # noqa: E402
 from collections import defaultdict  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -240,7 +241,47 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
     parts = np.sum([times[part] for part in _ALL_PARTS], axis=0)
     other = np.array(total) - parts
     print(f'{"  not in a part above":40s} {median_us(other):10.1f} {1e6 * np.mean(other):9.1f}')
+    allocations(core, [command(k)[0] for k in range(20 + steps, 40 + steps)])
     builders(factory, core, steps)
+
+
+def allocations(core, messages: list) -> None:
+    """Print the numba runtime allocations and the Python heap peak of warm callbacks."""
+    try:
+        from numba.core.runtime import _nrt_python, rtsys
+    except ImportError:
+        print('numba not installed: no runtime allocations to count')
+        return
+    est = core.estimator
+    solve, in_solve = est.selector.solve, []
+
+    def counted(*args):
+        before = rtsys.get_allocation_stats().alloc
+        try:
+            return solve(*args)
+        finally:
+            in_solve.append(rtsys.get_allocation_stats().alloc - before)
+
+    _nrt_python.memsys_enable_stats()
+    est.selector.solve = counted
+    whole, peaks = [], []
+    tracemalloc.start()
+    try:
+        for msg in messages:
+            current = tracemalloc.get_traced_memory()[0]
+            tracemalloc.reset_peak()
+            before = rtsys.get_allocation_stats().alloc
+            core.on_rod_lengths(msg)
+            whole.append(rtsys.get_allocation_stats().alloc - before)
+            peaks.append(tracemalloc.get_traced_memory()[1] - current)
+    finally:
+        tracemalloc.stop()
+        _nrt_python.memsys_disable_stats()
+        del est.selector.solve
+    print(f'numba runtime allocations per callback: median {np.median(whole):.0f} '
+          f'(in the solve {np.median(in_solve):.0f}; each array argument of a kernel call '
+          f'counts one); Python heap peak per callback (tracemalloc): median '
+          f'{np.median(peaks) / 1024:.1f} KiB')
 
 
 def factory_name(factory: msgs.MessageFactory) -> str:

@@ -44,6 +44,10 @@ class StatusReporter:
         self.last_error = ''
         self._last_ok: int | None = None     # stamp of the last OK status published
 
+    def would_publish(self, stamp: int, level: int) -> bool:
+        """Tell whether ``report`` would publish a status of ``level`` at ``stamp`` now."""
+        return level != msgs.OK or msgs.due(stamp, self._last_ok, self.period)
+
     def report(self, stamp: int, level: int, message: str, values: dict) -> None:
         """Publish a status with ``values`` (and the last error), unless an OK comes too soon."""
         if level != msgs.OK:

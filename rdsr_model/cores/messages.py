@@ -19,11 +19,18 @@ A ``MessageFactory`` builds messages by type name ('sensor_msgs/msg/JointState')
 for one backend and always gives every field: fields the caller leaves out get
 their defaults. Readers only use field access, so they take either backend's
 messages.
+
+Every builder returns new message objects, none shared with an earlier message: a
+``publish`` callback may keep what it is given (the offline replay writes it to a bag later,
+recorders keep it), so a message reused after publish would change under its keeper. The
+builders are cheap instead: rclpy Poses and Points are built by writing their slots (see
+``MessageFactory._plain``), rosbags ones by calling their classes with every field.
 """
 
 from __future__ import annotations
 
 import importlib
+import math
 import time
 from typing import Any, Callable
 
@@ -299,16 +306,17 @@ def values_by_name(msg, names: list[str], field: str = 'position',
     values = np.asarray(getattr(msg, field), dtype=float).reshape(-1)
     if values.size != len(given):
         raise ValueError(f'{field}: {values.size} values for {len(given)} names')
-    if len(set(given)) != len(given):
+    by_name = dict(zip(given, values.tolist()))
+    if len(by_name) != len(given):
         raise ValueError(f'name: duplicate names in {given}')
-    unknown = sorted(set(given) - set(names))
-    missing = [n for n in names if n not in given]
-    if unknown or (missing and not partial) or not given:
-        raise ValueError(f'name: unknown {unknown}, missing {missing}; expected {names}')
-    by_name = dict(zip(given, values))
-    bad = [n for n in names if n in by_name and not np.isfinite(by_name[n])]
-    if bad:
-        raise ValueError(f'{field}[{bad[0]}]: not a finite number')
+    if given != names or not given:
+        unknown = sorted(set(given) - set(names))
+        missing = [n for n in names if n not in by_name]
+        if unknown or (missing and not partial) or not given:
+            raise ValueError(f'name: unknown {unknown}, missing {missing}; expected {names}')
+    for n in names:
+        if n in by_name and not math.isfinite(by_name[n]):
+            raise ValueError(f'{field}[{n}]: not a finite number')
     return np.array([by_name.get(n, np.nan) for n in names])
 
 

@@ -340,6 +340,8 @@ class ModelCore:
     ) -> None:
         """Publish the statics status (also used by the transports for unexpected errors)."""
         self.failed += level == msgs.ERROR
+        if not self.status.would_publish(stamp, level):
+            return      # an OK too soon after the last: its values would be dropped
         values = {
             'load': load_state or 'n/a',
             'has_estimate': self.last_good is not None,

@@ -116,7 +116,8 @@ def _gemv(out, a, x, alpha, transpose_a):
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def _exp(xi):
+def _exp(xi, g, w, w2):
+    """Set g = exp(xi^) (4, 4); w, w2 (3, 3) are scratch (no allocation)."""
     t2 = xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2
     theta = np.sqrt(t2)
     if theta < SERIES_THRESHOLD:
@@ -124,11 +125,11 @@ def _exp(xi):
     else:
         s = np.sin(theta)
         a, b, c = s / theta, (1.0 - np.cos(theta)) / t2, (theta - s) / (t2 * theta)
-    w = np.zeros((3, 3))
+    w[:] = 0.0
     _skew(xi, w, 0, 0)
-    w2 = np.zeros((3, 3))
+    w2[:] = 0.0
     _gemm(w2, w, w, 1.0, False)
-    g = np.zeros((4, 4))
+    g[:] = 0.0
     for i in range(3):
         for j in range(3):
             g[i, j] = a * w[i, j] + b * w2[i, j]
@@ -136,14 +137,13 @@ def _exp(xi):
         g[i, i] += 1.0
         g[i, 3] += xi[3 + i]
     g[3, 3] = 1.0
-    return g
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def _adjoint_inverse(g):
-    """[[R^T, 0], [-R^T p~, R^T]]."""
-    out = np.zeros((6, 6))
-    p = np.zeros((3, 3))
+def _adjoint_inverse(g, out, p):
+    """Set out = [[R^T, 0], [-R^T p~, R^T]] (6, 6); p (3, 3) is scratch."""
+    out[:] = 0.0
+    p[:] = 0.0
     _skew(g[:3, 3], p, 0, 0)
     for i in range(3):
         for j in range(3):
@@ -153,7 +153,6 @@ def _adjoint_inverse(g):
             for k in range(3):
                 acc += g[k, i] * p[k, j]
             out[3 + i, j] = -acc
-    return out
 
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')
@@ -223,9 +222,12 @@ def station_poses_kernel(parent, phi1, phi2, half_length, commutator, rest, col_
     xi1 = np.zeros(6)
     xi2 = np.zeros(6)
     omega = np.zeros(6)
+    g = np.zeros((4, 4))
+    scratch = np.zeros((2, 3, 3))
     for s in range(1, stations):
         _zanna_step(tree, s, q, xi1, xi2, omega)
-        _gemm(poses[s], poses[tree.parent[s]], _exp(omega), 1.0, False)
+        _exp(omega, g, scratch[0], scratch[1])
+        _gemm(poses[s], poses[tree.parent[s]], g, 1.0, False)
     return poses
 
 
@@ -251,6 +253,8 @@ def _forward(tree, q, base, want_jacobian):
     s_vec = np.zeros((stations, 6, wide))
     xi1 = np.zeros(6)
     xi2 = np.zeros(6)
+    g = np.zeros((4, 4))
+    scratch = np.zeros((3, 3, 3))
     for s in range(1, stations):
         lo, hi = tree.col_lo[s], tree.col_hi[s]
         phi1, phi2 = tree.phi1[s, :, lo:hi], tree.phi2[s, :, lo:hi]
@@ -263,8 +267,8 @@ def _forward(tree, q, base, want_jacobian):
         if tree.commutator[s] != 0.0:
             _ad_apply(d_om, xi1, phi2, tree.commutator[s])
             _ad_apply(d_om, xi2, phi1, -tree.commutator[s])
-        g = _exp(omega[s])
-        ad_inv[s] = _adjoint_inverse(g)
+        _exp(omega[s], g, scratch[0], scratch[1])
+        _adjoint_inverse(g, ad_inv[s], scratch[2])
         _gemm(poses[s], poses[tree.parent[s]], g, 1.0, False)
         theta = np.sqrt(omega[s, 0] ** 2 + omega[s, 1] ** 2 + omega[s, 2] ** 2)
         _tangent_coefficients(theta, coef_c[s], coef_d[s])
@@ -436,7 +440,8 @@ def _load_jacobian(tree, omega, d_omega, coef_c, coef_d, ad_powers, s_vec, wrenc
         if tree.commutator[s] != 0.0:
             t_w[:] = 0.0
             for m in range(5):
-                t_w += coef_c[s, m] * duals[m]
+                for i in range(6):
+                    t_w[i] += coef_c[s, m] * duals[m, i]
             m1 = m_phi1[:, :w]
             m1[:] = 0.0
             _coad_apply(m1, t_w, tree.phi1[s, :, lo:hi], 1.0)
