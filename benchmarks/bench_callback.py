@@ -176,14 +176,16 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
     est = core.estimator
     model = est.model
     stamp0 = 10**9
-    assert core.on_tip_wrench(msgs.wrench_stamped(factory, stamp0, 'base_link',
-                                                  [200 * GRAM_FORCE, 0, 0, 0, 0, 0]))
-    lengths = commands(model, steps + 20, np.random.default_rng(seed))
+    lengths = commands(model, steps + 40, np.random.default_rng(seed))
     names = [rod.name for rod in model.rods if rod.actuated]
     period = 2_000_000   # 500 Hz stamps: markers every 17th command, diagnostics every 50th
 
     def command(k):
+        """Return command k; the tip load (the same) comes again every 50 (never stale)."""
         stamp = stamp0 + k * period
+        if k % 50 == 0:
+            assert core.on_tip_wrench(msgs.wrench_stamped(
+                factory, stamp, 'base_link', [200 * GRAM_FORCE, 0, 0, 0, 0, 0]))
         return msgs.joint_state(factory, stamp, names, position=lengths[k]), stamp
 
     for k in range(20):             # warm: the strain decision, first solves
@@ -203,7 +205,14 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
         originals[name] = getattr(module, attr)
         setattr(module, attr, timers.wrap(labels[name], originals[name]))
     solve, report = est.selector.solve, core.report
-    est.selector.solve = timers.wrap('solve', solve)
+    rungs = []
+
+    def solved(*args):
+        selection = solve(*args)
+        rungs.append((selection.result.problem.dof, selection.decided))
+        return selection
+
+    est.selector.solve = timers.wrap('solve', solved)
     core.report = timers.wrap('diagnostics', report)
     core._load_for = timers.wrap('input: command, tip load', core._load_for)
     for rung in est.rungs.values():
@@ -213,11 +222,12 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
     gc.collect()
     try:
         for k in range(20, 20 + steps):
-            msg, _ = command(k)
+            msg, msg_stamp = command(k)
             kept.clear()
             t0 = time.perf_counter()
             assert core.on_rod_lengths(msg), core.last_error
             total.append(time.perf_counter() - t0)
+            assert model_core.ModelCore._load_for(core, msg_stamp)[0] == 'base'  # not stale
             timers.flush()
     finally:
         for name, (module, attr) in wrapped.items():
@@ -226,9 +236,11 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
         del core._load_for
         for rung in est.rungs.values():
             del rung.sampler.shape, rung.validity.warnings
-    selection = est.selector.rung(est.selector.current)
-    print(f'\n## {factory_name(factory)} messages, strains {strains} '
-          f'({selection.strains.label()}, {selection.model.dof} DOF), {steps} warm 1 mm steps')
+    used = ', '.join(f'{dof} DOF {n}x' for dof, n in
+                     zip(*np.unique([dof for dof, _ in rungs], return_counts=True)))
+    decided = sum(d for _, d in rungs)
+    print(f'\n## {factory_name(factory)} messages, strains {strains}, {steps} warm 1 mm steps: '
+          f'solved on {used}; {decided} with a strain decision (in the solve)')
     print(f'{"part":40s} {"median us":>10s} {"mean us":>9s}')
     times = timers.times
     for part in _ALL_PARTS:
@@ -241,11 +253,11 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
     parts = np.sum([times[part] for part in _ALL_PARTS], axis=0)
     other = np.array(total) - parts
     print(f'{"  not in a part above":40s} {median_us(other):10.1f} {1e6 * np.mean(other):9.1f}')
-    allocations(core, [command(k)[0] for k in range(20 + steps, 40 + steps)])
+    allocations(core, command, range(20 + steps, 40 + steps))
     builders(factory, core, steps)
 
 
-def allocations(core, messages: list) -> None:
+def allocations(core, command, steps) -> None:
     """Print the numba runtime allocations and the Python heap peak of warm callbacks."""
     try:
         from numba.core.runtime import _nrt_python, rtsys
@@ -267,11 +279,12 @@ def allocations(core, messages: list) -> None:
     whole, peaks = [], []
     tracemalloc.start()
     try:
-        for msg in messages:
+        for k in steps:
+            msg = command(k)[0]
             current = tracemalloc.get_traced_memory()[0]
             tracemalloc.reset_peak()
             before = rtsys.get_allocation_stats().alloc
-            core.on_rod_lengths(msg)
+            assert core.on_rod_lengths(msg), core.last_error
             whole.append(rtsys.get_allocation_stats().alloc - before)
             peaks.append(tracemalloc.get_traced_memory()[1] - current)
     finally:
@@ -324,6 +337,14 @@ def builders(factory: msgs.MessageFactory, core, repeats: int) -> None:
               f'{"" if same else "  DIFFERENT RESULTS"}')
     print(f'{"the four per-command outputs":40s} {1e6 * old_sum:10.1f} {1e6 * new_sum:9.1f} '
           f'{old_sum / new_sum:6.2f}')
+    if factory._fill_in_place:
+        # What rclpy's publish does first (the C conversion), without DDS.
+        from rclpy.serialization import serialize_message
+        built, before = cases[0][1](), cases[0][2]()
+        t_new = _median_call(lambda: serialize_message(built), repeats)
+        t_old = _median_call(lambda: serialize_message(before), repeats)
+        print(f'{"serialise the PoseArray (rclpy)":40s} {1e6 * t_old:10.1f} {1e6 * t_new:9.1f} '
+              f'{t_old / t_new:6.2f}')
 
 
 def _median_call(fn, repeats: int) -> float:
