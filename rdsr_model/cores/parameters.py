@@ -151,6 +151,22 @@ LENGTH_RATIOS = (   # plausible measured sensor lengths: the sensor and estimato
                   'longest plausible measured length, as a multiple of the rest length; '
                   'longer channels are flagged and left out', 1.0, 1000.0),
 )
+GRAVITY = (   # the model, estimator and inverse nodes' gravity
+    ParameterSpec('gravity_enabled', False, 'simulate gravity'),
+    ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)', high=100.0),
+)
+TIP_LOAD = (   # the tip_wrench input of the model and inverse nodes
+    ParameterSpec('tip_load_enabled', True, 'solve under the tip_wrench messages'),
+    ParameterSpec('max_tip_force', 100.0,
+                  'largest accepted tip force magnitude (N); larger tip_wrench messages are '
+                  'rejected', 1e-3, 1e4),
+    ParameterSpec('max_tip_moment', 10.0,
+                  'largest accepted tip moment magnitude (N m); larger tip_wrench messages are '
+                  'rejected', 1e-4, 1e3),
+    ParameterSpec('load_timeout', 0.5,
+                  'a tip load older than this (s, by stamps) is stale: solved without it',
+                  0.0, 3600.0),
+)
 MODEL_PARAMETERS = (
     ParameterSpec(
         'robot_description', '', 'robot description YAML; empty: the bundled two-module robot'
@@ -173,24 +189,14 @@ MODEL_PARAMETERS = (
                   nonempty=True),
     ParameterSpec('tip_frame', 'rdsr_tip', 'frame of follower tip loads; not the base frame',
                   nonempty=True),
-    ParameterSpec('gravity_enabled', False, 'simulate gravity'),
-    ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)', high=100.0),
-    ParameterSpec('tip_load_enabled', True, 'use the tip_wrench messages'),
-    ParameterSpec('max_tip_force', 100.0,
-                  'largest accepted tip force magnitude (N); larger tip_wrench messages are '
-                  'rejected', 1e-3, 1e4),
-    ParameterSpec('max_tip_moment', 10.0,
-                  'largest accepted tip moment magnitude (N m); larger tip_wrench messages are '
-                  'rejected', 1e-4, 1e3),
+    *GRAVITY,
+    *TIP_LOAD,
     ParameterSpec('min_rod_length_ratio', 0.5,
                   'shortest accepted rod-length command, as a fraction of its rest length',
                   0.05, 1.0),
     ParameterSpec('max_rod_length_ratio', 2.0,
                   'longest accepted rod-length command, as a multiple of its rest length',
                   1.0, 10.0),
-    ParameterSpec(
-        'load_timeout', 0.5, 'a tip load older than this (s) is stale and ignored', 0.0, 3600.0
-    ),
     ParameterSpec('strains', 'auto',
                   'strain preset: auto (the cheapest within strain_tolerance of full), paper '
                   "(the paper's 18 DOF), full (all six strains), custom (the *_order, intervals "
@@ -286,8 +292,7 @@ ESTIMATOR_PARAMETERS = (
                   choices=('force', 'wrench')),
     ParameterSpec('strains', 'medium', "the estimator's strain preset",
                   choices=('paper', 'shear', 'medium', 'full')),
-    ParameterSpec('gravity_enabled', False, 'simulate gravity'),
-    ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)', high=100.0),
+    *GRAVITY,
     ParameterSpec('sensor_noise', _ESTIMATOR_DEFAULTS.sensor_noise,
                   'standard deviation of a measured sensor length (m)', 1e-7, 0.01),
     ParameterSpec('rod_force_noise', _ESTIMATOR_DEFAULTS.rod_force_noise,
@@ -337,18 +342,8 @@ INVERSE_PARAMETERS = (
     ParameterSpec('strains', 'medium', "the inverse's strain preset (medium: within 0.6 mm of "
                   'full under load; paper: fast, but tens of mm off)',
                   choices=('paper', 'shear', 'medium', 'full')),
-    ParameterSpec('gravity_enabled', False, 'simulate gravity'),
-    ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)', high=100.0),
-    ParameterSpec('tip_load_enabled', True, 'solve under the tip_wrench messages'),
-    ParameterSpec('max_tip_force', 100.0,
-                  'largest accepted tip force magnitude (N); larger tip_wrench messages are '
-                  'rejected', 1e-3, 1e4),
-    ParameterSpec('max_tip_moment', 10.0,
-                  'largest accepted tip moment magnitude (N m); larger tip_wrench messages are '
-                  'rejected', 1e-4, 1e3),
-    ParameterSpec('load_timeout', 0.5,
-                  'a tip load older than this (s, by stamps) is stale: solved without it',
-                  0.0, 3600.0),
+    *GRAVITY,
+    *TIP_LOAD,
     ParameterSpec('min_rod_length_ratio', _INVERSE_DEFAULTS.min_length_ratio,
                   'shortest rod an answer may command, as a fraction of its rest length',
                   0.5, 1.0),
