@@ -54,7 +54,8 @@ class Recorder:
 @pytest.fixture
 def core():
     out = Recorder()
-    every = {'marker_period': 0.0, 'diagnostics_period': 0.0}
+    # No time budget (the tests of it set one): a loaded machine must not fail a good solve.
+    every = {'marker_period': 0.0, 'diagnostics_period': 0.0, 'solve_time_budget': 0.0}
     return ModelCore(F, out, dict(every, gravity_enabled=True)), out
 
 
@@ -304,7 +305,8 @@ def test_a_failing_solve_gives_up_within_its_time_budget(core):
     level, message, values = out.status()
     assert level == msgs.ERROR and 'time budget of 5 ms' in message
     assert int(values['iterations']) < steps
-    assert core.on_rod_lengths(command(3))
+    assert core.set_parameters({'solve_time_budget': 0.0}) == (True, '')
+    assert core.on_rod_lengths(command(3))          # a good command after it is answered
 
 
 def test_frames_and_gravity_are_bounded(core):

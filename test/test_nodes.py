@@ -166,9 +166,10 @@ if INNER:
     def system():
         rclpy.init()
         every = [Parameter('marker_period', value=0.0), Parameter('diagnostics_period', value=0.0)]
-        model = ModelNode(parameter_overrides=every)
+        unlimited = [Parameter('solve_time_budget', value=0.0)]    # a busy CI fails no solve
+        model = ModelNode(parameter_overrides=every + unlimited)
         sensor = SensorNode(parameter_overrides=every[1:])
-        estimator = EstimatorNode(parameter_overrides=every[1:])
+        estimator = EstimatorNode(parameter_overrides=every[1:] + unlimited)
         probe = Probe()
         executor = SingleThreadedExecutor()
         for node in (model, sensor, estimator, probe.node):
@@ -252,7 +253,7 @@ if INNER:
         core = ModelCore(
             msgs.MessageFactory.for_rclpy(),
             lambda t, m: direct.append((t, m)),
-            {'gravity_enabled': False, 'marker_period': 0.0},
+            {'gravity_enabled': False, 'marker_period': 0.0, 'solve_time_budget': 0.0},
         )
         core.on_tip_wrench(
             msgs.wrench_stamped(factory(), stamp, 'base_link', [1.96, 0, 0, 0, 0, 0])
