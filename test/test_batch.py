@@ -75,7 +75,7 @@ def test_a_plan_multiplies_out_its_products_and_globs(tmp_path):
 
 
 @pytest.mark.parametrize('jobs, message', [
-    ([{'kind': 'solve'}], 'jobs[0]: kind: '),
+    ([{'kind': 'study'}], "jobs[0]: kind: 'study'; accepted replay, session, identify, solve"),
     ([{'kind': 'session', 'seed': 'x'}], "jobs[0]: seed: 'x'; expected an integer"),
     ([{'kind': 'session', 'colour': 1}], "unknown key 'colour' for kind session"),
     ([{'kind': 'replay'}], 'jobs[0]: bag: required'),
@@ -240,3 +240,26 @@ def test_an_unreachable_scheduler_is_one_line_naming_it(tmp_path, capsys):
     assert status == 2
     assert err.startswith(f'rdsr_model: error: --scheduler {address}: cannot reach') and (
         err.count('\n') == 1), err
+
+
+def test_solve_jobs_are_study_cases_equal_to_single_solves(tmp_path, capsys):
+    """A product over strain fields and loads: one solve a job, as `solve --json` gives it."""
+    rods, gravity = '0.150,0.160,0.180,0.310,0.310,0.340', '9.81,0,0'
+    loads = ['0,0,1.96,0,0,0', '0,0,0,0,0,0']
+    plan = write_plan(tmp_path, [{'kind': 'solve', 'rods': rods, 'gravity': gravity,
+                                  'product': {'strains': ['paper', 'medium'],
+                                              'tip_wrench': loads}}])
+    out = tmp_path / 'out'
+    assert main(['batch', str(plan), '--out', str(out), '--workers', '1', '--quiet']) == 0
+    summary = json.loads((out / 'summary.json').read_text())
+    assert (summary['jobs'], summary['ok']) == (4, 4)
+    capsys.readouterr()
+    for row in summary['records']:
+        fields = record(out, row['id'])['fields']
+        assert main(['solve', '--rods', rods, '--gravity', gravity, '--strains',
+                     fields['strains'], '--tip-wrench', fields['tip_wrench'], '--json']) == 0
+        single = json.loads(capsys.readouterr().out)
+        batched = row['solve']
+        assert batched['strains'] == single['strains']['set'] and batched['stable']
+        assert batched['tip_position'] == pytest.approx(single['tip_position'], abs=1e-12)
+    assert '## Solves (study cases)' in (out / 'summary.md').read_text()

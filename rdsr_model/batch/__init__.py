@@ -18,7 +18,7 @@ Batch runs on Dask: many sessions, sweeps and fits, from a laptop to a cluster.
 ``python -m rdsr_model batch PLAN.yaml --out DIR [--scheduler ADDRESS] [--workers N]``
 
 The batch layer only schedules: every job runs the same CLI commands a user would run one by
-one (``replay``, ``simulate-session``, ``calibrate``, ``identify``), in a worker, so its
+one (``replay``, ``simulate-session``, ``calibrate``, ``identify``, ``solve``), in a worker, so its
 results are those commands' results. Needs the optional extra ``pip install '.[batch]'``.
 
 A plan (YAML; relative paths are against the plan's folder)::
@@ -36,6 +36,10 @@ A plan (YAML; relative paths are against the plan's folder)::
         product: {seed: [0, 1, 2], configurations: [5, 10]}   # Cartesian product: 6 jobs
         calibrate: true
         identify: robot.links.*.body.youngs_modulus
+      - kind: solve               # a study case: one scene on one strain field
+        product: {strains: [paper, medium, full], tip_wrench: ['0,0,1.96,0,0,0', '0,0,0,0,0,0']}
+        rods: 0.150,0.160,0.180,0.310,0.310,0.340
+        gravity: 9.81,0,0          # also: tip_frame, set, strain_tolerance, tolerance, ...
       - kind: identify            # fit description keys to a bag or a table
         data: {glob: 'bags/*'}
         keys: robot.links.*.body.youngs_modulus,robot.links.*.body.density

@@ -85,6 +85,8 @@ def run_job(job: dict, out: str) -> dict:
             break
         if argv[0] == 'identify':
             record['identify'] = _identify_results(stdout.getvalue())
+        if argv[0] == 'solve':
+            record['solve'] = _solve_results(stdout.getvalue())
     record['seconds'] = time.perf_counter() - started
     if record['status'] == 'ok':
         record.update(_report_results(scratch / 'report' / 'summary.json'))
@@ -113,6 +115,14 @@ def _identify_results(text: str) -> dict:
             'parameters': {name: {k: row[k] for k in ('estimate', 'std', 'interval_95',
                                                       'identifiable')}
                            for name, row in report['parameters'].items()}}
+
+
+def _solve_results(text: str) -> dict:
+    """Return what the summary needs of solve's JSON: the tip, the strains, stability, time."""
+    report = json.loads(text)
+    return {'tip_position': report['tip_position'], 'strains': report['strains']['set'],
+            'dof': report['strains']['dof'], 'stable': report['stable'],
+            'solve_time_s': report['solve_time_s'], 'iterations': report['iterations']}
 
 
 def _report_results(path: Path) -> dict:

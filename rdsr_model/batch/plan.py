@@ -30,7 +30,7 @@ from pathlib import Path
 
 from ..gvs.yaml_config import read_yaml
 
-KINDS = ('replay', 'session', 'identify')
+KINDS = ('replay', 'session', 'identify', 'solve')
 PLAN_KEYS = ('robot', 'params', 'retries', 'jobs')
 COMMON = {'kind': str, 'name': str, 'product': dict}
 BOOL, INT, FLOAT, TEXT, TEXTS = bool, int, float, str, list
@@ -42,8 +42,11 @@ FIELDS = {
     'identify': {'data': TEXT, 'keys': TEXT, 'set': TEXTS, 'strains': TEXT,
                  'calibration': TEXT, 'column': TEXT, 'tip_noise': FLOAT,
                  'sensor_noise': FLOAT, 'noise_known': BOOL, 'distro': TEXT},
+    'solve': {'rods': TEXT, 'tip_wrench': TEXT, 'tip_frame': TEXT, 'gravity': TEXT,
+              'strains': TEXT, 'strain_tolerance': FLOAT, 'strain_sensor_tolerance': FLOAT,
+              'set': TEXTS, 'tolerance': FLOAT},
 }
-REQUIRED = {'replay': ('bag',), 'session': (), 'identify': ('data', 'keys')}
+REQUIRED = {'replay': ('bag',), 'session': (), 'identify': ('data', 'keys'), 'solve': ()}
 PATHS = {'bag', 'calibration', 'data'}
 DEFAULT_RETRIES = 2
 
@@ -131,6 +134,13 @@ def expand(entry, base: Path, where: str) -> list[dict]:
 def steps(kind: str, fields: dict, shared: dict) -> list[list[str]]:
     """Return the CLI argument lists of one job, in order; ``{job}`` is its folder."""
     params = ['--params', shared['params']] if 'params' in shared else []
+    if kind == 'solve':         # a study case: one scene on one strain field
+        argv = ['solve', '--json'] + (['--robot', shared['robot']] if 'robot' in shared else [])
+        for item in fields.get('set', []):
+            argv += ['--set', item]
+        return [argv + _options(fields, ('rods', 'tip_wrench', 'tip_frame', 'gravity', 'strains',
+                                         'strain_tolerance', 'strain_sensor_tolerance',
+                                         'tolerance'))]
     if kind == 'identify':
         argv = ['identify', fields['data'], '--params', fields['keys'], '--json', '--quiet',
                 '--out', '{job}/fitted.yaml'] + _shared(shared)

@@ -43,7 +43,8 @@ def write_summary(out: str | Path, records: list[dict], elapsed_s: float,
         'skipped': sum(bool(r.get('skipped')) for r in records),
         'per_load': over,
         'records': [{k: r[k] for k in ('id', 'kind', 'status', 'reason', 'seconds',
-                                       'tip_error', 'sensor_error', 'identify', 'skipped')
+                                       'tip_error', 'sensor_error', 'identify', 'solve',
+                                       'skipped')
                      if k in r} for r in records],
     }
     (out / 'summary.json').write_text(json.dumps(summary, indent=2))
@@ -72,6 +73,16 @@ def _markdown(summary: dict, loads: list[str]) -> str:
                 lines.append(f"| {r['id']} | " + ' | '.join(cells) + ' |')
         cells = [f"{row['tip_mean_mm']:.2f}" for row in summary['per_load'].values()]
         lines.append('| **all jobs** | ' + ' | '.join(cells) + ' |')
+    solves = [r for r in summary['records'] if r.get('solve')]
+    if solves:
+        lines += ['', '## Solves (study cases)', '',
+                  '| job | strains (DOF) | tip x, y, z (mm) | stable | iterations | solve (ms) |',
+                  '| --- | --- | --- | --- | --- | --- |']
+        for r in solves:
+            p = r['solve']
+            tip = ', '.join(f'{1e3 * v:.3f}' for v in p['tip_position'])
+            lines.append(f"| {r['id']} | {p['strains']} ({p['dof']}) | {tip} | {p['stable']} "
+                         f"| {p['iterations']} | {1e3 * p['solve_time_s']:.2f} |")
     fits = [r for r in summary['records'] if r.get('identify')]
     if fits:
         lines += ['', '## Identified parameters (95 % intervals)', '',
