@@ -66,6 +66,7 @@ _API = {
     'MessageFactory': 'cores.messages',
     'ModelCore': 'cores.model_core',
     'SensorCore': 'cores.sensor_core',
+    'EstimatorCore': 'cores.estimator_core',
     'InverseCore': 'cores.inverse_core',
     'BagError': 'offline.bag_io',
     'replay': 'offline.replay',
