@@ -19,37 +19,14 @@ import os
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch_ros.actions import Node
+from rdsr_model.cores.topics import NODES
 
 
 def generate_launch_description():
     params = os.path.join(get_package_share_directory('rdsr_model'), 'config', 'params.yaml')
-    return LaunchDescription(
-        [
-            Node(
-                package='rdsr_model',
-                executable='model_node',
-                name='model_node',
-                parameters=[params],
-            ),
-            Node(
-                package='rdsr_model',
-                executable='sensor_node',
-                name='sensor_node',
-                parameters=[params],
-            ),
-            Node(
-                package='rdsr_model',
-                executable='estimator_node',
-                name='estimator_node',
-                parameters=[params],
-            ),
-            # Publishes rod_lengths/target; the actuation stack decides, by a remap, whether
-            # the robot follows it.
-            Node(
-                package='rdsr_model',
-                executable='inverse_node',
-                name='inverse_node',
-                parameters=[params],
-            ),
-        ]
-    )
+    # The inverse node publishes rod_lengths/target; the actuation stack decides, by a remap,
+    # whether the robot follows it.
+    return LaunchDescription([
+        Node(package='rdsr_model', executable=node, name=node, parameters=[params])
+        for node in NODES
+    ])

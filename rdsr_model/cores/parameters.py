@@ -151,6 +151,11 @@ LENGTH_RATIOS = (   # plausible measured sensor lengths: the sensor and estimato
                   'longest plausible measured length, as a multiple of the rest length; '
                   'longer channels are flagged and left out', 1.0, 1000.0),
 )
+ROBOT_DESCRIPTION = ParameterSpec(
+    'robot_description', '', 'robot description YAML; empty: the bundled two-module robot')
+DIAGNOSTICS_PERIOD = ParameterSpec(
+    'diagnostics_period', 0.1,
+    'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0)
 GRAVITY = (   # the model, estimator and inverse nodes' gravity
     ParameterSpec('gravity_enabled', False, 'simulate gravity'),
     ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)', high=100.0),
@@ -168,9 +173,7 @@ TIP_LOAD = (   # the tip_wrench input of the model and inverse nodes
                   0.0, 3600.0),
 )
 MODEL_PARAMETERS = (
-    ParameterSpec(
-        'robot_description', '', 'robot description YAML; empty: the bundled two-module robot'
-    ),
+    ROBOT_DESCRIPTION,
     ParameterSpec(
         'rod_lengths_topic',
         'rod_lengths',
@@ -233,8 +236,7 @@ MODEL_PARAMETERS = (
     ParameterSpec('marker_period', 0.033,
                   'least time (s, by command stamps) between marker arrays; 0: every command',
                   0.0, 60.0),
-    ParameterSpec('diagnostics_period', 0.1,
-                  'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0),
+    DIAGNOSTICS_PERIOD,
 )
 
 SENSOR_PARAMETERS = (
@@ -259,16 +261,13 @@ SENSOR_PARAMETERS = (
                   'predictions waiting for a measurement at most; beyond, the oldest goes '
                   'unpaired', 1, 1000000),
     *LENGTH_RATIOS,
-    ParameterSpec('diagnostics_period', 0.1,
-                  'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0),
+    DIAGNOSTICS_PERIOD,
 )
 
 
 _ESTIMATOR_DEFAULTS = EstimatorOptions()
 ESTIMATOR_PARAMETERS = (
-    ParameterSpec(
-        'robot_description', '', 'robot description YAML; empty: the bundled two-module robot'
-    ),
+    ROBOT_DESCRIPTION,
     ParameterSpec('rod_lengths_topic', 'rod_lengths',
                   'sensor_msgs/JointState rod-length commands (m)', read_only=True),
     ParameterSpec('measured_topic', 'pss_lengths/measured',
@@ -311,16 +310,13 @@ ESTIMATOR_PARAMETERS = (
     ParameterSpec('solve_time_budget', 0.05,
                   'wall time (s) after which a statics solve of the fit gives up; 0: no limit',
                   0.0, 10.0),
-    ParameterSpec('diagnostics_period', 0.1,
-                  'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0),
+    DIAGNOSTICS_PERIOD,
 )
 
 
 _INVERSE_DEFAULTS = InverseOptions()
 INVERSE_PARAMETERS = (
-    ParameterSpec(
-        'robot_description', '', 'robot description YAML; empty: the bundled two-module robot'
-    ),
+    ROBOT_DESCRIPTION,
     ParameterSpec('target_topic', 'tip_pose/target',
                   'geometry_msgs/PoseStamped tip targets, in the base frame', read_only=True),
     ParameterSpec('rod_lengths_topic', 'rod_lengths',
@@ -360,8 +356,7 @@ INVERSE_PARAMETERS = (
     ParameterSpec('max_iterations', _INVERSE_DEFAULTS.max_iterations,
                   'SQP steps per target at most', 1, 10000),
     ParameterSpec('solver_tolerance', 1e-10, 'statics: scaled residual tolerance', 1e-14, 1e-4),
-    ParameterSpec('diagnostics_period', 0.1,
-                  'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0),
+    DIAGNOSTICS_PERIOD,
 )
 
 
