@@ -136,8 +136,7 @@ class PathSet:
         lengths = self.selector @ norm + self.straight
         if not self.blocked:
             at_t = (t[:, None, :] @ self.a)[:, 0, :]  # A^T t per point
-            at_t = [at_t[b.start:b.stop, b.lo:b.hi] for b in self.blocks] + [at_t]
-            return lengths, self.selector @ at_t[-1], {'norm': norm, 'at_t': at_t}
+            return lengths, self.selector @ at_t, {'norm': norm, 'at_t': at_t}
         jacobian = np.zeros((self.selector.shape[0], self.dof))
         at_t = []
         for b in self.blocks:
@@ -151,7 +150,9 @@ class PathSet:
         """sum_k u_k d^2 l_k / dq^2 = d(B u)/dq, using dt/dv = (I - t t^T) / |v|."""
         c_all = forces[self.index] * self.weights / cache['norm']
         hessian = np.zeros((self.dof, self.dof))
-        for b, at_t in zip(self.blocks, cache['at_t']):
+        parts = cache['at_t'] if self.blocked else [
+            cache['at_t'][b.start:b.stop, b.lo:b.hi] for b in self.blocks]     # by link
+        for b, at_t in zip(self.blocks, parts):
             c, m = c_all[b.start:b.stop], b.hi - b.lo
             hessian[b.lo:b.hi, b.lo:b.hi] += (c @ b.ata).reshape(m, m) - (at_t.T * c) @ at_t
         return hessian
