@@ -356,7 +356,7 @@ def main() -> None:
     solver.solve(problem.rest_lengths + 1e-3)  # compile / warm caches
 
     commands = trajectory(model, args.warm_steps, rng)
-    warm, warm_fd, iters, tip_diff = [], [], [], []
+    warm, warm_fd, iters, jacs, tip_diff = [], [], [], [], []
     previous = solver.solve(commands[0]).require()
     x_fd = previous.x.copy()
     for lengths in commands[1:]:
@@ -364,6 +364,7 @@ def main() -> None:
         result = solver.solve(lengths, previous).require()
         warm.append(time.perf_counter() - t0)
         iters.append(result.iterations)
+        jacs.append(result.jacobian_evaluations)
         t0 = time.perf_counter()
         fd = fd_solve(problem, lengths, x_fd, tol)
         warm_fd.append(time.perf_counter() - t0)
@@ -389,11 +390,12 @@ def main() -> None:
     bm, bp = stats(cold_fd)
     print(
         f'warm ({len(warm)} solves, 1 mm steps): median {wm:.3f} ms, p95 {wp:.3f} ms, '
-        f'mean {np.mean(iters):.2f} Newton iterations   [target median <= 0.5 ms]'
+        f'mean {np.mean(iters):.2f} iterations, {np.mean(jacs):.2f} Jacobians   '
+        '[target median <= 0.1 ms]'
     )
     print(
         f'cold ({len(cold)} solves from straight):  median {cm:.3f} ms, p95 {cp:.3f} ms   '
-        f'[target <= 10 ms]'
+        f'[target <= 1 ms]'
     )
     print(
         f'FD baseline (root hybr) warm: median {fm:.3f} ms, p95 {fp:.3f} ms; '

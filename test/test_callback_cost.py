@@ -13,18 +13,18 @@
 # limitations under the License.
 
 """
-The compiled kernels allocate a fixed number of arrays per call, none per station.
+The compiled kernels allocate nothing of their own per call, and a warm solve nothing at all.
 
 Counted with numba's runtime statistics (not timed). Every array argument counts one
 allocation (numba wraps it on entry; no data is copied), so the bounds below are the
-arguments plus what the kernel allocates inside: its outputs and work arrays.
+arguments plus what the kernel allocates inside: with the work arrays made once per tree
+and per problem, that is nothing, except the poses kernel's output and its few vectors.
 """
 
 import numpy as np
 import pytest
 
 from support import CONFIG
-from rdsr_model.gvs import kinematics
 from rdsr_model.gvs.description import load_description
 from rdsr_model.gvs.model import RobotModel
 from rdsr_model.gvs.scene import Scene
@@ -36,11 +36,13 @@ numba = pytest.importorskip('numba', reason='numba not installed: only the numpy
 from numba.core.runtime import _nrt_python, rtsys  # noqa: E402
 
 kn = pytest.importorskip('rdsr_model.gvs.kinematics_numba')
+sn = pytest.importorskip('rdsr_model.gvs.statics_numba')
 
 SCENE = Scene(gravity=[9.81, 0.0, 0.0], tip_wrench=[200 * GRAM_FORCE, 0, 0, 0, 0, 0])
-# Internal allocations per call (outputs and work arrays), whatever the station count.
-INTERNAL = {'load and Jacobian': 26, 'load': 19, 'poses': 6, 'body Jacobians': 14,
-            'load cases': 31}
+# Internal allocations per call, whatever the station count: the poses kernel's output and
+# four vectors; none elsewhere.
+INTERNAL = {'load and Jacobian': 0, 'load': 0, 'poses': 5, 'body Jacobians': 0,
+            'load cases': 0, 'statics residual': 0}
 
 
 @pytest.fixture
@@ -69,18 +71,29 @@ def test_kernel_allocations_are_fixed_per_call(allocations):
     counts = []
     for intervals in (4, 12):
         problem = problem_with(intervals)
-        tree, base = problem.tree, problem.model.base
-        q = np.random.default_rng(intervals).normal(size=problem.dof) * 0.2
+        tree, base, n = problem.tree, problem.model.base, problem.dof
+        q = np.random.default_rng(intervals).normal(size=n) * 0.2
+        x = np.concatenate([q, np.ones(problem.size - n)])
         loads = (problem.dead, problem.follower)
         cases = (np.stack([problem.dead, -problem.dead]),
                  np.stack([problem.follower, problem.follower]))
+        work = tree.workspace
+        poses, ad_inv, coef, vec6, wide, ad_powers, small, frame, _, _, reach = work
+        common = (poses, ad_inv, coef, vec6, wide, ad_powers, small, frame)
         calls = {
-            'load and Jacobian': (kn.generalized_load_kernel, (*tree.arrays, q, base, *loads,
-                                                               True)),
-            'load': (kn.generalized_load_kernel, (*tree.arrays, q, base, *loads, False)),
+            'load and Jacobian': (kn.generalized_load_kernel, (
+                *tree.arrays, q, base, *loads, True, *work, np.empty(n), np.empty((n, n)))),
+            'load': (kn.generalized_load_kernel, (
+                *tree.arrays, q, base, *loads, False, *work, np.empty(n), np.empty((0, 0)))),
             'poses': (kn.station_poses_kernel, (*tree.arrays, q, base)),
-            'body Jacobians': (kn.station_jacobians_kernel, (*tree.arrays, q, base)),
-            'load cases': (kn.generalized_loads_kernel, (*tree.arrays, q, base, *cases)),
+            'body Jacobians': (kn.station_jacobians_kernel, (
+                *tree.arrays, q, base, poses, ad_inv, coef, vec6, wide, ad_powers, frame,
+                reach, np.empty((tree.size, 6, n)))),
+            'load cases': (kn.generalized_loads_kernel, (
+                *tree.arrays, q, base, *cases, *common, np.empty((2, n)))),
+            'statics residual': (sn.residual_kernel, (
+                *problem._compiled_args, x, problem.rest_lengths, 1.0, True,
+                np.empty(problem.size))),
         }
         row = {}
         for name, (kernel, args) in calls.items():
@@ -95,28 +108,26 @@ def test_kernel_allocations_are_fixed_per_call(allocations):
         assert few[name] <= bound, f'{name}: {few[name]} allocations, bound {bound}'
 
 
-def test_a_warm_solve_allocates_a_fixed_number_per_kernel_call(allocations, monkeypatch):
+def test_a_warm_solve_allocates_nothing(allocations, monkeypatch):
     problem = problem_with(4)
     solver = StaticsSolver(problem)
     lengths = problem.rest_lengths * 1.01
     previous = solver.solve(lengths).require()
     calls = []
-    kernel = kinematics._KERNEL
-    assert kernel is not None
+    kernel = sn.warm_solve_kernel
 
     def counted(*args):
         calls.append(sum(isinstance(a, np.ndarray) for a in args))
         return kernel(*args)
 
-    monkeypatch.setattr(kinematics, '_KERNEL', counted)
+    monkeypatch.setattr(sn, 'warm_solve_kernel', counted)
     total = 0
     for k in range(1, 6):       # warm 1 mm steps on one rod
         step = lengths.copy()
         step[0] += 1e-3 * k
         made, previous = allocations(solver.solve, step, previous)
         total += made
-        previous.require()
-    assert calls, 'the solves never reached the compiled kernel'
-    # Arguments plus at most the load-and-Jacobian kernel's own, per call (the Python side
-    # around the kernel allocates no numba arrays).
-    assert total <= sum(calls) + INTERNAL['load and Jacobian'] * len(calls), (total, calls)
+        assert previous.require().jacobian_evaluations == 0, 'solved by the compiled warm path'
+    assert len(calls) == 5, 'every solve ran the compiled warm path'
+    # The arguments alone: the kernel allocates nothing, nor does the Python side around it.
+    assert total == sum(calls), (total, calls)

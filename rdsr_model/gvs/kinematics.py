@@ -49,45 +49,26 @@ from ..maths.lie import (
 )
 
 REST_STRAIN = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+_NO_JACOBIAN = np.empty((0, 0))     # the kernel's d_load when it is not asked for
 
 
-def _load_kernels():
-    """Return the compiled (load, poses) kernels, or (None, None) without numba."""
+def _compiled_module():
+    """Return the module of compiled kernels, or None without numba."""
     try:
-        from .kinematics_numba import generalized_load_kernel, station_poses_kernel
-    except ImportError:
-        return None, None
-    return generalized_load_kernel, station_poses_kernel
-
-
-def _load_cases_kernel():
-    """Return the compiled kernel of several load cases at once, or None without numba."""
-    try:
-        from .kinematics_numba import generalized_loads_kernel
+        from . import kinematics_numba
     except ImportError:
         return None
-    return generalized_loads_kernel
+    return kinematics_numba
 
 
-def _load_jacobians_kernel():
-    """Return the compiled kernel of station poses and body Jacobians, or None without numba."""
-    try:
-        from .kinematics_numba import station_jacobians_kernel
-    except ImportError:
-        return None
-    return station_jacobians_kernel
-
-
-_COMPILED = _load_kernels()
-_JACOBIANS_KERNEL = _load_jacobians_kernel()
-_CASES_KERNEL = _load_cases_kernel()
-_KERNEL, _POSES_KERNEL = _COMPILED if os.environ.get('RDSR_MODEL_NUMBA', '1') != '0' else (
-    None, None)
+_COMPILED = _compiled_module()
+_KERNEL = None      # the load kernel in use: None runs the numpy version
+_POSES_KERNEL = None
 
 
 def compiled_available() -> bool:
     """Return whether the numba kernels can be used (numba is installed)."""
-    return _COMPILED[0] is not None
+    return _COMPILED is not None
 
 
 def using_compiled() -> bool:
@@ -104,7 +85,11 @@ def use_compiled(enabled: bool) -> None:
     global _KERNEL, _POSES_KERNEL
     if enabled and not compiled_available():
         raise ValueError('use_compiled: numba is not installed (pip install .[fast])')
-    _KERNEL, _POSES_KERNEL = _COMPILED if enabled else (None, None)
+    _KERNEL, _POSES_KERNEL = ((_COMPILED.generalized_load_kernel, _COMPILED.station_poses_kernel)
+                              if enabled else (None, None))
+
+
+use_compiled(compiled_available() and os.environ.get('RDSR_MODEL_NUMBA', '1') != '0')
 
 
 @contextmanager
@@ -146,6 +131,15 @@ class StationTree:
         """Return the step arrays in the order the compiled kernels take them."""
         return (self.parent, self.phi1, self.phi2, self.half_length, self.commutator, self.rest,
                 self.col_lo, self.col_hi)
+
+    @cached_property
+    def workspace(self) -> tuple[np.ndarray, ...]:
+        """
+        Return the compiled kernels' work arrays, made once: a call allocates none.
+
+        So one tree serves one thread at a time.
+        """
+        return _COMPILED.workspace(self.size, self.phi1.shape[2])
 
     @property
     def ancestors(self) -> np.ndarray:
@@ -258,9 +252,14 @@ def station_pose_jacobians(
     tree: StationTree, q: np.ndarray, base: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
     """Return ``station_jacobians``, compiled when the compiled kernels are in use."""
-    if _POSES_KERNEL is None or _JACOBIANS_KERNEL is None:
+    if _POSES_KERNEL is None:
         return station_jacobians(tree, q, base)
-    return _JACOBIANS_KERNEL(*tree.arrays, np.ascontiguousarray(q, dtype=float), base)
+    poses, ad_inv, coef, vec6, wide, ad_powers, _, frame, _, _, reach = tree.workspace
+    jac = np.empty((tree.size, 6, q.size))
+    _COMPILED.station_jacobians_kernel(*tree.arrays, np.ascontiguousarray(q, dtype=float), base,
+                                       poses, ad_inv, coef, vec6, wide, ad_powers, frame, reach,
+                                       jac)
+    return poses.copy(), jac
 
 
 def station_poses(tree: StationTree, q: np.ndarray, base: np.ndarray) -> np.ndarray:
@@ -286,8 +285,10 @@ def generalized_load(
     """
     if _KERNEL is None:
         return generalized_load_numpy(tree, q, base, dead, follower, jacobian)
-    load, d_load = _KERNEL(*tree.arrays, np.ascontiguousarray(q, dtype=float), base, dead,
-                           follower, jacobian)
+    load = np.empty(q.size)
+    d_load = np.empty((q.size, q.size)) if jacobian else _NO_JACOBIAN
+    _KERNEL(*tree.arrays, np.ascontiguousarray(q, dtype=float), base, dead, follower, jacobian,
+            *tree.workspace, load, d_load)
     return load, (d_load if jacobian else None)
 
 
@@ -300,12 +301,16 @@ def generalized_loads(
     Row i is ``generalized_load(tree, q, base, dead[i], follower[i], False)[0]``; compiled, the
     poses are computed once for all the cases.
     """
-    if _KERNEL is None or _CASES_KERNEL is None:
+    if _KERNEL is None:
         return np.array([generalized_load_numpy(tree, q, base, d, f, False)[0]
                          for d, f in zip(dead, follower)]).reshape(len(dead), q.size)
-    return _CASES_KERNEL(*tree.arrays, np.ascontiguousarray(q, dtype=float), base,
-                         np.ascontiguousarray(dead, dtype=float),
-                         np.ascontiguousarray(follower, dtype=float))
+    poses, ad_inv, coef, vec6, wide, ad_powers, small, frame, _, _, _ = tree.workspace
+    loads = np.empty((len(dead), q.size))
+    _COMPILED.generalized_loads_kernel(*tree.arrays, np.ascontiguousarray(q, dtype=float), base,
+                                       np.ascontiguousarray(dead, dtype=float),
+                                       np.ascontiguousarray(follower, dtype=float), poses,
+                                       ad_inv, coef, vec6, wide, ad_powers, small, frame, loads)
+    return loads
 
 
 def generalized_load_numpy(

@@ -46,16 +46,6 @@ StationArrays = namedtuple(
 
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')
-def _skew(v, out, r0, c0):
-    out[r0, c0 + 1] = -v[2]
-    out[r0, c0 + 2] = v[1]
-    out[r0 + 1, c0] = v[2]
-    out[r0 + 1, c0 + 2] = -v[0]
-    out[r0 + 2, c0] = -v[1]
-    out[r0 + 2, c0 + 1] = v[0]
-
-
-@njit(cache=True, fastmath=True, error_model='numpy')
 def _series(table, row, t2):
     acc = 0.0
     for k in range(table.shape[1] - 1, -1, -1):
@@ -63,7 +53,7 @@ def _series(table, row, t2):
     return acc
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
 def _tangent_coefficients(theta, c, d):
     c[0] = 1.0
     d[0] = 0.0
@@ -115,44 +105,70 @@ def _gemv(out, a, x, alpha, transpose_a):
             out[i] += alpha * acc
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
-def _exp(xi, g, w, w2):
-    """Set g = exp(xi^) (4, 4); w, w2 (3, 3) are scratch (no allocation)."""
-    t2 = xi[0] ** 2 + xi[1] ** 2 + xi[2] ** 2
+@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+def _exp(xi, g):
+    """
+    Set g = exp(xi^) (4, 4), written out (Rodrigues).
+
+    With W = w~, W^2 = w w^T - |w|^2 I: R = I + a W + b W^2, p = v + b w x v + c w x (w x v).
+    """
+    w0, w1, w2 = xi[0], xi[1], xi[2]
+    t2 = w0 * w0 + w1 * w1 + w2 * w2
     theta = np.sqrt(t2)
     if theta < SERIES_THRESHOLD:
         a, b, c = _series(_EXP, 0, t2), _series(_EXP, 1, t2), _series(_EXP, 2, t2)
     else:
-        s = np.sin(theta)
-        a, b, c = s / theta, (1.0 - np.cos(theta)) / t2, (theta - s) / (t2 * theta)
-    w[:] = 0.0
-    _skew(xi, w, 0, 0)
-    w2[:] = 0.0
-    _gemm(w2, w, w, 1.0, False)
-    g[:] = 0.0
-    for i in range(3):
-        for j in range(3):
-            g[i, j] = a * w[i, j] + b * w2[i, j]
-            g[i, 3] += (b * w[i, j] + c * w2[i, j]) * xi[3 + j]
-        g[i, i] += 1.0
-        g[i, 3] += xi[3 + i]
+        sn = np.sin(theta)
+        a, b, c = sn / theta, (1.0 - np.cos(theta)) / t2, (theta - sn) / (t2 * theta)
+    g[0, 0] = 1.0 + b * (w0 * w0 - t2)
+    g[0, 1] = -a * w2 + b * w0 * w1
+    g[0, 2] = a * w1 + b * w0 * w2
+    g[1, 0] = a * w2 + b * w1 * w0
+    g[1, 1] = 1.0 + b * (w1 * w1 - t2)
+    g[1, 2] = -a * w0 + b * w1 * w2
+    g[2, 0] = -a * w1 + b * w2 * w0
+    g[2, 1] = a * w0 + b * w2 * w1
+    g[2, 2] = 1.0 + b * (w2 * w2 - t2)
+    v0, v1, v2 = xi[3], xi[4], xi[5]
+    x0, x1, x2 = w1 * v2 - w2 * v1, w2 * v0 - w0 * v2, w0 * v1 - w1 * v0
+    y0, y1, y2 = w1 * x2 - w2 * x1, w2 * x0 - w0 * x2, w0 * x1 - w1 * x0
+    g[0, 3] = v0 + b * x0 + c * y0
+    g[1, 3] = v1 + b * x1 + c * y1
+    g[2, 3] = v2 + b * x2 + c * y2
+    g[3, 0] = 0.0
+    g[3, 1] = 0.0
+    g[3, 2] = 0.0
     g[3, 3] = 1.0
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
-def _adjoint_inverse(g, out, p):
-    """Set out = [[R^T, 0], [-R^T p~, R^T]] (6, 6); p (3, 3) is scratch."""
-    out[:] = 0.0
-    p[:] = 0.0
-    _skew(g[:3, 3], p, 0, 0)
+@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+def _adjoint_inverse(g, out):
+    """Set out = Ad_g^-1 = [[R^T, 0], [-R^T p~, R^T]] (6, 6), written out."""
+    p0, p1, p2 = g[0, 3], g[1, 3], g[2, 3]
     for i in range(3):
+        r0, r1, r2 = g[0, i], g[1, i], g[2, i]      # row i of R^T
         for j in range(3):
             out[i, j] = g[j, i]
             out[3 + i, 3 + j] = g[j, i]
-            acc = 0.0
-            for k in range(3):
-                acc += g[k, i] * p[k, j]
-            out[3 + i, j] = -acc
+            out[i, 3 + j] = 0.0
+        # (R^T p~)_ij = (r x p)_j, r the i-th column of R
+        out[3 + i, 0] = -(r1 * p2 - r2 * p1)
+        out[3 + i, 1] = -(r2 * p0 - r0 * p2)
+        out[3 + i, 2] = -(r0 * p1 - r1 * p0)
+
+
+@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+def _compose(poses, s, parent, g):
+    """Set poses[s] = poses[parent] @ g for rigid transforms (last rows 0 0 0 1)."""
+    for i in range(3):
+        a0, a1, a2 = poses[parent, i, 0], poses[parent, i, 1], poses[parent, i, 2]
+        for j in range(4):
+            poses[s, i, j] = a0 * g[0, j] + a1 * g[1, j] + a2 * g[2, j]
+        poses[s, i, 3] += poses[parent, i, 3]
+    poses[s, 3, 0] = 0.0
+    poses[s, 3, 1] = 0.0
+    poses[s, 3, 2] = 0.0
+    poses[s, 3, 3] = 1.0
 
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')
@@ -163,7 +179,7 @@ def _cross_into(out, r, a, b0, x, c, alpha):
     out[r + 2, c] += alpha * (a[b0] * x[1, c] - a[b0 + 1] * x[0, c])
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
 def _ad_apply(out, xi, x, alpha):
     """Add alpha * ad_xi @ x to out, x (6, w), using ad = [[w~, 0], [v~, w~]]."""
     top = x[:3]
@@ -174,7 +190,7 @@ def _ad_apply(out, xi, x, alpha):
         _cross_into(out, 3, xi, 0, bottom, c, alpha)
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
 def _coad_apply(out, wrench, x, alpha):
     """Add alpha * M(W) @ x to out, M(W) = [[m~, f~], [f~, 0]] (ad_v^T W = M(W) v)."""
     top = x[:3]
@@ -185,7 +201,7 @@ def _coad_apply(out, wrench, x, alpha):
         _cross_into(out, 3, wrench, 3, top, c, alpha)
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
 def _ad_transpose_vector(out, xi, y):
     """Set out = ad_xi^T y = [y1 x w + y2 x v; y2 x w]."""
     w0, w1, w2, v0, v1, v2 = xi[0], xi[1], xi[2], xi[3], xi[4], xi[5]
@@ -197,18 +213,81 @@ def _ad_transpose_vector(out, xi, y):
     out[5] = y[3] * w1 - y[4] * w0
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+def _ad_into(out, x, y, alpha):
+    """Add alpha * ad_x y to out (6,): ad_x y = (w_x x w_y, v_x x w_y + w_x x v_y)."""
+    out[0] += alpha * (x[1] * y[2] - x[2] * y[1])
+    out[1] += alpha * (x[2] * y[0] - x[0] * y[2])
+    out[2] += alpha * (x[0] * y[1] - x[1] * y[0])
+    out[3] += alpha * (x[4] * y[2] - x[5] * y[1] + x[1] * y[5] - x[2] * y[4])
+    out[4] += alpha * (x[5] * y[0] - x[3] * y[2] + x[2] * y[3] - x[0] * y[5])
+    out[5] += alpha * (x[3] * y[1] - x[4] * y[0] + x[0] * y[4] - x[1] * y[3])
+
+
+@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
 def _zanna_step(tree, s, q, xi1, xi2, omega):
     """Set xi1, xi2 (strains at the two collocation points) and Omega_s of step s (Zanna)."""
-    lo, hi = tree.col_lo[s], tree.col_hi[s]
-    xi1[:] = tree.rest[s]
-    xi2[:] = tree.rest[s]
-    _gemv(xi1, tree.phi1[s, :, lo:hi], q[lo:hi], 1.0, False)
-    _gemv(xi2, tree.phi2[s, :, lo:hi], q[lo:hi], 1.0, False)
+    phi1, phi2, rest = tree.phi1[s], tree.phi2[s], tree.rest[s]
     for i in range(6):
-        omega[i] = tree.half_length[s] * (xi1[i] + xi2[i])
+        a = rest[i]
+        b = rest[i]
+        for k in range(tree.col_lo[s], tree.col_hi[s]):
+            a += phi1[i, k] * q[k]
+            b += phi2[i, k] * q[k]
+        xi1[i] = a
+        xi2[i] = b
+    h = tree.half_length[s]
+    for i in range(6):
+        omega[i] = h * (xi1[i] + xi2[i])
     if tree.commutator[s] != 0.0:
-        _ad_apply(omega.reshape(6, 1), xi1, xi2.reshape(6, 1), tree.commutator[s])
+        _ad_into(omega, xi1, xi2, tree.commutator[s])
+
+
+def workspace(stations: int, n: int) -> tuple[np.ndarray, ...]:
+    """
+    Return the work arrays of the load kernels for a tree of ``stations`` and n columns.
+
+    Allocated once per tree and passed to every call, so that a call allocates none of its
+    own per station: poses (S, 4, 4), Ad_{exp(-Omega)} (S, 6, 6), the tangent coefficients
+    c, d (2, S, 5), Omega, the dead loads in body axes, W and the collocation strains xi1,
+    xi2 (5, S, 6), dOmega/dq, S, J and
+    dW/dq (4, S, 6, n), the powers ad_Omega^m dOmega (S, 5, 6, n), six-vectors
+    (``SMALL_ROWS``, 6), a 4x4, four (6, n) and one (n, n) scratch, and reach (S,) int.
+    """
+    return (np.zeros((stations, 4, 4)), np.zeros((stations, 6, 6)), np.zeros((2, stations, 5)),
+            np.zeros((5, stations, 6)), np.zeros((4, stations, 6, n)),
+            np.zeros((stations, 5, 6, n)), np.zeros((SMALL_ROWS, 6)), np.zeros((4, 4)),
+            np.zeros((4, 6, n)), np.zeros((n, n)), np.zeros(stations, dtype=np.int64))
+
+
+SMALL_ROWS = 6      # six-vectors of scratch: the load's 5, or its Jacobian's 6
+
+
+@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+def _d_omega(tree, s, xi1, xi2, out):
+    """
+    Set columns lo:hi of out (6, n) to dOmega_s/dq (Zanna).
+
+    dOmega/dq = h/2 (Phi1 + Phi2) + c (ad_xi1 Phi2 - ad_xi2 Phi1).
+    """
+    p1, p2, h, c = tree.phi1[s], tree.phi2[s], tree.half_length[s], tree.commutator[s]
+    for j in range(tree.col_lo[s], tree.col_hi[s]):
+        for i in range(6):
+            out[i, j] = h * (p1[i, j] + p2[i, j])
+        if c == 0.0:
+            continue
+        a0, a1, a2, a3, a4, a5 = p1[0, j], p1[1, j], p1[2, j], p1[3, j], p1[4, j], p1[5, j]
+        b0, b1, b2, b3, b4, b5 = p2[0, j], p2[1, j], p2[2, j], p2[3, j], p2[4, j], p2[5, j]
+        x, y = xi1, xi2
+        out[0, j] += c * (x[1] * b2 - x[2] * b1 - (y[1] * a2 - y[2] * a1))
+        out[1, j] += c * (x[2] * b0 - x[0] * b2 - (y[2] * a0 - y[0] * a2))
+        out[2, j] += c * (x[0] * b1 - x[1] * b0 - (y[0] * a1 - y[1] * a0))
+        out[3, j] += c * (x[4] * b2 - x[5] * b1 + x[1] * b5 - x[2] * b4
+                          - (y[4] * a2 - y[5] * a1 + y[1] * a5 - y[2] * a4))
+        out[4, j] += c * (x[5] * b0 - x[3] * b2 + x[2] * b3 - x[0] * b5
+                          - (y[5] * a0 - y[3] * a2 + y[2] * a3 - y[0] * a5))
+        out[5, j] += c * (x[3] * b1 - x[4] * b0 + x[0] * b4 - x[1] * b3
+                          - (y[3] * a1 - y[4] * a0 + y[0] * a4 - y[1] * a3))
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
@@ -223,126 +302,152 @@ def station_poses_kernel(parent, phi1, phi2, half_length, commutator, rest, col_
     xi2 = np.zeros(6)
     omega = np.zeros(6)
     g = np.zeros((4, 4))
-    scratch = np.zeros((2, 3, 3))
     for s in range(1, stations):
         _zanna_step(tree, s, q, xi1, xi2, omega)
-        _exp(omega, g, scratch[0], scratch[1])
-        _gemm(poses[s], poses[tree.parent[s]], g, 1.0, False)
+        _exp(omega, g)
+        _compose(poses, s, tree.parent[s], g)
     return poses
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def _forward(tree, q, base, want_jacobian):
+def _forward(tree, q, base, want_jacobian, poses, omega, xis, d_omega, ad_inv, coef, ad_powers,
+             s_vec, g):
     """
     Forward pass over the steps: everything of a step that depends on q alone.
 
-    Returns g_s, Omega_s, dOmega_s (6, n), Ad_{exp(-Omega_s)}, the coefficients c_m, d_m of
-    T(Omega_s), and with ``want_jacobian`` the powers ad_Omega^m dOmega (m = 0..4) and
-    S_s = T(Omega_s) dOmega_s = sum_m c_m ad_Omega^m dOmega_s.
+    Sets g_s, Omega_s, the collocation strains xi1, xi2 (``xis``), Ad_{exp(-Omega_s)}, the
+    coefficients c_m, d_m of T(Omega_s) (``coef``), and with ``want_jacobian`` dOmega_s
+    (6, n), the powers ad_Omega^m dOmega (m = 0..4) and S_s = T(Omega_s) dOmega_s =
+    sum_m c_m ad_Omega^m dOmega_s. Only the columns lo:hi of a step are written (and read),
+    but S_s whole: S_s is zero elsewhere. g (4, 4) is scratch.
     """
-    stations, n = tree.parent.size, q.size
-    poses = np.zeros((stations, 4, 4))
     poses[0] = base
-    omega = np.zeros((stations, 6))
-    d_omega = np.zeros((stations, 6, n))
-    ad_inv = np.zeros((stations, 6, 6))
-    coef_c = np.zeros((stations, 5))
-    coef_d = np.zeros((stations, 5))
-    wide = n if want_jacobian else 0    # the residual alone needs neither
-    ad_powers = np.zeros((stations, 5, 6, wide))
-    s_vec = np.zeros((stations, 6, wide))
-    xi1 = np.zeros(6)
-    xi2 = np.zeros(6)
-    g = np.zeros((4, 4))
-    scratch = np.zeros((3, 3, 3))
-    for s in range(1, stations):
-        lo, hi = tree.col_lo[s], tree.col_hi[s]
-        phi1, phi2 = tree.phi1[s, :, lo:hi], tree.phi2[s, :, lo:hi]
-        d_om = d_omega[s, :, lo:hi]
-        _zanna_step(tree, s, q, xi1, xi2, omega[s])
-        # dOmega/dq = h/2 (Phi1 + Phi2) + c (ad_xi1 Phi2 - ad_xi2 Phi1)
-        for i in range(6):
-            for j in range(hi - lo):
-                d_om[i, j] = tree.half_length[s] * (phi1[i, j] + phi2[i, j])
-        if tree.commutator[s] != 0.0:
-            _ad_apply(d_om, xi1, phi2, tree.commutator[s])
-            _ad_apply(d_om, xi2, phi1, -tree.commutator[s])
-        _exp(omega[s], g, scratch[0], scratch[1])
-        _adjoint_inverse(g, ad_inv[s], scratch[2])
-        _gemm(poses[s], poses[tree.parent[s]], g, 1.0, False)
-        theta = np.sqrt(omega[s, 0] ** 2 + omega[s, 1] ** 2 + omega[s, 2] ** 2)
-        _tangent_coefficients(theta, coef_c[s], coef_d[s])
+    for s in range(1, tree.parent.size):
+        _zanna_step(tree, s, q, xis[0, s], xis[1, s], omega[s])
+        _exp(omega[s], g)
+        _adjoint_inverse(g, ad_inv[s])
+        _compose(poses, s, tree.parent[s], g)
+        om = omega[s]
+        _tangent_coefficients(np.sqrt(om[0] ** 2 + om[1] ** 2 + om[2] ** 2), coef[0, s],
+                              coef[1, s])
         if not want_jacobian:
             continue
-        ad_powers[s, 0, :, lo:hi] = d_om
-        for r in range(1, 5):
-            _ad_apply(ad_powers[s, r, :, lo:hi], omega[s], ad_powers[s, r - 1, :, lo:hi], 1.0)
-        for m in range(5):
-            cm = coef_c[s, m]
+        _d_omega(tree, s, xis[0, s], xis[1, s], d_omega[s])
+        s_vec[s] = 0.0
+        powers = ad_powers[s]
+        for j in range(tree.col_lo[s], tree.col_hi[s]):
             for i in range(6):
-                for j in range(lo, hi):
-                    s_vec[s, i, j] += cm * ad_powers[s, m, i, j]
-    return poses, omega, d_omega, ad_inv, coef_c, coef_d, ad_powers, s_vec
+                powers[0, i, j] = d_omega[s, i, j]
+            for r in range(1, 5):
+                y0, y1, y2 = powers[r - 1, 0, j], powers[r - 1, 1, j], powers[r - 1, 2, j]
+                y3, y4, y5 = powers[r - 1, 3, j], powers[r - 1, 4, j], powers[r - 1, 5, j]
+                powers[r, 0, j] = om[1] * y2 - om[2] * y1
+                powers[r, 1, j] = om[2] * y0 - om[0] * y2
+                powers[r, 2, j] = om[0] * y1 - om[1] * y0
+                powers[r, 3, j] = om[4] * y2 - om[5] * y1 + om[1] * y5 - om[2] * y4
+                powers[r, 4, j] = om[5] * y0 - om[3] * y2 + om[2] * y3 - om[0] * y5
+                powers[r, 5, j] = om[3] * y1 - om[4] * y0 + om[0] * y4 - om[1] * y3
+            for i in range(6):
+                acc = 0.0
+                for m in range(5):
+                    acc += coef[0, s, m] * powers[m, i, j]
+                s_vec[s, i, j] = acc
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def _subtree_wrenches(tree, poses, ad_inv, dead, follower):
+def _subtree_wrenches(tree, poses, ad_inv, dead, follower, dead_body, wrench):
     """
-    Return W_s, the wrench of the subtree below s in s's frame, and F_dead in body axes.
+    Set W_s, the wrench of the subtree below s in s's frame, and F_dead in body axes.
 
     F_s = follower_s + R_s^T dead_s; W_parent += Ad_{exp(-Omega_s)}^T W_s, from the tips down.
     """
     stations = tree.parent.size
-    dead_body = np.zeros((stations, 6))
     for s in range(stations):
-        rot = poses[s, :3, :3]
-        _gemv(dead_body[s, :3], rot, dead[s, :3], 1.0, True)
-        _gemv(dead_body[s, 3:], rot, dead[s, 3:], 1.0, True)
-    wrench = follower + dead_body
+        for i in range(3):
+            m = f = 0.0
+            for k in range(3):
+                m += poses[s, k, i] * dead[s, k]
+                f += poses[s, k, i] * dead[s, 3 + k]
+            dead_body[s, i] = m
+            dead_body[s, 3 + i] = f
+        for i in range(6):
+            wrench[s, i] = follower[s, i] + dead_body[s, i]
     for s in range(stations - 1, 0, -1):
-        _gemv(wrench[tree.parent[s]], ad_inv[s], wrench[s], 1.0, True)
-    return wrench, dead_body
+        p = tree.parent[s]
+        for i in range(6):
+            acc = 0.0
+            for k in range(6):
+                acc += ad_inv[s, k, i] * wrench[s, k]
+            wrench[p, i] += acc
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def _load_without_jacobian(tree, omega, d_omega, coef_c, wrench, n):
-    """Q_e = sum_s dOmega_s^T (T_s^T W_s), with T^T W = sum_m c_m (ad_Omega^T)^m W (eq. 15)."""
-    load = np.zeros(n)
-    dual = np.zeros(6)
-    next_dual = np.zeros(6)
-    t_w = np.zeros(6)
+def _load_without_jacobian(tree, omega, xis, coef_c, wrench, load, small):
+    """
+    Q_e = sum_s dOmega_s^T y_s, y_s = T_s^T W_s = sum_m c_m (ad_Omega^T)^m W_s (eq. 15).
+
+    dOmega^T y = h/2 (Phi1 + Phi2)^T y + c (Phi2^T ad_xi1^T y - Phi1^T ad_xi2^T y), from the
+    collocation strains: dOmega itself is not formed. ``small`` (5, 6) is scratch.
+    """
+    dual, next_dual, y, y1, y2 = small[0], small[1], small[2], small[3], small[4]
+    load[:] = 0.0
     for s in range(1, tree.parent.size):
         lo, hi = tree.col_lo[s], tree.col_hi[s]
         if hi == lo:
             continue
-        dual[:] = wrench[s]
-        t_w[:] = 0.0
-        for m in range(5):
+        for i in range(6):
+            dual[i] = wrench[s, i]
+            y[i] = coef_c[s, 0] * dual[i]
+        for m in range(1, 5):
+            _ad_transpose_vector(next_dual, omega[s], dual)
             for i in range(6):
-                t_w[i] += coef_c[s, m] * dual[i]
-            if m < 4:
-                _ad_transpose_vector(next_dual, omega[s], dual)
-                dual[:] = next_dual
-        _gemv(load[lo:hi], d_omega[s, :, lo:hi], t_w, 1.0, True)
-    return load
+                dual[i] = next_dual[i]
+                y[i] += coef_c[s, m] * dual[i]
+        h, c = tree.half_length[s], tree.commutator[s]
+        p1, p2 = tree.phi1[s], tree.phi2[s]
+        if c != 0.0:
+            _ad_transpose_vector(y1, xis[0, s], y)
+            _ad_transpose_vector(y2, xis[1, s], y)
+        for j in range(lo, hi):
+            acc = 0.0
+            for i in range(6):
+                acc += h * (p1[i, j] + p2[i, j]) * y[i]
+            if c != 0.0:
+                for i in range(6):
+                    acc += c * (p2[i, j] * y1[i] - p1[i, j] * y2[i])
+            load[j] += acc
+
+
+@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+def _apply6(out, a, b, transpose_a, c0, c1):
+    """Add op(a) @ b to out in columns c0:c1, a (6, 6), op(a) = a or a^T; b, out (6, n)."""
+    for j in range(c0, c1):
+        y0, y1, y2, y3, y4, y5 = b[0, j], b[1, j], b[2, j], b[3, j], b[4, j], b[5, j]
+        for i in range(6):
+            if transpose_a:
+                out[i, j] += (a[0, i] * y0 + a[1, i] * y1 + a[2, i] * y2 + a[3, i] * y3
+                              + a[4, i] * y4 + a[5, i] * y5)
+            else:
+                out[i, j] += (a[i, 0] * y0 + a[i, 1] * y1 + a[i, 2] * y2 + a[i, 3] * y3
+                              + a[i, 4] * y4 + a[i, 5] * y5)
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def _body_jacobians(tree, ad_inv, s_vec):
+def _body_jacobians(tree, ad_inv, s_vec, jac, reach):
     """
-    Return J_s = Ad_{exp(-Omega_s)} J_parent + S_s, and reach_s.
+    Set J_s = Ad_{exp(-Omega_s)} J_parent + S_s, and reach_s.
 
-    J_s is nonzero only in the columns of s and its ancestors, [0, reach_s).
+    J_s is nonzero only in the columns of s and its ancestors, [0, reach_s); only those
+    are written (and read).
     """
-    stations, n = s_vec.shape[0], s_vec.shape[2]
-    reach = np.zeros(stations, dtype=np.int64)
-    jac = np.zeros((stations, 6, n))
-    for s in range(1, stations):
+    reach[0] = 0
+    for s in range(1, s_vec.shape[0]):
         p = tree.parent[s]
         reach[s] = max(reach[p], tree.col_hi[s])
-        jac[s] = s_vec[s]
-        _gemm(jac[s, :, : reach[s]], ad_inv[s], jac[p, :, : reach[s]], 1.0, False)
-    return jac, reach
+        for i in range(6):
+            for j in range(reach[s]):
+                jac[s, i, j] = s_vec[s, i, j]
+        _apply6(jac[s], ad_inv[s], jac[p], False, 0, reach[p])
 
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')
@@ -354,32 +459,30 @@ def _is_zero(v):
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def _subtree_wrench_derivatives(tree, ad_inv, s_vec, jac, reach, dead, dead_body, wrench):
+def _subtree_wrench_derivatives(tree, ad_inv, s_vec, jac, reach, dead, dead_body, wrench,
+                                d_wrench, moved):
     """
-    Return dW_s/dq (6, n) for every station.
+    Set dW_s/dq (6, n) for every station.
 
     d(R^T f)/dq = (R^T f)~ omega_J for the dead loads (followers are constant), then
     dW_parent += Ad_{exp(-Omega_s)}^T (dW_s - M(W_s) S_s), from the tips down.
     """
-    stations, n = s_vec.shape[0], s_vec.shape[2]
-    d_wrench = np.zeros((stations, 6, n))
-    for s in range(stations):
+    for s in range(s_vec.shape[0]):
+        d_wrench[s] = 0.0
         if _is_zero(dead[s]):
             continue
         angular = jac[s, :3, : reach[s]]
         for c in range(reach[s]):
             _cross_into(d_wrench[s], 0, dead_body[s], 0, angular, c, 1.0)
             _cross_into(d_wrench[s], 3, dead_body[s], 3, angular, c, 1.0)
-    moved = np.zeros((6, n))
-    for s in range(stations - 1, 0, -1):
+    for s in range(s_vec.shape[0] - 1, 0, -1):
         lo, hi = tree.col_lo[s], tree.col_hi[s]
         moved[:] = d_wrench[s]
         _coad_apply(moved[:, lo:hi], wrench[s], s_vec[s, :, lo:hi], -1.0)
-        _gemm(d_wrench[tree.parent[s]], ad_inv[s], moved, 1.0, True)
-    return d_wrench
+        _apply6(d_wrench[tree.parent[s]], ad_inv[s], moved, True, 0, moved.shape[1])
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
 def _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, lo, hi, out,
                       partial):
     """
@@ -409,33 +512,33 @@ def _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, lo, h
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def _load_jacobian(tree, omega, d_omega, coef_c, coef_d, ad_powers, s_vec, wrench, d_wrench):
+def _load_jacobian(tree, omega, d_omega, coef_c, coef_d, ad_powers, s_vec, wrench, d_wrench,
+                   d_load, scratch, cross, small):
     """
-    dQ_e/dq = sum_s [S_s^T dW_s + (dS_s/dq)^T W_s].
+    dQ_e/dq = sum_s [S_s^T dW_s + (dS_s/dq)^T W_s], into ``d_load``.
 
     dS/dq splits into the gradient of T(Omega) (``_tangent_gradient``) times dOmega, and
     T(Omega)^T W contracted with d2Omega/dq2 = c (ad_{Phi1_a} Phi2_b + ad_{Phi1_b} Phi2_a).
     """
-    n = s_vec.shape[2]
-    d_load = np.zeros((n, n))
-    duals = np.zeros((5, 6))
-    gradient = np.zeros((6, n))
-    scratch = np.zeros((6, n))
-    t_w = np.zeros(6)
-    m_phi1 = np.zeros((6, n))
-    cross = np.zeros((n, n))
+    duals, t_w = small[:5], small[5]
+    gradient, partial, m_phi1 = scratch[0], scratch[1], scratch[2]
+    d_load[:] = 0.0
     for s in range(1, tree.parent.size):
         lo, hi = tree.col_lo[s], tree.col_hi[s]
         if hi == lo:
             continue
         w = hi - lo
-        _gemm(d_load[lo:hi], s_vec[s, :, lo:hi], d_wrench[s], 1.0, True)
+        for i in range(lo, hi):     # S_s^T dW_s, rows lo:hi
+            for k in range(6):
+                f = s_vec[s, k, i]
+                for j in range(d_load.shape[1]):
+                    d_load[i, j] += f * d_wrench[s, k, j]
         duals[0] = wrench[s]
         for m in range(1, 5):
             _ad_transpose_vector(duals[m], omega[s], duals[m - 1])
         grad = gradient[:, :w]
         _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, lo, hi, grad,
-                          scratch[:, :w])
+                          partial[:, :w])
         _gemm(d_load[lo:hi, lo:hi], grad, d_omega[s, :, lo:hi], 1.0, True)
         if tree.commutator[s] != 0.0:
             t_w[:] = 0.0
@@ -451,60 +554,76 @@ def _load_jacobian(tree, omega, d_omega, coef_c, coef_d, ad_powers, s_vec, wrenc
             for i in range(w):
                 for j in range(w):
                     d_load[lo + i, lo + j] += block[i, j] + block[j, i]
-    return d_load
+
+
+@njit(cache=True, fastmath=True, error_model='numpy')
+def load_only(tree, q, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
+              frame, load):
+    """Set ``load`` to Q_e (eq. 15) alone; ``tree`` a :data:`StationArrays`, the rest work."""
+    omega, dead_body, wrench, xis = vec6[0], vec6[1], vec6[2], vec6[3:]
+    _forward(tree, q, base, False, poses, omega, xis, wide[0], ad_inv, coef, ad_powers, wide[1],
+             frame)
+    _subtree_wrenches(tree, poses, ad_inv, dead, follower, dead_body, wrench)
+    _load_without_jacobian(tree, omega, xis, coef[0], wrench, load, small)
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
 def generalized_load_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi,
-                            q, base, dead, follower, want_jacobian):
+                            q, base, dead, follower, want_jacobian, poses, ad_inv, coef, vec6,
+                            wide, ad_powers, small, frame, scratch, cross, reach, load, d_load):
     """
-    Return Q_e (eq. 15) and dQ_e/dq (zeros unless ``want_jacobian``).
+    Set ``load`` to Q_e (eq. 15) and, with ``want_jacobian``, ``d_load`` to dQ_e/dq.
 
     The tree's arrays come one by one (numba dispatches on arrays fastest) and are packed
-    into a :data:`StationArrays` here.
+    into a :data:`StationArrays` here; poses ... reach are the tree's ``workspace``.
     """
     tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
-    n = q.size
-    poses, omega, d_omega, ad_inv, coef_c, coef_d, ad_powers, s_vec = _forward(
-        tree, q, base, want_jacobian)
-    wrench, dead_body = _subtree_wrenches(tree, poses, ad_inv, dead, follower)
     if not want_jacobian:
-        return _load_without_jacobian(tree, omega, d_omega, coef_c, wrench, n), np.zeros((n, n))
-    load = np.zeros(n)
+        load_only(tree, q, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers,
+                  small, frame, load)
+        return
+    omega, dead_body, wrench, xis = vec6[0], vec6[1], vec6[2], vec6[3:]
+    d_omega, s_vec, jac, d_wrench = wide[0], wide[1], wide[2], wide[3]
+    _forward(tree, q, base, True, poses, omega, xis, d_omega, ad_inv, coef, ad_powers, s_vec,
+             frame)
+    _subtree_wrenches(tree, poses, ad_inv, dead, follower, dead_body, wrench)
+    load[:] = 0.0
     for s in range(1, tree.parent.size):
         lo, hi = tree.col_lo[s], tree.col_hi[s]
         _gemv(load[lo:hi], s_vec[s, :, lo:hi], wrench[s], 1.0, True)
-    jac, reach = _body_jacobians(tree, ad_inv, s_vec)
-    d_wrench = _subtree_wrench_derivatives(tree, ad_inv, s_vec, jac, reach, dead, dead_body,
-                                           wrench)
-    d_load = _load_jacobian(tree, omega, d_omega, coef_c, coef_d, ad_powers, s_vec, wrench,
-                            d_wrench)
-    return load, d_load
+    _body_jacobians(tree, ad_inv, s_vec, jac, reach)
+    _subtree_wrench_derivatives(tree, ad_inv, s_vec, jac, reach, dead, dead_body, wrench,
+                                d_wrench, scratch[3])
+    _load_jacobian(tree, omega, d_omega, coef[0], coef[1], ad_powers, s_vec, wrench, d_wrench,
+                   d_load, scratch, cross, small)
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
 def generalized_loads_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi,
-                             q, base, dead, follower):
+                             q, base, dead, follower, poses, ad_inv, coef, vec6, wide,
+                             ad_powers, small, frame, loads):
     """
-    Return Q_e (eq. 15) of each of k load cases, dead and follower (k, S, 6): (k, n).
+    Set ``loads`` to Q_e (eq. 15) of each of k load cases, dead and follower (k, S, 6): (k, n).
 
     One forward pass serves every case; each case's backward pass is that of
     ``generalized_load_kernel`` without the Jacobian, so row i equals its Q_e of case i.
     """
     tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
-    n = q.size
-    poses, omega, d_omega, ad_inv, coef_c, _, _, _ = _forward(tree, q, base, False)
-    loads = np.zeros((dead.shape[0], n))
+    omega, dead_body, wrench, xis = vec6[0], vec6[1], vec6[2], vec6[3:]
+    _forward(tree, q, base, False, poses, omega, xis, wide[0], ad_inv, coef, ad_powers, wide[1],
+             frame)
     for k in range(dead.shape[0]):
-        wrench, _ = _subtree_wrenches(tree, poses, ad_inv, dead[k], follower[k])
-        loads[k] = _load_without_jacobian(tree, omega, d_omega, coef_c, wrench, n)
-    return loads
+        _subtree_wrenches(tree, poses, ad_inv, dead[k], follower[k], dead_body, wrench)
+        _load_without_jacobian(tree, omega, xis, coef[0], wrench, loads[k], small)
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
 def station_jacobians_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi,
-                             q, base):
-    """Return the poses (S, 4, 4) and body Jacobians (S, 6, n) of every station (eq. 9)."""
+                             q, base, poses, ad_inv, coef, vec6, wide, ad_powers, frame, reach,
+                             jac):
+    """Set the poses (S, 4, 4) and ``jac``, every station's body Jacobian (S, 6, n) (eq. 9)."""
     tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
-    poses, _, _, ad_inv, _, _, _, s_vec = _forward(tree, q, base, True)
-    return poses, _body_jacobians(tree, ad_inv, s_vec)[0]
+    _forward(tree, q, base, True, poses, vec6[0], vec6[3:], wide[0], ad_inv, coef, ad_powers,
+             wide[1], frame)
+    jac[:] = 0.0
+    _body_jacobians(tree, ad_inv, wide[1], jac, reach)

@@ -28,8 +28,8 @@ scale) (1 for q, the backbone's axial stiffness for u). Convergence is
 
 One Newton run (``Newton``: ``init``, then ``step`` until ``terminate``):
 
-- step: dx from the last factorisation of R J C, damped to alpha = min(1,
-  max_step / |dq|_inf);
+- step: dx from the last factorisation of R J C (Broyden-updated by the full
+  steps taken on it since), damped to alpha = min(1, max_step / |dq|_inf);
 - line search: backtrack alpha by halves until m decreases (Armijo, 1e-4) or
   the trial converges; a stale factorisation gets one trial only;
 - Jacobian reuse: a trial is evaluated with its J when the step is damped or
@@ -39,11 +39,18 @@ One Newton run (``Newton``: ``init``, then ``step`` until ``terminate``):
 - terminate: line search stalled, residual not finite, singular Jacobian,
   converged, time budget, iteration cap (checked in this order).
 
+The Jacobian's factorisation outlives a solve: warm solves go on with it
+(chord, then Broyden steps: ``Newton.direction``) until a step contracts too
+little, so most warm solves evaluate no Jacobian at all. With numba, a warm
+solve's predictor and Broyden steps run in one compiled call, the residual
+included (``StaticsProblem.warm_solve``); where it gives up (a step damped or
+slow), the Python solver goes on from its last iterate with J refreshed.
+
 One solve (``StaticsSolver.solve``) tries these starts in turn:
 
 1. the tangent predictor: from a converged result of this same problem (same
    load version), x + dx with its factorisation and r shifted by the command
-   change; no evaluation;
+   change; no evaluation; then chord and Broyden steps on that factorisation;
 2. that result's x, itself;
 3. the straight, unloaded state; cold solves first meet the command at s = 0,
    then follow the loads from s = 0 to 1 on that equilibrium's branch
@@ -71,6 +78,7 @@ from scipy.linalg.lapack import dgecon, dgetrf, dgetrs
 from .statics import StaticsProblem
 
 REFRESH_RATIO = 0.05  # refresh the Jacobian after a step that contracts the residual less
+BROYDEN_GUARD = 0.1   # smallest |denominator| of a Broyden step; below it, a chord step
 LINE_SEARCH_TRIALS = 12
 ARMIJO = 1e-4  # sufficient decrease of the merit, per unit step
 
@@ -79,6 +87,7 @@ STALLED = 'line search failed to reduce the residual'
 NOT_FINITE = 'non-finite residual'
 SINGULAR = 'singular Jacobian'
 CONTINUATION_EXHAUSTED = 'continuation exhausted'
+STALE = 'the factorisation wants refreshing'
 LIMIT_POINT = 'limit point: the load path turns back (snap-through)'
 LOAD_STEP_ITERATIONS = 8  # a corrector that needs more has likely left the branch
 LOAD_STEP_DRIFT = 0.5  # largest coordinate change from the prediction on one load step
@@ -125,21 +134,22 @@ class SolverOptions:
 
 
 class Factor(NamedTuple):
-    """LU factors of the scaled Jacobian R J C, its 1-norm, and J itself (unscaled)."""
+    """LU factors of the scaled Jacobian R J C, its condition estimate, and J (unscaled)."""
 
     lu: np.ndarray
     piv: np.ndarray
-    norm_1: float
+    condition: float  # 1-norm estimate of R J C's condition number
     jacobian: np.ndarray
 
 
 def factorise(problem: StaticsProblem, jac: np.ndarray) -> Factor | None:
-    """Factor the scaled Jacobian R J C; None if singular or not finite."""
+    """Factor the scaled Jacobian R J C and estimate its condition; None if singular."""
     scaled = jac * problem.jacobian_scale
     lu, piv, info = dgetrf(scaled)
     if info != 0 or not np.isfinite(lu).all():
         return None
-    return Factor(lu, piv, np.abs(scaled).sum(axis=0).max(), jac)
+    rcond, info = dgecon(lu, np.abs(scaled).sum(axis=0).max(), norm='1')
+    return Factor(lu, piv, 1.0 / rcond if info == 0 and rcond > 0 else float('inf'), jac)
 
 
 def newton_step(problem: StaticsProblem, factor: Factor, r: np.ndarray) -> np.ndarray:
@@ -149,11 +159,8 @@ def newton_step(problem: StaticsProblem, factor: Factor, r: np.ndarray) -> np.nd
 
 
 def condition(factor: Factor | None) -> float:
-    """Estimate the 1-norm condition number of R J C; inf without a factorisation."""
-    if factor is None:
-        return float('inf')
-    rcond, info = dgecon(factor.lu, factor.norm_1, norm='1')
-    return 1.0 / rcond if info == 0 and rcond > 0 else float('inf')
+    """Return the 1-norm condition estimate of R J C; inf without a factorisation."""
+    return float('inf') if factor is None else factor.condition
 
 
 def _solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
@@ -206,14 +213,18 @@ class WarmStart:
         """Tell whether x has the size of the problem's unknowns."""
         return self.x.size == problem.size
 
+    def current(self, problem: StaticsProblem) -> bool:
+        """Tell whether this is of ``problem`` at its load version (its r and LU still hold)."""
+        return self.problem is problem and self.load_version == problem.load_version
+
     def predict(self, problem: StaticsProblem, lengths: np.ndarray) -> np.ndarray | None:
         """
-        Return the tangent predictor for a new command, or None if the handle is stale.
+        Return the tangent predictor for a new command, or None unless ``current``.
 
         The length rows of r shift by the command change; one Newton step with the
-        saved factorisation follows. Only for the same problem at the same load version.
+        saved factorisation follows.
         """
-        if self.problem is not problem or self.load_version != problem.load_version:
+        if not self.current(problem):
             return None
         r = self.residual.copy()
         r[problem.dof:] += self.lengths - lengths
@@ -230,7 +241,7 @@ class StaticResult:
     jacobian_evaluations: int
     residual_norm: float  # scaled, max norm
     residual_norm_unscaled: float  # 2-norm of the raw residual
-    condition: float  # 1-norm estimate, scaled Jacobian at the last iterate
+    condition: float  # 1-norm estimate, of the factorisation in use (``jacobian``)
     solve_time_s: float
     continuation_steps: int
     lengths: np.ndarray
@@ -239,7 +250,8 @@ class StaticResult:
     limit_points: tuple[float, ...] = ()
     problem: StaticsProblem | None = field(default=None, repr=False)
     warm_start: WarmStart | None = field(default=None, repr=False)  # None unless converged
-    # J at the iterate of the last factorisation: the solution, or a step before it.
+    # J of the factorisation in use: at the solution, a step before it, or (warm solves that
+    # reused it) at an earlier solve's iterate.
     jacobian: np.ndarray | None = field(default=None, repr=False)
 
     @property
@@ -274,6 +286,7 @@ class NewtonState:
     stalled: bool = False  # the line search found no decrease with a fresh factor
     iterations: int = 0  # residual evaluations of trial points
     jacobians: int = 1
+    steps: list = field(default_factory=list)  # scaled full steps since the factorisation
 
 
 class Run(NamedTuple):
@@ -312,9 +325,10 @@ class Newton:
         """Say that a solve gave up at its time budget."""
         return f'gave up at the time budget of {1e3 * self.options.time_budget:g} ms'
 
-    def run(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float) -> Run:
-        """Iterate from x0 until a check stops the run; count its work."""
-        state = self.init(x0, lengths, load_scale)
+    def run(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float,
+            factor: Factor | None = None) -> Run:
+        """Iterate from x0 until a check stops the run; count its work (``init``: factor)."""
+        state = self.init(x0, lengths, load_scale, factor)
         while (reason := self.terminate(state)) is None:
             self.step(state)
         self.iterations += state.iterations
@@ -322,12 +336,23 @@ class Newton:
         return Run(reason=reason, x=state.x, norm=state.norm, residual=state.r,
                    factor=state.factor)
 
-    def init(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float) -> NewtonState:
-        """Evaluate r and J at x0 and factor R J C."""
+    def init(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float,
+             factor: Factor | None = None) -> NewtonState:
+        """
+        Evaluate r and J at x0 and factor R J C.
+
+        Given a ``factor`` (of J near x0: a warm start's), evaluate r alone and start with
+        chord steps on it; a slow or failed one refreshes J.
+        """
         x = x0.copy()
-        r, jac = self.problem.evaluate(x, lengths, load_scale)
-        norm = self.problem.scaled_norm(r)
-        factor = factorise(self.problem, jac) if math.isfinite(norm) else None
+        p = self.problem
+        if factor is not None:
+            r = p.residual(x, lengths, load_scale)
+            return NewtonState(lengths=lengths, load_scale=load_scale, x=x, r=r,
+                               norm=p.scaled_norm(r), factor=factor, fresh=False, jacobians=0)
+        r, jac = p.evaluate(x, lengths, load_scale)
+        norm = p.scaled_norm(r)
+        factor = factorise(p, jac) if math.isfinite(norm) else None
         return NewtonState(lengths=lengths, load_scale=load_scale, x=x, r=r, norm=norm,
                            factor=factor)
 
@@ -349,7 +374,7 @@ class Newton:
 
     def step(self, s: NewtonState) -> None:
         """Take one damped Newton step with a line search; refactor or reuse J."""
-        dx = newton_step(self.problem, s.factor, s.r)
+        dx = self.direction(s)
         trial = self.line_search(s, dx, self.damping(dx))
         if trial is None:
             if s.fresh:
@@ -360,13 +385,38 @@ class Newton:
         x, r, jac = trial
         norm = self.problem.scaled_norm(r)
         s.slow = norm > REFRESH_RATIO * s.norm
-        s.x, s.r, s.norm = x, r, norm
         if jac is not None:
-            s.factor, s.fresh = factorise(self.problem, jac), True
+            s.x, s.r, s.norm = x, r, norm
+            s.factor, s.fresh, s.steps = factorise(self.problem, jac), True, []
             return
+        s.steps.append((x - s.x) / self.problem.col_scale)     # a full step (no J: alpha 1)
+        s.x, s.r, s.norm = x, r, norm
         s.fresh = False
         if s.slow and s.norm > self.options.tolerance:
             self.refresh(s)
+
+    def direction(self, s: NewtonState) -> np.ndarray:
+        """
+        Return the step: Newton's on a fresh factorisation, else Broyden's on the steps since.
+
+        Broyden's good update of B0 = R J0 C by the full steps sigma_0..sigma_n taken since
+        (Kelley's form, which stores the steps alone): z = -B0^-1 R r, then
+        z += sigma_{j+1} (sigma_j . z) / |sigma_j|^2 for j < n, and the step is
+        z / (1 - sigma_n . z / |sigma_n|^2). With no step yet, the chord step -B0^-1 R r.
+        """
+        p = self.problem
+        dx = newton_step(p, s.factor, s.r)
+        if not s.steps:
+            return dx
+        z = dx / p.col_scale
+        for before, after in zip(s.steps, s.steps[1:]):
+            z += after * ((before @ z) / (before @ before))
+        last = s.steps[-1]
+        denominator = 1.0 - (last @ z) / (last @ last)
+        if not abs(denominator) > BROYDEN_GUARD:
+            s.steps = []
+            return dx
+        return p.col_scale * (z / denominator)
 
     def damping(self, dx: np.ndarray) -> float:
         """Return the step length alpha <= 1 that changes no coordinate of q by over max_step."""
@@ -422,6 +472,7 @@ class _Start(NamedTuple):
     x: np.ndarray
     lengths: np.ndarray | None = None  # None: not a solved state (the predictor)
     load_scale: float = 1.0
+    factor: Factor | None = None  # to start with chord steps on (the predictor's)
 
     @property
     def cold(self) -> bool:
@@ -482,7 +533,13 @@ class StaticsSolver:
         budget = self.options.time_budget
         newton = Newton(self.problem, self.options, start + budget if budget > 0.0 else np.inf)
         steps = 0
-        starts = self._starts(lengths, initial)
+        warm = initial.warm_start if self.options.warm_start and initial is not None else None
+        if warm is not None and not warm.fits(self.problem):
+            warm = None
+        compiled = self._compiled_warm(newton, warm, lengths) if guess is None else None
+        if compiled is not None and compiled.converged:
+            return self._result(newton, compiled, lengths, 0, time.perf_counter() - start)
+        starts = self._starts(lengths, warm, compiled)
         if guess is not None:
             starts.insert(0, _Start(x=np.array(guess, dtype=float).reshape(self.problem.size)))
         for origin in starts:
@@ -492,15 +549,44 @@ class StaticsSolver:
                 break
         return self._result(newton, run, lengths, steps, time.perf_counter() - start)
 
-    def _starts(self, lengths: np.ndarray, initial: StaticResult | None) -> list[_Start]:
-        """List the starts: tangent predictor, warm state, straight and unloaded."""
+    def _compiled_warm(self, newton: Newton, warm: WarmStart | None, lengths: np.ndarray
+                       ) -> Run | None:
+        """
+        Run the warm start compiled (``StaticsProblem.warm_solve``): predictor, Broyden steps.
+
+        None without a current warm start (``WarmStart.current``) or without the compiled
+        kernels; else the run, converged or at the iterate where J wants refreshing.
+        """
+        if warm is None or not warm.current(self.problem):
+            return None
+        o = self.options
+        out = self.problem.warm_solve(warm.x, warm.residual, warm.lengths, lengths,
+                                      warm.factor.lu, warm.factor.piv, o.tolerance, o.max_step,
+                                      o.max_iterations, REFRESH_RATIO, BROYDEN_GUARD)
+        if out is None:
+            return None
+        outcome, evaluations, norm, x, r = out
+        newton.iterations += evaluations - 1       # the predictor's is a start's evaluation
+        if outcome == 'not finite' or not (math.isfinite(norm) and np.isfinite(x).all()):
+            return Run(reason=NOT_FINITE, x=x)
+        return Run(reason=CONVERGED if outcome == 'converged' else STALE, x=x, norm=norm,
+                   residual=r, factor=warm.factor)
+
+    def _starts(self, lengths: np.ndarray, warm: WarmStart | None, compiled: Run | None
+                ) -> list[_Start]:
+        """
+        List the starts: tangent predictor, warm state, straight and unloaded.
+
+        After a compiled warm run that gave up, its last iterate (with J anew) replaces the
+        predictor; after one that went non-finite, there is none.
+        """
         p = self.problem
-        warm = initial.warm_start if self.options.warm_start and initial is not None else None
         starts = []
-        if warm is not None and warm.fits(p):
-            predicted = warm.predict(p, lengths)
-            if predicted is not None:
-                starts.append(_Start(x=predicted))
+        if warm is not None:
+            if compiled is None and warm.current(p):
+                starts.append(_Start(x=warm.predict(p, lengths), factor=warm.factor))
+            elif compiled is not None and compiled.reason == STALE:
+                starts.append(_Start(x=compiled.x))
             starts.append(_Start(x=warm.x, lengths=warm.lengths, load_scale=1.0))
         starts.append(_Start(x=np.zeros(p.size), lengths=p.rest_lengths, load_scale=0.0))
         return starts
@@ -513,7 +599,7 @@ class StaticsSolver:
             unloaded = newton.run(x0, lengths, 0.0)
             if unloaded.converged:
                 return self._follow_load(newton, unloaded, lengths)
-        run = newton.run(x0, lengths, 1.0)
+        run = newton.run(x0, lengths, 1.0, origin.factor)
         if run.converged or newton.expired() or l0 is None:
             return run, 0
         return self._continue(

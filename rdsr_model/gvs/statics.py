@@ -24,6 +24,8 @@ A rod pulled with force u does work -u dl on the body, so with B = dl/dq
 which is the paper's (12) with its actuation sign folded into u. The Jacobian
 is analytic: [[K + d(B u)/dq - dQ_e/dq, B], [B^T, 0]]. Only the effects the
 scene calls for are assembled: without loads there is no kinematic recursion.
+With numba the residual alone is one compiled call (statics_numba), as is a warm
+solve from a factorisation (``warm_solve``); ``assemble`` is the numpy reference.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..maths.quadrature import GAUSS_2_POINTS
+from . import kinematics
 from .description import RigidLink
 from .kinematics import generalized_load, generalized_loads
 from .model import RobotModel
@@ -74,6 +77,7 @@ class StaticsProblem:
         self._tip_load = tip_load
         if scene.has_loads or tip_load:
             self._build_loads()
+        self._compiled_args = _compiled_arguments(self) if _COMPILED is not None else None
 
     def _build_loads(self) -> None:
         model, scene = self.model, self.scene
@@ -140,6 +144,8 @@ class StaticsProblem:
             np.add.at(out, self._stations, loads)
             rows.append(out)
         self.dead, self.follower = rows
+        if getattr(self, '_compiled_args', None) is not None:
+            self._compiled_args = _compiled_arguments(self)
 
     def set_tip_wrench(self, wrench) -> None:
         """
@@ -164,13 +170,51 @@ class StaticsProblem:
         return x[: self.dof], forces
 
     def residual(self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0) -> np.ndarray:
-        """Return the residual r(x) of eq. (12) alone (loads scaled by ``load_scale``)."""
-        return self.evaluate(x, lengths, load_scale, jacobian=False)[0]
+        """
+        Return the residual r(x) of eq. (12) alone (loads scaled by ``load_scale``).
+
+        In one compiled call when the compiled kernels are in use (statics_numba), else
+        ``evaluate``'s.
+        """
+        if self._compiled_args is None or not kinematics.using_compiled():
+            return self.assemble(x, lengths, load_scale, jacobian=False)[0]
+        r = np.empty(self.size)
+        _COMPILED.residual_kernel(*self._compiled_args, np.ascontiguousarray(x, dtype=float),
+                                  np.ascontiguousarray(lengths, dtype=float), float(load_scale),
+                                  self.tree is not None, r)
+        return r
+
+    def warm_solve(self, x0: np.ndarray, r0: np.ndarray, lengths0: np.ndarray,
+                   lengths: np.ndarray, lu: np.ndarray, piv: np.ndarray, tolerance: float,
+                   max_step: float, max_iterations: int, refresh_ratio: float, guard: float
+                   ) -> tuple[str, int, float, np.ndarray, np.ndarray] | None:
+        """
+        Run ``statics_numba.warm_solve_kernel`` from the solution x0 at ``lengths0``.
+
+        Return (outcome, residual evaluations, |R r|_inf, x, r), outcome one of 'converged',
+        'gave up', 'not finite'; None unless the compiled kernels are in use.
+        """
+        if self._compiled_args is None or not kinematics.using_compiled():
+            return None
+        x, r = np.empty(self.size), np.empty(self.size)
+        outcome, evaluations, norm = _COMPILED.warm_solve_kernel(
+            *self._compiled_args, self.tree is not None, x0, r0, lengths0, lengths, lu, piv,
+            self.row_scale, self.col_scale, tolerance, max_step, max_iterations, refresh_ratio,
+            guard, x, r)
+        return _OUTCOMES[outcome], evaluations, norm, x, r
 
     def evaluate(
         self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0, jacobian: bool = True
     ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Residual and (optionally) its analytic Jacobian at x."""
+        """Residual and (optionally) its analytic Jacobian at x; the residual alone compiled."""
+        if not jacobian:
+            return self.residual(x, lengths, load_scale), None
+        return self.assemble(x, lengths, load_scale, jacobian)
+
+    def assemble(
+        self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0, jacobian: bool = True
+    ) -> tuple[np.ndarray, np.ndarray | None]:
+        """Residual and (optionally) its analytic Jacobian at x, assembled in numpy."""
         q, forces = self.split(x)
         n = self.dof
         r = np.empty(self.size)
@@ -245,6 +289,47 @@ class StaticsProblem:
         That is a coordinate error (rad, strain) or a length error over the rest length.
         """
         return float(np.max(np.abs(r) / self.row_scale)) if r.size else 0.0
+
+
+def _compiled_module():
+    """Return the compiled residual's module, or None without numba."""
+    try:
+        from . import statics_numba
+    except ImportError:
+        return None
+    return statics_numba
+
+
+_COMPILED = _compiled_module()
+_OUTCOMES = ('converged', 'gave up', 'not finite')     # statics_numba's outcome codes
+
+
+def _compiled_arguments(problem: StaticsProblem) -> tuple[np.ndarray, ...]:
+    """
+    Return the arrays the compiled residual takes, in its order (made once per problem).
+
+    The tree and its work arrays (one-station stand-ins without loads), the loads, K, the
+    rod paths' points with the columns each is nonzero in, and the solver's work arrays.
+    """
+    n = problem.dof
+    if problem.tree is not None:
+        tree = problem.tree.arrays + (problem.model.base, problem.dead, problem.follower)
+        work = problem.tree.workspace[:8]
+    else:
+        tree = (np.zeros(1, np.int64), np.zeros((1, 6, n)), np.zeros((1, 6, n)), np.zeros(1),
+                np.zeros(1), np.zeros((1, 6)), np.zeros(1, np.int64), np.zeros(1, np.int64),
+                np.eye(4), np.zeros((1, 6)), np.zeros((1, 6)))
+        work = (np.zeros((1, 4, 4)), np.zeros((1, 6, 6)), np.zeros((2, 1, 5)),
+                np.zeros((5, 1, 6)), np.zeros((4, 1, 6, n)), np.zeros((1, 5, 6, n)),
+                np.zeros((6, 6)), np.zeros((4, 4)))
+    paths = problem.model.rod_paths
+    used = np.any(paths.a != 0.0, axis=1)       # (P, n)
+    lo = np.where(used.any(axis=1), used.argmax(axis=1), 0).astype(np.int64)
+    hi = np.where(used.any(axis=1), n - used[:, ::-1].argmax(axis=1), 0).astype(np.int64)
+    return tree + work + (np.ascontiguousarray(problem.stiffness), paths.a, lo, hi,
+                          paths.weights, paths.index.astype(np.int64), paths.straight,
+                          problem.active_index.astype(np.int64)) + _COMPILED.solver_workspace(
+                              len(problem.model.rods), n, problem.size)
 
 
 def _moment_first(wrench: np.ndarray) -> np.ndarray:

@@ -1,0 +1,226 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Compiled residual of the statics and the warm solve from a factorisation (numba).
+
+The residual is ``StaticsProblem.residual``'s, eq. (12) with the length rows (16)-(17), in
+one call:
+
+    r_q = K q + B(q) u - s Q_e(q),     r_l = l(q) - l_cmd,
+
+l and B u from the rod paths' quadrature points (actuation.py: v = A q + e1, l = sum w |v|,
+B u = sum w u A^T v / |v|), Q_e from the load kernel (kinematics_numba). The numpy
+``StaticsProblem.evaluate`` stays the reference; test_statics_numba checks the two agree.
+
+``warm_solve_kernel`` is the solver's warm start (solver.py) run whole: the tangent
+predictor from a factorisation of R J0 C, then Broyden steps on it (Kelley's form, the
+steps alone stored), every residual evaluated here. It gives up, for the Python solver to
+go on from its last iterate, where that solver would refresh J: a step that is damped, or
+contracts |R r|_inf by less than ``refresh_ratio``, or a Broyden denominator below
+``guard``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .kinematics_numba import load_only, StationArrays
+
+CONVERGED, GAVE_UP, NOT_FINITE = 0, 1, 2     # warm_solve_kernel's outcomes
+# fastmath without the no-nan and no-inf assumptions: the solve must see a non-finite residual.
+FAST = {'nsz', 'arcp', 'contract', 'afn', 'reassoc'}
+WARM_STEPS = 40     # the most Broyden steps the compiled warm solve takes
+
+
+def solver_workspace(rods: int, n: int, size: int) -> tuple[np.ndarray, ...]:
+    """Return the residual's and warm solve's work arrays: made once, so a call makes none."""
+    return (np.zeros(rods), np.zeros(rods), np.zeros(n), np.zeros((WARM_STEPS + 1, size)),
+            np.zeros((3, size)))
+
+
+@njit(cache=True, fastmath=FAST, error_model='numpy')
+def _path_terms(a, lo, hi, weights, index, q, forces, lengths, bu):
+    """Add each path's length to ``lengths`` and sum_k u_k dl_k/dq to ``bu`` (eqs. 14, 16)."""
+    for p in range(weights.size):
+        v0, v1, v2 = 1.0, 0.0, 0.0
+        for j in range(lo[p], hi[p]):
+            v0 += a[p, 0, j] * q[j]
+            v1 += a[p, 1, j] * q[j]
+            v2 += a[p, 2, j] * q[j]
+        norm = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        k = index[p]
+        lengths[k] += weights[p] * norm
+        if forces[k] != 0.0:
+            c = weights[p] * forces[k] / norm
+            for j in range(lo[p], hi[p]):
+                bu[j] += c * (a[p, 0, j] * v0 + a[p, 1, j] * v1 + a[p, 2, j] * v2)
+
+
+@njit(cache=True, fastmath=FAST, error_model='numpy', inline='always')
+def _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
+              frame, stiffness, a, lo, hi, weights, index, straight, active, forces,
+              path_lengths, load, x, lengths, load_scale, with_loads, r):
+    """Set r = r(x) (module docstring); forces, path_lengths, load are scratch."""
+    n = stiffness.shape[0]
+    forces[:] = 0.0
+    for i in range(active.size):
+        forces[active[i]] = x[n + i]
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += stiffness[i, j] * x[j]
+        r[i] = acc
+    if active.size:
+        path_lengths[:] = straight
+        _path_terms(a, lo, hi, weights, index, x[:n], forces, path_lengths, r[:n])
+        for i in range(active.size):
+            r[n + i] = path_lengths[active[i]] - lengths[i]
+    if with_loads and load_scale != 0.0:
+        load_only(tree, x[:n], base, dead, follower, poses, ad_inv, coef, vec6, wide,
+                  ad_powers, small, frame, load)
+        for i in range(n):
+            r[i] -= load_scale * load[i]
+
+
+@njit(cache=True, fastmath=FAST, error_model='numpy')
+def residual_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, base,
+                    dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
+                    stiffness, a, lo, hi, weights, index, straight, active, forces,
+                    path_lengths, load, steps, vectors, x, lengths, load_scale, with_loads, r):
+    """
+    Set r to the residual at x (module docstring).
+
+    The tree's arrays come one by one, then the work arrays (``solver_workspace``'s last).
+    """
+    tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
+    _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
+              frame, stiffness, a, lo, hi, weights, index, straight, active, forces,
+              path_lengths, load, x, lengths, load_scale, with_loads, r)
+
+
+@njit(cache=True, fastmath=FAST, error_model='numpy', inline='always')
+def _lu_solve(lu, piv, b):
+    """Solve (P L U) y = b in place, from LAPACK's getrf factors (0-based pivots)."""
+    m = b.size
+    for i in range(m):
+        j = piv[i]
+        if j != i:
+            b[i], b[j] = b[j], b[i]
+    for i in range(m):
+        acc = b[i]
+        for k in range(i):
+            acc -= lu[i, k] * b[k]
+        b[i] = acc
+    for i in range(m - 1, -1, -1):
+        acc = b[i]
+        for k in range(i + 1, m):
+            acc -= lu[i, k] * b[k]
+        b[i] = acc / lu[i, i]
+
+
+@njit(cache=True, fastmath=FAST, error_model='numpy', inline='always')
+def _scaled_norm(r, row_scale):
+    """Return |R r|_inf; nan if any entry is."""
+    out = 0.0
+    for i in range(r.size):
+        v = abs(r[i]) / row_scale[i]
+        if np.isnan(v):
+            return v
+        out = max(out, v)
+    return out
+
+
+@njit(cache=True, fastmath=FAST, error_model='numpy')
+def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, base,
+                      dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
+                      stiffness, a, lo, hi, weights, index, straight, active, forces,
+                      path_lengths, load, steps, vectors, with_loads, x0, r0, lengths0,
+                      lengths, lu, piv, row_scale, col_scale, tolerance, max_step,
+                      max_iterations, refresh_ratio, guard, x, r):
+    """
+    Solve r(x) = 0 at the command ``lengths`` from the solution x0 at ``lengths0``.
+
+    r0 = r(x0) at lengths0 and (lu, piv) factor R J C near x0. The predictor x0 + dx, where
+    (R J C) dx / C = -R (r0 shifted by the command change), then Broyden steps. Returns
+    (outcome, residual evaluations, |R r|_inf) with x and r set to the last iterate; a step
+    that does not decrease |R r|_inf is undone.
+    """
+    tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
+    size, n, m = x0.size, stiffness.shape[0], active.size
+    z, x_before, r_before = vectors[0], vectors[1], vectors[2]
+    max_iterations = min(max_iterations, steps.shape[0] - 1)
+    for i in range(size):
+        z[i] = -r0[i] / row_scale[i]
+    for i in range(m):
+        z[n + i] = -(r0[n + i] + lengths0[i] - lengths[i]) / row_scale[n + i]
+    _lu_solve(lu, piv, z)
+    for i in range(size):
+        x[i] = x0[i] + col_scale[i] * z[i]
+    _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
+              frame, stiffness, a, lo, hi, weights, index, straight, active, forces,
+              path_lengths, load, x, lengths, 1.0, with_loads, r)
+    norm = _scaled_norm(r, row_scale)
+    evaluations = 1
+    taken = 0
+    while True:
+        if not np.isfinite(norm):
+            return NOT_FINITE, evaluations, norm
+        if norm <= tolerance:
+            return CONVERGED, evaluations, norm
+        if evaluations > max_iterations:
+            return GAVE_UP, evaluations, norm
+        for i in range(size):
+            z[i] = -r[i] / row_scale[i]
+        _lu_solve(lu, piv, z)
+        # Broyden: z += sigma_{j+1} (sigma_j . z) / |sigma_j|^2, then / (1 - sigma_n . z / ..)
+        for j in range(taken - 1):
+            dot = 0.0
+            sq = 0.0
+            for i in range(size):
+                dot += steps[j, i] * z[i]
+                sq += steps[j, i] * steps[j, i]
+            for i in range(size):
+                z[i] += steps[j + 1, i] * (dot / sq)
+        if taken:
+            dot = 0.0
+            sq = 0.0
+            for i in range(size):
+                dot += steps[taken - 1, i] * z[i]
+                sq += steps[taken - 1, i] * steps[taken - 1, i]
+            denominator = 1.0 - dot / sq
+            if not abs(denominator) > guard:
+                return GAVE_UP, evaluations, norm
+            for i in range(size):
+                z[i] /= denominator
+        for i in range(n):
+            if not abs(col_scale[i] * z[i]) <= max_step:
+                return GAVE_UP, evaluations, norm
+        for i in range(size):
+            steps[taken, i] = z[i]
+            x_before[i], r_before[i] = x[i], r[i]
+            x[i] += col_scale[i] * z[i]
+        taken += 1
+        _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers,
+                  small, frame, stiffness, a, lo, hi, weights, index, straight, active, forces,
+                  path_lengths, load, x, lengths, 1.0, with_loads, r)
+        evaluations += 1
+        last, norm = norm, _scaled_norm(r, row_scale)
+        if not norm < last:     # no decrease: back to the last iterate
+            x[:] = x_before
+            r[:] = r_before
+            return GAVE_UP, evaluations, last
+        if not norm <= refresh_ratio * last and not norm <= tolerance:
+            return GAVE_UP, evaluations, norm

@@ -1,0 +1,148 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The compiled residual and warm solve agree with the numpy assembly and the Python solver."""
+
+import numpy as np
+import pytest
+from scipy.linalg.lapack import dgetrf, dgetrs
+
+from support import CONFIG
+from rdsr_model.gvs import kinematics
+from rdsr_model.gvs.description import load_description
+from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs.scene import PointWrench, Scene
+from rdsr_model.gvs.solver import SolverOptions, StaticsSolver
+from rdsr_model.gvs.statics import StaticsProblem
+from rdsr_model.maths.units import GRAM_FORCE
+
+numba = pytest.importorskip('numba', reason='numba not installed: only the numpy path runs')
+sn = pytest.importorskip('rdsr_model.gvs.statics_numba')
+
+FULL = '{torsion: 2, bend_y: 3, bend_z: 3, stretch: 1, shear_y: 1, shear_z: 1}'
+SCENES = {
+    'gravity and tip load': Scene(gravity=[9.81, 0.0, 0.0],
+                                  tip_wrench=[200 * GRAM_FORCE, 0, 0, 0, 0, 0]),
+    'follower and point loads': Scene(
+        gravity=[1.0, 2.0, -9.81], tip_wrench=[1, 2, 3, 0.1, -0.2, 0.05], tip_frame='tip',
+        point_wrenches=(PointWrench('module_1', 0.07, [0.3, 0.1, -0.2, 0.01, 0.02, 0.0]),)),
+    'unloaded': Scene(),
+    'free rods': Scene(gravity=[0.0, 0.0, -9.81], rod_actuation=False),
+}
+
+
+def model_with(strains: str | None = None) -> RobotModel:
+    overrides = [] if strains is None else [
+        f'robot.links.{m}.strains={strains}' for m in ('module_1', 'module_2')]
+    return RobotModel(load_description(CONFIG / 'rdsr_two_module.yaml', overrides))
+
+
+@pytest.mark.parametrize('strains', [None, FULL])
+@pytest.mark.parametrize('scene', list(SCENES))
+def test_compiled_residual_matches_numpy(scene, strains):
+    problem = StaticsProblem(model_with(strains), SCENES[scene])
+    rng = np.random.default_rng(3)
+    lengths = problem.rest_lengths * 1.02
+    for _ in range(5):
+        x = rng.normal(size=problem.size) * np.concatenate(
+            [np.full(problem.dof, 0.3), np.full(problem.size - problem.dof, 5.0)])
+        for scale in (1.0, 0.4, 0.0):
+            compiled = problem.residual(x, lengths, scale)
+            reference = problem.assemble(x, lengths, scale, jacobian=False)[0]
+            assert np.abs(compiled - reference).max() <= 1e-12 * max(
+                1.0, np.abs(reference).max())
+            with kinematics.compiled_kernels(False):    # then the numpy assembly's own
+                assert np.array_equal(problem.residual(x, lengths, scale),
+                                      problem.assemble(x, lengths, scale, jacobian=False)[0])
+
+
+def test_compiled_residual_follows_a_new_tip_load():
+    problem = StaticsProblem(model_with(), SCENES['gravity and tip load'], tip_load=True)
+    x = np.random.default_rng(4).normal(size=problem.size) * 0.2
+    before = problem.residual(x, problem.rest_lengths)
+    problem.set_tip_wrench([0.0, 0.5, 0.0, 0.0, 0.0, 0.01])
+    after = problem.residual(x, problem.rest_lengths)
+    assert not np.allclose(before, after)
+    np.testing.assert_allclose(after, problem.assemble(x, problem.rest_lengths)[0],
+                               rtol=0, atol=1e-12)
+
+
+def test_lu_solve_matches_lapack():
+    rng = np.random.default_rng(5)
+    matrix = rng.normal(size=(24, 24))
+    lu, piv, info = dgetrf(matrix)
+    assert info == 0
+    rhs = rng.normal(size=24)
+
+    @numba.njit
+    def solve(lu, piv, b):
+        sn._lu_solve(lu, piv, b)
+        return b
+
+    np.testing.assert_allclose(solve(lu, piv, rhs.copy()), dgetrs(lu, piv, rhs)[0],
+                               rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize('strains', [None, FULL])
+def test_warm_solves_equal_the_python_solver(strains):
+    """The compiled warm path and the Python solver (compiled off) reach the same equilibria."""
+    problem = StaticsProblem(model_with(strains), SCENES['gravity and tip load'])
+    solver = StaticsSolver(problem)
+    rng = np.random.default_rng(6)
+    command = problem.rest_lengths.copy()
+    compiled = solver.solve(command).require()
+    with kinematics.compiled_kernels(False):
+        reference = solver.solve(command).require()
+    jacobians, steps = 0, 40
+    for _ in range(steps):
+        command = command + rng.uniform(-1e-3, 1e-3, size=command.size)
+        compiled = solver.solve(command, compiled).require()
+        jacobians += compiled.jacobian_evaluations
+        with kinematics.compiled_kernels(False):
+            reference = solver.solve(command, reference).require()
+        assert compiled.residual_norm <= solver.options.tolerance
+        np.testing.assert_allclose(compiled.x, reference.x, rtol=0, atol=1e-7)
+        np.testing.assert_allclose(compiled.residual_norm_unscaled,
+                                   np.linalg.norm(problem.assemble(compiled.x, command)[0]),
+                                   rtol=1e-6, atol=1e-14)
+    assert jacobians < 0.6 * steps, 'the warm path reuses the factorisation'
+
+
+def test_warm_path_hands_over_where_the_python_solver_refreshes_j():
+    problem = StaticsProblem(model_with(), SCENES['gravity and tip load'])
+    solver = StaticsSolver(problem)
+    first = solver.solve(problem.rest_lengths).require()
+    far = problem.rest_lengths + np.array([-0.03, 0.02, 0.01, -0.03, 0.02, 0.01])
+    warm = first.warm_start
+    outcome, evaluations, norm, x, r = problem.warm_solve(
+        warm.x, warm.residual, warm.lengths, far, warm.factor.lu, warm.factor.piv,
+        solver.options.tolerance, solver.options.max_step, solver.options.max_iterations,
+        0.05, 0.1)
+    assert outcome == 'gave up' and norm > solver.options.tolerance
+    np.testing.assert_allclose(r, problem.assemble(x, far)[0], rtol=0, atol=1e-12)
+    handed_over = solver.solve(far, first).require()
+    assert handed_over.jacobian_evaluations >= 1
+    np.testing.assert_allclose(handed_over.x, solver.solve(far).require().x, atol=1e-8)
+
+
+def test_a_non_finite_warm_path_falls_back():
+    problem = StaticsProblem(model_with(), SCENES['gravity and tip load'])
+    solver = StaticsSolver(problem, SolverOptions(max_step=10.0))
+    first = solver.solve(problem.rest_lengths).require()
+    poisoned = first.warm_start
+    object.__setattr__(poisoned, 'residual', np.full_like(poisoned.residual, np.nan))
+    result = solver.solve(problem.rest_lengths + 1e-3, first).require()
+    assert np.isfinite(result.x).all() and result.jacobian_evaluations >= 1
+    np.testing.assert_allclose(result.x, solver.solve(problem.rest_lengths + 1e-3).require().x,
+                               atol=1e-8)
