@@ -146,3 +146,16 @@ def test_a_non_finite_warm_path_falls_back():
     assert np.isfinite(result.x).all() and result.jacobian_evaluations >= 1
     np.testing.assert_allclose(result.x, solver.solve(problem.rest_lengths + 1e-3).require().x,
                                atol=1e-8)
+
+
+def test_a_load_change_is_solved_on_the_kept_factorisation():
+    problem = StaticsProblem(model_with(), SCENES['gravity and tip load'], tip_load=True)
+    solver = StaticsSolver(problem)
+    previous = solver.solve(problem.rest_lengths * 1.01).require()
+    problem.set_tip_wrench([200 * GRAM_FORCE, 0.2, 0.0, 0.0, 0.0, 0.0])   # 0.2 N added across
+    changed = solver.solve(previous.lengths, previous).require()
+    assert changed.jacobian_evaluations == 0
+    with kinematics.compiled_kernels(False):
+        reference = solver.solve(previous.lengths, previous).require()
+    assert reference.jacobian_evaluations >= 1
+    np.testing.assert_allclose(changed.x, reference.x, rtol=0, atol=1e-8)

@@ -554,15 +554,21 @@ class StaticsSolver:
         """
         Run the warm start compiled (``StaticsProblem.warm_solve``): predictor, Broyden steps.
 
-        None without a current warm start (``WarmStart.current``) or without the compiled
-        kernels; else the run, converged or at the iterate where J wants refreshing.
+        For a warm start of this problem: after a load change (``WarmStart.current`` no
+        longer), r at its x is evaluated anew under the new loads and its factorisation
+        serves as well. None without one, or without the compiled kernels; else the run,
+        converged or at the iterate where J wants refreshing.
         """
-        if warm is None or not warm.current(self.problem):
+        p, o = self.problem, self.options
+        if warm is None or warm.problem is not p:
             return None
-        o = self.options
-        out = self.problem.warm_solve(warm.x, warm.residual, warm.lengths, lengths,
-                                      warm.factor.lu, warm.factor.piv, o.tolerance, o.max_step,
-                                      o.max_iterations, REFRESH_RATIO, BROYDEN_GUARD)
+        residual = warm.residual
+        if not warm.current(p):
+            residual = p.residual(warm.x, warm.lengths)
+            newton.iterations += 1
+        out = p.warm_solve(warm.x, residual, warm.lengths, lengths, warm.factor.lu,
+                           warm.factor.piv, o.tolerance, o.max_step, o.max_iterations,
+                           REFRESH_RATIO, BROYDEN_GUARD)
         if out is None:
             return None
         outcome, evaluations, norm, x, r = out
