@@ -315,6 +315,46 @@ def preset_table(description: RobotDescription, title: str, wrench: np.ndarray, 
         print(f'\n{failed} solves failed (their times are included).')
 
 
+def warm_contraction_table(description: RobotDescription, steps: int, seed: int) -> None:
+    """
+    Time warm solves for each contraction the compiled warm path requires of a step.
+
+    A step contracting |R r|_inf less hands over to the Python solver, which refreshes J
+    (``solver.WARM_CONTRACTION``); per strain rung, against the default, in the same run.
+    """
+    import rdsr_model.gvs.solver as solver_module
+    default = solver_module.WARM_CONTRACTION
+    choices = sorted({0.05, 0.1, default, 0.5})
+    scene = Scene(gravity=HANGING, tip_wrench=[200 * GRAM_FORCE, 0, 0, 0, 0, 0])
+    print('\n### Warm path: the contraction a Broyden step must reach\n')
+    print(f'Medians of {steps} warm 1 mm steps per rung, hanging, 200 gf; each choice against '
+          f'the default {default:g} in this run (iterations, Jacobians per solve).\n')
+    print('| rung | DOF | ' + ' | '.join(f'{c:g}' for c in choices) + ' |')
+    print('|---|---|' + '---|' * len(choices))
+    for rung in (PAPER, *[r for r in LADDER if r.name in ('medium',)], FULL):
+        model = RobotModel(rung.apply(description))
+        problem = StaticsProblem(model, scene)
+        commands = trajectory(model, steps + 1, np.random.default_rng(seed))
+        cells = {}
+        for choice in choices:
+            solver_module.WARM_CONTRACTION = choice
+            solver = StaticsSolver(problem)
+            previous = solver.solve(commands[0]).require()
+            times, iters, jacs = [], [], []
+            for lengths in commands[1:]:
+                t0 = time.perf_counter()
+                previous = solver.solve(lengths, previous).require()
+                times.append(time.perf_counter() - t0)
+                iters.append(previous.iterations)
+                jacs.append(previous.jacobian_evaluations)
+            cells[choice] = (ms(times), np.mean(iters), np.mean(jacs))
+        solver_module.WARM_CONTRACTION = default
+        base = cells[default][0]
+        print(f'| {rung.name} | {model.dof} | ' + ' | '.join(
+            f'{t:.3f} ms ({t / base:.2f}x; {i:.1f} it, {j:.2f} J)'
+            for t, i, j in cells.values()) + ' |')
+
+
 def preset_tables(description: RobotDescription, commands, cold_commands, events: int,
                   rng: np.random.Generator) -> None:
     """Measure the presets' costs hanging with the tip load along gravity, and across it."""
@@ -409,6 +449,7 @@ def main() -> None:
         f'speed-up over the FD baseline: warm {fm / wm:.1f}x, cold {bm / cm:.1f}x   '
         '[target >= 10x]'
     )
+    warm_contraction_table(description, args.preset_steps, args.seed)
     load_path_tables(description, cold_commands, args.repeats)
     preset_tables(description, commands[:args.preset_steps + 1], cold_commands[:args.preset_cold],
                   args.preset_events, rng)

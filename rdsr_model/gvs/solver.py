@@ -79,6 +79,7 @@ from .statics import StaticsProblem
 
 REFRESH_RATIO = 0.05  # refresh the Jacobian after a step that contracts the residual less
 BROYDEN_GUARD = 0.1   # smallest |denominator| of a Broyden step; below it, a chord step
+WARM_CONTRACTION = 0.2   # the compiled warm path's REFRESH_RATIO (bench_statics: 0.05-0.5)
 LINE_SEARCH_TRIALS = 12
 ARMIJO = 1e-4  # sufficient decrease of the merit, per unit step
 
@@ -568,7 +569,7 @@ class StaticsSolver:
             newton.iterations += 1
         out = p.warm_solve(warm.x, residual, warm.lengths, lengths, warm.factor.lu,
                            warm.factor.piv, o.tolerance, o.max_step, o.max_iterations,
-                           REFRESH_RATIO, BROYDEN_GUARD)
+                           WARM_CONTRACTION, BROYDEN_GUARD)
         if out is None:
             return None
         outcome, evaluations, norm, x, r = out
