@@ -135,22 +135,21 @@ class SolverOptions:
 
 
 class Factor(NamedTuple):
-    """LU factors of the scaled Jacobian R J C, its condition estimate, and J (unscaled)."""
+    """LU factors of the scaled Jacobian R J C, its 1-norm, and J itself (unscaled)."""
 
     lu: np.ndarray
     piv: np.ndarray
-    condition: float  # 1-norm estimate of R J C's condition number
+    norm_1: float
     jacobian: np.ndarray
 
 
 def factorise(problem: StaticsProblem, jac: np.ndarray) -> Factor | None:
-    """Factor the scaled Jacobian R J C and estimate its condition; None if singular."""
+    """Factor the scaled Jacobian R J C; None if singular or not finite."""
     scaled = jac * problem.jacobian_scale
     lu, piv, info = dgetrf(scaled)
     if info != 0 or not np.isfinite(lu).all():
         return None
-    rcond, info = dgecon(lu, np.abs(scaled).sum(axis=0).max(), norm='1')
-    return Factor(lu, piv, 1.0 / rcond if info == 0 and rcond > 0 else float('inf'), jac)
+    return Factor(lu, piv, np.abs(scaled).sum(axis=0).max(), jac)
 
 
 def newton_step(problem: StaticsProblem, factor: Factor, r: np.ndarray) -> np.ndarray:
@@ -160,8 +159,11 @@ def newton_step(problem: StaticsProblem, factor: Factor, r: np.ndarray) -> np.nd
 
 
 def condition(factor: Factor | None) -> float:
-    """Return the 1-norm condition estimate of R J C; inf without a factorisation."""
-    return float('inf') if factor is None else factor.condition
+    """Estimate the 1-norm condition number of R J C; inf without a factorisation."""
+    if factor is None:
+        return float('inf')
+    rcond, info = dgecon(factor.lu, factor.norm_1, norm='1')
+    return 1.0 / rcond if info == 0 and rcond > 0 else float('inf')
 
 
 def _solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
@@ -209,6 +211,7 @@ class WarmStart:
     x: np.ndarray
     residual: np.ndarray
     factor: Factor
+    condition: float    # of the factorisation (``condition``), kept while it is
 
     def fits(self, problem: StaticsProblem) -> bool:
         """Tell whether x has the size of the problem's unknowns."""
@@ -539,7 +542,7 @@ class StaticsSolver:
             warm = None
         compiled = self._compiled_warm(newton, warm, lengths) if guess is None else None
         if compiled is not None and compiled.converged:
-            return self._result(newton, compiled, lengths, 0, time.perf_counter() - start)
+            return self._result(newton, compiled, lengths, 0, time.perf_counter() - start, warm)
         starts = self._starts(lengths, warm, compiled)
         if guess is not None:
             starts.insert(0, _Start(x=np.array(guess, dtype=float).reshape(self.problem.size)))
@@ -548,7 +551,7 @@ class StaticsSolver:
             steps += n
             if run.converged or newton.expired():
                 break
-        return self._result(newton, run, lengths, steps, time.perf_counter() - start)
+        return self._result(newton, run, lengths, steps, time.perf_counter() - start, warm)
 
     def _compiled_warm(self, newton: Newton, warm: WarmStart | None, lengths: np.ndarray
                        ) -> Run | None:
@@ -775,7 +778,9 @@ class StaticsSolver:
             steps += n
         return run, steps
 
-    def _result(self, newton: Newton, run: Run, lengths, steps, elapsed) -> StaticResult:
+    def _result(self, newton: Newton, run: Run, lengths, steps, elapsed,
+                kept: WarmStart | None = None) -> StaticResult:
+        """Return the result of a run; ``kept``: a warm start whose factorisation it may reuse."""
         unscaled = (
             float(np.linalg.norm(run.residual)) if run.residual is not None else float('inf')
         )
@@ -787,6 +792,8 @@ class StaticsSolver:
                 f'{self.options.tolerance:g}; command may be infeasible)'
             )
         warm = None
+        kept_factor = kept is not None and run.factor is kept.factor
+        cond = kept.condition if kept_factor else condition(run.factor)
         if run.converged:
             warm = WarmStart(
                 problem=self.problem,
@@ -795,6 +802,7 @@ class StaticsSolver:
                 x=run.x,  # the run's own arrays, shared with no one
                 residual=run.residual,
                 factor=run.factor,
+                condition=cond,
             )
         return StaticResult(
             converged=run.converged,
@@ -803,7 +811,7 @@ class StaticsSolver:
             jacobian_evaluations=newton.jacobians,
             residual_norm=float(run.norm),
             residual_norm_unscaled=unscaled,
-            condition=condition(run.factor),
+            condition=cond,
             solve_time_s=elapsed,
             continuation_steps=steps,
             lengths=lengths.copy(),

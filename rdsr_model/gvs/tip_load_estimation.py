@@ -367,7 +367,7 @@ class TipLoadEstimator:
                     newton.jacobians += 1
                 if factor is not None:
                     return self.solver._result(newton, run._replace(factor=factor), lengths, 0,
-                                               time.perf_counter() - started)
+                                               time.perf_counter() - started, warm)
         result = self.solver.solve(lengths, last)
         return self._refactored(result, lengths) if exact else result
 
@@ -379,8 +379,10 @@ class TipLoadEstimator:
         if factor is None:
             return replace(result, converged=False, x=None, warm_start=None, jacobian=None,
                            reason='singular Jacobian at the solution')
-        return replace(result, warm_start=replace(result.warm_start, factor=factor),
-                       jacobian=factor.jacobian, condition=condition(factor),
+        cond = condition(factor)
+        warm = replace(result.warm_start, factor=factor, condition=cond)
+        return replace(result, warm_start=warm,
+                       jacobian=factor.jacobian, condition=cond,
                        jacobian_evaluations=result.jacobian_evaluations + 1)
 
     def _polished(self, result: StaticResult, z: np.ndarray, lengths: np.ndarray
@@ -396,7 +398,7 @@ class TipLoadEstimator:
         if run is None:
             return self.solver.solve(lengths, result)
         return self.solver._result(newton, run._replace(factor=result.warm_start.factor),
-                                   lengths, 0, time.perf_counter() - started)
+                                   lengths, 0, time.perf_counter() - started, result.warm_start)
 
     def _chord(self, newton: Newton, warm, lengths: np.ndarray, tolerance: float) -> Run | None:
         """
