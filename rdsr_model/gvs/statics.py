@@ -46,6 +46,7 @@ class StaticsProblem:
 
     ``tip_load``: keep a tip load even while the scene's is zero (or absent), so that
     ``set_tip_wrench`` and ``tip_wrench_rate`` work from zero, as a tip-load estimate needs.
+    The compiled kernels work in arrays made once per problem: one thread at a time.
     """
 
     def __init__(self, model: RobotModel, scene: Scene, tip_load: bool = False):
