@@ -77,19 +77,6 @@ def _tangent_coefficients(theta, c, d):
 
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')
-def _gemm(out, a, b, alpha, transpose_a):
-    """Add alpha * op(a) @ b to out, op(a) = a or a^T, by plain loops (no allocation)."""
-    rows = a.shape[1] if transpose_a else a.shape[0]
-    inner = a.shape[0] if transpose_a else a.shape[1]
-    for i in range(rows):
-        for k in range(inner):
-            f = alpha * (a[k, i] if transpose_a else a[i, k])
-            if f != 0.0:
-                for j in range(b.shape[1]):
-                    out[i, j] += f * b[k, j]
-
-
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
 def _gemv(out, a, x, alpha, transpose_a):
     """Add alpha * op(a) @ x to out."""
     if transpose_a:
@@ -180,17 +167,6 @@ def _cross_into(out, r, a, b0, x, c, alpha):
 
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')
-def _ad_apply(out, xi, x, alpha):
-    """Add alpha * ad_xi @ x to out, x (6, w), using ad = [[w~, 0], [v~, w~]]."""
-    top = x[:3]
-    bottom = x[3:]
-    for c in range(x.shape[1]):
-        _cross_into(out, 0, xi, 0, top, c, alpha)
-        _cross_into(out, 3, xi, 3, top, c, alpha)
-        _cross_into(out, 3, xi, 0, bottom, c, alpha)
-
-
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
 def _coad_apply(out, wrench, x, alpha):
     """Add alpha * M(W) @ x to out, M(W) = [[m~, f~], [f~, 0]] (ad_v^T W = M(W) v)."""
     top = x[:3]
@@ -252,12 +228,12 @@ def workspace(stations: int, n: int) -> tuple[np.ndarray, ...]:
     c, d (2, S, 5), Omega, the dead loads in body axes, W and the collocation strains xi1,
     xi2 (5, S, 6), dOmega/dq, S, J and
     dW/dq (4, S, 6, n), the powers ad_Omega^m dOmega (S, 5, 6, n), six-vectors
-    (``SMALL_ROWS``, 6), a 4x4, four (6, n) and one (n, n) scratch, and reach (S,) int.
+    (``SMALL_ROWS``, 6), a 4x4, three (6, n) and one (n, n) scratch, and reach (S,) int.
     """
     return (np.zeros((stations, 4, 4)), np.zeros((stations, 6, 6)), np.zeros((2, stations, 5)),
             np.zeros((5, stations, 6)), np.zeros((4, stations, 6, n)),
             np.zeros((stations, 5, 6, n)), np.zeros((SMALL_ROWS, 6)), np.zeros((4, 4)),
-            np.zeros((4, 6, n)), np.zeros((n, n)), np.zeros(stations, dtype=np.int64))
+            np.zeros((3, 6, n)), np.zeros((n, n)), np.zeros(stations, dtype=np.int64))
 
 
 SMALL_ROWS = 6      # six-vectors of scratch: the load's 5, or its Jacobian's 6
@@ -482,33 +458,46 @@ def _subtree_wrench_derivatives(tree, ad_inv, s_vec, jac, reach, dead, dead_body
         _apply6(d_wrench[tree.parent[s]], ad_inv[s], moved, True, 0, moved.shape[1])
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
-def _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, lo, hi, out,
-                      partial):
+@njit(cache=True, fastmath=True, error_model='numpy')
+def _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, lo, hi, out):
     """
-    Set out = d(W^T T(Omega) dOmega_j)/dOmega for each column j of step s (6, hi - lo).
+    Set out[:, :hi - lo] = d(W^T T(Omega) dOmega_j)/dOmega for each column j of step s.
 
-    Through theta (the d_m terms) and through the powers of ad_Omega (the c_m terms);
-    ``duals[m]`` = (ad_Omega^T)^m W; ``partial`` is scratch of the shape of ``out``.
+    Through theta (the d_m terms) and through the powers of ad_Omega (the c_m terms):
+    -sum_ell M((ad_Omega^T)^ell W) sum_r c_{r+ell+1} ad_Omega^r dOmega_j, with
+    ``duals[m]`` = (ad_Omega^T)^m W and M(W) v = (m x v_w + f x v_v, f x v_w).
     """
-    w = hi - lo
-    d_om = d_omega[s, :, lo:hi]
-    out[:] = 0.0
-    for m in range(1, 5):
-        for j in range(w):
+    om, d_om, powers = omega[s], d_omega[s], ad_powers[s]
+    for j in range(hi - lo):
+        col = lo + j
+        theta_part = 0.0
+        for m in range(1, 5):
             acc = 0.0
             for i in range(6):
-                acc += duals[m, i] * d_om[i, j]
-            for i in range(3):
-                out[i, j] += coef_d[s, m] * acc * omega[s, i]
-    for ell in range(4):
-        partial[:] = 0.0
-        for r in range(4 - ell):
-            cr = coef_c[s, r + ell + 1]
-            for i in range(6):
-                for j in range(w):
-                    partial[i, j] += cr * ad_powers[s, r, i, lo + j]
-        _coad_apply(out, duals[ell], partial, -1.0)
+                acc += duals[m, i] * d_om[i, col]
+            theta_part += coef_d[s, m] * acc
+        g0, g1, g2 = theta_part * om[0], theta_part * om[1], theta_part * om[2]
+        g3 = g4 = g5 = 0.0
+        for ell in range(4):
+            v0 = v1 = v2 = u0 = u1 = u2 = 0.0
+            for r in range(4 - ell):
+                cr = coef_c[s, r + ell + 1]
+                v0 += cr * powers[r, 0, col]
+                v1 += cr * powers[r, 1, col]
+                v2 += cr * powers[r, 2, col]
+                u0 += cr * powers[r, 3, col]
+                u1 += cr * powers[r, 4, col]
+                u2 += cr * powers[r, 5, col]
+            m0, m1, m2 = duals[ell, 0], duals[ell, 1], duals[ell, 2]
+            f0, f1, f2 = duals[ell, 3], duals[ell, 4], duals[ell, 5]
+            g0 -= m1 * v2 - m2 * v1 + f1 * u2 - f2 * u1
+            g1 -= m2 * v0 - m0 * v2 + f2 * u0 - f0 * u2
+            g2 -= m0 * v1 - m1 * v0 + f0 * u1 - f1 * u0
+            g3 -= f1 * v2 - f2 * v1
+            g4 -= f2 * v0 - f0 * v2
+            g5 -= f0 * v1 - f1 * v0
+        out[0, j], out[1, j], out[2, j] = g0, g1, g2
+        out[3, j], out[4, j], out[5, j] = g3, g4, g5
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
@@ -521,7 +510,7 @@ def _load_jacobian(tree, omega, d_omega, coef_c, coef_d, ad_powers, s_vec, wrenc
     T(Omega)^T W contracted with d2Omega/dq2 = c (ad_{Phi1_a} Phi2_b + ad_{Phi1_b} Phi2_a).
     """
     duals, t_w = small[:5], small[5]
-    gradient, partial, m_phi1 = scratch[0], scratch[1], scratch[2]
+    gradient, m_phi1 = scratch[0], scratch[1]
     d_load[:] = 0.0
     for s in range(1, tree.parent.size):
         lo, hi = tree.col_lo[s], tree.col_hi[s]
@@ -536,24 +525,41 @@ def _load_jacobian(tree, omega, d_omega, coef_c, coef_d, ad_powers, s_vec, wrenc
         duals[0] = wrench[s]
         for m in range(1, 5):
             _ad_transpose_vector(duals[m], omega[s], duals[m - 1])
-        grad = gradient[:, :w]
-        _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, lo, hi, grad,
-                          partial[:, :w])
-        _gemm(d_load[lo:hi, lo:hi], grad, d_omega[s, :, lo:hi], 1.0, True)
-        if tree.commutator[s] != 0.0:
-            t_w[:] = 0.0
-            for m in range(5):
+        _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, lo, hi,
+                          gradient)
+        d_om = d_omega[s]
+        for a in range(w):          # grad^T dOmega, the block lo:hi
+            for b in range(w):
+                acc = 0.0
                 for i in range(6):
-                    t_w[i] += coef_c[s, m] * duals[m, i]
-            m1 = m_phi1[:, :w]
-            m1[:] = 0.0
-            _coad_apply(m1, t_w, tree.phi1[s, :, lo:hi], 1.0)
-            block = cross[:w, :w]
-            block[:] = 0.0
-            _gemm(block, m1, tree.phi2[s, :, lo:hi], tree.commutator[s], True)
-            for i in range(w):
-                for j in range(w):
-                    d_load[lo + i, lo + j] += block[i, j] + block[j, i]
+                    acc += gradient[i, a] * d_om[i, lo + b]
+                d_load[lo + a, lo + b] += acc
+        c = tree.commutator[s]
+        if c != 0.0:
+            for i in range(6):
+                acc = 0.0
+                for m in range(5):
+                    acc += coef_c[s, m] * duals[m, i]
+                t_w[i] = acc
+            p1, p2 = tree.phi1[s], tree.phi2[s]
+            for a in range(w):      # M(T^T W) Phi1, column a
+                v0, v1, v2 = p1[0, lo + a], p1[1, lo + a], p1[2, lo + a]
+                u0, u1, u2 = p1[3, lo + a], p1[4, lo + a], p1[5, lo + a]
+                m_phi1[0, a] = t_w[1] * v2 - t_w[2] * v1 + t_w[4] * u2 - t_w[5] * u1
+                m_phi1[1, a] = t_w[2] * v0 - t_w[0] * v2 + t_w[5] * u0 - t_w[3] * u2
+                m_phi1[2, a] = t_w[0] * v1 - t_w[1] * v0 + t_w[3] * u1 - t_w[4] * u0
+                m_phi1[3, a] = t_w[4] * v2 - t_w[5] * v1
+                m_phi1[4, a] = t_w[5] * v0 - t_w[3] * v2
+                m_phi1[5, a] = t_w[3] * v1 - t_w[4] * v0
+            for a in range(w):      # c (M Phi1)^T Phi2, symmetrised
+                for b in range(w):
+                    acc = 0.0
+                    for i in range(6):
+                        acc += m_phi1[i, a] * p2[i, lo + b]
+                    cross[a, b] = c * acc
+            for a in range(w):
+                for b in range(w):
+                    d_load[lo + a, lo + b] += cross[a, b] + cross[b, a]
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
@@ -593,7 +599,7 @@ def generalized_load_kernel(parent, phi1, phi2, half_length, commutator, rest, c
         _gemv(load[lo:hi], s_vec[s, :, lo:hi], wrench[s], 1.0, True)
     _body_jacobians(tree, ad_inv, s_vec, jac, reach)
     _subtree_wrench_derivatives(tree, ad_inv, s_vec, jac, reach, dead, dead_body, wrench,
-                                d_wrench, scratch[3])
+                                d_wrench, scratch[2])
     _load_jacobian(tree, omega, d_omega, coef[0], coef[1], ad_powers, s_vec, wrench, d_wrench,
                    d_load, scratch, cross, small)
 
