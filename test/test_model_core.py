@@ -237,7 +237,8 @@ def wrench(stamp, frame, values):
 @pytest.mark.parametrize('frame', ['base_link', 'rdsr_tip'])
 def test_huge_opposite_and_nan_wrenches_leave_no_trace(frame):
     """After any wrenches, a sane load gives bitwise the answer of a fresh core."""
-    params = {'gravity_enabled': True, 'warm_start': False, 'diagnostics_period': 0.0}
+    params = {'gravity_enabled': True, 'warm_start': False, 'diagnostics_period': 0.0,
+              'solve_time_budget': 0.0}     # a loaded machine must not cut a solve short
     out = Recorder()
     core = ModelCore(F, out, params)
     sane = [1.96, 0, 0, 0, 0, 0]
