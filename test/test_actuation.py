@@ -33,36 +33,42 @@ def test_rod_lengths_of_a_constant_curvature_arc(two_module, angle, plane):
         assert lengths[k] == pytest.approx(expected, abs=1e-14)
 
 
+@pytest.mark.parametrize('compiled', [False, True], ids=['numpy', 'compiled'])
 @pytest.mark.parametrize('strains', ['paper', 'full'])
-def test_rod_length_jacobian_and_hessian(two_module, strains, monkeypatch):
+def test_rod_length_jacobian_and_hessian(two_module, strains, compiled, monkeypatch):
     """Against differences; the full strains' Hessian is assembled by link, also forced dense."""
-    from rdsr_model.gvs import actuation
+    from rdsr_model.gvs import actuation, kinematics
     from rdsr_model.gvs.model import RobotModel
     from rdsr_model.gvs.strain_presets import ladder_of
 
+    if compiled and not kinematics.compiled_available():
+        pytest.skip('numba not installed: only the numpy path runs')
     model = RobotModel(ladder_of(strains)[0].apply(two_module.description))
     rng = np.random.default_rng(0)
     q = rng.normal(size=model.dof) * 0.3
     forces = rng.normal(size=6)
     paths = model.rod_paths
     assert len(paths.blocks) == (1 if strains == 'paper' else 2)     # dense while small
-    _, dl, cache = paths.lengths_and_jacobian(q)
-    assert np.allclose(dl, central_difference(paths.lengths, q), atol=1e-9)
-    hess = paths.force_hessian(forces, cache)
-    fd = central_difference(lambda y: paths.lengths_and_jacobian(y)[1].T @ forces, q)
-    assert np.allclose(hess, fd, atol=1e-8)
-    assert np.allclose(hess, hess.T)
+    with kinematics.compiled_kernels(compiled):
+        _, dl, cache = paths.lengths_and_jacobian(q)
+        assert np.allclose(dl, central_difference(paths.lengths, q), atol=1e-9)
+        hess = paths.force_hessian(forces, cache)
+        fd = central_difference(lambda y: paths.lengths_and_jacobian(y)[1].T @ forces, q)
+        assert np.allclose(hess, fd, atol=1e-8)
+        assert np.allclose(hess, hess.T)
+        expected = paths.lengths(q), dl, hess
     dense_or_blocked = []
-    for limit in (np.inf, 0):             # all dense, all by link
+    for limit in (np.inf, 0):             # all dense, all by link (the numpy code)
         monkeypatch.setattr(actuation, 'DENSE_HESSIAN', limit)
         monkeypatch.setattr(actuation, 'DENSE_TANGENTS', limit)
         other = RobotModel(model.description).rod_paths
         assert other.blocked == (limit == 0) and len(other.blocks) == (1 if limit else 2)
-        lengths, jacobian, cache = other.lengths_and_jacobian(q)
-        dense_or_blocked.append((lengths, jacobian, other.force_hessian(forces, cache)))
+        with kinematics.compiled_kernels(False):
+            lengths, jacobian, cache = other.lengths_and_jacobian(q)
+            dense_or_blocked.append((lengths, jacobian, other.force_hessian(forces, cache)))
     for got in dense_or_blocked:
-        for value, expected in zip(got, (paths.lengths(q), dl, hess)):
-            assert np.allclose(value, expected, rtol=0, atol=1e-14)
+        for value, reference in zip(got, expected):
+            assert np.allclose(value, reference, rtol=0, atol=1e-14)
 
 
 def test_path_quadratures_are_converged(two_module, monkeypatch):

@@ -20,6 +20,10 @@ over its span. With xi = Phi q + xi*, the integrand's argument is affine in q:
 v = A q + v*, A = Phi_nu - d~ Phi_omega, v* = (1, 0, 0). So l(q), B = dl/dq and
 the Hessian need the strain only, and every quadrature point is independent:
 they are evaluated all at once, link by link.
+
+With numba, l, dl/dq and the Hessian run on the compiled kernels of
+``actuation_numba`` (point by point on the link's columns); the numpy code below stays
+the reference and the fallback. ``kinematics.use_compiled`` switches both.
 """
 
 from __future__ import annotations
@@ -29,7 +33,26 @@ from typing import NamedTuple
 
 import numpy as np
 
+from . import kinematics
 from ..maths.lie import skew
+
+
+def _load_kernels():
+    """Return the compiled (lengths, lengths and Jacobian, Hessian) kernels, or None."""
+    try:
+        from .actuation_numba import (
+            force_hessian_kernel, lengths_and_jacobian_kernel, lengths_kernel)
+    except ImportError:
+        return None
+    return lengths_kernel, lengths_and_jacobian_kernel, force_hessian_kernel
+
+
+_KERNELS = _load_kernels()
+
+
+def _compiled() -> bool:
+    """Return whether the compiled path kernels are to be used now (``kinematics``' switch)."""
+    return _KERNELS is not None and kinematics.using_compiled()
 
 
 @dataclass(frozen=True)
@@ -67,6 +90,12 @@ class PathSet:
     block diagonal by link: it is assembled block by block (the points sorted by link and
     path), at a cost of the points times the square of one link's coordinates, not of all
     of them. On large sets (many modules) A q and dl/dq are assembled by block too.
+
+    The compiled kernels go point by point on the point's link's columns, at any size. They
+    keep |v|, t and A^T t per point in one buffer of the set, which every length call
+    overwrites; the cache of ``lengths_and_jacobian`` holds its q and refers to the buffer,
+    and ``force_hessian`` refills the buffer from that q if a later call overwrote it. One
+    buffer a set: not for concurrent calls from several threads.
     """
 
     def __init__(
@@ -83,18 +112,18 @@ class PathSet:
                 weights.append(piece.weights)
                 index.append(np.full(piece.weights.size, k))
                 columns += [(lo, hi)] * piece.weights.size
-        merged: list[list[int]] = []            # overlapping column ranges joined: links
+        links: list[list[int]] = []             # overlapping column ranges joined
         for lo, hi in sorted(set(columns)):
-            if merged and lo < merged[-1][1]:
-                merged[-1][1] = max(merged[-1][1], hi)
+            if links and lo < links[-1][1]:
+                links[-1][1] = max(links[-1][1], hi)
             else:
-                merged.append([lo, hi])
+                links.append([lo, hi])
         n = a_rows[0].shape[2]
-        if len(columns) * n * n < DENSE_HESSIAN:
-            merged = [[0, n]]
+        merged = [[0, n]] if len(columns) * n * n < DENSE_HESSIAN else links
         self.blocked = len(columns) * n >= DENSE_TANGENTS
-        block_of = np.array([next(i for i, (lo, hi) in enumerate(merged)
-                                  if lo <= c_lo and c_hi <= hi) for c_lo, c_hi in columns])
+        block_of, link_of = (np.array([next(i for i, (lo, hi) in enumerate(ranges)
+                                            if lo <= c_lo and c_hi <= hi)
+                                       for c_lo, c_hi in columns]) for ranges in (merged, links))
         index = np.concatenate(index)
         order = np.lexsort((index, block_of))       # by block, then path: contiguous runs
         self.a = a = np.concatenate(a_rows)[order]  # (P, 3, n)
@@ -111,7 +140,23 @@ class PathSet:
             paths, path_starts = np.unique(self.index[start:stop], return_index=True)
             self.blocks.append(_Block(int(start), int(stop), lo, hi, part, np.einsum(
                 'pia,pib->pab', part, part).reshape(stop - start, -1), paths, path_starts))
+        self._pack(np.array(links)[link_of[order]])
         self.rest = self.lengths(np.zeros(self.dof))
+
+    def _pack(self, link_columns: np.ndarray) -> None:
+        """Lay out the compiled kernels' arguments (see actuation_numba): (P, 2) link columns."""
+        used = np.any(self.a[:, 1:] != 0.0, axis=(0, 2))
+        rows = np.concatenate([[0], 1 + np.flatnonzero(used)])  # v's x, then the rows in use
+        lo, width = link_columns[:, 0], link_columns[:, 1] - link_columns[:, 0]
+        self._rows, self._width = rows.size, int(width.max())
+        a = np.zeros((self.weights.size, rows.size, self._width))
+        for c_lo, c_hi in np.unique(link_columns, axis=0):
+            at = lo == c_lo
+            a[at, :, :c_hi - c_lo] = self.a[at][:, rows, c_lo:c_hi]
+        self._points = np.stack([self.index, lo, width], axis=1).astype(np.int64)
+        self._table = np.concatenate([self.weights[:, None], a.reshape(a.shape[0], -1)], axis=1)
+        self._scratch = np.zeros((self.weights.size, 4 + 2 * self._width))
+        self._calls = 0             # compiled length calls so far, each overwriting _scratch
 
     def _tangents(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.blocked:
@@ -126,11 +171,32 @@ class PathSet:
 
     def lengths(self, q: np.ndarray) -> np.ndarray:
         """l(q) (eq. 16-17 in total-length form)."""
+        if _compiled():
+            self._calls += 1
+            lengths = self.straight.copy()
+            _KERNELS[0](np.ascontiguousarray(q, dtype=float), self._points, self._table,
+                        self._rows, self._width, self._scratch, lengths)
+            return lengths
         _, norm = self._tangents(q)
         return self.selector @ norm + self.straight
 
+    def _compiled_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        self._calls += 1
+        lengths, jacobian = self.straight.copy(), np.zeros((self.straight.size, self.dof))
+        _KERNELS[1](q, self._points, self._table, self._rows, self._width, self._scratch,
+                    lengths, jacobian)
+        return lengths, jacobian
+
     def lengths_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
-        """l(q) and dl/dq = B(q)^T, with B = integral Phi_xi^T Phi_a dX (eq. 14)."""
+        """
+        l(q) and dl/dq = B(q)^T, with B = integral Phi_xi^T Phi_a dX (eq. 14), and a cache.
+
+        l and dl/dq are fresh arrays; the cache is for ``force_hessian`` at the same q.
+        """
+        if _compiled():
+            q = np.array(q, dtype=float)        # a copy: the cache keeps it
+            lengths, jacobian = self._compiled_jacobian(q)
+            return lengths, jacobian, {'q': q, 'scratch': self._scratch, 'call': self._calls}
         v, norm = self._tangents(q)
         t = v / norm[:, None]
         lengths = self.selector @ norm + self.straight
@@ -148,6 +214,13 @@ class PathSet:
 
     def force_hessian(self, forces: np.ndarray, cache: dict) -> np.ndarray:
         """sum_k u_k d^2 l_k / dq^2 = d(B u)/dq, using dt/dv = (I - t t^T) / |v|."""
+        if 'call' in cache:         # from the compiled kernel
+            if cache['scratch'] is not self._scratch or cache['call'] != self._calls:
+                self._compiled_jacobian(cache['q'])        # the buffer was overwritten since
+            hessian = np.zeros((self.dof, self.dof))
+            _KERNELS[2](np.ascontiguousarray(forces, dtype=float), self._points, self._table,
+                        self._rows, self._width, self._scratch, hessian)
+            return hessian
         c_all = forces[self.index] * self.weights / cache['norm']
         hessian = np.zeros((self.dof, self.dof))
         parts = cache['at_t'] if self.blocked else [

@@ -1,0 +1,94 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+Path-length calls, numpy against compiled, for 1, 2, 4 and 8 modules (prints tables).
+
+The robots of bench_modules (the bundled module repeated, rods ending at every module's
+tip), on the paper strains and on the ``full`` preset. Per robot and path set (rods,
+sensors): the time per call of ``lengths``, ``lengths_and_jacobian`` and ``force_hessian``
+at a random q and random forces, each the best of 7 repeats, numpy
+(``kinematics.compiled_kernels(False)``) and compiled in this run, and their ratio.
+On the paper strains A has one row (v along x): l is affine in q and the compiled Hessian
+returns its zeros at once; the numpy code still sums its terms.
+
+Run on one core: ``taskset -c 0 python benchmarks/bench_paths.py``.
+"""
+
+from __future__ import annotations
+
+import os
+
+for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
+    os.environ.setdefault(_var, '1')
+
+import argparse  # noqa: E402
+import timeit  # noqa: E402
+
+import numpy as np  # noqa: E402
+
+from bench_modules import description, MODULES  # noqa: E402
+from rdsr_model.gvs import kinematics  # noqa: E402
+from rdsr_model.gvs.model import RobotModel  # noqa: E402
+from rdsr_model.gvs.strain_presets import ladder_of  # noqa: E402
+
+METHODS = ('lengths', 'lengths_and_jacobian', 'force_hessian')
+
+
+def per_call(call, number: int) -> float:
+    """Return the best time per call of 7 repeats of ``number`` calls (s)."""
+    return min(timeit.repeat(call, number=number, repeat=7)) / number
+
+
+def measure(paths, rng: np.random.Generator, number: int) -> dict:
+    """Return {(method, compiled): seconds per call} for one path set."""
+    q = rng.normal(size=paths.dof) * 0.3
+    forces = rng.normal(size=len(paths.names))
+    times = {}
+    for compiled in (False, True):
+        with kinematics.compiled_kernels(compiled):
+            times['lengths', compiled] = per_call(lambda: paths.lengths(q), number)
+            times['lengths_and_jacobian', compiled] = per_call(
+                lambda: paths.lengths_and_jacobian(q), number)
+            cache = paths.lengths_and_jacobian(q)[2]        # the latest: no refill
+            times['force_hessian', compiled] = per_call(
+                lambda: paths.force_hessian(forces, cache), number)
+    return times
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
+    parser.add_argument('--strains', nargs='+', default=['paper', 'full'])
+    parser.add_argument('--number', type=int, default=2000, help='calls per repeat')
+    parser.add_argument('--seed', type=int, default=1)
+    args = parser.parse_args()
+    if not kinematics.compiled_available():
+        raise SystemExit('bench_paths: numba is not installed (pip install .[fast])')
+    rng = np.random.default_rng(args.seed)
+    for strains in args.strains:
+        print(f'\n{strains} strains: time per call, numpy / compiled (ratio)\n')
+        print('| modules | DOF | set | points | ' + ' | '.join(METHODS) + ' |')
+        print('|---|---|---|---|' + '---|' * len(METHODS))
+        for modules in MODULES:
+            model = RobotModel(ladder_of(strains)[0].apply(description(modules)))
+            for name, paths in (('rods', model.rod_paths), ('sensors', model.sensor_paths)):
+                times = measure(paths, rng, max(1, args.number // modules))
+                cells = [f'{1e6 * times[m, False]:.1f} / {1e6 * times[m, True]:.2f} us '
+                         f'({times[m, False] / times[m, True]:.1f}x)' for m in METHODS]
+                print(f'| {modules} | {model.dof} | {name} | {paths.weights.size} | '
+                      + ' | '.join(cells) + ' |')
+
+
+if __name__ == '__main__':
+    main()
