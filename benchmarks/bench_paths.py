@@ -23,6 +23,9 @@ at a random q and random forces, each the best of 7 repeats, numpy
 On the paper strains A has one row (v along x): l is affine in q and the compiled Hessian
 returns its zeros at once; the numpy code still sums its terms.
 
+Then the warm solve of bench_modules (paper strains, compiled loads) with the path kernels
+off (numpy paths) and on, alternating in this run: the median over its steps, and the ratio.
+
 Run on one core: ``taskset -c 0 python benchmarks/bench_paths.py``.
 """
 
@@ -38,8 +41,9 @@ import timeit  # noqa: E402
 
 import numpy as np  # noqa: E402
 
+import bench_modules  # noqa: E402
 from bench_modules import description, MODULES  # noqa: E402
-from rdsr_model.gvs import kinematics  # noqa: E402
+from rdsr_model.gvs import actuation, kinematics  # noqa: E402
 from rdsr_model.gvs.model import RobotModel  # noqa: E402
 from rdsr_model.gvs.strain_presets import ladder_of  # noqa: E402
 
@@ -71,6 +75,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[1])
     parser.add_argument('--strains', nargs='+', default=['paper', 'full'])
     parser.add_argument('--number', type=int, default=2000, help='calls per repeat')
+    parser.add_argument('--steps', type=int, default=100, help='warm solves per robot')
     parser.add_argument('--seed', type=int, default=1)
     args = parser.parse_args()
     if not kinematics.compiled_available():
@@ -88,6 +93,19 @@ def main() -> None:
                          f'({times[m, False] / times[m, True]:.1f}x)' for m in METHODS]
                 print(f'| {modules} | {model.dof} | {name} | {paths.weights.size} | '
                       + ' | '.join(cells) + ' |')
+    print('\nwarm solve (bench_modules), paths numpy / compiled (ratio), loads compiled\n')
+    print('| modules | DOF | warm solve |')
+    print('|---|---|---|')
+    kernels = actuation._KERNELS
+    for modules in MODULES:
+        warm = {}
+        for compiled in (False, True, False, True):     # alternating: drifts even out
+            actuation._KERNELS = kernels if compiled else None      # the paths alone
+            row = bench_modules.measure(modules, args.steps, rng)
+            warm[compiled], dof = min(row['warm'], warm.get(compiled, np.inf)), row['dof']
+        actuation._KERNELS = kernels
+        print(f'| {modules} | {dof} | {1e3 * warm[False]:.3f} / {1e3 * warm[True]:.3f} ms '
+              f'({warm[False] / warm[True]:.2f}x) |')
 
 
 if __name__ == '__main__':

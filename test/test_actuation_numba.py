@@ -157,6 +157,18 @@ def test_one_switch_turns_the_path_kernels_off(model, monkeypatch):
         paths.lengths(q)
 
 
+def test_wrong_sizes_are_refused_before_the_kernels(model):
+    paths = model.rod_paths
+    with pytest.raises(ValueError, match=rf'^q: shape \({model.dof + 1},\); expected'):
+        paths.lengths(np.zeros(model.dof + 1))
+    with pytest.raises(ValueError, match=r'^q: shape \(2, '):
+        paths.lengths_and_jacobian(np.zeros((2, model.dof)))
+    cache = paths.lengths_and_jacobian(np.zeros(model.dof))[2]
+    expected = rf'^forces: shape \(2,\); expected \({len(paths.names)},\)$'
+    with pytest.raises(ValueError, match=expected):
+        paths.force_hessian(np.zeros(2), cache)
+
+
 def test_kernels_allocate_nothing_but_their_arguments():
     """Numba wraps each array argument (one allocation each); the kernels add none."""
     _nrt_python.memsys_enable_stats()

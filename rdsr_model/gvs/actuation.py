@@ -55,6 +55,14 @@ def _compiled() -> bool:
     return _KERNELS is not None and kinematics.using_compiled()
 
 
+def _vector(values, size: int, name: str, copy: bool = False) -> np.ndarray:
+    """Return values as a contiguous float (size,) array (a copy if asked), else raise."""
+    out = np.array(values, dtype=float) if copy else np.ascontiguousarray(values, dtype=float)
+    if out.shape != (size,):        # the kernels do not check bounds
+        raise ValueError(f'{name}: shape {out.shape}; expected ({size},)')
+    return out
+
+
 @dataclass(frozen=True)
 class PathPoint:
     """Quadrature points of one path piece on one link."""
@@ -156,6 +164,7 @@ class PathSet:
         self._points = np.stack([self.index, lo, width], axis=1).astype(np.int64)
         self._table = np.concatenate([self.weights[:, None], a.reshape(a.shape[0], -1)], axis=1)
         self._scratch = np.zeros((self.weights.size, 4 + 2 * self._width))
+        self._arguments = self._points, self._table, self._rows, self._width, self._scratch
         self._calls = 0             # compiled length calls so far, each overwriting _scratch
 
     def _tangents(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -174,17 +183,16 @@ class PathSet:
         if _compiled():
             self._calls += 1
             lengths = self.straight.copy()
-            _KERNELS[0](np.ascontiguousarray(q, dtype=float), self._points, self._table,
-                        self._rows, self._width, self._scratch, lengths)
+            _KERNELS[0](_vector(q, self.dof, 'q'), *self._arguments, lengths)
             return lengths
         _, norm = self._tangents(q)
         return self.selector @ norm + self.straight
 
     def _compiled_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Return fresh l and dl/dq from the compiled kernel; fill the buffer."""
         self._calls += 1
         lengths, jacobian = self.straight.copy(), np.zeros((self.straight.size, self.dof))
-        _KERNELS[1](q, self._points, self._table, self._rows, self._width, self._scratch,
-                    lengths, jacobian)
+        _KERNELS[1](q, *self._arguments, lengths, jacobian)
         return lengths, jacobian
 
     def lengths_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:
@@ -194,7 +202,7 @@ class PathSet:
         l and dl/dq are fresh arrays; the cache is for ``force_hessian`` at the same q.
         """
         if _compiled():
-            q = np.array(q, dtype=float)        # a copy: the cache keeps it
+            q = _vector(q, self.dof, 'q', copy=True)       # the cache keeps it
             lengths, jacobian = self._compiled_jacobian(q)
             return lengths, jacobian, {'q': q, 'scratch': self._scratch, 'call': self._calls}
         v, norm = self._tangents(q)
@@ -218,8 +226,7 @@ class PathSet:
             if cache['scratch'] is not self._scratch or cache['call'] != self._calls:
                 self._compiled_jacobian(cache['q'])        # the buffer was overwritten since
             hessian = np.zeros((self.dof, self.dof))
-            _KERNELS[2](np.ascontiguousarray(forces, dtype=float), self._points, self._table,
-                        self._rows, self._width, self._scratch, hessian)
+            _KERNELS[2](_vector(forces, len(self.names), 'forces'), *self._arguments, hessian)
             return hessian
         c_all = forces[self.index] * self.weights / cache['norm']
         hessian = np.zeros((self.dof, self.dof))
