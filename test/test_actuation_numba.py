@@ -22,15 +22,16 @@ import pytest
 
 from support import central_difference, CONFIG
 from rdsr_model.gvs import actuation, kinematics
+from rdsr_model.gvs.actuation import PathPoint, PathSet
 from rdsr_model.gvs.description import load_description, parse_description
-from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs.model import PATH_POINTS_PER_LINK, PATH_POINTS_PER_SENSOR, RobotModel
 from rdsr_model.gvs.yaml_config import read_yaml
 
 numba = pytest.importorskip('numba', reason='numba not installed: only the numpy path runs')
 from numba.core.runtime import _nrt_python, rtsys  # noqa: E402
 
 SIX = {'torsion': 2, 'bend_y': 3, 'bend_z': 3, 'stretch': 1, 'shear_y': 1, 'shear_z': 1}
-STRAINS = {                   # A has 1, 3 and 2 rows (v along x; x, y, z; x, z)
+STRAINS = {                   # A with one row (v along x), and three
     'paper': {'stretch': 0, 'bend_y': 3, 'bend_z': 3},
     'six': SIX,
     'shear_z': {'stretch': 0, 'bend_y': 3, 'bend_z': 3, 'shear_z': 1},
@@ -64,7 +65,7 @@ MODELS = {f'two {s}': (lambda s=s: two_modules(s)) for s in STRAINS}
 MODELS['four mixed'] = four_modules
 
 
-ROWS = {'two paper': 1, 'two six': 3, 'two shear_z': 2, 'four mixed': 3}
+ROWS = {'two paper': 1, 'two six': 3, 'two shear_z': 3, 'four mixed': 3}
 
 
 @pytest.fixture(scope='module', params=sorted(MODELS))
@@ -87,9 +88,33 @@ def evaluate(paths, q, forces, compiled):
         return paths.lengths(q), lengths, jacobian, paths.force_hessian(forces, cache)
 
 
-def test_the_rows_of_a_in_use(named_model):
+def test_the_rows_of_a_and_the_locations(named_model):
+    """A point per rod or sensor at each Gauss point of a link or span, summed as one."""
     name, model = named_model
     assert model.rod_paths._rows == model.sensor_paths._rows == ROWS[name]
+    soft = sum(1 for link in model.description.links if hasattr(link, 'strains'))
+    locations = {'rods': soft * PATH_POINTS_PER_LINK,
+                 'sensors': len({(s.link, tuple(s.span)) for s in model.sensors})
+                 * PATH_POINTS_PER_SENSOR}
+    for which, paths in path_sets(model).items():
+        assert paths._points[:, 3].sum() == locations[which]
+
+
+def test_modes_of_several_strains_run_on_numpy_alone():
+    """The compiled Hessian needs a strain per coordinate: else the set stays on numpy."""
+    rng = np.random.default_rng(4)
+    phi = rng.normal(size=(5, 6, 4)) * (rng.random(size=(1, 6, 4)) < 0.5)
+    phi[:, :, 0] = 0.0
+    phi[:, 1:3, 0] = 1.0                    # coordinate 0 moves bend_y and bend_z
+    pieces = [[PathPoint(phi, np.full(5, 0.01), np.array([0.0, 0.01, 0.0]))],
+              [PathPoint(phi, np.full(5, 0.01), np.array([0.0, 0.0, -0.02]))]]
+    paths = PathSet(['a', 'b'], pieces, np.zeros(2))
+    assert paths._arguments is None
+    q, forces = rng.normal(size=4) * 0.3, np.array([1.0, -2.0])
+    assert 'norm' in paths.lengths_and_jacobian(q)[2]           # the numpy code's cache
+    hessian = paths.force_hessian(forces, paths.lengths_and_jacobian(q)[2])
+    fd = central_difference(lambda y: paths.lengths_and_jacobian(y)[1].T @ forces, q)
+    assert np.allclose(hessian, fd, atol=1e-8)
 
 
 @pytest.mark.parametrize('scale', [1e-9, 0.3, 2.0])
@@ -169,8 +194,8 @@ def test_wrong_sizes_are_refused_before_the_kernels(model):
         paths.force_hessian(np.zeros(2), cache)
 
 
-def test_kernels_allocate_nothing_but_their_arguments():
-    """Numba wraps each array argument (one allocation each); the kernels add none."""
+def test_kernels_allocate_a_fixed_number_per_call():
+    """Numba wraps each array argument (one allocation each); the Hessian adds its three."""
     _nrt_python.memsys_enable_stats()
     try:
         counts = []
@@ -186,7 +211,7 @@ def test_kernels_allocate_nothing_but_their_arguments():
                 (actuation._KERNELS[1], (q, p._points, p._table, p._rows, p._width, p._scratch,
                                          lengths, jacobian)),
                 (actuation._KERNELS[2], (forces, p._points, p._table, p._rows, p._width,
-                                         p._scratch, hessian)),
+                                         p._scratch, p._strain_of, hessian)),
             ]
             row = []
             for kernel, args in calls:
@@ -200,4 +225,4 @@ def test_kernels_allocate_nothing_but_their_arguments():
         _nrt_python.memsys_disable_stats()
     (few, small), (many, large) = counts
     assert many > 2 * few
-    assert small == large == [0, 0, 0], counts
+    assert small == large == [0, 0, 3], counts

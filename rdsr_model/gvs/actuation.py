@@ -99,8 +99,9 @@ class PathSet:
     path), at a cost of the points times the square of one link's coordinates, not of all
     of them. On large sets (many modules) A q and dl/dq are assembled by block too.
 
-    The compiled kernels go point by point on the point's link's columns, at any size. They
-    keep |v|, t and A^T t per point in one buffer of the set, which every length call
+    The compiled kernels go point by point on the point's link's columns, at any size; the
+    Hessian sums the points of a location (one link, one abscissa) first. They keep |v| and
+    t per point in one buffer of the set, which every length call
     overwrites; the cache of ``lengths_and_jacobian`` holds its q and refers to the buffer,
     and ``force_hessian`` refills the buffer from that q if a later call overwrote it. One
     buffer a set: not for concurrent calls from several threads.
@@ -110,13 +111,15 @@ class PathSet:
         self, names: list[str], pieces: list[list[PathPoint]], straight_lengths: np.ndarray
     ):
         self.names = list(names)
-        a_rows, weights, index, columns = [], [], [], []
+        a_rows, weights, index, columns, phi, offsets = [], [], [], [], [], []
         for k, path in enumerate(pieces):
             for piece in path:
                 a = piece.phi[:, 3:, :] - skew(piece.offset) @ piece.phi[:, :3, :]
                 used = np.flatnonzero(np.any(a != 0.0, axis=(0, 1)))
                 lo, hi = (int(used[0]), int(used[-1]) + 1) if used.size else (0, 0)
                 a_rows.append(a)
+                phi.append(piece.phi)
+                offsets.append(np.tile(piece.offset, (piece.weights.size, 1)))
                 weights.append(piece.weights)
                 index.append(np.full(piece.weights.size, k))
                 columns += [(lo, hi)] * piece.weights.size
@@ -148,24 +151,40 @@ class PathSet:
             paths, path_starts = np.unique(self.index[start:stop], return_index=True)
             self.blocks.append(_Block(int(start), int(stop), lo, hi, part, np.einsum(
                 'pia,pib->pab', part, part).reshape(stop - start, -1), paths, path_starts))
-        self._pack(np.array(links)[link_of[order]])
+        self._pack(np.array(links)[link_of[order]], np.concatenate(phi)[order],
+                   np.concatenate(offsets)[order])
         self.rest = self.lengths(np.zeros(self.dof))
 
-    def _pack(self, link_columns: np.ndarray) -> None:
-        """Lay out the compiled kernels' arguments (see actuation_numba): (P, 2) link columns."""
-        used = np.any(self.a[:, 1:] != 0.0, axis=(0, 2))
-        rows = np.concatenate([[0], 1 + np.flatnonzero(used)])  # v's x, then the rows in use
+    def _pack(self, link_columns: np.ndarray, phi: np.ndarray, offsets: np.ndarray) -> None:
+        """
+        Lay out the compiled kernels' arguments (see actuation_numba), or None for numpy only.
+
+        Per point, in the numpy order: its link's columns (P, 2), Phi (P, 6, n) and d (P, 3).
+        Numpy only if a coordinate moves several strains (the compiled Hessian needs one).
+        """
+        self._arguments, self._calls = None, 0  # compiled length calls, each filling _scratch
+        if np.count_nonzero(phi, axis=1).max() > 1:
+            return
+        size = self.weights.size
         lo, width = link_columns[:, 0], link_columns[:, 1] - link_columns[:, 0]
-        self._rows, self._width = rows.size, int(width.max())
-        a = np.zeros((self.weights.size, rows.size, self._width))
+        rows, w = (3 if np.any(self.a[:, 1:] != 0.0) else 1), int(width.max())
+        a, modes = np.zeros((size, rows, w)), np.zeros((size, w))
         for c_lo, c_hi in np.unique(link_columns, axis=0):
             at = lo == c_lo
-            a[at, :, :c_hi - c_lo] = self.a[at][:, rows, c_lo:c_hi]
-        self._points = np.stack([self.index, lo, width], axis=1).astype(np.int64)
-        self._table = np.concatenate([self.weights[:, None], a.reshape(a.shape[0], -1)], axis=1)
-        self._scratch = np.zeros((self.weights.size, 4 + 2 * self._width))
-        self._arguments = self._points, self._table, self._rows, self._width, self._scratch
-        self._calls = 0             # compiled length calls so far, each overwriting _scratch
+            a[at, :, :c_hi - c_lo] = self.a[at, :rows, c_lo:c_hi]
+            modes[at, :c_hi - c_lo] = phi[at][:, :, c_lo:c_hi].sum(axis=1)  # the one nonzero
+        # locations: a link's points with the same Phi; the points sorted by link, location, path
+        location = np.unique(np.column_stack([lo, modes]), axis=0, return_inverse=True)[1]
+        order = np.lexsort((self.index, location.ravel()))
+        last = np.append(np.diff(location.ravel()[order]) != 0, True)
+        self._points = np.column_stack([self.index, lo, width])[order]
+        self._points = np.column_stack([self._points, last]).astype(np.int64)
+        self._table = np.concatenate([self.weights[:, None], a.reshape(size, -1), offsets,
+                                      modes], axis=1)[order]
+        self._scratch = np.zeros((size, 4))
+        self._strain_of = np.argmax(np.any(phi != 0.0, axis=0), axis=0).astype(np.int64)
+        self._rows, self._width = rows, w
+        self._arguments = self._points, self._table, rows, w, self._scratch
 
     def _tangents(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.blocked:
@@ -180,7 +199,7 @@ class PathSet:
 
     def lengths(self, q: np.ndarray) -> np.ndarray:
         """l(q) (eq. 16-17 in total-length form)."""
-        if _compiled():
+        if self._arguments is not None and _compiled():
             self._calls += 1
             lengths = self.straight.copy()
             _KERNELS[0](_vector(q, self.dof, 'q'), *self._arguments, lengths)
@@ -201,7 +220,7 @@ class PathSet:
 
         l and dl/dq are fresh arrays; the cache is for ``force_hessian`` at the same q.
         """
-        if _compiled():
+        if self._arguments is not None and _compiled():
             q = _vector(q, self.dof, 'q', copy=True)       # the cache keeps it
             lengths, jacobian = self._compiled_jacobian(q)
             return lengths, jacobian, {'q': q, 'scratch': self._scratch, 'call': self._calls}
@@ -226,7 +245,8 @@ class PathSet:
             if cache['scratch'] is not self._scratch or cache['call'] != self._calls:
                 self._compiled_jacobian(cache['q'])        # the buffer was overwritten since
             hessian = np.zeros((self.dof, self.dof))
-            _KERNELS[2](_vector(forces, len(self.names), 'forces'), *self._arguments, hessian)
+            _KERNELS[2](_vector(forces, len(self.names), 'forces'), *self._arguments,
+                        self._strain_of, hessian)
             return hessian
         c_all = forces[self.index] * self.weights / cache['norm']
         hessian = np.zeros((self.dof, self.dof))

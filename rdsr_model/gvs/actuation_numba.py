@@ -18,21 +18,29 @@ Compiled kernels of ``actuation.PathSet`` (numba): l(q), B^T = dl/dq and d(B u)/
 Same mathematics as the numpy version, which stays the reference and the fallback;
 test_actuation_numba checks that the two agree. Point by point, on its link's columns
 lo:lo+width only (eqs. 14, 16-17): v = A q + v*, l_k += w |v|, t = v / |v| and
-dl_k/dq += w A^T t. The Hessian term of a point is u_k w / |v| A^T (I - t t^T) A; with
-I - t t^T = e1 e1^T + e2 e2^T (e1, e2, t orthonormal) it is the rank-two update
-(A^T e1)(A^T e1)^T + (A^T e2)(A^T e2)^T, rank one where A has two rows and none with one
-(then l is affine in q). Only the upper triangle is summed, then mirrored.
+dl_k/dq += w A^T t.
 
-The arguments are packed so that a call wraps few arrays, and the kernels allocate
-nothing (their outputs come in zeroed or, for l, holding the rigid parts):
+The Hessian term of a point is c A^T (I - t t^T) A, c = u_k w / |v|. With A = S Phi,
+S = [-d~ | I] acting on xi = (omega, nu), and I - t t^T = e1 e1^T + e2 e2^T (e1, e2, t
+orthonormal), the points of one link at one abscissa (a location: one Phi, a point per
+rod) add up to Phi^T N Phi, N = sum c (s1 s1^T + s2 s2^T) (6, 6), s = S^T e = (d x e, e).
+Every coordinate is one strain's mode (one nonzero row of Phi, ``strain_of``), so
+(Phi^T N Phi)_ij = phi_i N[strain_i, strain_j] phi_j: a location costs its link's columns
+squared once, whatever its number of rods. Only the upper triangle is summed, then
+mirrored. With A one row (v along x) l is affine in q and the Hessian zero.
 
-- ``points`` (P, 3) int: the point's path, its link's first column lo and width;
-- ``table`` (P, 1 + R W) float: the point's weight, then A (R, W) row-major on its
-  link's columns, zero-padded (R the rows of A in use, the first being v's x, of
-  v* = (1, 0, 0); W the widest link);
-- ``scratch`` (P, 4 + 2 W) float, the path set's buffer: |v| and t (its R parts) per
-  point, written by the length kernels and read by ``force_hessian_kernel``, which keeps
-  A^T e1 and A^T e2 in the rest.
+The arguments are packed so that a call wraps few arrays. The kernels allocate nothing
+but the Hessian's three small work arrays; their outputs come in zeroed (l holding the
+rigid parts):
+
+- ``points`` (P, 4) int: the point's path, its link's first column lo and width, and 1 if
+  it is its location's last point (the points sorted by link, location, path);
+- ``table`` (P, 1 + R W + 3 + W) float: the point's weight, A (R, W) row-major on its
+  link's columns (R = 1, v's x alone, or 3; W the widest link; zero-padded), the offset d
+  and the nonzero of each column of Phi;
+- ``scratch`` (P, 4) float, the path set's buffer: |v| and t (R parts) per point, written
+  by the length kernels and read by ``force_hessian_kernel``;
+- ``strain_of`` (n,) int: the row of Phi (the strain) of each coordinate.
 """
 
 from __future__ import annotations
@@ -82,7 +90,7 @@ def lengths_and_jacobian_kernel(q, points, table, rows, width, scratch, lengths,
         k, lo, used = points[p, 0], points[p, 1], points[p, 2]
         weight = table[p, 0]
         lengths[k] += weight * _tangent(q, table, p, lo, used, rows, width, scratch)
-        out = jacobian[k, lo:lo + used]
+        out = jacobian[k][lo:lo + used]     # a contiguous view (vectorised)
         for r in range(rows):
             f = weight * scratch[p, 1 + r]
             a = _row(table, p, r, width, used)
@@ -107,42 +115,46 @@ def _normal_pair(t0, t1, t2):
 
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')
-def _project(table, p, rows, width, used, e0, e1, e2, out):
-    """Set out = A^T e (the point's link columns), e of the point's ``rows`` parts."""
-    a0 = _row(table, p, 0, width, used)
-    a1 = _row(table, p, 1, width, used)
-    if rows == 2:
-        for i in range(used):
-            out[i] = e0 * a0[i] + e1 * a1[i]
-    else:
-        a2 = _row(table, p, 2, width, used)
-        for i in range(used):
-            out[i] = e0 * a0[i] + e1 * a1[i] + e2 * a2[i]
+def _add_outer(strain, s, c, d0, d1, d2, e0, e1, e2):
+    """Add c s s^T to ``strain`` (6, 6), s = S^T e = (d x e, e); s (6,) is scratch."""
+    s[0], s[1], s[2] = d1 * e2 - d2 * e1, d2 * e0 - d0 * e2, d0 * e1 - d1 * e0
+    s[3], s[4], s[5] = e0, e1, e2
+    for a in range(6):
+        ca = c * s[a]
+        for b in range(6):
+            strain[a, b] += ca * s[b]
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def force_hessian_kernel(forces, points, table, rows, width, scratch, hessian):
+def force_hessian_kernel(forces, points, table, rows, width, scratch, strain_of, hessian):
     """Add sum_k u_k d^2 l_k / dq^2 to ``hessian`` (n, n), from ``scratch``."""
     if rows == 1:
-        return                      # l affine in q (A is one row, along v*)
+        return                      # l affine in q
+    offset_at, modes_at = 1 + rows * width, 4 + rows * width
+    strain = np.zeros((6, 6))       # N of the location
+    spread = np.empty((6, width))   # N[:, the strain of column j] phi_j
+    s = np.empty(6)
     for p in range(points.shape[0]):
         c = forces[points[p, 0]] * table[p, 0] / scratch[p, 0]
-        if c == 0.0:
-            continue                # a free rod's points
-        lo, used = points[p, 1], points[p, 2]
-        u, w = scratch[p, 4:4 + used], scratch[p, 4 + width:4 + width + used]
-        if rows == 2:               # I - t t^T = e e^T, e = (-t_1, t_0): rank one
-            _project(table, p, rows, width, used, -scratch[p, 2], scratch[p, 1], 0.0, u)
-            w[:] = 0.0
-        else:
+        if c != 0.0:                # else a free rod's point
+            d0, d1, d2 = table[p, offset_at], table[p, offset_at + 1], table[p, offset_at + 2]
             e = _normal_pair(scratch[p, 1], scratch[p, 2], scratch[p, 3])
-            _project(table, p, rows, width, used, e[0], e[1], e[2], u)
-            _project(table, p, rows, width, used, e[3], e[4], e[5], w)
+            _add_outer(strain, s, c, d0, d1, d2, e[0], e[1], e[2])
+            _add_outer(strain, s, c, d0, d1, d2, e[3], e[4], e[5])
+        if points[p, 3] == 0:
+            continue                # more points at this location
+        lo, used = points[p, 1], points[p, 2]
+        phi = table[p, modes_at:modes_at + used]
+        strains = strain_of[lo:lo + used]
+        for a in range(6):
+            for j in range(used):
+                spread[a, j] = strain[a, strains[j]] * phi[j]
         for i in range(used):       # the upper triangle, by contiguous rows (vectorised)
-            ci, wi = c * u[i], c * w[i]
-            out, u_rest, w_rest = hessian[lo + i, lo + i:lo + used], u[i:], w[i:]
+            f, z = phi[i], spread[strains[i], i:used]
+            out = hessian[lo + i][lo + i:lo + used]
             for j in range(used - i):
-                out[j] += ci * u_rest[j] + wi * w_rest[j]
+                out[j] += f * z[j]
+        strain[:] = 0.0
     n = hessian.shape[0]
     for i in range(n):
         for j in range(i):
