@@ -22,8 +22,9 @@ the Hessian need the strain only, and every quadrature point is independent:
 they are evaluated all at once, link by link.
 
 With numba, l, dl/dq and the Hessian run on the compiled kernels of
-``actuation_numba`` (point by point on the link's columns); the numpy code below stays
-the reference and the fallback. ``kinematics.use_compiled`` switches both.
+``actuation_numba`` (point by point on the link's columns, the Hessian by location); the
+numpy code below stays the reference and the fallback. ``kinematics.use_compiled``
+switches both.
 """
 
 from __future__ import annotations
@@ -101,10 +102,10 @@ class PathSet:
 
     The compiled kernels go point by point on the point's link's columns, at any size; the
     Hessian sums the points of a location (one link, one abscissa) first. They keep |v| and
-    t per point in one buffer of the set, which every length call
-    overwrites; the cache of ``lengths_and_jacobian`` holds its q and refers to the buffer,
-    and ``force_hessian`` refills the buffer from that q if a later call overwrote it. One
-    buffer a set: not for concurrent calls from several threads.
+    t per point in one buffer of the set, which every length call overwrites; the cache of
+    ``lengths_and_jacobian`` holds its q and refers to the buffer, and ``force_hessian``
+    refills the buffer from that q if a later call overwrote it. One buffer a set: not for
+    concurrent calls from several threads.
     """
 
     def __init__(
@@ -177,8 +178,8 @@ class PathSet:
         location = np.unique(np.column_stack([lo, modes]), axis=0, return_inverse=True)[1]
         order = np.lexsort((self.index, location.ravel()))
         last = np.append(np.diff(location.ravel()[order]) != 0, True)
-        self._points = np.column_stack([self.index, lo, width])[order]
-        self._points = np.column_stack([self._points, last]).astype(np.int64)
+        self._points = np.column_stack([self.index[order], lo[order], width[order],
+                                        last]).astype(np.int64)
         self._table = np.concatenate([self.weights[:, None], a.reshape(size, -1), offsets,
                                       modes], axis=1)[order]
         self._scratch = np.zeros((size, 4))
