@@ -154,7 +154,8 @@ class PathSet:
                 'pia,pib->pab', part, part).reshape(stop - start, -1), paths, path_starts))
         self._pack(np.array(links)[link_of[order]], np.concatenate(phi)[order],
                    np.concatenate(offsets)[order])
-        self.rest = self.lengths(np.zeros(self.dof))
+        self.rest = self.selector @ self._tangents(np.zeros(self.dof))[1] + self.straight
+        # the numpy sum even with numba: limits are set as exact multiples of it
 
     def _pack(self, link_columns: np.ndarray, phi: np.ndarray, offsets: np.ndarray) -> None:
         """
