@@ -19,7 +19,8 @@ The robots of bench_modules (the bundled module repeated, rods ending at every m
 tip), on the paper strains and on the ``full`` preset. Per robot and path set (rods,
 sensors): the time per call of ``lengths``, ``lengths_and_jacobian`` and ``force_hessian``
 at a random q and random forces, each the best of 7 repeats, numpy
-(``kinematics.compiled_kernels(False)``) and compiled in this run, and their ratio.
+(``kinematics.compiled_kernels(False)``) and compiled alternating in this run, and their
+ratio.
 On the paper strains A has one row (v along x): l is affine in q and the compiled Hessian
 returns its zeros at once; the numpy code still sums its terms.
 
@@ -50,24 +51,28 @@ from rdsr_model.gvs.strain_presets import ladder_of  # noqa: E402
 METHODS = ('lengths', 'lengths_and_jacobian', 'force_hessian')
 
 
-def per_call(call, number: int) -> float:
-    """Return the best time per call of 7 repeats of ``number`` calls (s)."""
-    return min(timeit.repeat(call, number=number, repeat=7)) / number
+def measure(paths, rng: np.random.Generator, number: int, repeats: int = 7) -> dict:
+    """
+    Return {(method, compiled): best seconds per call} for one path set.
 
-
-def measure(paths, rng: np.random.Generator, number: int) -> dict:
-    """Return {(method, compiled): seconds per call} for one path set."""
+    Numpy and compiled alternate, repeat by repeat, so that both see the same machine.
+    """
     q = rng.normal(size=paths.dof) * 0.3
     forces = rng.normal(size=len(paths.names))
     times = {}
-    for compiled in (False, True):
-        with kinematics.compiled_kernels(compiled):
-            times['lengths', compiled] = per_call(lambda: paths.lengths(q), number)
-            times['lengths_and_jacobian', compiled] = per_call(
-                lambda: paths.lengths_and_jacobian(q), number)
-            cache = paths.lengths_and_jacobian(q)[2]        # the latest: no refill
-            times['force_hessian', compiled] = per_call(
-                lambda: paths.force_hessian(forces, cache), number)
+    for _ in range(repeats):
+        for compiled in (False, True):
+            with kinematics.compiled_kernels(compiled):
+                calls = {'lengths': lambda: paths.lengths(q),
+                         'lengths_and_jacobian': lambda: paths.lengths_and_jacobian(q)}
+                for method, call in calls.items():
+                    seconds = timeit.timeit(call, number=number) / number
+                    times[method, compiled] = min(seconds, times.get((method, compiled), np.inf))
+                cache = paths.lengths_and_jacobian(q)[2]        # the latest: no refill
+                seconds = timeit.timeit(lambda: paths.force_hessian(forces, cache),
+                                        number=number) / number
+                times['force_hessian', compiled] = min(
+                    seconds, times.get(('force_hessian', compiled), np.inf))
     return times
 
 
