@@ -132,6 +132,17 @@ def test_compiled_matches_numpy(model, which, scale):
             assert np.allclose(got, ref, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(ref).max()))
 
 
+@pytest.mark.parametrize('which', ['rods', 'sensors'])
+def test_compiled_lengths_are_the_rest_lengths_at_rest_and_linear_near(model, which):
+    """l = rest + sum w (|v| - 1): exact at q = 0, and within ulps of l's first order near."""
+    paths = path_sets(model)[which]
+    rest = paths.rest if which == 'rods' else model.sensor_rest_lengths
+    assert np.array_equal(paths.lengths(np.zeros(model.dof)), rest)
+    q = np.random.default_rng(8).normal(size=model.dof) * 1e-10
+    slope = paths.lengths_and_jacobian(np.zeros(model.dof))[1]
+    assert np.all(np.abs(paths.lengths(q) - rest - slope @ q) <= np.spacing(rest))
+
+
 def test_compiled_derivatives_against_differences(model):
     paths = model.rod_paths
     rng = np.random.default_rng(3)
@@ -202,16 +213,13 @@ def test_kernels_allocate_a_fixed_number_per_call():
         for model in (two_modules('six'), four_modules()):
             p = model.rod_paths
             q = np.random.default_rng(2).normal(size=model.dof) * 0.3
-            lengths, jacobian = p.straight.copy(), np.zeros((p.straight.size, p.dof))
+            lengths, jacobian = np.zeros(p.straight.size), np.zeros((p.straight.size, p.dof))
             hessian = np.zeros((p.dof, p.dof))
             forces = np.ones(len(p.names))
             calls = [
-                (actuation._KERNELS[0], (q, p._points, p._table, p._rows, p._width, p._scratch,
-                                         lengths)),
-                (actuation._KERNELS[1], (q, p._points, p._table, p._rows, p._width, p._scratch,
-                                         lengths, jacobian)),
-                (actuation._KERNELS[2], (forces, p._points, p._table, p._rows, p._width,
-                                         p._scratch, p._strain_of, hessian)),
+                (actuation._KERNELS[0], (q, *p._arguments, p.rest, lengths)),
+                (actuation._KERNELS[1], (q, *p._arguments, p.rest, lengths, jacobian)),
+                (actuation._KERNELS[2], (forces, *p._arguments, p._strain_of, hessian)),
             ]
             row = []
             for kernel, args in calls:

@@ -155,7 +155,7 @@ class PathSet:
         self._pack(np.array(links)[link_of[order]], np.concatenate(phi)[order],
                    np.concatenate(offsets)[order])
         self.rest = self.selector @ self._tangents(np.zeros(self.dof))[1] + self.straight
-        # the numpy sum even with numba: limits are set as exact multiples of it
+        # the numpy sum: the compiled l(q) is rest + sum w (|v| - 1), exact at q = 0
 
     def _pack(self, link_columns: np.ndarray, phi: np.ndarray, offsets: np.ndarray) -> None:
         """
@@ -203,8 +203,8 @@ class PathSet:
         """l(q) (eq. 16-17 in total-length form)."""
         if self._arguments is not None and _compiled():
             self._calls += 1
-            lengths = self.straight.copy()
-            _KERNELS[0](_vector(q, self.dof, 'q'), *self._arguments, lengths)
+            lengths = np.zeros(self.straight.size)
+            _KERNELS[0](_vector(q, self.dof, 'q'), *self._arguments, self.rest, lengths)
             return lengths
         _, norm = self._tangents(q)
         return self.selector @ norm + self.straight
@@ -212,8 +212,8 @@ class PathSet:
     def _compiled_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return fresh l and dl/dq from the compiled kernel; fill the buffer."""
         self._calls += 1
-        lengths, jacobian = self.straight.copy(), np.zeros((self.straight.size, self.dof))
-        _KERNELS[1](q, *self._arguments, lengths, jacobian)
+        lengths, jacobian = np.zeros(self.straight.size), np.zeros((self.straight.size, self.dof))
+        _KERNELS[1](q, *self._arguments, self.rest, lengths, jacobian)
         return lengths, jacobian
 
     def lengths_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, dict]:

@@ -17,8 +17,9 @@ Compiled kernels of ``actuation.PathSet`` (numba): l(q), B^T = dl/dq and d(B u)/
 
 Same mathematics as the numpy version, which stays the reference and the fallback;
 test_actuation_numba checks that the two agree. Point by point, on its link's columns
-lo:lo+width only (eqs. 14, 16-17): v = A q + v*, l_k += w |v|, t = v / |v| and
-dl_k/dq += w A^T t.
+lo:lo+width only (eqs. 14, 16-17): v = A q + v*, t = v / |v|, dl_k/dq += w A^T t and
+l_k += w (|v| - 1) from the rest length, |v| - 1 = (2 u_x + |u|^2) / (|v| + 1), u = A q:
+exactly the rest length at q = 0, and no cancellation near it.
 
 The Hessian term of a point is c A^T (I - t t^T) A, c = u_k w / |v|. With A = S Phi,
 S = [-d~ | I] acting on xi = (omega, nu), and I - t t^T = e1 e1^T + e2 e2^T (e1, e2, t
@@ -30,8 +31,7 @@ squared once, whatever its number of rods. Only the upper triangle is summed, th
 mirrored. With A one row (v along x) l is affine in q and the Hessian zero.
 
 The arguments are packed so that a call wraps few arrays. The kernels allocate nothing
-but the Hessian's three small work arrays; their outputs come in zeroed (l holding the
-rigid parts):
+but the Hessian's three small work arrays; their outputs come in zeroed:
 
 - ``points`` (P, 4) int: the point's path, its link's first column lo and width, and 1 if
   it is its location's last point (the points sorted by link, location, path);
@@ -58,34 +58,37 @@ def _row(table, p, r, width, used):
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')
 def _tangent(q, table, p, lo, used, rows, width, scratch):
-    """Set scratch[p] to |v| and t = v / |v|, v = A q + v*; return |v|."""
+    """Set scratch[p] to |v| and t = v / |v|, v = A q + v*; return |v| - 1."""
     q_link = q[lo:lo + used]        # views: the loops index from 0, vectorised
-    total = 0.0
+    excess = 0.0                    # |v|^2 - 1 = 2 u_x + |u|^2, u = A q
     for r in range(rows):
         a = _row(table, p, r, width, used)
-        acc = 1.0 if r == 0 else 0.0
+        u = 0.0
         for c in range(used):
-            acc += a[c] * q_link[c]
-        scratch[p, 1 + r] = acc
-        total += acc * acc
-    norm = np.sqrt(total)
+            u += a[c] * q_link[c]
+        scratch[p, 1 + r] = u
+        excess += (2.0 + u) * u if r == 0 else u * u
+    norm = np.sqrt(1.0 + excess)
     scratch[p, 0] = norm
+    scratch[p, 1] += 1.0
     for r in range(rows):
         scratch[p, 1 + r] /= norm
-    return norm
+    return excess / (norm + 1.0)
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def lengths_kernel(q, points, table, rows, width, scratch, lengths):
-    """Add the integrals of |v| to ``lengths``, (npaths,); fill ``scratch``."""
+def lengths_kernel(q, points, table, rows, width, scratch, rest, lengths):
+    """Set ``lengths`` (npaths,) to rest + the integrals of |v| - 1; fill ``scratch``."""
     for p in range(points.shape[0]):
-        norm = _tangent(q, table, p, points[p, 1], points[p, 2], rows, width, scratch)
-        lengths[points[p, 0]] += table[p, 0] * norm
+        stretch = _tangent(q, table, p, points[p, 1], points[p, 2], rows, width, scratch)
+        lengths[points[p, 0]] += table[p, 0] * stretch
+    lengths += rest                 # last: the small sums rounded once
 
 
 @njit(cache=True, fastmath=True, error_model='numpy')
-def lengths_and_jacobian_kernel(q, points, table, rows, width, scratch, lengths, jacobian):
-    """Add the integrals of |v| to ``lengths`` and of A^T t to ``jacobian`` (npaths, n)."""
+def lengths_and_jacobian_kernel(q, points, table, rows, width, scratch, rest, lengths,
+                                jacobian):
+    """Set ``lengths`` as ``lengths_kernel`` does; add the integrals of A^T t to ``jacobian``."""
     for p in range(points.shape[0]):
         k, lo, used = points[p, 0], points[p, 1], points[p, 2]
         weight = table[p, 0]
@@ -96,6 +99,7 @@ def lengths_and_jacobian_kernel(q, points, table, rows, width, scratch, lengths,
             a = _row(table, p, r, width, used)
             for c in range(used):
                 out[c] += f * a[c]
+    lengths += rest
 
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')
