@@ -134,7 +134,7 @@ def test_compiled_matches_numpy(model, which, scale):
 
 @pytest.mark.parametrize('which', ['rods', 'sensors'])
 def test_compiled_lengths_are_the_rest_lengths_at_rest_and_linear_near(model, which):
-    """l = rest + sum w (|v| - 1): exact at q = 0, and within ulps of l's first order near."""
+    """Compiled l = rest + sum w (|v| - 1): exact at q = 0, within an ulp of first order near."""
     paths = path_sets(model)[which]
     rest = paths.rest if which == 'rods' else model.sensor_rest_lengths
     assert np.array_equal(paths.lengths(np.zeros(model.dof)), rest)
