@@ -188,6 +188,18 @@ class PathSet:
         self._rows, self._width = rows, w
         self._arguments = self._points, self._table, rows, w, self._scratch
 
+    def compiled_layout(self) -> tuple | None:
+        """
+        Return the compiled kernels' arguments, with a buffer of the caller's own, and rest.
+
+        (points, table, rows, width, scratch, rest), as ``actuation_numba`` takes them, for
+        a kernel that calls them itself (statics_numba); None if the set is numpy only.
+        """
+        if self._arguments is None:
+            return None
+        return (self._points, self._table, self._rows, self._width,
+                np.zeros_like(self._scratch), self.rest)
+
     def _tangents(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.blocked:
             v = np.empty((self.weights.size, 3))

@@ -145,8 +145,9 @@ class StaticsProblem:
             np.add.at(out, self._stations, loads)
             rows.append(out)
         self.dead, self.follower = rows
-        if getattr(self, '_compiled_args', None) is not None:
-            self._compiled_args = _compiled_arguments(self)
+        if getattr(self, '_compiled_args', None) is not None:      # the new loads in place
+            args = self._compiled_args
+            self._compiled_args = args[:9] + (self.dead, self.follower) + args[11:]
 
     def set_tip_wrench(self, wrench) -> None:
         """
@@ -305,14 +306,18 @@ _COMPILED = _compiled_module()
 _OUTCOMES = ('converged', 'gave up', 'not finite')     # statics_numba's outcome codes
 
 
-def _compiled_arguments(problem: StaticsProblem) -> tuple[np.ndarray, ...]:
+def _compiled_arguments(problem: StaticsProblem) -> tuple | None:
     """
     Return the arrays the compiled residual takes, in its order (made once per problem).
 
     The tree and its work arrays (one-station stand-ins without loads), the loads, K, the
-    rod paths' points with the columns each is nonzero in, and the solver's work arrays.
+    rod paths' compiled layout (with a buffer of the problem's own), and the solver's work
+    arrays. None where the rod paths have no compiled layout (``PathSet.compiled_layout``).
     """
     n = problem.dof
+    layout = problem.model.rod_paths.compiled_layout()
+    if layout is None:
+        return None
     if problem.tree is not None:
         tree = problem.tree.arrays + (problem.model.base, problem.dead, problem.follower)
         work = problem.tree.workspace[:8]
@@ -323,12 +328,7 @@ def _compiled_arguments(problem: StaticsProblem) -> tuple[np.ndarray, ...]:
         work = (np.zeros((1, 4, 4)), np.zeros((1, 6, 6)), np.zeros((2, 1, 5)),
                 np.zeros((5, 1, 6)), np.zeros((4, 1, 6, n)), np.zeros((1, 5, 6, n)),
                 np.zeros((6, 6)), np.zeros((4, 4)))
-    paths = problem.model.rod_paths
-    used = np.any(paths.a != 0.0, axis=1)       # (P, n)
-    lo = np.where(used.any(axis=1), used.argmax(axis=1), 0).astype(np.int64)
-    hi = np.where(used.any(axis=1), n - used[:, ::-1].argmax(axis=1), 0).astype(np.int64)
-    return tree + work + (np.ascontiguousarray(problem.stiffness), paths.a, lo, hi,
-                          paths.weights, paths.index.astype(np.int64), paths.straight,
+    return tree + work + (np.ascontiguousarray(problem.stiffness), *layout,
                           problem.active_index.astype(np.int64)) + _COMPILED.solver_workspace(
                               len(problem.model.rods), n, problem.size)
 

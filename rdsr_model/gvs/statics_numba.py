@@ -20,9 +20,9 @@ one call:
 
     r_q = K q + B(q) u - s Q_e(q),     r_l = l(q) - l_cmd,
 
-l and B u from the rod paths' quadrature points (actuation.py: v = A q + e1, l = sum w |v|,
-B u = sum w u A^T v / |v|), Q_e from the load kernel (kinematics_numba). The numpy
-``StaticsProblem.evaluate`` stays the reference; test_statics_numba checks the two agree.
+l and B = dl/dq from the rod paths' kernel (actuation_numba), Q_e from the load kernel
+(kinematics_numba). The numpy ``StaticsProblem.assemble`` stays the reference;
+test_statics_numba checks the two agree.
 
 ``warm_solve_kernel`` is the solver's warm start (solver.py) run whole: the tangent
 predictor from a factorisation of R J0 C, then Broyden steps on it (Kelley's form, the
@@ -37,6 +37,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .actuation_numba import lengths_and_jacobian_kernel
 from .kinematics_numba import load_only, StationArrays
 
 CONVERGED, GAVE_UP, NOT_FINITE = 0, 1, 2     # warm_solve_kernel's outcomes
@@ -46,48 +47,36 @@ WARM_STEPS = 40     # the most Broyden steps the compiled warm solve takes
 
 
 def solver_workspace(rods: int, n: int, size: int) -> tuple[np.ndarray, ...]:
-    """Return the residual's and warm solve's work arrays: made once, so a call makes none."""
-    return (np.zeros(rods), np.zeros(rods), np.zeros(n), np.zeros((WARM_STEPS + 1, size)),
+    """
+    Return the residual's and warm solve's work arrays: made once, so a call makes none.
+
+    The rod lengths, their Jacobian and Q_e; the Broyden steps; three vectors.
+    """
+    return (np.zeros(rods), np.zeros((rods, n)), np.zeros(n), np.zeros((WARM_STEPS + 1, size)),
             np.zeros((3, size)))
-
-
-@njit(cache=True, fastmath=FAST, error_model='numpy')
-def _path_terms(a, lo, hi, weights, index, q, forces, lengths, bu):
-    """Add each path's length to ``lengths`` and sum_k u_k dl_k/dq to ``bu`` (eqs. 14, 16)."""
-    for p in range(weights.size):
-        v0, v1, v2 = 1.0, 0.0, 0.0
-        for j in range(lo[p], hi[p]):
-            v0 += a[p, 0, j] * q[j]
-            v1 += a[p, 1, j] * q[j]
-            v2 += a[p, 2, j] * q[j]
-        norm = np.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
-        k = index[p]
-        lengths[k] += weights[p] * norm
-        if forces[k] != 0.0:
-            c = weights[p] * forces[k] / norm
-            for j in range(lo[p], hi[p]):
-                bu[j] += c * (a[p, 0, j] * v0 + a[p, 1, j] * v1 + a[p, 2, j] * v2)
 
 
 @njit(cache=True, fastmath=FAST, error_model='numpy', inline='always')
 def _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
-              frame, stiffness, a, lo, hi, weights, index, straight, active, forces,
-              path_lengths, load, x, lengths, load_scale, with_loads, r):
-    """Set r = r(x) (module docstring); forces, path_lengths, load are scratch."""
+              frame, stiffness, points, table, rows, width, path_scratch, rest, active,
+              path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads, r):
+    """Set r = r(x) (module docstring); path_* and load are scratch."""
     n = stiffness.shape[0]
-    forces[:] = 0.0
-    for i in range(active.size):
-        forces[active[i]] = x[n + i]
     for i in range(n):
         acc = 0.0
         for j in range(n):
             acc += stiffness[i, j] * x[j]
         r[i] = acc
     if active.size:
-        path_lengths[:] = straight
-        _path_terms(a, lo, hi, weights, index, x[:n], forces, path_lengths, r[:n])
+        path_lengths[:] = 0.0
+        path_jacobian[:] = 0.0
+        lengths_and_jacobian_kernel(x[:n], points, table, rows, width, path_scratch, rest,
+                                    path_lengths, path_jacobian)
         for i in range(active.size):
-            r[n + i] = path_lengths[active[i]] - lengths[i]
+            k = active[i]
+            r[n + i] = path_lengths[k] - lengths[i]
+            for j in range(n):
+                r[j] += x[n + i] * path_jacobian[k, j]
     if with_loads and load_scale != 0.0:
         load_only(tree, x[:n], base, dead, follower, poses, ad_inv, coef, vec6, wide,
                   ad_powers, small, frame, load)
@@ -98,8 +87,9 @@ def _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_po
 @njit(cache=True, fastmath=FAST, error_model='numpy')
 def residual_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, base,
                     dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
-                    stiffness, a, lo, hi, weights, index, straight, active, forces,
-                    path_lengths, load, steps, vectors, x, lengths, load_scale, with_loads, r):
+                    stiffness, points, table, rows, width, path_scratch, path_rest, active,
+                    path_lengths, path_jacobian, load, steps, vectors, x, lengths, load_scale,
+                    with_loads, r):
     """
     Set r to the residual at x (module docstring).
 
@@ -107,8 +97,8 @@ def residual_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, c
     """
     tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
     _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
-              frame, stiffness, a, lo, hi, weights, index, straight, active, forces,
-              path_lengths, load, x, lengths, load_scale, with_loads, r)
+              frame, stiffness, points, table, rows, width, path_scratch, path_rest, active,
+              path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads, r)
 
 
 @njit(cache=True, fastmath=FAST, error_model='numpy', inline='always')
@@ -146,8 +136,9 @@ def _scaled_norm(r, row_scale):
 @njit(cache=True, fastmath=FAST, error_model='numpy')
 def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, base,
                       dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
-                      stiffness, a, lo, hi, weights, index, straight, active, forces,
-                      path_lengths, load, steps, vectors, with_loads, x0, r0, lengths0,
+                      stiffness, points, table, rows, width, path_scratch, path_rest, active,
+                      path_lengths, path_jacobian, load, steps, vectors, with_loads, x0, r0,
+                      lengths0,
                       lengths, lu, piv, row_scale, col_scale, tolerance, max_step,
                       max_iterations, refresh_ratio, guard, x, r):
     """
@@ -170,8 +161,8 @@ def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo,
     for i in range(size):
         x[i] = x0[i] + col_scale[i] * z[i]
     _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
-              frame, stiffness, a, lo, hi, weights, index, straight, active, forces,
-              path_lengths, load, x, lengths, 1.0, with_loads, r)
+              frame, stiffness, points, table, rows, width, path_scratch, path_rest, active,
+              path_lengths, path_jacobian, load, x, lengths, 1.0, with_loads, r)
     norm = _scaled_norm(r, row_scale)
     evaluations = 1
     taken = 0
@@ -214,8 +205,8 @@ def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo,
             x[i] += col_scale[i] * z[i]
         taken += 1
         _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers,
-                  small, frame, stiffness, a, lo, hi, weights, index, straight, active, forces,
-                  path_lengths, load, x, lengths, 1.0, with_loads, r)
+                  small, frame, stiffness, points, table, rows, width, path_scratch, path_rest,
+                  active, path_lengths, path_jacobian, load, x, lengths, 1.0, with_loads, r)
         evaluations += 1
         last, norm = norm, _scaled_norm(r, row_scale)
         if not norm < last:     # no decrease: back to the last iterate
