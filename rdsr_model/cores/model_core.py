@@ -71,6 +71,11 @@ _REBUILD = {
     'backbone_samples',
 }
 
+# The smallest scaled stiffness eigenvalue (1: as stiff as at rest) below which the solver's
+# last Jacobian, perhaps a chord step's from a few mm of rod travel back, does not decide the
+# stability: the Jacobian at the solution does.
+STALE_JACOBIAN_MARGIN = 0.1
+
 _PHYSICS = _REBUILD - {'max_material_strain', 'max_rod_force', 'solver_tolerance',
                        'max_iterations', 'solve_time_budget', 'min_rod_length_ratio',
                        'max_rod_length_ratio', 'warm_start', 'backbone_samples'}
@@ -247,9 +252,10 @@ class ModelCore:
             return False
         rung = est.rung(selection.rung)
         try:
-            # The solver's last Jacobian (within a Newton step of x) spares an evaluation on
-            # the callback's path; the sign it gives is the one that matters.
-            check = stability(result.problem, result.x, lengths, result.jacobian)
+            # The solver's last Jacobian spares an evaluation on the callback's path where its
+            # verdict is clear; near critical the Jacobian at x decides.
+            check = stability(result.problem, result.x, lengths, result.jacobian,
+                              margin=STALE_JACOBIAN_MARGIN)
             concerns = rung.validity.warnings(result.q, result.rod_forces)
         except (ValueError, np.linalg.LinAlgError) as err:
             check, concerns = None, [f'equilibrium checks failed: {err}']
@@ -308,7 +314,7 @@ class ModelCore:
         est, f, frame = self.estimator, self.factory, self.params['base_frame']
         model = rung.model
         q = result.q
-        backbone, tip, spans = rung.sampler.shape(q)
+        backbone, tip = rung.sampler.poses(q)
         lengths = sensor_lengths(model, q)
         poses = msgs.pose_array(f, stamp, frame, backbone)
         self.publish('backbone', poses)
@@ -319,8 +325,8 @@ class ModelCore:
             self._last_markers = stamp
             strains = strains_of(model, lengths)
             line_points = [p.position for p in poses.poses]
-            markers = backbone_markers(f, stamp, frame, line_points, spans.reshape(-1, 3),
-                                       strains)
+            spans = rung.sampler.spans(q).reshape(-1, 3)
+            markers = backbone_markers(f, stamp, frame, line_points, spans, strains)
             self.publish('backbone_markers', markers)
         self.publish(
             'pss_lengths/predicted',

@@ -23,6 +23,8 @@ the scaled coordinates), so the smallest eigenvalue reads as a fraction of the e
 stiffness: 1 for a coordinate as stiff as at rest, 0 at a bifurcation or limit point, negative
 when the equilibrium is unstable. A dead tip moment makes H unsymmetric (the load is not
 conservative); then the eigenvalue with the smallest real part decides (divergence).
+A Jacobian passed in (a solver's last, perhaps from a chord step a few mm of rod travel back)
+decides only a clear verdict: below a ``margin`` the check is repeated on the exact one.
 
 **Validity.** Warnings, not errors: the answer is still the model's, but the model is past
 what it can be trusted for.
@@ -40,10 +42,10 @@ what it can be trusted for.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import null_space
 
 from .description import SoftLink
 from .kinematics import REST_STRAIN
@@ -52,6 +54,25 @@ from .statics import StaticsProblem
 
 SURFACE_ANGLES = 16        # fibres sampled around the outer surface
 POINTS_PER_INTERVAL = 4    # abscissae sampled along each integration interval
+STABLE_EIGENVALUE = 1e-9   # the smallest scaled eigenvalue above which an equilibrium is stable
+EPS = np.finfo(np.float64).eps
+
+
+def _load_kernels():
+    """Return the compiled (stability, surface) kernels, or None without numba."""
+    try:
+        from .checks_numba import reduced_tangent_kernel, surface_extremes_kernel
+    except ImportError:
+        return None
+    return reduced_tangent_kernel, surface_extremes_kernel
+
+
+_KERNELS = _load_kernels() if os.environ.get('RDSR_MODEL_NUMBA', '1') != '0' else None
+
+
+def compiled_checks() -> bool:
+    """Return whether the checks run compiled (numba present, not disabled)."""
+    return _KERNELS is not None
 
 
 @dataclass(frozen=True)
@@ -75,27 +96,71 @@ class ValidityLimits:
 
 
 def stability(problem: StaticsProblem, x: np.ndarray, lengths: np.ndarray,
-              jacobian: np.ndarray | None = None) -> Stability:
+              jacobian: np.ndarray | None = None, margin: float = 0.0) -> Stability:
     """
     Return the stability of the equilibrium x = (q, u) of ``problem`` at the rod ``lengths``.
 
-    ``jacobian``: the residual's Jacobian there if known (a solver's last one, within a Newton
-    step of x, saves its evaluation); else it is evaluated.
+    ``jacobian``: the residual's Jacobian if known (a solver's last, which may have been
+    evaluated a step or a chord step away from x), which saves its evaluation. Its verdict
+    stands only if stable with the smallest eigenvalue at least ``margin``; else the Jacobian
+    is evaluated at x and the check repeated on it. Without ``jacobian`` it is evaluated.
     """
-    jac = problem.evaluate(x, lengths)[1] if jacobian is None else jacobian
-    n = problem.dof
-    scale = 1.0 / np.sqrt(np.abs(np.diag(problem.stiffness)))
+    if jacobian is not None:
+        check = _stability_of(problem, jacobian)
+        if check.stable and check.min_eigenvalue >= margin:
+            return check
+    return _stability_of(problem, problem.evaluate(x, lengths)[1])
+
+
+def _stability_of(problem: StaticsProblem, jac: np.ndarray) -> Stability:
+    """Return the stability the Jacobian ``jac`` of ``problem``'s residual gives."""
+    if _KERNELS is None:
+        reduced, symmetric = reduced_tangent(jac, problem.stiffness, problem.dof)
+        smallest = smallest_eigenvalue(reduced, symmetric)
+    else:
+        reduced, symmetric, smallest = _KERNELS[0](jac, problem.stiffness, problem.dof)
+        if not (symmetric and reduced.size):
+            smallest = smallest_eigenvalue(reduced, symmetric)
+    return Stability(stable=smallest > STABLE_EIGENVALUE, min_eigenvalue=smallest)
+
+
+def reduced_tangent(jac: np.ndarray, stiffness: np.ndarray, n: int) -> tuple[np.ndarray, bool]:
+    """
+    Return M = Z^T D^-1/2 H D^-1/2 Z and whether it is symmetric (see the module docstring).
+
+    ``jac``: the residual's Jacobian (n + m, n + m), H its block jac[:n, :n], dl/dq the rows
+    below; D = diag(``stiffness``). Z spans null(dl/dq D^-1/2) as scipy's ``null_space`` does
+    (an SVD, rank cutoff eps max(m, n) times the largest singular value). Symmetric as
+    ``np.allclose(M, M.T, rtol=1e-9, atol=1e-12 max|M|)``. The numpy reference of the
+    compiled ``checks_numba.reduced_tangent_kernel``.
+    """
+    scale = 1.0 / np.sqrt(np.abs(np.diag(stiffness)))
     tangent = scale[:, None] * jac[:n, :n] * scale[None, :]
     constraints = jac[n:, :n] * scale[None, :]
-    basis = null_space(constraints) if constraints.size else np.eye(n)
-    if basis.shape[1] == 0:
-        return Stability(stable=True, min_eigenvalue=math.inf)   # the rods fix every coordinate
-    reduced = basis.T @ tangent @ basis
-    if np.allclose(reduced, reduced.T, rtol=1e-9, atol=1e-12 * np.abs(reduced).max()):
-        smallest = float(np.linalg.eigvalsh(0.5 * (reduced + reduced.T))[0])
+    if constraints.shape[0]:
+        _, s, vh = np.linalg.svd(constraints)
+        rank = np.count_nonzero(s > s.max() * (EPS * max(constraints.shape)))
+        basis = vh[rank:].T
     else:
-        smallest = float(np.min(np.linalg.eigvals(reduced).real))
-    return Stability(stable=smallest > 1e-9, min_eigenvalue=smallest)
+        basis = np.eye(n)
+    reduced = basis.T @ tangent @ basis
+    if not reduced.size:
+        return reduced, True
+    atol = 1e-12 * np.abs(reduced).max()
+    return reduced, bool(np.all(np.abs(reduced - reduced.T) <= atol + 1e-9 * np.abs(reduced.T)))
+
+
+def smallest_eigenvalue(reduced: np.ndarray, symmetric: bool) -> float:
+    """
+    Return the smallest eigenvalue of M (the smallest real part if not ``symmetric``).
+
+    Infinite for an empty M: the rods fix every coordinate.
+    """
+    if not reduced.size:
+        return math.inf
+    if symmetric:
+        return float(np.linalg.eigvalsh(0.5 * (reduced + reduced.T))[0])
+    return float(np.min(np.linalg.eigvals(reduced).real))
 
 
 def rod_buckling_loads(model: RobotModel) -> np.ndarray:
@@ -119,43 +184,68 @@ class ValidityCheck:
         self.limits = limits
         angles = np.linspace(0.0, 2 * np.pi, SURFACE_ANGLES, endpoint=False)
         self.cos, self.sin = np.cos(angles), np.sin(angles)
-        self.links = []     # (link, its rows of the samples, abscissae, outer radius)
-        phis, start = [], 0
+        self.links = []     # (link, its abscissae)
+        phis, starts, radius = [], [0], []
         for i in model.bases:
             link = model.links[i]
             x = np.linspace(0.0, link.length, link.intervals * POINTS_PER_INTERVAL + 1)
             phis.append(model.phi(i, x))
-            self.links.append((link, slice(start, start + x.size), x, link.body.outer_radius))
-            start += x.size
-        self.phi = np.concatenate(phis)     # every link's samples: one product per check
-        self.buckling = rod_buckling_loads(model)
+            self.links.append((link, x))
+            starts.append(starts[-1] + x.size)
+            radius.append(link.body.outer_radius)
+        # Every link's samples, rows of 6 strains each: one product per check.
+        self.phi = np.concatenate(phis).reshape(-1, model.dof)
+        self.starts, self.radius = np.array(starts), np.array(radius)
+        self.buckling = rod_buckling_loads(model).tolist()
+        self._surface = surface_extremes if _KERNELS is None else _KERNELS[1]
 
     def warnings(self, q: np.ndarray, rod_forces: np.ndarray) -> list[str]:
         """Return one warning per limit the equilibrium (q, rod forces) passes."""
         out = []
-        xi = self.phi @ q + REST_STRAIN
-        for link, rows, x, radius in self.links:
-            # A fibre at d = r (0, cos a, sin a): nu + omega x d, written out (d_x = 0).
-            w, v = xi[rows, :3], xi[rows, 3:]
-            dy, dz = radius * self.cos, radius * self.sin
-            axial = v[:, 0:1] + w[:, 1:2] * dz - w[:, 2:3] * dy
-            lateral_y = v[:, 1:2] - w[:, 0:1] * dz
-            lateral_z = v[:, 2:3] + w[:, 0:1] * dy
-            least = axial.min(axis=1)
-            if np.any(least <= 0.0):
-                at = x[int(np.argmin(least))]
-                out.append(f'{link.name}: the section inverts at {1e3 * at:.1f} mm (an outer '
+        xi = (self.phi @ q).reshape(-1, 6) + REST_STRAIN
+        inverted, where, strains = self._surface(xi, self.starts, self.radius, self.cos,
+                                                 self.sin)
+        most = self.limits.max_material_strain
+        for (link, x), folds, at, strain in zip(self.links, inverted.tolist(), where.tolist(),
+                                                strains.tolist()):
+            if folds:
+                out.append(f'{link.name}: the section inverts at {1e3 * x[at]:.1f} mm (an outer '
                            'fibre turns past the section plane)')
-            stretch = np.sqrt(axial**2 + lateral_y**2 + lateral_z**2)
-            strain = np.abs(stretch - 1.0).max()
-            if strain > self.limits.max_material_strain:
+            if strain > most:
                 out.append(f'{link.name}: surface strain {strain:.2f} beyond the linear material '
-                           f'law (max_material_strain {self.limits.max_material_strain:g})')
-        for rod, force, critical in zip(self.model.rods, rod_forces, self.buckling):
+                           f'law (max_material_strain {most:g})')
+        largest = self.limits.max_rod_force
+        for rod, force, critical in zip(self.model.rods, rod_forces.tolist(), self.buckling):
             if -force > critical:
                 out.append(f'{rod.name}: pushed with {-force:.2f} N, beyond its buckling load '
                            f'in the channel ({critical:.2f} N)')
-            if abs(force) > self.limits.max_rod_force:
-                out.append(f'{rod.name}: force {force:.2f} N beyond max_rod_force '
-                           f'{self.limits.max_rod_force:g} N')
+            if abs(force) > largest:
+                out.append(f'{rod.name}: force {force:.2f} N beyond max_rod_force {largest:g} N')
         return out
+
+
+def surface_extremes(xi: np.ndarray, starts: np.ndarray, radius: np.ndarray, cos: np.ndarray,
+                     sin: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Return, per link, whether an outer fibre inverts, at which sample first, and the most strain.
+
+    ``xi``: strains (N, 6) at the samples, link l's rows starts[l]:starts[l + 1], its outer
+    radius radius[l]. A fibre at d = r (0, cos a, sin a) stretches by nu + omega x d: it
+    inverts where (nu + omega x d) . e1 <= 0; ``where`` is the sample (from the link's first)
+    of the least of these, the strain the largest ||nu + omega x d| - 1|. The numpy reference
+    of the compiled ``checks_numba.surface_extremes_kernel``.
+    """
+    links = radius.size
+    inverted, where, strain = np.zeros(links, bool), np.zeros(links, int), np.empty(links)
+    for k in range(links):
+        w, v = xi[starts[k]:starts[k + 1], :3], xi[starts[k]:starts[k + 1], 3:]
+        # nu + omega x d, written out (d_x = 0).
+        dy, dz = radius[k] * cos, radius[k] * sin
+        axial = v[:, 0:1] + w[:, 1:2] * dz - w[:, 2:3] * dy
+        lateral_y = v[:, 1:2] - w[:, 0:1] * dz
+        lateral_z = v[:, 2:3] + w[:, 0:1] * dy
+        least = axial.min(axis=1)
+        inverted[k], where[k] = np.any(least <= 0.0), np.argmin(least)
+        stretch = np.sqrt(axial**2 + lateral_y**2 + lateral_z**2)
+        strain[k] = np.abs(stretch - 1.0).max()
+    return inverted, where, strain

@@ -33,7 +33,9 @@ class ShapeSampler:
     Poses at fixed arc-length samples (m from the base) of the backbone, and the tip.
 
     With ``span_points`` > 0, also that many evenly spaced points along each sensor's span, on
-    the sensor's own line (offset from the backbone), from the same pose recursion.
+    the sensor's own line (offset from the backbone), from the same pose recursion: on a tree
+    of their own (the chain through the interval ends, as the samples'), so that the poses
+    alone cost none of their stations.
     """
 
     def __init__(self, model: RobotModel, samples: int | np.ndarray = 34, span_points: int = 0):
@@ -44,17 +46,17 @@ class ShapeSampler:
         self.model = model
         self.arc_length = np.asarray(samples, dtype=float)
         self.span_points = span_points
-        arcs = list(self.arc_length)
+        last = len(model.links) - 1
+        points = [model.locate(s) for s in self.arc_length] + [(last, model.links[last].length)]
+        self.tree, stations, _ = model.build_tree(points)
+        self.stations = np.array(stations[:-1])
+        self.tip_station = stations[-1]
+        arcs = []
         for sensor in model.sensors if span_points else ():
             start = model.link_start[sensor.link]
             arcs += list(np.linspace(start + sensor.span[0], start + sensor.span[1], span_points))
-        points = [model.locate(s) for s in arcs]
-        last = len(model.links) - 1
-        points.append((last, model.links[last].length))
-        self.tree, stations, _ = model.build_tree(points)
-        self.stations = stations[: self.arc_length.size]
-        self.span_stations = stations[self.arc_length.size: -1]
-        self.tip_station = stations[-1]
+        self.span_tree, span_stations, _ = model.build_tree([model.locate(s) for s in arcs])
+        self.span_stations = np.array(span_stations, dtype=int)
         self.offsets = np.repeat(np.array([s.offset for s in model.sensors]).reshape(-1, 3),
                                  span_points, axis=0)
 
@@ -63,13 +65,17 @@ class ShapeSampler:
         poses = station_poses(self.tree, q, self.model.base)
         return poses[self.stations], poses[self.tip_station]
 
+    def spans(self, q: np.ndarray) -> np.ndarray:
+        """Return the span points (sensors x points, 3)."""
+        if not self.span_stations.size:
+            return np.zeros((len(self.model.sensors), self.span_points, 3))
+        ends = station_poses(self.span_tree, q, self.model.base)[self.span_stations]
+        points = ends[:, :3, 3] + np.einsum('nij,nj->ni', ends[:, :3, :3], self.offsets)
+        return points.reshape(len(self.model.sensors), self.span_points, 3)
+
     def shape(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return the sample poses, the tip pose, and the span points (sensors x points, 3)."""
-        poses = station_poses(self.tree, q, self.model.base)
-        ends = poses[self.span_stations]
-        points = ends[:, :3, 3] + np.einsum('nij,nj->ni', ends[:, :3, :3], self.offsets)
-        return (poses[self.stations], poses[self.tip_station],
-                points.reshape(len(self.model.sensors), self.span_points, 3))
+        return (*self.poses(q), self.spans(q))
 
 
 def pose_rows(poses: np.ndarray) -> np.ndarray:
