@@ -16,12 +16,16 @@
 
 import numpy as np
 import pytest
+from scipy.linalg import null_space
 from scipy.optimize import brentq
 
+from rdsr_model.gvs import checks
 from rdsr_model.gvs.checks import ValidityCheck, rod_buckling_loads, stability
 from rdsr_model.gvs.configurations import arc_strain
 from rdsr_model.gvs.description import load_description
+from rdsr_model.gvs.kinematics import REST_STRAIN
 from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs.sampling import ShapeSampler
 from rdsr_model.gvs.scene import Scene
 from rdsr_model.gvs.solver import StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
@@ -114,3 +118,200 @@ def test_the_solvers_last_jacobian_gives_the_same_verdict(two_module, column):
         solved = StaticsSolver(column_problem).solve(NO_RODS).require()
         assert (stability(column_problem, solved.x, NO_RODS, solved.jacobian).stable
                 == stability(column_problem, solved.x, NO_RODS).stable)
+
+
+def reference_eigenvalue(jac, stiffness, n):
+    """
+    Return the scaled eigenvalue and symmetry as the checks first computed them.
+
+    With scipy's null space and np.allclose.
+    """
+    scale = 1.0 / np.sqrt(np.abs(np.diag(stiffness)))
+    tangent = scale[:, None] * jac[:n, :n] * scale[None, :]
+    constraints = jac[n:, :n] * scale[None, :]
+    basis = null_space(constraints) if constraints.size else np.eye(n)
+    if basis.shape[1] == 0:
+        return np.inf, True
+    reduced = basis.T @ tangent @ basis
+    if np.allclose(reduced, reduced.T, rtol=1e-9, atol=1e-12 * np.abs(reduced).max()):
+        return float(np.linalg.eigvalsh(0.5 * (reduced + reduced.T))[0]), True
+    return float(np.min(np.linalg.eigvals(reduced).real)), False
+
+
+def random_jacobians():
+    """
+    Yield (jac, stiffness, n): 0 to n rods, some dependent.
+
+    Symmetric, not, or nearly (at the symmetry test's tolerances).
+    """
+    rng = np.random.default_rng(7)
+    for n, m, asymmetry, dependent in [(18, 6, 0, 0), (44, 6, 0, 0), (18, 6, 1, 0),
+                                       (12, 0, 0, 0), (12, 3, 1, 0), (18, 6, 0, 2),
+                                       (6, 6, 0, 0), (8, 3, 0, 1), (8, 0, 3e-11, 0),
+                                       (8, 0, 3e-10, 0), (8, 0, 3e-9, 0)]:
+        for _ in range(5):
+            stiffness = np.diag(rng.uniform(0.1, 10.0, n)) + 0.01 * rng.normal(size=(n, n))
+            h = rng.normal(size=(n, n)) + 4 * np.eye(n)
+            h = h + h.T + asymmetry * rng.normal(size=(n, n)) if asymmetry < 1 else h
+            b = rng.normal(size=(n, m))
+            if dependent:
+                b[:, -dependent:] = b[:, :dependent] * 3.0
+            jac = np.block([[h, b], [b.T, np.zeros((m, m))]])
+            yield jac, stiffness, n
+
+
+def solved_jacobians(two_module, column):
+    """Yield (jac, stiffness, n) at equilibria: loaded, compressed either side of buckling."""
+    scenes = [(two_module, Scene(gravity=[9.81, 0, 0], tip_wrench=[1.96, 0, 0, 0, 0, 0]),
+               np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])),
+              (two_module, Scene(tip_wrench=[0, 0, 0, 0, 0.05, 0.02]),   # a dead moment
+               np.array([0.158, 0.160, 0.161, 0.329, 0.330, 0.331]))]
+    scenes += [(column, Scene(tip_wrench=[-f, 0, 0, 0, 0, 0]), NO_RODS) for f in (1.0, 3.0)]
+    for model, scene, lengths in scenes:
+        problem = StaticsProblem(model, scene)
+        result = StaticsSolver(problem).solve(lengths).require()
+        yield problem.evaluate(result.x, lengths)[1], problem.stiffness, problem.dof
+
+
+def test_the_checks_eigenvalue_is_the_null_space_one(two_module, column):
+    """numpy and compiled: the eigenvalue of scipy's null space and allclose, to 1e-12."""
+    kernel = checks._KERNELS[0] if checks.compiled_checks() else None
+    asymmetric = 0
+    for jac, stiffness, n in [*random_jacobians(), *solved_jacobians(two_module, column)]:
+        expected, reference_symmetric = reference_eigenvalue(jac, stiffness, n)
+        reduced, symmetric = checks.reduced_tangent(jac, stiffness, n)
+        assert symmetric == reference_symmetric
+        asymmetric += not symmetric
+        assert checks.smallest_eigenvalue(reduced, symmetric) == pytest.approx(
+            expected, rel=1e-12, abs=1e-12)
+        if kernel is not None:
+            compiled, same, smallest = kernel(jac, stiffness, n)
+            assert same == symmetric and compiled.shape == reduced.shape
+            if not (same and compiled.size):
+                smallest = checks.smallest_eigenvalue(compiled, same)
+            assert smallest == pytest.approx(expected, rel=1e-12, abs=1e-12)
+    assert asymmetric >= 10        # the unsymmetric path ran (random and the dead moment)
+
+
+def test_a_stability_check_with_or_without_numba_is_the_same(two_module, monkeypatch):
+    problem = StaticsProblem(two_module, Scene(gravity=[9.81, 0, 0]))
+    lengths = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+    result = StaticsSolver(problem).solve(lengths).require()
+    compiled = stability(problem, result.x, lengths)
+    monkeypatch.setattr(checks, '_KERNELS', None)
+    plain = stability(problem, result.x, lengths)
+    assert plain.stable == compiled.stable
+    assert plain.min_eigenvalue == pytest.approx(compiled.min_eigenvalue, rel=1e-12)
+
+
+def test_a_stale_jacobian_near_buckling_is_checked_again(column):
+    """Just past the column's buckling load, J from 5 mm of tip travel away reads stable."""
+    critical = brentq(lambda f: compressed(column, f).min_eigenvalue, 1.0, 3.0, xtol=1e-10)
+    sampler = ShapeSampler(column, 2)
+    for ratio in (0.999, 1.0002, 1.001):
+        problem = StaticsProblem(column, Scene(tip_wrench=[-ratio * critical, 0, 0, 0, 0, 0]))
+        x = StaticsSolver(problem).solve(NO_RODS).require().x
+        exact = stability(problem, x, NO_RODS)
+        assert abs(exact.min_eigenvalue) < 0.01
+        # Bend it sideways: the coordinate that moves the tip most along y, by 5 mm of tip.
+        moves = np.array([sampler.poses(x + 1e-6 * e)[1][1, 3] for e in np.eye(problem.dof)])
+        k = int(np.argmax(np.abs(moves)))
+        away = x.copy()
+        away[k] += 5e-3 / (moves[k] / 1e-6)
+        stale = problem.evaluate(away, NO_RODS)[1]
+        if ratio == 1.0002:       # what the stale Jacobian alone would say: the wrong verdict
+            assert stability(problem, x, NO_RODS, stale).stable and not exact.stable
+        assert stability(problem, x, NO_RODS, stale, margin=0.1) == exact
+
+
+def test_a_clear_verdict_from_a_stale_jacobian_evaluates_nothing(two_module, monkeypatch):
+    """Far from critical, the solver's Jacobian 3 mm of rod travel away decides alone."""
+    problem = StaticsProblem(two_module, Scene(gravity=[9.81, 0, 0]))
+    lengths = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+    solver = StaticsSolver(problem)
+    result = solver.solve(lengths).require()
+    moved = solver.solve(lengths + np.r_[3e-3, 0, 0, 0, 0, 0]).require()
+    exact = stability(problem, result.x, lengths)
+    evaluated = []
+    monkeypatch.setattr(problem, 'evaluate', lambda *a: evaluated.append(a) or
+                        StaticsProblem.evaluate(problem, *a))
+    reused = stability(problem, result.x, lengths, moved.jacobian, margin=0.1)
+    assert evaluated == [] and reused.stable
+    assert reused.min_eigenvalue == pytest.approx(exact.min_eigenvalue, rel=0.05)
+    assert stability(problem, result.x, lengths, moved.jacobian,
+                     margin=exact.min_eigenvalue + 0.5) == exact
+    assert len(evaluated) == 1
+
+
+def old_warnings(check, q, rod_forces):
+    """The validity warnings as first written (one link at a time, numpy)."""
+    out = []
+    xi = (check.phi @ q).reshape(-1, 6) + REST_STRAIN
+    for (link, x), start, stop in zip(check.links, check.starts[:-1], check.starts[1:]):
+        w, v = xi[start:stop, :3], xi[start:stop, 3:]
+        radius = link.body.outer_radius
+        dy, dz = radius * check.cos, radius * check.sin
+        axial = v[:, 0:1] + w[:, 1:2] * dz - w[:, 2:3] * dy
+        lateral_y = v[:, 1:2] - w[:, 0:1] * dz
+        lateral_z = v[:, 2:3] + w[:, 0:1] * dy
+        least = axial.min(axis=1)
+        if np.any(least <= 0.0):
+            at = x[int(np.argmin(least))]
+            out.append(f'{link.name}: the section inverts at {1e3 * at:.1f} mm (an outer '
+                       'fibre turns past the section plane)')
+        stretch = np.sqrt(axial**2 + lateral_y**2 + lateral_z**2)
+        strain = np.abs(stretch - 1.0).max()
+        if strain > check.limits.max_material_strain:
+            out.append(f'{link.name}: surface strain {strain:.2f} beyond the linear material '
+                       f'law (max_material_strain {check.limits.max_material_strain:g})')
+    for rod, force, critical in zip(check.model.rods, rod_forces, check.buckling):
+        if -force > critical:
+            out.append(f'{rod.name}: pushed with {-force:.2f} N, beyond its buckling load '
+                       f'in the channel ({critical:.2f} N)')
+        if abs(force) > check.limits.max_rod_force:
+            out.append(f'{rod.name}: force {force:.2f} N beyond max_rod_force '
+                       f'{check.limits.max_rod_force:g} N')
+    return out
+
+
+def test_the_validity_warnings_are_those_of_the_first_code(two_module, monkeypatch):
+    rng = np.random.default_rng(11)
+    check = ValidityCheck(two_module)
+    seen = set()
+    cases = [(rng.normal(size=two_module.dof) * scale, rng.normal(size=6) * 20.0)
+             for scale in (0.5, 2.0, 8.0) for _ in range(30)]
+    cases.append((arc_strain(two_module, 0, 0.160, 0.160 / 0.015, 0.3), np.zeros(6)))
+    for q, forces in cases:
+        expected = old_warnings(check, q, forces)
+        assert check.warnings(q, forces) == expected
+        seen |= {w.split(':')[1].split()[0] for w in expected}
+    assert {'the', 'surface', 'pushed', 'force'} <= seen    # every kind of warning came up
+    monkeypatch.setattr(checks, '_KERNELS', None)
+    plain = ValidityCheck(two_module)
+    assert all(plain.warnings(q, forces) == check.warnings(q, forces) for q, forces in cases)
+
+
+def test_compiled_surface_extremes_are_numpys():
+    """Equal arrays, NaN where numpy's are: a NaN strain and an inversion after a NaN."""
+    kernel = pytest.importorskip('rdsr_model.gvs.checks_numba').surface_extremes_kernel
+    rng = np.random.default_rng(5)
+    angles = np.linspace(0.0, 2 * np.pi, 16, endpoint=False)
+    cos, sin = np.cos(angles), np.sin(angles)
+    starts, radius = np.array([0, 17, 34, 40]), np.array([0.021, 0.018, 0.03])
+    for scale in (0.1, 10.0, 40.0):
+        xi = rng.normal(size=(40, 6)) * scale + REST_STRAIN
+        cases = [xi]
+        for row in (3, 20):
+            with_nan = xi.copy()
+            with_nan[row, 1] = np.nan
+            cases.append(with_nan)
+        if scale == 0.1:        # a NaN, then the only inversion of the link
+            folded = REST_STRAIN + np.zeros((40, 6))
+            folded[0, 1], folded[5, 3] = np.nan, -0.5
+            cases.append(folded)
+            assert checks.surface_extremes(folded, starts, radius, cos, sin)[0][0]
+        for case in cases:
+            expected = checks.surface_extremes(case, starts, radius, cos, sin)
+            got = kernel(case, starts, radius, cos, sin)
+            for a, b in zip(got, expected):
+                np.testing.assert_array_equal(a, b)

@@ -20,8 +20,10 @@ from support import message_numbers, NON_FINITE_WORD
 from rosbags.typesys import Stores, get_typestore
 
 from rdsr_model.cores import messages as msgs
+from rdsr_model.cores import model_core
 from rdsr_model.cores.model_core import ModelCore
 from rdsr_model.cores.parameters import MODEL_PARAMETERS
+from rdsr_model.gvs.checks import stability
 from rdsr_model.gvs.sampling import ShapeSampler
 
 F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
@@ -340,3 +342,21 @@ def test_diagnostic_values_never_read_inf_or_nan(core):
         assert not core.on_rod_lengths(msg)
         _, message, values = out.status()
         assert not NON_FINITE_WORD.search(' '.join([message, *values.values()])), values
+
+
+def test_the_solvers_jacobian_decides_stability_only_above_the_margin(core, monkeypatch):
+    """Warm commands check stability on the solver's last Jacobian, with the stale margin."""
+    core, out = core
+    calls = []
+
+    def recorded(problem, x, lengths, jacobian=None, margin=0.0):
+        calls.append((jacobian, margin))
+        return stability(problem, x, lengths, jacobian, margin)
+
+    monkeypatch.setattr(model_core, 'stability', recorded)
+    for k in range(3):
+        assert core.on_rod_lengths(command(10**9 + k, np.add(S, 1e-3 * k)))
+        assert calls[-1][0] is core.last_good.jacobian
+    assert [margin for _, margin in calls] == [model_core.STALE_JACOBIAN_MARGIN] * 3
+    assert any(jacobian is not None for jacobian, _ in calls)     # warm solves pass theirs
+    assert out.status()[2]['stable'] == 'True'
