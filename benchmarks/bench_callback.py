@@ -25,7 +25,10 @@ and strain preset (``auto``, which picks medium here, and ``paper``).
 
 The message builders of the commit before this benchmark (``_Baseline``, the same code kept
 here) run on the same inputs in the same run, so their ratio to the current ones is
-measured, not remembered; so does the numpy ``matrix_to_quaternion`` against the compiled one.
+measured, not remembered; so does the numpy ``matrix_to_quaternion`` against the compiled one,
+and the checks and the shape sampling as they were before issue #14 (``_BaselineChecks``:
+scipy's null space and np.allclose; the validity link by link in numpy; one pose tree
+through the samples and the span points, sampled on every command).
 
 Usage: ``python benchmarks/bench_callback.py [--steps 300] [--backends rclpy rosbags]``
 """
@@ -44,10 +47,13 @@ import tracemalloc  # noqa: E402
 from collections import defaultdict  # noqa: E402
 
 import numpy as np  # noqa: E402
+from scipy.linalg import null_space  # noqa: E402
 
 from rdsr_model.cores import messages as msgs  # noqa: E402
 from rdsr_model.cores import model_core  # noqa: E402
+from rdsr_model.gvs import checks  # noqa: E402
 from rdsr_model.gvs.configurations import arc_rod_lengths  # noqa: E402
+from rdsr_model.gvs.kinematics import REST_STRAIN, station_poses  # noqa: E402
 from rdsr_model.maths import rotations  # noqa: E402
 from rdsr_model.maths.units import GRAM_FORCE  # noqa: E402
 
@@ -64,7 +70,8 @@ _PARTS = (
     ('message: JointStates (2)', 'joint_state'),
     ('diagnostics', None),
 )
-_SOMETIMES = ('sampling: strains (with markers)', 'message: markers (when due)')
+_SOMETIMES = ('sampling: span points (with markers)', 'sampling: strains (with markers)',
+              'message: markers (when due)')
 _ALL_PARTS = tuple(part for part, _ in _PARTS) + _SOMETIMES
 
 
@@ -156,6 +163,77 @@ class _Baseline:
                      effort=f.floats(effort))
 
 
+class _BaselineChecks:
+    """The checks and the shape sampling as they were before issue #14 (same results)."""
+
+    def __init__(self, sampler, validity: checks.ValidityCheck):
+        model = sampler.model
+        self.model, self.validity = model, validity
+        arcs = list(sampler.arc_length)
+        for sensor in model.sensors:
+            start = model.link_start[sensor.link]
+            arcs += list(np.linspace(start + sensor.span[0], start + sensor.span[1],
+                                     sampler.span_points))
+        last = len(model.links) - 1
+        self.tree, stations, _ = model.build_tree([model.locate(s) for s in arcs]
+                                                  + [(last, model.links[last].length)])
+        samples = sampler.arc_length.size
+        self.stations, self.tip_station = stations[:samples], stations[-1]
+        self.span_stations, self.offsets = stations[samples:-1], sampler.offsets
+
+    @staticmethod
+    def stability(problem, x, lengths, jacobian):
+        jac = problem.evaluate(x, lengths)[1] if jacobian is None else jacobian
+        n = problem.dof
+        scale = 1.0 / np.sqrt(np.abs(np.diag(problem.stiffness)))
+        tangent = scale[:, None] * jac[:n, :n] * scale[None, :]
+        constraints = jac[n:, :n] * scale[None, :]
+        basis = null_space(constraints) if constraints.size else np.eye(n)
+        if basis.shape[1] == 0:
+            return checks.Stability(stable=True, min_eigenvalue=np.inf)
+        reduced = basis.T @ tangent @ basis
+        if np.allclose(reduced, reduced.T, rtol=1e-9, atol=1e-12 * np.abs(reduced).max()):
+            smallest = float(np.linalg.eigvalsh(0.5 * (reduced + reduced.T))[0])
+        else:
+            smallest = float(np.min(np.linalg.eigvals(reduced).real))
+        return checks.Stability(stable=smallest > 1e-9, min_eigenvalue=smallest)
+
+    def warnings(self, q, rod_forces):
+        check, out = self.validity, []
+        xi = (check.phi @ q).reshape(-1, 6) + REST_STRAIN
+        for (link, x), start, stop in zip(check.links, check.starts[:-1], check.starts[1:]):
+            w, v = xi[start:stop, :3], xi[start:stop, 3:]
+            dy, dz = link.body.outer_radius * check.cos, link.body.outer_radius * check.sin
+            axial = v[:, 0:1] + w[:, 1:2] * dz - w[:, 2:3] * dy
+            lateral_y = v[:, 1:2] - w[:, 0:1] * dz
+            lateral_z = v[:, 2:3] + w[:, 0:1] * dy
+            least = axial.min(axis=1)
+            if np.any(least <= 0.0):
+                at = x[int(np.argmin(least))]
+                out.append(f'{link.name}: the section inverts at {1e3 * at:.1f} mm (an outer '
+                           'fibre turns past the section plane)')
+            stretch = np.sqrt(axial**2 + lateral_y**2 + lateral_z**2)
+            strain = np.abs(stretch - 1.0).max()
+            if strain > check.limits.max_material_strain:
+                out.append(f'{link.name}: surface strain {strain:.2f} beyond the linear material '
+                           f'law (max_material_strain {check.limits.max_material_strain:g})')
+        for rod, force, critical in zip(self.model.rods, rod_forces, check.buckling):
+            if -force > critical:
+                out.append(f'{rod.name}: pushed with {-force:.2f} N, beyond its buckling load '
+                           f'in the channel ({critical:.2f} N)')
+            if abs(force) > check.limits.max_rod_force:
+                out.append(f'{rod.name}: force {force:.2f} N beyond max_rod_force '
+                           f'{check.limits.max_rod_force:g} N')
+        return out
+
+    def shape(self, q):
+        poses = station_poses(self.tree, q, self.model.base)
+        ends = poses[self.span_stations]
+        points = ends[:, :3, 3] + np.einsum('nij,nj->ni', ends[:, :3, :3], self.offsets)
+        return (poses[self.stations], poses[self.tip_station],
+                points.reshape(len(self.model.sensors), -1, 3))
+
+
 def commands(model, steps: int, rng: np.random.Generator) -> np.ndarray:
     """Rod-length commands moving by 1 mm per rod per step (a slow bend and back)."""
     start = arc_rod_lengths(model, [(0.160, np.deg2rad(25.0), 0.4),
@@ -200,7 +278,7 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
                'backbone_markers': (model_core, 'backbone_markers'),
                'strains_of': (model_core, 'strains_of')}
     labels = dict((fn, part) for part, fn in _PARTS if fn)
-    labels.update(backbone_markers=_SOMETIMES[1], strains_of=_SOMETIMES[0])
+    labels.update(backbone_markers=_SOMETIMES[2], strains_of=_SOMETIMES[1])
     for name, (module, attr) in wrapped.items():
         originals[name] = getattr(module, attr)
         setattr(module, attr, timers.wrap(labels[name], originals[name]))
@@ -216,7 +294,8 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
     core.report = timers.wrap('diagnostics', report)
     core._load_for = timers.wrap('input: command, tip load', core._load_for)
     for rung in est.rungs.values():
-        rung.sampler.shape = timers.wrap('sampling: shape', rung.sampler.shape)
+        rung.sampler.poses = timers.wrap('sampling: shape', rung.sampler.poses)
+        rung.sampler.spans = timers.wrap(_SOMETIMES[0], rung.sampler.spans)
         rung.validity.warnings = timers.wrap('checks: validity', rung.validity.warnings)
     total = []
     gc.collect()
@@ -235,7 +314,7 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
         est.selector.solve, core.report = solve, report
         del core._load_for
         for rung in est.rungs.values():
-            del rung.sampler.shape, rung.validity.warnings
+            del rung.sampler.poses, rung.sampler.spans, rung.validity.warnings
     used = ', '.join(f'{dof} DOF {n}x' for dof, n in
                      zip(*np.unique([dof for dof, _ in rungs], return_counts=True)))
     decided = sum(d for _, d in rungs)
@@ -254,7 +333,43 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
     other = np.array(total) - parts
     print(f'{"  not in a part above":40s} {median_us(other):10.1f} {1e6 * np.mean(other):9.1f}')
     allocations(core, command, range(20 + steps, 40 + steps))
+    checks_and_sampling(core, steps)
     builders(factory, core, steps)
+
+
+def checks_and_sampling(core, repeats: int) -> None:
+    """Time the checks and the sampling against the baseline's on the last command's solution."""
+    est = core.estimator
+    rung = est.rung(est.selector.current)
+    result = core.last_good
+    problem, x, q, forces = result.problem, result.x, result.q, result.rod_forces
+    lengths = problem.model.rod_paths.lengths(q)[problem.active]
+    old = _BaselineChecks(rung.sampler, rung.validity)
+    cases = (
+        ('stability (the solver\'s Jacobian)',
+         lambda: checks.stability(problem, x, lengths, result.jacobian,
+                                  margin=model_core.STALE_JACOBIAN_MARGIN),
+         lambda: old.stability(problem, x, lengths, result.jacobian)),
+        ('stability (Jacobian evaluated)', lambda: checks.stability(problem, x, lengths),
+         lambda: old.stability(problem, x, lengths, None)),
+        ('validity', lambda: rung.validity.warnings(q, forces),
+         lambda: old.warnings(q, forces)),
+        ('shape: poses (every command)', lambda: rung.sampler.poses(q),
+         lambda: old.shape(q)),
+        ('shape: with span points (markers)', lambda: rung.sampler.shape(q),
+         lambda: old.shape(q)),
+    )
+    print(f'\n{"check or sampling, same inputs":40s} {"before us":>10s} {"now us":>9s} '
+          f'{"ratio":>6s}  (compiled checks: {checks.compiled_checks()})')
+    for label, new, before in cases:
+        a, b = new(), before()
+        if isinstance(a, checks.Stability):
+            same = a.stable == b.stable and abs(a.min_eigenvalue - b.min_eigenvalue) <= 1e-12
+        else:
+            same = all(np.array_equal(u, v) for u, v in zip(a, b))
+        t_new, t_old = _median_call(new, repeats), _median_call(before, repeats)
+        print(f'{label:40s} {1e6 * t_old:10.1f} {1e6 * t_new:9.1f} {t_old / t_new:6.2f}'
+              f'{"" if same else "  DIFFERENT RESULTS"}')
 
 
 def allocations(core, command, steps) -> None:

@@ -138,6 +138,36 @@ def test_rclpy_poses_built_by_slots_equal_those_built_by_fields():
             == serialization.serialize_message(pose_class(header=header, poses=slow)))
 
 
+def test_rclpy_messages_built_by_slots_equal_those_built_by_fields():
+    """Headers, JointStates, PoseArrays and PoseStampeds: equal, and serialised the same."""
+    serialization = pytest.importorskip('rclpy.serialization', reason='rclpy not installed')
+    factory = msgs.MessageFactory.for_rclpy()
+    try:
+        factory.message_class('sensor_msgs/msg/JointState')
+    except ImportError:
+        pytest.skip('sensor_msgs not importable')
+    by_fields = msgs.MessageFactory.for_rclpy()
+    by_fields._raw_slots = _AlwaysFalse()
+    rng = np.random.default_rng(8)
+    poses = np.tile(np.eye(4), (5, 1, 1))
+    poses[:, :3, 3] = rng.normal(size=(5, 3))
+    stamp = 7 * 10**9 + 123
+    for build in (lambda f: msgs.header(f, stamp, 'base_link'),
+                  lambda f: msgs.joint_state(f, stamp, ['a', 'b'], position=[0.1, -2.0]),
+                  lambda f: msgs.joint_state(f, stamp, ['a'], effort=np.array([3.5])),
+                  lambda f: msgs.pose_array(f, stamp, 'base_link', poses),
+                  lambda f: msgs.pose_stamped(f, stamp, 'tip', poses[2])):
+        fast, slow = build(factory), build(by_fields)
+        assert type(fast) is type(slow) and fast == slow
+        assert (serialization.serialize_message(fast)
+                == serialization.serialize_message(slow))
+    assert factory.slotted('sensor_msgs/msg/JointState')
+    assert not by_fields.slotted('sensor_msgs/msg/JointState')
+    state = msgs.joint_state(factory, stamp, ['a', 'b'], position=[0.1, -2.0])
+    assert list(state.position) == [0.1, -2.0] and list(state.effort) == []
+    assert state.header.stamp.sec == 7 and state.header.stamp.nanosec == 123
+
+
 class _AlwaysFalse(dict):
     def __contains__(self, key):
         return True

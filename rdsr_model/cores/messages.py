@@ -23,12 +23,14 @@ messages.
 Every builder returns new message objects, none shared with an earlier message: a
 ``publish`` callback may keep what it is given (the offline replay writes it to a bag later,
 recorders keep it), so a message reused after publish would change under its keeper. The
-builders are cheap instead: rclpy Poses and Points are built by writing their slots (see
-``MessageFactory._plain``), rosbags ones by calling their classes with every field.
+builders are cheap instead: rclpy Poses, Points, Headers and the per-command messages are
+built by writing their slots (see ``MessageFactory._plain``), rosbags ones by calling their
+classes with every field.
 """
 
 from __future__ import annotations
 
+import array
 import importlib
 import math
 import time
@@ -60,6 +62,7 @@ class MessageFactory:
         # cheap way to build many small ones; rosbags dataclasses need every field up front.
         self._fill_in_place = False
         self._raw_slots: dict[type, bool] = {}
+        self._slots: dict[str, tuple] = {}
 
     @classmethod
     def for_rclpy(cls) -> 'MessageFactory':
@@ -152,6 +155,36 @@ class MessageFactory:
             orientation.x, orientation.y, orientation.z, orientation.w = qx, qy, qz, qw
             out.append(m)
         return out
+
+    def slotted(self, msgtype: str) -> bool:
+        """Tell whether ``by_slots`` builds messages of ``msgtype`` (rclpy's slot layout)."""
+        return self._slot_names(msgtype)[0] is not None
+
+    def by_slots(self, msgtype: str, /, **fields) -> Any:
+        """
+        Build an rclpy message by writing its slots (see ``_plain``); None if it cannot be.
+
+        Every field must be given, as the type the message keeps it in (array.array('d') for
+        a float64[], a message for a message field).
+        """
+        cls, slots = self._slot_names(msgtype)
+        if cls is None:
+            return None
+        m = object.__new__(cls)
+        m._check_fields = False
+        for name, value in fields.items():
+            setattr(m, slots[name], value)
+        return m
+
+    def _slot_names(self, msgtype: str) -> tuple[type | None, dict[str, str]]:
+        """Return the class of ``msgtype`` and its slot by field, (None, {}) if not slotted."""
+        if msgtype not in self._slots:
+            cls = self.message_class(msgtype)
+            if self._fill_in_place and self._plain(cls):
+                self._slots[msgtype] = cls, {f: '_' + f for f in cls._fields_and_field_types}
+            else:
+                self._slots[msgtype] = None, {}
+        return self._slots[msgtype]
 
     def _plain(self, cls: type) -> bool:
         """
@@ -275,6 +308,11 @@ def due(stamp: int, last: int | None, period: float) -> bool:
 def header(factory: MessageFactory, stamp: int, frame_id: str):
     """Return a std_msgs/Header; ValueError if the stamp (ns) does not fit a Time."""
     sec, nanosec = divmod(check_stamp(stamp), 1_000_000_000)
+    time = factory.by_slots('builtin_interfaces/msg/Time', sec=sec, nanosec=nanosec)
+    if time is not None:
+        head = factory.by_slots('std_msgs/msg/Header', stamp=time, frame_id=frame_id)
+        if head is not None:
+            return head
     return factory.new(
         'std_msgs/msg/Header',
         stamp=factory.new('builtin_interfaces/msg/Time', sec=sec, nanosec=nanosec),
@@ -353,6 +391,11 @@ def read_pose(msg) -> np.ndarray:
 
 def joint_state(factory: MessageFactory, stamp: int, names: list[str], position=(), effort=()):
     """Return a sensor_msgs/JointState with positions (m) or efforts (N) by name."""
+    if factory.slotted('sensor_msgs/msg/JointState'):
+        return factory.by_slots(
+            'sensor_msgs/msg/JointState', header=header(factory, stamp, ''), name=list(names),
+            position=array.array('d', factory.floats(position)), velocity=array.array('d'),
+            effort=array.array('d', factory.floats(effort)))
     return factory.new(
         'sensor_msgs/msg/JointState',
         header=header(factory, stamp, ''),
@@ -371,20 +414,17 @@ def pose(factory: MessageFactory, g: np.ndarray, quaternion: np.ndarray | None =
 
 def pose_array(factory: MessageFactory, stamp: int, frame_id: str, poses: np.ndarray):
     """Return a geometry_msgs/PoseArray of (N, 4, 4) poses."""
-    return factory.new(
-        'geometry_msgs/msg/PoseArray',
-        header=header(factory, stamp, frame_id),
-        poses=factory.poses(poses[:, :3, 3], matrix_to_quaternion(poses[:, :3, :3])),
-    )
+    fields = dict(header=header(factory, stamp, frame_id),
+                  poses=factory.poses(poses[:, :3, 3], matrix_to_quaternion(poses[:, :3, :3])))
+    return (factory.by_slots('geometry_msgs/msg/PoseArray', **fields)
+            or factory.new('geometry_msgs/msg/PoseArray', **fields))
 
 
 def pose_stamped(factory: MessageFactory, stamp: int, frame_id: str, g: np.ndarray):
     """Return a geometry_msgs/PoseStamped of a 4x4 pose."""
-    return factory.new(
-        'geometry_msgs/msg/PoseStamped',
-        header=header(factory, stamp, frame_id),
-        pose=pose(factory, g),
-    )
+    fields = dict(header=header(factory, stamp, frame_id), pose=pose(factory, g))
+    return (factory.by_slots('geometry_msgs/msg/PoseStamped', **fields)
+            or factory.new('geometry_msgs/msg/PoseStamped', **fields))
 
 
 def wrench_stamped(factory: MessageFactory, stamp: int, frame_id: str, wrench) -> Any:
