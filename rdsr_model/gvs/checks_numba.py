@@ -16,9 +16,11 @@
 Compiled equilibrium checks (numba): the arithmetic of ``checks``, in one call each.
 
 The numpy versions in ``checks`` stay the reference and the fallback (test_checks checks
-that the two agree): the same scaling, the same null space (an SVD, with scipy's
-``null_space`` rank cutoff), the same symmetry test as ``np.allclose`` and the same surface
-fibres, with numpy's NaN propagation in the minima and maxima.
+that the two agree): the same scaling, the same null space (scipy's ``null_space`` rank
+cutoff; its basis from a Householder QR where full rank is certain, else from an SVD as
+numpy's: any orthonormal basis of it gives M the same eigenvalues), the same symmetry test
+as ``np.allclose`` and the same surface fibres, with numpy's NaN propagation in the minima
+and maxima.
 """
 
 from __future__ import annotations
@@ -54,12 +56,9 @@ def reduced_tangent_kernel(jac, stiffness, n):
         for i in range(m):
             for j in range(n):
                 constraints[i, j] = jac[n + i, j] * scale[j]
-        _, s, vh = np.linalg.svd(constraints)
-        tol = s.max() * (EPS * max(m, n))
-        rank = 0
-        for value in s:
-            rank += value > tol
-        basis = np.ascontiguousarray(vh[rank:].T)
+        basis, certain = _householder_null_space(constraints)
+        if not certain:
+            basis = _svd_null_space(constraints)
     reduced = np.dot(np.dot(basis.T, tangent), basis)
     k = reduced.shape[0]
     if k == 0:
@@ -70,6 +69,85 @@ def reduced_tangent_kernel(jac, stiffness, n):
             if not np.abs(reduced[i, j] - reduced[j, i]) <= atol + 1e-9 * np.abs(reduced[j, i]):
                 return reduced, False, np.nan
     return reduced, True, np.linalg.eigvalsh(0.5 * (reduced + reduced.T))[0]
+
+
+@njit(cache=True, error_model='numpy')
+def _svd_null_space(constraints):
+    """Return an orthonormal basis of null(constraints) as scipy's ``null_space`` does."""
+    m, n = constraints.shape
+    _, s, vh = np.linalg.svd(constraints)
+    tol = s.max() * (EPS * max(m, n))
+    rank = 0
+    for value in s:
+        rank += value > tol
+    return np.ascontiguousarray(vh[rank:].T)
+
+
+@njit(cache=True, error_model='numpy')
+def _householder_null_space(constraints):
+    """
+    Return (Z, certain): Z (n, n - m) an orthonormal basis of null(C), C (m, n), from its QR.
+
+    C^T = Q R by Householder reflections; Z is Q's last n - m columns. ``certain`` when C has
+    full rank m by ``null_space``'s cutoff: sigma_min >= 1 / |R^-1|_F > |R|_F eps max(m, n)
+    >= the cutoff (a rank certificate without an SVD); else Z is not to be used.
+    """
+    m, n = constraints.shape
+    if m >= n:
+        return np.zeros((n, 0)), False
+    a = constraints.copy()      # row k: C's row k, then (R^T)'s row k in its first m entries
+    v = np.zeros((m, n))        # the reflectors I - tau_k v_k v_k^T
+    tau = np.zeros(m)
+    for k in range(m):
+        alpha, tail = a[k, k], 0.0
+        for i in range(k + 1, n):
+            tail += a[k, i] * a[k, i]
+        v[k, k] = 1.0
+        if tail == 0.0:
+            continue
+        beta = -np.copysign(np.sqrt(alpha * alpha + tail), alpha)
+        tau[k] = (beta - alpha) / beta
+        for i in range(k + 1, n):
+            v[k, i] = a[k, i] / (alpha - beta)
+            a[k, i] = 0.0
+        a[k, k] = beta
+        for j in range(k + 1, m):
+            dot = 0.0
+            for i in range(k, n):
+                dot += v[k, i] * a[j, i]
+            for i in range(k, n):
+                a[j, i] -= tau[k] * dot * v[k, i]
+    # The certificate, on L = R^T (lower triangular): |L|_F and |L^-1|_F.
+    inverse = np.zeros((m, m))
+    norm = 0.0
+    for i in range(m):
+        if a[i, i] == 0.0:
+            return np.zeros((n, 0)), False
+        inverse[i, i] = 1.0 / a[i, i]
+        for j in range(i):
+            dot = 0.0
+            for k in range(j, i):
+                dot += a[i, k] * inverse[k, j]
+            inverse[i, j] = -dot / a[i, i]
+        for j in range(i + 1):
+            norm += a[i, j] * a[i, j]
+    inverse_norm = np.sqrt(np.sum(inverse * inverse))
+    if not 1.0 / inverse_norm > np.sqrt(norm) * (EPS * max(m, n)):
+        return np.zeros((n, 0)), False
+    # Z = H_0 ... H_{m-1} [0; I], the reflectors applied last to first.
+    z = np.zeros((n, n - m))
+    for c in range(n - m):
+        z[m + c, c] = 1.0
+    w = np.empty(n - m)
+    for k in range(m - 1, -1, -1):
+        w[:] = 0.0
+        for i in range(k, n):
+            for c in range(n - m):
+                w[c] += v[k, i] * z[i, c]
+        for i in range(k, n):
+            for c in range(n - m):
+                z[i, c] -= tau[k] * v[k, i] * w[c]
+    return z, True
 
 
 @njit(cache=True, error_model='numpy', inline='always')
