@@ -341,10 +341,16 @@ def values_by_name(msg, names: list[str], field: str = 'position',
     then), but not all of them.
     """
     given = [str(n) for n in msg.name]
-    values = np.asarray(getattr(msg, field), dtype=float).reshape(-1)
+    values = np.array(getattr(msg, field), dtype=float).reshape(-1)
     if values.size != len(given):
         raise ValueError(f'{field}: {values.size} values for {len(given)} names')
-    by_name = dict(zip(given, values.tolist()))
+    listed = values.tolist()
+    if given == names and given and len(set(given)) == len(given):     # the usual command
+        for n, value in zip(names, listed):
+            if not math.isfinite(value):
+                raise ValueError(f'{field}[{n}]: not a finite number')
+        return values
+    by_name = dict(zip(given, listed))
     if len(by_name) != len(given):
         raise ValueError(f'name: duplicate names in {given}')
     if given != names or not given:

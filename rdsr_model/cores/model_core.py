@@ -230,11 +230,14 @@ class ModelCore:
 
     def on_rod_lengths(self, msg) -> bool:
         """Solve for a command; True if a shape was published."""
-        stamp = msgs.stamp_or_now(msg)
         started = time.perf_counter()
         est = self.estimator
         try:
-            msgs.stamp_ns(msg)  # a stamp that Time cannot hold is bad input
+            stamp = msgs.stamp_ns(msg)  # a stamp that Time cannot hold is bad input
+        except (ValueError, AttributeError, TypeError) as err:
+            self.report(time.time_ns(), msgs.ERROR, f'rod_lengths rejected: {err}')
+            return False
+        try:
             lengths = msgs.values_by_name(msg, est.rod_names)
         except (ValueError, AttributeError, TypeError) as err:
             self.report(stamp, msgs.ERROR, f'rod_lengths rejected: {err}')
