@@ -174,7 +174,7 @@ def solved_jacobians(two_module, column):
 
 
 def test_the_checks_eigenvalue_is_the_null_space_one(two_module, column):
-    """numpy and compiled: the eigenvalue of scipy's null space and allclose, to 1e-12."""
+    """Compiled or numpy: the eigenvalue of scipy's null space and allclose, to 1e-12."""
     kernel = checks._KERNELS[0] if checks.compiled_checks() else None
     asymmetric = 0
     for jac, stiffness, n in [*random_jacobians(), *solved_jacobians(two_module, column)]:
@@ -244,7 +244,7 @@ def test_a_clear_verdict_from_a_stale_jacobian_evaluates_nothing(two_module, mon
 
 
 def old_warnings(check, q, rod_forces):
-    """The validity warnings as first written (one link at a time, numpy)."""
+    """Return the validity warnings as first written (one link at a time, numpy)."""
     out = []
     xi = (check.phi @ q).reshape(-1, 6) + REST_STRAIN
     for (link, x), start, stop in zip(check.links, check.starts[:-1], check.starts[1:]):
