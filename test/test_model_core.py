@@ -14,6 +14,10 @@
 
 """The model node core with rosbags message classes (no ROS needed)."""
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from support import message_numbers, NON_FINITE_WORD
@@ -360,3 +364,19 @@ def test_the_solvers_jacobian_decides_stability_only_above_the_margin(core, monk
     assert [margin for _, margin in calls] == [model_core.STALE_JACOBIAN_MARGIN] * 3
     assert any(jacobian is not None for jacobian, _ in calls)     # warm solves pass theirs
     assert out.status()[2]['stable'] == 'True'
+
+
+def test_the_warm_up_loads_the_compiled_checks():
+    """A new core has its checks' kernels loaded: the first command pays no tens of ms."""
+    pytest.importorskip('numba', reason='numba not installed: nothing compiled to load')
+    script = ('from rosbags.typesys import Stores, get_typestore\n'
+              'from rdsr_model.cores import messages as msgs\n'
+              'from rdsr_model.cores.model_core import ModelCore\n'
+              'from rdsr_model.gvs import checks\n'
+              'ModelCore(msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY)),\n'
+              '          lambda topic, msg: None, {"strains": "paper"})\n'
+              'print([len(kernel.signatures) for kernel in checks._KERNELS])\n')
+    env = dict(os.environ, RDSR_MODEL_NUMBA='1')
+    out = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
+                         env=env, check=True).stdout
+    assert out.split() == ['[1,', '1]'], out

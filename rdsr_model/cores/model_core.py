@@ -139,10 +139,10 @@ class _Estimator:
 
     def warm_up(self) -> None:
         """
-        Build every rung, solve near rest with and without a tip load, and sample a shape.
+        Build every rung, solve near rest with and without a tip load, check, sample a shape.
 
         So the models are built and the compiled kernels loaded before the first command,
-        whose solve would otherwise spend its time budget on them.
+        whose solve would otherwise spend its time budget on them (and its checks tens of ms).
         """
         untimed = replace(self.options, time_budget=0.0)
         for k in range(len(self.selector.ladder)):
@@ -150,8 +150,13 @@ class _Estimator:
             for wrench in (None, np.r_[1e-3, np.zeros(5)]):
                 problem = StaticsProblem(model, self.selector.scene.with_changes(
                     tip_wrench=wrench))
-                StaticsSolver(problem, untimed).solve(problem.rest_lengths * 1.001)
-            self.rung(k).sampler.shape(np.zeros(model.dof))
+                lengths = problem.rest_lengths * 1.001
+                result = StaticsSolver(problem, untimed).solve(lengths)
+                if result.converged:
+                    stability(problem, result.x, lengths, result.jacobian)
+            rung = self.rung(k)
+            rung.sampler.shape(np.zeros(model.dof))
+            rung.validity.warnings(np.zeros(model.dof), np.zeros(len(model.rods)))
 
 
 def strain_orders(params: dict) -> dict[str, int]:
