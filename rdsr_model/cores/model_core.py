@@ -71,6 +71,11 @@ _REBUILD = {
     'backbone_samples',
 }
 
+# The smallest scaled stiffness eigenvalue (1: as stiff as at rest) below which the solver's
+# last Jacobian, perhaps a chord step's from a few mm of rod travel back, does not decide the
+# stability: the Jacobian at the solution does.
+STALE_JACOBIAN_MARGIN = 0.1
+
 _PHYSICS = _REBUILD - {'max_material_strain', 'max_rod_force', 'solver_tolerance',
                        'max_iterations', 'solve_time_budget', 'min_rod_length_ratio',
                        'max_rod_length_ratio', 'warm_start', 'backbone_samples'}
@@ -134,10 +139,10 @@ class _Estimator:
 
     def warm_up(self) -> None:
         """
-        Build every rung, solve near rest with and without a tip load, and sample a shape.
+        Build every rung, solve near rest with and without a tip load, check, sample a shape.
 
         So the models are built and the compiled kernels loaded before the first command,
-        whose solve would otherwise spend its time budget on them.
+        whose solve would otherwise spend its time budget on them (and its checks tens of ms).
         """
         untimed = replace(self.options, time_budget=0.0)
         for k in range(len(self.selector.ladder)):
@@ -145,8 +150,13 @@ class _Estimator:
             for wrench in (None, np.r_[1e-3, np.zeros(5)]):
                 problem = StaticsProblem(model, self.selector.scene.with_changes(
                     tip_wrench=wrench))
-                StaticsSolver(problem, untimed).solve(problem.rest_lengths * 1.001)
-            self.rung(k).sampler.shape(np.zeros(model.dof))
+                lengths = problem.rest_lengths * 1.001
+                result = StaticsSolver(problem, untimed).solve(lengths)
+                if result.converged:
+                    stability(problem, result.x, lengths, result.jacobian)
+            rung = self.rung(k)
+            rung.sampler.shape(np.zeros(model.dof))
+            rung.validity.warnings(np.zeros(model.dof), np.zeros(len(model.rods)))
 
 
 def strain_orders(params: dict) -> dict[str, int]:
@@ -225,11 +235,14 @@ class ModelCore:
 
     def on_rod_lengths(self, msg) -> bool:
         """Solve for a command; True if a shape was published."""
-        stamp = msgs.stamp_or_now(msg)
         started = time.perf_counter()
         est = self.estimator
         try:
-            msgs.stamp_ns(msg)  # a stamp that Time cannot hold is bad input
+            stamp = msgs.stamp_ns(msg)  # a stamp that Time cannot hold is bad input
+        except (ValueError, AttributeError, TypeError) as err:
+            self.report(time.time_ns(), msgs.ERROR, f'rod_lengths rejected: {err}')
+            return False
+        try:
             lengths = msgs.values_by_name(msg, est.rod_names)
         except (ValueError, AttributeError, TypeError) as err:
             self.report(stamp, msgs.ERROR, f'rod_lengths rejected: {err}')
@@ -247,9 +260,10 @@ class ModelCore:
             return False
         rung = est.rung(selection.rung)
         try:
-            # The solver's last Jacobian (within a Newton step of x) spares an evaluation on
-            # the callback's path; the sign it gives is the one that matters.
-            check = stability(result.problem, result.x, lengths, result.jacobian)
+            # The solver's last Jacobian spares an evaluation on the callback's path where its
+            # verdict is clear; near critical the Jacobian at x decides.
+            check = stability(result.problem, result.x, lengths, result.jacobian,
+                              margin=STALE_JACOBIAN_MARGIN)
             concerns = rung.validity.warnings(result.q, result.rod_forces)
         except (ValueError, np.linalg.LinAlgError) as err:
             check, concerns = None, [f'equilibrium checks failed: {err}']
@@ -308,7 +322,7 @@ class ModelCore:
         est, f, frame = self.estimator, self.factory, self.params['base_frame']
         model = rung.model
         q = result.q
-        backbone, tip, spans = rung.sampler.shape(q)
+        backbone, tip = rung.sampler.poses(q)
         lengths = sensor_lengths(model, q)
         poses = msgs.pose_array(f, stamp, frame, backbone)
         self.publish('backbone', poses)
@@ -319,8 +333,8 @@ class ModelCore:
             self._last_markers = stamp
             strains = strains_of(model, lengths)
             line_points = [p.position for p in poses.poses]
-            markers = backbone_markers(f, stamp, frame, line_points, spans.reshape(-1, 3),
-                                       strains)
+            spans = rung.sampler.spans(q).reshape(-1, 3)
+            markers = backbone_markers(f, stamp, frame, line_points, spans, strains)
             self.publish('backbone_markers', markers)
         self.publish(
             'pss_lengths/predicted',
