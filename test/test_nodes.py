@@ -459,6 +459,8 @@ if INNER:
         probe.voltages.publish(msgs.float_array(factory(), calibration.voltages_for(lengths)))
         assert probe.wait(our_error)
         assert np.allclose(our_error(probe.received)[-1].position, -1e-3, atol=1e-12)
+        assert probe.wait(lambda r: any(s.name == 'rdsr_model: sensors' and s.message == 'paired'
+                                        for a in r['/diagnostics'] for s in a.status))
         status = [s for s in probe.diagnostics('rdsr_model: sensors') if s.message == 'paired'][-1]
         values = {kv.key: kv.value for kv in status.values}
         assert float(values['S1 rmse_mm']) > 0.0
