@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-Input-to-output latency of the model node on real rclpy (prints figures; not a test).
+Input-to-output latency of the model node on real rclpy, per executor (prints figures; not a test).
 
 The model node runs in its own process, as with ``ros2 run``; this driver sends rod-length
 commands at fixed rates (a slow trajectory, as from an actuation stack), stamps each with
@@ -22,10 +22,15 @@ predicted sensor lengths, published after the shape and the forces). Everything 
 private network namespace with only loopback, so no DDS traffic leaves the machine. Needs
 root for ``unshare -n``.
 
-The same driver first runs against ``echo_node.py``, which answers without any work: the
-baseline of what rclpy and DDS alone cost here. Targets: p99 <= 5 ms at 500 Hz, no losses.
+Each node runs under each rclpy executor (its ``--executor``), and the same driver runs
+against ``echo_node.py`` under that executor too: it answers without any work, the baseline
+of what rclpy and DDS alone cost here. The driver spins on one fixed executor
+(``--driver-executor``, single-threaded unless told). One repetition runs every executor
+once, back to back, the order rotated from one repetition to the next so that a change of
+load on the machine is spread over all of them. Targets: p99 <= 5 ms at 500 Hz, no losses.
 
-Usage: ``python benchmarks/bench_node_latency.py [--rates 200 500] [--seconds 10]``
+Usage: ``python benchmarks/bench_node_latency.py [--rates 200 500] [--seconds 10]
+[--repeats 3] [--executors single multi events] [--strains auto paper]``
 """
 
 from __future__ import annotations
@@ -43,18 +48,21 @@ import numpy as np
 
 INNER = 'RDSR_MODEL_BENCH_INNER'
 HERE = os.path.dirname(os.path.abspath(__file__))
+EXECUTOR_NAMES = ('single', 'multi', 'events')     # the nodes' --executor choices
+ECHO = 'echo'
 
 
-def run_inner(rates: list[float], seconds: float, node_command: list[str]) -> dict:
+def run_inner(rates: list[float], seconds: float, node_command: list[str],
+              driver_executor: str) -> dict:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from rclpy.executors import SingleThreadedExecutor
     from sensor_msgs.msg import JointState
 
     from rdsr_model.cores import messages as msgs
     from rdsr_model.gvs.configurations import arc_rod_lengths
     from rdsr_model.gvs.description import load_description
     from rdsr_model.gvs.model import RobotModel
+    from rdsr_model.nodes.ros_glue import EXECUTORS, spin_executor
     from rdsr_model.resources import config_path
 
     node_proc = subprocess.Popen(node_command, stdout=subprocess.DEVNULL,
@@ -85,9 +93,9 @@ def run_inner(rates: list[float], seconds: float, node_command: list[str]) -> di
     node.create_subscription(JointState, 'pss_lengths/predicted', on_predicted, 1000)
     node.create_subscription(DiagnosticArray, '/diagnostics', on_diagnostics, 1000)
     publisher = node.create_publisher(JointState, 'rod_lengths', 1000)
-    executor = SingleThreadedExecutor()
+    executor = EXECUTORS[driver_executor]()
     executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner = threading.Thread(target=spin_executor, args=(executor,), daemon=True)
     spinner.start()
     factory = msgs.MessageFactory.for_rclpy()
     model = RobotModel(load_description(config_path('rdsr_two_module.yaml')))
@@ -143,11 +151,13 @@ def run_inner(rates: list[float], seconds: float, node_command: list[str]) -> di
             'solver_failures': fails,
             'callback_p50_ms': float(np.percentile(compute, 50)) if compute.size else None,
             'callback_p99_ms': float(np.percentile(compute, 99)) if compute.size else None,
-            'p50_ms': float(np.percentile(latency, 50)) if latency.size else None,
-            'p99_ms': float(np.percentile(latency, 99)) if latency.size else None,
+            **{f'p{q}_ms': float(np.percentile(latency, q)) if latency.size else None
+               for q in (50, 90, 99)},
             'max_ms': float(latency.max()) if latency.size else None,
             'achieved_rate_hz': len(sent) / seconds,
         }
+    gc.enable()
+    gc.unfreeze()
     executor.shutdown()
     node.destroy_node()
     rclpy.try_shutdown()
@@ -159,55 +169,126 @@ def run_inner(rates: list[float], seconds: float, node_command: list[str]) -> di
     return results
 
 
+def node_commands(strains: list[str], executor: str) -> dict[str, list[str]]:
+    """The echo node and the model node with each strains preset, spun by ``executor``."""
+    commands = {ECHO: [sys.executable, os.path.join(HERE, 'echo_node.py'), '--executor',
+                       executor]}
+    for preset in strains:
+        commands[f'model node ({preset})'] = [
+            sys.executable, '-m', 'rdsr_model.nodes.model_node', '--executor', executor,
+            '--ros-args', '-p', 'gravity_enabled:=true', '-p', f'strains:={preset}']
+    return commands
+
+
+def run_all(args: argparse.Namespace) -> None:
+    """Every repetition runs every executor once, each with the echo node and the model nodes."""
+    executors = list(args.executors)
+    for repeat in range(args.repeats):
+        shift = repeat % len(executors)
+        for executor in executors[shift:] + executors[:shift]:
+            for name, command in node_commands(args.strains, executor).items():
+                results = run_inner(args.rates, args.seconds, command, args.driver_executor)
+                print(json.dumps({'node': name, 'executor': executor, 'repeat': repeat,
+                                  'results': results}), flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.strip().splitlines()[0])
     parser.add_argument('--rates', type=float, nargs='+', default=[200.0, 500.0])
     parser.add_argument('--seconds', type=float, default=10.0)
+    parser.add_argument('--repeats', type=int, default=3)
+    parser.add_argument('--executors', nargs='+', choices=EXECUTOR_NAMES,
+                        default=list(EXECUTOR_NAMES))
+    parser.add_argument('--driver-executor', choices=EXECUTOR_NAMES, default='single')
+    parser.add_argument('--strains', nargs='+', choices=['auto', 'paper'],
+                        default=['auto', 'paper'])
     args = parser.parse_args()
     if os.environ.get(INNER) == '1':
-        nodes = {
-            'echo (rclpy alone)': [sys.executable, os.path.join(HERE, 'echo_node.py')],
-            'model node (strains auto, the default)': [
-                sys.executable, '-m', 'rdsr_model.nodes.model_node', '--ros-args',
-                '-p', 'gravity_enabled:=true'],
-            'model node (strains paper)': [
-                sys.executable, '-m', 'rdsr_model.nodes.model_node', '--ros-args',
-                '-p', 'gravity_enabled:=true', '-p', 'strains:=paper'],
-        }
-        print(json.dumps({name: run_inner(args.rates, args.seconds, command)
-                          for name, command in nodes.items()}))
+        run_all(args)
         return
     if os.geteuid() != 0:
         sys.exit('needs root for a private network namespace (unshare -n); refusing to run '
                  'DDS outside one')
     env = dict(os.environ, **{INNER: '1', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
     inner = ' '.join([sys.executable, os.path.abspath(__file__), '--seconds', str(args.seconds),
-                      '--rates', *map(str, args.rates)])
-    out = subprocess.run(['unshare', '-n', 'sh', '-c', f'ip link set lo up && exec {inner}'],
-                         env=env, capture_output=True, text=True)
-    if out.returncode != 0:
-        sys.exit(out.stderr[-3000:])
-    results = json.loads(out.stdout.strip().splitlines()[-1])
+                      '--rates', *map(str, args.rates), '--repeats', str(args.repeats),
+                      '--executors', *args.executors, '--driver-executor', args.driver_executor,
+                      '--strains', *args.strains])
     print('latency on rclpy, command stamp -> its pss_lengths/predicted (the last output of the')
     print('set); callback times are from the OK statuses (one per diagnostics_period)')
-    print(f'commands at each rate for {args.seconds:g} s, the node in its own process, loopback')
-    for name, by_rate in results.items():
-        print(name)
-        report(by_rate)
+    print(f'commands at each rate for {args.seconds:g} s, the node in its own process, loopback;')
+    print(f'driver on the {args.driver_executor} executor; {args.repeats} repetitions')
+    print(f'load before: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores', flush=True)
+    runs = []
+    with subprocess.Popen(['unshare', '-n', 'sh', '-c', f'ip link set lo up && exec {inner}'],
+                          env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                          text=True) as proc:
+        for line in proc.stdout:
+            if line.startswith('{'):
+                run = json.loads(line)
+                runs.append(run)
+                print(f"repetition {run['repeat'] + 1}, {run['executor']} executor, "
+                      f"{run['node']}")
+                report(run['results'])
+        errors = proc.stderr.read()
+    if proc.returncode != 0:
+        sys.exit(errors[-3000:])
+    print(f'load after: {os.getloadavg()[0]:.2f} (1 min)')
+    summary(runs, args.executors, args.rates)
 
 
 def report(results: dict) -> None:
     for rate, r in results.items():
-        p50 = f"{r['p50_ms']:.2f}" if r['p50_ms'] is not None else 'n/a'
-        p99 = f"{r['p99_ms']:.2f}" if r['p99_ms'] is not None else 'n/a'
-        top = f"{r['max_ms']:.2f}" if r['max_ms'] is not None else 'n/a'
+        latency = ', '.join(f"{key} {r[f'{key}_ms']:.2f}" if r[f'{key}_ms'] is not None
+                            else f'{key} n/a' for key in ('p50', 'p90', 'p99', 'max'))
         compute = ''
         if r['callback_p50_ms'] is not None:
             compute = (f"; callback p50 {r['callback_p50_ms']:.2f} ms, "
                        f"p99 {r['callback_p99_ms']:.2f} ms")
         print(f"  {float(rate):5.0f} Hz: sent {r['sent']}, without output {r['lost']}, "
-              f"solver failures {r['solver_failures']}; latency p50 {p50} ms, p99 {p99} ms, "
-              f'max {top} ms{compute}')
+              f"solver failures {r['solver_failures']}; latency {latency} ms{compute}")
+
+
+def _pooled(runs: list[dict], node: str, executor: str, rate: float) -> dict:
+    """Over the repetitions: median p50/p90/p99, the p99 range, the worst max, the losses."""
+    rows = [run['results'][str(rate)] for run in runs
+            if run['node'] == node and run['executor'] == executor]
+
+    def values(key):
+        return [r[key] for r in rows if r[key] is not None]
+
+    out = {key: float(np.median(values(f'{key}_ms'))) if values(f'{key}_ms') else None
+           for key in ('p50', 'p90', 'p99')}
+    out['p99_range'] = (min(values('p99_ms')), max(values('p99_ms'))) if values('p99_ms') \
+        else None
+    out['max'] = max(values('max_ms')) if values('max_ms') else None
+    out['lost'] = sum(r['lost'] for r in rows)
+    out['sent'] = sum(r['sent'] for r in rows)
+    return out
+
+
+def summary(runs: list[dict], executors: list[str], rates: list[float]) -> None:
+    """Print, per model node, a markdown table of it against the echo node per executor."""
+    def ms(value):
+        return 'n/a' if value is None else f'{value:.2f}'
+
+    def cell(s):
+        spread = '' if s['p99_range'] is None else \
+            f" ({ms(s['p99_range'][0])}-{ms(s['p99_range'][1])})"
+        return f"{ms(s['p50'])} / {ms(s['p90'])} / {ms(s['p99'])}{spread} / {ms(s['max'])}"
+
+    repeats = 1 + max(run['repeat'] for run in runs)
+    for node in dict.fromkeys(run['node'] for run in runs if run['node'] != ECHO):
+        print(f'\n{node} against the echo node on the same executor; p50 / p90 / p99 '
+              f'(range over {repeats} repetitions) / max in ms, medians but the worst max')
+        print('\n| executor | rate | ours | echo | lost: ours, echo |')
+        print('|---|---|---|---|---|')
+        for executor in executors:
+            for rate in rates:
+                ours = _pooled(runs, node, executor, rate)
+                echo = _pooled(runs, ECHO, executor, rate)
+                print(f"| {executor} | {rate:g} Hz | {cell(ours)} | {cell(echo)} | "
+                      f"{ours['lost']}, {echo['lost']} of {ours['sent']} |")
 
 
 if __name__ == '__main__':

@@ -16,6 +16,7 @@
 
 from __future__ import annotations
 
+import argparse
 import gc
 import sys
 import time
@@ -31,9 +32,12 @@ from rcl_interfaces.msg import (
 )
 from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.exceptions import NameValidationException, ParameterException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import (Executor, ExternalShutdownException, MultiThreadedExecutor,
+                             SingleThreadedExecutor)
+from rclpy.experimental import EventsExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.utilities import remove_ros_args
 
 from ..cores.messages import ERROR, MessageFactory
 from ..cores.parameters import ParameterSpec
@@ -146,8 +150,52 @@ def subscribe(node: Node, factory: MessageFactory, key: str, name: str, callback
                                     qos(topic.qos, depth))
 
 
+# The executors a node can spin with (``--executor``); EventsExecutor is experimental in Jazzy.
+EXECUTORS = {
+    'single': SingleThreadedExecutor,
+    'multi': MultiThreadedExecutor,
+    'events': EventsExecutor,
+}
+DEFAULT_EXECUTOR = 'single'
+SPIN_WAIT = 1.0    # s: the longest an idle executor waits before checking for shutdown
+
+
+class _OneLineParser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line and exit 2."""
+
+    def error(self, message):
+        """Print ``prog: error: message`` on one line and exit 2."""
+        self.exit(2, f'{self.prog}: error: {message}\n')
+
+
+def node_arguments(prog: str, args: list[str] | None = None) -> argparse.Namespace:
+    """
+    Parse a node executable's own arguments: those before ``--ros-args`` or after ``--``.
+
+    ``args`` is the whole command line with the program first (``sys.argv`` when None).
+    """
+    parser = _OneLineParser(prog=prog, description='Run the node; ROS arguments go after '
+                            '--ros-args (parameters, remappings).')
+    parser.add_argument('--executor', choices=list(EXECUTORS), default=DEFAULT_EXECUTOR,
+                        help='the rclpy executor that spins the node (default: %(default)s; '
+                        'events is rclpy.experimental.EventsExecutor)')
+    return parser.parse_args(remove_ros_args(args)[1:])
+
+
+def spin_executor(executor: Executor) -> None:
+    """Spin ``executor`` until its context shuts down, as ``rclpy.spin`` does."""
+    try:
+        # A finite wait: Jazzy's EventsExecutor (rclpy 7.1.6) runs no callback in spin() or
+        # in spin_once() without a timeout.
+        while executor.context.ok():
+            executor.spin_once(timeout_sec=SPIN_WAIT)
+    except ExternalShutdownException:
+        pass
+
+
 def spin(make_node: Callable[[], Node], args=None) -> None:
-    """Run a node until shutdown, the rclpy way (Jazzy has no ``with rclpy.init()``)."""
+    """Run a node until shutdown on its ``--executor`` (Jazzy has no ``with rclpy.init()``)."""
+    executor_class = EXECUTORS[node_arguments(make_node.__name__, args).executor]
     rclpy.init(args=args)
     try:
         node = make_node()
@@ -156,13 +204,16 @@ def spin(make_node: Callable[[], Node], args=None) -> None:
         print(f'{make_node.__name__}: error: {" ".join(str(err).split())}', file=sys.stderr)
         rclpy.try_shutdown()
         raise SystemExit(2) from None
+    executor = executor_class()
     # Keep the start-up heap (numpy, numba, rclpy) out of the garbage collector's full
     # passes: they otherwise stall a callback for tens of ms every few hundred messages.
     gc.freeze()
+    executor.add_node(node)
     try:
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
+        spin_executor(executor)
+    except KeyboardInterrupt:
         pass
     finally:
+        executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
