@@ -77,6 +77,35 @@ def test_nodes_in_a_private_network_namespace(tmp_path):
     assert counts['failures'] == counts['errors'] == counts['skipped'] == 0, counts
 
 
+@pytest.mark.skipif(INNER, reason='runs in the outer run')
+@pytest.mark.parametrize('argv, executor', [
+    (['model_node'], 'single'),
+    (['model_node', '--executor', 'events', '--ros-args', '-p', 'strains:=paper'], 'events'),
+    (['model_node', '--ros-args', '-r', '__node:=left', '--', '--executor', 'multi'], 'multi'),
+])
+def test_the_executor_is_read_from_the_non_ros_arguments(argv, executor):
+    pytest.importorskip('rclpy', reason='rclpy is not installed (pip install .[ros])')
+    from rdsr_model.nodes.ros_glue import node_arguments
+    assert node_arguments('model_node', argv).executor == executor
+
+
+@pytest.mark.skipif(INNER, reason='runs in the outer run')
+@pytest.mark.parametrize('argv, named', [
+    (['model_node', '--executor', 'static'], '--executor'),
+    (['model_node', '--executor'], '--executor'),
+    (['model_node', '--executr', 'events'], '--executr'),
+])
+def test_a_bad_node_argument_is_one_line_and_exit_2(argv, named, capsys):
+    pytest.importorskip('rclpy', reason='rclpy is not installed (pip install .[ros])')
+    from rdsr_model.nodes.ros_glue import node_arguments
+    with pytest.raises(SystemExit) as exit_:
+        node_arguments('model_node', argv)
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert exit_.value.code == 2 and len(lines) == 1 and named in lines[0], lines
+    if argv[-1] == 'static':
+        assert all(name in lines[0] for name in ('single', 'multi', 'events')), lines
+
+
 if INNER:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
@@ -543,3 +572,67 @@ if INNER:
             for each in (node, probe):
                 each.destroy_node()
             thread.join(timeout=5)
+
+    @pytest.mark.parametrize('executor', ['single', 'multi', 'events'])
+    def test_the_model_node_answers_a_command_under_each_executor(system, executor):
+        # The node executable in its own process, in a namespace of its own: no cross-talk
+        # with the module's nodes.
+        space = f'/executor_{executor}'
+        node = subprocess.Popen(
+            [sys.executable, '-m', 'rdsr_model.nodes.model_node', '--executor', executor,
+             '--ros-args', '-r', f'__ns:={space}', '-p', 'diagnostics_period:=0.0',
+             '-p', 'solve_time_budget:=0.0'],
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        probe = rclpy.create_node('executor_probe')
+        received, lock = [], threading.Lock()
+
+        def record(msg):
+            with lock:
+                received.append(msg)
+
+        probe.create_subscription(JointState, f'{space}/pss_lengths/predicted', record, 10)
+        rods = probe.create_publisher(JointState, f'{space}/rod_lengths', 10)
+        executor_ = SingleThreadedExecutor()
+        executor_.add_node(probe)
+        thread = threading.Thread(target=executor_.spin, daemon=True)
+        thread.start()
+        try:
+            end = time.monotonic() + 60.0
+            while rods.get_subscription_count() == 0 and time.monotonic() < end:
+                time.sleep(0.05)
+            assert rods.get_subscription_count() > 0, f'no model node under {executor}'
+            stamp = time.time_ns()
+            end = time.monotonic() + 30.0
+            while time.monotonic() < end:     # until the node's publisher has matched too
+                rods.publish(command(stamp))
+                time.sleep(0.2)
+                with lock:
+                    if received:
+                        break
+            with lock:
+                assert received, f'no pss_lengths/predicted under {executor}'
+                got = received[0]
+            direct = []
+            core = ModelCore(factory(), lambda t, m: direct.append((t, m)),
+                             {'solve_time_budget': 0.0})
+            assert core.on_rod_lengths(command(stamp))
+            assert msgs.stamp_ns(got) == stamp
+            assert np.allclose(got.position, dict(direct)['pss_lengths/predicted'].position)
+            node.terminate()              # rclpy's SIGTERM handler: a clean shutdown
+            assert node.wait(timeout=20) == 0, node.stderr.read()[-2000:]
+        finally:
+            if node.poll() is None:
+                node.kill()
+                node.wait()
+            executor_.shutdown()
+            probe.destroy_node()
+            thread.join(timeout=5)
+
+    def test_a_bad_executor_is_one_line_and_exit_2():
+        run = subprocess.run(
+            [sys.executable, '-m', 'rdsr_model.nodes.model_node', '--executor', 'static',
+             '--ros-args', '-p', 'strains:=paper'],
+            capture_output=True, text=True, timeout=120)
+        assert run.returncode == 2, run.stderr[-2000:]
+        lines = run.stderr.strip().splitlines()
+        assert len(lines) == 1 and '--executor' in lines[0] and 'events' in lines[0], lines
