@@ -52,6 +52,12 @@ EXECUTOR_NAMES = ('single', 'multi', 'events')     # the nodes' --executor choic
 ECHO = 'echo'
 
 
+def cpu_seconds(pid: int) -> float:
+    """User and system CPU time a process has used, all its threads (Linux /proc)."""
+    fields = open(f'/proc/{pid}/stat').read().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
 def run_inner(rates: list[float], seconds: float, node_command: list[str],
               driver_executor: str) -> dict:
     import rclpy
@@ -124,6 +130,7 @@ def run_inner(rates: list[float], seconds: float, node_command: list[str],
             failures.clear()
         sent = []
         period = 1.0 / rate
+        cpu_start = cpu_seconds(node_proc.pid)
         start = time.perf_counter()
         k = 0
         while True:
@@ -141,6 +148,7 @@ def run_inner(rates: list[float], seconds: float, node_command: list[str],
             sent.append(stamp)
             k += 1
         time.sleep(1.0)
+        node_cpu = cpu_seconds(node_proc.pid) - cpu_start
         with lock:
             latency = np.array([arrivals[s] - s for s in sent if s in arrivals]) / 1e6
             lost = sum(1 for s in sent if s not in arrivals)
@@ -155,6 +163,9 @@ def run_inner(rates: list[float], seconds: float, node_command: list[str],
                for q in (50, 90, 99)},
             'max_ms': float(latency.max()) if latency.size else None,
             'achieved_rate_hz': len(sent) / seconds,
+            # What the node process spent per command answered, all threads (DDS's too):
+            # unlike the latency, this hardly depends on what else runs on the machine.
+            'node_cpu_ms': 1e3 * node_cpu / latency.size if latency.size else None,
         }
     gc.enable()
     gc.unfreeze()
@@ -237,20 +248,25 @@ def main() -> None:
     summary(runs, args.executors, args.rates)
 
 
+def ms(value: float | None) -> str:
+    """A figure in ms with two decimals, or n/a."""
+    return 'n/a' if value is None else f'{value:.2f}'
+
+
 def report(results: dict) -> None:
     for rate, r in results.items():
-        latency = ', '.join(f"{key} {r[f'{key}_ms']:.2f}" if r[f'{key}_ms'] is not None
-                            else f'{key} n/a' for key in ('p50', 'p90', 'p99', 'max'))
+        latency = ', '.join(f"{key} {ms(r[f'{key}_ms'])}" for key in ('p50', 'p90', 'p99', 'max'))
         compute = ''
         if r['callback_p50_ms'] is not None:
             compute = (f"; callback p50 {r['callback_p50_ms']:.2f} ms, "
                        f"p99 {r['callback_p99_ms']:.2f} ms")
         print(f"  {float(rate):5.0f} Hz: sent {r['sent']}, without output {r['lost']}, "
-              f"solver failures {r['solver_failures']}; latency {latency} ms{compute}")
+              f"solver failures {r['solver_failures']}; latency {latency} ms{compute}; "
+              f"node CPU {ms(r['node_cpu_ms'])} ms a command")
 
 
 def _pooled(runs: list[dict], node: str, executor: str, rate: float) -> dict:
-    """Over the repetitions: median p50/p90/p99, the p99 range, the worst max, the losses."""
+    """Over the repetitions: median p50/p90/p99 and CPU, the p99 range, worst max, losses."""
     rows = [run['results'][str(rate)] for run in runs
             if run['node'] == node and run['executor'] == executor]
 
@@ -262,6 +278,7 @@ def _pooled(runs: list[dict], node: str, executor: str, rate: float) -> dict:
     out['p99_range'] = (min(values('p99_ms')), max(values('p99_ms'))) if values('p99_ms') \
         else None
     out['max'] = max(values('max_ms')) if values('max_ms') else None
+    out['cpu'] = float(np.median(values('node_cpu_ms'))) if values('node_cpu_ms') else None
     out['lost'] = sum(r['lost'] for r in rows)
     out['sent'] = sum(r['sent'] for r in rows)
     return out
@@ -269,9 +286,6 @@ def _pooled(runs: list[dict], node: str, executor: str, rate: float) -> dict:
 
 def summary(runs: list[dict], executors: list[str], rates: list[float]) -> None:
     """Print, per model node, a markdown table of it against the echo node per executor."""
-    def ms(value):
-        return 'n/a' if value is None else f'{value:.2f}'
-
     def cell(s):
         spread = '' if s['p99_range'] is None else \
             f" ({ms(s['p99_range'][0])}-{ms(s['p99_range'][1])})"
@@ -281,14 +295,16 @@ def summary(runs: list[dict], executors: list[str], rates: list[float]) -> None:
     for node in dict.fromkeys(run['node'] for run in runs if run['node'] != ECHO):
         print(f'\n{node} against the echo node on the same executor; p50 / p90 / p99 '
               f'(range over {repeats} repetitions) / max in ms, medians but the worst max')
-        print('\n| executor | rate | ours | echo | lost: ours, echo |')
-        print('|---|---|---|---|---|')
+        print('\n| executor | rate | ours | echo | lost: ours, echo | node CPU a command: '
+              'ours, echo |')
+        print('|---|---|---|---|---|---|')
         for executor in executors:
             for rate in rates:
                 ours = _pooled(runs, node, executor, rate)
                 echo = _pooled(runs, ECHO, executor, rate)
                 print(f"| {executor} | {rate:g} Hz | {cell(ours)} | {cell(echo)} | "
-                      f"{ours['lost']}, {echo['lost']} of {ours['sent']} |")
+                      f"{ours['lost']}, {echo['lost']} of {ours['sent']} | "
+                      f"{ms(ours['cpu'])}, {ms(echo['cpu'])} ms |")
 
 
 if __name__ == '__main__':
