@@ -15,7 +15,8 @@
 """
 A node that answers each rod-length command with the model node's last output, no work.
 
-The latency benchmark's baseline: what rclpy and DDS cost on this machine alone.
+The latency benchmark's baseline: what rclpy and DDS cost on this machine alone. It spins as
+the nodes do, on the executor its ``--executor`` names.
 """
 
 from rclpy.node import Node

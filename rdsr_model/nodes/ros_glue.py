@@ -185,7 +185,7 @@ def node_arguments(prog: str, args: list[str] | None = None) -> argparse.Namespa
 def spin_executor(executor: Executor) -> None:
     """Spin ``executor`` until its context shuts down, as ``rclpy.spin`` does."""
     try:
-        # A finite wait: Jazzy's EventsExecutor (rclpy 7.1.6) runs no callback in spin() or
+        # A finite wait: Jazzy's EventsExecutor (rclpy 7.1.5 here) runs no callback in spin() or
         # in spin_once() without a timeout.
         while executor.context.ok():
             executor.spin_once(timeout_sec=SPIN_WAIT)
