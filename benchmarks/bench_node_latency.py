@@ -181,7 +181,7 @@ def run_inner(rates: list[float], seconds: float, node_command: list[str],
 
 
 def node_commands(strains: list[str], executor: str) -> dict[str, list[str]]:
-    """The echo node and the model node with each strains preset, spun by ``executor``."""
+    """Return the commands of the echo node and of the model node per strains preset."""
     commands = {ECHO: [sys.executable, os.path.join(HERE, 'echo_node.py'), '--executor',
                        executor]}
     for preset in strains:
@@ -249,7 +249,7 @@ def main() -> None:
 
 
 def ms(value: float | None) -> str:
-    """A figure in ms with two decimals, or n/a."""
+    """Format a figure in ms with two decimals (n/a for None)."""
     return 'n/a' if value is None else f'{value:.2f}'
 
 

@@ -77,7 +77,6 @@ def test_nodes_in_a_private_network_namespace(tmp_path):
     assert counts['failures'] == counts['errors'] == counts['skipped'] == 0, counts
 
 
-@pytest.mark.skipif(INNER, reason='runs in the outer run')
 @pytest.mark.parametrize('argv, executor', [
     (['model_node'], 'single'),
     (['model_node', '--executor', 'events', '--ros-args', '-p', 'strains:=paper'], 'events'),
@@ -89,7 +88,6 @@ def test_the_executor_is_read_from_the_non_ros_arguments(argv, executor):
     assert node_arguments('model_node', argv).executor == executor
 
 
-@pytest.mark.skipif(INNER, reason='runs in the outer run')
 @pytest.mark.parametrize('argv, named', [
     (['model_node', '--executor', 'static'], '--executor'),
     (['model_node', '--executor'], '--executor'),
