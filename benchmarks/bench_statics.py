@@ -315,29 +315,36 @@ def preset_table(description: RobotDescription, title: str, wrench: np.ndarray, 
         print(f'\n{failed} solves failed (their times are included).')
 
 
-def warm_contraction_table(description: RobotDescription, steps: int, seed: int) -> None:
+def warm_path_table(description: RobotDescription, steps: int, seed: int) -> None:
     """
-    Time warm solves for each contraction the compiled warm path requires of a step.
+    Time warm solves under each setting of the compiled warm path, per strain rung.
 
-    A step contracting |R r|_inf less hands over to the Python solver, which refreshes J
-    (``solver.WARM_CONTRACTION``); per strain rung, against the default, in the same run.
+    ``WARM_CONTRACTION``: a Broyden step contracting |R r|_inf less hands over to the Python
+    solver, which refreshes J; ``WARM_SLOWDOWN``: a solve taking more residual evaluations
+    than the factorisation's first one plus this refreshes J at its solution. Each setting
+    against the defaults, in the same run.
     """
     import rdsr_model.gvs.solver as solver_module
-    default = solver_module.WARM_CONTRACTION
-    choices = sorted({0.05, 0.1, default, 0.5})
+    defaults = {'WARM_CONTRACTION': solver_module.WARM_CONTRACTION,
+                'WARM_SLOWDOWN': solver_module.WARM_SLOWDOWN}
+    settings = [('WARM_CONTRACTION', c) for c in sorted({0.05, 0.1, 0.2, 0.5})]
+    settings += [('WARM_SLOWDOWN', k) for k in (1, 2, 10**6)]
     scene = Scene(gravity=HANGING, tip_wrench=[200 * GRAM_FORCE, 0, 0, 0, 0, 0])
-    print('\n### Warm path: the contraction a Broyden step must reach\n')
-    print(f'Medians of {steps} warm 1 mm steps per rung, hanging, 200 gf; each choice against '
-          f'the default {default:g} in this run (iterations, Jacobians per solve).\n')
-    print('| rung | DOF | ' + ' | '.join(f'{c:g}' for c in choices) + ' |')
-    print('|---|---|' + '---|' * len(choices))
-    for rung in (PAPER, *[r for r in LADDER if r.name in ('medium',)], FULL):
+    print('\n### Warm path settings\n')
+    print(f'Medians of {steps} warm 1 mm steps per rung, hanging, 200 gf; each setting (the '
+          f'others at their defaults, {defaults}) against the defaults in this run '
+          '(iterations, Jacobians per solve; a slowdown of 10^6 never refreshes).\n')
+    print('| rung | DOF | ' + ' | '.join(f'{name.lower()} {value:g}' for name, value in settings)
+          + ' |')
+    print('|---|---|' + '---|' * len(settings))
+    for rung in (PAPER, *[r for r in LADDER if r.name == 'medium'], FULL):
         model = RobotModel(rung.apply(description))
         problem = StaticsProblem(model, scene)
         commands = trajectory(model, steps + 1, np.random.default_rng(seed))
-        cells = {}
-        for choice in choices:
-            solver_module.WARM_CONTRACTION = choice
+        cells = []
+        for name, value in [(None, None)] + settings:
+            if name is not None:
+                setattr(solver_module, name, value)
             solver = StaticsSolver(problem)
             previous = solver.solve(commands[0]).require()
             times, iters, jacs = [], [], []
@@ -347,12 +354,13 @@ def warm_contraction_table(description: RobotDescription, steps: int, seed: int)
                 times.append(time.perf_counter() - t0)
                 iters.append(previous.iterations)
                 jacs.append(previous.jacobian_evaluations)
-            cells[choice] = (ms(times), np.mean(iters), np.mean(jacs))
-        solver_module.WARM_CONTRACTION = default
-        base = cells[default][0]
+            cells.append((ms(times), np.mean(iters), np.mean(jacs)))
+            for key, default in defaults.items():
+                setattr(solver_module, key, default)
+        base = cells[0][0]
         print(f'| {rung.name} | {model.dof} | ' + ' | '.join(
-            f'{t:.3f} ms ({t / base:.2f}x; {i:.1f} it, {j:.2f} J)'
-            for t, i, j in cells.values()) + ' |')
+            f'{t:.3f} ms ({t / base:.2f}x; {i:.1f} it, {j:.2f} J)' for t, i, j in cells[1:])
+            + ' |')
 
 
 def preset_tables(description: RobotDescription, commands, cold_commands, events: int,
@@ -449,7 +457,7 @@ def main() -> None:
         f'speed-up over the FD baseline: warm {fm / wm:.1f}x, cold {bm / cm:.1f}x   '
         '[target >= 10x]'
     )
-    warm_contraction_table(description, args.preset_steps, args.seed)
+    warm_path_table(description, args.preset_steps, args.seed)
     load_path_tables(description, cold_commands, args.repeats)
     preset_tables(description, commands[:args.preset_steps + 1], cold_commands[:args.preset_cold],
                   args.preset_events, rng)

@@ -159,3 +159,20 @@ def test_a_load_change_is_solved_on_the_kept_factorisation():
         reference = solver.solve(previous.lengths, previous).require()
     assert reference.jacobian_evaluations >= 1
     np.testing.assert_allclose(changed.x, reference.x, rtol=0, atol=1e-8)
+
+
+def test_a_slow_warm_solve_refreshes_j_at_its_solution(monkeypatch):
+    """Past the factorisation's first solve's evaluations plus WARM_SLOWDOWN, J is renewed."""
+    from rdsr_model.gvs import solver as solver_module
+    problem = StaticsProblem(model_with(), SCENES['gravity and tip load'])
+    solver = StaticsSolver(problem)
+    first = solver.solve(problem.rest_lengths).require()
+    for slowdown, refreshed in ((-1, True), (10**6, False)):
+        monkeypatch.setattr(solver_module, 'WARM_SLOWDOWN', slowdown)
+        previous, jacobians = first, []
+        for k in range(1, 6):
+            previous = solver.solve(problem.rest_lengths + 1e-3 * k, previous).require()
+            jacobians.append(previous.jacobian_evaluations)
+        at_solution = np.allclose(previous.jacobian, problem.evaluate(previous.x,
+                                                                      previous.lengths)[1])
+        assert (jacobians[1:] == [1] * 4) == refreshed and at_solution == refreshed

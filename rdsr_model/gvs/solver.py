@@ -80,6 +80,7 @@ from .statics import StaticsProblem
 REFRESH_RATIO = 0.05  # refresh the Jacobian after a step that contracts the residual less
 BROYDEN_GUARD = 0.1   # smallest |denominator| of a Broyden step; below it, a chord step
 WARM_CONTRACTION = 0.2   # the compiled warm path's REFRESH_RATIO (bench_statics: 0.05-0.5)
+WARM_SLOWDOWN = 1        # evaluations past the factorisation's first solve's (bench_statics)
 LINE_SEARCH_TRIALS = 12
 ARMIJO = 1e-4  # sufficient decrease of the merit, per unit step
 
@@ -212,6 +213,8 @@ class WarmStart:
     residual: np.ndarray
     factor: Factor
     condition: float    # of the factorisation (``condition``), kept while it is
+    # Residual evaluations of the first compiled warm solve on this factorisation (0: none yet).
+    baseline: int = 0
 
     def fits(self, problem: StaticsProblem) -> bool:
         """Tell whether x has the size of the problem's unknowns."""
@@ -540,9 +543,18 @@ class StaticsSolver:
         warm = initial.warm_start if self.options.warm_start and initial is not None else None
         if warm is not None and not warm.fits(self.problem):
             warm = None
+        evaluations = newton.iterations
         compiled = self._compiled_warm(newton, warm, lengths) if guess is None else None
         if compiled is not None and compiled.converged:
-            return self._result(newton, compiled, lengths, 0, time.perf_counter() - start, warm)
+            evaluations = newton.iterations - evaluations + 1
+            baseline = warm.baseline or evaluations
+            if evaluations > baseline + WARM_SLOWDOWN:     # J at the solution, for what follows
+                factor = factorise(self.problem, self.problem.evaluate(compiled.x, lengths)[1])
+                newton.jacobians += 1
+                if factor is not None:
+                    compiled, warm, baseline = compiled._replace(factor=factor), None, 0
+            return self._result(newton, compiled, lengths, 0, time.perf_counter() - start, warm,
+                                baseline)
         starts = self._starts(lengths, warm, compiled)
         if guess is not None:
             starts.insert(0, _Start(x=np.array(guess, dtype=float).reshape(self.problem.size)))
@@ -779,8 +791,13 @@ class StaticsSolver:
         return run, steps
 
     def _result(self, newton: Newton, run: Run, lengths, steps, elapsed,
-                kept: WarmStart | None = None) -> StaticResult:
-        """Return the result of a run; ``kept``: a warm start whose factorisation it may reuse."""
+                kept: WarmStart | None = None, baseline: int = 0) -> StaticResult:
+        """
+        Return the result of a run.
+
+        ``kept``: a warm start whose factorisation it may reuse (and its condition);
+        ``baseline``: the warm start's (``WarmStart.baseline``) if it does.
+        """
         unscaled = (
             float(np.linalg.norm(run.residual)) if run.residual is not None else float('inf')
         )
@@ -803,6 +820,7 @@ class StaticsSolver:
                 residual=run.residual,
                 factor=run.factor,
                 condition=cond,
+                baseline=baseline if kept_factor else 0,
             )
         return StaticResult(
             converged=run.converged,
