@@ -296,3 +296,13 @@ def test_cold_solves_follow_the_load_from_the_unloaded_state():
         tips = [sampler.poses(q)[1][:3, 3] for q in (cold.q, reference[:model.dof])]
         assert np.linalg.norm(tips[0] - tips[1]) < 1e-9, fraction
     assert np.allclose(tips[0], [0.11996, -0.06584, -0.20921], atol=1e-5)
+
+
+def test_warm_up_solves_cold_then_warm_without_the_budget(two_module):
+    """A budget no solve could meet: warm_up still converges, and leaves the options alone."""
+    problem = StaticsProblem(two_module, Scene(gravity=[9.81, 0.0, 0.0]))
+    solver = StaticsSolver(problem, SolverOptions(time_budget=1e-9))
+    warm = solver.warm_up().require()
+    np.testing.assert_array_equal(warm.lengths, problem.rest_lengths * 1.001)
+    assert warm.continuation_steps == 0 and solver.options.time_budget == 1e-9
+    assert not solver.solve(problem.rest_lengths * 1.003).converged

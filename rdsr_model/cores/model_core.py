@@ -150,10 +150,9 @@ class _Estimator:
             for wrench in (None, np.r_[1e-3, np.zeros(5)]):
                 problem = StaticsProblem(model, self.selector.scene.with_changes(
                     tip_wrench=wrench))
-                lengths = problem.rest_lengths * 1.001
-                result = StaticsSolver(problem, untimed).solve(lengths)
+                result = StaticsSolver(problem, untimed).warm_up()
                 if result.converged:
-                    stability(problem, result.x, lengths, result.jacobian)
+                    stability(problem, result.x, result.lengths, result.jacobian)
             rung = self.rung(k)
             rung.sampler.shape(np.zeros(model.dof))
             rung.validity.warnings(np.zeros(model.dof), np.zeros(len(model.rods)))

@@ -69,7 +69,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import NamedTuple
 
 import numpy as np
@@ -493,6 +493,17 @@ class StaticsSolver:
     def __init__(self, problem: StaticsProblem, options: SolverOptions | None = None):
         self.problem = problem
         self.options = options or SolverOptions()
+
+    def warm_up(self) -> StaticResult:
+        """
+        Solve near rest twice, cold then warm, without a time budget; return the warm result.
+
+        Numba loads each compiled kernel from its cache on the first call (tens of ms): this
+        makes those calls before any solve that is timed or budgeted.
+        """
+        untimed = StaticsSolver(self.problem, replace(self.options, time_budget=0.0))
+        first = untimed.solve(self.problem.rest_lengths * 1.002)
+        return untimed.solve(self.problem.rest_lengths * 1.001, first)
 
     def check_lengths(self, lengths) -> np.ndarray:
         """Return the command as an array; raise ValueError naming a rod out of range."""
