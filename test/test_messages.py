@@ -134,8 +134,18 @@ def test_rclpy_poses_built_by_slots_equal_those_built_by_fields():
     assert factory.points(xyz) == by_fields.points(xyz)
     # The C conversion rclpy publishes with reads them as it reads the others.
     header = msgs.header(factory, 5, 'base_link')
-    assert (serialization.serialize_message(pose_class(header=header, poses=fast))
-            == serialization.serialize_message(pose_class(header=header, poses=slow)))
+    assert (_round_trip(serialization, pose_class(header=header, poses=fast))
+            == _round_trip(serialization, pose_class(header=header, poses=slow)))
+
+
+def _round_trip(serialization, message):
+    """
+    Return the message as rclpy's C conversion serialises and reads it back.
+
+    Not the bytes themselves: CDR's alignment padding may be left uninitialised.
+    """
+    return serialization.deserialize_message(serialization.serialize_message(message),
+                                             type(message))
 
 
 def test_rclpy_messages_built_by_slots_equal_those_built_by_fields():
@@ -159,8 +169,7 @@ def test_rclpy_messages_built_by_slots_equal_those_built_by_fields():
                   lambda f: msgs.pose_stamped(f, stamp, 'tip', poses[2])):
         fast, slow = build(factory), build(by_fields)
         assert type(fast) is type(slow) and fast == slow
-        assert (serialization.serialize_message(fast)
-                == serialization.serialize_message(slow))
+        assert _round_trip(serialization, fast) == _round_trip(serialization, slow) == slow
     assert factory.slotted('sensor_msgs/msg/JointState')
     assert not by_fields.slotted('sensor_msgs/msg/JointState')
     state = msgs.joint_state(factory, stamp, ['a', 'b'], position=[0.1, -2.0])

@@ -44,7 +44,11 @@ The Jacobian's factorisation outlives a solve: warm solves go on with it
 little, so most warm solves evaluate no Jacobian at all. With numba, a warm
 solve's predictor and Broyden steps run in one compiled call, the residual
 included (``StaticsProblem.warm_solve``); where it gives up (a step damped or
-slow), the Python solver goes on from its last iterate with J refreshed.
+slow), the Python solver goes on from its last iterate with J refreshed. That
+call is not cut short by the time budget: it takes at most ``WARM_STEPS``
+residuals (under a millisecond on the paper's strains, a few on the full ones).
+A warm solve that takes more residuals than the first one on its factorisation
+plus ``WARM_SLOWDOWN`` refreshes J at its solution, for the solves to come.
 
 One solve (``StaticsSolver.solve``) tries these starts in turn:
 
