@@ -306,3 +306,21 @@ def test_warm_up_solves_cold_then_warm_without_the_budget(two_module):
     np.testing.assert_array_equal(warm.lengths, problem.rest_lengths * 1.001)
     assert warm.continuation_steps == 0 and solver.options.time_budget == 1e-9
     assert not solver.solve(problem.rest_lengths * 1.003).converged
+
+
+def test_broyden_starts_over_on_a_refreshed_factorisation(two_module, monkeypatch):
+    """A step taken on an old factorisation is dropped when J is refreshed."""
+    problem = StaticsProblem(two_module, Scene(gravity=HANGING,
+                                               tip_wrench=[300 * GRAM_FORCE, 0, 0, 0, 0, 0]))
+    solver = StaticsSolver(problem)
+    target = solver.solve(S_COMMAND).require()
+    old = solver.solve(S_COMMAND + 0.005).require().warm_start.factor
+    monkeypatch.setattr(solver_module, 'REFRESH_RATIO', 1e-12)   # every chord step is slow
+    newton = Newton(problem, solver.options)
+    start = target.x * 0.99
+    state = newton.init(start, S_COMMAND, 1.0, old)
+    newton.step(state)
+    assert not np.array_equal(state.x, start), 'the chord step was taken'
+    assert state.fresh and state.jacobians == 1 and state.steps == []
+    run = newton.run(state.x, S_COMMAND, 1.0)
+    assert run.converged and np.abs(run.x - target.x).max() < 1e-8

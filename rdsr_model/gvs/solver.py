@@ -467,9 +467,10 @@ class Newton:
         return None
 
     def refresh(self, s: NewtonState) -> None:
-        """Re-evaluate r and J at x and refactor."""
+        """Re-evaluate r and J at x and refactor (Broyden starts over on the new factor)."""
         s.r, jac = self.problem.evaluate(s.x, s.lengths, s.load_scale)
         s.jacobians += 1
+        s.steps = []
         s.norm = self.problem.scaled_norm(s.r)
         if math.isfinite(s.norm):
             s.factor, s.fresh = factorise(self.problem, jac), True
