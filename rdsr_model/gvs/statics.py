@@ -176,7 +176,7 @@ class StaticsProblem:
         Return the residual r(x) of eq. (12) alone (loads scaled by ``load_scale``).
 
         In one compiled call when the compiled kernels are in use (statics_numba), else
-        ``evaluate``'s.
+        ``assemble``'s.
         """
         if self._compiled_args is None or not kinematics.using_compiled():
             return self.assemble(x, lengths, load_scale, jacobian=False)[0]
