@@ -138,8 +138,7 @@ def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo,
                       dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
                       stiffness, points, table, rows, width, path_scratch, path_rest, active,
                       path_lengths, path_jacobian, load, steps, vectors, with_loads, x0, r0,
-                      lengths0,
-                      lengths, lu, piv, row_scale, col_scale, tolerance, max_step,
+                      lengths0, lengths, lu, piv, row_scale, col_scale, tolerance, max_step,
                       max_iterations, refresh_ratio, guard, x, r):
     """
     Solve r(x) = 0 at the command ``lengths`` from the solution x0 at ``lengths0``.
