@@ -72,14 +72,16 @@ def compiled_available() -> bool:
 
 
 def using_compiled() -> bool:
-    """Return whether loads and poses run on the compiled kernels now."""
+    """Return whether the compiled kernels are in use now (``use_compiled``)."""
     return _KERNEL is not None
 
 
 def use_compiled(enabled: bool) -> None:
     """
-    Run loads and poses on the compiled kernels (True) or the vectorised numpy code (False).
+    Run on the compiled kernels (True) or the vectorised numpy code (False).
 
+    The one switch of every compiled kernel: loads and poses here, and those that ask
+    ``using_compiled`` (the rod paths, the statics residual and warm solve, the checks).
     The default is compiled when numba is present, unless RDSR_MODEL_NUMBA=0.
     """
     global _KERNEL, _POSES_KERNEL
