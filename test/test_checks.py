@@ -315,3 +315,10 @@ def test_compiled_surface_extremes_are_numpys():
             got = kernel(case, starts, radius, cos, sin)
             for a, b in zip(got, expected):
                 np.testing.assert_array_equal(a, b)
+
+
+def test_the_one_switch_turns_the_check_kernels_off():
+    from rdsr_model.gvs.kinematics import compiled_kernels
+    with compiled_kernels(False):
+        assert not checks.compiled_checks()
+    assert checks.compiled_checks() == (checks._KERNELS is not None)

@@ -47,6 +47,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from . import kinematics
 from .description import SoftLink
 from .kinematics import REST_STRAIN
 from .model import RobotModel
@@ -71,8 +72,8 @@ _KERNELS = _load_kernels() if os.environ.get('RDSR_MODEL_NUMBA', '1') != '0' els
 
 
 def compiled_checks() -> bool:
-    """Return whether the checks run compiled (numba present, not disabled)."""
-    return _KERNELS is not None
+    """Return whether the checks run compiled (numba present, ``kinematics.use_compiled``)."""
+    return _KERNELS is not None and kinematics.using_compiled()
 
 
 @dataclass(frozen=True)
@@ -114,7 +115,7 @@ def stability(problem: StaticsProblem, x: np.ndarray, lengths: np.ndarray,
 
 def _stability_of(problem: StaticsProblem, jac: np.ndarray) -> Stability:
     """Return the stability the Jacobian ``jac`` of ``problem``'s residual gives."""
-    if _KERNELS is None:
+    if not compiled_checks():
         reduced, symmetric = reduced_tangent(jac, problem.stiffness, problem.dof)
         smallest = smallest_eigenvalue(reduced, symmetric)
     else:
@@ -197,14 +198,13 @@ class ValidityCheck:
         self.phi = np.concatenate(phis).reshape(-1, model.dof)
         self.starts, self.radius = np.array(starts), np.array(radius)
         self.buckling = rod_buckling_loads(model).tolist()
-        self._surface = surface_extremes if _KERNELS is None else _KERNELS[1]
 
     def warnings(self, q: np.ndarray, rod_forces: np.ndarray) -> list[str]:
         """Return one warning per limit the equilibrium (q, rod forces) passes."""
         out = []
         xi = (self.phi @ q).reshape(-1, 6) + REST_STRAIN
-        inverted, where, strains = self._surface(xi, self.starts, self.radius, self.cos,
-                                                 self.sin)
+        surface = _KERNELS[1] if compiled_checks() else surface_extremes
+        inverted, where, strains = surface(xi, self.starts, self.radius, self.cos, self.sin)
         most = self.limits.max_material_strain
         for (link, x), folds, at, strain in zip(self.links, inverted.tolist(), where.tolist(),
                                                 strains.tolist()):
