@@ -23,10 +23,10 @@ full strains each warm-start from their own last estimate; the first estimate (c
 timed.
 
 Before / after: the estimator as it was at ``--before`` (a git revision, default the commit
-this work started from) is loaded from git in the same process, its ``tip_load_estimation``
-and ``statics`` modules both, next to the current one, and both run on the same data, step by
-step in turn, so the ratio is of medians of this run. Without git (or with ``--before ''``)
-only the current estimator runs.
+this work started from) is loaded from git in the same process, its ``tip_load_estimation``,
+``solver`` and ``statics`` modules next to the current ones (both on the current compiled
+kernels), and both run on the same data, step by step in turn, so the ratio is of medians of
+this run. Without git (or with ``--before ''``) only the current estimator runs.
 
 Run on one core: ``taskset -c 0 python benchmarks/bench_estimation.py``.
 """
@@ -67,25 +67,31 @@ NOISE = 1e-4                # m, sensor noise
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 
 
+BEFORE_MODULES = ('statics', 'solver', 'tip_load_estimation')     # in import order
+
+
 def load_before(revision: str):
     """
     Return the TipLoadEstimator class of ``revision``, or None without git.
 
-    Its ``statics`` and ``tip_load_estimation`` modules are read with ``git show`` and loaded
-    as modules of the package (``rdsr_model.gvs._before_*``), the estimator importing the old
-    ``StaticsProblem``; every other module is the current one (unchanged by this work).
+    Its ``statics``, ``solver`` and ``tip_load_estimation`` modules are read with ``git show``
+    and loaded as modules of the package (``rdsr_model.gvs._before_*``), each importing the
+    others' old versions; every other module is the current one (the compiled kernels too, so
+    the old estimator runs on today's kernels: the ratio is of the estimator and solver alone).
     """
     sources = {}
-    for name in ('statics', 'tip_load_estimation'):
+    for name in BEFORE_MODULES:
         try:
             sources[name] = subprocess.run(
                 ['git', '-C', str(ROOT), 'show', f'{revision}:rdsr_model/gvs/{name}.py'],
                 check=True, capture_output=True, text=True).stdout
         except (OSError, subprocess.CalledProcessError):
             return None
-    sources['tip_load_estimation'] = sources['tip_load_estimation'].replace(
-        'from .statics import', 'from ._before_statics import')
-    for name in ('statics', 'tip_load_estimation'):
+    for name in BEFORE_MODULES:
+        for other in BEFORE_MODULES:
+            sources[name] = sources[name].replace(f'from .{other} import',
+                                                  f'from ._before_{other} import')
+    for name in BEFORE_MODULES:
         full = f'rdsr_model.gvs._before_{name}'
         spec = importlib.util.spec_from_loader(full, loader=None)
         module = importlib.util.module_from_spec(spec)
