@@ -77,9 +77,8 @@ def test_kernel_allocations_are_fixed_per_call(allocations):
         loads = (problem.dead, problem.follower)
         cases = (np.stack([problem.dead, -problem.dead]),
                  np.stack([problem.follower, problem.follower]))
-        work = tree.workspace
-        poses, ad_inv, coef, vec6, wide, ad_powers, small, frame, _, _, reach = work
-        common = (poses, ad_inv, coef, vec6, wide, ad_powers, small, frame)
+        work = w = tree.workspace
+        common = tuple(work[:8])
         calls = {
             'load and Jacobian': (kn.generalized_load_kernel, (
                 *tree.arrays, q, base, *loads, True, *work, np.empty(n), np.empty((n, n)))),
@@ -87,8 +86,8 @@ def test_kernel_allocations_are_fixed_per_call(allocations):
                 *tree.arrays, q, base, *loads, False, *work, np.empty(n), np.empty((0, 0)))),
             'poses': (kn.station_poses_kernel, (*tree.arrays, q, base)),
             'body Jacobians': (kn.station_jacobians_kernel, (
-                *tree.arrays, q, base, poses, ad_inv, coef, vec6, wide, ad_powers, frame,
-                reach, np.empty((tree.size, 6, n)))),
+                *tree.arrays, q, base, w.poses, w.ad_inv, w.coef, w.vec6, w.wide, w.ad_powers,
+                w.frame, w.reach, np.empty((tree.size, 6, n)))),
             'load cases': (kn.generalized_loads_kernel, (
                 *tree.arrays, q, base, *cases, *common, np.empty((2, n)))),
             'statics residual': (sn.residual_kernel, (

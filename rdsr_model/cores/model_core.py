@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import replace
 from typing import Any, Callable, NamedTuple
 
 import numpy as np
@@ -144,13 +143,12 @@ class _Estimator:
         So the models are built and the compiled kernels loaded before the first command,
         whose solve would otherwise spend its time budget on them (and its checks tens of ms).
         """
-        untimed = replace(self.options, time_budget=0.0)
         for k in range(len(self.selector.ladder)):
             model = self.selector.rung(k).model
             for wrench in (None, np.r_[1e-3, np.zeros(5)]):
                 problem = StaticsProblem(model, self.selector.scene.with_changes(
                     tip_wrench=wrench))
-                result = StaticsSolver(problem, untimed).warm_up()
+                result = StaticsSolver(problem, self.options).warm_up()     # untimed
                 if result.converged:
                     stability(problem, result.x, result.lengths, result.jacobian)
             rung = self.rung(k)

@@ -42,7 +42,6 @@ what it can be trusted for.
 from __future__ import annotations
 
 import math
-import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,7 +67,7 @@ def _load_kernels():
     return reduced_tangent_kernel, surface_extremes_kernel
 
 
-_KERNELS = _load_kernels() if os.environ.get('RDSR_MODEL_NUMBA', '1') != '0' else None
+_KERNELS = _load_kernels()
 
 
 def compiled_checks() -> bool:

@@ -135,11 +135,12 @@ class StationTree:
                 self.col_lo, self.col_hi)
 
     @cached_property
-    def workspace(self) -> tuple[np.ndarray, ...]:
+    def workspace(self):
         """
         Return the compiled kernels' work arrays, made once: a call allocates none.
 
-        So one tree serves one thread at a time.
+        A ``kinematics_numba.Workspace``; the kernels take it spread, in its order. So one
+        tree serves one thread at a time.
         """
         return _COMPILED.workspace(self.size, self.phi1.shape[2])
 
@@ -256,12 +257,12 @@ def station_pose_jacobians(
     """Return ``station_jacobians``, compiled when the compiled kernels are in use."""
     if _POSES_KERNEL is None:
         return station_jacobians(tree, q, base)
-    poses, ad_inv, coef, vec6, wide, ad_powers, _, frame, _, _, reach = tree.workspace
+    w = tree.workspace
     jac = np.empty((tree.size, 6, q.size))
     _COMPILED.station_jacobians_kernel(*tree.arrays, np.ascontiguousarray(q, dtype=float), base,
-                                       poses, ad_inv, coef, vec6, wide, ad_powers, frame, reach,
-                                       jac)
-    return poses.copy(), jac
+                                       w.poses, w.ad_inv, w.coef, w.vec6, w.wide, w.ad_powers,
+                                       w.frame, w.reach, jac)
+    return w.poses.copy(), jac
 
 
 def station_poses(tree: StationTree, q: np.ndarray, base: np.ndarray) -> np.ndarray:
@@ -306,12 +307,12 @@ def generalized_loads(
     if _KERNEL is None:
         return np.array([generalized_load_numpy(tree, q, base, d, f, False)[0]
                          for d, f in zip(dead, follower)]).reshape(len(dead), q.size)
-    poses, ad_inv, coef, vec6, wide, ad_powers, small, frame, _, _, _ = tree.workspace
+    w = tree.workspace
     loads = np.empty((len(dead), q.size))
     _COMPILED.generalized_loads_kernel(*tree.arrays, np.ascontiguousarray(q, dtype=float), base,
                                        np.ascontiguousarray(dead, dtype=float),
-                                       np.ascontiguousarray(follower, dtype=float), poses,
-                                       ad_inv, coef, vec6, wide, ad_powers, small, frame, loads)
+                                       np.ascontiguousarray(follower, dtype=float), *w[:8],
+                                       loads)
     return loads
 
 

@@ -43,6 +43,8 @@ _TANGENT = np.ascontiguousarray(_TANGENT_SERIES)
 _EXP = np.ascontiguousarray(_EXP_SERIES)
 StationArrays = namedtuple(
     'StationArrays', 'parent phi1 phi2 half_length commutator rest col_lo col_hi')
+Workspace = namedtuple(
+    'Workspace', 'poses ad_inv coef vec6 wide ad_powers small frame scratch cross reach')
 
 
 @njit(cache=True, fastmath=True, error_model='numpy', inline='always')
@@ -219,7 +221,7 @@ def _zanna_step(tree, s, q, xi1, xi2, omega):
         _ad_into(omega, xi1, xi2, tree.commutator[s])
 
 
-def workspace(stations: int, n: int) -> tuple[np.ndarray, ...]:
+def workspace(stations: int, n: int) -> Workspace:
     """
     Return the work arrays of the load kernels for a tree of ``stations`` and n columns.
 
@@ -230,10 +232,11 @@ def workspace(stations: int, n: int) -> tuple[np.ndarray, ...]:
     dW/dq (4, S, 6, n), the powers ad_Omega^m dOmega (S, 5, 6, n), six-vectors
     (``SMALL_ROWS``, 6), a 4x4, three (6, n) and one (n, n) scratch, and reach (S,) int.
     """
-    return (np.zeros((stations, 4, 4)), np.zeros((stations, 6, 6)), np.zeros((2, stations, 5)),
-            np.zeros((5, stations, 6)), np.zeros((4, stations, 6, n)),
-            np.zeros((stations, 5, 6, n)), np.zeros((SMALL_ROWS, 6)), np.zeros((4, 4)),
-            np.zeros((3, 6, n)), np.zeros((n, n)), np.zeros(stations, dtype=np.int64))
+    return Workspace(
+        np.zeros((stations, 4, 4)), np.zeros((stations, 6, 6)), np.zeros((2, stations, 5)),
+        np.zeros((5, stations, 6)), np.zeros((4, stations, 6, n)), np.zeros((stations, 5, 6, n)),
+        np.zeros((SMALL_ROWS, 6)), np.zeros((4, 4)), np.zeros((3, 6, n)), np.zeros((n, n)),
+        np.zeros(stations, dtype=np.int64))
 
 
 SMALL_ROWS = 6      # six-vectors of scratch: the load's 5, or its Jacobian's 6

@@ -559,16 +559,9 @@ class StaticsSolver:
         warm = initial.warm_start if self.options.warm_start and initial is not None else None
         if warm is not None and not warm.fits(self.problem):
             warm = None
-        evaluations = newton.iterations
-        compiled = self._compiled_warm(newton, warm, lengths) if guess is None else None
+        compiled, baseline = (self._compiled_warm(newton, warm, lengths) if guess is None
+                              else (None, 0))
         if compiled is not None and compiled.converged:
-            evaluations = newton.iterations - evaluations + 1
-            baseline = warm.baseline or evaluations
-            if evaluations > baseline + WARM_SLOWDOWN:     # J at the solution, for what follows
-                factor = factorise(self.problem, self.problem.evaluate(compiled.x, lengths)[1])
-                newton.jacobians += 1
-                if factor is not None:
-                    compiled, warm, baseline = compiled._replace(factor=factor), None, 0
             return self._result(newton, compiled, lengths, 0, time.perf_counter() - start, warm,
                                 baseline)
         starts = self._starts(lengths, warm, compiled)
@@ -582,33 +575,43 @@ class StaticsSolver:
         return self._result(newton, run, lengths, steps, time.perf_counter() - start, warm)
 
     def _compiled_warm(self, newton: Newton, warm: WarmStart | None, lengths: np.ndarray
-                       ) -> Run | None:
+                       ) -> tuple[Run | None, int]:
         """
         Run the warm start compiled (``StaticsProblem.warm_solve``): predictor, Broyden steps.
 
         For a warm start of this problem: after a load change (``WarmStart.current`` no
         longer), r at its x is evaluated anew under the new loads and its factorisation
-        serves as well. None without one, or without the compiled kernels; else the run,
-        converged or at the iterate where J wants refreshing.
+        serves as well. Return the run (None without a warm start of this problem or without
+        the compiled kernels; else converged or at the iterate where J wants refreshing) and
+        the factorisation's baseline (``WarmStart.baseline``). A converged run slower than
+        the baseline by more than ``WARM_SLOWDOWN`` residuals comes with J refactored at its
+        solution, and baseline 0.
         """
         p, o = self.problem, self.options
         if warm is None or warm.problem is not p:
-            return None
-        residual = warm.residual
+            return None, 0
+        residual, evaluations = warm.residual, 0
         if not warm.current(p):
-            residual = p.residual(warm.x, warm.lengths)
-            newton.iterations += 1
+            residual, evaluations = p.residual(warm.x, warm.lengths), 1
         out = p.warm_solve(warm.x, residual, warm.lengths, lengths, warm.factor.lu,
                            warm.factor.piv, o.tolerance, o.max_step, o.max_iterations,
                            WARM_CONTRACTION, BROYDEN_GUARD)
         if out is None:
-            return None
-        outcome, evaluations, norm, x, r = out
+            return None, 0
+        outcome, solve_evaluations, norm, x, r = out
+        evaluations += solve_evaluations
         newton.iterations += evaluations - 1       # the predictor's is a start's evaluation
         if outcome == 'not finite' or not (math.isfinite(norm) and np.isfinite(x).all()):
-            return Run(reason=NOT_FINITE, x=x)
-        return Run(reason=CONVERGED if outcome == 'converged' else STALE, x=x, norm=norm,
-                   residual=r, factor=warm.factor)
+            return Run(reason=NOT_FINITE, x=x), 0
+        run = Run(reason=CONVERGED if outcome == 'converged' else STALE, x=x, norm=norm,
+                  residual=r, factor=warm.factor)
+        baseline = warm.baseline or evaluations
+        if run.converged and evaluations > baseline + WARM_SLOWDOWN:   # J at the solution
+            factor = factorise(p, p.evaluate(x, lengths)[1])
+            newton.jacobians += 1
+            if factor is not None:
+                return run._replace(factor=factor), 0
+        return run, baseline
 
     def _starts(self, lengths: np.ndarray, warm: WarmStart | None, compiled: Run | None
                 ) -> list[_Start]:

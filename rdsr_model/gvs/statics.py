@@ -35,7 +35,7 @@ import numpy as np
 from ..maths.quadrature import GAUSS_2_POINTS
 from . import kinematics
 from .description import RigidLink
-from .kinematics import generalized_load, generalized_loads
+from .kinematics import generalized_load, generalized_loads, TreeBuilder
 from .model import RobotModel
 from .scene import Scene
 
@@ -310,7 +310,7 @@ def _compiled_arguments(problem: StaticsProblem) -> tuple | None:
     """
     Return the arrays the compiled residual takes, in its order (made once per problem).
 
-    The tree and its work arrays (one-station stand-ins without loads), the loads, K, the
+    The tree and its work arrays (a one-station stand-in without loads), the loads, K, the
     rod paths' compiled layout (with a buffer of the problem's own), and the solver's work
     arrays. None where the rod paths have no compiled layout (``PathSet.compiled_layout``).
     """
@@ -319,18 +319,14 @@ def _compiled_arguments(problem: StaticsProblem) -> tuple | None:
     if layout is None:
         return None
     if problem.tree is not None:
-        tree = problem.tree.arrays + (problem.model.base, problem.dead, problem.follower)
-        work = problem.tree.workspace[:8]
-    else:
-        tree = (np.zeros(1, np.int64), np.zeros((1, 6, n)), np.zeros((1, 6, n)), np.zeros(1),
-                np.zeros(1), np.zeros((1, 6)), np.zeros(1, np.int64), np.zeros(1, np.int64),
-                np.eye(4), np.zeros((1, 6)), np.zeros((1, 6)))
-        work = (np.zeros((1, 4, 4)), np.zeros((1, 6, 6)), np.zeros((2, 1, 5)),
-                np.zeros((5, 1, 6)), np.zeros((4, 1, 6, n)), np.zeros((1, 5, 6, n)),
-                np.zeros((6, 6)), np.zeros((4, 4)))
-    return tree + work + (np.ascontiguousarray(problem.stiffness), *layout,
-                          problem.active_index.astype(np.int64)) + _COMPILED.solver_workspace(
-                              len(problem.model.rods), n, problem.size)
+        tree, loads = problem.tree, (problem.dead, problem.follower)
+    else:       # the base alone: never run (no loads), but the arguments keep their types
+        tree, loads = TreeBuilder(n).build(), (np.zeros((1, 6)), np.zeros((1, 6)))
+    stiffness_and_rods = (np.ascontiguousarray(problem.stiffness), *layout,
+                          problem.active_index.astype(np.int64))
+    return (tree.arrays + (problem.model.base, *loads) + tuple(tree.workspace[:8])
+            + stiffness_and_rods
+            + _COMPILED.solver_workspace(len(problem.model.rods), n, problem.size))
 
 
 def _moment_first(wrench: np.ndarray) -> np.ndarray:
