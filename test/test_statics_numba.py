@@ -176,3 +176,16 @@ def test_a_slow_warm_solve_refreshes_j_at_its_solution(monkeypatch):
         at_solution = np.allclose(previous.jacobian, problem.evaluate(previous.x,
                                                                       previous.lengths)[1])
         assert (jacobians[1:] == [1] * 4) == refreshed and at_solution == refreshed
+
+
+def test_a_load_change_neither_sets_nor_trips_the_refresh(monkeypatch):
+    from rdsr_model.gvs import solver as solver_module
+    problem = StaticsProblem(model_with(), SCENES['gravity and tip load'], tip_load=True)
+    solver = StaticsSolver(problem)
+    previous = solver.solve(problem.rest_lengths * 1.01).require()
+    monkeypatch.setattr(solver_module, 'WARM_SLOWDOWN', -1)     # any same-load solve refreshes
+    problem.set_tip_wrench([200 * GRAM_FORCE, 0.2, 0.0, 0.0, 0.0, 0.0])
+    changed = solver.solve(previous.lengths, previous).require()
+    assert changed.jacobian_evaluations == 0 and changed.warm_start.baseline == 0
+    moved = solver.solve(previous.lengths + 1e-3, changed).require()
+    assert moved.jacobian_evaluations == 1

@@ -583,9 +583,10 @@ class StaticsSolver:
         longer), r at its x is evaluated anew under the new loads and its factorisation
         serves as well. Return the run (None without a warm start of this problem or without
         the compiled kernels; else converged or at the iterate where J wants refreshing) and
-        the factorisation's baseline (``WarmStart.baseline``). A converged run slower than
-        the baseline by more than ``WARM_SLOWDOWN`` residuals comes with J refactored at its
-        solution, and baseline 0.
+        the factorisation's baseline (``WarmStart.baseline``). A converged run at the same loads
+        slower than the baseline by more than ``WARM_SLOWDOWN`` residuals comes with J
+        refactored at its solution, and baseline 0 (a load change needs more residuals
+        whatever the factorisation, so it neither sets nor trips the baseline).
         """
         p, o = self.problem, self.options
         if warm is None or warm.problem is not p:
@@ -605,6 +606,8 @@ class StaticsSolver:
             return Run(reason=NOT_FINITE, x=x), 0
         run = Run(reason=CONVERGED if outcome == 'converged' else STALE, x=x, norm=norm,
                   residual=r, factor=warm.factor)
+        if not warm.current(p):         # a load change: not a measure of the factorisation
+            return run, warm.baseline
         baseline = warm.baseline or evaluations
         if run.converged and evaluations > baseline + WARM_SLOWDOWN:   # J at the solution
             factor = factorise(p, p.evaluate(x, lengths)[1])
