@@ -125,12 +125,12 @@ def test_warm_path_hands_over_where_the_python_solver_refreshes_j():
     first = solver.solve(problem.rest_lengths).require()
     far = problem.rest_lengths + np.array([-0.03, 0.02, 0.01, -0.03, 0.02, 0.01])
     warm = first.warm_start
-    outcome, evaluations, norm, x, r = problem.warm_solve(
+    out = problem.warm_solve(
         warm.x, warm.residual, warm.lengths, far, warm.factor.lu, warm.factor.piv,
         solver.options.tolerance, solver.options.max_step, solver.options.max_iterations,
         0.05, 0.1)
-    assert outcome == 'gave up' and norm > solver.options.tolerance
-    np.testing.assert_allclose(r, problem.assemble(x, far)[0], rtol=0, atol=1e-12)
+    assert out.outcome == 'gave up' and out.norm > solver.options.tolerance
+    np.testing.assert_allclose(out.r, problem.assemble(out.x, far)[0], rtol=0, atol=1e-12)
     handed_over = solver.solve(far, first).require()
     assert handed_over.jacobian_evaluations >= 1
     np.testing.assert_allclose(handed_over.x, solver.solve(far).require().x, atol=1e-8)
@@ -189,3 +189,64 @@ def test_a_load_change_neither_sets_nor_trips_the_refresh(monkeypatch):
     assert changed.jacobian_evaluations == 0 and changed.warm_start.baseline == 0
     moved = solver.solve(previous.lengths + 1e-3, changed).require()
     assert moved.jacobian_evaluations == 1
+
+
+def cold_commands(problem: StaticsProblem, count: int) -> list[np.ndarray]:
+    """Random paper configurations, with the hard cases S and C first."""
+    from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs
+    rng = np.random.default_rng(11)
+    if not problem.active_index.size:
+        return [problem.rest_lengths]
+    hard = [np.array([150, 160, 180, 310, 310, 340]) / 1000,
+            np.array([160, 145, 160, 290, 290, 320]) / 1000]
+    return hard + [arc_rod_lengths(problem.model, random_arcs(problem.model, rng))
+                   for _ in range(count)]
+
+
+@pytest.mark.parametrize('strains', [None, FULL])
+@pytest.mark.parametrize('scene', list(SCENES) + ['horizontal, 300 gf down'])
+def test_cold_solves_equal_the_python_solver(scene, strains):
+    """The compiled cold path (rest, then the first load step) and the Python one agree."""
+    scenes = dict(SCENES, **{'horizontal, 300 gf down': Scene(
+        gravity=[0.0, 0.0, -9.81], tip_wrench=[0, 0, -300 * GRAM_FORCE, 0, 0, 0])})
+    problem = StaticsProblem(model_with(strains), scenes[scene])
+    solver = StaticsSolver(problem)
+    one_jacobian = 0
+    for command in cold_commands(problem, 8):
+        compiled = solver.solve(command)
+        with kinematics.compiled_kernels(False):
+            reference = StaticsSolver(problem).solve(command)
+        assert compiled.converged == reference.converged, compiled.reason
+        if reference.converged:
+            np.testing.assert_allclose(compiled.x, reference.x, rtol=0, atol=1e-8)
+            assert compiled.residual_norm <= solver.options.tolerance
+            one_jacobian += compiled.jacobian_evaluations == 1
+    if problem.tree is not None and problem.active_index.size and strains is None:
+        assert one_jacobian >= 5, 'the compiled load step serves most cold solves'
+
+
+def test_a_cold_solve_goes_on_in_python_where_the_load_step_misses_its_caps(monkeypatch):
+    """Caps no compiled corrector meets: the Python load path answers, as without numba."""
+    from rdsr_model.gvs import solver as solver_module
+    problem = StaticsProblem(model_with(), SCENES['gravity and tip load'])
+    command = cold_commands(problem, 0)[0]
+    quick = StaticsSolver(problem).solve(command).require()
+    monkeypatch.setattr(solver_module, 'WARM_CONTRACTION', 1e-12)     # no step meets it
+    missed = StaticsSolver(problem).solve(command).require()
+    assert missed.jacobian_evaluations > quick.jacobian_evaluations
+    with kinematics.compiled_kernels(False):
+        reference = StaticsSolver(problem).solve(command).require()
+    np.testing.assert_allclose(missed.x, reference.x, rtol=0, atol=1e-8)
+
+
+def test_a_predictor_longer_than_max_step_is_not_taken():
+    problem = StaticsProblem(model_with(), SCENES['gravity and tip load'])
+    solver = StaticsSolver(problem)
+    first = solver.solve(problem.rest_lengths).require()
+    warm, far = first.warm_start, cold_commands(problem, 0)[0]
+    out = problem.warm_solve(warm.x, warm.residual, warm.lengths, far, warm.factor.lu,
+                             warm.factor.piv, solver.options.tolerance, 1e-3, 40, 0.2, 0.1)
+    assert out.outcome == 'gave up' and out.evaluations == 0
+    np.testing.assert_array_equal(out.x, warm.x)
+    np.testing.assert_allclose(out.r, problem.assemble(warm.x, far)[0], rtol=0, atol=1e-12)
+    assert np.max(np.abs(out.predicted - warm.x)[:problem.dof]) > 1e-3

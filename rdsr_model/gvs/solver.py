@@ -49,6 +49,10 @@ call is not cut short by the time budget: it takes at most ``WARM_STEPS``
 residuals (under a millisecond on the paper's strains, a few on the full ones).
 A warm solve that takes more residuals than the first one on its factorisation
 plus ``WARM_SLOWDOWN`` refreshes J at its solution, for the solves to come.
+Cold solves run on the same call twice: the command met without loads from rest
+on J at rest (made once: it is the same for every command), then the load
+path's first step, whose corrector's Newton and Broyden steps run compiled on J
+at the tangent predictor. Where either gives up, the Python solver goes on.
 
 One solve (``StaticsSolver.solve``) tries these starts in turn:
 
@@ -498,6 +502,7 @@ class StaticsSolver:
     def __init__(self, problem: StaticsProblem, options: SolverOptions | None = None):
         self.problem = problem
         self.options = options or SolverOptions()
+        self._rest = None       # (r, factor) at rest: ``_rest_start``
 
     def warm_up(self) -> StaticResult:
         """
@@ -599,9 +604,9 @@ class StaticsSolver:
                            WARM_CONTRACTION, BROYDEN_GUARD)
         if out is None:
             return None, 0
-        outcome, solve_evaluations, norm, x, r = out
-        evaluations += solve_evaluations
-        newton.iterations += evaluations - 1       # the predictor's is a start's evaluation
+        outcome, norm, x, r = out.outcome, out.norm, out.x, out.r
+        evaluations += out.evaluations
+        newton.iterations += max(evaluations - 1, 0)   # the predictor's is a start's
         if outcome == 'not finite' or not (math.isfinite(norm) and np.isfinite(x).all()):
             return Run(reason=NOT_FINITE, x=x), 0
         run = Run(reason=CONVERGED if outcome == 'converged' else STALE, x=x, norm=norm,
@@ -638,10 +643,17 @@ class StaticsSolver:
     def _attempt(self, newton: Newton, origin: _Start, lengths: np.ndarray) -> tuple[Run, int]:
         """Run Newton from a start, then continuation from it if it is a solved state."""
         x0, l0 = origin.x, origin.lengths
-        if origin.cold and self.problem.tree is not None:
+        if origin.cold:
             # Cold: meet the lengths without loads (no kinematics), then follow the load.
-            unloaded = newton.run(x0, lengths, 0.0)
-            if unloaded.converged:
+            unloaded = self._compiled_unloaded(newton, lengths)
+            if unloaded is not None and self.problem.tree is None:
+                return self._refactored(newton, unloaded, lengths), 0
+            if unloaded is None and self.problem.tree is not None:
+                unloaded = newton.run(x0, lengths, 0.0)
+            if unloaded is not None and unloaded.converged:
+                loaded = self._compiled_load_step(newton, unloaded, lengths)
+                if loaded is not None:
+                    return loaded, 1
                 return self._follow_load(newton, unloaded, lengths)
         run = newton.run(x0, lengths, 1.0, origin.factor)
         if run.converged or newton.expired() or l0 is None:
@@ -649,6 +661,89 @@ class StaticsSolver:
         return self._continue(
             newton, x0, (l0, origin.load_scale), (lengths, 1.0), self.options.continuation_depth
         )
+
+    def _rest_start(self, newton: Newton) -> tuple[np.ndarray, Factor] | None:
+        """
+        Return r and the factorisation of R J C at rest (x = 0, rest lengths, no load).
+
+        J there is [[K, B0], [B0^T, 0]]: no rod force, no load, so the same for every
+        command; made on the first cold solve (and counted there). None if singular.
+        """
+        if self._rest is None:
+            p = self.problem
+            r, jac = p.evaluate(np.zeros(p.size), p.rest_lengths, 0.0)
+            self._rest = (r, factorise(p, jac))
+            newton.jacobians += 1
+        return None if self._rest[1] is None else self._rest
+
+    def _compiled_unloaded(self, newton: Newton, lengths: np.ndarray) -> Run | None:
+        """
+        Meet the command without loads in one compiled call, from rest (``_rest_start``).
+
+        The predictor and Broyden steps on J at rest (``StaticsProblem.warm_solve``): the
+        chord and Broyden steps Python's Newton takes from rest, which keep that factorisation
+        while each step contracts well. None if not compiled or not converged (Python's
+        Newton then runs).
+        """
+        p, o = self.problem, self.options
+        rest = self._rest_start(newton)
+        if rest is None:
+            return None
+        r0, factor = rest
+        r = r0.copy()
+        r[p.dof:] += p.rest_lengths - lengths
+        if p.scaled_norm(r) <= o.tolerance:     # the command is the rest lengths
+            return Run(reason=CONVERGED, x=np.zeros(p.size), norm=p.scaled_norm(r), residual=r,
+                       factor=factor)
+        out = p.warm_solve(np.zeros(p.size), r0, p.rest_lengths, lengths, factor.lu,
+                           factor.piv, o.tolerance, o.max_step, o.max_iterations,
+                           WARM_CONTRACTION, BROYDEN_GUARD, load_scale=0.0)
+        if out is None:
+            return None
+        newton.iterations += out.evaluations
+        if out.outcome != 'converged':
+            return None
+        return Run(reason=CONVERGED, x=out.x, norm=out.norm, residual=out.r, factor=factor)
+
+    def _refactored(self, newton: Newton, run: Run, lengths: np.ndarray) -> Run:
+        """Return the converged ``run`` with J at its solution (J at rest sees no rod force)."""
+        factor = factorise(self.problem, self.problem.evaluate(run.x, lengths)[1])
+        newton.jacobians += 1
+        return run if factor is None else run._replace(factor=factor)
+
+    def _compiled_load_step(self, newton: Newton, unloaded: Run, lengths: np.ndarray
+                            ) -> Run | None:
+        """
+        Take the load path's first step, s = 0 to 1, with its corrector compiled.
+
+        ``_follow_load``'s first step: the tangent predictor from the unloaded equilibrium
+        x0, x0 - J0^-1 r(x0, s = 1) (= x0 + J0^-1 Q_e, r(x0, 0) being 0 to the tolerance),
+        and J there; then the corrector's Newton step and Broyden steps on that J in one
+        call, under the caps of a load step (converged in ``LOAD_STEP_ITERATIONS`` residuals,
+        within ``LOAD_STEP_DRIFT`` of the prediction). None where the Python path is to go on
+        (not compiled, the time budget used up, a cap missed, or a step that is damped or
+        contracts too little).
+        """
+        p, o = self.problem, self.options
+        if not p.compiled() or newton.expired():
+            return None
+        predicted = unloaded.x + newton_step(p, unloaded.factor, p.residual(unloaded.x, lengths))
+        r, jac = p.evaluate(predicted, lengths)
+        factor = factorise(p, jac) if math.isfinite(p.scaled_norm(r)) else None
+        newton.iterations += 1
+        newton.jacobians += 1
+        if factor is None:
+            return None
+        out = p.warm_solve(predicted, r, lengths, lengths, factor.lu, factor.piv,
+                           o.tolerance, o.max_step, LOAD_STEP_ITERATIONS, WARM_CONTRACTION,
+                           BROYDEN_GUARD)
+        if out is None:
+            return None
+        newton.iterations += out.evaluations
+        drift = float(np.max(np.abs(out.x[:p.dof] - predicted[:p.dof])))
+        if out.outcome != 'converged' or not drift <= LOAD_STEP_DRIFT:
+            return None
+        return Run(reason=CONVERGED, x=out.x, norm=out.norm, residual=out.r, factor=factor)
 
     def _follow_load(self, newton: Newton, unloaded: Run, lengths: np.ndarray
                      ) -> tuple[Run, int]:
@@ -820,9 +915,8 @@ class StaticsSolver:
         ``kept``: a warm start whose factorisation it may reuse (and its condition);
         ``baseline``: the warm start's (``WarmStart.baseline``) if it does.
         """
-        unscaled = (
-            float(np.linalg.norm(run.residual)) if run.residual is not None else float('inf')
-        )
+        r = run.residual
+        unscaled = math.sqrt(float(r @ r)) if r is not None else float('inf')
         reason = run.reason
         if not run.converged:
             residual = f'{run.norm:.3g}' if np.isfinite(run.norm) else 'not finite'

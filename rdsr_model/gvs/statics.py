@@ -30,6 +30,8 @@ solve from a factorisation (``warm_solve``); ``assemble`` is the numpy reference
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ..maths.quadrature import GAUSS_2_POINTS
@@ -38,6 +40,22 @@ from .description import RigidLink
 from .kinematics import generalized_load, generalized_loads, TreeBuilder
 from .model import RobotModel
 from .scene import Scene
+
+
+class WarmRun(NamedTuple):
+    """
+    The outcome of a compiled warm solve (``StaticsProblem.warm_solve``).
+
+    ``outcome``: 'converged', 'gave up' or 'not finite'; ``evaluations``: residuals taken;
+    ``norm``: |R r|_inf at the last iterate x, r its residual; ``predicted``: the predictor.
+    """
+
+    outcome: str
+    evaluations: int
+    norm: float
+    x: np.ndarray
+    r: np.ndarray
+    predicted: np.ndarray
 
 
 class StaticsProblem:
@@ -171,6 +189,10 @@ class StaticsProblem:
         forces[self.active_index] = x[self.dof:]
         return x[: self.dof], forces
 
+    def compiled(self) -> bool:
+        """Tell whether the residual and the warm solve run on the kernels of statics_numba."""
+        return self._compiled_args is not None and kinematics.using_compiled()
+
     def residual(self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0) -> np.ndarray:
         """
         Return the residual r(x) of eq. (12) alone (loads scaled by ``load_scale``).
@@ -178,7 +200,7 @@ class StaticsProblem:
         In one compiled call when the compiled kernels are in use (statics_numba), else
         ``assemble``'s.
         """
-        if self._compiled_args is None or not kinematics.using_compiled():
+        if not self.compiled():
             return self.assemble(x, lengths, load_scale, jacobian=False)[0]
         r = np.empty(self.size)
         _COMPILED.residual_kernel(*self._compiled_args, np.ascontiguousarray(x, dtype=float),
@@ -188,22 +210,22 @@ class StaticsProblem:
 
     def warm_solve(self, x0: np.ndarray, r0: np.ndarray, lengths0: np.ndarray,
                    lengths: np.ndarray, lu: np.ndarray, piv: np.ndarray, tolerance: float,
-                   max_step: float, max_iterations: int, refresh_ratio: float, guard: float
-                   ) -> tuple[str, int, float, np.ndarray, np.ndarray] | None:
+                   max_step: float, max_iterations: int, refresh_ratio: float, guard: float,
+                   load_scale: float = 1.0) -> WarmRun | None:
         """
         Run ``statics_numba.warm_solve_kernel`` from the solution x0 at ``lengths0``.
 
-        Return (outcome, residual evaluations, |R r|_inf, x, r), outcome one of 'converged',
-        'gave up', 'not finite'; None unless the compiled kernels are in use.
+        r0 = r(x0) at ``lengths0`` and ``load_scale``, (lu, piv) the factors of R J C near x0.
+        None unless the compiled kernels are in use.
         """
-        if self._compiled_args is None or not kinematics.using_compiled():
+        if not self.compiled():
             return None
-        x, r = np.empty(self.size), np.empty(self.size)
+        x, r, predicted = np.empty(self.size), np.empty(self.size), np.empty(self.size)
         outcome, evaluations, norm = _COMPILED.warm_solve_kernel(
-            *self._compiled_args, self.tree is not None, x0, r0, lengths0, lengths, lu, piv,
-            self.row_scale, self.col_scale, tolerance, max_step, max_iterations, refresh_ratio,
-            guard, x, r)
-        return _OUTCOMES[outcome], evaluations, norm, x, r
+            *self._compiled_args, self.tree is not None, float(load_scale), x0, r0, lengths0,
+            lengths, lu, piv, self.row_scale, self.col_scale, tolerance, max_step,
+            max_iterations, refresh_ratio, guard, x, r, predicted)
+        return WarmRun(_OUTCOMES[outcome], evaluations, norm, x, r, predicted)
 
     def evaluate(
         self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0, jacobian: bool = True

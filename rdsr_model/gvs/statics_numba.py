@@ -26,10 +26,11 @@ test_statics_numba checks the two agree.
 
 ``warm_solve_kernel`` is the solver's warm start (solver.py) run whole: the tangent
 predictor from a factorisation of R J0 C, then Broyden steps on it (Kelley's form, the
-steps alone stored), every residual evaluated here. It gives up, for the Python solver to
-go on from its last iterate, where that solver would refresh J: a step that is damped, or
-contracts |R r|_inf by less than ``refresh_ratio``, or a Broyden denominator below
-``guard``.
+steps alone stored), every residual evaluated here, at a load scale s. It gives up, for the
+Python solver to go on from its last iterate, where that solver would refresh J: a step
+that is damped, or contracts |R r|_inf by less than ``refresh_ratio``, or a Broyden
+denominator below ``guard``. Cold solves run on it too: the command met without loads from
+rest (s = 0, on J at rest), then the load path's first corrector (s = 1).
 """
 
 from __future__ import annotations
@@ -137,16 +138,18 @@ def _scaled_norm(r, row_scale):
 def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, base,
                       dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
                       stiffness, points, table, rows, width, path_scratch, path_rest, active,
-                      path_lengths, path_jacobian, load, steps, vectors, with_loads, x0, r0,
-                      lengths0, lengths, lu, piv, row_scale, col_scale, tolerance, max_step,
-                      max_iterations, refresh_ratio, guard, x, r):
+                      path_lengths, path_jacobian, load, steps, vectors, with_loads, load_scale,
+                      x0, r0, lengths0, lengths, lu, piv, row_scale, col_scale, tolerance,
+                      max_step, max_iterations, refresh_ratio, guard, x, r, predicted):
     """
     Solve r(x) = 0 at the command ``lengths`` from the solution x0 at ``lengths0``.
 
     r0 = r(x0) at lengths0 and (lu, piv) factor R J C near x0. The predictor x0 + dx, where
     (R J C) dx / C = -R (r0 shifted by the command change), then Broyden steps. Returns
-    (outcome, residual evaluations, |R r|_inf) with x and r set to the last iterate; a step
-    that does not decrease |R r|_inf is undone.
+    (outcome, residual evaluations, |R r|_inf) with x and r set to the last iterate and
+    ``predicted`` to the predictor; a step that does not decrease |R r|_inf is undone, and one
+    that changes a coordinate of q by more than ``max_step`` is not taken (a predictor that
+    would: none evaluated, x = x0).
     """
     tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
     size, n, m = x0.size, stiffness.shape[0], active.size
@@ -159,9 +162,18 @@ def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo,
     _lu_solve(lu, piv, z)
     for i in range(size):
         x[i] = x0[i] + col_scale[i] * z[i]
+        predicted[i] = x[i]
+    for i in range(n):
+        if not abs(col_scale[i] * z[i]) <= max_step:     # not evaluated: x0 and r0 shifted
+            for k in range(size):
+                x[k] = x0[k]
+                r[k] = r0[k]
+            for k in range(m):
+                r[n + k] += lengths0[k] - lengths[k]
+            return GAVE_UP, 0, _scaled_norm(r, row_scale)
     _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
               frame, stiffness, points, table, rows, width, path_scratch, path_rest, active,
-              path_lengths, path_jacobian, load, x, lengths, 1.0, with_loads, r)
+              path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads, r)
     norm = _scaled_norm(r, row_scale)
     evaluations = 1
     taken = 0
@@ -205,7 +217,8 @@ def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo,
         taken += 1
         _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers,
                   small, frame, stiffness, points, table, rows, width, path_scratch, path_rest,
-                  active, path_lengths, path_jacobian, load, x, lengths, 1.0, with_loads, r)
+                  active, path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads,
+                  r)
         evaluations += 1
         last, norm = norm, _scaled_norm(r, row_scale)
         if not norm < last:     # no decrease: back to the last iterate
