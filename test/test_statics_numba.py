@@ -67,6 +67,28 @@ def test_compiled_residual_matches_numpy(scene, strains):
                                       problem.assemble(x, lengths, scale, jacobian=False)[0])
 
 
+@pytest.mark.parametrize('strains', [None, FULL])
+@pytest.mark.parametrize('scene', list(SCENES))
+def test_compiled_jacobian_matches_numpy(scene, strains):
+    """The r and J of ``evaluate`` (one compiled call) against ``assemble``'s, entry by entry."""
+    problem = StaticsProblem(model_with(strains), SCENES[scene])
+    rng = np.random.default_rng(8)
+    lengths = problem.rest_lengths * 0.98
+    for _ in range(3):
+        x = rng.normal(size=problem.size) * np.concatenate(
+            [np.full(problem.dof, 0.3), np.full(problem.size - problem.dof, 5.0)])
+        for scale in (1.0, 0.4, 0.0):
+            r, jac = problem.evaluate(x, lengths, scale)
+            r_ref, jac_ref = problem.assemble(x, lengths, scale)
+            assert np.abs(r - r_ref).max() <= 1e-12 * max(1.0, np.abs(r_ref).max())
+            assert np.abs(jac - jac_ref).max() <= 1e-12 * np.abs(jac_ref).max()
+            assert np.array_equal(jac[problem.dof:, problem.dof:], jac_ref[problem.dof:,
+                                                                           problem.dof:])
+            if scale and problem.tree is not None and problem.active_index.size:
+                load_part = jac_ref - problem.assemble(x, lengths, 0.0)[1]
+                assert np.abs(load_part).max() > 1e3 * np.abs(jac - jac_ref).max()
+
+
 def test_compiled_residual_follows_a_new_tip_load():
     problem = StaticsProblem(model_with(), SCENES['gravity and tip load'], tip_load=True)
     x = np.random.default_rng(4).normal(size=problem.size) * 0.2

@@ -192,13 +192,14 @@ class PathSet:
         """
         Return the compiled kernels' arguments, with a buffer of the caller's own, and rest.
 
-        (points, table, rows, width, scratch, rest), as ``actuation_numba`` takes them, for
-        a kernel that calls them itself (statics_numba); None if the set is numpy only.
+        (points, table, rows, width, scratch, rest, strain_of), as ``actuation_numba`` takes
+        them, for a kernel that calls them itself (statics_numba); None if the set is numpy
+        only.
         """
         if self._arguments is None:
             return None
         return (self._points, self._table, self._rows, self._width,
-                np.zeros_like(self._scratch), self.rest)
+                np.zeros_like(self._scratch), self.rest, self._strain_of)
 
     def _tangents(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         if self.blocked:

@@ -24,8 +24,9 @@ A rod pulled with force u does work -u dl on the body, so with B = dl/dq
 which is the paper's (12) with its actuation sign folded into u. The Jacobian
 is analytic: [[K + d(B u)/dq - dQ_e/dq, B], [B^T, 0]]. Only the effects the
 scene calls for are assembled: without loads there is no kinematic recursion.
-With numba the residual alone is one compiled call (statics_numba), as is a warm
-solve from a factorisation (``warm_solve``); ``assemble`` is the numpy reference.
+With numba the residual and the Jacobian are one compiled call each (statics_numba),
+as is a warm solve from a factorisation (``warm_solve``); ``assemble`` is the numpy
+reference.
 """
 
 from __future__ import annotations
@@ -96,7 +97,8 @@ class StaticsProblem:
         self._tip_load = tip_load
         if scene.has_loads or tip_load:
             self._build_loads()
-        self._compiled_args = _compiled_arguments(self) if _COMPILED is not None else None
+        arguments = _compiled_arguments(self) if _COMPILED is not None else None
+        self._compiled_args, self._jacobian_args = arguments or (None, None)
 
     def _build_loads(self) -> None:
         model, scene = self.model, self.scene
@@ -230,10 +232,22 @@ class StaticsProblem:
     def evaluate(
         self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0, jacobian: bool = True
     ) -> tuple[np.ndarray, np.ndarray | None]:
-        """Residual and (optionally) its analytic Jacobian at x; the residual alone compiled."""
+        """
+        Residual and (optionally) its analytic Jacobian at x.
+
+        Each in one compiled call when the compiled kernels are in use (statics_numba), else
+        ``assemble``'s.
+        """
         if not jacobian:
             return self.residual(x, lengths, load_scale), None
-        return self.assemble(x, lengths, load_scale, jacobian)
+        if not self.compiled():
+            return self.assemble(x, lengths, load_scale, jacobian)
+        r, jac = np.empty(self.size), np.empty((self.size, self.size))
+        _COMPILED.jacobian_kernel(*self._compiled_args, *self._jacobian_args,
+                                  np.ascontiguousarray(x, dtype=float),
+                                  np.ascontiguousarray(lengths, dtype=float), float(load_scale),
+                                  self.tree is not None, r, jac)
+        return r, jac
 
     def assemble(
         self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0, jacobian: bool = True
@@ -328,13 +342,15 @@ _COMPILED = _compiled_module()
 _OUTCOMES = ('converged', 'gave up', 'not finite')     # statics_numba's outcome codes
 
 
-def _compiled_arguments(problem: StaticsProblem) -> tuple | None:
+def _compiled_arguments(problem: StaticsProblem) -> tuple[tuple, tuple] | None:
     """
-    Return the arrays the compiled residual takes, in its order (made once per problem).
+    Return the arrays the compiled residual takes, and those the Jacobian takes after them.
 
-    The tree and its work arrays (a one-station stand-in without loads), the loads, K, the
-    rod paths' compiled layout (with a buffer of the problem's own), and the solver's work
-    arrays. None where the rod paths have no compiled layout (``PathSet.compiled_layout``).
+    Made once per problem, each tuple in its kernel's order. The tree and its work arrays (a
+    one-station stand-in without loads), the loads, K, the rod paths' compiled layout (with a
+    buffer of the problem's own), and the solver's work arrays; then the load Jacobian's work
+    arrays, the rod paths' ``strain_of`` and three buffers (``statics_numba.jacobian_kernel``).
+    None where the rod paths have no compiled layout (``PathSet.compiled_layout``).
     """
     n = problem.dof
     layout = problem.model.rod_paths.compiled_layout()
@@ -344,11 +360,14 @@ def _compiled_arguments(problem: StaticsProblem) -> tuple | None:
         tree, loads = problem.tree, (problem.dead, problem.follower)
     else:       # the base alone: never run (no loads), but the arguments keep their types
         tree, loads = TreeBuilder(n).build(), (np.zeros((1, 6)), np.zeros((1, 6)))
-    stiffness_and_rods = (np.ascontiguousarray(problem.stiffness), *layout,
+    stiffness_and_rods = (np.ascontiguousarray(problem.stiffness), *layout[:6],
                           problem.active_index.astype(np.int64))
-    return (tree.arrays + (problem.model.base, *loads) + tuple(tree.workspace[:8])
-            + stiffness_and_rods
-            + _COMPILED.solver_workspace(len(problem.model.rods), n, problem.size))
+    rods = len(problem.model.rods)
+    residual = (tree.arrays + (problem.model.base, *loads) + tuple(tree.workspace[:8])
+                + stiffness_and_rods + _COMPILED.solver_workspace(rods, n, problem.size))
+    jacobian = tuple(tree.workspace[8:]) + (layout[6], np.zeros(rods), np.zeros((n, n)),
+                                            np.zeros((n, n)))
+    return residual, jacobian
 
 
 def _moment_first(wrench: np.ndarray) -> np.ndarray:

@@ -38,8 +38,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .actuation_numba import lengths_and_jacobian_kernel
-from .kinematics_numba import load_only, StationArrays
+from .actuation_numba import force_hessian_kernel, lengths_and_jacobian_kernel
+from .kinematics_numba import generalized_load_kernel, load_only, StationArrays
 
 CONVERGED, GAVE_UP, NOT_FINITE = 0, 1, 2     # warm_solve_kernel's outcomes
 # fastmath without the no-nan and no-inf assumptions: the solve must see a non-finite residual.
@@ -100,6 +100,61 @@ def residual_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, c
     _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
               frame, stiffness, points, table, rows, width, path_scratch, path_rest, active,
               path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads, r)
+
+
+@njit(cache=True, fastmath=FAST, error_model='numpy')
+def jacobian_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, base,
+                    dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
+                    stiffness, points, table, rows, width, path_scratch, path_rest, active,
+                    path_lengths, path_jacobian, load, steps, vectors, scratch, cross, reach,
+                    strain_of, forces, hessian, d_load, x, lengths, load_scale, with_loads, r,
+                    jac):
+    """
+    Set r and J = [[K + d(B u)/dq - s dQ_e/dq, B], [B^T, 0]] at x (``assemble``'s).
+
+    The residual's arguments, then the load Jacobian's work arrays (the tree's ``workspace``
+    past the residual's), the rod paths' ``strain_of``, and buffers for the rod forces (all
+    rods), d(B u)/dq and dQ_e/dq. dQ_e is linear in the loads: s dQ_e(F) = dQ_e(s F).
+    """
+    n, size = stiffness.shape[0], x.size
+    for i in range(size):
+        for j in range(size):
+            jac[i, j] = 0.0
+    for i in range(n):
+        acc = 0.0
+        for j in range(n):
+            acc += stiffness[i, j] * x[j]
+            jac[i, j] = stiffness[i, j]
+        r[i] = acc
+    if active.size:
+        path_lengths[:] = 0.0
+        path_jacobian[:] = 0.0
+        lengths_and_jacobian_kernel(x[:n], points, table, rows, width, path_scratch, path_rest,
+                                    path_lengths, path_jacobian)
+        forces[:] = 0.0
+        for i in range(active.size):
+            k = active[i]
+            forces[k] = x[n + i]
+            r[n + i] = path_lengths[k] - lengths[i]
+            for j in range(n):
+                r[j] += x[n + i] * path_jacobian[k, j]
+                jac[j, n + i] = path_jacobian[k, j]
+                jac[n + i, j] = path_jacobian[k, j]
+        hessian[:] = 0.0
+        force_hessian_kernel(forces, points, table, rows, width, path_scratch, strain_of,
+                             hessian)
+        for i in range(n):
+            for j in range(n):
+                jac[i, j] += hessian[i, j]
+    if with_loads and load_scale != 0.0:
+        generalized_load_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo,
+                                col_hi, x[:n], base, dead, follower, True, poses, ad_inv, coef,
+                                vec6, wide, ad_powers, small, frame, scratch, cross, reach, load,
+                                d_load)
+        for i in range(n):
+            r[i] -= load_scale * load[i]
+            for j in range(n):
+                jac[i, j] -= load_scale * d_load[i, j]
 
 
 @njit(cache=True, fastmath=FAST, error_model='numpy', inline='always')
