@@ -28,7 +28,10 @@ here) run on the same inputs in the same run, so their ratio to the current ones
 measured, not remembered; so does the numpy ``matrix_to_quaternion`` against the compiled one,
 and the checks and the shape sampling as they were before issue #14 (``_BaselineChecks``:
 scipy's null space and np.allclose; the validity link by link in numpy; one pose tree
-through the samples and the span points, sampled on every command).
+through the samples and the span points, sampled on every command). The stability check's
+verdict is a Cholesky factorisation; its eigenvalue is computed only when read, which the
+callback does for a published status (in "diagnostics") or an unstable verdict: the table's
+"eigenvalue read" row is that case.
 
 Usage: ``python benchmarks/bench_callback.py [--steps 300] [--backends rclpy rosbags]``
 """
@@ -352,6 +355,10 @@ def checks_and_sampling(core, repeats: int) -> None:
          lambda: old.stability(problem, x, lengths, result.jacobian)),
         ('stability (Jacobian evaluated)', lambda: checks.stability(problem, x, lengths),
          lambda: old.stability(problem, x, lengths, None)),
+        ('stability, eigenvalue read (a status)',
+         lambda: _eigenvalue_read(checks.stability(problem, x, lengths, result.jacobian,
+                                                   margin=model_core.STALE_JACOBIAN_MARGIN)),
+         lambda: old.stability(problem, x, lengths, result.jacobian)),
         ('validity', lambda: rung.validity.warnings(q, forces),
          lambda: old.warnings(q, forces)),
         ('shape: poses (every command)', lambda: rung.sampler.poses(q),
@@ -370,6 +377,12 @@ def checks_and_sampling(core, repeats: int) -> None:
         t_new, t_old = _median_call(new, repeats), _median_call(before, repeats)
         print(f'{label:40s} {1e6 * t_old:10.1f} {1e6 * t_new:9.1f} {t_old / t_new:6.2f}'
               f'{"" if same else "  DIFFERENT RESULTS"}')
+
+
+def _eigenvalue_read(check: checks.Stability) -> checks.Stability:
+    """Return ``check`` with its eigenvalue computed, as a published status reads it."""
+    check.min_eigenvalue
+    return check
 
 
 def allocations(core, command, steps) -> None:

@@ -14,6 +14,8 @@
 
 """Stability and physical validity of equilibria, against closed forms."""
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 from scipy.linalg import null_space
@@ -23,7 +25,7 @@ from rdsr_model.gvs import checks
 from rdsr_model.gvs.checks import ValidityCheck, rod_buckling_loads, stability
 from rdsr_model.gvs.configurations import arc_strain
 from rdsr_model.gvs.description import load_description
-from rdsr_model.gvs.kinematics import REST_STRAIN
+from rdsr_model.gvs.kinematics import REST_STRAIN, compiled_kernels
 from rdsr_model.gvs.model import RobotModel
 from rdsr_model.gvs.sampling import ShapeSampler
 from rdsr_model.gvs.scene import Scene
@@ -185,12 +187,152 @@ def test_the_checks_eigenvalue_is_the_null_space_one(two_module, column):
         assert checks.smallest_eigenvalue(reduced, symmetric) == pytest.approx(
             expected, rel=1e-12, abs=1e-12)
         if kernel is not None:
-            compiled, same, smallest = kernel(jac, stiffness, n)
+            compiled, same, _ = kernel(jac, stiffness, n, checks.STABLE_EIGENVALUE)
             assert same == symmetric and compiled.shape == reduced.shape
-            if not (same and compiled.size):
-                smallest = checks.smallest_eigenvalue(compiled, same)
-            assert smallest == pytest.approx(expected, rel=1e-12, abs=1e-12)
+            assert checks.smallest_eigenvalue(compiled, same) == pytest.approx(
+                expected, rel=1e-12, abs=1e-12)
     assert asymmetric >= 10        # the unsymmetric path ran (random and the dead moment)
+
+
+THRESHOLDS = (checks.STABLE_EIGENVALUE, 0.1)    # stability itself; the stale-Jacobian margin
+CLEAR = 1e-8        # |lambda_min - t| beyond this, relative to max |lambda|: a clear verdict
+
+
+def modes():
+    """Return the check modes to run: numpy, and compiled where numba is installed."""
+    return [False, True] if checks._KERNELS is not None else [False]
+
+
+def test_the_cholesky_verdict_is_the_eigenvalue_verdict(two_module, column):
+    """
+    lambda_min(M) > t iff M - t I has a Cholesky factor: the same verdicts as eigvalsh.
+
+    On the random and the solved Jacobians, through the check, and on random symmetric M
+    with lambda_min on either side of t, by the numpy and the compiled test; for t the
+    stability threshold and the stale-Jacobian margin.
+    """
+    cases = [*random_jacobians(), *solved_jacobians(two_module, column)]
+    rng = np.random.default_rng(3)
+    matrices = []
+    for k in (1, 6, 24, 38):
+        for offset in (-0.5, -1e-3, -1e-6, 1e-6, 1e-3, 0.5):
+            rotation = np.linalg.qr(rng.normal(size=(k, k)))[0]
+            spread = np.r_[0.0, rng.uniform(0.0, 3.0, k - 1)]     # lambda_min 0, shifted below
+            matrices.append(((rotation * spread) @ rotation.T, offset))
+    kernel = pytest.importorskip('rdsr_model.gvs.checks_numba') if checks._KERNELS else None
+    for threshold in THRESHOLDS:
+        sides = set()
+        for jac, stiffness, n in cases:
+            expected, symmetric = reference_eigenvalue(jac, stiffness, n)
+            reduced = checks.reduced_tangent(jac, stiffness, n)[0]
+            size = np.abs(np.linalg.eigvals(reduced)).max() if reduced.size else 1.0
+            if abs(expected - threshold) <= CLEAR * size:
+                continue
+            problem = SimpleNamespace(stiffness=stiffness, dof=n)
+            for compiled in modes():
+                with compiled_kernels(compiled):
+                    check = checks._stability_of(problem, jac, threshold)
+                assert check.stable == (expected > threshold)
+            if symmetric and np.isfinite(expected):
+                sides.add(expected > threshold)
+        assert sides == {False, True}       # robots and random Jacobians on either side
+        sides = set()
+        for spectrum, offset in matrices:
+            reduced = spectrum + (threshold + offset) * np.eye(len(spectrum))
+            least = np.linalg.eigvalsh(reduced)[0]
+            assert abs(least - threshold) > CLEAR * np.abs(np.linalg.eigvalsh(reduced)).max()
+            sides.add(least > threshold)
+            assert checks.eigenvalues_exceed(reduced, threshold) == (least > threshold)
+            if kernel is not None:
+                assert kernel._symmetric_and_above(reduced, threshold) == (True,
+                                                                           least > threshold)
+        assert sides == {False, True}
+
+
+def test_compiled_and_numpy_checks_agree(two_module, column):
+    """The same verdicts, the eigenvalues (read lazily) to 1e-10 relative."""
+    if checks._KERNELS is None:
+        pytest.skip('numba not installed: no compiled check to compare')
+    for jac, stiffness, n in [*random_jacobians(), *solved_jacobians(two_module, column)]:
+        problem = SimpleNamespace(stiffness=stiffness, dof=n)
+        for threshold in THRESHOLDS:
+            with compiled_kernels(True):
+                compiled = checks._stability_of(problem, jac, threshold)
+            with compiled_kernels(False):
+                plain = checks._stability_of(problem, jac, threshold)
+            assert compiled.stable == plain.stable
+            assert compiled.min_eigenvalue == pytest.approx(plain.min_eigenvalue, rel=1e-10,
+                                                            abs=1e-12)
+
+
+def test_the_lazy_eigenvalue_is_the_eigvalsh_one(two_module, column, monkeypatch):
+    """
+    Computed when first read, once, and the eigenvalue of the first code to 1e-10.
+
+    A symmetric M's verdict computes no eigenvalue; an unsymmetric one's needs it.
+    """
+    calls = []
+    smallest = checks.smallest_eigenvalue
+    monkeypatch.setattr(checks, 'smallest_eigenvalue',
+                        lambda *args: calls.append(args) or smallest(*args))
+    lazy = 0
+    for jac, stiffness, n in [*random_jacobians(), *solved_jacobians(two_module, column)]:
+        expected, symmetric = reference_eigenvalue(jac, stiffness, n)
+        problem = SimpleNamespace(stiffness=stiffness, dof=n)
+        for compiled in modes():
+            calls.clear()
+            with compiled_kernels(compiled):
+                check = checks._stability_of(problem, jac, checks.STABLE_EIGENVALUE)
+            assert len(calls) == (not symmetric)
+            assert check.min_eigenvalue == pytest.approx(expected, rel=1e-10, abs=1e-12)
+            assert check.min_eigenvalue == check.min_eigenvalue and len(calls) == 1
+            lazy += symmetric
+    assert lazy >= 40
+
+
+def test_a_stability_holds_a_given_eigenvalue_or_the_reduced_tangent():
+    """Built as before (by position or keyword) or from M; equal by verdict and eigenvalue."""
+    reduced = np.diag([3.0, 0.25, 1.0])
+    assert checks.Stability(True, reduced=reduced) == checks.Stability(True, 0.25)
+    assert checks.Stability(stable=True, min_eigenvalue=0.25) != checks.Stability(False, 0.25)
+    assert checks.Stability(True, reduced=reduced) != checks.Stability(True, 0.5)
+    assert checks.Stability(True, reduced=np.zeros((0, 0))).min_eigenvalue == np.inf
+    assert repr(checks.Stability(False, -0.25)) == 'Stability(stable=False, min_eigenvalue=-0.25)'
+    for wrong in ({}, {'min_eigenvalue': 0.25, 'reduced': reduced}):
+        with pytest.raises(TypeError, match='one of the two'):
+            checks.Stability(True, **wrong)
+
+
+def test_the_reflectors_give_z_transpose_a_z():
+    """
+    (Q^T A Q)[m:, m:] from the reflectors is Z^T A Z, Z = Q[:, m:] an orthonormal null(C).
+
+    Q = H_0 ... H_{m-1} formed here from (V, tau), against the compact form I - V^T T V; A
+    unsymmetric; a row of C already along e_k leaves its reflector the identity (tau 0).
+    """
+    kernels = pytest.importorskip('rdsr_model.gvs.checks_numba')
+    rng = np.random.default_rng(13)
+    for n, m in [(44, 6), (18, 6), (8, 1), (12, 11), (9, 3)]:
+        constraints = rng.normal(size=(m, n))
+        if n == 9:
+            constraints[0] = np.eye(n)[0] * 2.0     # its reflector: H_0 = I
+        a = rng.normal(size=(n, n))
+        v, tau, certain = kernels._householder_reflectors(constraints)
+        assert certain and (tau[0] == 0.0) == (n == 9)
+        q = np.eye(n)
+        for k in range(m):
+            q = q @ (np.eye(n) - tau[k] * np.outer(v[k], v[k]))
+        np.testing.assert_allclose(np.eye(n) - v.T @ kernels._compact_wy(v, tau) @ v, q,
+                                   atol=1e-14)
+        z = q[:, m:]
+        np.testing.assert_allclose(z.T @ z, np.eye(n - m), atol=1e-13)
+        np.testing.assert_allclose(constraints @ z, 0.0, atol=1e-13)
+        np.testing.assert_allclose(kernels._reflected_trailing_block(a, v, tau), z.T @ a @ z,
+                                   rtol=1e-12, atol=1e-12)
+    # A rank-deficient C has no certificate (the check then takes the SVD's basis).
+    dependent = rng.normal(size=(3, 8))
+    dependent[2] = dependent[0] * 3.0
+    assert not kernels._householder_reflectors(dependent)[2]
 
 
 def test_a_stability_check_with_or_without_numba_is_the_same(two_module, monkeypatch):

@@ -27,6 +27,7 @@ from rdsr_model.cores import messages as msgs
 from rdsr_model.cores import model_core
 from rdsr_model.cores.model_core import ModelCore
 from rdsr_model.cores.parameters import MODEL_PARAMETERS
+from rdsr_model.gvs import checks
 from rdsr_model.gvs.checks import stability
 from rdsr_model.gvs.sampling import ShapeSampler
 
@@ -365,6 +366,22 @@ def test_the_solvers_jacobian_decides_stability_only_above_the_margin(core, monk
     assert [margin for _, margin in calls] == [model_core.STALE_JACOBIAN_MARGIN] * 3
     assert any(jacobian is not None for jacobian, _ in calls)     # warm solves pass theirs
     assert out.status()[2]['stable'] == 'True'
+
+
+def test_the_stiffness_eigenvalue_is_computed_only_for_published_diagnostics(core, monkeypatch):
+    """The stability verdict is a factorisation; the eigenvalue, when a status carries it."""
+    core, out = core
+    assert core.set_parameters({'diagnostics_period': 1.0}) == (True, '')
+    computed = []
+    smallest = checks.smallest_eigenvalue
+    monkeypatch.setattr(checks, 'smallest_eigenvalue',
+                        lambda *args: computed.append(args) or smallest(*args))
+    out.items.clear()
+    for k in range(5):          # 10 ms apart: the first OK status is published, then none
+        assert core.on_rod_lengths(command(10**9 + k * 10**7, np.add(S, 1e-3 * k)))
+    assert out.topics().count('/diagnostics') == 1 and len(computed) == 1
+    assert out.status()[2]['stable'] == 'True'
+    assert float(out.status()[2]['min_stiffness_eigenvalue']) > 0.0
 
 
 def test_the_warm_up_loads_the_compiled_checks():

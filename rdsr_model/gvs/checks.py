@@ -25,6 +25,11 @@ when the equilibrium is unstable. A dead tip moment makes H unsymmetric (the loa
 conservative); then the eigenvalue with the smallest real part decides (divergence).
 A Jacobian passed in (a solver's last, perhaps from a chord step a few mm of rod travel back)
 decides only a clear verdict: below a ``margin`` the check is repeated on the exact one.
+For a symmetric M no eigenvalue is needed for the verdict: lambda_min(M) > t iff M - t I is
+positive definite iff its Cholesky factorisation exists (Golub & Van Loan, Matrix
+Computations, 4th ed., sec. 4.2): k^3 / 3 flops for a k x k M, a quarter of the 4 k^3 / 3 of
+the tridiagonalisation that computing its eigenvalues starts with (sec. 8.3.1), and no
+iterations. The eigenvalue itself, for diagnostics and messages, is computed when first read.
 
 **Validity.** Warnings, not errors: the answer is still the model's, but the model is past
 what it can be trusted for.
@@ -43,6 +48,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -75,16 +81,45 @@ def compiled_checks() -> bool:
     return _KERNELS is not None and kinematics.using_compiled()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False, eq=False, repr=False)
 class Stability:
     """
     Whether an equilibrium is stable, and its smallest scaled stiffness eigenvalue.
 
-    The eigenvalue is infinite when the rods leave no direction free (as many rods as DOF).
+    ``Stability(stable, min_eigenvalue)``; a check of a symmetric M gives ``Stability(stable,
+    reduced=M)`` instead: its verdict came from a Cholesky factorisation, and the eigenvalue
+    is computed from M when first read. The eigenvalue is infinite when the rods leave no
+    direction free (as many rods as DOF). Two are equal when their verdicts and eigenvalues
+    are.
     """
 
     stable: bool
-    min_eigenvalue: float
+    reduced: np.ndarray | None      # M (symmetric) to compute the eigenvalue from, or None
+
+    def __init__(self, stable: bool, min_eigenvalue: float | None = None, *,
+                 reduced: np.ndarray | None = None):
+        """Hold ``stable`` and ``min_eigenvalue``, or the ``reduced`` M it is computed from."""
+        if (min_eigenvalue is None) == (reduced is None):
+            raise TypeError('Stability takes min_eigenvalue or reduced, one of the two')
+        object.__setattr__(self, 'stable', bool(stable))
+        object.__setattr__(self, 'reduced', reduced)
+        if min_eigenvalue is not None:      # where cached_property keeps its value
+            self.__dict__['min_eigenvalue'] = float(min_eigenvalue)
+
+    @cached_property
+    def min_eigenvalue(self) -> float:
+        """Return the smallest eigenvalue of M (see ``smallest_eigenvalue``)."""
+        return smallest_eigenvalue(self.reduced, True)
+
+    def __eq__(self, other: object) -> bool:
+        """Return whether the verdicts and the eigenvalues are equal."""
+        if not isinstance(other, Stability):
+            return NotImplemented
+        return self.stable == other.stable and self.min_eigenvalue == other.min_eigenvalue
+
+    def __repr__(self) -> str:
+        """Return ``Stability(stable=..., min_eigenvalue=...)``."""
+        return f'Stability(stable={self.stable}, min_eigenvalue={self.min_eigenvalue!r})'
 
 
 @dataclass(frozen=True)
@@ -102,26 +137,34 @@ def stability(problem: StaticsProblem, x: np.ndarray, lengths: np.ndarray,
 
     ``jacobian``: the residual's Jacobian if known (a solver's last, which may have been
     evaluated a step or a chord step away from x), which saves its evaluation. Its verdict
-    stands only if stable with the smallest eigenvalue at least ``margin``; else the Jacobian
+    stands only if stable with the smallest eigenvalue above ``margin``; else the Jacobian
     is evaluated at x and the check repeated on it. Without ``jacobian`` it is evaluated.
     """
     if jacobian is not None:
-        check = _stability_of(problem, jacobian)
-        if check.stable and check.min_eigenvalue >= margin:
+        check = _stability_of(problem, jacobian, max(margin, STABLE_EIGENVALUE))
+        if check.stable:
             return check
-    return _stability_of(problem, problem.evaluate(x, lengths)[1])
+    return _stability_of(problem, problem.evaluate(x, lengths)[1], STABLE_EIGENVALUE)
 
 
-def _stability_of(problem: StaticsProblem, jac: np.ndarray) -> Stability:
-    """Return the stability the Jacobian ``jac`` of ``problem``'s residual gives."""
-    if not compiled_checks():
-        reduced, symmetric = reduced_tangent(jac, problem.stiffness, problem.dof)
-        smallest = smallest_eigenvalue(reduced, symmetric)
+def _stability_of(problem: StaticsProblem, jac: np.ndarray, threshold: float) -> Stability:
+    """
+    Return whether the smallest eigenvalue of M from ``jac`` exceeds ``threshold``.
+
+    As a Stability: ``stable`` is that verdict (stability itself for ``STABLE_EIGENVALUE``).
+    For a symmetric M it is whether M - threshold I is positive definite (a Cholesky
+    factorisation, see the module docstring), the eigenvalue computed only when read; else the
+    eigenvalue with the smallest real part, computed here, decides.
+    """
+    if compiled_checks():
+        reduced, symmetric, above = _KERNELS[0](jac, problem.stiffness, problem.dof, threshold)
     else:
-        reduced, symmetric, smallest = _KERNELS[0](jac, problem.stiffness, problem.dof)
-        if not (symmetric and reduced.size):
-            smallest = smallest_eigenvalue(reduced, symmetric)
-    return Stability(stable=smallest > STABLE_EIGENVALUE, min_eigenvalue=smallest)
+        reduced, symmetric = reduced_tangent(jac, problem.stiffness, problem.dof)
+        above = symmetric and eigenvalues_exceed(reduced, threshold)
+    if symmetric:
+        return Stability(above, reduced=reduced)
+    smallest = smallest_eigenvalue(reduced, symmetric)
+    return Stability(smallest > threshold, smallest)
 
 
 def reduced_tangent(jac: np.ndarray, stiffness: np.ndarray, n: int) -> tuple[np.ndarray, bool]:
@@ -161,6 +204,23 @@ def smallest_eigenvalue(reduced: np.ndarray, symmetric: bool) -> float:
     if symmetric:
         return float(np.linalg.eigvalsh(0.5 * (reduced + reduced.T))[0])
     return float(np.min(np.linalg.eigvals(reduced).real))
+
+
+def eigenvalues_exceed(reduced: np.ndarray, threshold: float) -> bool:
+    """
+    Return whether every eigenvalue of (M + M^T) / 2 exceeds ``threshold`` (True for an empty M).
+
+    Whether (M + M^T) / 2 - threshold I has a Cholesky factor, i.e. is positive definite. The
+    numpy reference of the test in the compiled ``checks_numba.reduced_tangent_kernel``.
+    """
+    if not reduced.size:
+        return True
+    shifted = 0.5 * (reduced + reduced.T) - threshold * np.eye(reduced.shape[0])
+    try:
+        np.linalg.cholesky(shifted)
+    except np.linalg.LinAlgError:
+        return False
+    return True
 
 
 def rod_buckling_loads(model: RobotModel) -> np.ndarray:
