@@ -14,6 +14,8 @@
 
 """Residual and Jacobian of the statics: finite differences, effects, sanity figures."""
 
+import zlib
+
 import numpy as np
 import pytest
 
@@ -59,7 +61,7 @@ def load_kernel(request):
 @pytest.mark.parametrize('name', sorted(SCENES))
 def test_jacobian_matches_central_differences(two_module, name, load_kernel):
     problem = StaticsProblem(two_module, SCENES[name])
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))     # the same states every run
     lengths = problem.rest_lengths
     for _ in range(3):
         x = random_state(problem, rng)
