@@ -225,12 +225,18 @@ def cold_commands(problem: StaticsProblem, count: int) -> list[np.ndarray]:
                    for _ in range(count)]
 
 
+COLD_SCENES = dict(SCENES, **{
+    'horizontal, 300 gf down': Scene(gravity=[0.0, 0.0, -9.81],
+                                     tip_wrench=[0, 0, -300 * GRAM_FORCE, 0, 0, 0]),
+    'hanging, 200 gf across': Scene(gravity=[9.81, 0.0, 0.0],
+                                    tip_wrench=[0, 0, 200 * GRAM_FORCE, 0, 0, 0])})
+
+
 @pytest.mark.parametrize('strains', [None, FULL])
-@pytest.mark.parametrize('scene', list(SCENES) + ['horizontal, 300 gf down'])
+@pytest.mark.parametrize('scene', list(COLD_SCENES))
 def test_cold_solves_equal_the_python_solver(scene, strains):
-    """The compiled cold path (rest, then the first load step) and the Python one agree."""
-    scenes = dict(SCENES, **{'horizontal, 300 gf down': Scene(
-        gravity=[0.0, 0.0, -9.81], tip_wrench=[0, 0, -300 * GRAM_FORCE, 0, 0, 0])})
+    """The compiled cold path (rest, then each load step's corrector) and Python's agree."""
+    scenes = COLD_SCENES
     problem = StaticsProblem(model_with(strains), scenes[scene])
     solver = StaticsSolver(problem)
     one_jacobian = 0

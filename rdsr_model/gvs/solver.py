@@ -49,10 +49,11 @@ call is not cut short by the time budget: it takes at most ``WARM_STEPS``
 residuals (under a millisecond on the paper's strains, a few on the full ones).
 A warm solve that takes more residuals than the first one on its factorisation
 plus ``WARM_SLOWDOWN`` refreshes J at its solution, for the solves to come.
-Cold solves run on the same call twice: the command met without loads from rest
-on J at rest (made once: it is the same for every command), then the load
-path's first step, whose corrector's Newton and Broyden steps run compiled on J
-at the tangent predictor. Where either gives up, the Python solver goes on.
+Cold solves run on the same call: the command met without loads from rest on J
+at rest (made once: it is the same for every command), then each load step's
+corrector, Newton's step and Broyden steps on J at the tangent predictor. Where
+one gives up, the Python solver goes on (the unloaded stage from rest, a
+corrector from its last iterate, under the same caps).
 
 One solve (``StaticsSolver.solve``) tries these starts in turn:
 
@@ -651,9 +652,6 @@ class StaticsSolver:
             if unloaded is None and self.problem.tree is not None:
                 unloaded = newton.run(x0, lengths, 0.0)
             if unloaded is not None and unloaded.converged:
-                loaded = self._compiled_load_step(newton, unloaded, lengths)
-                if loaded is not None:
-                    return loaded, 1
                 return self._follow_load(newton, unloaded, lengths)
         run = newton.run(x0, lengths, 1.0, origin.factor)
         if run.converged or newton.expired() or l0 is None:
@@ -711,39 +709,34 @@ class StaticsSolver:
         newton.jacobians += 1
         return run if factor is None else run._replace(factor=factor)
 
-    def _compiled_load_step(self, newton: Newton, unloaded: Run, lengths: np.ndarray
-                            ) -> Run | None:
+    def _compiled_corrector(self, newton: Newton, predicted: np.ndarray, lengths: np.ndarray,
+                            s: float) -> Run | None:
         """
-        Take the load path's first step, s = 0 to 1, with its corrector compiled.
+        Correct a load step's prediction at load scale s in one compiled call.
 
-        ``_follow_load``'s first step: the tangent predictor from the unloaded equilibrium
-        x0, x0 - J0^-1 r(x0, s = 1) (= x0 + J0^-1 Q_e, r(x0, 0) being 0 to the tolerance),
-        and J there; then the corrector's Newton step and Broyden steps on that J in one
-        call, under the caps of a load step (converged in ``LOAD_STEP_ITERATIONS`` residuals,
-        within ``LOAD_STEP_DRIFT`` of the prediction). None where the Python path is to go on
-        (not compiled, the time budget used up, a cap missed, or a step that is damped or
-        contracts too little).
+        J at the prediction, then the Newton step and Broyden steps on it
+        (``StaticsProblem.warm_solve``), at most ``LOAD_STEP_ITERATIONS`` residuals. The run
+        converged, or ``STALE`` at the iterate where J wants refreshing (a step damped or
+        contracting too little), for Python's Newton to go on from; None where that is to
+        start from the prediction (not compiled, the time budget used up, J singular, a
+        residual not finite).
         """
         p, o = self.problem, self.options
         if not p.compiled() or newton.expired():
             return None
-        predicted = unloaded.x + newton_step(p, unloaded.factor, p.residual(unloaded.x, lengths))
-        r, jac = p.evaluate(predicted, lengths)
-        factor = factorise(p, jac) if math.isfinite(p.scaled_norm(r)) else None
-        newton.iterations += 1
+        r, jac = p.evaluate(predicted, lengths, s)
         newton.jacobians += 1
+        factor = factorise(p, jac) if math.isfinite(p.scaled_norm(r)) else None
         if factor is None:
             return None
-        out = p.warm_solve(predicted, r, lengths, lengths, factor.lu, factor.piv,
-                           o.tolerance, o.max_step, LOAD_STEP_ITERATIONS, WARM_CONTRACTION,
-                           BROYDEN_GUARD)
-        if out is None:
-            return None
+        out = p.warm_solve(predicted, r, lengths, lengths, factor.lu, factor.piv, o.tolerance,
+                           o.max_step, LOAD_STEP_ITERATIONS, WARM_CONTRACTION, BROYDEN_GUARD,
+                           load_scale=s)
         newton.iterations += out.evaluations
-        drift = float(np.max(np.abs(out.x[:p.dof] - predicted[:p.dof])))
-        if out.outcome != 'converged' or not drift <= LOAD_STEP_DRIFT:
+        if out.outcome == 'not finite' or not math.isfinite(out.norm):
             return None
-        return Run(reason=CONVERGED, x=out.x, norm=out.norm, residual=out.r, factor=factor)
+        return Run(reason=CONVERGED if out.outcome == 'converged' else STALE, x=out.x,
+                   norm=out.norm, residual=out.r, factor=factor)
 
     def _follow_load(self, newton: Newton, unloaded: Run, lengths: np.ndarray
                      ) -> tuple[Run, int]:
@@ -751,8 +744,9 @@ class StaticsSolver:
         Follow the loads from s = 0 to 1 on the branch of the unloaded equilibrium.
 
         Each step predicts along the tangent dx/ds = J^-1 Q_e (the loads enter r linearly in
-        s), from the last factorisation, then corrects by
-        Newton. A step is kept when the corrector converges within ``LOAD_STEP_ITERATIONS``
+        s), from the last factorisation, then corrects by Newton (compiled first,
+        ``_compiled_corrector``; where that gives up, Python's goes on from its iterate).
+        A step is kept when the corrector converges within ``LOAD_STEP_ITERATIONS``
         iterations and within ``LOAD_STEP_DRIFT`` (largest coordinate change) of the
         prediction: a longer way means another branch. Otherwise the step halves; an easy step
         lets the next one double. Below 2^-``continuation_depth`` the load path turns back (or
@@ -767,7 +761,9 @@ class StaticsSolver:
             target = min(1.0, s + ds)
             predicted = run.x + (target - s) * self._load_tangent(run, lengths, s)
             before = newton.iterations
-            trial = newton.run(predicted, lengths, target)
+            trial = self._compiled_corrector(newton, predicted, lengths, target)
+            if trial is None or not trial.converged:
+                trial = newton.run(predicted if trial is None else trial.x, lengths, target)
             drift = float(np.max(np.abs(trial.x[:p.dof] - predicted[:p.dof])))
             if (trial.converged and newton.iterations - before <= LOAD_STEP_ITERATIONS
                     and drift <= LOAD_STEP_DRIFT):
