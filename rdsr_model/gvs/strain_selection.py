@@ -257,9 +257,10 @@ class StrainSelector:
             return True
         if wrench is None or old_wrench is None:
             return (wrench is None) != (old_wrench is None)
+        new, old = wrench.tolist(), old_wrench.tolist()
         for part, floor in ((slice(0, 3), RECHECK_FORCE), (slice(3, 6), RECHECK_MOMENT)):
-            change = np.linalg.norm(wrench[part] - old_wrench[part])
-            size = max(np.linalg.norm(wrench[part]), np.linalg.norm(old_wrench[part]))
+            change = math.dist(new[part], old[part])
+            size = max(math.hypot(*new[part]), math.hypot(*old[part]))
             if change > max(RECHECK_LOAD * size, floor):
                 return True
         return False
