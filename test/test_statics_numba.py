@@ -267,13 +267,14 @@ def test_a_cold_solve_goes_on_in_python_where_the_load_step_misses_its_caps(monk
     np.testing.assert_allclose(missed.x, reference.x, rtol=0, atol=1e-8)
 
 
-def test_a_predictor_longer_than_max_step_is_not_taken():
+def test_a_predictor_longer_than_its_cap_is_not_taken():
     problem = StaticsProblem(model_with(), SCENES['gravity and tip load'])
     solver = StaticsSolver(problem)
     first = solver.solve(problem.rest_lengths).require()
     warm, far = first.warm_start, cold_commands(problem, 0)[0]
     out = problem.warm_solve(warm.x, warm.residual, warm.lengths, far, warm.factor.lu,
-                             warm.factor.piv, solver.options.tolerance, 1e-3, 40, 0.2, 0.1)
+                             warm.factor.piv, solver.options.tolerance, 2.0, 40, 0.2, 0.1,
+                             predictor_cap=1e-3)
     assert out.outcome == 'gave up' and out.evaluations == 0
     np.testing.assert_array_equal(out.x, warm.x)
     np.testing.assert_allclose(out.r, problem.assemble(warm.x, far)[0], rtol=0, atol=1e-12)

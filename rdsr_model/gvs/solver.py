@@ -607,7 +607,7 @@ class StaticsSolver:
             return None, 0
         outcome, norm, x, r = out.outcome, out.norm, out.x, out.r
         evaluations += out.evaluations
-        newton.iterations += max(evaluations - 1, 0)   # the predictor's is a start's
+        newton.iterations += evaluations - 1       # the predictor's is a start's evaluation
         if outcome == 'not finite' or not (math.isfinite(norm) and np.isfinite(x).all()):
             return Run(reason=NOT_FINITE, x=x), 0
         run = Run(reason=CONVERGED if outcome == 'converged' else STALE, x=x, norm=norm,
@@ -680,8 +680,8 @@ class StaticsSolver:
 
         The predictor and Broyden steps on J at rest (``StaticsProblem.warm_solve``): the
         chord and Broyden steps Python's Newton takes from rest, which keep that factorisation
-        while each step contracts well. None if not compiled or not converged (Python's
-        Newton then runs).
+        while each step contracts well, none longer than ``max_step`` (Python's would be
+        damped). None if not compiled or not converged (Python's Newton then runs).
         """
         p, o = self.problem, self.options
         rest = self._rest_start(newton)
@@ -695,7 +695,8 @@ class StaticsSolver:
                        factor=factor)
         out = p.warm_solve(np.zeros(p.size), r0, p.rest_lengths, lengths, factor.lu,
                            factor.piv, o.tolerance, o.max_step, o.max_iterations,
-                           WARM_CONTRACTION, BROYDEN_GUARD, load_scale=0.0)
+                           WARM_CONTRACTION, BROYDEN_GUARD, load_scale=0.0,
+                           predictor_cap=o.max_step)
         if out is None:
             return None
         newton.iterations += out.evaluations

@@ -213,11 +213,12 @@ class StaticsProblem:
     def warm_solve(self, x0: np.ndarray, r0: np.ndarray, lengths0: np.ndarray,
                    lengths: np.ndarray, lu: np.ndarray, piv: np.ndarray, tolerance: float,
                    max_step: float, max_iterations: int, refresh_ratio: float, guard: float,
-                   load_scale: float = 1.0) -> WarmRun | None:
+                   load_scale: float = 1.0, predictor_cap: float = np.inf) -> WarmRun | None:
         """
         Run ``statics_numba.warm_solve_kernel`` from the solution x0 at ``lengths0``.
 
-        r0 = r(x0) at ``lengths0`` and ``load_scale``, (lu, piv) the factors of R J C near x0.
+        r0 = r(x0) at ``lengths0`` and ``load_scale``, (lu, piv) the factors of R J C near x0;
+        ``predictor_cap``: the largest change of a coordinate of q the predictor may make.
         None unless the compiled kernels are in use.
         """
         if not self.compiled():
@@ -226,7 +227,7 @@ class StaticsProblem:
         outcome, evaluations, norm = _COMPILED.warm_solve_kernel(
             *self._compiled_args, self.tree is not None, float(load_scale), x0, r0, lengths0,
             lengths, lu, piv, self.row_scale, self.col_scale, tolerance, max_step,
-            max_iterations, refresh_ratio, guard, x, r, predicted)
+            float(predictor_cap), max_iterations, refresh_ratio, guard, x, r, predicted)
         return WarmRun(_OUTCOMES[outcome], evaluations, norm, x, r, predicted)
 
     def evaluate(

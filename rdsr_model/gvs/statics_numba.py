@@ -195,16 +195,17 @@ def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo,
                       stiffness, points, table, rows, width, path_scratch, path_rest, active,
                       path_lengths, path_jacobian, load, steps, vectors, with_loads, load_scale,
                       x0, r0, lengths0, lengths, lu, piv, row_scale, col_scale, tolerance,
-                      max_step, max_iterations, refresh_ratio, guard, x, r, predicted):
+                      max_step, predictor_cap, max_iterations, refresh_ratio, guard, x, r,
+                      predicted):
     """
     Solve r(x) = 0 at the command ``lengths`` from the solution x0 at ``lengths0``.
 
     r0 = r(x0) at lengths0 and (lu, piv) factor R J C near x0. The predictor x0 + dx, where
     (R J C) dx / C = -R (r0 shifted by the command change), then Broyden steps. Returns
     (outcome, residual evaluations, |R r|_inf) with x and r set to the last iterate and
-    ``predicted`` to the predictor; a step that does not decrease |R r|_inf is undone, and one
-    that changes a coordinate of q by more than ``max_step`` is not taken (a predictor that
-    would: none evaluated, x = x0).
+    ``predicted`` to the predictor; a step that does not decrease |R r|_inf is undone, one
+    that changes a coordinate of q by more than ``max_step`` is not taken, nor a predictor that
+    changes one by more than ``predictor_cap`` (then none is evaluated, and x = x0).
     """
     tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
     size, n, m = x0.size, stiffness.shape[0], active.size
@@ -219,7 +220,7 @@ def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo,
         x[i] = x0[i] + col_scale[i] * z[i]
         predicted[i] = x[i]
     for i in range(n):
-        if not abs(col_scale[i] * z[i]) <= max_step:     # not evaluated: x0 and r0 shifted
+        if not abs(col_scale[i] * z[i]) <= predictor_cap:   # not evaluated: x0, r0 shifted
             for k in range(size):
                 x[k] = x0[k]
                 r[k] = r0[k]
