@@ -716,7 +716,8 @@ class StaticsSolver:
         Correct a load step's prediction at load scale s in one compiled call.
 
         J at the prediction, then the Newton step and Broyden steps on it
-        (``StaticsProblem.warm_solve``), at most ``LOAD_STEP_ITERATIONS`` residuals. The run
+        (``StaticsProblem.warm_solve``), none longer than ``max_step`` (Python's would be
+        damped), at most ``LOAD_STEP_ITERATIONS`` residuals. The run
         converged, or ``STALE`` at the iterate where J wants refreshing (a step damped or
         contracting too little), for Python's Newton to go on from; None where that is to
         start from the prediction (not compiled, the time budget used up, J singular, a
@@ -732,7 +733,7 @@ class StaticsSolver:
             return None
         out = p.warm_solve(predicted, r, lengths, lengths, factor.lu, factor.piv, o.tolerance,
                            o.max_step, LOAD_STEP_ITERATIONS, WARM_CONTRACTION, BROYDEN_GUARD,
-                           load_scale=s)
+                           load_scale=s, predictor_cap=o.max_step)
         newton.iterations += out.evaluations
         if out.outcome == 'not finite' or not math.isfinite(out.norm):
             return None
