@@ -102,6 +102,21 @@ def load_before(revision: str):
     return sys.modules['rdsr_model.gvs._before_tip_load_estimation'].TipLoadEstimator
 
 
+def runs_here(cls, description, lengths, data) -> bool:
+    """
+    Tell whether an older estimator class runs on today's kernels (one estimate on paper).
+
+    Its modules call the compiled kernels with their own argument lists, which change when a
+    kernel does (the compiled Jacobian's came with its layout's ``strain_of``).
+    """
+    try:
+        cls(RobotModel(PAPER.apply(description)), HANGING).estimate(lengths, data)
+    except (TypeError, ValueError) as err:
+        print(f'(the older estimator failed: {err})')
+        return False
+    return True
+
+
 def streams(steps: int, seed: int):
     """Return the rod commands (steps, 6) and the tip forces (steps, 3), slowly moving."""
     rng = np.random.default_rng(seed)
@@ -190,13 +205,16 @@ def main() -> None:
     args = parser.parse_args()
     description = load_description(config_path('rdsr_two_module.yaml'))
     classes = {'now': TipLoadEstimator}
+    rods, forces = streams(args.steps, args.seed)
+    measured = measurements(description, rods, forces, args.seed)
     before = load_before(args.before) if args.before else None
-    if before is not None:
+    if before is not None and not runs_here(before, description, rods[0], measured[0]):
+        print(f'(git revision {args.before} does not run on today\'s kernels: no before / now '
+              'ratio)')
+    elif before is not None:
         classes = {'before': before, 'now': TipLoadEstimator}
     elif args.before:
         print(f'(git revision {args.before} not readable: no before / now ratio)')
-    rods, forces = streams(args.steps, args.seed)
-    measured = measurements(description, rods, forces, args.seed)
     report(run(description, classes, rods, forces, measured), args.steps)
 
 
