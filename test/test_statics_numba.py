@@ -48,23 +48,28 @@ def model_with(strains: str | None = None) -> RobotModel:
     return RobotModel(load_description(CONFIG / 'rdsr_two_module.yaml', overrides))
 
 
+def states_and_load_scales(problem: StaticsProblem, count: int, seed: int):
+    """Yield random states x (q ~ 0.3, forces ~ 5 N) with the load scales 1, 0.4 and 0."""
+    rng = np.random.default_rng(seed)
+    spread = np.concatenate([np.full(problem.dof, 0.3), np.full(problem.size - problem.dof, 5.0)])
+    for _ in range(count):
+        x = rng.normal(size=problem.size) * spread
+        for scale in (1.0, 0.4, 0.0):
+            yield x, scale
+
+
 @pytest.mark.parametrize('strains', [None, FULL])
 @pytest.mark.parametrize('scene', list(SCENES))
 def test_compiled_residual_matches_numpy(scene, strains):
     problem = StaticsProblem(model_with(strains), SCENES[scene])
-    rng = np.random.default_rng(3)
     lengths = problem.rest_lengths * 1.02
-    for _ in range(5):
-        x = rng.normal(size=problem.size) * np.concatenate(
-            [np.full(problem.dof, 0.3), np.full(problem.size - problem.dof, 5.0)])
-        for scale in (1.0, 0.4, 0.0):
-            compiled = problem.residual(x, lengths, scale)
-            reference = problem.assemble(x, lengths, scale, jacobian=False)[0]
-            assert np.abs(compiled - reference).max() <= 1e-12 * max(
-                1.0, np.abs(reference).max())
-            with kinematics.compiled_kernels(False):    # then the numpy assembly's own
-                assert np.array_equal(problem.residual(x, lengths, scale),
-                                      problem.assemble(x, lengths, scale, jacobian=False)[0])
+    for x, scale in states_and_load_scales(problem, 5, 3):
+        compiled = problem.residual(x, lengths, scale)
+        reference = problem.assemble(x, lengths, scale, jacobian=False)[0]
+        assert np.abs(compiled - reference).max() <= 1e-12 * max(1.0, np.abs(reference).max())
+        with kinematics.compiled_kernels(False):    # then the numpy assembly's own
+            assert np.array_equal(problem.residual(x, lengths, scale),
+                                  problem.assemble(x, lengths, scale, jacobian=False)[0])
 
 
 @pytest.mark.parametrize('strains', [None, FULL])
@@ -72,21 +77,17 @@ def test_compiled_residual_matches_numpy(scene, strains):
 def test_compiled_jacobian_matches_numpy(scene, strains):
     """The r and J of ``evaluate`` (one compiled call) against ``assemble``'s, entry by entry."""
     problem = StaticsProblem(model_with(strains), SCENES[scene])
-    rng = np.random.default_rng(8)
     lengths = problem.rest_lengths * 0.98
-    for _ in range(3):
-        x = rng.normal(size=problem.size) * np.concatenate(
-            [np.full(problem.dof, 0.3), np.full(problem.size - problem.dof, 5.0)])
-        for scale in (1.0, 0.4, 0.0):
-            r, jac = problem.evaluate(x, lengths, scale)
-            r_ref, jac_ref = problem.assemble(x, lengths, scale)
-            assert np.abs(r - r_ref).max() <= 1e-12 * max(1.0, np.abs(r_ref).max())
-            assert np.abs(jac - jac_ref).max() <= 1e-12 * np.abs(jac_ref).max()
-            assert np.array_equal(jac[problem.dof:, problem.dof:], jac_ref[problem.dof:,
-                                                                           problem.dof:])
-            if scale and problem.tree is not None and problem.active_index.size:
-                load_part = jac_ref - problem.assemble(x, lengths, 0.0)[1]
-                assert np.abs(load_part).max() > 1e3 * np.abs(jac - jac_ref).max()
+    n = problem.dof
+    for x, scale in states_and_load_scales(problem, 3, 8):
+        r, jac = problem.evaluate(x, lengths, scale)
+        r_ref, jac_ref = problem.assemble(x, lengths, scale)
+        assert np.abs(r - r_ref).max() <= 1e-12 * max(1.0, np.abs(r_ref).max())
+        assert np.abs(jac - jac_ref).max() <= 1e-12 * np.abs(jac_ref).max()
+        assert np.array_equal(jac[n:, n:], jac_ref[n:, n:])
+        if scale and problem.tree is not None and problem.active_index.size:
+            load_part = jac_ref - problem.assemble(x, lengths, 0.0)[1]
+            assert np.abs(load_part).max() > 1e3 * np.abs(jac - jac_ref).max()
 
 
 def test_compiled_residual_follows_a_new_tip_load():

@@ -684,21 +684,19 @@ class StaticsSolver:
         damped). None if not compiled or not converged (Python's Newton then runs).
         """
         p, o = self.problem, self.options
-        rest = self._rest_start(newton)
+        rest = self._rest_start(newton) if p.compiled() else None
         if rest is None:
             return None
         r0, factor = rest
         r = r0.copy()
         r[p.dof:] += p.rest_lengths - lengths
-        if p.scaled_norm(r) <= o.tolerance:     # the command is the rest lengths
-            return Run(reason=CONVERGED, x=np.zeros(p.size), norm=p.scaled_norm(r), residual=r,
-                       factor=factor)
+        norm = p.scaled_norm(r)
+        if norm <= o.tolerance:     # the command is the rest lengths
+            return Run(reason=CONVERGED, x=np.zeros(p.size), norm=norm, residual=r, factor=factor)
         out = p.warm_solve(np.zeros(p.size), r0, p.rest_lengths, lengths, factor.lu,
                            factor.piv, o.tolerance, o.max_step, o.max_iterations,
                            WARM_CONTRACTION, BROYDEN_GUARD, load_scale=0.0,
                            predictor_cap=o.max_step)
-        if out is None:
-            return None
         newton.iterations += out.evaluations
         if out.outcome != 'converged':
             return None
@@ -717,11 +715,10 @@ class StaticsSolver:
 
         J at the prediction, then the Newton step and Broyden steps on it
         (``StaticsProblem.warm_solve``), none longer than ``max_step`` (Python's would be
-        damped), at most ``LOAD_STEP_ITERATIONS`` residuals. The run
-        converged, or ``STALE`` at the iterate where J wants refreshing (a step damped or
-        contracting too little), for Python's Newton to go on from; None where that is to
-        start from the prediction (not compiled, the time budget used up, J singular, a
-        residual not finite).
+        damped), at most ``LOAD_STEP_ITERATIONS`` residuals. The run converged, or ``STALE`` at
+        the iterate where J wants refreshing (a step damped or contracting too little), for
+        Python's Newton to go on from; None where that is to start from the prediction (not
+        compiled, the time budget used up, J singular, a residual not finite).
         """
         p, o = self.problem, self.options
         if not p.compiled() or newton.expired():

@@ -192,7 +192,7 @@ class StaticsProblem:
         return x[: self.dof], forces
 
     def compiled(self) -> bool:
-        """Tell whether the residual and the warm solve run on the kernels of statics_numba."""
+        """Tell whether the residual, its Jacobian and warm solves run on the compiled kernels."""
         return self._compiled_args is not None and kinematics.using_compiled()
 
     def residual(self, x: np.ndarray, lengths: np.ndarray, load_scale: float = 1.0) -> np.ndarray:

@@ -116,28 +116,21 @@ def jacobian_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, c
     past the residual's), the rod paths' ``strain_of``, and buffers for the rod forces (all
     rods), d(B u)/dq and dQ_e/dq. dQ_e is linear in the loads: s dQ_e(F) = dQ_e(s F).
     """
+    tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
     n, size = stiffness.shape[0], x.size
+    # r without the loads; it leaves l, B and the paths' scratch of x for J.
+    _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
+              frame, stiffness, points, table, rows, width, path_scratch, path_rest, active,
+              path_lengths, path_jacobian, load, x, lengths, load_scale, False, r)
     for i in range(size):
         for j in range(size):
-            jac[i, j] = 0.0
-    for i in range(n):
-        acc = 0.0
-        for j in range(n):
-            acc += stiffness[i, j] * x[j]
-            jac[i, j] = stiffness[i, j]
-        r[i] = acc
+            jac[i, j] = stiffness[i, j] if i < n and j < n else 0.0
     if active.size:
-        path_lengths[:] = 0.0
-        path_jacobian[:] = 0.0
-        lengths_and_jacobian_kernel(x[:n], points, table, rows, width, path_scratch, path_rest,
-                                    path_lengths, path_jacobian)
         forces[:] = 0.0
         for i in range(active.size):
             k = active[i]
             forces[k] = x[n + i]
-            r[n + i] = path_lengths[k] - lengths[i]
             for j in range(n):
-                r[j] += x[n + i] * path_jacobian[k, j]
                 jac[j, n + i] = path_jacobian[k, j]
                 jac[n + i, j] = path_jacobian[k, j]
         hessian[:] = 0.0
