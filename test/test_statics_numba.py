@@ -14,6 +14,10 @@
 
 """The compiled residual and warm solve agree with the numpy assembly and the Python solver."""
 
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from scipy.linalg.lapack import dgetrf, dgetrs
@@ -280,3 +284,41 @@ def test_a_predictor_longer_than_its_cap_is_not_taken():
     np.testing.assert_array_equal(out.x, warm.x)
     np.testing.assert_allclose(out.r, problem.assemble(warm.x, far)[0], rtol=0, atol=1e-12)
     assert np.max(np.abs(out.predicted - warm.x)[:problem.dof]) > 1e-3
+
+
+BITS = """
+import hashlib
+import numpy as np
+from rdsr_model.gvs.description import load_description
+from rdsr_model.gvs.kinematics import generalized_load
+from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs.scene import Scene
+from rdsr_model.gvs.solver import StaticsSolver
+from rdsr_model.gvs.statics import StaticsProblem
+from rdsr_model.resources import config_path
+model = RobotModel(load_description(config_path('rdsr_two_module.yaml')))
+problem = StaticsProblem(model, Scene(gravity=[9.81, 0, 0], tip_wrench=[1.9, 0, 0, 0, 0, 0]))
+x = np.random.default_rng(0).normal(size=problem.size) * 0.2
+lengths = problem.rest_lengths
+solver = StaticsSolver(problem)
+first = solver.solve(lengths * 1.01)
+arrays = [problem.evaluate(x, lengths)[1], problem.residual(x, lengths),
+          generalized_load(problem.tree, x[:problem.dof], model.base, problem.dead,
+                           problem.follower, True)[1],
+          first.x, solver.solve(lengths * 1.012, first).x]
+print(' '.join(hashlib.sha1(a.tobytes()).hexdigest() for a in arrays))
+"""
+
+
+def test_a_fresh_compile_and_a_cache_load_compute_the_same_bits(tmp_path):
+    """
+    The kernels a process compiles and those the next loads from numba's cache agree exactly.
+
+    The Jacobian first, as the compiled Jacobian's callees were compiled for it (with LLVM's
+    ``reassoc``, the cached load kernel then rounded differently: ``gvs/fastmath.py``).
+    """
+    env = dict(os.environ, NUMBA_CACHE_DIR=str(tmp_path))
+    fresh, cached = (subprocess.run([sys.executable, '-c', BITS], env=env, capture_output=True,
+                                    text=True, check=True).stdout.split() for _ in range(2))
+    assert len(fresh) == 5 and fresh == cached
+    assert any(tmp_path.rglob('*.nbi')), 'the second process had a cache to load'

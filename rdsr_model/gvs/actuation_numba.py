@@ -48,15 +48,17 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from .fastmath import FASTMATH
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _row(table, p, r, width, used):
     """Return row r of the point's A, on its link's columns (a view)."""
     start = 1 + r * width
     return table[p, start:start + used]
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _tangent(q, table, p, lo, used, rows, width, scratch):
     """Set scratch[p] to |v| and t = v / |v|, v = A q + v*; return |v| - 1."""
     q_link = q[lo:lo + used]        # views: the loops index from 0, vectorised
@@ -76,7 +78,7 @@ def _tangent(q, table, p, lo, used, rows, width, scratch):
     return excess / (norm + 1.0)
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def lengths_kernel(q, points, table, rows, width, scratch, rest, lengths):
     """Set ``lengths`` (npaths,) to rest + the integrals of |v| - 1; fill ``scratch``."""
     for p in range(points.shape[0]):
@@ -85,7 +87,7 @@ def lengths_kernel(q, points, table, rows, width, scratch, rest, lengths):
     lengths += rest                 # last: the small sums rounded once
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def lengths_and_jacobian_kernel(q, points, table, rows, width, scratch, rest, lengths,
                                 jacobian):
     """Set ``lengths`` as ``lengths_kernel`` does; add the integrals of A^T t to ``jacobian``."""
@@ -102,7 +104,7 @@ def lengths_and_jacobian_kernel(q, points, table, rows, width, scratch, rest, le
     lengths += rest
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _normal_pair(t0, t1, t2):
     """Return e1, e2 (6 numbers) with e1, e2, t orthonormal (t a unit 3-vector)."""
     # e1 = t x (the axis t is least along), normalised; e2 = t x e1
@@ -118,7 +120,7 @@ def _normal_pair(t0, t1, t2):
     return x0, x1, x2, t1 * x2 - t2 * x1, t2 * x0 - t0 * x2, t0 * x1 - t1 * x0
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _add_outer(strain, s, c, d0, d1, d2, e0, e1, e2):
     """Add c s s^T to ``strain`` (6, 6), s = S^T e = (d x e, e); s (6,) is scratch."""
     s[0], s[1], s[2] = d1 * e2 - d2 * e1, d2 * e0 - d0 * e2, d0 * e1 - d1 * e0
@@ -129,7 +131,7 @@ def _add_outer(strain, s, c, d0, d1, d2, e0, e1, e2):
             strain[a, b] += ca * s[b]
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def force_hessian_kernel(forces, points, table, rows, width, scratch, strain_of, hessian):
     """Add sum_k u_k d^2 l_k / dq^2 to ``hessian`` (n, n), from ``scratch``."""
     if rows == 1:

@@ -37,6 +37,7 @@ from collections import namedtuple
 import numpy as np
 from numba import njit
 
+from .fastmath import FASTMATH
 from ..maths.lie import _EXP_SERIES, _TANGENT_SERIES, SERIES_THRESHOLD
 
 _TANGENT = np.ascontiguousarray(_TANGENT_SERIES)
@@ -47,7 +48,7 @@ Workspace = namedtuple(
     'Workspace', 'poses ad_inv coef vec6 wide ad_powers small frame scratch cross reach')
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _series(table, row, t2):
     acc = 0.0
     for k in range(table.shape[1] - 1, -1, -1):
@@ -55,7 +56,7 @@ def _series(table, row, t2):
     return acc
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _tangent_coefficients(theta, c, d):
     c[0] = 1.0
     d[0] = 0.0
@@ -78,7 +79,7 @@ def _tangent_coefficients(theta, c, d):
     d[2] = t2 * d[4]
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _gemv(out, a, x, alpha, transpose_a):
     """Add alpha * op(a) @ x to out."""
     if transpose_a:
@@ -94,7 +95,7 @@ def _gemv(out, a, x, alpha, transpose_a):
             out[i] += alpha * acc
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _exp(xi, g):
     """
     Set g = exp(xi^) (4, 4), written out (Rodrigues).
@@ -130,7 +131,7 @@ def _exp(xi, g):
     g[3, 3] = 1.0
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _adjoint_inverse(g, out):
     """Set out = Ad_g^-1 = [[R^T, 0], [-R^T p~, R^T]] (6, 6), written out."""
     p0, p1, p2 = g[0, 3], g[1, 3], g[2, 3]
@@ -146,7 +147,7 @@ def _adjoint_inverse(g, out):
         out[3 + i, 2] = -(r0 * p1 - r1 * p0)
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _compose(poses, s, parent, g):
     """Set poses[s] = poses[parent] @ g for rigid transforms (last rows 0 0 0 1)."""
     for i in range(3):
@@ -160,7 +161,7 @@ def _compose(poses, s, parent, g):
     poses[s, 3, 3] = 1.0
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _cross_into(out, r, a, b0, x, c, alpha):
     """out[r:r+3, c] += alpha * a[b0:b0+3] x x[:, c] for one column c (x rows 0..2 of a view)."""
     out[r, c] += alpha * (a[b0 + 1] * x[2, c] - a[b0 + 2] * x[1, c])
@@ -168,7 +169,7 @@ def _cross_into(out, r, a, b0, x, c, alpha):
     out[r + 2, c] += alpha * (a[b0] * x[1, c] - a[b0 + 1] * x[0, c])
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _coad_apply(out, wrench, x, alpha):
     """Add alpha * M(W) @ x to out, M(W) = [[m~, f~], [f~, 0]] (ad_v^T W = M(W) v)."""
     top = x[:3]
@@ -179,7 +180,7 @@ def _coad_apply(out, wrench, x, alpha):
         _cross_into(out, 3, wrench, 3, top, c, alpha)
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _ad_transpose_vector(out, xi, y):
     """Set out = ad_xi^T y = [y1 x w + y2 x v; y2 x w]."""
     w0, w1, w2, v0, v1, v2 = xi[0], xi[1], xi[2], xi[3], xi[4], xi[5]
@@ -191,7 +192,7 @@ def _ad_transpose_vector(out, xi, y):
     out[5] = y[3] * w1 - y[4] * w0
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _ad_into(out, x, y, alpha):
     """Add alpha * ad_x y to out (6,): ad_x y = (w_x x w_y, v_x x w_y + w_x x v_y)."""
     out[0] += alpha * (x[1] * y[2] - x[2] * y[1])
@@ -202,7 +203,7 @@ def _ad_into(out, x, y, alpha):
     out[5] += alpha * (x[3] * y[1] - x[4] * y[0] + x[0] * y[4] - x[1] * y[3])
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _zanna_step(tree, s, q, xi1, xi2, omega):
     """Set xi1, xi2 (strains at the two collocation points) and Omega_s of step s (Zanna)."""
     phi1, phi2, rest = tree.phi1[s], tree.phi2[s], tree.rest[s]
@@ -242,7 +243,7 @@ def workspace(stations: int, n: int) -> Workspace:
 SMALL_ROWS = 6      # six-vectors of scratch: the load's 5, or its Jacobian's 6
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _d_omega(tree, s, xi1, xi2, out):
     """
     Set columns lo:hi of out (6, n) to dOmega_s/dq (Zanna).
@@ -269,7 +270,7 @@ def _d_omega(tree, s, xi1, xi2, out):
                           - (y[3] * a1 - y[4] * a0 + y[0] * a4 - y[1] * a3))
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def station_poses_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, q,
                          base):
     """Return the pose g_s at every station (eq. 4), without Jacobians."""
@@ -288,7 +289,7 @@ def station_poses_kernel(parent, phi1, phi2, half_length, commutator, rest, col_
     return poses
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def _forward(tree, q, base, want_jacobian, poses, omega, xis, d_omega, ad_inv, coef, ad_powers,
              s_vec, g):
     """
@@ -333,7 +334,7 @@ def _forward(tree, q, base, want_jacobian, poses, omega, xis, d_omega, ad_inv, c
                 s_vec[s, i, j] = acc
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def _subtree_wrenches(tree, poses, ad_inv, dead, follower, dead_body, wrench):
     """
     Set W_s, the wrench of the subtree below s in s's frame, and F_dead in body axes.
@@ -360,7 +361,7 @@ def _subtree_wrenches(tree, poses, ad_inv, dead, follower, dead_body, wrench):
             wrench[p, i] += acc
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def _load_without_jacobian(tree, omega, xis, coef_c, wrench, load, small):
     """
     Q_e = sum_s dOmega_s^T y_s, y_s = T_s^T W_s = sum_m c_m (ad_Omega^T)^m W_s (eq. 15).
@@ -397,7 +398,7 @@ def _load_without_jacobian(tree, omega, xis, coef_c, wrench, load, small):
             load[j] += acc
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _apply6(out, a, b, transpose_a, c0, c1):
     """Add op(a) @ b to out in columns c0:c1, a (6, 6), op(a) = a or a^T; b, out (6, n)."""
     for j in range(c0, c1):
@@ -411,7 +412,7 @@ def _apply6(out, a, b, transpose_a, c0, c1):
                               + a[i, 4] * y4 + a[i, 5] * y5)
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def _body_jacobians(tree, ad_inv, s_vec, jac, reach):
     """
     Set J_s = Ad_{exp(-Omega_s)} J_parent + S_s, and reach_s.
@@ -429,7 +430,7 @@ def _body_jacobians(tree, ad_inv, s_vec, jac, reach):
         _apply6(jac[s], ad_inv[s], jac[p], False, 0, reach[p])
 
 
-@njit(cache=True, fastmath=True, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _is_zero(v):
     for x in v:
         if x != 0.0:
@@ -437,7 +438,7 @@ def _is_zero(v):
     return True
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def _subtree_wrench_derivatives(tree, ad_inv, s_vec, jac, reach, dead, dead_body, wrench,
                                 d_wrench, moved):
     """
@@ -461,7 +462,7 @@ def _subtree_wrench_derivatives(tree, ad_inv, s_vec, jac, reach, dead, dead_body
         _apply6(d_wrench[tree.parent[s]], ad_inv[s], moved, True, 0, moved.shape[1])
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, lo, hi, out):
     """
     Set out[:, :hi - lo] = d(W^T T(Omega) dOmega_j)/dOmega for each column j of step s.
@@ -503,7 +504,7 @@ def _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, lo, h
         out[3, j], out[4, j], out[5, j] = g3, g4, g5
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def _load_jacobian(tree, omega, d_omega, coef_c, coef_d, ad_powers, s_vec, wrench, d_wrench,
                    d_load, scratch, cross, small):
     """
@@ -565,7 +566,7 @@ def _load_jacobian(tree, omega, d_omega, coef_c, coef_d, ad_powers, s_vec, wrenc
                     d_load[lo + a, lo + b] += cross[a, b] + cross[b, a]
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def load_only(tree, q, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
               frame, load):
     """Set ``load`` to Q_e (eq. 15) alone; ``tree`` a :data:`StationArrays`, the rest work."""
@@ -576,7 +577,7 @@ def load_only(tree, q, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad
     _load_without_jacobian(tree, omega, xis, coef[0], wrench, load, small)
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def generalized_load_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi,
                             q, base, dead, follower, want_jacobian, poses, ad_inv, coef, vec6,
                             wide, ad_powers, small, frame, scratch, cross, reach, load, d_load):
@@ -607,7 +608,7 @@ def generalized_load_kernel(parent, phi1, phi2, half_length, commutator, rest, c
                    d_load, scratch, cross, small)
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def generalized_loads_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi,
                              q, base, dead, follower, poses, ad_inv, coef, vec6, wide,
                              ad_powers, small, frame, loads):
@@ -626,7 +627,7 @@ def generalized_loads_kernel(parent, phi1, phi2, half_length, commutator, rest, 
         _load_without_jacobian(tree, omega, xis, coef[0], wrench, loads[k], small)
 
 
-@njit(cache=True, fastmath=True, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def station_jacobians_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi,
                              q, base, poses, ad_inv, coef, vec6, wide, ad_powers, frame, reach,
                              jac):

@@ -39,11 +39,10 @@ import numpy as np
 from numba import njit
 
 from .actuation_numba import force_hessian_kernel, lengths_and_jacobian_kernel
+from .fastmath import FASTMATH
 from .kinematics_numba import generalized_load_kernel, load_only, StationArrays
 
 CONVERGED, GAVE_UP, NOT_FINITE = 0, 1, 2     # warm_solve_kernel's outcomes
-# fastmath without the no-nan and no-inf assumptions: the solve must see a non-finite residual.
-FAST = {'nsz', 'arcp', 'contract', 'afn', 'reassoc'}
 WARM_STEPS = 40     # the most Broyden steps the compiled warm solve takes
 
 
@@ -57,7 +56,7 @@ def solver_workspace(rods: int, n: int, size: int) -> tuple[np.ndarray, ...]:
             np.zeros((3, size)))
 
 
-@njit(cache=True, fastmath=FAST, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
               frame, stiffness, points, table, rows, width, path_scratch, rest, active,
               path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads, r):
@@ -85,7 +84,7 @@ def _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_po
             r[i] -= load_scale * load[i]
 
 
-@njit(cache=True, fastmath=FAST, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def residual_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, base,
                     dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
                     stiffness, points, table, rows, width, path_scratch, path_rest, active,
@@ -102,7 +101,7 @@ def residual_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, c
               path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads, r)
 
 
-@njit(cache=True, fastmath=FAST, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def jacobian_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, base,
                     dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
                     stiffness, points, table, rows, width, path_scratch, path_rest, active,
@@ -150,7 +149,7 @@ def jacobian_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, c
                 jac[i, j] -= load_scale * d_load[i, j]
 
 
-@njit(cache=True, fastmath=FAST, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _lu_solve(lu, piv, b):
     """Solve (P L U) y = b in place, from LAPACK's getrf factors (0-based pivots)."""
     m = b.size
@@ -170,7 +169,7 @@ def _lu_solve(lu, piv, b):
         b[i] = acc / lu[i, i]
 
 
-@njit(cache=True, fastmath=FAST, error_model='numpy', inline='always')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _scaled_norm(r, row_scale):
     """Return |R r|_inf; nan if any entry is."""
     out = 0.0
@@ -182,7 +181,7 @@ def _scaled_norm(r, row_scale):
     return out
 
 
-@njit(cache=True, fastmath=FAST, error_model='numpy')
+@njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, base,
                       dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
                       stiffness, points, table, rows, width, path_scratch, path_rest, active,
