@@ -20,9 +20,11 @@ for each specialisation and compile context of a kernel, and the code numba cach
 code it had run: the load Jacobian loaded from the cache differed, in its last bits, from the
 one compiled in the process that wrote the cache, so an answer depended on which process had
 compiled the kernels (a batch job on a fresh machine against the same command run by hand).
-No ``nnan`` or ``ninf`` either: the solves must see a non-finite residual. What is left costs
-nothing measurable against ``fastmath=True`` (residual 13.5 against 12.9 us, Jacobian 58.8
-against 58.7 us, 18 DOF); ``test_statics_numba`` compares a fresh compile with a cache load.
+No ``nnan`` or ``ninf`` either: the solves must see a non-finite residual. Against the same
+flags with ``reassoc`` (A/B, one session, two runs each): the same on the paper's strains
+(residual 13.1 us, Jacobian 58 us, warm solve 85 against 84 us), about 5 % on the richer ones
+(44 DOF: residual 20.5 against 19.1 us, warm solve 180 against 171 us). ``test_statics_numba``
+compares a fresh compile with a cache load.
 """
 
 FASTMATH = {'nsz', 'arcp', 'contract', 'afn'}
