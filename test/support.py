@@ -63,3 +63,10 @@ def message_numbers(msg) -> list[float]:
 
     walk(msg)
     return out
+
+
+def bending_walk(start: np.ndarray, steps: int, seed: int = 1) -> np.ndarray:
+    """Return rod-length commands from ``start``, each rod moving 1 mm a step, within 20 mm."""
+    rng = np.random.default_rng(seed)
+    walk = np.cumsum(rng.choice([-1e-3, 1e-3], size=(steps, start.size)), axis=0)
+    return start + 0.02 * np.tanh(walk / 0.02)

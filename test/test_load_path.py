@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The load path of cold solves: a snap-through passed by arc length, and the hard case kept."""
+"""Paths of solves: a snap-through on the load path, the hard case, a command step over a fold."""
 
 import functools
 
@@ -25,10 +25,12 @@ from rdsr_model.gvs.description import load_description, with_discretization
 from rdsr_model.gvs.model import RobotModel
 from rdsr_model.gvs.sampling import ShapeSampler
 from rdsr_model.gvs.scene import Scene
-from rdsr_model.gvs.solver import LIMIT_POINT, Newton, SolverOptions, StaticsSolver
+from rdsr_model.gvs.solver import _Path, LIMIT_POINT, Newton, SolverOptions, StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
+from rdsr_model.gvs.strain_presets import LADDER
+from rdsr_model.gvs.strain_selection import StrainSelector
 from rdsr_model.maths.units import GRAM_FORCE
-from support import CONFIG
+from support import bending_walk, CONFIG
 
 EVERY_STRAIN = {'torsion': 3, 'bend_y': 5, 'bend_z': 5, 'stretch': 3, 'shear_y': 3, 'shear_z': 3}
 C_COMMAND = np.array([160, 145, 160, 290, 290, 320]) / 1000
@@ -91,6 +93,32 @@ def sweep(problem, lengths, x, s, end, ds=0.01):
         else:
             break
     return x, s
+
+
+def trace_command(problem, x, start, end, dt=0.01):
+    """
+    Follow the command from ``start`` (x solved there) toward ``end``, the loads held.
+
+    A natural-parameter trace as ``sweep``'s, in t along the straight command path. Return the
+    last state (x, t): at t = 1, or within ``FINEST`` of the fold where the branch ends.
+    """
+    newton = Newton(problem, SolverOptions(max_iterations=12))
+    rate = np.zeros(problem.size)
+    rate[problem.dof:] = start - end
+    t, step = 0.0, dt
+    while t < 1.0:
+        target = min(1.0, t + step)
+        lengths = start + target * (end - start)
+        predicted = x + (target - t) * np.linalg.solve(
+            problem.evaluate(x, start + t * (end - start))[1], -rate)
+        run = newton.run(predicted, lengths, 1.0)
+        if run.converged and np.linalg.norm(tip(problem, run.x) - tip(problem, predicted)) < JUMP:
+            x, t, step = run.x, target, min(dt, 2 * step)
+        elif step > FINEST:
+            step /= 4
+        else:
+            break
+    return x, t
 
 
 def relax(problem, lengths, x, s):
@@ -166,6 +194,64 @@ def test_the_hard_case_keeps_its_answer(every_strain):
     assert stability(problem, result.x, C_COMMAND, result.jacobian).stable
     newton = Newton(problem, SolverOptions())
     unloaded = newton.run(np.zeros(problem.size), C_COMMAND, 0.0)
-    arc, _ = solver._pass_limit_points(newton, unloaded, C_COMMAND, 0.0, 0.05)
+    arc, _ = solver._pass_limit_points(newton, unloaded, _Path(C_COMMAND, C_COMMAND, 0.0, 1.0),
+                                       0.0, 0.05)
     assert arc.converged and arc.limit_points == ()
     assert np.linalg.norm(tip(problem, arc.x) - tip(problem, result.x)) < 1e-9
+
+
+@pytest.fixture(scope='module')
+def command_fold():
+    """
+    Return an answer and the next command, 1 mm on, whose step crosses a fold of its branch.
+
+    The two-module robot without gravity, 200 gf along its base axis, solved with ``auto``
+    along a bending walk (the callback benchmark's): after 55 commands it is on medium's strains
+    (44 DOF), on a branch that ends within the next step.
+    """
+    description = load_description(CONFIG / 'rdsr_two_module.yaml')
+    model = RobotModel(description)
+    start = arc_rod_lengths(model, [(0.160, np.deg2rad(25.0), 0.4),
+                                    (0.160, np.deg2rad(15.0), -0.3)])
+    commands = bending_walk(start, 56)
+    selector = StrainSelector(description, Scene(), SolverOptions(), LADDER)
+    wrench = np.array([200 * GRAM_FORCE, 0, 0, 0, 0, 0])
+    previous = None
+    for lengths in commands[:-1]:
+        previous = selector.solve(lengths, 'base', wrench, previous).result.require()
+    assert previous.problem.dof == 44
+    return previous, commands[-1]
+
+
+def test_a_command_step_over_a_fold_lands_where_the_robot_comes_to_rest(command_fold):
+    """
+    The warm solve reports where its branch ends, and answers where the robot snaps to.
+
+    Reference: a natural-parameter trace of the command from the last answer until its branch
+    ends (there the stiffness vanishes), then overdamped motion at the command from the last
+    state on the branch.
+    """
+    previous, command = command_fold
+    problem = previous.problem
+    result = StaticsSolver(problem).solve(command, previous).require()
+    before, t_fold = trace_command(problem, previous.x, previous.lengths, command)
+    assert 0.5 < t_fold < 1.0
+    assert t_fold - 2 * 0.5 ** SolverOptions().continuation_depth < result.branch_end <= t_fold
+    at_fold = previous.lengths + t_fold * (command - previous.lengths)
+    assert stability(problem, before, at_fold, None).min_eigenvalue < 0.03
+    snapped = relax(problem, command, before, 1.0)
+    assert np.linalg.norm(tip(problem, snapped) - tip(problem, before)) > 0.01
+    assert np.linalg.norm(tip(problem, result.x) - tip(problem, snapped)) < 1e-9
+    assert stability(problem, result.x, command, None).stable
+    assert result.limit_points == ()
+
+
+def test_a_command_step_on_its_branch_reports_no_end(command_fold):
+    """Half the step stays on the branch: no end, and the answer is the branch's."""
+    previous, command = command_fold
+    problem = previous.problem
+    half = 0.5 * (previous.lengths + command)
+    result = StaticsSolver(problem).solve(half, previous).require()
+    on_branch, t = trace_command(problem, previous.x, previous.lengths, half)
+    assert t == 1.0 and result.branch_end is None
+    assert np.linalg.norm(tip(problem, result.x) - tip(problem, on_branch)) < 1e-9

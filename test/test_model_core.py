@@ -20,7 +20,7 @@ import sys
 
 import numpy as np
 import pytest
-from support import message_numbers, NON_FINITE_WORD
+from support import bending_walk, message_numbers, NON_FINITE_WORD
 from rosbags.typesys import Stores, get_typestore
 
 from rdsr_model.cores import messages as msgs
@@ -29,11 +29,14 @@ from rdsr_model.cores.model_core import ModelCore
 from rdsr_model.cores.parameters import MODEL_PARAMETERS
 from rdsr_model.gvs import checks
 from rdsr_model.gvs.checks import stability
+from rdsr_model.gvs.configurations import arc_rod_lengths
 from rdsr_model.gvs.sampling import ShapeSampler
+from rdsr_model.maths.units import GRAM_FORCE
 
 F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
 RODS = [f'rod_{i}' for i in range(1, 7)]
 S = [0.150, 0.160, 0.180, 0.310, 0.310, 0.340]
+UNREACHABLE = [0.32, 0.09, 0.09, 0.66, 0.17, 0.17]  # no branch from rest reaches it
 
 
 class Recorder:
@@ -132,9 +135,29 @@ def test_solver_failure_publishes_no_shape(core):
     core, out = core
     assert core.set_parameters({'max_iterations': 1, 'warm_start': False}) == (True, '')
     out.items.clear()
-    assert not core.on_rod_lengths(command(1, [0.120, 0.190, 0.190, 0.290, 0.360, 0.360]))
+    assert not core.on_rod_lengths(command(1, UNREACHABLE))
     assert out.topics() == ['/diagnostics']
     assert 'solver failed' in out.status()[1]
+
+
+def test_a_snap_through_is_answered_and_flagged():
+    """
+    A command step across a fold of the last answer's branch is answered, with a warning.
+
+    The defaults (``auto``, no gravity), 200 gf along the base axis, a bending walk whose 56th
+    command crosses a fold (test_load_path checks where the robot lands).
+    """
+    out = Recorder()
+    core = ModelCore(F, out, {'diagnostics_period': 0.0, 'solve_time_budget': 0.0})
+    start = arc_rod_lengths(core.estimator.model, [(0.160, np.deg2rad(25.0), 0.4),
+                                                   (0.160, np.deg2rad(15.0), -0.3)])
+    assert core.on_tip_wrench(msgs.wrench_stamped(F, 10**9, 'base_link',
+                                                  [200 * GRAM_FORCE, 0, 0, 0, 0, 0]))
+    for k, lengths in enumerate(bending_walk(start, 56)):
+        assert core.on_rod_lengths(command(10**9 + 2_000_000 * k, lengths))
+        level, message, _ = out.status()
+        assert ('snap-through' in message) == (k == 55), (k, message)
+    assert level == msgs.WARN and 'branch ends at 0.859 of this command step' in message
 
 
 def test_loads_frames_and_staleness(core):
@@ -339,7 +362,7 @@ def test_diagnostic_values_never_read_inf_or_nan(core):
     core, out = core
     assert core.set_parameters({'max_iterations': 1, 'warm_start': False}) == (True, '')
     inputs = [
-        command(1, [0.120, 0.190, 0.190, 0.290, 0.360, 0.360]),
+        command(1, UNREACHABLE),
         command(2, S[:2] + [np.nan] + S[3:]),
         command(3, S[:2] + [-np.inf] + S[3:]),
         command(4, [0.08, 0.32, 0.32, 0.165, 0.66, 0.66]),

@@ -427,7 +427,7 @@ if INNER:
             lengths[4] = 5.0
         if case == 'solver_failure':
             model.core.set_parameters({'max_iterations': 1, 'warm_start': False})
-            lengths = [0.120, 0.190, 0.190, 0.290, 0.360, 0.360]
+            lengths = [0.32, 0.09, 0.09, 0.66, 0.17, 0.17]   # no branch from rest reaches it
         msg = msg or command(time.time_ns(), lengths, names)
         probe.clear()
         probe.rods.publish(msg)

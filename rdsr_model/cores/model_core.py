@@ -278,6 +278,10 @@ class ModelCore:
         if check is not None and not check.stable:
             concerns.insert(0, f'unstable equilibrium (smallest scaled stiffness eigenvalue '
                                f'{check.min_eigenvalue:.3g})')
+        if result.branch_end is not None:
+            concerns.insert(0, f"snap-through: the last answer's branch ends at "
+                               f'{result.branch_end:.3g} of this command step; answered on the '
+                               'branch of the unloaded state')
         if load_state == 'stale':
             concerns.insert(0, 'tip load stale, solved without it')
         # Still published: the model's answer, flagged where it is past its limits.

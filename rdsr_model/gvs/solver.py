@@ -55,23 +55,31 @@ corrector, Newton's step and Broyden steps on J at the tangent predictor. Where
 one gives up, the Python solver goes on (the unloaded stage from rest, a
 corrector from its last iterate, under the same caps).
 
-One solve (``StaticsSolver.solve``) tries these starts in turn:
+One solve (``StaticsSolver.solve``) follows a path from a solved state to the
+command, on that state's branch (``_follow``): a straight path in the command and
+the load scale s, t from 0 to 1. Each step predicts along the tangent dx/dt =
+-J^-1 dr/dt, and its corrector must converge within ``LOAD_STEP_ITERATIONS``
+and stay within ``LOAD_STEP_DRIFT`` of the prediction (a longer way means
+another branch); a step that fails halves, an easy one lets the next double. A
+step that cannot be made smaller than 2^-``continuation_depth`` is a limit
+point: the path is then followed by pseudo-arclength continuation in (x, t)
+past the folds (``_pass_limit_points``), and the result lists the fractions of
+the path at which t turned back; a fold the arc steps cannot pass either is
+reported. The starts, in turn:
 
-1. the tangent predictor: from a converged result of this same problem (same
-   load version), x + dx with its factorisation and r shifted by the command
-   change; no evaluation; then chord and Broyden steps on that factorisation;
-2. that result's x, itself;
-3. the straight, unloaded state; cold solves first meet the command at s = 0,
-   then follow the loads from s = 0 to 1 on that equilibrium's branch
-   (``_follow_load``: tangent predictor, a corrector that must stay close to it,
-   adaptive steps), so a cold solve returns the equilibrium connected to the
-   unloaded state. A step that cannot be made small enough is a limit point: the
-   path is then followed by pseudo-arclength continuation in (x, s) past the folds
-   (``_pass_limit_points``), and the result lists the load fractions at which s
-   turned back; a fold the arc steps cannot pass either is reported.
-
-A failed run from a solved state (l0, s0) is followed by continuation: the
-step to (l_cmd, 1) is halved, at most ``continuation_depth`` times.
+1. a converged result of this same problem (same load version): the command
+   path from it, with the load held. Its first step is the warm start above: the
+   tangent predictor on the kept factorisation, then chord and Broyden steps (the
+   compiled call, and Python's Newton from where it gave up). Where the branch
+   ends within the step (a fold in the command: the robot snaps through), the arc
+   steps pass the fold and land on the branch beyond it, where a quasi-static
+   command takes the robot. After a load change, that result's x is first solved
+   at its own command under the new loads;
+2. the straight, unloaded state: cold solves first meet the command at s = 0,
+   then follow the loads from s = 0 to 1 on that equilibrium's branch (the load
+   path), so a cold solve returns the equilibrium connected to the unloaded
+   state. Where the unloaded stage fails, the path from rest to the command at
+   the full load.
 """
 
 from __future__ import annotations
@@ -97,9 +105,9 @@ CONVERGED = 'converged'
 STALLED = 'line search failed to reduce the residual'
 NOT_FINITE = 'non-finite residual'
 SINGULAR = 'singular Jacobian'
-CONTINUATION_EXHAUSTED = 'continuation exhausted'
 STALE = 'the factorisation wants refreshing'
-LIMIT_POINT = 'limit point: the load path turns back (snap-through)'
+LIMIT_POINT = 'limit point: the path turns back (snap-through)'
+BRANCH_ENDS = 'the branch ends (a fold, or a command it cannot meet)'
 LOAD_STEP_ITERATIONS = 8  # a corrector that needs more has likely left the branch
 LOAD_STEP_DRIFT = 0.5  # largest coordinate change from the prediction on one load step
 LOAD_STEP_EASY = 3  # a step this easy lets the next one double
@@ -184,25 +192,60 @@ def _solve(matrix: np.ndarray, rhs: np.ndarray) -> np.ndarray | None:
     return dgetrs(lu, piv, rhs)[0]
 
 
-def _fold_load(before: np.ndarray, after: np.ndarray, rate_before: float,
-               rate_after: float) -> float:
+def _fold(before: np.ndarray, after: np.ndarray, rate_before: float, rate_after: float
+          ) -> float:
     """
-    Return the load scale at the fold between two path points z = (y, s).
+    Return the path parameter at the fold between two path points z = (y, t).
 
-    s along the step is the cubic Hermite interpolant of s and ds/da (the tangents' s
-    components) over the chord; the fold is its extremum, where ds/da changes sign.
+    t along the step is the cubic Hermite interpolant of t and dt/da (the tangents' t
+    components) over the chord; the fold is its extremum, where dt/da changes sign.
     """
-    s0, s1, chord = before[-1], after[-1], float(np.linalg.norm(after - before))
-    d0, d1 = chord * rate_before, chord * rate_after  # ds/dtau, tau = a / chord in [0, 1]
+    t0, t1, chord = before[-1], after[-1], float(np.linalg.norm(after - before))
+    d0, d1 = chord * rate_before, chord * rate_after  # dt/dtau, tau = a / chord in [0, 1]
     # d/dtau of the Hermite cubic: a tau^2 + b tau + c.
-    roots = np.roots([6.0 * (s0 - s1) + 3.0 * (d0 + d1), -6.0 * (s0 - s1) - 4.0 * d0 - 2.0 * d1,
+    roots = np.roots([6.0 * (t0 - t1) + 3.0 * (d0 + d1), -6.0 * (t0 - t1) - 4.0 * d0 - 2.0 * d1,
                       d0])
     # d0, d1 have opposite signs: one root in [0, 1]; take the one nearest it.
     tau = float(np.clip(min(roots, key=lambda r: abs(r - np.clip(r.real, 0.0, 1.0))).real,
                         0.0, 1.0))
     h00, h10 = 2 * tau**3 - 3 * tau**2 + 1, tau**3 - 2 * tau**2 + tau
     h01, h11 = -2 * tau**3 + 3 * tau**2, tau**3 - tau**2
-    return float(h00 * s0 + h10 * d0 + h01 * s1 + h11 * d1)
+    return float(h00 * t0 + h10 * d0 + h01 * t1 + h11 * d1)
+
+
+class _Path(NamedTuple):
+    """
+    The straight path from (lengths0, s0) to (lengths1, s1), at t in [0, 1].
+
+    A cold solve's load path holds the command and scales the loads from 0 to 1; a warm
+    solve's command path holds the loads and moves the command.
+    """
+
+    lengths0: np.ndarray
+    lengths1: np.ndarray
+    s0: float
+    s1: float
+
+    def at(self, t: float) -> tuple[np.ndarray, float]:
+        """Return the command and the load scale at t (exactly the end's at t = 1)."""
+        if t == 1.0:
+            return self.lengths1, self.s1
+        return (self.lengths0 + t * (self.lengths1 - self.lengths0),
+                self.s0 + t * (self.s1 - self.s0))
+
+    def rate(self, problem: StaticsProblem, x: np.ndarray) -> np.ndarray:
+        """Return dr/dt at x: (s1 - s0) dr/ds, and -(lengths1 - lengths0) on the length rows."""
+        rate = ((self.s1 - self.s0) * problem.load_rate(x) if self.s1 != self.s0
+                else np.zeros(problem.size))
+        rate[problem.dof:] -= self.lengths1 - self.lengths0
+        return rate
+
+    @property
+    def name(self) -> str:
+        """Say what the path moves: the load, the command or both."""
+        if np.array_equal(self.lengths0, self.lengths1):
+            return 'load'
+        return 'command step' if self.s1 == self.s0 else 'command and load'
 
 
 @dataclass(frozen=True, eq=False, repr=False)
@@ -264,6 +307,9 @@ class StaticResult:
     x: np.ndarray | None = None
     # Load fractions at which the load path turned back (snap-through folds it passed).
     limit_points: tuple[float, ...] = ()
+    # Where the warm start's branch ended, as a fraction of the command step (a fold: there the
+    # robot snaps through); the answer is then from the next start, the unloaded state's branch.
+    branch_end: float | None = None
     problem: StaticsProblem | None = field(default=None, repr=False)
     warm_start: WarmStart | None = field(default=None, repr=False)  # None unless converged
     # J of the factorisation in use: at the solution, a step before it, or (warm solves that
@@ -302,6 +348,7 @@ class NewtonState:
     stalled: bool = False  # the line search found no decrease with a fresh factor
     iterations: int = 0  # residual evaluations of trial points
     jacobians: int = 1
+    limit: int = 0  # the most iterations of this run (``Newton.init``)
     steps: list = field(default_factory=list)  # scaled full steps since the factorisation
 
 
@@ -313,7 +360,8 @@ class Run(NamedTuple):
     norm: float = np.inf
     residual: np.ndarray | None = None
     factor: Factor | None = None
-    limit_points: tuple[float, ...] = ()  # load fractions of the folds on the way
+    # Path fractions of the folds on the way; where the branch ends (``BRANCH_ENDS``), of its end.
+    limit_points: tuple[float, ...] = ()
 
     @property
     def converged(self) -> bool:
@@ -342,9 +390,13 @@ class Newton:
         return f'gave up at the time budget of {1e3 * self.options.time_budget:g} ms'
 
     def run(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float,
-            factor: Factor | None = None) -> Run:
-        """Iterate from x0 until a check stops the run; count its work (``init``: factor)."""
-        state = self.init(x0, lengths, load_scale, factor)
+            factor: Factor | None = None, limit: int | None = None) -> Run:
+        """
+        Iterate from x0 until a check stops the run; count its work (``init``: factor).
+
+        ``limit``: the most iterations (default: the options' ``max_iterations``).
+        """
+        state = self.init(x0, lengths, load_scale, factor, limit)
         while (reason := self.terminate(state)) is None:
             self.step(state)
         self.iterations += state.iterations
@@ -353,24 +405,27 @@ class Newton:
                    factor=state.factor)
 
     def init(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float,
-             factor: Factor | None = None) -> NewtonState:
+             factor: Factor | None = None, limit: int | None = None) -> NewtonState:
         """
         Evaluate r and J at x0 and factor R J C.
 
         Given a ``factor`` (of J near x0: a warm start's), evaluate r alone and start with
-        chord steps on it; a slow or failed one refreshes J.
+        chord steps on it; a slow or failed one refreshes J. ``limit``: the most iterations
+        (default: the options' ``max_iterations``).
         """
         x = x0.copy()
         p = self.problem
+        limit = self.options.max_iterations if limit is None else limit
         if factor is not None:
             r = p.residual(x, lengths, load_scale)
             return NewtonState(lengths=lengths, load_scale=load_scale, x=x, r=r,
-                               norm=p.scaled_norm(r), factor=factor, fresh=False, jacobians=0)
+                               norm=p.scaled_norm(r), factor=factor, fresh=False, jacobians=0,
+                               limit=limit)
         r, jac = p.evaluate(x, lengths, load_scale)
         norm = p.scaled_norm(r)
         factor = factorise(p, jac) if math.isfinite(norm) else None
         return NewtonState(lengths=lengths, load_scale=load_scale, x=x, r=r, norm=norm,
-                           factor=factor)
+                           factor=factor, limit=limit)
 
     def terminate(self, s: NewtonState) -> str | None:
         """Return why the run stops at this state, or None to take another step."""
@@ -384,8 +439,8 @@ class Newton:
             return CONVERGED
         if self.expired():
             return self.budget_reason()
-        if s.iterations >= self.options.max_iterations:
-            return f'no convergence in {self.options.max_iterations} iterations'
+        if s.iterations >= s.limit:
+            return f'no convergence in {s.limit} iterations'
         return None
 
     def step(self, s: NewtonState) -> None:
@@ -483,13 +538,27 @@ class Newton:
             s.factor, s.fresh = None, False
 
 
+class _Step(NamedTuple):
+    """A command path's first step as the warm start took it (``StaticsSolver._follow``)."""
+
+    predicted: np.ndarray   # the tangent predictor
+    trial: Run | None       # the compiled run that gave up; None: Newton from the prediction
+    factor: Factor | None   # the kept factorisation Newton's chord steps start on
+
+
 class _Start(NamedTuple):
-    """A start of a solve; ``lengths``, ``load_scale``: the solved state it is, if any."""
+    """
+    A start of a solve: a state, and the command and load scale it is at (None: a guess).
+
+    ``solved``: the state's run if it is an equilibrium there (else it is met there first);
+    ``first``: the first step of the path from it, as the warm start took it.
+    """
 
     x: np.ndarray
-    lengths: np.ndarray | None = None  # None: not a solved state (the predictor)
+    lengths: np.ndarray | None = None
     load_scale: float = 1.0
-    factor: Factor | None = None  # to start with chord steps on (the predictor's)
+    solved: Run | None = None
+    first: _Step | None = None
 
     @property
     def cold(self) -> bool:
@@ -565,38 +634,45 @@ class StaticsSolver:
         warm = initial.warm_start if self.options.warm_start and initial is not None else None
         if warm is not None and not warm.fits(self.problem):
             warm = None
-        compiled, baseline = (self._compiled_warm(newton, warm, lengths) if guess is None
-                              else (None, 0))
+        compiled, baseline, predicted = (self._compiled_warm(newton, warm, lengths)
+                                         if guess is None else (None, 0, None))
         if compiled is not None and compiled.converged:
             return self._result(newton, compiled, lengths, 0, time.perf_counter() - start, warm,
                                 baseline)
-        starts = self._starts(lengths, warm, compiled)
+        starts = self._starts(lengths, warm, compiled, predicted)
         if guess is not None:
             starts.insert(0, _Start(x=np.array(guess, dtype=float).reshape(self.problem.size)))
+        branch_end = None
         for origin in starts:
             run, n = self._attempt(newton, origin, lengths)
             steps += n
             if run.converged or newton.expired():
                 break
-        return self._result(newton, run, lengths, steps, time.perf_counter() - start, warm)
+            if not origin.cold and run.reason.startswith(BRANCH_ENDS):
+                branch_end = run.limit_points[0]
+        result = self._result(newton, run, lengths, steps, time.perf_counter() - start, warm)
+        if branch_end is None or not result.converged:
+            return result
+        return replace(result, branch_end=branch_end)
 
     def _compiled_warm(self, newton: Newton, warm: WarmStart | None, lengths: np.ndarray
-                       ) -> tuple[Run | None, int]:
+                       ) -> tuple[Run | None, int, np.ndarray | None]:
         """
         Run the warm start compiled (``StaticsProblem.warm_solve``): predictor, Broyden steps.
 
         For a warm start of this problem: after a load change (``WarmStart.current`` no
         longer), r at its x is evaluated anew under the new loads and its factorisation
         serves as well. Return the run (None without a warm start of this problem or without
-        the compiled kernels; else converged or at the iterate where J wants refreshing) and
-        the factorisation's baseline (``WarmStart.baseline``). A converged run at the same loads
-        slower than the baseline by more than ``WARM_SLOWDOWN`` residuals comes with J
-        refactored at its solution, and baseline 0 (a load change needs more residuals
-        whatever the factorisation, so it neither sets nor trips the baseline).
+        the compiled kernels; else converged or at the iterate where J wants refreshing), the
+        factorisation's baseline (``WarmStart.baseline``) and the tangent predictor. A
+        converged run at the same loads slower than the baseline by more than
+        ``WARM_SLOWDOWN`` residuals comes with J refactored at its solution, and baseline 0
+        (a load change needs more residuals whatever the factorisation, so it neither sets
+        nor trips the baseline).
         """
         p, o = self.problem, self.options
         if warm is None or warm.problem is not p:
-            return None, 0
+            return None, 0, None
         residual, evaluations = warm.residual, 0
         if not warm.current(p):
             residual, evaluations = p.residual(warm.x, warm.lengths), 1
@@ -604,61 +680,88 @@ class StaticsSolver:
                            warm.factor.piv, o.tolerance, o.max_step, o.max_iterations,
                            WARM_CONTRACTION, BROYDEN_GUARD)
         if out is None:
-            return None, 0
+            return None, 0, None
         outcome, norm, x, r = out.outcome, out.norm, out.x, out.r
         evaluations += out.evaluations
         newton.iterations += evaluations - 1       # the predictor's is a start's evaluation
         if outcome == 'not finite' or not (math.isfinite(norm) and np.isfinite(x).all()):
-            return Run(reason=NOT_FINITE, x=x), 0
+            return Run(reason=NOT_FINITE, x=x), 0, out.predicted
         run = Run(reason=CONVERGED if outcome == 'converged' else STALE, x=x, norm=norm,
                   residual=r, factor=warm.factor)
         if not warm.current(p):         # a load change: not a measure of the factorisation
-            return run, warm.baseline
+            return run, warm.baseline, out.predicted
         baseline = warm.baseline or evaluations
         if run.converged and evaluations > baseline + WARM_SLOWDOWN:   # J at the solution
             factor = factorise(p, p.evaluate(x, lengths)[1])
             newton.jacobians += 1
             if factor is not None:
-                return run._replace(factor=factor), 0
-        return run, baseline
+                return run._replace(factor=factor), 0, out.predicted
+        return run, baseline, out.predicted
 
-    def _starts(self, lengths: np.ndarray, warm: WarmStart | None, compiled: Run | None
-                ) -> list[_Start]:
+    def _starts(self, lengths: np.ndarray, warm: WarmStart | None, compiled: Run | None,
+                predicted: np.ndarray | None) -> list[_Start]:
         """
-        List the starts: tangent predictor, warm state, straight and unloaded.
+        List the starts: the warm state, then the straight, unloaded state.
 
-        After a compiled warm run that gave up, its last iterate (with J anew) replaces the
-        predictor; after one that went non-finite, there is none.
+        A warm state of this problem at its load version is solved: the command path from it
+        (``_follow``) takes as its first step the warm start's own, the compiled run that gave
+        up (Python's Newton goes on from its iterate) or, without the compiled kernels,
+        Newton's chord steps from the tangent predictor. After a load change the compiled run's
+        last iterate is a guess, then the warm state is met at its command under the new loads
+        before the path. A compiled run that went non-finite leaves the path's first step to
+        the path.
         """
         p = self.problem
         starts = []
-        if warm is not None:
-            if compiled is None and warm.current(p):
-                starts.append(_Start(x=warm.predict(p, lengths), factor=warm.factor))
-            elif compiled is not None and compiled.reason == STALE:
+        if warm is not None and warm.current(p):
+            solved = Run(reason=CONVERGED, x=warm.x, norm=p.scaled_norm(warm.residual),
+                         residual=warm.residual, factor=warm.factor)
+            first = None
+            if compiled is None:
+                first = _Step(warm.predict(p, lengths), None, warm.factor)
+            elif compiled.reason == STALE:
+                first = _Step(predicted, compiled, None)
+            starts.append(_Start(x=warm.x, lengths=warm.lengths, solved=solved, first=first))
+        elif warm is not None:
+            if compiled is not None and compiled.reason == STALE:
                 starts.append(_Start(x=compiled.x))
-            starts.append(_Start(x=warm.x, lengths=warm.lengths, load_scale=1.0))
+            starts.append(_Start(x=warm.x, lengths=warm.lengths))
         starts.append(_Start(x=np.zeros(p.size), lengths=p.rest_lengths, load_scale=0.0))
         return starts
 
     def _attempt(self, newton: Newton, origin: _Start, lengths: np.ndarray) -> tuple[Run, int]:
-        """Run Newton from a start, then continuation from it if it is a solved state."""
-        x0, l0 = origin.x, origin.lengths
+        """
+        Solve from a start: Newton from a guess; from a state, the path from it to the command.
+
+        The straight, unloaded state meets the command without loads, then follows the load;
+        where the unloaded stage fails, the path from rest to the command at the full load. A
+        warm state follows the command path, met first at its own command if not solved there.
+        """
+        p = self.problem
+        if origin.lengths is None:
+            return newton.run(origin.x, lengths, 1.0), 0
         if origin.cold:
             # Cold: meet the lengths without loads (no kinematics), then follow the load.
             unloaded = self._compiled_unloaded(newton, lengths)
-            if unloaded is not None and self.problem.tree is None:
+            if unloaded is not None and p.tree is None:
                 return self._refactored(newton, unloaded, lengths), 0
-            if unloaded is None and self.problem.tree is not None:
-                unloaded = newton.run(x0, lengths, 0.0)
-            if unloaded is not None and unloaded.converged:
-                return self._follow_load(newton, unloaded, lengths)
-        run = newton.run(x0, lengths, 1.0, origin.factor)
-        if run.converged or newton.expired() or l0 is None:
-            return run, 0
-        return self._continue(
-            newton, x0, (l0, origin.load_scale), (lengths, 1.0), self.options.continuation_depth
-        )
+            if unloaded is None:
+                unloaded = newton.run(origin.x, lengths, 0.0)
+            if unloaded.converged:
+                if p.tree is None:
+                    return unloaded, 0
+                return self._follow(newton, unloaded, _Path(lengths, lengths, 0.0, 1.0))
+            if newton.expired():
+                return unloaded, 0
+        solved = origin.solved
+        if solved is None:
+            solved = newton.run(origin.x, origin.lengths, origin.load_scale)
+            if not solved.converged:
+                return solved, 0
+        if origin.load_scale == 1.0 and np.array_equal(origin.lengths, lengths):
+            return solved, 0
+        return self._follow(newton, solved, _Path(origin.lengths, lengths, origin.load_scale, 1.0),
+                            origin.first)
 
     def _rest_start(self, newton: Newton) -> tuple[np.ndarray, Factor] | None:
         """
@@ -729,107 +832,117 @@ class StaticsSolver:
         if factor is None:
             return None
         out = p.warm_solve(predicted, r, lengths, lengths, factor.lu, factor.piv, o.tolerance,
-                           o.max_step, LOAD_STEP_ITERATIONS, WARM_CONTRACTION, BROYDEN_GUARD,
-                           load_scale=s, predictor_cap=o.max_step)
+                           o.max_step, min(LOAD_STEP_ITERATIONS, o.max_iterations),
+                           WARM_CONTRACTION, BROYDEN_GUARD, load_scale=s, predictor_cap=o.max_step)
         newton.iterations += out.evaluations
         if out.outcome == 'not finite' or not math.isfinite(out.norm):
             return None
         return Run(reason=CONVERGED if out.outcome == 'converged' else STALE, x=out.x,
                    norm=out.norm, residual=out.r, factor=factor)
 
-    def _follow_load(self, newton: Newton, unloaded: Run, lengths: np.ndarray
-                     ) -> tuple[Run, int]:
+    def _follow(self, newton: Newton, run: Run, path: _Path, first: _Step | None = None
+                ) -> tuple[Run, int]:
         """
-        Follow the loads from s = 0 to 1 on the branch of the unloaded equilibrium.
+        Follow the branch of ``run``, solved at the path's start, to its end (t from 0 to 1).
 
-        Each step predicts along the tangent dx/ds = J^-1 Q_e (the loads enter r linearly in
-        s), from the last factorisation, then corrects by Newton (compiled first,
-        ``_compiled_corrector``; where that gives up, Python's goes on from its iterate).
-        A step is kept when the corrector converges within ``LOAD_STEP_ITERATIONS``
-        iterations and within ``LOAD_STEP_DRIFT`` (largest coordinate change) of the
-        prediction: a longer way means another branch. Otherwise the step halves; an easy step
-        lets the next one double. Below 2^-``continuation_depth`` the load path turns back (or
-        nearly): pseudo-arclength continuation takes over from the last solved state.
+        Each step predicts along the tangent dx/dt = -J^-1 dr/dt from the last factorisation,
+        then corrects by Newton (compiled first, ``_compiled_corrector``; where that gives up,
+        Python's goes on from its iterate); ``first`` is the first step as the warm start took
+        it, whose Python part has a budget of its own. A step is kept when the corrector
+        converges within ``LOAD_STEP_ITERATIONS`` iterations and within ``LOAD_STEP_DRIFT``
+        (largest coordinate change) of the prediction: a longer way means another branch.
+        Otherwise the step halves; an easy step lets the next one double. Below
+        2^-``continuation_depth`` the path turns back (or nearly): pseudo-arclength
+        continuation takes over from the last solved state.
         """
         p = self.problem
-        run, s, ds, steps = unloaded, 0.0, 1.0, 0
+        t, dt, steps = 0.0, 1.0, 0
         smallest = 0.5 ** self.options.continuation_depth
-        while s < 1.0:
+        while t < 1.0:
             if newton.expired():
                 return Run(reason=newton.budget_reason(), x=run.x), steps
-            target = min(1.0, s + ds)
-            predicted = run.x + (target - s) * self._load_tangent(run, lengths, s)
+            target = min(1.0, t + dt)
+            lengths, s = path.at(target)
             before = newton.iterations
-            trial = self._compiled_corrector(newton, predicted, lengths, target)
-            if trial is None or not trial.converged:
-                trial = newton.run(predicted if trial is None else trial.x, lengths, target)
+            if first is not None:
+                (predicted, trial, factor), first = first, None
+            else:
+                predicted = run.x + (target - t) * self._tangent(run, path, t)
+                trial, factor = self._compiled_corrector(newton, predicted, lengths, s), None
+            left = LOAD_STEP_ITERATIONS - (newton.iterations - before)
+            if (trial is None or not trial.converged) and left > 0:
+                trial = newton.run(predicted if trial is None else trial.x, lengths, s, factor,
+                                   limit=min(left, self.options.max_iterations))
             drift = float(np.max(np.abs(trial.x[:p.dof] - predicted[:p.dof])))
             if (trial.converged and newton.iterations - before <= LOAD_STEP_ITERATIONS
                     and drift <= LOAD_STEP_DRIFT):
-                run, s, steps = trial, target, steps + 1
+                run, t, steps = trial, target, steps + 1
                 if newton.iterations - before <= LOAD_STEP_EASY:
-                    ds = 2.0 * ds
-            elif ds > smallest:
-                ds = 0.5 * ds
+                    dt = 2.0 * dt
+            elif dt > smallest:
+                dt = 0.5 * dt
+            elif path.name != 'load':   # arc steps would follow the branch back, not on
+                return Run(reason=f'{BRANCH_ENDS} at {t:.3g} of the {path.name}', x=run.x,
+                           limit_points=(t,)), steps
             else:
-                run, n = self._pass_limit_points(newton, run, lengths, s, ds)
+                run, n = self._pass_limit_points(newton, run, path, t, dt)
                 return run, steps + n
         return run, steps
 
-    def _load_tangent(self, run: Run, lengths: np.ndarray, s: float) -> np.ndarray:
-        """Return dx/ds = -J^-1 dr/ds at a solved state; dr/ds = (-Q_e, 0) (``load_rate``)."""
+    def _tangent(self, run: Run, path: _Path, t: float) -> np.ndarray:
+        """Return dx/dt = -J^-1 dr/dt at a solved state (``_Path.rate``)."""
         p = self.problem
         if run.factor is None:
             return np.zeros(p.size)
-        return newton_step(p, run.factor, p.load_rate(run.x))
+        return newton_step(p, run.factor, path.rate(p, run.x))
 
-    def _pass_limit_points(self, newton: Newton, run: Run, lengths: np.ndarray, s: float,
-                           ds: float) -> tuple[Run, int]:
+    def _pass_limit_points(self, newton: Newton, run: Run, path: _Path, t: float,
+                           dt: float) -> tuple[Run, int]:
         """
-        Follow the load path from the state ``run`` solved at s by pseudo-arclength, to s = 1.
+        Follow the path from the state ``run`` solved at t by pseudo-arclength, to t = 1.
 
-        In scaled coordinates z = (C^-1 x, s), each step predicts z + h t along the unit
-        tangent t, then corrects orthogonally to t (``_arc_corrector``, the caps of a load
+        In scaled coordinates z = (C^-1 x, t), each step predicts z + h v along the unit
+        tangent v, then corrects orthogonally to v (``_arc_corrector``, the caps of a path
         step); h starts as the natural step that failed, halves on failure, down to
         2^-``continuation_depth`` of the first, and doubles after an easy step. Each new
-        tangent solves [R J C, R dr/ds; t_prev^T] t = (0, 1), so the path keeps its
-        orientation through folds; where the s component of t changes sign the load turned
-        back (``_fold_load``). The step that crosses s = 1 is interpolated to s = 1 and solved
+        tangent solves [R J C, R dr/dt; v_prev^T] v = (0, 1), so the path keeps its
+        orientation through folds; where the t component of v changes sign the path turned
+        back (``_fold``). The step that crosses t = 1 is interpolated to t = 1 and solved
         there.
         """
         p = self.problem
-        tangent = np.append(self._load_tangent(run, lengths, s) / p.col_scale, 1.0)
-        h = ds * float(np.linalg.norm(tangent))
+        tangent = np.append(self._tangent(run, path, t) / p.col_scale, 1.0)
+        h = dt * float(np.linalg.norm(tangent))
         tangent /= np.linalg.norm(tangent)
         smallest = h * 0.5 ** self.options.continuation_depth
-        point, folds = np.append(run.x / p.col_scale, s), []
+        point, folds = np.append(run.x / p.col_scale, t), []
         for steps in range(ARC_STEPS):
             if newton.expired():
                 return Run(reason=newton.budget_reason(), x=p.col_scale * point[:-1]), steps
-            corrected = self._arc_corrector(newton, lengths, point + h * tangent, tangent)
+            corrected = self._arc_corrector(newton, path, point + h * tangent, tangent)
             if corrected is not None and corrected[0][-1] >= 1.0:
-                final = self._land(newton, lengths, point, corrected[0])
+                final = self._land(newton, path, point, corrected[0])
                 if final is not None:
                     return final._replace(limit_points=tuple(folds)), steps + 1
                 corrected = None
             if corrected is None:
                 if h <= smallest:
-                    return Run(reason=f'{LIMIT_POINT} near {point[-1]:.3g} of the load',
+                    return Run(reason=f'{LIMIT_POINT} near {point[-1]:.3g} of the {path.name}',
                                x=p.col_scale * point[:-1]), steps
                 h *= 0.5
                 continue
             new, following, easy = corrected
             if following[-1] * tangent[-1] < 0.0:
-                folds.append(_fold_load(point, new, tangent[-1], following[-1]))
+                folds.append(_fold(point, new, tangent[-1], following[-1]))
             point, tangent = new, following
             if easy:
                 h *= 2.0
         return Run(reason=PATH_UNFINISHED, x=p.col_scale * point[:-1]), ARC_STEPS
 
-    def _arc_corrector(self, newton: Newton, lengths: np.ndarray, predicted: np.ndarray,
+    def _arc_corrector(self, newton: Newton, path: _Path, predicted: np.ndarray,
                        tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool] | None:
         """
-        Solve (R r(C y, s), t . (z - z_pred)) = 0 by Newton from the prediction z_pred = (y, s).
+        Solve (R r(C y, t), v . (z - z_pred)) = 0 by Newton from the prediction z_pred = (y, t).
 
         Return the solved z, the unit tangent there (oriented along ``tangent``) and whether
         the step was easy; None unless it converged within ``LOAD_STEP_ITERATIONS`` and
@@ -841,13 +954,13 @@ class StaticsSolver:
         point = predicted.copy()
         for iteration in range(LOAD_STEP_ITERATIONS + 1):
             x = p.col_scale * point[:-1]
-            r, jac = p.evaluate(x, lengths, point[-1])
+            r, jac = p.evaluate(x, *path.at(point[-1]))
             newton.jacobians += 1
             norm = p.scaled_norm(r)
             if not math.isfinite(norm) or newton.expired():
                 return None
             bordered[:-1, :-1] = jac * p.jacobian_scale
-            bordered[:-1, -1] = p.load_rate(x) / p.row_scale
+            bordered[:-1, -1] = path.rate(p, x) / p.row_scale
             if norm <= self.options.tolerance:
                 break
             step = _solve(bordered, np.append(-r / p.row_scale, tangent @ (predicted - point)))
@@ -862,45 +975,24 @@ class StaticsSolver:
             return None
         return point, following / np.linalg.norm(following), iteration <= LOAD_STEP_EASY
 
-    def _land(self, newton: Newton, lengths: np.ndarray, before: np.ndarray,
+    def _land(self, newton: Newton, path: _Path, before: np.ndarray,
               after: np.ndarray) -> Run | None:
         """
-        Solve at s = 1 from the chord between path points either side of it.
+        Solve at t = 1 from the chord between path points either side of it.
 
-        None if Newton fails or leaves the branch (the caps of a load step).
+        None if Newton fails or leaves the branch (the caps of a path step).
         """
         p = self.problem
         weight = (1.0 - before[-1]) / (after[-1] - before[-1])
         start = p.col_scale * (before[:-1] + weight * (after[:-1] - before[:-1]))
         iterations = newton.iterations
-        final = newton.run(start, lengths, 1.0)
+        final = newton.run(start, *path.at(1.0),
+                           limit=min(LOAD_STEP_ITERATIONS, self.options.max_iterations))
         drift = float(np.max(np.abs(final.x[:p.dof] - start[:p.dof])))
         if (final.converged and newton.iterations - iterations <= LOAD_STEP_ITERATIONS
                 and drift <= LOAD_STEP_DRIFT):
             return final
         return None
-
-    def _continue(self, newton: Newton, x0, start, end, depth) -> tuple[Run, int]:
-        """Reach ``end`` = (l1, s1) from x0 solved at ``start`` = (l0, s0) by halving the step."""
-        if newton.expired():
-            return Run(reason=newton.budget_reason(), x=x0), 0
-        if depth == 0:
-            return Run(reason=CONTINUATION_EXHAUSTED, x=x0), 0
-        (l0, s0), (l1, s1) = start, end
-        middle = (0.5 * (l0 + l1), 0.5 * (s0 + s1))
-        steps = 0
-        mid = newton.run(x0, *middle)
-        if not mid.converged:
-            mid, n = self._continue(newton, x0, start, middle, depth - 1)
-            steps += n
-            if not mid.converged:
-                return mid, steps
-        run = newton.run(mid.x, l1, s1)
-        steps += 1
-        if not run.converged:
-            run, n = self._continue(newton, mid.x, middle, end, depth - 1)
-            steps += n
-        return run, steps
 
     def _result(self, newton: Newton, run: Run, lengths, steps, elapsed,
                 kept: WarmStart | None = None, baseline: int = 0) -> StaticResult:
@@ -913,7 +1005,9 @@ class StaticsSolver:
         r = run.residual
         unscaled = math.sqrt(float(r @ r)) if r is not None else float('inf')
         reason = run.reason
-        if not run.converged:
+        if run.residual is None and not run.converged:     # stopped on the way there
+            reason = f'{run.reason} (the command was not reached; it may be infeasible)'
+        elif not run.converged:
             residual = f'{run.norm:.3g}' if np.isfinite(run.norm) else 'not finite'
             reason = (
                 f'{run.reason} (scaled residual {residual} > tolerance '
