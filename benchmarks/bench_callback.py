@@ -64,7 +64,7 @@ from rdsr_model.maths.units import GRAM_FORCE  # noqa: E402
 _PARTS = (
     ('input: command, tip load', 'values_by_name'),
     ('solve', None),
-    ('checks: stability', 'stability'),
+    ('checks: stability', None),
     ('checks: validity', None),
     ('sampling: shape', None),
     ('sampling: sensor lengths', 'sensor_lengths'),
@@ -274,7 +274,6 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
     timers = _Timers()
     originals = {}
     wrapped = {'values_by_name': (msgs, 'values_by_name'),
-               'stability': (model_core, 'stability'),
                'sensor_lengths': (model_core, 'sensor_lengths'),
                'pose_array': (msgs, 'pose_array'), 'pose_stamped': (msgs, 'pose_stamped'),
                'joint_state': (msgs, 'joint_state'),
@@ -285,7 +284,7 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
     for name, (module, attr) in wrapped.items():
         originals[name] = getattr(module, attr)
         setattr(module, attr, timers.wrap(labels[name], originals[name]))
-    solve, report = est.selector.solve, core.report
+    solve, report, kept_stability = est.selector.solve, core.report, core.stability
     rungs = []
 
     def solved(*args):
@@ -295,6 +294,7 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
 
     est.selector.solve = timers.wrap('solve', solved)
     core.report = timers.wrap('diagnostics', report)
+    core.stability = timers.wrap('checks: stability', kept_stability)
     core._load_for = timers.wrap('input: command, tip load', core._load_for)
     for rung in est.rungs.values():
         rung.sampler.poses = timers.wrap('sampling: shape', rung.sampler.poses)
@@ -314,7 +314,7 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
     finally:
         for name, (module, attr) in wrapped.items():
             setattr(module, attr, originals[name])
-        est.selector.solve, core.report = solve, report
+        est.selector.solve, core.report, core.stability = solve, report, kept_stability
         del core._load_for
         for rung in est.rungs.values():
             del rung.sampler.poses, rung.sampler.spans, rung.validity.warnings

@@ -33,6 +33,8 @@ from rdsr_model.gvs.solver import StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
 from support import CONFIG
 
+_STABILITY_OF = checks._stability_of
+
 NO_RODS = np.zeros(0)
 
 
@@ -464,3 +466,30 @@ def test_the_one_switch_turns_the_check_kernels_off():
     with compiled_kernels(False):
         assert not checks.compiled_checks()
     assert checks.compiled_checks() == (checks._KERNELS is not None)
+
+
+def test_a_kept_jacobians_verdict_is_made_once_and_is_stabilitys(two_module, monkeypatch):
+    """Along warm answers on one kept J, KeptStability gives stability()'s verdict, made once."""
+    problem = StaticsProblem(two_module, Scene(gravity=[9.81, 0, 0]))
+    solver = StaticsSolver(problem)
+    lengths = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+    answers = [solver.solve(lengths).require()]
+    for k in range(1, 6):
+        answers.append(solver.solve(lengths + 1e-3 * k, answers[-1]).require())
+    kept = [a for a in answers[1:] if a.jacobian is answers[1].jacobian]
+    assert len(kept) >= 3, 'warm answers share the kept factorisation'
+    made = []
+    monkeypatch.setattr(checks, '_stability_of', lambda *a: made.append(a[1]) or
+                        _STABILITY_OF(*a))
+    memo = checks.KeptStability(0.1)
+    for answer in kept:
+        check = memo(problem, answer.x, answer.lengths, answer.jacobian)
+        assert check == stability(problem, answer.x, answer.lengths, answer.jacobian, 0.1)
+    assert sum(jacobian is kept[0].jacobian for jacobian in made) == 1 + len(kept)
+    below = checks.KeptStability(check.min_eigenvalue + 0.5)     # the kept J cannot decide
+    made.clear()
+    for answer in kept:
+        check = below(problem, answer.x, answer.lengths, answer.jacobian)
+        assert check == stability(problem, answer.x, answer.lengths)
+    assert sum(jacobian is kept[0].jacobian for jacobian in made) == len(kept)    # never kept
+    assert sum(jacobian is not kept[0].jacobian for jacobian in made) == 2 * len(kept)

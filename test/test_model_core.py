@@ -28,7 +28,7 @@ from rdsr_model.cores import model_core
 from rdsr_model.cores.model_core import ModelCore
 from rdsr_model.cores.parameters import MODEL_PARAMETERS
 from rdsr_model.gvs import checks
-from rdsr_model.gvs.checks import stability
+from rdsr_model.gvs.checks import stable_on as checks_stable_on
 from rdsr_model.gvs.configurations import arc_rod_lengths
 from rdsr_model.gvs.sampling import ShapeSampler
 from rdsr_model.maths.units import GRAM_FORCE
@@ -378,16 +378,16 @@ def test_the_solvers_jacobian_decides_stability_only_above_the_margin(core, monk
     core, out = core
     calls = []
 
-    def recorded(problem, x, lengths, jacobian=None, margin=0.0):
+    def recorded(problem, jacobian, margin):
         calls.append((jacobian, margin))
-        return stability(problem, x, lengths, jacobian, margin)
+        return checks_stable_on(problem, jacobian, margin)
 
-    monkeypatch.setattr(model_core, 'stability', recorded)
+    monkeypatch.setattr(checks, 'stable_on', recorded)
     for k in range(3):
         assert core.on_rod_lengths(command(10**9 + k, np.add(S, 1e-3 * k)))
         assert calls[-1][0] is core.last_good.jacobian
-    assert [margin for _, margin in calls] == [model_core.STALE_JACOBIAN_MARGIN] * 3
-    assert any(jacobian is not None for jacobian, _ in calls)     # warm solves pass theirs
+    assert [margin for _, margin in calls] == [model_core.STALE_JACOBIAN_MARGIN] * len(calls)
+    assert len({id(jacobian) for jacobian, _ in calls}) == len(calls), 'one verdict per J'
     assert out.status()[2]['stable'] == 'True'
 
 

@@ -30,7 +30,7 @@ from typing import Any, Callable, NamedTuple
 
 import numpy as np
 
-from ..gvs.checks import Stability, ValidityCheck, ValidityLimits, stability
+from ..gvs.checks import KeptStability, Stability, ValidityCheck, ValidityLimits, stability
 from ..gvs.description import load_description
 from ..gvs.model import RobotModel
 from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
@@ -185,6 +185,7 @@ class ModelCore:
         self.solved = 0
         self.failed = 0
         self._last_markers: int | None = None   # stamp of the last marker array published
+        self.stability = KeptStability(STALE_JACOBIAN_MARGIN)
 
     # -- parameters ---------------------------------------------------------
     def set_parameters(self, changes: dict) -> tuple[bool, str]:
@@ -258,9 +259,8 @@ class ModelCore:
         rung = est.rung(selection.rung)
         try:
             # The solver's last Jacobian spares an evaluation on the callback's path where its
-            # verdict is clear; near critical the Jacobian at x decides.
-            check = stability(result.problem, result.x, lengths, result.jacobian,
-                              margin=STALE_JACOBIAN_MARGIN)
+            # verdict is clear, made once while it is kept; near critical J at x decides.
+            check = self.stability(result.problem, result.x, lengths, result.jacobian)
             concerns = rung.validity.warnings(result.q, result.rod_forces)
         except (ValueError, np.linalg.LinAlgError) as err:
             check, concerns = None, [f'equilibrium checks failed: {err}']
@@ -315,7 +315,7 @@ class ModelCore:
         load_stamp, kind, wrench = self.load
         if abs(stamp - load_stamp) > self.params['load_timeout'] * 1e9:
             return 'stale', None, None
-        if not np.any(wrench != 0.0):
+        if not any(wrench.tolist()):
             return kind, None, None
         return kind, kind, wrench
 

@@ -140,11 +140,45 @@ def stability(problem: StaticsProblem, x: np.ndarray, lengths: np.ndarray,
     stands only if stable with the smallest eigenvalue above ``margin``; else the Jacobian
     is evaluated at x and the check repeated on it. Without ``jacobian`` it is evaluated.
     """
-    if jacobian is not None:
-        check = _stability_of(problem, jacobian, max(margin, STABLE_EIGENVALUE))
-        if check.stable:
-            return check
+    check = None if jacobian is None else stable_on(problem, jacobian, margin)
+    if check is not None:
+        return check
     return _stability_of(problem, problem.evaluate(x, lengths)[1], STABLE_EIGENVALUE)
+
+
+def stable_on(problem: StaticsProblem, jacobian: np.ndarray, margin: float) -> Stability | None:
+    """
+    Return the verdict of a given Jacobian if stable with the smallest eigenvalue above margin.
+
+    None otherwise: then only the Jacobian at the equilibrium decides (``stability``).
+    """
+    check = _stability_of(problem, jacobian, max(margin, STABLE_EIGENVALUE))
+    return check if check.stable else None
+
+
+class KeptStability:
+    """
+    ``stability`` along a solver's answers, with a verdict per kept Jacobian.
+
+    Warm solves reuse one factorisation, and its J, over many answers. A verdict that J gives
+    above ``margin`` (``stable_on``) depends on that J alone, so it is made once and stands
+    for every answer on it; otherwise J is evaluated at each answer.
+    """
+
+    def __init__(self, margin: float):
+        self.margin = margin
+        self._kept: tuple[np.ndarray, Stability] | None = None   # a Jacobian and its verdict
+
+    def __call__(self, problem: StaticsProblem, x: np.ndarray, lengths: np.ndarray,
+                 jacobian: np.ndarray | None) -> Stability:
+        """Return ``stability(problem, x, lengths, jacobian, margin)``."""
+        if jacobian is not None and self._kept is not None and self._kept[0] is jacobian:
+            return self._kept[1]
+        check = None if jacobian is None else stable_on(problem, jacobian, self.margin)
+        self._kept = None if check is None else (jacobian, check)
+        if check is not None:
+            return check
+        return _stability_of(problem, problem.evaluate(x, lengths)[1], STABLE_EIGENVALUE)
 
 
 def _stability_of(problem: StaticsProblem, jac: np.ndarray, threshold: float) -> Stability:

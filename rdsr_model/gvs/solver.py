@@ -573,6 +573,10 @@ class StaticsSolver:
         self.problem = problem
         self.options = options or SolverOptions()
         self._rest = None       # (r, factor) at rest: ``_rest_start``
+        o = self.options
+        # The accepted range of each rod's command, as floats (``check_lengths``).
+        self._bounds = tuple(zip((o.min_length_ratio * problem.rest_lengths).tolist(),
+                                 (o.max_length_ratio * problem.rest_lengths).tolist()))
 
     def warm_up(self) -> StaticResult:
         """
@@ -594,16 +598,13 @@ class StaticsSolver:
                 f'rod_lengths: expected {p.active_index.size} values '
                 f'({", ".join(p.rod_names)}), got {lengths.size}'
             )
-        low = self.options.min_length_ratio * p.rest_lengths
-        high = self.options.max_length_ratio * p.rest_lengths
-        bad = ~((lengths >= low) & (lengths <= high))
-        if np.any(bad):
-            i = int(np.flatnonzero(bad)[0])
-            value = f'{float(lengths[i])!r} m' if np.isfinite(lengths[i]) else 'not finite,'
-            raise ValueError(
-                f'rod_lengths[{p.rod_names[i]}]: {value} outside the accepted '
-                f'range [{low[i]:.6g}, {high[i]:.6g}] m'
-            )
+        for i, (value, (low, high)) in enumerate(zip(lengths.tolist(), self._bounds)):
+            if not low <= value <= high:
+                value = f'{value!r} m' if math.isfinite(value) else 'not finite,'
+                raise ValueError(
+                    f'rod_lengths[{p.rod_names[i]}]: {value} outside the accepted '
+                    f'range [{low:.6g}, {high:.6g}] m'
+                )
         return lengths
 
     def solve(self, lengths, initial: StaticResult | None = None,

@@ -172,7 +172,7 @@ class StrainSelector:
         solve comes back as it is, with no decision taken.
         """
         lengths = np.asarray(lengths, dtype=float)
-        if wrench is not None and not np.any(wrench != 0.0):
+        if wrench is not None and not any(wrench.tolist()):
             frame, wrench = None, None      # no tip load: the problem without one
         result = self._solve(self.current, lengths, frame, wrench, previous)
         if not (self.adaptive and result.converged and self._material(lengths, frame, wrench)):
@@ -197,7 +197,7 @@ class StrainSelector:
                 break
             k, result, estimate = k - 1, lower, lower_estimate
         self.current, self.estimate = k, estimate
-        self._decided_at = (lengths.copy(), frame, None if wrench is None else wrench.copy())
+        self._decided_at = (lengths.tolist(), frame, None if wrench is None else wrench.copy())
         return Selection(result, k, self.ladder[k], estimate, True,
                          time.perf_counter() - started)
 
@@ -253,7 +253,8 @@ class StrainSelector:
         if self._decided_at is None:
             return True
         old_lengths, old_frame, old_wrench = self._decided_at
-        if frame != old_frame or np.max(np.abs(lengths - old_lengths)) > RECHECK_LENGTH:
+        if frame != old_frame or any(abs(new - old) > RECHECK_LENGTH
+                                     for new, old in zip(lengths.tolist(), old_lengths)):
             return True
         if wrench is None or old_wrench is None:
             return (wrench is None) != (old_wrench is None)
