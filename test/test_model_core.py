@@ -14,6 +14,7 @@
 
 """The model node core with rosbags message classes (no ROS needed)."""
 
+import dataclasses
 import os
 import subprocess
 import sys
@@ -31,6 +32,7 @@ from rdsr_model.gvs import checks
 from rdsr_model.gvs.checks import stable_on as checks_stable_on
 from rdsr_model.gvs.configurations import arc_rod_lengths
 from rdsr_model.gvs.sampling import ShapeSampler
+from rdsr_model.gvs.solver import OUT_OF_TIME
 from rdsr_model.maths.units import GRAM_FORCE
 
 F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
@@ -157,7 +159,7 @@ def test_a_snap_through_is_answered_and_flagged():
         assert core.on_rod_lengths(command(10**9 + 2_000_000 * k, lengths))
         level, message, _ = out.status()
         assert ('snap-through' in message) == (k == 55), (k, message)
-    assert level == msgs.WARN and 'branch ends at 0.859 of this command step' in message
+    assert level == msgs.WARN and 'followed past 0.859 of this command step' in message
 
 
 def test_loads_frames_and_staleness(core):
@@ -325,19 +327,21 @@ def test_stamps_that_time_cannot_hold_are_rejected(core):
 
 def test_a_failing_solve_gives_up_within_its_time_budget(core):
     core, out = core
-    slow = [0.08, 0.32, 0.32, 0.165, 0.66, 0.66]  # [0.5, 2, 2, 0.5, 2, 2] x rest: fails slowly
+    slow = [0.08, 0.32, 0.32, 0.165, 0.66, 0.66]  # [0.5, 2, 2, 0.5, 2, 2] x rest: ~80 iterations
     assert core.set_parameters({'solve_time_budget': 0.0}) == (True, '')
-    assert not core.on_rod_lengths(command(1, slow))
+    for stamp in (1, 2):        # the second as the budgeted one will be: no first call's costs
+        assert not core.on_rod_lengths(command(stamp, slow))
     unlimited = core.estimator.selector
     steps = int(out.status()[2]['iterations'])
-    assert core.set_parameters({'solve_time_budget': 0.005}) == (True, '')
+    budget = round(float(out.status()[2]['solve_time_ms']) / 4e3, 6)
+    assert core.set_parameters({'solve_time_budget': budget}) == (True, '')
     assert core.estimator.selector is not unlimited
-    assert not core.on_rod_lengths(command(2, slow))
+    assert not core.on_rod_lengths(command(3, slow))
     level, message, values = out.status()
-    assert level == msgs.ERROR and 'time budget of 5 ms' in message
+    assert level == msgs.ERROR and f'time budget of {1e3 * budget:g} ms' in message
     assert int(values['iterations']) < steps
     assert core.set_parameters({'solve_time_budget': 0.0}) == (True, '')
-    assert core.on_rod_lengths(command(3))          # a good command after it is answered
+    assert core.on_rod_lengths(command(4))          # a good command after it is answered
 
 
 def test_frames_and_gravity_are_bounded(core):
@@ -421,3 +425,33 @@ def test_the_warm_up_loads_the_compiled_checks():
     out = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
                          env=env, check=True).stdout
     assert out.split() == ['[1,', '1]'], out
+
+
+def test_after_a_solve_out_of_time_the_next_command_starts_cold(core):
+    """Out of time from the last answer, the next command starts cold; other failures do not."""
+    core, out = core
+    selector = core.estimator.selector
+    solve, starts, fail = selector.solve, [], {}
+
+    def solved(lengths, frame, wrench, previous):
+        starts.append(previous)
+        selection = solve(lengths, frame, wrench, previous)
+        if 'reason' not in fail:
+            return selection
+        failed = dataclasses.replace(selection.result, converged=False, x=None,
+                                     reason=fail.pop('reason'))
+        return dataclasses.replace(selection, result=failed)
+
+    selector.solve = solved
+    assert core.on_rod_lengths(command(1))
+    stamps = iter(range(2, 100))
+    for reason, cold in ((f'{OUT_OF_TIME} of 20 ms', True), ('continuation exhausted', False)):
+        before = core.last_good
+        fail['reason'] = reason
+        assert not core.on_rod_lengths(command(next(stamps), np.add(S, 1e-3)))
+        assert starts[-1] is before
+        assert core.on_rod_lengths(command(next(stamps), np.add(S, 2e-3)))
+        assert starts[-1] is (None if cold else before), reason
+        after = core.last_good
+        assert core.on_rod_lengths(command(next(stamps), np.add(S, 3e-3)))
+        assert starts[-1] is after

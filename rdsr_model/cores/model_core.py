@@ -35,7 +35,7 @@ from ..gvs.description import load_description
 from ..gvs.model import RobotModel
 from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
 from ..gvs.scene import Scene
-from ..gvs.solver import SolverOptions, StaticResult, StaticsSolver
+from ..gvs.solver import OUT_OF_TIME, SolverOptions, StaticResult, StaticsSolver
 from ..gvs.statics import StaticsProblem
 from ..gvs.strain_presets import StrainSet, ladder_of
 from ..gvs.strain_selection import Selection, StrainSelector
@@ -179,6 +179,7 @@ class ModelCore:
         self.estimator = _Estimator(self.params)
         self.estimator.warm_up()
         self.last_good: StaticResult | None = None
+        self.cold_next = False  # the last solve ran out of time from last_good: start cold
         self.load: tuple[int, str, np.ndarray] | None = None  # stamp, 'base'|'tip', wrench
         self.status = StatusReporter(factory, publish, 'model_node',
                                      self.params['diagnostics_period'])
@@ -247,15 +248,22 @@ class ModelCore:
             return False
         load_state, frame, wrench = self._load_for(stamp)
         try:
-            selection = est.selector.solve(lengths, frame, wrench, self.last_good)
+            selection = est.selector.solve(lengths, frame, wrench,
+                                           None if self.cold_next else self.last_good)
         except ValueError as err:
             self.report(stamp, msgs.ERROR, f'rod_lengths rejected: {err}', load_state)
             return False
         result = selection.result
         if not result.converged:
+            # Out of time from the last answer (its branch ends past a fold, say, and the cold
+            # start had no time left), later commands would fail the same way from it: the next
+            # one starts cold. Other failures (a command no branch reaches) change nothing.
+            self.cold_next = (self.last_good is not None
+                              and result.reason.startswith(OUT_OF_TIME))
             self.report(stamp, msgs.ERROR, f'solver failed: {result.reason}', load_state, result,
                         selection=selection)
             return False
+        self.cold_next = False
         rung = est.rung(selection.rung)
         try:
             # The solver's last Jacobian spares an evaluation on the callback's path where its
@@ -279,9 +287,10 @@ class ModelCore:
             concerns.insert(0, f'unstable equilibrium (smallest scaled stiffness eigenvalue '
                                f'{check.min_eigenvalue:.3g})')
         if result.branch_end is not None:
-            concerns.insert(0, f"snap-through: the last answer's branch ends at "
-                               f'{result.branch_end:.3g} of this command step; answered on the '
-                               'branch of the unloaded state')
+            concerns.insert(0, f"snap-through, or nearly: the last answer's branch could not be "
+                               f'followed past {result.branch_end:.3g} of this command step (its '
+                               'stiffness vanishes near there); answered on the branch of the '
+                               'unloaded state')
         if load_state == 'stale':
             concerns.insert(0, 'tip load stale, solved without it')
         # Still published: the model's answer, flagged where it is past its limits.

@@ -107,7 +107,8 @@ NOT_FINITE = 'non-finite residual'
 SINGULAR = 'singular Jacobian'
 STALE = 'the factorisation wants refreshing'
 LIMIT_POINT = 'limit point: the path turns back (snap-through)'
-BRANCH_ENDS = 'the branch ends (a fold, or a command it cannot meet)'
+OUT_OF_TIME = 'gave up at the time budget'
+BRANCH_ENDS = 'the branch cannot be followed further (a fold, or a command it cannot meet)'
 LOAD_STEP_ITERATIONS = 8  # a corrector that needs more has likely left the branch
 LOAD_STEP_DRIFT = 0.5  # largest coordinate change from the prediction on one load step
 LOAD_STEP_EASY = 3  # a step this easy lets the next one double
@@ -307,8 +308,9 @@ class StaticResult:
     x: np.ndarray | None = None
     # Load fractions at which the load path turned back (snap-through folds it passed).
     limit_points: tuple[float, ...] = ()
-    # Where the warm start's branch ended, as a fraction of the command step (a fold: there the
-    # robot snaps through); the answer is then from the next start, the unloaded state's branch.
+    # Where the warm start's branch could not be followed further, as a fraction of the command
+    # step (a fold, where the robot snaps through, or nearly one); the answer is then the next
+    # start's, on the unloaded state's branch.
     branch_end: float | None = None
     problem: StaticsProblem | None = field(default=None, repr=False)
     warm_start: WarmStart | None = field(default=None, repr=False)  # None unless converged
@@ -387,7 +389,7 @@ class Newton:
 
     def budget_reason(self) -> str:
         """Say that a solve gave up at its time budget."""
-        return f'gave up at the time budget of {1e3 * self.options.time_budget:g} ms'
+        return f'{OUT_OF_TIME} of {1e3 * self.options.time_budget:g} ms'
 
     def run(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float,
             factor: Factor | None = None, limit: int | None = None) -> Run:
@@ -448,6 +450,8 @@ class Newton:
         dx = self.direction(s)
         trial = self.line_search(s, dx, self.damping(dx))
         if trial is None:
+            if s.iterations >= s.limit:     # the trials the run had left: ``terminate`` says so
+                return
             if s.fresh:
                 s.stalled = True
             else:
@@ -499,14 +503,15 @@ class Newton:
         """
         Backtrack along dx until the merit decreases enough or the trial converges.
 
-        Return the accepted (x, r, J or None); None if no trial is accepted. The accepted
+        At most the iterations the run has left are tried. Return the accepted (x, r, J or
+        None); None if no trial is accepted. The accepted
         trial gets its J when it will be refactored: the step is damped or the last was
         slow. The first trial, usually the one accepted, is evaluated with it; a backtracked
         one gets it only once accepted (on hard cases most trials are rejected).
         """
         p, tolerance = self.problem, self.options.tolerance
         merit = p.merit(s.r)
-        for trial in range(LINE_SEARCH_TRIALS):
+        for trial in range(min(LINE_SEARCH_TRIALS, max(1, s.limit - s.iterations))):
             want_jacobian = alpha < 1.0 or s.slow
             x = s.x + alpha * dx
             r, jac = p.evaluate(x, s.lengths, s.load_scale,
@@ -849,12 +854,14 @@ class StaticsSolver:
         Each step predicts along the tangent dx/dt = -J^-1 dr/dt from the last factorisation,
         then corrects by Newton (compiled first, ``_compiled_corrector``; where that gives up,
         Python's goes on from its iterate); ``first`` is the first step as the warm start took
-        it, whose Python part has a budget of its own. A step is kept when the corrector
+        it, whose Python part has a budget of its own (on a command path Python's Newton runs
+        only there and at the smallest step, see below). A step is kept when the corrector
         converges within ``LOAD_STEP_ITERATIONS`` iterations and within ``LOAD_STEP_DRIFT``
         (largest coordinate change) of the prediction: a longer way means another branch.
         Otherwise the step halves; an easy step lets the next one double. Below
         2^-``continuation_depth`` the path turns back (or nearly): pseudo-arclength
-        continuation takes over from the last solved state.
+        continuation takes over from the last solved state on the load path; a command path's
+        branch cannot be followed further there (``BRANCH_ENDS``).
         """
         p = self.problem
         t, dt, steps = 0.0, 1.0, 0
@@ -864,14 +871,19 @@ class StaticsSolver:
                 return Run(reason=newton.budget_reason(), x=run.x), steps
             target = min(1.0, t + dt)
             lengths, s = path.at(target)
-            before = newton.iterations
-            if first is not None:
+            before, warm_step = newton.iterations, first is not None
+            if warm_step:
                 (predicted, trial, factor), first = first, None
             else:
                 predicted = run.x + (target - t) * self._tangent(run, path, t)
                 trial, factor = self._compiled_corrector(newton, predicted, lengths, s), None
             left = LOAD_STEP_ITERATIONS - (newton.iterations - before)
-            if (trial is None or not trial.converged) and left > 0:
+            # Python's Newton goes on where the compiled corrector gave up on the load path, on
+            # the warm start's step and on a command step that cannot halve further; elsewhere
+            # on a command path the step halves first, so a fold costs a compiled corrector a
+            # halving.
+            rescue = trial is None or warm_step or path.name == 'load' or dt <= smallest
+            if (trial is None or not trial.converged) and left > 0 and rescue:
                 trial = newton.run(predicted if trial is None else trial.x, lengths, s, factor,
                                    limit=min(left, self.options.max_iterations))
             drift = float(np.max(np.abs(trial.x[:p.dof] - predicted[:p.dof])))
