@@ -70,48 +70,22 @@ def tip(problem, x):
     return sampler(problem.model).poses(x[:problem.dof])[1][:3, 3]
 
 
-def sweep(problem, lengths, x, s, end, ds=0.01):
+def trace(problem, x, at, rate, t, end, dt=0.01):
     """
-    Follow the load scale from x, solved at s, toward ``end``: a natural-parameter trace.
+    Follow a branch from x, solved at t, toward ``end``: a natural-parameter trace.
 
-    Each step predicts along dx/ds = -J^-1 dr/ds and corrects by Newton; it is quartered
-    where Newton fails or the tip lands over ``JUMP`` from the predicted one, and grows back
-    to ``ds`` after a success. Return the last state (x, s): at ``end``, or within
-    ``FINEST`` of the fold where the branch ends.
-    """
-    newton = Newton(problem, SolverOptions(max_iterations=12))
-    direction, step = np.sign(end - s), ds
-    while s != end:
-        target = s + direction * min(step, abs(end - s))
-        rate = np.linalg.solve(problem.evaluate(x, lengths, s)[1], -problem.load_rate(x))
-        predicted = x + (target - s) * rate
-        run = newton.run(predicted, lengths, target)
-        if run.converged and np.linalg.norm(tip(problem, run.x) - tip(problem, predicted)) < JUMP:
-            x, s, step = run.x, target, min(ds, 2 * step)
-        elif step > FINEST:
-            step /= 4
-        else:
-            break
-    return x, s
-
-
-def trace_command(problem, x, start, end, dt=0.01):
-    """
-    Follow the command from ``start`` (x solved there) toward ``end``, the loads held.
-
-    A natural-parameter trace as ``sweep``'s, in t along the straight command path. Return the
-    last state (x, t): at t = 1, or within ``FINEST`` of the fold where the branch ends.
+    ``at(t)`` is the command and the load scale at t, ``rate(x)`` dr/dt. Each step predicts
+    along dx/dt = -J^-1 dr/dt and corrects by Newton; it is quartered where Newton fails or the
+    tip lands over ``JUMP`` from the predicted one, and grows back to ``dt`` after a success.
+    Return the last state (x, t): at ``end``, or within ``FINEST`` of the fold where the branch
+    ends.
     """
     newton = Newton(problem, SolverOptions(max_iterations=12))
-    rate = np.zeros(problem.size)
-    rate[problem.dof:] = start - end
-    t, step = 0.0, dt
-    while t < 1.0:
-        target = min(1.0, t + step)
-        lengths = start + target * (end - start)
-        predicted = x + (target - t) * np.linalg.solve(
-            problem.evaluate(x, start + t * (end - start))[1], -rate)
-        run = newton.run(predicted, lengths, 1.0)
+    direction, step = np.sign(end - t), dt
+    while t != end:
+        target = t + direction * min(step, abs(end - t))
+        predicted = x + (target - t) * np.linalg.solve(problem.evaluate(x, *at(t))[1], -rate(x))
+        run = newton.run(predicted, *at(target))
         if run.converged and np.linalg.norm(tip(problem, run.x) - tip(problem, predicted)) < JUMP:
             x, t, step = run.x, target, min(dt, 2 * step)
         elif step > FINEST:
@@ -119,6 +93,19 @@ def trace_command(problem, x, start, end, dt=0.01):
         else:
             break
     return x, t
+
+
+def sweep(problem, lengths, x, s, end):
+    """Trace the load scale from x, solved at s, toward ``end`` (``trace``)."""
+    return trace(problem, x, lambda s: (lengths, s), problem.load_rate, s, end)
+
+
+def trace_command(problem, x, start, end):
+    """Trace the command from ``start`` (x solved there) toward ``end``, the loads held."""
+    rate = np.zeros(problem.size)
+    rate[problem.dof:] = start - end
+    return trace(problem, x, lambda t: (start + t * (end - start), 1.0), lambda x: rate, 0.0,
+                 1.0)
 
 
 def relax(problem, lengths, x, s):
