@@ -445,7 +445,8 @@ def test_after_a_solve_out_of_time_the_next_command_starts_cold(core):
     selector.solve = solved
     assert core.on_rod_lengths(command(1))
     stamps = iter(range(2, 100))
-    for reason, cold in ((f'{OUT_OF_TIME} of 20 ms', True), ('continuation exhausted', False)):
+    for reason, cold in ((f'{OUT_OF_TIME} of 20 ms', True),
+                         ('no convergence in 40 iterations', False)):
         before = core.last_good
         fail['reason'] = reason
         assert not core.on_rod_lengths(command(next(stamps), np.add(S, 1e-3)))

@@ -60,26 +60,28 @@ command, on that state's branch (``_follow``): a straight path in the command an
 the load scale s, t from 0 to 1. Each step predicts along the tangent dx/dt =
 -J^-1 dr/dt, and its corrector must converge within ``LOAD_STEP_ITERATIONS``
 and stay within ``LOAD_STEP_DRIFT`` of the prediction (a longer way means
-another branch); a step that fails halves, an easy one lets the next double. A
-step that cannot be made smaller than 2^-``continuation_depth`` is a limit
-point: the path is then followed by pseudo-arclength continuation in (x, t)
-past the folds (``_pass_limit_points``), and the result lists the fractions of
-the path at which t turned back; a fold the arc steps cannot pass either is
-reported. The starts, in turn:
+another branch); a step that fails halves, an easy one lets the next double.
+The starts, in turn:
 
 1. a converged result of this same problem (same load version): the command
    path from it, with the load held. Its first step is the warm start above: the
    tangent predictor on the kept factorisation, then chord and Broyden steps (the
-   compiled call, and Python's Newton from where it gave up). Where the branch
-   ends within the step (a fold in the command: the robot snaps through), the arc
-   steps pass the fold and land on the branch beyond it, where a quasi-static
-   command takes the robot. After a load change, that result's x is first solved
-   at its own command under the new loads;
+   compiled call, and Python's Newton from where it gave up); later steps are
+   corrected compiled, Python's Newton going on only at the smallest step. A
+   step that cannot be made smaller than 2^-``continuation_depth`` ends the
+   branch there (``BRANCH_ENDS``, the result's ``branch_end``): a fold in the
+   command, where the robot snaps through, or nearly one; the next start answers.
+   After a load change, that result's x is first solved at its own command under
+   the new loads;
 2. the straight, unloaded state: cold solves first meet the command at s = 0,
    then follow the loads from s = 0 to 1 on that equilibrium's branch (the load
    path), so a cold solve returns the equilibrium connected to the unloaded
-   state. Where the unloaded stage fails, the path from rest to the command at
-   the full load.
+   state. There a load step that cannot be made small enough is a limit point:
+   the path is then followed by pseudo-arclength continuation in (x, s) past the
+   folds (``_pass_limit_points``), and the result lists the load fractions at
+   which s turned back; a fold the arc steps cannot pass either is reported.
+   Where the unloaded stage fails, the path from rest to the command at the full
+   load.
 """
 
 from __future__ import annotations
@@ -504,10 +506,10 @@ class Newton:
         Backtrack along dx until the merit decreases enough or the trial converges.
 
         At most the iterations the run has left are tried. Return the accepted (x, r, J or
-        None); None if no trial is accepted. The accepted
-        trial gets its J when it will be refactored: the step is damped or the last was
-        slow. The first trial, usually the one accepted, is evaluated with it; a backtracked
-        one gets it only once accepted (on hard cases most trials are rejected).
+        None); None if no trial is accepted. The accepted trial gets its J when it will be
+        refactored: the step is damped or the last was slow. The first trial, usually the one
+        accepted, is evaluated with it; a backtracked one gets it only once accepted (on hard
+        cases most trials are rejected).
         """
         p, tolerance = self.problem, self.options.tolerance
         merit = p.merit(s.r)
