@@ -176,9 +176,7 @@ class KeptStability:
             return self._kept[1]
         check = None if jacobian is None else stable_on(problem, jacobian, self.margin)
         self._kept = None if check is None else (jacobian, check)
-        if check is not None:
-            return check
-        return _stability_of(problem, problem.evaluate(x, lengths)[1], STABLE_EIGENVALUE)
+        return check if check is not None else stability(problem, x, lengths)
 
 
 def _stability_of(problem: StaticsProblem, jac: np.ndarray, threshold: float) -> Stability:
