@@ -868,6 +868,7 @@ class StaticsSolver:
         p = self.problem
         t, dt, steps = 0.0, 1.0, 0
         smallest = 0.5 ** self.options.continuation_depth
+        load_path = path.name == 'load'
         while t < 1.0:
             if newton.expired():
                 return Run(reason=newton.budget_reason(), x=run.x), steps
@@ -884,8 +885,9 @@ class StaticsSolver:
             # the warm start's step and on a command step that cannot halve further; elsewhere
             # on a command path the step halves first, so a fold costs a compiled corrector a
             # halving.
-            rescue = trial is None or warm_step or path.name == 'load' or dt <= smallest
-            if (trial is None or not trial.converged) and left > 0 and rescue:
+            rescue = trial is None or (not trial.converged
+                                       and (warm_step or load_path or dt <= smallest))
+            if rescue and left > 0:
                 trial = newton.run(predicted if trial is None else trial.x, lengths, s, factor,
                                    limit=min(left, self.options.max_iterations))
             drift = float(np.max(np.abs(trial.x[:p.dof] - predicted[:p.dof])))
@@ -896,7 +898,7 @@ class StaticsSolver:
                     dt = 2.0 * dt
             elif dt > smallest:
                 dt = 0.5 * dt
-            elif path.name != 'load':   # arc steps would follow the branch back, not on
+            elif not load_path:     # arc steps would follow the branch back, not on
                 return Run(reason=f'{BRANCH_ENDS} at {t:.3g} of the {path.name}', x=run.x,
                            limit_points=(t,)), steps
             else:
@@ -1020,7 +1022,7 @@ class StaticsSolver:
         r = run.residual
         unscaled = math.sqrt(float(r @ r)) if r is not None else float('inf')
         reason = run.reason
-        if run.residual is None and not run.converged:     # stopped on the way there
+        if r is None and not run.converged:     # stopped on the way there
             reason = f'{run.reason} (the command was not reached; it may be infeasible)'
         elif not run.converged:
             residual = f'{run.norm:.3g}' if np.isfinite(run.norm) else 'not finite'
