@@ -317,6 +317,7 @@ class ModelCore:
                 )
 
     def _load_for(self, stamp: int) -> tuple[str, str | None, np.ndarray | None]:
+        """Return the load state, and the frame and wrench to solve with (zero ones included)."""
         if not self.params['tip_load_enabled']:
             return 'disabled', None, None
         if self.load is None:
@@ -324,8 +325,6 @@ class ModelCore:
         load_stamp, kind, wrench = self.load
         if abs(stamp - load_stamp) > self.params['load_timeout'] * 1e9:
             return 'stale', None, None
-        if not any(wrench.tolist()):
-            return kind, None, None
         return kind, kind, wrench
 
     def _publish_estimate(self, stamp: int, result: StaticResult, rung: _Rung) -> None:
