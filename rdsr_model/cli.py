@@ -701,7 +701,7 @@ def estimate_command(args, started: float) -> int:
                                  SolverOptions(tolerance=args.tolerance), options)
     rods = _rod_command(args.rods, estimator.problem, description.name)
     measured = _measured_sensors(args, names)
-    StaticsSolver(StaticsProblem(model, estimator.problem.scene)).warm_up()   # loads the kernels
+    estimator.warm_up()     # loads the kernels
     startup = time.perf_counter() - started
     estimate = estimator.estimate(rods, measured, args.rod_forces, offsets)
     spread = np.sqrt(np.diag(estimate.covariance))
@@ -876,7 +876,7 @@ def inverse_command(args, started: float) -> int:
         inverse.set_tip_wrench(args.tip_wrench)
     start = inverse.problem.rest_lengths if args.start is None else args.start
     inverse.solver.check_lengths(start)     # names a bad --from before any work
-    inverse.solver.warm_up()        # loads the compiled kernels
+    inverse.warm_up()       # loads the compiled kernels
     startup = time.perf_counter() - started
     answer = inverse.solve(args.tip, args.orientation, reference=start, start=start)
     report = _inverse_report(answer, names, model)

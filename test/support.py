@@ -12,12 +12,15 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Helpers shared by the tests: the config folder, central differences, message numbers."""
+"""Helpers shared by the tests: central differences, message numbers, walks, kernel loads."""
 
 import array
 import dataclasses
+import os
 import pathlib
 import re
+import subprocess
+import sys
 
 import numpy as np
 
@@ -70,3 +73,44 @@ def bending_walk(start: np.ndarray, steps: int, seed: int = 1) -> np.ndarray:
     rng = np.random.default_rng(seed)
     walk = np.cumsum(rng.choice([-1e-3, 1e-3], size=(steps, start.size)), axis=0)
     return start + 0.02 * np.tanh(walk / 0.02)
+
+
+KERNELS_LOADED_BY = '''
+import gc
+import numpy as np
+from numba.core.registry import CPUDispatcher
+from rosbags.typesys import Stores, get_typestore
+from rdsr_model.cores import messages as msgs
+F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
+
+
+def loaded():
+    return {{kernel.py_func.__qualname__: len(kernel.signatures)
+            for kernel in gc.get_objects() if isinstance(kernel, CPUDispatcher)}}
+
+
+{build}
+before = loaded()
+{drive}
+after = loaded()
+print(sum(n > 0 for n in after.values()))
+print(' '.join(sorted(name for name, n in after.items() if n != before.get(name, 0))))
+'''
+
+
+def kernels_loaded_by(build: str, drive: str) -> list[str]:
+    """
+    Return the compiled kernels that ``drive`` made their first calls to, after ``build``.
+
+    Both run in a new interpreter, with numba on and ``F`` a rosbags message factory.
+
+    Numba loads a kernel from its cache on its first call, at 5-20 ms each. Fails if the
+    script fails or if no kernel was called at all (nothing compiled: nothing to tell).
+    """
+    script = KERNELS_LOADED_BY.format(build=build, drive=drive)
+    env = dict(os.environ, RDSR_MODEL_NUMBA='1')
+    run = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True, env=env)
+    assert run.returncode == 0, run.stderr[-2000:]
+    called, new = (run.stdout.splitlines() + ['', ''])[:2]
+    assert int(called) > 0, 'no compiled kernel was called'
+    return new.split()

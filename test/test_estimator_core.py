@@ -16,6 +16,7 @@
 
 import numpy as np
 import pytest
+from support import kernels_loaded_by
 from rosbags.typesys import Stores, get_typestore
 
 from rdsr_model.cores import messages as msgs
@@ -272,3 +273,20 @@ def test_the_calibration_s_length_noise_weighs_each_sensor(tmp_path, core):
         spreads.append(np.sqrt(np.diag(each.last_good.covariance))[:3])
     assert np.allclose(spreads[1], 2.0 * spreads[0], rtol=0.02)     # prior aside
     assert np.array_equal(spreads[2], spreads[0])                    # sensor_noise, 1e-4
+
+
+def test_a_new_core_has_loaded_every_kernel_an_estimate_needs(core):
+    """The first estimate pays no kernel loads, which took more than its 50 ms budget."""
+    pytest.importorskip('numba', reason='numba not installed: nothing compiled to load')
+    core, _ = core
+    lengths, forces = measurement(core, LOAD)
+    build = ('from rdsr_model.cores.estimator_core import EstimatorCore\n'
+             "core = EstimatorCore(F, lambda topic, msg: None, {'gravity_enabled': True})")
+    drive = (f'core.on_rod_lengths(msgs.joint_state(F, 1, {RODS}, '
+             f'position=np.array({S.tolist()})))\n'
+             f'core.on_rod_forces(msgs.joint_state(F, 2, {RODS}, '
+             f'effort=np.array({forces.tolist()})))\n'
+             f'core.on_measured(msgs.joint_state(F, 3, {SENSORS}, '
+             f'position=np.array({lengths.tolist()})))\n'
+             'assert core.estimated == 1, core.failed')
+    assert kernels_loaded_by(build, drive) == []

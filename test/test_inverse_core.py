@@ -16,6 +16,7 @@
 
 import numpy as np
 import pytest
+from support import kernels_loaded_by
 from rosbags.typesys import Stores, get_typestore
 
 from rdsr_model.cores import messages as msgs
@@ -189,3 +190,21 @@ def test_parameters_rebuild_and_are_checked(core):
     assert not core.on_target(target(1, forward(core, MADE, LOAD)))     # 1 N cannot hold it
     level, message, values = out.status(out.take())
     assert level == msgs.WARN and 'max force' in values['active_limits']
+
+
+def test_a_new_core_has_loaded_every_kernel_a_target_needs(core):
+    """The first target pays no kernel loads (5-20 ms each), by position and by pose."""
+    pytest.importorskip('numba', reason='numba not installed: nothing compiled to load')
+    core, _ = core
+    goal = forward(core, MADE, LOAD)
+    pose = (f'msgs.pose_stamped(F, 3, "base_link", np.array({goal.tolist()}))')
+    build = ('from rdsr_model.cores.inverse_core import InverseCore\n'
+             f'core = InverseCore(F, lambda topic, msg: None, {PARAMS})')
+    drive = (f'core.on_rod_lengths(msgs.joint_state(F, 1, {RODS}, '
+             f'position=np.array({(MADE + 0.002).tolist()})))\n'
+             f'core.on_tip_wrench(msgs.wrench_stamped(F, 2, "base_link", {LOAD.tolist()}))\n'
+             f'core.on_target({pose})\n'
+             "core.set_parameters({'use_orientation': True})\n"
+             f'core.on_target({pose})\n'
+             'assert core.published == 2, (core.unreachable, core.failed)')
+    assert kernels_loaded_by(build, drive) == []

@@ -15,13 +15,10 @@
 """The model node core with rosbags message classes (no ROS needed)."""
 
 import dataclasses
-import os
-import subprocess
-import sys
 
 import numpy as np
 import pytest
-from support import bending_walk, message_numbers, NON_FINITE_WORD
+from support import bending_walk, kernels_loaded_by, message_numbers, NON_FINITE_WORD
 from rosbags.typesys import Stores, get_typestore
 
 from rdsr_model.cores import messages as msgs
@@ -411,20 +408,16 @@ def test_the_stiffness_eigenvalue_is_computed_only_for_published_diagnostics(cor
     assert float(out.status()[2]['min_stiffness_eigenvalue']) > 0.0
 
 
-def test_the_warm_up_loads_the_compiled_checks():
-    """A new core has its checks' kernels loaded: the first command pays no tens of ms."""
+def test_the_warm_up_loads_every_kernel_a_command_needs():
+    """A new core has loaded every compiled kernel its commands call, a failed solve's too."""
     pytest.importorskip('numba', reason='numba not installed: nothing compiled to load')
-    script = ('from rosbags.typesys import Stores, get_typestore\n'
-              'from rdsr_model.cores import messages as msgs\n'
-              'from rdsr_model.cores.model_core import ModelCore\n'
-              'from rdsr_model.gvs import checks\n'
-              'ModelCore(msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY)),\n'
-              '          lambda topic, msg: None, {"strains": "paper"})\n'
-              'print([len(kernel.signatures) for kernel in checks._KERNELS])\n')
-    env = dict(os.environ, RDSR_MODEL_NUMBA='1')
-    out = subprocess.run([sys.executable, '-c', script], capture_output=True, text=True,
-                         env=env, check=True).stdout
-    assert out.split() == ['[1,', '1]'], out
+    build = ('from rdsr_model.cores.model_core import ModelCore\n'
+             "core = ModelCore(F, lambda topic, msg: None, {'gravity_enabled': True})")
+    drive = (f'for k, lengths in enumerate(({S}, {UNREACHABLE}, np.add({S}, 1e-3))):\n'
+             '    core.on_rod_lengths(msgs.joint_state(F, (k + 1) * 10**7, '
+             f'{RODS}, position=np.array(lengths, dtype=float)))\n'
+             'assert core.solved == 2 and core.failed == 1, (core.solved, core.failed)')
+    assert kernels_loaded_by(build, drive) == []
 
 
 def test_after_a_solve_out_of_time_the_next_command_starts_cold(core):

@@ -68,7 +68,9 @@ def _estimator(params: dict) -> TipLoadEstimator:
     gravity = params['gravity'] if params['gravity_enabled'] else [0.0, 0.0, 0.0]
     solver = SolverOptions(tolerance=params['solver_tolerance'],
                            time_budget=params['solve_time_budget'])
-    return TipLoadEstimator(model, gravity, params['estimate_frame'], solver, options)
+    estimator = TipLoadEstimator(model, gravity, params['estimate_frame'], solver, options)
+    estimator.warm_up()     # loads the compiled kernels: the first estimate has its budget
+    return estimator
 
 
 class EstimatorCore:

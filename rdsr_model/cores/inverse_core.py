@@ -67,6 +67,7 @@ def _inverse(params: dict) -> InverseStatics:
                              SolverOptions(tolerance=params['solver_tolerance']), options)
     if not inverse.problem.rod_names:
         raise ConfigError(f'robot_description: {description.name} has no actuated rods')
+    inverse.warm_up()       # loads the compiled kernels before the first target
     return inverse
 
 

@@ -40,6 +40,7 @@ from ..gvs.statics import StaticsProblem
 from ..gvs.strain_presets import StrainSet, ladder_of
 from ..gvs.strain_selection import Selection, StrainSelector
 from ..gvs.yaml_config import ConfigError
+from ..maths.rotations import matrix_to_quaternion
 from ..resources import config_path
 from . import messages as msgs
 from .diagnostics import StatusReporter
@@ -138,10 +139,12 @@ class _Estimator:
 
     def warm_up(self) -> None:
         """
-        Build every rung, solve near rest with and without a tip load, check, sample a shape.
+        Build every rung; solve, check and sample a shape near rest, untimed.
 
-        So the models are built and the compiled kernels loaded before the first command,
-        whose solve would otherwise spend its time budget on them (and its checks tens of ms).
+        Each rung is solved with and without a tip load, and its shape made into what the
+        outputs need: poses, their quaternions and the sensor lengths. So the models are built
+        and the compiled kernels loaded before the first command, whose solve would otherwise
+        spend its time budget on them (and its checks tens of ms).
         """
         for k in range(len(self.selector.ladder)):
             model = self.selector.rung(k).model
@@ -151,9 +154,11 @@ class _Estimator:
                 result = StaticsSolver(problem, self.options).warm_up()     # untimed
                 if result.converged:
                     stability(problem, result.x, result.lengths, result.jacobian)
-            rung = self.rung(k)
-            rung.sampler.shape(np.zeros(model.dof))
-            rung.validity.warnings(np.zeros(model.dof), np.zeros(len(model.rods)))
+            rung, q = self.rung(k), np.zeros(model.dof)
+            backbone, _, _ = rung.sampler.shape(q)
+            matrix_to_quaternion(backbone[:, :3, :3])
+            sensor_lengths(model, q)
+            rung.validity.warnings(q, np.zeros(len(model.rods)))
 
 
 def strain_orders(params: dict) -> dict[str, int]:

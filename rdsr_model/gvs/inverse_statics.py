@@ -51,7 +51,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.linalg.lapack import dgetrs
@@ -257,6 +257,22 @@ class InverseStatics:
     def set_tip_wrench(self, wrench) -> None:
         """Set the current tip load (fx, fy, fz, mx, my, mz; N, N m) in the problem's frame."""
         self.problem.set_tip_wrench(wrench)
+
+    def warm_up(self) -> InverseResult:
+        """
+        Solve for a tip pose near rest twice, by position then with the orientation too.
+
+        On an inverse of its own (so this one's warm start is untouched), so that every
+        compiled kernel a solve calls is loaded before the first target; return the second.
+        """
+        scene = self.problem.scene
+        untimed = InverseStatics(self.model, scene.gravity, scene.tip_frame,
+                                 replace(self.solver.options, time_budget=0.0), self.options)
+        rest = self.problem.rest_lengths
+        bent = untimed.solver.solve(rest * np.r_[1.002, np.ones(rest.size - 1)]).require()
+        tip, _ = untimed.kinematics.pose_and_jacobian(bent.q)
+        untimed.solve(tip[:3, 3], reference=rest)
+        return untimed.solve(tip[:3, 3], matrix_to_quaternion(tip[:3, :3]), reference=rest)
 
     def solve(self, position, orientation=None, reference=None, start=None) -> InverseResult:
         """

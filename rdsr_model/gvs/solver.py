@@ -590,10 +590,12 @@ class StaticsSolver:
         Solve near rest twice, cold then warm, without a time budget; return the warm result.
 
         Numba loads each compiled kernel from its cache on the first call (tens of ms): this
-        makes those calls before any solve that is timed or budgeted.
+        makes those calls before any solve that is timed or budgeted, the residual's alone
+        included (only Python's Newton calls it, which converging solves near rest don't).
         """
         untimed = StaticsSolver(self.problem, replace(self.options, time_budget=0.0))
         first = untimed.solve(self.problem.rest_lengths * 1.002)
+        self.problem.residual(first.x, first.lengths)
         return untimed.solve(self.problem.rest_lengths * 1.001, first)
 
     def check_lengths(self, lengths) -> np.ndarray:
