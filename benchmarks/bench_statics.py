@@ -80,6 +80,34 @@ def fd_solve(problem: StaticsProblem, lengths: np.ndarray, x0: np.ndarray, tol: 
     return root(fun, x0, method='hybr', options={'xtol': tol})
 
 
+def evaluation_bound(problem: StaticsProblem, lengths: np.ndarray, x: np.ndarray, warm: tuple,
+                     cold: tuple) -> None:
+    """
+    Print the ratio over the FD baseline that the evaluation counts alone allow.
+
+    Both solvers call the same compiled residual; ours calls the analytic Jacobian too. With
+    no cost but those calls, ours takes (iterations + 1) residuals and its Jacobians, the
+    baseline its ``nfev`` residuals: the ratio of those times bounds the speed-up.
+    """
+    def median_call(f) -> float:
+        times = []
+        for _ in range(300):
+            t0 = time.perf_counter()
+            f()
+            times.append(time.perf_counter() - t0)
+        return float(np.median(times))
+
+    residual = median_call(lambda: problem.residual(x, lengths))
+    jacobian = median_call(lambda: problem.evaluate(x, lengths))
+    print(f'one residual {1e6 * residual:.1f} us, residual and Jacobian {1e6 * jacobian:.1f} us')
+    for name, (iterations, jacobians, nfev) in (('warm', warm), ('cold', cold)):
+        ours = np.mean(iterations) + 1.0, np.mean(jacobians)
+        bound = np.mean(nfev) * residual / (ours[0] * residual + ours[1] * jacobian)
+        print(f'{name}: ours {ours[0]:.2f} residuals and {ours[1]:.2f} Jacobians per solve, '
+              f'the FD baseline {np.mean(nfev):.1f} residuals: at no other cost the ratio '
+              f'would be {bound:.1f}x')
+
+
 def stats(times: list[float]) -> tuple[float, float]:
     t = np.array(times) * 1e3
     return float(np.median(t)), float(np.percentile(t, 95))
@@ -404,7 +432,7 @@ def main() -> None:
     solver.solve(problem.rest_lengths + 1e-3)  # compile / warm caches
 
     commands = trajectory(model, args.warm_steps, rng)
-    warm, warm_fd, iters, jacs, tip_diff = [], [], [], [], []
+    warm, warm_fd, iters, jacs, tip_diff, nfev = [], [], [], [], [], []
     previous = solver.solve(commands[0]).require()
     x_fd = previous.x.copy()
     for lengths in commands[1:]:
@@ -416,10 +444,12 @@ def main() -> None:
         t0 = time.perf_counter()
         fd = fd_solve(problem, lengths, x_fd, tol)
         warm_fd.append(time.perf_counter() - t0)
+        nfev.append(fd.nfev)
         tip_diff.append(np.max(np.abs(fd.x - result.x)))
         previous, x_fd = result, fd.x
 
     cold, cold_fd, cold_fail_fd, cold_commands = [], [], 0, []
+    cold_iters, cold_jacs, cold_nfev = [], [], []
     for _ in range(args.cold):
         lengths = arc_rod_lengths(model, random_arcs(model, rng))
         cold_commands.append(lengths)
@@ -427,10 +457,13 @@ def main() -> None:
         result = solver.solve(lengths)
         cold.append(time.perf_counter() - t0)
         assert result.converged, result.reason
+        cold_iters.append(result.iterations)
+        cold_jacs.append(result.jacobian_evaluations)
         t0 = time.perf_counter()
         fd = fd_solve(problem, lengths, np.zeros(problem.size), tol)
         cold_fd.append(time.perf_counter() - t0)
         cold_fail_fd += int(not fd.success)
+        cold_nfev.append(fd.nfev)
 
     wm, wp = stats(warm)
     fm, fp = stats(warm_fd)
@@ -457,6 +490,8 @@ def main() -> None:
         f'speed-up over the FD baseline: warm {fm / wm:.1f}x, cold {bm / cm:.1f}x   '
         '[target >= 10x]'
     )
+    evaluation_bound(problem, commands[-1], previous.x, (iters, jacs, nfev),
+                     (cold_iters, cold_jacs, cold_nfev))
     warm_path_table(description, args.preset_steps, args.seed)
     load_path_tables(description, cold_commands, args.repeats)
     preset_tables(description, commands[:args.preset_steps + 1], cold_commands[:args.preset_cold],
