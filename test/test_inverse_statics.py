@@ -14,6 +14,8 @@
 
 """Inverse statics: round trips through independent forward solves, limits, optimality."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -325,3 +327,18 @@ def test_bad_options_and_targets_name_the_field(paper):
         inverse.solve([0.3, 0.0, 0.0], [0.0, 0.0, 0.0, 2.0])
     with pytest.raises(ValueError, match='rod_lengths'):
         inverse.solve([0.3, 0.0, 0.0], reference=[0.16] * 5)
+
+
+def test_the_warm_up_reaches_a_pose_near_rest_and_leaves_the_inverse_as_it_was(
+        paper, monkeypatch):
+    """The warm-up reaches its pose near rest on an inverse of its own; without one, None."""
+    inverse = InverseStatics(paper, GRAVITIES[1])
+    version = inverse.problem.load_version
+    warm = inverse.warm_up()
+    assert warm.converged and warm.reachable
+    assert warm.position_error <= inverse.options.tip_tolerance
+    assert inverse.last is None and inverse.problem.load_version == version
+    failed = dataclasses.replace(StaticsSolver(inverse.problem).solve(
+        inverse.problem.rest_lengths), converged=False, x=None)
+    monkeypatch.setattr(StaticsSolver, 'solve', lambda *args, **kwargs: failed)
+    assert inverse.warm_up() is None

@@ -14,6 +14,8 @@
 
 """Tip-load sensing: recovery, sensitivities, covariance and observability."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 from scipy.stats import chi2
@@ -249,3 +251,18 @@ def test_warm_estimates_are_solved_at_the_wrench_they_report(medium):
         assert np.all(np.abs(estimate.wrench - cold.wrench)[:3] <= 0.03 * spread)
         assert np.allclose(estimate.covariance, cold.covariance, rtol=0.02, atol=1e-12)
         previous = estimate
+
+
+def test_the_warm_up_estimates_no_load_near_rest_and_leaves_the_estimator_as_it_was(
+        medium, monkeypatch):
+    """The warm-up's estimates are of an unloaded robot; without an equilibrium, none."""
+    estimator = TipLoadEstimator(medium, HANGING)
+    estimator.problem.set_tip_wrench([0.3, 0, 0, 0, 0, 0])
+    version = estimator.problem.load_version
+    warm = estimator.warm_up()
+    assert warm.converged and np.max(np.abs(warm.wrench)) < 1e-6
+    assert estimator.problem.load_version == version    # its own problem untouched
+    failed = dataclasses.replace(StaticsSolver(estimator.problem).solve(
+        estimator.problem.rest_lengths), converged=False, x=None)
+    monkeypatch.setattr(StaticsSolver, 'solve', lambda *args, **kwargs: failed)
+    assert estimator.warm_up() is None

@@ -258,18 +258,21 @@ class InverseStatics:
         """Set the current tip load (fx, fy, fz, mx, my, mz; N, N m) in the problem's frame."""
         self.problem.set_tip_wrench(wrench)
 
-    def warm_up(self) -> InverseResult:
+    def warm_up(self) -> InverseResult | None:
         """
         Solve for a tip pose near rest twice, by position then with the orientation too.
 
-        On an inverse of its own (so this one's warm start is untouched), so that every
-        compiled kernel a solve calls is loaded before the first target; return the second.
+        So every compiled kernel a solve calls is loaded before the first target. On an
+        inverse of its own, so this one's warm start and load are untouched. Return the
+        second answer; None if the robot has no equilibrium near rest to aim at.
         """
         scene = self.problem.scene
         untimed = InverseStatics(self.model, scene.gravity, scene.tip_frame,
                                  replace(self.solver.options, time_budget=0.0), self.options)
         rest = self.problem.rest_lengths
-        bent = untimed.solver.solve(rest * np.r_[1.002, np.ones(rest.size - 1)]).require()
+        bent = untimed.solver.solve(rest * np.r_[1.002, np.ones(rest.size - 1)])
+        if not bent.converged:
+            return None
         tip, _ = untimed.kinematics.pose_and_jacobian(bent.q)
         untimed.solve(tip[:3, 3], reference=rest)
         return untimed.solve(tip[:3, 3], matrix_to_quaternion(tip[:3, :3]), reference=rest)

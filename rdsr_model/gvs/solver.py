@@ -595,7 +595,7 @@ class StaticsSolver:
         """
         untimed = StaticsSolver(self.problem, replace(self.options, time_budget=0.0))
         first = untimed.solve(self.problem.rest_lengths * 1.002)
-        self.problem.residual(first.x, first.lengths)
+        self.problem.residual(np.zeros(self.problem.size), first.lengths)
         return untimed.solve(self.problem.rest_lengths * 1.001, first)
 
     def check_lengths(self, lengths) -> np.ndarray:

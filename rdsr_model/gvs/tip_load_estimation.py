@@ -156,18 +156,22 @@ class TipLoadEstimator:
         self.solver = StaticsSolver(self.problem, solver_options)
         self.unit = np.array([1.0, 1.0, 1.0] + [model.total_length] * 3)  # w = unit * z
 
-    def warm_up(self) -> TipLoadEstimate:
+    def warm_up(self) -> TipLoadEstimate | None:
         """
         Estimate near rest twice, cold then warm, without a time budget; return the warm one.
 
-        On an estimator of its own (this one keeps no state), so that every compiled kernel an
-        estimate calls is loaded before one that is timed or budgeted (``StaticsSolver.warm_up``).
+        So every compiled kernel an estimate calls is loaded before one that is timed or
+        budgeted (``StaticsSolver.warm_up``). On an estimator of its own, so this one's
+        problem keeps its load. None if the robot has no equilibrium near rest to measure.
         """
         scene = self.problem.scene
         untimed = TipLoadEstimator(self.model, scene.gravity, scene.tip_frame,
                                    replace(self.solver.options, time_budget=0.0), self.options)
         lengths = self.problem.rest_lengths * 1.002
-        measured = sensor_lengths(self.model, untimed.solver.solve(lengths).require().q)
+        near_rest = untimed.solver.solve(lengths)
+        if not near_rest.converged:
+            return None
+        measured = sensor_lengths(self.model, near_rest.q)
         first = untimed.estimate(lengths, measured)
         return untimed.estimate(lengths, measured, previous=first)
 
