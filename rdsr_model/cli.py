@@ -19,6 +19,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 import time
 from pathlib import Path
@@ -43,14 +44,24 @@ from .resources import config_path
 
 STRAIN_COMPARISON = ('paper', 'full', 'auto')     # the presets a report compares
 STRAIN_TOLERANCES = ('strain_tolerance', 'strain_sensor_tolerance')
+NEGATIVE_VALUES = re.compile(r'^-(\d|\.\d)[\d.eE+-]*(,[^,]*)*$')   # -9.81,0,0; -1e-3
+SHOWN_REJECTIONS = 10   # rejected inputs listed by replay
 
 
 class _Parser(argparse.ArgumentParser):
+    """One-line errors; a value such as -9.81,0,0 is a value, not an option."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # argparse takes an argument for a value if it looks like a negative number; ours
+        # are comma lists too (no option of ours looks like one).
+        self._negative_number_matcher = NEGATIVE_VALUES
+
     def error(self, message):  # one line, exit 2
         self.exit(2, f'{self.prog}: error: {message}\n')
 
 
-def _floats(size: int | None, name: str):
+def _floats(size: int | None = None):
     """Make an argparse type: comma-separated finite numbers, ``size`` of them if given."""
     def parse(text: str) -> np.ndarray:
         count = f'{size} ' if size else ''
@@ -60,10 +71,10 @@ def _floats(size: int | None, name: str):
             values = np.array([float(v) for v in text.split(',')])
         except ValueError:
             raise argparse.ArgumentTypeError(
-                f'{name}: expected {count}comma-separated numbers, got {text!r}')
+                f'expected {count}comma-separated numbers, got {text!r}')
         if (size and values.size != size) or not np.all(np.isfinite(values)):
             raise argparse.ArgumentTypeError(
-                f'{name}: expected {count}finite comma-separated numbers, got {text!r}')
+                f'expected {count}finite comma-separated numbers, got {text!r}')
         return values
 
     return parse
@@ -77,7 +88,7 @@ def build_parser() -> argparse.ArgumentParser:
     _robot_options(solve)
     solve.add_argument(
         '--tip-wrench',
-        type=_floats(6, '--tip-wrench'),
+        type=_floats(6),
         metavar='fx,fy,fz,mx,my,mz',
         help='tip wrench (N, N m), base-frame axes unless --tip-frame tip',
     )
@@ -87,11 +98,11 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument('--plot', metavar='PNG', help='draw the backbone with the sensors marked')
     est = sub.add_parser('estimate', help='estimate the tip load from measured sensor lengths')
     _robot_options(est)
-    est.add_argument('--sensors', type=_named_floats('--sensors'), metavar='S1=l1,...',
+    est.add_argument('--sensors', type=_named_floats(), metavar='S1=l1,...',
                      help='measured sensor lengths in m, by name')
     est.add_argument('--sensors-file', metavar='YAML',
                      help='measured sensor lengths in m, a mapping name: length')
-    est.add_argument('--rod-forces', type=_floats(None, '--rod-forces'), metavar='f1,...',
+    est.add_argument('--rod-forces', type=_floats(), metavar='f1,...',
                      help='measured forces of the actuated rods (N, positive pulls)')
     est.add_argument('--estimate', choices=('force', 'wrench'), default='force',
                      help='the tip force, or the force and the moment (default force)')
@@ -136,9 +147,12 @@ def build_parser() -> argparse.ArgumentParser:
                      help='do not run the tip-load estimator on the measured sensor lengths')
     rep.add_argument('--quiet', action='store_true', help='no progress bar')
     sim = sub.add_parser('simulate-session', help='make a simulated recording session bag')
-    sim.add_argument('--out', required=True)
-    sim.add_argument('--configurations', type=int, default=10)
-    sim.add_argument('--seed', type=int, default=0)
+    sim.add_argument('--out', required=True, help='the bag to write')
+    sim.add_argument('--configurations', type=int, default=10,
+                     help='random bent configurations, each under 4 tip loads (default 10; '
+                          'about 0.1 s each)')
+    sim.add_argument('--seed', type=int, default=0,
+                     help='seed of the configurations, calibration and noise (default 0)')
     sim.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     sim.add_argument('--distro', **distro)
     sim.add_argument('--overwrite', action='store_true')
@@ -188,7 +202,7 @@ def _identify_parser(sub, distro: dict) -> None:
                      help='robot description YAML (default: bundled two-module)')
     idf.add_argument('--set', action='append', default=[], metavar='dotted.key=value',
                      help='override a description key first (also: a start value)')
-    idf.add_argument('--gravity', type=_floats(3, '--gravity'), metavar='gx,gy,gz',
+    idf.add_argument('--gravity', type=_floats(3), metavar='gx,gy,gz',
                      help="gravity (m/s^2, base frame); default: a table the description's "
                           "scene, a bag the model node's parameters (--ros-params)")
     idf.add_argument('--ros-params', help='ROS parameter YAML whose model_node gravity a bag '
@@ -223,9 +237,9 @@ def _robot_options(parser) -> None:
     parser.add_argument(
         '--robot', default=None, help='robot description YAML (default: bundled two-module)')
     parser.add_argument(
-        '--rods', type=_floats(None, '--rods'),
+        '--rods', type=_floats(),
         help='lengths of the actuated rods in m, comma-separated (omit for a robot without)')
-    parser.add_argument('--gravity', type=_floats(3, '--gravity'), metavar='gx,gy,gz',
+    parser.add_argument('--gravity', type=_floats(3), metavar='gx,gy,gz',
                         help="gravity (m/s^2, base frame); default: the description's scene")
     parser.add_argument('--set', action='append', default=[], metavar='dotted.key=value',
                         help='override a description key, e.g. '
@@ -238,7 +252,7 @@ def _robot_options(parser) -> None:
                              f'{tolerance.high:g})')
 
 
-def _named_floats(name: str):
+def _named_floats():
     """Make an argparse type: comma-separated NAME=number pairs, finite, each name once."""
     def parse(text: str) -> dict[str, float]:
         out = {}
@@ -250,7 +264,7 @@ def _named_floats(name: str):
                 number = math.nan
             if not sep or not key.strip() or not math.isfinite(number) or key.strip() in out:
                 raise argparse.ArgumentTypeError(
-                    f'{name}: expected NAME=number pairs, each name once, got {item!r}')
+                    f'expected NAME=number pairs, each name once, got {item!r}')
             out[key.strip()] = number
         return out
 
@@ -373,9 +387,13 @@ def replay_command(args) -> int:
     print(f'replayed {report.messages} messages: {report.commands} commands, {report.solved} '
           f'solved, {rejected} inputs rejected {report.rejected or ""}'.rstrip())
     if not args.no_estimator:
-        print(f'tip loads estimated: {report.estimated}')
-    for reason in report.reasons[:10]:
+        flagged = (f' ({report.implausible} implausible: they explain their data badly, see '
+                   '/diagnostics; is the calibration right?)' if report.implausible else '')
+        print(f'tip loads estimated: {report.estimated}{flagged}')
+    for reason in report.reasons[:SHOWN_REJECTIONS]:
         print(f'  rejected: {reason}')
+    if len(report.reasons) > SHOWN_REJECTIONS:
+        print(f'  ... and {len(report.reasons) - SHOWN_REJECTIONS} more rejected')
     print('outputs: ' + ', '.join(f'{k} {v}' for k, v in sorted(report.outputs.items())))
     if report.damaged_chunks:
         print(f'skipped {report.damaged_chunks} damaged MCAP chunk(s) (CRC mismatch)')
@@ -390,15 +408,18 @@ def replay_command(args) -> int:
         print(f'note: {note}')
     if args.report:
         summary = write_report(args.out, args.report, distro=args.distro, **_report_options(args))
-        _print_tip_summary(summary)
-        print(f'report written to {args.report}')
+        _print_report(summary, args.report)
     return 0
 
 
-def _print_tip_summary(summary: dict) -> None:
+def _print_report(summary: dict, folder: str) -> None:
+    """Print what the report could not use, its tip errors, and where it went."""
+    for note in summary['missing']:
+        print(f'note: {note}')
     for load, row in summary['tip_error'].items():
         print(f"  {load:>5} gf: tip error mean {row['mean_mm']:.2f} mm "
               f"({row['mean_percent_of_length']:.2f} % of length), max {row['max_mm']:.2f} mm")
+    print(f'report written to {folder}')
 
 
 def simulate_command(args) -> int:
@@ -406,6 +427,8 @@ def simulate_command(args) -> int:
     from .offline.session import SessionOptions, simulate_session
     if not 1 <= args.configurations <= 100000:
         raise ValueError(f'--configurations: {args.configurations}; accepted range [1, 100000]')
+    if args.seed < 0:
+        raise ValueError(f'--seed: {args.seed}; accepted: 0 or more')
     summary = simulate_session(args.out, SessionOptions(configurations=args.configurations,
                                                         seed=args.seed),
                                distro=args.distro, storage=args.storage, overwrite=args.overwrite)
@@ -436,10 +459,7 @@ def report_command(args) -> int:
     from .offline.report import write_report
     _report_folder('--out', args.out)
     summary = write_report(args.bag, args.out, distro=args.distro, **_report_options(args))
-    for note in summary['missing']:
-        print(f'note: {note}')
-    _print_tip_summary(summary)
-    print(f'report written to {args.out}')
+    _print_report(summary, args.out)
     return 0
 
 
@@ -700,7 +720,7 @@ def estimate_command(args, started: float) -> int:
     estimator = TipLoadEstimator(model, gravity, args.tip_frame,
                                  SolverOptions(tolerance=args.tolerance), options)
     rods = _rod_command(args.rods, estimator.problem, description.name)
-    measured = _measured_sensors(args, names)
+    measured = _measured_sensors(args, model)
     estimator.warm_up()     # loads the kernels
     startup = time.perf_counter() - started
     estimate = estimator.estimate(rods, measured, args.rod_forces, offsets)
@@ -734,22 +754,29 @@ def estimate_command(args, started: float) -> int:
     return 0 if estimate.converged else 1
 
 
-def _measured_sensors(args, names: list[str]) -> np.ndarray:
+def _measured_sensors(args, model: RobotModel) -> np.ndarray:
     """Return the measured lengths in the model's sensor order; ValueError names what is off."""
+    from .cores.estimator_core import check_plausible
+    from .cores.parameters import ESTIMATOR_PARAMETERS, with_defaults
+    names = [sensor.name for sensor in model.sensors]
     if args.sensors is not None:
         given, where = args.sensors, '--sensors'
     else:
         given, where = read_yaml(args.sensors_file), args.sensors_file
-        if not isinstance(given, dict) or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)
-                for v in given.values()):
+        if not isinstance(given, dict):
             raise ValueError(f'{where}: expected a mapping sensor name: length in m')
+        for name, value in given.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(
+                    value):
+                raise ValueError(f'{where}: {name}: {value!r} is not a finite length in m')
     unknown = sorted(set(given) - set(names))
     missing = [n for n in names if n not in given]
     if unknown or missing:
         raise ValueError(f'{where}: unknown {unknown}, missing {missing}; expected '
                          f'{names[0]}..{names[-1]}')
-    return np.array([float(given[n]) for n in names])
+    ratios = with_defaults(ESTIMATOR_PARAMETERS, {})
+    return check_plausible(where, model, np.array([float(given[n]) for n in names]),
+                           ratios['min_length_ratio'], ratios['max_length_ratio'])
 
 
 def _print_estimate(report: dict) -> None:
@@ -815,20 +842,20 @@ def _inverse_parser(sub) -> None:
     """Add the ``inverse`` subcommand: rod lengths for a tip target."""
     from .gvs.inverse_statics import ORIENTATIONS, InverseOptions
     inv = sub.add_parser('inverse', help='rod lengths that put the tip at a target')
-    inv.add_argument('--tip', required=True, type=_floats(3, '--tip'), metavar='x,y,z',
+    inv.add_argument('--tip', required=True, type=_floats(3), metavar='x,y,z',
                      help='target tip position (m, base frame)')
-    inv.add_argument('--orientation', type=_floats(4, '--orientation'),
+    inv.add_argument('--orientation', type=_floats(4),
                      metavar='qx,qy,qz,qw', help='target tip orientation (unit quaternion)')
     inv.add_argument('--orientation-mode', choices=ORIENTATIONS, default='full',
                      help="with --orientation: the full orientation or the tip's direction "
                           '(its x axis) alone (default full)')
-    inv.add_argument('--tip-wrench', type=_floats(6, '--tip-wrench'),
+    inv.add_argument('--tip-wrench', type=_floats(6),
                      metavar='fx,fy,fz,mx,my,mz',
                      help='current tip wrench (N, N m), base-frame axes unless --tip-frame tip')
     inv.add_argument('--tip-frame', choices=('base', 'tip'), default='base')
-    inv.add_argument('--gravity', type=_floats(3, '--gravity'), metavar='gx,gy,gz',
+    inv.add_argument('--gravity', type=_floats(3), metavar='gx,gy,gz',
                      help="gravity (m/s^2, base frame); default: the description's scene")
-    inv.add_argument('--from', dest='start', type=_floats(None, '--from'), metavar='l1,...',
+    inv.add_argument('--from', dest='start', type=_floats(), metavar='l1,...',
                      help='current rod lengths (m): the start and the reference the answer '
                           'stays close to (default: the rest lengths)')
     inv.add_argument('--robot', default=None,

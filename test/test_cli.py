@@ -18,6 +18,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from support import CONFIG
@@ -126,6 +127,7 @@ def test_set_overrides_a_description_key():
         (['solve', '--rods', S, '--strains', 'fast'], "invalid choice: 'fast'"),
         (['replay', 'in', '--out', 'out', '--strain-tolerance', '1'],
          '--strain-tolerance: 1; accepted range'),
+        (['simulate-session', '--out', 'out', '--seed', '-1'], '--seed: -1; accepted: 0 or more'),
     ],
 )
 def test_bad_arguments_give_one_line_and_exit_2(args, fragment):
@@ -287,9 +289,60 @@ def test_estimate_subtracts_the_tare_a_calibration_file_records(tmp_path):
     (['--sensors', 'S1=0.05', '--unknowns', 'fx,tz'], "unknowns: ['fx', 'tz']; accepted"),
     (['--sensors', 'S1=0.05', '--sensor-noise', '0'], 'sensor_noise: 0.0; accepted range'),
     (['--sensors-file', '/nonexistent.yaml'], 'cannot read'),
+    (['--sensors-file', 'S5: 5.0'], '[S5]: 5.0 m outside the plausible range [0.025, 0.1] m '
+                                    '(min_length_ratio 0.5, max_length_ratio 2'),
+    (['--sensors-file', 'S5: .nan'], ': S5: nan is not a finite length in m'),
+    (['--sensors-file', 'S5: abc'], ": S5: 'abc' is not a finite length in m"),
 ])
-def test_estimate_bad_arguments_give_one_line_and_exit_2(args, fragment):
+def test_estimate_bad_arguments_give_one_line_and_exit_2(args, fragment, tmp_path):
+    if args[:1] == ['--sensors-file'] and ': ' in args[1]:    # a file of lengths, one bad
+        lengths = {f'S{i}': 0.05 for i in range(1, 19)}
+        name, value = args[1].split(': ')
+        text = ''.join(f'{k}: {value if k == name else v}\n' for k, v in lengths.items())
+        (tmp_path / 'sensors.yaml').write_text(text)
+        args = ['--sensors-file', str(tmp_path / 'sensors.yaml')]
     out = run('estimate', '--rods', S, *args)
     assert out.returncode == 2, out.stdout + out.stderr
     lines = out.stderr.strip().splitlines()
     assert len(lines) == 1 and fragment in lines[0], out.stderr
+
+
+def test_negative_values_of_comma_list_options_need_no_equals_sign():
+    """-9.81,0,0 after --gravity is its value, as --gravity=-9.81,0,0 is."""
+    spaced = run('solve', '--rods', S, '--gravity', '-9.81,0,0', '--tip-wrench', '-1e-1,0,0,0,0,0',
+                 '--strains', 'paper', '--json')
+    assert spaced.returncode == 0, spaced.stderr
+    joined = run('solve', '--rods', S, '--gravity=-9.81,0,0', '--tip-wrench=-1e-1,0,0,0,0,0',
+                 '--strains', 'paper', '--json')
+    tip = [json.loads(out.stdout)['tip_position'] for out in (spaced, joined)]
+    assert tip[0] == tip[1]
+    short = run('solve', '--rods', S, '--gravity', '-9.81,0')
+    assert short.returncode == 2 and short.stderr.strip() == (
+        "rdsr_model solve: error: argument --gravity: expected 3 finite comma-separated "
+        "numbers, got '-9.81,0'")
+
+
+@pytest.mark.parametrize('text, got', [('', 'an empty file'), ('[1, 2]\n', 'a list')])
+def test_a_robot_file_that_is_no_mapping_is_named(tmp_path, text, got):
+    robot = tmp_path / 'robot.yaml'
+    robot.write_text(text)
+    out = run('solve', '--robot', str(robot), '--rods', S)
+    assert out.returncode == 2 and out.stderr.strip() == (
+        f'rdsr_model: error: {robot}: expected a robot description (a mapping with robot: and '
+        f'scene:), got {got}')
+
+
+def test_replay_lists_ten_rejections_and_counts_the_rest(tmp_path):
+    from rdsr_model.cores import messages as msgs
+    from rdsr_model.offline.bag_io import bag_writer
+    recorded = tmp_path / 'bad_commands'
+    with bag_writer(recorded) as bag:
+        f = msgs.MessageFactory.for_typestore(bag.typestore)
+        for k in range(12):
+            bag.write('rod_lengths', k + 1, msgs.joint_state(
+                f, k + 1, [f'rod_{i}' for i in range(1, 6)], position=np.full(5, 0.16)))
+    out = run('replay', str(recorded), '--out', str(tmp_path / 'out'), '--quiet')
+    assert out.returncode == 0, out.stderr
+    lines = out.stdout.splitlines()
+    assert sum(line.startswith('  rejected: ') for line in lines) == 10
+    assert '  ... and 2 more rejected' in lines

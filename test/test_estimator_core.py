@@ -121,6 +121,7 @@ def test_a_tare_removes_the_offsets(core):
     assert level == msgs.WARN and message.startswith('estimate implausible: the data misfit')
     assert not np.allclose(msgs.read_wrench(items[0][1])[1], LOAD, atol=0.05)
     assert core.last_good is None                  # not a warm start
+    assert (core.estimated, core.implausible) == (1, 1)
     core.on_tare(F.new('std_msgs/msg/Empty'))
     core.on_measured(joint_state(3, SENSORS, position=unloaded))
     assert any('tared' in s.message for t, m in out.take() if t == '/diagnostics'

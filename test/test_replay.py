@@ -107,6 +107,26 @@ def test_humble_version_8_bag_reads_back(tmp_path):
     assert report.solved == report.commands > 0
     assert 'version: 8' in (out / 'metadata.yaml').read_text()
     assert any(t == '/backbone' for t, _, _ in read_all(out, 'humble'))
+    assert not any('version-8' in note for note in report.notes)
+    as_jazzy = replay(recorded, tmp_path / 'jazzy', model_parameters=MODEL,
+                      sensor_parameters=SENSOR)
+    assert 'version: 9' in (tmp_path / 'jazzy' / 'metadata.yaml').read_text()
+    assert ('the input is a version-8 bag, as Humble writes; the output is version 9 (jazzy): '
+            '--distro humble writes version 8') in as_jazzy.notes
+
+
+@pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
+def test_a_command_topic_without_messages_is_an_error_and_leaves_nothing(tmp_path, storage):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+    empty = tmp_path / 'empty'
+    plugin = {'mcap': StoragePlugin.MCAP, 'sqlite3': StoragePlugin.SQLITE3}[storage]
+    with Writer(empty, version=8, storage_plugin=plugin) as writer:
+        writer.add_connection('/rod_lengths', 'sensor_msgs/msg/JointState',
+                              typestore=get_typestore(Stores.ROS2_HUMBLE))
+    with pytest.raises(BagError, match='no command on /rod_lengths to replay'):
+        replay(empty, tmp_path / 'out', distro='humble', model_parameters=MODEL)
+    assert not (tmp_path / 'out').exists()
 
 
 def test_truncated_bag_is_a_clear_error_and_leaves_nothing(session, tmp_path):

@@ -73,6 +73,24 @@ def _estimator(params: dict) -> TipLoadEstimator:
     return estimator
 
 
+def check_plausible(field: str, model: RobotModel, measured: np.ndarray, min_ratio: float,
+                    max_ratio: float) -> np.ndarray:
+    """
+    Return measured sensor lengths (m, NaN: not measured); ValueError naming the first one
+    outside [min_ratio, max_ratio] times its rest length (``min_length_ratio``, ...).
+    """
+    rest = model.sensor_rest_lengths
+    low, high = min_ratio * rest, max_ratio * rest
+    bad = np.flatnonzero(~np.isnan(measured) & ((measured < low) | (measured > high)))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f'{field}[{model.sensors[i].name}]: {float(measured[i])!r} m outside '
+                         f'the plausible range [{low[i]:.6g}, {high[i]:.6g}] m '
+                         f'(min_length_ratio {min_ratio:g}, max_length_ratio {max_ratio:g} of '
+                         'its rest length)')
+    return measured
+
+
 class EstimatorCore:
     """Estimates the tip load from measured sensor lengths and publishes it with its spread."""
 
@@ -93,6 +111,7 @@ class EstimatorCore:
         self.left_out: list[str] = []           # sensors missing from the last measurement
         self.last_good: TipLoadEstimate | None = None
         self.estimated = 0
+        self.implausible = 0    # of the estimated: published with a WARN, not warm-started from
         self.failed = 0
         self.status = StatusReporter(factory, publish, 'estimator_node',
                                      self.params['diagnostics_period'])
@@ -177,6 +196,8 @@ class EstimatorCore:
             return False
         if estimate.plausible:
             self.last_good = estimate       # warm starts only from fits that explain their data
+        else:
+            self.implausible += 1
         self.estimated += 1
         frame = self.params['base_frame' if self.params['estimate_frame'] == 'base'
                             else 'tip_frame']
@@ -200,15 +221,8 @@ class EstimatorCore:
     # -- internals ----------------------------------------------------------
     def _plausible(self, measured: np.ndarray) -> np.ndarray:
         """Return measured lengths; ValueError for one outside the plausible length ratios."""
-        rest = self.estimator.model.sensor_rest_lengths
-        low, high = self.params['min_length_ratio'] * rest, self.params['max_length_ratio'] * rest
-        bad = np.flatnonzero(~np.isnan(measured) & ((measured < low) | (measured > high)))
-        if bad.size:
-            i = int(bad[0])
-            raise ValueError(f'position[{self.sensor_names[i]}]: {float(measured[i])!r} m outside '
-                             f'the plausible range [{low[i]:.6g}, {high[i]:.6g}] m '
-                             '(min_length_ratio, max_length_ratio)')
-        return measured
+        return check_plausible('position', self.estimator.model, measured,
+                               self.params['min_length_ratio'], self.params['max_length_ratio'])
 
     def _record_tare(self, stamp: int) -> None:
         """Write the tare into the calibration file, when there is one and it is wanted."""

@@ -344,4 +344,9 @@ def apply_overrides(data: dict, overrides: list[str]) -> dict:
 
 def load_description(path: str | Path, overrides: list[str] | None = None) -> RobotDescription:
     """Load and validate a robot description YAML file."""
-    return parse_description(apply_overrides(read_yaml(path), overrides or []))
+    data = read_yaml(path)
+    if not isinstance(data, dict):
+        got = 'an empty file' if data is None else f'a {type(data).__name__}'
+        raise ConfigError(f'{path}: expected a robot description (a mapping with robot: and '
+                          f'scene:), got {got}')
+    return parse_description(apply_overrides(data, overrides or []))

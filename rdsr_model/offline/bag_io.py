@@ -31,6 +31,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
+import yaml
 from rosbags.interfaces import (
     Qos,
     QosDurability,
@@ -174,6 +175,15 @@ class BagReader:
                     raise BagError(f'{file}: damaged SQLite file ({one_line(verdict)})')
             except (OSError, ValueError) as err:
                 raise BagError(f'{file}: cannot read ({one_line(err)})') from err
+
+    @property
+    def version(self) -> int | None:
+        """Return the rosbag2 version in metadata.yaml (8: Humble, 9: Jazzy); None if unknown."""
+        try:
+            info = yaml.safe_load((self.path / 'metadata.yaml').read_text())
+            return int(info['rosbag2_bagfile_information']['version'])
+        except (OSError, ValueError, TypeError, KeyError, yaml.YAMLError):
+            return None
 
     def close(self) -> None:
         """Close the bag."""

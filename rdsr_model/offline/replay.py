@@ -40,7 +40,7 @@ from ..cores.parameters import (ESTIMATOR_PARAMETERS, MODEL_PARAMETERS, SENSOR_P
 from ..cores.sensor_core import SensorCore
 from ..cores.topics import DIAGNOSTICS, NODES, TOPICS, outputs, resolve
 from ..gvs.yaml_config import ConfigError
-from .bag_io import BagError, BagReader, bag_writer, one_line
+from .bag_io import BagError, BagReader, DISTROS, bag_writer, one_line
 
 OUR_STATUSES = set(STATUS_NAMES.values())
 ABSENT = {
@@ -60,6 +60,7 @@ class ReplayReport:
     commands: int = 0
     solved: int = 0
     estimated: int = 0                                       # tip-load estimates
+    implausible: int = 0                                     # of them, flagged implausible
     rejected: dict[str, int] = field(default_factory=dict)   # input topic -> count
     reasons: list[str] = field(default_factory=list)
     outputs: dict[str, int] = field(default_factory=dict)
@@ -72,7 +73,7 @@ class ReplayReport:
     def as_dict(self) -> dict:
         """Return the report as plain data (the first 20 reasons)."""
         return {'messages': self.messages, 'commands': self.commands, 'solved': self.solved,
-                'estimated': self.estimated,
+                'estimated': self.estimated, 'implausible': self.implausible,
                 'rejected': self.rejected, 'reasons': self.reasons[:20], 'outputs': self.outputs,
                 'dropped': self.dropped, 'skipped': self.skipped, 'unread': self.unread,
                 'damaged_chunks': self.damaged_chunks, 'notes': self.notes}
@@ -215,6 +216,10 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
         plan = plan_topics(str(in_bag), reader.topics, remap or {}, ignore or [], model_params,
                            sensor_params, estimator_params)
         report.notes = plan.notes
+        if reader.version is not None and reader.version < DISTROS[distro][1]:
+            report.notes.append(f'the input is a version-{reader.version} bag, as Humble '
+                                f'writes; the output is version {DISTROS[distro][1]} ({distro}): '
+                                '--distro humble writes version 8')
         if reader.unchecked:
             report.notes.append(f'{reader.unchecked} MCAP record(s) of the input carry no CRC: '
                                 'damage to their messages cannot be detected')
@@ -271,9 +276,13 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
                     _estimator_input(msg, message.timestamp, role, estimator, report)
             if sensor is not None:
                 sensor.flush()
+            if not report.commands:
+                command_topic = next(t for t, r in plan.inputs.items() if r == 'rod_lengths')
+                raise BagError(f'{in_bag}: no command on {command_topic} to replay')
         report.unread = {plan.live[t]: n for t, n in reader.shortfall.items()}
         report.damaged_chunks = reader.blanked
     report.solved = model.solved
+    report.implausible = estimator.implausible if estimator is not None else 0
     return report
 
 
