@@ -1,5 +1,5 @@
 # ROS parameters of the rdsr_model nodes (SI units). Empty paths use the bundled configs.
-/model_node:
+/**/model_node:
   ros__parameters:
     robot_description: ''
     rod_lengths_topic: rod_lengths
@@ -15,7 +15,7 @@
     max_rod_length_ratio: 2.0
     queue_depth: 100
     load_timeout: 0.5
-    strains: auto                  # auto | paper | full | custom (the orders below)
+    strains: auto                  # auto | paper | shear | medium | full | custom (orders below)
     strain_tolerance: 0.0005       # m; auto: largest estimated tip error against full
     strain_sensor_tolerance: 0.0001  # m; auto: and sensor-length error; 0: not used
     bending_order: 3
@@ -33,7 +33,7 @@
     backbone_samples: 34
     marker_period: 0.033
     diagnostics_period: 0.1
-/sensor_node:
+/**/sensor_node:
   ros__parameters:
     calibration: ''
     voltages_topic: daq/voltages
@@ -44,7 +44,7 @@
     min_length_ratio: 0.5          # plausible measured lengths: [0.5, 2] x rest length
     max_length_ratio: 2.0
     diagnostics_period: 0.1
-/estimator_node:
+/**/estimator_node:
   ros__parameters:
     robot_description: ''
     rod_lengths_topic: rod_lengths
@@ -72,7 +72,7 @@
     solver_tolerance: 1.0e-10
     solve_time_budget: 0.05         # s per statics solve of the fit; 0: no limit
     diagnostics_period: 0.1
-/inverse_node:
+/**/inverse_node:
   ros__parameters:
     robot_description: ''
     target_topic: tip_pose/target   # geometry_msgs/PoseStamped, in base_frame

@@ -17,7 +17,7 @@ The launch file, as far as it can be tested without ROS launch (no wheels of it 
 
 It is loaded with stand-ins for launch, launch_ros and ament_index_python that record what it
 asks for; every node must name an installed executable and a parameter file that has a
-``/<node>: ros__parameters:`` section for it.
+``/**/<node>: ros__parameters:`` section for it (any namespace).
 """
 
 import ast
@@ -75,4 +75,4 @@ def test_every_launched_node_exists_with_its_parameters(monkeypatch):
         assert node['package'] == 'rdsr_model' and node['executable'] in scripts
         for path in node['parameters']:
             sections = yaml.safe_load(Path(path).read_text())
-            assert 'ros__parameters' in sections[f"/{node['name']}"], path
+            assert 'ros__parameters' in sections[f"/**/{node['name']}"], path

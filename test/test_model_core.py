@@ -226,12 +226,22 @@ def test_params_yaml_matches_the_parameter_tables():
     from rdsr_model.cores.parameters import ESTIMATOR_PARAMETERS, SENSOR_PARAMETERS
 
     data = yaml.safe_load((CONFIG / 'params.yaml').read_text())
-    for node, specs in (('/model_node', MODEL_PARAMETERS), ('/sensor_node', SENSOR_PARAMETERS),
-                        ('/estimator_node', ESTIMATOR_PARAMETERS)):
+    for node, specs in (('/**/model_node', MODEL_PARAMETERS),
+                        ('/**/sensor_node', SENSOR_PARAMETERS),
+                        ('/**/estimator_node', ESTIMATOR_PARAMETERS)):
         values = data[node]['ros__parameters']
         assert set(values) == {spec.name for spec in specs}
         for spec in specs:
             spec.check(values[spec.name])
+
+
+@pytest.mark.parametrize('key', ['/**/model_node', '/model_node', 'model_node', '/**'])
+def test_a_node_s_parameters_are_read_from_each_form_of_its_section(tmp_path, key):
+    from rdsr_model.cores.parameters import load_ros_parameters
+    path = tmp_path / 'params.yaml'
+    path.write_text(f"'{key}':\n  ros__parameters:\n    queue_depth: 7\n"
+                    "'/**/sensor_node':\n  ros__parameters:\n    queue_depth: 9\n")
+    assert load_ros_parameters(path, 'model_node', MODEL_PARAMETERS) == {'queue_depth': 7}
 
 
 def test_markers_and_ok_statuses_are_rate_limited_by_stamp():

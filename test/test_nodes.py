@@ -73,7 +73,7 @@ def test_nodes_in_a_private_network_namespace(tmp_path):
     assert run.returncode == 0, run.stdout[-6000:] + run.stderr[-3000:]
     suite = ElementTree.parse(report).getroot().find('testsuite')
     counts = {k: int(suite.get(k)) for k in ('tests', 'failures', 'errors', 'skipped')}
-    assert counts['tests'] >= 19, counts
+    assert counts['tests'] >= 21, counts
     assert counts['failures'] == counts['errors'] == counts['skipped'] == 0, counts
 
 
@@ -323,6 +323,32 @@ if INNER:
         after = msgs.read_pose(probe.received['tip_pose'][-1].pose)
         assert np.linalg.norm(after[:3, 3] - before[:3, 3]) > 1e-4
 
+    def test_rclpy_s_own_parameters_are_left_to_rclpy(system):
+        """use_sim_time is no parameter of the core's: the node lets rclpy set it."""
+        model, _, probe = system
+        client = AsyncParameterClient(probe.node, 'model_node')
+        assert client.wait_for_services(timeout_sec=10.0)
+        for value in (True, False):
+            result = _wait_future(client.set_parameters([Parameter('use_sim_time', value=value)]))
+            assert result.results[0].successful, result.results[0].reason
+            assert model.get_parameter('use_sim_time').value is value
+        bad = _wait_future(client.set_parameters([Parameter('queue_depth', value=0)]))
+        assert not bad.results[0].successful and 'queue_depth' in bad.results[0].reason
+
+    def test_the_bundled_parameters_reach_a_node_in_a_namespace():
+        """The file's sections are /**/node: a node launched in a namespace reads its own."""
+        from support import CONFIG
+        context = rclpy.Context()
+        rclpy.init(args=['--ros-args', '-r', '__ns:=/robot', '--params-file',
+                         str(CONFIG / 'params.yaml')], context=context)
+        try:
+            node = ModelNode(context=context)
+            assert node.get_fully_qualified_name() == '/robot/model_node'
+            assert node.get_parameter('gravity_enabled').value is True     # its default: False
+            node.destroy_node()
+        finally:
+            rclpy.try_shutdown(context=context)
+
     def _wait_future(future, timeout=10.0):
         end = time.monotonic() + timeout
         while not future.done() and time.monotonic() < end:
@@ -363,8 +389,10 @@ if INNER:
             [sys.executable, '-m', f'rdsr_model.nodes.{node}', '--ros-args', '-p', override],
             capture_output=True, text=True, timeout=120)
         assert run.returncode == 2, run.stderr[-2000:]
-        lines = run.stderr.strip().splitlines()
+        lines = [line for line in run.stderr.strip().splitlines()
+                 if not line.startswith('[INFO]')]     # the start-up log line
         assert len(lines) == 1 and override.split(':=')[0] in lines[0], run.stderr[-2000:]
+        assert lines[0].startswith(f'{node}: error: '), lines[0]
 
     def test_a_renamed_node_still_publishes_every_output():
         node = ModelNode(cli_args=['--ros-args', '-r', '__node:=left_model'])

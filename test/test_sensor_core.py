@@ -120,10 +120,13 @@ def test_bad_voltages_are_reported(core, data, fragment):
     assert core.on_voltages(msgs.float_array(F, [2.5] * 18), 1)
 
 
-def test_bad_prediction_is_reported(core):
+def test_bad_prediction_is_reported_at_its_stamp(core):
     core, out = core
-    assert not core.on_predicted(msgs.joint_state(F, 0, NAMES[:3], position=np.full(3, 0.05)))
-    assert 'missing' in last(out, '/diagnostics').status[0].message
+    assert not core.on_predicted(msgs.joint_state(F, 600 * MS, NAMES[:3],
+                                                  position=np.full(3, 0.05)))
+    diagnostics = last(out, '/diagnostics')
+    assert 'missing' in diagnostics.status[0].message
+    assert msgs.stamp_ns(diagnostics) == 600 * MS
 
 
 def test_ok_statuses_are_rate_limited_but_errors_are_not(core):

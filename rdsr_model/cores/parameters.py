@@ -112,9 +112,14 @@ class ParameterSpec:
 
 
 def load_ros_parameters(path, node_name: str, specs: tuple[ParameterSpec, ...]) -> dict[str, Any]:
-    """Read one node's parameters from a standard ``/node: ros__parameters:`` YAML file."""
+    """
+    Read one node's parameters from a standard ``/node: ros__parameters:`` YAML file.
+
+    The node's section is ``/**/node`` (any namespace, as the bundled file has it), ``/node``,
+    ``node`` or, for every node, ``/**``: the first found.
+    """
     data = read_yaml(path)
-    for key in (f'/{node_name}', node_name, '/**'):
+    for key in (f'/**/{node_name}', f'/{node_name}', node_name, '/**'):
         if isinstance(data, dict) and isinstance(data.get(key), dict):
             params = data[key].get('ros__parameters')
             if isinstance(params, dict):

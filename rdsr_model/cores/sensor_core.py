@@ -176,7 +176,8 @@ class SensorCore:
             if not np.all(np.isfinite(predicted)):
                 raise ValueError('position: values must be finite numbers')
         except (ValueError, AttributeError, TypeError) as err:
-            self.report(0, msgs.WARN, f'pss_lengths/predicted rejected: {err}')
+            self.report(msgs.stamp_or_now(msg), msgs.WARN,
+                        f'pss_lengths/predicted rejected: {err}')
             return False
         if self.measured and stamp - self.measured[-1][0] > self.gap_ns:
             self._far_ahead(stamp)

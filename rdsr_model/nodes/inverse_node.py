@@ -26,13 +26,16 @@ from .ros_glue import (create_publishers, declare_parameters, DeclaredParameters
 class InverseNode(DeclaredParametersNode):
     """Thin wiring of topics and parameters to an InverseCore."""
 
+    NAME = 'inverse_node'
+
     def __init__(self, **kwargs):
-        super().__init__('inverse_node', **kwargs)
+        super().__init__(self.NAME, **kwargs)
         params = declare_parameters(self, INVERSE_PARAMETERS)
         factory = MessageFactory.for_rclpy()
         self._outputs = create_publishers(self, factory, 'inverse_node')
         self.core = InverseCore(factory, self._publish, params)
-        self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters))
+        self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters,
+                                                               INVERSE_PARAMETERS))
         depth, core = params['queue_depth'], self.core
         for key, name, handler in (
                 ('rod_lengths', params['rod_lengths_topic'], core.on_rod_lengths),

@@ -26,13 +26,16 @@ from .ros_glue import (create_publishers, declare_parameters, DeclaredParameters
 class ModelNode(DeclaredParametersNode):
     """Thin wiring of topics and parameters to a ModelCore."""
 
+    NAME = 'model_node'
+
     def __init__(self, **kwargs):
-        super().__init__('model_node', **kwargs)
+        super().__init__(self.NAME, **kwargs)
         params = declare_parameters(self, MODEL_PARAMETERS)
         factory = MessageFactory.for_rclpy()
         self._outputs = create_publishers(self, factory, 'model_node')
         self.core = ModelCore(factory, self._publish, params)
-        self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters))
+        self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters,
+                                                               MODEL_PARAMETERS))
         depth = params['queue_depth']
         subscribe(self, factory, 'rod_lengths', params['rod_lengths_topic'],
                   guarded(self, self.core.on_rod_lengths, self.core.report), depth)

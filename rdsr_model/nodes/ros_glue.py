@@ -35,6 +35,7 @@ from rclpy.exceptions import NameValidationException, ParameterException
 from rclpy.executors import (Executor, ExternalShutdownException, MultiThreadedExecutor,
                              SingleThreadedExecutor)
 from rclpy.experimental import EventsExecutor
+from rclpy.logging import get_logger
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.utilities import remove_ros_args
@@ -92,15 +93,21 @@ class DeclaredParametersNode(Node):
         return super().set_parameters_atomically(parameter_list)
 
 
-def parameter_callback(apply: Callable[[dict], tuple[bool, str]]) -> Callable:
-    """Make an on-set-parameters callback that hands changes to ``apply``."""
+def parameter_callback(apply: Callable[[dict], tuple[bool, str]],
+                       specs: tuple[ParameterSpec, ...]) -> Callable:
+    """
+    Make an on-set-parameters callback that hands changes of ``specs``' parameters to ``apply``.
+
+    The others are rclpy's own (``use_sim_time``): rclpy applies them.
+    """
+    ours = {spec.name for spec in specs}
 
     def callback(parameters) -> SetParametersResult:
         changes = {
             p.name: (list(p.value) if p.type_ == p.Type.DOUBLE_ARRAY else p.value)
-            for p in parameters
+            for p in parameters if p.name in ours
         }
-        ok, reason = apply(changes)
+        ok, reason = apply(changes) if changes else (True, '')
         return SetParametersResult(successful=ok, reason=reason)
 
     return callback
@@ -193,17 +200,27 @@ def spin_executor(executor: Executor) -> None:
         pass
 
 
-def spin(make_node: Callable[[], Node], args=None) -> None:
-    """Run a node until shutdown on its ``--executor`` (Jazzy has no ``with rclpy.init()``)."""
-    executor_class = EXECUTORS[node_arguments(make_node.__name__, args).executor]
+def spin(make_node: type[Node], args=None) -> None:
+    """
+    Run a node until shutdown on its ``--executor`` (Jazzy has no ``with rclpy.init()``).
+
+    ``make_node`` is a node class with its ``NAME``, which errors and log lines carry.
+    """
+    name = make_node.NAME
+    executor_class = EXECUTORS[node_arguments(name, args).executor]
     rclpy.init(args=args)
+    get_logger(name).info(
+        'loading the model and its compiled kernels (the first start after an install '
+        'compiles them: about a minute)')
+    started = time.monotonic()
     try:
         node = make_node()
-    except (ValueError, ParameterException, NameValidationException) as err:
-        # A bad parameter or name given at start-up: one line, exit 2.
-        print(f'{make_node.__name__}: error: {" ".join(str(err).split())}', file=sys.stderr)
+    except (ValueError, OSError, ParameterException, NameValidationException) as err:
+        # A bad parameter, name or file given at start-up: one line, exit 2.
+        print(f'{name}: error: {" ".join(str(err).split())}', file=sys.stderr)
         rclpy.try_shutdown()
         raise SystemExit(2) from None
+    node.get_logger().info(f'ready in {time.monotonic() - started:.1f} s')
     executor = executor_class()
     # Keep the start-up heap (numpy, numba, rclpy) out of the garbage collector's full
     # passes: they otherwise stall a callback for tens of ms every few hundred messages.

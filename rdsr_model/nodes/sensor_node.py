@@ -26,13 +26,16 @@ from .ros_glue import (create_publishers, declare_parameters, DeclaredParameters
 class SensorNode(DeclaredParametersNode):
     """Thin wiring of topics and parameters to a SensorCore."""
 
+    NAME = 'sensor_node'
+
     def __init__(self, **kwargs):
-        super().__init__('sensor_node', **kwargs)
+        super().__init__(self.NAME, **kwargs)
         params = declare_parameters(self, SENSOR_PARAMETERS)
         factory = MessageFactory.for_rclpy()
         self._outputs = create_publishers(self, factory, 'sensor_node')
         self.core = SensorCore(factory, self._publish, params)
-        self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters))
+        self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters,
+                                                               SENSOR_PARAMETERS))
         depth = params['queue_depth']
         # The DAQ's samples come best effort (sensor data), which a reliable reader would miss.
         subscribe(self, factory, 'daq/voltages', params['voltages_topic'],
