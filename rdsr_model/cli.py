@@ -160,6 +160,8 @@ def build_parser() -> argparse.ArgumentParser:
     cal.add_argument('bag')
     cal.add_argument('--out', required=True, help='calibration YAML to write')
     cal.add_argument('--params', help='ROS parameter YAML (default: the bundled params.yaml)')
+    cal.add_argument('--remap', action='append', default=[], metavar='OLD:=NEW',
+                     help="rename a recorded topic to a live name, as replay's --remap")
     _strain_options(cal, 'custom: the *_order parameters; default full: the calibration is '
                     'fitted to the most faithful model, offline time is cheap', default='full')
     cal.add_argument('--distro', **distro)
@@ -358,20 +360,26 @@ def _report_options(args) -> dict:
                 presets=STRAIN_COMPARISON)
 
 
-def replay_command(args) -> int:
-    """Replay a bag through the node cores (and write the report)."""
-    from .offline.replay import replay
-    from .offline.report import write_report
-    if args.report:
-        _report_folder('--report', args.report)
+def _remaps(items: list[str]) -> dict[str, str]:
+    """Return the --remap OLD:=NEW items as {OLD: NEW}; ValueError names a bad one."""
     remap = {}
-    for item in args.remap:
+    for item in items:
         old, sep, new = item.partition(':=')
         if not sep or not old or not new:
             raise ValueError(f'--remap {item!r}: expected OLD:=NEW')
         if old in remap:
             raise ValueError(f'--remap {old}: given twice')
         remap[old] = new
+    return remap
+
+
+def replay_command(args) -> int:
+    """Replay a bag through the node cores (and write the report)."""
+    from .offline.replay import replay
+    from .offline.report import write_report
+    if args.report:
+        _report_folder('--report', args.report)
+    remap = _remaps(args.remap)
     sensor = _node_parameters(args, 'sensor_node')
     estimator = None if args.no_estimator else _node_parameters(args, 'estimator_node')
     if args.calibration:
@@ -413,9 +421,7 @@ def replay_command(args) -> int:
 
 
 def _print_report(summary: dict, folder: str) -> None:
-    """Print what the report could not use, its tip errors, and where it went."""
-    for note in summary['missing']:
-        print(f'note: {note}')
+    """Print the report's tip errors and where it went."""
     for load, row in summary['tip_error'].items():
         print(f"  {load:>5} gf: tip error mean {row['mean_mm']:.2f} mm "
               f"({row['mean_percent_of_length']:.2f} % of length), max {row['max_mm']:.2f} mm")
@@ -442,7 +448,8 @@ def calibrate_command(args) -> int:
     from .offline.calibration_fit import calibrate
     fit = calibrate(args.bag, args.out, distro=args.distro,
                     voltages_topic=_node_parameters(args, 'sensor_node')['voltages_topic'],
-                    model_parameters=_node_parameters(args, 'model_node'), strains=args.strains)
+                    model_parameters=_node_parameters(args, 'model_node'), strains=args.strains,
+                    remap=_remaps(args.remap))
     gap = max(v['paper_estimate_max_gap_mm'] for v in fit.values())
     print('sensor  gain     offset    R^2')
     for name, v in fit.items():
@@ -459,6 +466,8 @@ def report_command(args) -> int:
     from .offline.report import write_report
     _report_folder('--out', args.out)
     summary = write_report(args.bag, args.out, distro=args.distro, **_report_options(args))
+    for note in summary['missing']:     # replay --report: the replay's notes said these
+        print(f'note: {note}')
     _print_report(summary, args.out)
     return 0
 
@@ -902,7 +911,10 @@ def inverse_command(args, started: float) -> int:
     if args.tip_wrench is not None:
         inverse.set_tip_wrench(args.tip_wrench)
     start = inverse.problem.rest_lengths if args.start is None else args.start
-    inverse.solver.check_lengths(start)     # names a bad --from before any work
+    try:
+        inverse.solver.check_lengths(start)     # names a bad --from before any work
+    except ValueError as err:
+        raise ValueError(f'--from: {err}') from None
     inverse.warm_up()       # loads the compiled kernels
     startup = time.perf_counter() - started
     answer = inverse.solve(args.tip, args.orientation, reference=start, start=start)

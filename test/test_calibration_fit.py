@@ -15,9 +15,11 @@
 """Calibration fitting recovers the gains and offsets a simulated session was made with."""
 
 import numpy as np
+import pytest
 
 from rdsr_model.cores.parameters import MODEL_PARAMETERS, load_ros_parameters
 from rdsr_model.cores.pss_calibration import load_calibration
+from rdsr_model.offline.bag_io import BagError
 from rdsr_model.offline.calibration_fit import calibrate
 from rdsr_model.offline.session import SessionOptions, simulate_session
 from support import CONFIG
@@ -52,3 +54,24 @@ def test_calibration_records_the_length_noise_of_its_residual(tmp_path):
     noise = np.array([v['length_noise'] for v in fit.values()])
     assert np.all((0.8 < noise / expected) & (noise / expected < 1.25)), noise / expected
     assert np.array_equal(load_calibration(tmp_path / 'cal.yaml').length_noise, noise)
+
+
+def test_a_namespaced_recording_calibrates_with_remaps(tmp_path):
+    """The same session recorded under /robot: with remaps, the same fit; without, refused."""
+    from rosbags.highlevel import AnyReader
+    from rosbags.rosbag2 import Writer
+    from rosbags.typesys import Stores, get_typestore
+    recorded, namespaced = tmp_path / 'session', tmp_path / 'namespaced'
+    simulate_session(recorded, SessionOptions(configurations=1, seed=5))
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    with AnyReader([recorded], default_typestore=typestore) as reader, \
+            Writer(namespaced, version=9) as writer:
+        out = {c.topic: writer.add_connection(f'/robot{c.topic}', c.msgtype, typestore=typestore)
+               for c in reader.connections}
+        for connection, stamp, raw in reader.messages():
+            writer.write(out[connection.topic], stamp, raw)
+    remaps = {f'/robot/{t}': t for t in ('rod_lengths', 'daq/voltages', 'session/phase')}
+    fit = calibrate(namespaced, tmp_path / 'ns.yaml', model_parameters=MODEL, remap=remaps)
+    assert fit == calibrate(recorded, tmp_path / 'cal.yaml', model_parameters=MODEL)
+    with pytest.raises(BagError, match="topic '/rod_lengths'"):
+        calibrate(namespaced, tmp_path / 'none.yaml', model_parameters=MODEL)

@@ -93,7 +93,9 @@ def test_unreachable_target_exits_1_and_names_the_nearest_point():
 
 @pytest.mark.parametrize('args, fragment', [
     (('--tip', '1,0'), '--tip'),
-    (('--tip', '0.3,0,0', '--from', '0.1,0.1'), 'rod_lengths'),
+    (('--tip', '0.3,0,0', '--from', '0.1,0.1'), '--from: rod_lengths: expected 6 values'),
+    (('--tip', '0.3,0,0', '--from', '9,0.16,0.18,0.31,0.31,0.34'),
+     '--from: rod_lengths[rod_1]: 9.0 m outside the accepted range'),
     (('--tip', '0.3,0,0', '--orientation', '0,0,0,2'), 'orientation'),
     (('--tip', '0.3,0,0', '--max-rod-force', '-1'), 'max_rod_force'),
     (('--tip', '0.3,0,0', '--max-length-ratio', '0.9'), 'max_length_ratio'),

@@ -149,6 +149,9 @@ def test_corrupt_and_missing_bags(tmp_path):
         replay(junk, tmp_path / 'out')
     with pytest.raises(BagError, match='no such bag'):
         replay(tmp_path / 'nothing', tmp_path / 'out')
+    (tmp_path / 'folder').mkdir()
+    with pytest.raises(BagError, match=r'folder: not a rosbag2 folder \(it has no metadata.yaml'):
+        replay(tmp_path / 'folder', tmp_path / 'out')
     assert not (tmp_path / 'out').exists()
 
 
@@ -181,3 +184,5 @@ def test_remapped_topics_and_bad_messages_are_counted(tmp_path):
                     model_parameters=MODEL)
     assert report.commands == 2 and report.solved == 1
     assert report.rejected == {'rod_lengths': 1} and 'missing' in report.reasons[0]
+    assert ('no /session/phase in the bag: the report counts every command, the calibration '
+            'phase included') in report.notes

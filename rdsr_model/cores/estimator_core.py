@@ -76,8 +76,10 @@ def _estimator(params: dict) -> TipLoadEstimator:
 def check_plausible(field: str, model: RobotModel, measured: np.ndarray, min_ratio: float,
                     max_ratio: float) -> np.ndarray:
     """
-    Return measured sensor lengths (m, NaN: not measured); ValueError naming the first one
-    outside [min_ratio, max_ratio] times its rest length (``min_length_ratio``, ...).
+    Return measured sensor lengths (m, NaN: not measured) if each is plausible.
+
+    ValueError names the first one outside [min_ratio, max_ratio] times its rest length (the
+    nodes' ``min_length_ratio`` and ``max_length_ratio``).
     """
     rest = model.sensor_rest_lengths
     low, high = min_ratio * rest, max_ratio * rest

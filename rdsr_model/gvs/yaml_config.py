@@ -45,7 +45,8 @@ def check_number(key: str, value: Any, low: float = -math.inf, high: float = mat
     too_low = value <= low if low_open else value < low
     if not math.isfinite(value) or too_low or value > high:
         bracket = '(' if low_open else '['
-        raise ConfigError(f'{key}: {value!r} outside the accepted range {bracket}{low}, {high}]')
+        raise ConfigError(
+            f'{key}: {value!r} outside the accepted range {bracket}{low:g}, {high:g}]')
     return value
 
 

@@ -124,6 +124,8 @@ class BagReader:
         self.path = Path(path)
         if not self.path.exists():
             raise BagError(f'{self.path}: no such bag')
+        if self.path.is_dir() and not (self.path / 'metadata.yaml').exists():
+            raise BagError(f'{self.path}: not a rosbag2 folder (it has no metadata.yaml)')
         self.typestore = typestore_for(distro)
         self.skip_corrupt = skip_corrupt
         self.shortfall: dict[str, int] = {}

@@ -33,29 +33,34 @@ from ..cores.model_core import ModelCore
 from ..cores.pss_calibration import load_calibration
 from ..cores.parameters import MODEL_PARAMETERS, with_defaults
 from ..cores.topics import TOPICS, resolve
-from .bag_io import BagError, BagReader
+from .bag_io import BagError, BagReader, qualified
 from .replay import offline
 
 
 def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
               calibration: str | Path | None = None, model_parameters: dict | None = None,
               voltages_topic: str = TOPICS['daq/voltages'].name,
-              phase: str = 'calibration', strains: str = 'full') -> dict:
+              phase: str = 'calibration', strains: str = 'full',
+              remap: dict[str, str] | None = None) -> dict:
     """
     Fit gain and offset per sensor and write a calibration YAML; returns the fit.
 
     The commands are read from the model node's ``rod_lengths_topic`` and the samples from
-    ``voltages_topic``, as the live nodes would. The true lengths come from the ``strains``
-    preset, by default the full six-strain model: what a poorer model misses would otherwise
-    go into the gains and offsets.
+    ``voltages_topic``, as the live nodes would; ``remap`` renames the bag's topics to those
+    names first, as replay's does. The true lengths come from the ``strains`` preset, by
+    default the full six-strain model: what a poorer model misses would otherwise go into the
+    gains and offsets.
     """
     nominal = load_calibration(calibration)
     commands = with_defaults(MODEL_PARAMETERS, model_parameters)['rod_lengths_topic']
     used = {resolve(commands): 'rod_lengths', resolve(voltages_topic): 'daq/voltages',
             TOPICS['session/phase'].fully_qualified: 'session/phase'}
+    live = {qualified(old): resolve(new) for old, new in (remap or {}).items()}
+    recorded = {new: old for old, new in live.items()}
     predicted: dict[int, np.ndarray] = {}
     with BagReader(bag, distro) as reader:
-        reader.require({name: TOPICS[key].msgtype for name, key in used.items()})
+        reader.require({recorded.get(name, name): TOPICS[key].msgtype
+                        for name, key in used.items()})
         factory = msgs.MessageFactory.for_typestore(reader.typestore)
 
         def publish(topic, msg):
@@ -71,7 +76,7 @@ def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
         sensor_rod = {s.name: s.rod for s in model.sensors}
         current, active, rows = None, False, []
         for message in reader.messages():
-            topic = used.get(message.topic)
+            topic = used.get(live.get(message.topic, message.topic))
             if topic == 'session/phase':
                 active = reader.deserialize(message).data == phase
             elif not active:

@@ -48,7 +48,8 @@ ABSENT = {
     'daq/voltages': 'no measured sensor lengths and no sensor errors',
     'tip/ground_truth': 'the report will have no tip errors',
 }
-OPTIONAL = {'rod_forces/measured': 'tip loads estimated from the sensors alone'}
+OPTIONAL = {'rod_forces/measured': 'tip loads estimated from the sensors alone',
+            'session/phase': 'the report counts every command, the calibration phase included'}
 ESTIMATOR_INPUTS = {'rod_forces_topic': 'rod_forces/measured', 'tare_topic': 'tip_wrench/tare'}
 
 
