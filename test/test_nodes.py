@@ -307,7 +307,7 @@ if INNER:
         markers = got['backbone_markers'].markers
         assert [m.ns for m in markers] == ['backbone', 'pss'] and len(markers[1].points) == 36
         status = statics_status(probe)[-1]
-        assert msgs.diagnostic_level(status) == msgs.OK
+        assert msgs.diagnostic_level(status) == msgs.OK and status.hardware_id == '/model_node'
         values = {kv.key: kv.value for kv in status.values}
         assert values['converged'] == 'True' and values['load'] == 'base'
 
@@ -398,6 +398,7 @@ if INNER:
         node = ModelNode(cli_args=['--ros-args', '-r', '__node:=left_model'])
         try:
             assert node.get_name() == 'left_model'
+            assert node.core.status.hardware_id == '/left_model'    # its statuses' owner
             assert sorted(node._outputs) == sorted(
                 ['backbone', 'tip_pose', 'rod_forces', 'pss_lengths/predicted',
                  'backbone_markers', '/diagnostics'])

@@ -29,17 +29,23 @@ from .topics import DIAGNOSTICS
 STATUS_NAMES = {'model_node': 'rdsr_model: statics', 'sensor_node': 'rdsr_model: sensors',
                 'estimator_node': 'rdsr_model: tip load',
                 'inverse_node': 'rdsr_model: inverse statics'}
-HARDWARE_ID = 'rdsr_model'
+HARDWARE_ID = 'rdsr_model'    # offline; a live node sets its fully qualified name
 
 
 class StatusReporter:
-    """Publishes one node's status; remembers the last warning or error it carried."""
+    """
+    Publishes one node's status; remembers the last warning or error it carried.
+
+    ``hardware_id`` tells the statuses of two nodes of one kind apart (two robots' model nodes):
+    a live node sets its fully qualified name there.
+    """
 
     def __init__(self, factory: msgs.MessageFactory, publish: Callable[[str, Any], None],
                  node: str, period: float):
         self.factory = factory
         self.publish = publish
         self.name = STATUS_NAMES[node]
+        self.hardware_id = HARDWARE_ID
         self.period = period
         self.last_error = ''
         self._last_ok: int | None = None     # stamp of the last OK status published
@@ -56,6 +62,6 @@ class StatusReporter:
             return
         else:
             self._last_ok = stamp
-        status = dict(level=level, name=self.name, message=message, hardware_id=HARDWARE_ID,
+        status = dict(level=level, name=self.name, message=message, hardware_id=self.hardware_id,
                       values={**values, 'last_error': self.last_error})
         self.publish(DIAGNOSTICS.name, msgs.diagnostic_array(self.factory, stamp, [status]))

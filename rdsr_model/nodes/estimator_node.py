@@ -34,6 +34,7 @@ class EstimatorNode(DeclaredParametersNode):
         factory = MessageFactory.for_rclpy()
         self._outputs = create_publishers(self, factory, 'estimator_node')
         self.core = EstimatorCore(factory, self._publish, params)
+        self.core.status.hardware_id = self.get_fully_qualified_name()
         self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters,
                                                                ESTIMATOR_PARAMETERS))
         depth, core = params['queue_depth'], self.core

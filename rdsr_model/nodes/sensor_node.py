@@ -34,6 +34,7 @@ class SensorNode(DeclaredParametersNode):
         factory = MessageFactory.for_rclpy()
         self._outputs = create_publishers(self, factory, 'sensor_node')
         self.core = SensorCore(factory, self._publish, params)
+        self.core.status.hardware_id = self.get_fully_qualified_name()
         self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters,
                                                                SENSOR_PARAMETERS))
         depth = params['queue_depth']
