@@ -98,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
     solve.add_argument('--plot', metavar='PNG', help='draw the backbone with the sensors marked')
     est = sub.add_parser('estimate', help='estimate the tip load from measured sensor lengths')
     _robot_options(est)
-    est.add_argument('--sensors', type=_named_floats(), metavar='S1=l1,...',
+    est.add_argument('--sensors', type=_named_floats, metavar='S1=l1,...',
                      help='measured sensor lengths in m, by name')
     est.add_argument('--sensors-file', metavar='YAML',
                      help='measured sensor lengths in m, a mapping name: length')
@@ -254,23 +254,20 @@ def _robot_options(parser) -> None:
                              f'{tolerance.high:g})')
 
 
-def _named_floats():
-    """Make an argparse type: comma-separated NAME=number pairs, finite, each name once."""
-    def parse(text: str) -> dict[str, float]:
-        out = {}
-        for item in text.split(','):
-            key, sep, value = item.partition('=')
-            try:
-                number = float(value)
-            except ValueError:
-                number = math.nan
-            if not sep or not key.strip() or not math.isfinite(number) or key.strip() in out:
-                raise argparse.ArgumentTypeError(
-                    f'expected NAME=number pairs, each name once, got {item!r}')
-            out[key.strip()] = number
-        return out
-
-    return parse
+def _named_floats(text: str) -> dict[str, float]:
+    """Parse an argparse value: comma-separated NAME=number pairs, finite, each name once."""
+    out = {}
+    for item in text.split(','):
+        key, sep, value = item.partition('=')
+        try:
+            number = float(value)
+        except ValueError:
+            number = math.nan
+        if not sep or not key.strip() or not math.isfinite(number) or key.strip() in out:
+            raise argparse.ArgumentTypeError(
+                f'expected NAME=number pairs, each name once, got {item!r}')
+        out[key.strip()] = number
+    return out
 
 
 def _strain_options(parser, custom: str, default: str | None = 'auto') -> None:

@@ -217,10 +217,11 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
         plan = plan_topics(str(in_bag), reader.topics, remap or {}, ignore or [], model_params,
                            sensor_params, estimator_params)
         report.notes = plan.notes
-        if reader.version is not None and reader.version < DISTROS[distro][1]:
-            report.notes.append(f'the input is a version-{reader.version} bag, as Humble '
-                                f'writes; the output is version {DISTROS[distro][1]} ({distro}): '
-                                '--distro humble writes version 8')
+        humble = DISTROS['humble'][1]
+        if reader.version == humble and distro != 'humble':
+            report.notes.append(f'the input is a version-{humble} bag, as Humble writes; the '
+                                f'output is version {DISTROS[distro][1]} ({distro}): '
+                                f'--distro humble writes version {humble}')
         if reader.unchecked:
             report.notes.append(f'{reader.unchecked} MCAP record(s) of the input carry no CRC: '
                                 'damage to their messages cannot be detected')
