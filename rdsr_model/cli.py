@@ -156,6 +156,7 @@ def build_parser() -> argparse.ArgumentParser:
     sim.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap')
     sim.add_argument('--distro', **distro)
     sim.add_argument('--overwrite', action='store_true')
+    sim.add_argument('--quiet', action='store_true', help='no progress bar')
     cal = sub.add_parser('calibrate', help='fit the PSS calibration from a calibration phase')
     cal.add_argument('bag')
     cal.add_argument('--out', required=True, help='calibration YAML to write')
@@ -434,7 +435,8 @@ def simulate_command(args) -> int:
         raise ValueError(f'--seed: {args.seed}; accepted: 0 or more')
     summary = simulate_session(args.out, SessionOptions(configurations=args.configurations,
                                                         seed=args.seed),
-                               distro=args.distro, storage=args.storage, overwrite=args.overwrite)
+                               distro=args.distro, storage=args.storage, overwrite=args.overwrite,
+                               progress=not args.quiet)
     print(f"wrote {args.out}: {len(summary['commands'])} commands "
           f"({args.configurations} configurations x 4 loads, plus the calibration phase)")
     return 0

@@ -30,10 +30,10 @@ import json
 import logging
 import os
 import shutil
-import sys
 import time
 from pathlib import Path
 
+from ..offline.progress import Progress
 from .jobs import RECORD, complete, folders, run_job
 from .plan import PlanError, load_plan
 from .summary import write_summary
@@ -43,23 +43,6 @@ CONNECT_TIMEOUT_S = 10.0
 
 class SchedulerError(RuntimeError):
     """The scheduler address cannot be reached (the message is one line naming it)."""
-
-
-class Progress:
-    """A one-line progress bar on stderr, drawn only when stderr is a terminal."""
-
-    def __init__(self, total: int, enabled: bool):
-        self.total, self.enabled = max(total, 1), enabled and sys.stderr.isatty()
-
-    def update(self, done: int, failed: int) -> None:
-        """Redraw the bar: jobs done of the total, failures counted."""
-        if not self.enabled:
-            return
-        bar = '#' * (25 * done // self.total)
-        sys.stderr.write(f'\rbatch [{bar:<25}] {done}/{self.total} jobs, {failed} failed')
-        if done >= self.total:
-            sys.stderr.write('\n')
-        sys.stderr.flush()
 
 
 def run_batch(plan_path: str | Path, out: str | Path, *, scheduler: str | None = None,
@@ -104,7 +87,7 @@ def _run(client, todo: list[dict], out: Path, retries: int, execute, progress: b
     counted as lost, too, when that worker dies running another job.
     """
     from distributed import as_completed
-    bar = Progress(len(todo), progress)
+    bar = Progress('batch', len(todo), 'jobs', progress)
     pending, running, records, failed = list(todo), {}, {}, 0
     finished = as_completed()
 
@@ -116,7 +99,7 @@ def _run(client, todo: list[dict], out: Path, retries: int, execute, progress: b
             running[future] = job
             finished.add(future)
 
-    bar.update(0, 0)
+    bar.update(0, '0 failed')
     submit_more()
     for future in finished:
         job = running.pop(future)
@@ -127,7 +110,7 @@ def _run(client, todo: list[dict], out: Path, retries: int, execute, progress: b
         future.release()            # not recomputed when its worker is lost later
         failed += record['status'] != 'ok'
         records[job['id']] = record
-        bar.update(len(records), failed)
+        bar.update(len(records), f'{failed} failed')
         submit_more()
     return records
 

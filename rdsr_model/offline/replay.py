@@ -27,7 +27,6 @@ exactly one output set: this run's.
 
 from __future__ import annotations
 
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -41,6 +40,7 @@ from ..cores.sensor_core import SensorCore
 from ..cores.topics import DIAGNOSTICS, NODES, TOPICS, outputs, resolve
 from ..gvs.yaml_config import ConfigError
 from .bag_io import BagError, BagReader, DISTROS, bag_writer, one_line
+from .progress import Progress
 
 OUR_STATUSES = set(STATUS_NAMES.values())
 ABSENT = {
@@ -78,25 +78,6 @@ class ReplayReport:
                 'rejected': self.rejected, 'reasons': self.reasons[:20], 'outputs': self.outputs,
                 'dropped': self.dropped, 'skipped': self.skipped, 'unread': self.unread,
                 'damaged_chunks': self.damaged_chunks, 'notes': self.notes}
-
-
-class Progress:
-    """A one-line progress bar on stderr: messages done / total."""
-
-    def __init__(self, total: int, enabled: bool):
-        self.total, self.shown = max(total, 1), -1
-        self.enabled = enabled and sys.stderr.isatty()
-
-    def update(self, done: int) -> None:
-        """Redraw the bar when the percentage changes."""
-        percent = int(100 * done / self.total)
-        if self.enabled and percent != self.shown:
-            self.shown = percent
-            bar = '#' * (percent // 4)
-            sys.stderr.write(f'\rreplay [{bar:<25}] {done}/{self.total} messages')
-            if done >= self.total:
-                sys.stderr.write('\n')
-            sys.stderr.flush()
 
 
 @dataclass
@@ -225,7 +206,7 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
         if reader.unchecked:
             report.notes.append(f'{reader.unchecked} MCAP record(s) of the input carry no CRC: '
                                 'damage to their messages cannot be detected')
-        bar = Progress(reader.message_count, progress)
+        bar = Progress('replay', reader.message_count, 'messages', progress)
         with bag_writer(out_bag, distro, storage, overwrite) as writer:
             factory = msgs.MessageFactory.for_typestore(writer.typestore)
             clock = {'t': 0}

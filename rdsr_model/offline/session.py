@@ -42,6 +42,7 @@ from ..gvs.strain_presets import FULL, StrainSet
 from ..maths.units import GRAM_FORCE
 from ..resources import config_path
 from .bag_io import bag_writer
+from .progress import Progress
 
 GRAVITY = np.array([9.81, 0.0, 0.0])
 
@@ -77,8 +78,13 @@ def true_calibration(nominal: Calibration, rng: np.random.Generator,
 
 
 def simulate_session(out, options: SessionOptions = SessionOptions(), distro: str = 'jazzy',
-                     storage: str = 'mcap', overwrite: bool = False) -> dict:
-    """Write a simulated session bag; returns what was simulated (for tests and reports)."""
+                     storage: str = 'mcap', overwrite: bool = False,
+                     progress: bool = False) -> dict:
+    """
+    Write a simulated session bag; returns what was simulated (for tests and reports).
+
+    ``progress``: a progress bar of the commands on stderr, when it is a terminal.
+    """
     rng = np.random.default_rng(options.seed)
     description = load_description(config_path('rdsr_two_module.yaml'),
                                    list(options.truth_overrides))
@@ -107,12 +113,13 @@ def simulate_session(out, options: SessionOptions = SessionOptions(), distro: st
         lengths = arc_rod_lengths(model, random_arcs(model, rng))
         plan += [('evaluation', lengths, grams) for grams in options.loads_gf]
     summary = {'commands': [], 'gains': truth.gain.tolist(), 'offsets': truth.offset.tolist()}
+    bar = Progress('simulate', len(plan), 'commands', progress)
     with bag_writer(out, distro, storage, overwrite) as bag:
         f = msgs.MessageFactory.for_typestore(bag.typestore)
         stamp, phase, previous = options.start_ns, None, None
         hold = int(options.hold_s * 1e9)
         samples = max(1, int(round(options.hold_s * options.daq_rate_hz)))
-        for name, lengths, grams in plan:
+        for done, (name, lengths, grams) in enumerate(plan, start=1):
             if name != phase:
                 phase = name
                 bag.write('session/phase', stamp, f.new('std_msgs/msg/String', data=name))
@@ -138,4 +145,5 @@ def simulate_session(out, options: SessionOptions = SessionOptions(), distro: st
             summary['commands'].append({'stamp': stamp, 'phase': name, 'load_gf': grams,
                                         'tip': tip.tolist(), 'sensors': true_lengths.tolist()})
             stamp += hold
+            bar.update(done)
     return summary
