@@ -465,7 +465,7 @@ def report_command(args) -> int:
     from .offline.report import write_report
     _report_folder('--out', args.out)
     summary = write_report(args.bag, args.out, distro=args.distro, **_report_options(args))
-    for note in summary['missing']:     # replay --report: the replay's notes said these
+    for note in summary['missing']:     # (replay --report leaves them to the replay's notes)
         print(f'note: {note}')
     _print_report(summary, args.out)
     return 0

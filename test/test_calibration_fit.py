@@ -75,3 +75,6 @@ def test_a_namespaced_recording_calibrates_with_remaps(tmp_path):
     assert fit == calibrate(recorded, tmp_path / 'cal.yaml', model_parameters=MODEL)
     with pytest.raises(BagError, match="topic '/rod_lengths'"):
         calibrate(namespaced, tmp_path / 'none.yaml', model_parameters=MODEL)
+    with pytest.raises(BagError, match='--remap /robot/rods: the bag has no such topic'):
+        calibrate(namespaced, tmp_path / 'bad.yaml', model_parameters=MODEL,
+                  remap={'/robot/rods': 'rod_lengths'})

@@ -19,8 +19,8 @@ from __future__ import annotations
 from ..cores.estimator_core import EstimatorCore
 from ..cores.messages import MessageFactory
 from ..cores.parameters import ESTIMATOR_PARAMETERS
-from .ros_glue import (create_publishers, declare_parameters, DeclaredParametersNode, guarded,
-                       parameter_callback, spin, subscribe)
+from .ros_glue import (attach_core, create_publishers, declare_parameters,
+                       DeclaredParametersNode, guarded, spin, subscribe)
 
 
 class EstimatorNode(DeclaredParametersNode):
@@ -34,9 +34,7 @@ class EstimatorNode(DeclaredParametersNode):
         factory = MessageFactory.for_rclpy()
         self._outputs = create_publishers(self, factory, 'estimator_node')
         self.core = EstimatorCore(factory, self._publish, params)
-        self.core.status.hardware_id = self.get_fully_qualified_name()
-        self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters,
-                                                               ESTIMATOR_PARAMETERS))
+        attach_core(self, self.core, ESTIMATOR_PARAMETERS)
         depth, core = params['queue_depth'], self.core
         for key, name, handler in (
                 ('rod_lengths', params['rod_lengths_topic'], core.on_rod_lengths),

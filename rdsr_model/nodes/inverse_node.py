@@ -19,8 +19,8 @@ from __future__ import annotations
 from ..cores.inverse_core import InverseCore
 from ..cores.messages import MessageFactory
 from ..cores.parameters import INVERSE_PARAMETERS
-from .ros_glue import (create_publishers, declare_parameters, DeclaredParametersNode, guarded,
-                       parameter_callback, spin, subscribe)
+from .ros_glue import (attach_core, create_publishers, declare_parameters,
+                       DeclaredParametersNode, guarded, spin, subscribe)
 
 
 class InverseNode(DeclaredParametersNode):
@@ -34,9 +34,7 @@ class InverseNode(DeclaredParametersNode):
         factory = MessageFactory.for_rclpy()
         self._outputs = create_publishers(self, factory, 'inverse_node')
         self.core = InverseCore(factory, self._publish, params)
-        self.core.status.hardware_id = self.get_fully_qualified_name()
-        self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters,
-                                                               INVERSE_PARAMETERS))
+        attach_core(self, self.core, INVERSE_PARAMETERS)
         depth, core = params['queue_depth'], self.core
         for key, name, handler in (
                 ('rod_lengths', params['rod_lengths_topic'], core.on_rod_lengths),

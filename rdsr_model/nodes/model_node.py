@@ -19,8 +19,8 @@ from __future__ import annotations
 from ..cores.messages import MessageFactory
 from ..cores.model_core import ModelCore
 from ..cores.parameters import MODEL_PARAMETERS
-from .ros_glue import (create_publishers, declare_parameters, DeclaredParametersNode, guarded,
-                       parameter_callback, spin, subscribe)
+from .ros_glue import (attach_core, create_publishers, declare_parameters,
+                       DeclaredParametersNode, guarded, spin, subscribe)
 
 
 class ModelNode(DeclaredParametersNode):
@@ -34,9 +34,7 @@ class ModelNode(DeclaredParametersNode):
         factory = MessageFactory.for_rclpy()
         self._outputs = create_publishers(self, factory, 'model_node')
         self.core = ModelCore(factory, self._publish, params)
-        self.core.status.hardware_id = self.get_fully_qualified_name()
-        self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters,
-                                                               MODEL_PARAMETERS))
+        attach_core(self, self.core, MODEL_PARAMETERS)
         depth = params['queue_depth']
         subscribe(self, factory, 'rod_lengths', params['rod_lengths_topic'],
                   guarded(self, self.core.on_rod_lengths, self.core.report), depth)

@@ -93,13 +93,14 @@ class DeclaredParametersNode(Node):
         return super().set_parameters_atomically(parameter_list)
 
 
-def parameter_callback(apply: Callable[[dict], tuple[bool, str]],
-                       specs: tuple[ParameterSpec, ...]) -> Callable:
+def attach_core(node: Node, core, specs: tuple[ParameterSpec, ...]) -> None:
     """
-    Make an on-set-parameters callback that hands changes of ``specs``' parameters to ``apply``.
+    Give ``core`` the node's fully qualified name for its statuses, and its parameter changes.
 
-    The others are rclpy's own (``use_sim_time``): rclpy applies them.
+    Changes of ``specs``' parameters go to ``core.set_parameters``; the others are rclpy's own
+    (``use_sim_time``), which rclpy applies.
     """
+    core.status.hardware_id = node.get_fully_qualified_name()
     ours = {spec.name for spec in specs}
 
     def callback(parameters) -> SetParametersResult:
@@ -107,10 +108,10 @@ def parameter_callback(apply: Callable[[dict], tuple[bool, str]],
             p.name: (list(p.value) if p.type_ == p.Type.DOUBLE_ARRAY else p.value)
             for p in parameters if p.name in ours
         }
-        ok, reason = apply(changes) if changes else (True, '')
+        ok, reason = core.set_parameters(changes) if changes else (True, '')
         return SetParametersResult(successful=ok, reason=reason)
 
-    return callback
+    node.add_on_set_parameters_callback(callback)
 
 
 def guarded(node: Node, handler: Callable, report: Callable[[int, int, str], None]) -> Callable:

@@ -19,8 +19,8 @@ from __future__ import annotations
 from ..cores.messages import MessageFactory
 from ..cores.parameters import SENSOR_PARAMETERS
 from ..cores.sensor_core import SensorCore
-from .ros_glue import (create_publishers, declare_parameters, DeclaredParametersNode, guarded,
-                       parameter_callback, spin, subscribe)
+from .ros_glue import (attach_core, create_publishers, declare_parameters,
+                       DeclaredParametersNode, guarded, spin, subscribe)
 
 
 class SensorNode(DeclaredParametersNode):
@@ -34,9 +34,7 @@ class SensorNode(DeclaredParametersNode):
         factory = MessageFactory.for_rclpy()
         self._outputs = create_publishers(self, factory, 'sensor_node')
         self.core = SensorCore(factory, self._publish, params)
-        self.core.status.hardware_id = self.get_fully_qualified_name()
-        self.add_on_set_parameters_callback(parameter_callback(self.core.set_parameters,
-                                                               SENSOR_PARAMETERS))
+        attach_core(self, self.core, SENSOR_PARAMETERS)
         depth = params['queue_depth']
         # The DAQ's samples come best effort (sensor data), which a reliable reader would miss.
         subscribe(self, factory, 'daq/voltages', params['voltages_topic'],

@@ -33,8 +33,8 @@ from ..cores.model_core import ModelCore
 from ..cores.pss_calibration import load_calibration
 from ..cores.parameters import MODEL_PARAMETERS, with_defaults
 from ..cores.topics import TOPICS, resolve
-from .bag_io import BagError, BagReader, qualified
-from .replay import offline
+from .bag_io import BagError, BagReader
+from .replay import live_names, offline
 
 
 def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
@@ -55,10 +55,10 @@ def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
     commands = with_defaults(MODEL_PARAMETERS, model_parameters)['rod_lengths_topic']
     used = {resolve(commands): 'rod_lengths', resolve(voltages_topic): 'daq/voltages',
             TOPICS['session/phase'].fully_qualified: 'session/phase'}
-    live = {qualified(old): resolve(new) for old, new in (remap or {}).items()}
-    recorded = {new: old for old, new in live.items()}
     predicted: dict[int, np.ndarray] = {}
     with BagReader(bag, distro) as reader:
+        live = live_names(str(bag), reader.topics, remap or {})
+        recorded = {new: old for old, new in live.items()}
         reader.require({recorded.get(name, name): TOPICS[key].msgtype
                         for name, key in used.items()})
         factory = msgs.MessageFactory.for_typestore(reader.typestore)
@@ -76,7 +76,7 @@ def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
         sensor_rod = {s.name: s.rod for s in model.sensors}
         current, active, rows = None, False, []
         for message in reader.messages():
-            topic = used.get(live.get(message.topic, message.topic))
+            topic = used.get(live[message.topic])
             if topic == 'session/phase':
                 active = reader.deserialize(message).data == phase
             elif not active:

@@ -100,24 +100,22 @@ def offline(model_parameters: dict | None) -> dict:
     return {**(model_parameters or {}), 'solve_time_budget': 0.0}
 
 
-def plan_topics(bag: str, topics: dict[str, str], remap: dict[str, str], ignore: list[str],
-                model: dict, sensor: dict, estimator: dict | None = None) -> _Plan:
-    """
-    Match the bag's topics to the live names; BagError for anything that would replay partly.
+def _name(text: str, what: str) -> str:
+    """Return a topic name resolved in the root namespace; BagError naming ``what``."""
+    try:
+        return resolve(text)
+    except ValueError as err:
+        raise BagError(f'{what}: {err}') from err
 
-    ``topics`` maps the bag's fully-qualified names to types; ``remap`` renames bag topics to
-    live names (as ``ros2 bag play --remap``); ``ignore`` names topics that are not inputs
-    although their type says they could be. With ``estimator`` (its parameters), its own
-    inputs (measured rod forces, tare requests) are inputs too.
-    """
-    def name(text: str, what: str) -> str:
-        try:
-            return resolve(text)
-        except ValueError as err:
-            raise BagError(f'{what}: {err}') from err
 
-    remap = {name(old, '--remap'): name(new, '--remap') for old, new in remap.items()}
-    ignored = {name(t, '--ignore') for t in ignore}
+def live_names(bag: str, topics, remap: dict[str, str]) -> dict[str, str]:
+    """
+    Return each of the bag's topics (fully qualified) -> its live name under ``remap``.
+
+    ``remap`` renames bag topics to live names, as ``ros2 bag play --remap``; BagError for a
+    bad name, a remapped topic the bag lacks, or two topics that would share one name.
+    """
+    remap = {_name(old, '--remap'): _name(new, '--remap') for old, new in remap.items()}
     listing = ', '.join(sorted(topics)) or 'no topics'
     for old in remap:
         if old not in topics:
@@ -129,14 +127,30 @@ def plan_topics(bag: str, topics: dict[str, str], remap: dict[str, str], ignore:
             raise BagError(f'{bag}: {seen[target]} and {topic} would both be {target}; remap '
                            'one of them elsewhere')
         seen[target] = topic
+    return live
+
+
+def plan_topics(bag: str, topics: dict[str, str], remap: dict[str, str], ignore: list[str],
+                model: dict, sensor: dict, estimator: dict | None = None) -> _Plan:
+    """
+    Match the bag's topics to the live names; BagError for anything that would replay partly.
+
+    ``topics`` maps the bag's fully-qualified names to types; ``remap`` renames bag topics to
+    live names (as ``ros2 bag play --remap``); ``ignore`` names topics that are not inputs
+    although their type says they could be. With ``estimator`` (its parameters), its own
+    inputs (measured rod forces, tare requests) are inputs too.
+    """
+    live = live_names(bag, topics, remap)
+    ignored = {_name(t, '--ignore') for t in ignore}
+    listing = ', '.join(sorted(topics)) or 'no topics'
     present = {live[t]: m for t, m in topics.items()}
-    inputs = {name(model['rod_lengths_topic'], 'rod_lengths_topic'): 'rod_lengths',
-              name(model['tip_wrench_topic'], 'tip_wrench_topic'): 'tip_wrench',
-              name(sensor['voltages_topic'], 'voltages_topic'): 'daq/voltages',
+    inputs = {_name(model['rod_lengths_topic'], 'rod_lengths_topic'): 'rod_lengths',
+              _name(model['tip_wrench_topic'], 'tip_wrench_topic'): 'tip_wrench',
+              _name(sensor['voltages_topic'], 'voltages_topic'): 'daq/voltages',
               TOPICS['tip/ground_truth'].fully_qualified: 'tip/ground_truth',
               TOPICS['session/phase'].fully_qualified: 'session/phase'}
     for parameter, role in ESTIMATOR_INPUTS.items() if estimator is not None else ():
-        inputs[name(estimator[parameter], parameter)] = role
+        inputs[_name(estimator[parameter], parameter)] = role
     ours = {t.fully_qualified: t for node in NODES for t in outputs(node).values()}
     clash = sorted(ignored & set(inputs))
     if clash:
