@@ -54,7 +54,7 @@ from rdsr_model.gvs.scene import Scene  # noqa: E402
 from rdsr_model.gvs.solver import StaticsSolver  # noqa: E402
 from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
 from rdsr_model.gvs.strain_presets import FULL, LADDER, PAPER  # noqa: E402
-from rdsr_model.gvs.tip_load_estimation import TipLoadEstimator  # noqa: E402
+from rdsr_model.inverse.tip_load import TipLoadEstimator  # noqa: E402
 from rdsr_model.resources import config_path  # noqa: E402
 
 BEFORE = '3d3b78d'          # the commit the estimator speed-up started from

@@ -50,7 +50,7 @@ from scipy.optimize import minimize  # noqa: E402
 from rdsr_model.gvs.checks import stability  # noqa: E402
 from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs  # noqa: E402
 from rdsr_model.gvs.description import load_description  # noqa: E402
-from rdsr_model.gvs.inverse_statics import InverseStatics  # noqa: E402
+from rdsr_model.inverse.statics import InverseStatics  # noqa: E402
 from rdsr_model.gvs.model import RobotModel  # noqa: E402
 from rdsr_model.gvs.sampling import ShapeSampler  # noqa: E402
 from rdsr_model.gvs.scene import Scene  # noqa: E402

@@ -75,7 +75,7 @@ from rdsr_model.gvs.scene import Scene  # noqa: E402
 from rdsr_model.gvs.solver import StaticsSolver  # noqa: E402
 from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
 from rdsr_model.gvs.strain_presets import FULL, LADDER, PAPER  # noqa: E402
-from rdsr_model.gvs.tip_load_estimation import (  # noqa: E402
+from rdsr_model.inverse.tip_load import (  # noqa: E402
     EstimatorOptions, TipLoadEstimator)
 from rdsr_model.maths.units import GRAM_FORCE  # noqa: E402
 from rdsr_model.resources import config_path  # noqa: E402

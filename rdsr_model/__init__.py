@@ -20,8 +20,9 @@ GVS statics of rod-driven soft continuum robots: the flat public API.
     solver = StaticsSolver(StaticsProblem(model, Scene(gravity=[9.81, 0, 0])))
     result = solver.solve([0.150, 0.160, 0.180, 0.310, 0.310, 0.340]).require()
 
-The names live in the layer packages (``maths``, ``gvs``, ``cores``, ``offline``, ``batch``) and
-are loaded on first use, so ``import rdsr_model`` stays cheap and pulls in no optional package.
+The names live in the layer packages (``maths``, ``gvs``, ``inverse``, ``cores``, ``offline``,
+``batch``) and are loaded on first use, so ``import rdsr_model`` stays cheap and pulls in no
+optional package.
 """
 
 import importlib
@@ -50,17 +51,17 @@ _API = {
     'ladder_of': 'gvs.strain_presets',
     'StrainSelector': 'gvs.strain_selection',
     'Selection': 'gvs.strain_selection',
-    'TipLoadEstimator': 'gvs.tip_load_estimation',
-    'EstimatorOptions': 'gvs.tip_load_estimation',
-    'TipLoadEstimate': 'gvs.tip_load_estimation',
-    'Identification': 'gvs.identification',
-    'IdentificationOptions': 'gvs.identification',
-    'Observation': 'gvs.identification',
-    'Fit': 'gvs.identification',
-    'resolve_parameter': 'gvs.identification',
-    'InverseStatics': 'gvs.inverse_statics',
-    'InverseOptions': 'gvs.inverse_statics',
-    'InverseResult': 'gvs.inverse_statics',
+    'TipLoadEstimator': 'inverse.tip_load',
+    'EstimatorOptions': 'inverse.tip_load',
+    'TipLoadEstimate': 'inverse.tip_load',
+    'Identification': 'inverse.identification',
+    'IdentificationOptions': 'inverse.identification',
+    'Observation': 'inverse.identification',
+    'Fit': 'inverse.identification',
+    'resolve_parameter': 'inverse.identification',
+    'InverseStatics': 'inverse.statics',
+    'InverseOptions': 'inverse.statics',
+    'InverseResult': 'inverse.statics',
     'arc_rod_lengths': 'gvs.configurations',
     'random_arcs': 'gvs.configurations',
     'MessageFactory': 'cores.messages',

@@ -35,7 +35,7 @@ from .gvs.solver import SolverOptions, StaticsSolver
 from .gvs.statics import StaticsProblem
 from .gvs.strain_presets import PRESETS, ladder_of
 from .gvs.strain_selection import StrainSelector
-from .gvs.tip_load_estimation import WRENCH_NAMES, EstimatorOptions, TipLoadEstimator
+from .inverse.tip_load import WRENCH_NAMES, EstimatorOptions, TipLoadEstimator
 from .gvs.yaml_config import ConfigError, read_yaml
 from .maths.rotations import matrix_to_quaternion
 from .offline.bag_io import BagError
@@ -192,7 +192,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _identify_parser(sub, distro: dict) -> None:
     """Add the ``identify`` subcommand: material parameters fitted to a session or a table."""
-    from .gvs.identification import IdentificationOptions
+    from .inverse.identification import IdentificationOptions
     defaults = IdentificationOptions()
     idf = sub.add_parser('identify', help='fit material parameters (moduli, densities) to a '
                                           'recorded session or a table of tip positions')
@@ -501,8 +501,8 @@ def batch_command(args) -> int:
 
 def identify_command(args) -> int:
     """Fit description parameters to a session bag or a table; print (and write) the fit."""
-    from .gvs.identification import (Identification, IdentificationOptions, forward_tips,
-                                     resolve_parameter, start_values)
+    from .inverse.identification import (Identification, IdentificationOptions, forward_tips,
+                                         resolve_parameter, start_values)
     from .gvs.description import apply_overrides, parse_description
     from .offline.identification import read_session, read_table, set_arguments, write_overlay
     if args.out:
@@ -848,7 +848,7 @@ def _print_summary(report: dict) -> None:
 # -- inverse -------------------------------------------------------------------------------
 def _inverse_parser(sub) -> None:
     """Add the ``inverse`` subcommand: rod lengths for a tip target."""
-    from .gvs.inverse_statics import ORIENTATIONS, InverseOptions
+    from .inverse.statics import ORIENTATIONS, InverseOptions
     inv = sub.add_parser('inverse', help='rod lengths that put the tip at a target')
     inv.add_argument('--tip', required=True, type=_floats(3), metavar='x,y,z',
                      help='target tip position (m, base frame)')
@@ -892,7 +892,7 @@ def _inverse_parser(sub) -> None:
 
 def inverse_command(args, started: float) -> int:
     """Find rod lengths for a tip target and print them; exit 1 when not reached."""
-    from .gvs.inverse_statics import InverseOptions, InverseStatics
+    from .inverse.statics import InverseOptions, InverseStatics
     _in_range('--tolerance', args.tolerance, _model_spec('solver_tolerance'))
     options = InverseOptions(max_rod_force=args.max_rod_force,
                              min_length_ratio=args.min_length_ratio,

@@ -15,8 +15,9 @@
 """
 The layers: each imports only those below it, and only nodes/ imports ROS.
 
-maths -> gvs -> cores -> offline -> nodes (and cli); resources.py is a leaf any layer but maths
-and gvs may use. The core and the offline tools import with every ROS package blocked.
+maths -> gvs -> inverse -> cores -> offline -> nodes (and cli); resources.py is a leaf any layer
+but maths, gvs and inverse may use. The core and the offline tools import with every ROS package
+blocked.
 """
 
 import ast
@@ -31,12 +32,13 @@ PACKAGE = CONFIG.parent / 'rdsr_model'
 ALLOWED = {
     'maths': set(),
     'gvs': {'maths'},
-    'cores': {'maths', 'gvs', 'resources'},
-    'offline': {'maths', 'gvs', 'cores', 'resources'},
-    'nodes': {'maths', 'gvs', 'cores', 'resources'},
+    'inverse': {'maths', 'gvs'},
+    'cores': {'maths', 'gvs', 'inverse', 'resources'},
+    'offline': {'maths', 'gvs', 'inverse', 'cores', 'resources'},
+    'nodes': {'maths', 'gvs', 'inverse', 'cores', 'resources'},
     'resources': set(),
-    'cli': {'maths', 'gvs', 'cores', 'offline', 'resources', 'batch'},
-    'batch': {'maths', 'gvs', 'cores', 'offline', 'resources', 'cli'},   # runs CLI commands
+    'cli': {'maths', 'gvs', 'inverse', 'cores', 'offline', 'resources', 'batch'},
+    'batch': {'maths', 'gvs', 'inverse', 'cores', 'offline', 'resources', 'cli'},   # CLI commands
     '__main__': {'cli', 'resources'},
     '__init__': set(),          # its public names are loaded lazily, by name
 }

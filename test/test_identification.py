@@ -29,8 +29,8 @@ from support import CONFIG, central_difference
 from rdsr_model.cli import main
 from rdsr_model.cores import messages as msgs
 from rdsr_model.gvs.description import load_description
-from rdsr_model.gvs.identification import (Identification, IdentificationOptions, Observation,
-                                           resolve_parameter, start_values)
+from rdsr_model.inverse.identification import (Identification, IdentificationOptions, Observation,
+                                               resolve_parameter, start_values)
 from rdsr_model.gvs.model import RobotModel
 from rdsr_model.gvs.strain_presets import LADDER, PAPER
 from rdsr_model.gvs.yaml_config import ConfigError, read_yaml

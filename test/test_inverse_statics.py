@@ -22,8 +22,8 @@ import pytest
 from rdsr_model.gvs.checks import stability
 from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs
 from rdsr_model.gvs.description import load_description
-from rdsr_model.gvs.inverse_statics import (InverseOptions, InverseStatics, TipKinematics,
-                                            rotation_vector)
+from rdsr_model.inverse.statics import (InverseOptions, InverseStatics, TipKinematics,
+                                        rotation_vector)
 from rdsr_model.gvs.kinematics import compiled_kernels
 from rdsr_model.gvs.model import RobotModel
 from rdsr_model.gvs.sampling import ShapeSampler
@@ -166,7 +166,7 @@ def test_full_strain_preset_round_trip():
 
 def test_an_unstable_answer_is_none(paper, monkeypatch):
     """The robot rests only where the equilibrium is stable: otherwise no command, said so."""
-    from rdsr_model.gvs import inverse_statics
+    from rdsr_model.inverse import statics as inverse_statics
     from rdsr_model.gvs.checks import Stability
 
     rng = np.random.default_rng(8)

@@ -27,7 +27,7 @@ from rdsr_model.gvs.scene import Scene
 from rdsr_model.gvs.solver import StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
 from rdsr_model.gvs.strain_presets import LADDER
-from rdsr_model.gvs.tip_load_estimation import EstimatorOptions, TipLoadEstimator
+from rdsr_model.inverse.tip_load import EstimatorOptions, TipLoadEstimator
 from support import CONFIG, central_difference
 
 HANGING = [9.81, 0.0, 0.0]

@@ -17,5 +17,5 @@ The cores layer: the transport-free node cores and what they speak.
 
 The topic table, messages by field name, parameters, diagnostics, markers and the PSS
 calibration model. The rclpy nodes and the offline replay drive the same cores. Imports
-``maths`` and ``gvs``; never bag I/O, never rclpy.
+``maths``, ``gvs`` and ``inverse``; never bag I/O, never rclpy.
 """

@@ -17,7 +17,7 @@ Transport-free core of the tip-load estimator node.
 
 Each measured set of sensor lengths (``pss_lengths/measured``) is paired with the last rod
 command and, when fresh, the last measured rod forces, and turns into an estimate of the tip
-load (``gvs/tip_load_estimation.py``), warm from the last good one: ``tip_wrench/estimated``
+load (``inverse/tip_load.py``), warm from the last good one: ``tip_wrench/estimated``
 (stamped with the measurement's stamp, in ``base_frame`` or ``tip_frame`` axes), its
 covariance, and a status with the observability. A tare request makes the next measurement the
 unloaded reference; with a ``calibration`` file the core starts from the tare recorded there and
@@ -35,8 +35,8 @@ from ..gvs.description import load_description
 from ..gvs.model import RobotModel
 from ..gvs.solver import SolverError, SolverOptions
 from ..gvs.strain_presets import ladder_of
-from ..gvs.tip_load_estimation import (PLAUSIBLE_MISFIT, WRENCH_NAMES, EstimatorOptions,
-                                       TipLoadEstimate, TipLoadEstimator)
+from ..inverse.tip_load import (PLAUSIBLE_MISFIT, WRENCH_NAMES, EstimatorOptions,
+                                TipLoadEstimate, TipLoadEstimator)
 from ..gvs.yaml_config import ConfigError
 from ..resources import config_path
 from . import messages as msgs

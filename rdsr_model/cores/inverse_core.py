@@ -18,7 +18,7 @@ Transport-free core of the inverse-statics node.
 Each tip target (``tip_pose/target``, PoseStamped in the base frame; its orientation used only
 when ``use_orientation`` says so) turns into the rod lengths that put the tip there under the
 current tip load (``tip_wrench``, as the model node takes it, with ``load_timeout``) and
-gravity (``gvs/inverse_statics.py``), staying close to the current command (``rod_lengths``,
+gravity (``inverse/statics.py``), staying close to the current command (``rod_lengths``,
 the reference of the redundancy objective), warm from the last answer. The answer goes out on
 ``rod_lengths/target`` (JointState, stamped with the target's stamp), never on
 ``rod_lengths``: whether the robot follows it is the actuation stack's decision, made by a
@@ -35,7 +35,7 @@ from typing import Any, Callable
 import numpy as np
 
 from ..gvs.description import load_description
-from ..gvs.inverse_statics import InverseOptions, InverseResult, InverseStatics
+from ..inverse.statics import InverseOptions, InverseResult, InverseStatics
 from ..gvs.model import RobotModel
 from ..gvs.solver import SolverError, SolverOptions
 from ..gvs.strain_presets import ladder_of

@@ -25,10 +25,10 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from ..gvs.inverse_statics import ORIENTATIONS, InverseOptions
+from ..inverse.statics import ORIENTATIONS, InverseOptions
 from ..gvs.strain_presets import PRESETS
 from ..gvs.strain_selection import SENSOR_TOLERANCE, TIP_TOLERANCE
-from ..gvs.tip_load_estimation import EstimatorOptions
+from ..inverse.tip_load import EstimatorOptions
 from ..gvs.yaml_config import ConfigError, check_integer, check_number, read_yaml
 
 

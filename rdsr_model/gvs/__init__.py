@@ -15,7 +15,8 @@
 """
 The GVS layer: the model and its statics.
 
-The robot description, the model, elasticity, actuation, kinematics (with its compiled
-kernel), scenes, the residual and Jacobian, the solver, and what is sampled from a solution.
-Imports only ``maths``.
+The robot description, the model, elasticity, actuation, kinematics, scenes, the residual and
+Jacobian, the solver, its stability and validity checks, the strain presets and their selection,
+and what is sampled from a solution. Compiled kernels sit beside the code they accelerate
+(``*_numba.py``). The problems built on this model live in ``inverse``. Imports only ``maths``.
 """

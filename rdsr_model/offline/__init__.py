@@ -16,6 +16,6 @@
 The offline layer: tools that work on recorded bags.
 
 Bag I/O and its integrity checks, replay through the cores, simulated sessions, calibration
-fitting, the evaluation report and plots. Imports ``maths``, ``gvs`` and ``cores``; never
-``nodes``, never rclpy.
+fitting, the evaluation report and plots. Imports ``maths``, ``gvs``, ``inverse`` and
+``cores``; never ``nodes``, never rclpy.
 """

@@ -38,7 +38,7 @@ import yaml
 from ..cores import messages as msgs
 from ..cores.pss_calibration import load_calibration
 from ..cores.topics import TOPICS
-from ..gvs.identification import Fit, Observation, Parameter, with_values
+from ..inverse.identification import Fit, Observation, Parameter, with_values
 from ..gvs.model import RobotModel
 from ..maths.units import GRAM_FORCE
 from .bag_io import BagError, BagReader

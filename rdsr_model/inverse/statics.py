@@ -57,14 +57,14 @@ import numpy as np
 from scipy.linalg.lapack import dgetrs
 from scipy.optimize import nnls
 
+from ..gvs.checks import stability
+from ..gvs.kinematics import station_pose_jacobians
+from ..gvs.model import RobotModel
+from ..gvs.scene import Scene
+from ..gvs.solver import (CONVERGED as SOLVED, Newton, Run, SolverOptions, StaticResult,
+                          StaticsSolver, factorise, newton_step)
+from ..gvs.statics import StaticsProblem
 from ..maths.rotations import matrix_to_quaternion, quaternion_to_matrix
-from .checks import stability
-from .kinematics import station_pose_jacobians
-from .model import RobotModel
-from .scene import Scene
-from .solver import (CONVERGED as SOLVED, Newton, Run, SolverOptions, StaticResult,
-                     StaticsSolver, factorise, newton_step)
-from .statics import StaticsProblem
 
 REACHED = 'reached'
 UNREACHABLE = 'unreachable'

@@ -49,15 +49,15 @@ import numpy as np
 from scipy.linalg.lapack import dgetrs
 from scipy.stats import t as student_t
 
-from .description import RobotDescription, parse_description
-from .kinematics import station_jacobians
-from .model import RobotModel
-from .sampling import ShapeSampler
-from .scene import Scene
-from .solver import SolverOptions, StaticResult, StaticsSolver, factorise
-from .statics import StaticsProblem
-from .strain_presets import FULL, StrainSet
-from .yaml_config import ConfigError
+from ..gvs.description import RobotDescription, parse_description
+from ..gvs.kinematics import station_jacobians
+from ..gvs.model import RobotModel
+from ..gvs.sampling import ShapeSampler
+from ..gvs.scene import Scene
+from ..gvs.solver import SolverOptions, StaticResult, StaticsSolver, factorise
+from ..gvs.statics import StaticsProblem
+from ..gvs.strain_presets import FULL, StrainSet
+from ..gvs.yaml_config import ConfigError
 
 MATERIAL_KEYS = ('youngs_modulus', 'poisson_ratio', 'density', 'mass')
 RELATIVE_STEP = 1e-4     # of p, for the residual differences at fixed x

@@ -50,12 +50,12 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.linalg.lapack import dgetrs
 
-from .model import RobotModel
-from .sampling import sensor_lengths
-from .scene import Scene
-from .solver import (CONVERGED as SOLVED, Newton, Run, SolverOptions, StaticResult,
-                     StaticsSolver, condition, factorise, newton_step)
-from .statics import StaticsProblem
+from ..gvs.model import RobotModel
+from ..gvs.sampling import sensor_lengths
+from ..gvs.scene import Scene
+from ..gvs.solver import (CONVERGED as SOLVED, Newton, Run, SolverOptions, StaticResult,
+                          StaticsSolver, condition, factorise, newton_step)
+from ..gvs.statics import StaticsProblem
 
 WRENCH_NAMES = ('fx', 'fy', 'fz', 'mx', 'my', 'mz')
 CONVERGED = 'converged'
