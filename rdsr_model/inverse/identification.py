@@ -47,7 +47,6 @@ from typing import Any
 
 import numpy as np
 from scipy.linalg.lapack import dgetrs
-from scipy.stats import t as student_t
 
 from ..gvs.description import RobotDescription, parse_description
 from ..gvs.kinematics import station_jacobians
@@ -547,8 +546,11 @@ class Identification:
         std_theta = np.sqrt(np.diag(cov))
         bad = np.array([n in unidentifiable for n in self.names])
         std_theta[bad] = math.inf
-        quantile = 1.959963984540054 if self.options.noise_known or dof <= 0 else \
-            float(student_t.ppf(0.975, dof))
+        if self.options.noise_known or dof <= 0:
+            quantile = 1.959963984540054
+        else:
+            from scipy.stats import t as student_t      # 0.4 s to import: here, not at start-up
+            quantile = float(student_t.ppf(0.975, dof))
         theta = s['theta']
         value = self.values_of(theta)
         slope = np.array([p.from_theta(t) + (1.0 if p.leaf == 'poisson_ratio' else 0.0)

@@ -55,7 +55,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy.linalg.lapack import dgetrs
-from scipy.optimize import nnls
 
 from ..gvs.checks import stability
 from ..gvs.kinematics import station_pose_jacobians
@@ -715,6 +714,7 @@ def _lsi(hessian, gradient, inequality, bound) -> np.ndarray | None:
     matrix = np.vstack([-g.T, -h[None, :] / scale])
     target = np.zeros(n + 1)
     target[-1] = 1.0
+    from scipy.optimize import nnls     # 0.2 s to import: only a constrained step needs it
     weights, residual = nnls(matrix, target, maxiter=50 * matrix.shape[1])
     r = matrix @ weights - target
     if residual <= 1e-10 or abs(r[-1]) <= 1e-12:
