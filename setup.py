@@ -52,7 +52,7 @@ setup(
             'ros-jazzy-diagnostic-msgs',
             'ros-jazzy-visualization-msgs',
         ],
-        'test': ['pytest>=7'],
+        'test': ['pytest>=7', 'pytest-xdist>=3'],
         'study': ['pyelastica>=0.3'],
         'batch': ['dask>=2023.1', 'distributed>=2023.1'],
     },

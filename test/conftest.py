@@ -12,13 +12,41 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Fixtures shared by the tests: the package root and the two bundled robots."""
+"""
+The two tiers, and the fixtures shared by the tests: the package root and the two bundled robots.
+
+Plain ``pytest`` is the quick tier: every module, the physics checks against their references,
+the cores, one live-node run, one replay and the CLI. ``pytest --full`` adds the tests marked
+``slow``: fuzzing, long sweeps, every live-node case, batch runs with worker kills and a fresh
+compile of the kernels. ``-m slow`` runs those alone (CI runs them so, and the quick tier under
+``colcon test``: every test once).
+"""
 
 import pytest
 
 from rdsr_model.gvs.description import load_description
 from rdsr_model.gvs.model import RobotModel
 from support import CONFIG
+
+
+def pytest_addoption(parser):
+    parser.addoption('--full', action='store_true',
+                     help='the full tier: also the tests marked slow')
+
+
+def pytest_report_header(config):
+    if not (config.getoption('--full') or config.option.markexpr):
+        return 'the quick tier: tests marked slow are left out (pytest --full runs them)'
+
+
+def pytest_collection_modifyitems(config, items):
+    """Leave the slow tests out of the quick tier (deselected and counted, not skipped)."""
+    if config.getoption('--full') or config.option.markexpr:
+        return
+    slow = [item for item in items if item.get_closest_marker('slow')]
+    if slow:
+        config.hook.pytest_deselected(items=slow)
+        items[:] = [item for item in items if not item.get_closest_marker('slow')]
 
 
 @pytest.fixture(scope='session')

@@ -91,6 +91,7 @@ def test_a_bad_plan_is_one_line_naming_the_field(tmp_path, capsys, jobs, message
     assert message in err and err.count('\n') == 1, err
 
 
+@pytest.mark.slow
 def test_a_failing_job_is_recorded_and_the_others_go_on(batch):
     folder, _, status = batch
     out = folder / 'out'
@@ -106,6 +107,7 @@ def test_a_failing_job_is_recorded_and_the_others_go_on(batch):
     assert list((out / '.scratch').iterdir()) == []
 
 
+@pytest.mark.slow
 def test_jobs_equal_the_same_commands_run_one_by_one(batch, tmp_path, capsys):
     folder, _, _ = batch
     job = folder / 'out' / 'jobs' / 'session-seed=1'
@@ -141,6 +143,7 @@ def messages(bag: Path) -> list[tuple]:
         return [(m.topic, m.timestamp, bytes(m.rawdata)) for m in reader.messages()]
 
 
+@pytest.mark.slow
 def test_the_summary_covers_every_job(batch):
     folder, _, _ = batch
     out = folder / 'out'
@@ -163,6 +166,7 @@ def test_the_summary_covers_every_job(batch):
     assert (out / 'summary.png').read_bytes()[:4] == b'\x89PNG'
 
 
+@pytest.mark.slow
 def test_a_rerun_skips_complete_jobs(batch):
     folder, plan, _ = batch
     out = folder / 'out'
@@ -175,6 +179,7 @@ def test_a_rerun_skips_complete_jobs(batch):
     assert record(out, 'missing', 'failed')['steps'][0]['exit'] == 2     # run again
 
 
+@pytest.mark.slow
 def test_a_killed_run_resumes(tmp_path):
     quick = {'kind': 'session', 'name': 'quick', 'configurations': 1, 'no_estimator': True,
              'report': False}
@@ -201,6 +206,7 @@ def test_a_killed_run_resumes(tmp_path):
     assert list((out / '.scratch').iterdir()) == [], left
 
 
+@pytest.mark.slow
 def test_a_lost_worker_is_retried_a_bounded_number_of_times(tmp_path):
     plan = write_plan(tmp_path, [{'kind': 'session', 'name': name}
                                  for name in ('steady', 'once', 'doomed')], retries=1)

@@ -115,6 +115,7 @@ def test_truncations_are_errors(bags, storage, tmp_path):
         assert result == 'error' if cut <= size // 2 else result in ('error', reference), cut
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('storage', STORAGES)
 def test_random_bit_flips_fail_cleanly_or_changed_nothing(bags, storage, tmp_path):
     """
@@ -199,6 +200,7 @@ def run(*args):
                           text=True, timeout=300)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('storage', STORAGES)
 def test_cli_damage_is_one_line_exit_2_and_nothing_written(bags, storage, tmp_path):
     clean = bags[storage]

@@ -15,6 +15,7 @@
 """Every third-party module the package imports is declared in package.xml and setup.py."""
 
 import ast
+import configparser
 import re
 import sys
 from xml.etree import ElementTree
@@ -47,11 +48,12 @@ PROVIDERS = {
     'launch': ('launch', None),
     'launch_ros': ('launch_ros', None),
     'pytest': ('python3-pytest', 'pytest'),
+    'xdist': ('python3-pytest-xdist', 'pytest-xdist'),        # setup.cfg's addopts: -n
     'ament_copyright': ('ament_copyright', None),            # Debian's python3-ament-*
     'ament_flake8': ('ament_flake8', None),
     'ament_pep257': ('ament_pep257', None),
 }
-TEST_ONLY = {'pytest', 'ament_copyright', 'ament_flake8', 'ament_pep257'}
+TEST_ONLY = {'pytest', 'xdist', 'ament_copyright', 'ament_flake8', 'ament_pep257'}
 
 
 def imported_modules(folder: str) -> set[str]:
@@ -67,7 +69,17 @@ def imported_modules(folder: str) -> set[str]:
                   and node.args and isinstance(node.args[0], ast.Constant)):
                 found.add(node.args[0].value.split('.')[0])
     local = {'rdsr_model'} | {p.stem for p in (ROOT / 'test').glob('*.py')}
+    if folder == 'test':
+        found |= configured_plugins()
     return {m for m in found if m not in sys.stdlib_module_names and m not in local}
+
+
+def configured_plugins() -> set[str]:
+    """Pytest plugins that setup.cfg's options need: xdist for ``-n``."""
+    config = configparser.ConfigParser()
+    config.read(ROOT / 'setup.cfg')
+    options = config['tool:pytest'].get('addopts', '').split()
+    return {'xdist'} if '-n' in options else set()
 
 
 def message_packages(folder: str, used: bool = True) -> set[str]:

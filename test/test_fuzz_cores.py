@@ -229,6 +229,7 @@ def probe(core_inputs, factory, stamp, frame):
     return load, command
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('factory', factories())
 def test_model_core_fuzz(factory):
     rng = np.random.default_rng(SEED)
@@ -412,6 +413,7 @@ def sensor_probe(core, inputs, out):
     return errors[0]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize('factory', factories())
 def test_sensor_core_fuzz(factory):
     rng = np.random.default_rng(SEED + 1)

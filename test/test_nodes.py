@@ -17,7 +17,9 @@ Integration tests of the model and sensor nodes on real rclpy.
 
 The outer test re-runs this file inside a private network namespace with only
 loopback (``unshare -n``) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, so no DDS
-traffic leaves the machine; the inner tests are skipped outside it.
+traffic leaves the machine; the inner tests are skipped outside it. It runs once per tier:
+the quick tier's inner tests (the model and sensor nodes against their cores), and, marked
+slow, the rest.
 """
 
 import os
@@ -49,7 +51,9 @@ def _namespace_problem() -> str | None:
 
 
 @pytest.mark.skipif(INNER, reason='this is the inner run')
-def test_nodes_in_a_private_network_namespace(tmp_path):
+@pytest.mark.parametrize('selection, count', [
+    ('', 8), pytest.param('-m slow', 34, marks=pytest.mark.slow)], ids=['quick', 'slow'])
+def test_nodes_in_a_private_network_namespace(tmp_path, selection, count):
     pytest.importorskip('rclpy', reason='rclpy is not installed (pip install .[ros])')
     problem = _namespace_problem()
     if problem:
@@ -63,7 +67,7 @@ def test_nodes_in_a_private_network_namespace(tmp_path):
     )
     report = tmp_path / 'inner.xml'
     inner = (
-        f'{sys.executable} -m pytest -q -p no:cacheprovider {__file__} '
+        f'{sys.executable} -m pytest -q -p no:cacheprovider -n 0 {__file__} {selection} '
         f"-k 'not private_network_namespace' --junitxml={report}"
     )
     run = subprocess.run(
@@ -73,7 +77,7 @@ def test_nodes_in_a_private_network_namespace(tmp_path):
     assert run.returncode == 0, run.stdout[-6000:] + run.stderr[-3000:]
     suite = ElementTree.parse(report).getroot().find('testsuite')
     counts = {k: int(suite.get(k)) for k in ('tests', 'failures', 'errors', 'skipped')}
-    assert counts['tests'] >= 21, counts
+    assert counts['tests'] == count, counts
     assert counts['failures'] == counts['errors'] == counts['skipped'] == 0, counts
 
 
@@ -230,6 +234,7 @@ if INNER:
         probe.rods.publish(msg)
         assert probe.wait(lambda r: r[topic] and r['/diagnostics']), f'no {topic} output'
 
+    @pytest.mark.slow
     def test_the_estimator_node_answers_as_its_core(system):
         _, _, probe = system
         stamp = time.time_ns()
@@ -311,6 +316,7 @@ if INNER:
         values = {kv.key: kv.value for kv in status.values}
         assert values['converged'] == 'True' and values['load'] == 'base'
 
+    @pytest.mark.slow
     def test_gravity_parameter_changes_the_shape(system):
         model, _, probe = system
         client = AsyncParameterClient(probe.node, 'model_node')
@@ -323,6 +329,7 @@ if INNER:
         after = msgs.read_pose(probe.received['tip_pose'][-1].pose)
         assert np.linalg.norm(after[:3, 3] - before[:3, 3]) > 1e-4
 
+    @pytest.mark.slow
     def test_rclpy_s_own_parameters_are_left_to_rclpy(system):
         """use_sim_time is no parameter of the core's: the node lets rclpy set it."""
         model, _, probe = system
@@ -335,6 +342,7 @@ if INNER:
         bad = _wait_future(client.set_parameters([Parameter('queue_depth', value=0)]))
         assert not bad.results[0].successful and 'queue_depth' in bad.results[0].reason
 
+    @pytest.mark.slow
     def test_the_bundled_parameters_reach_a_node_in_a_namespace():
         """The file's sections are /**/node: a node launched in a namespace reads its own."""
         from support import CONFIG
@@ -356,6 +364,7 @@ if INNER:
         assert future.done(), 'parameter service did not answer'
         return future.result()
 
+    @pytest.mark.slow
     @pytest.mark.parametrize(
         'name, value, reason',
         [
@@ -379,6 +388,7 @@ if INNER:
             assert reason in result.reason
         send_and_wait(probe, command(time.time_ns()))  # still serving
 
+    @pytest.mark.slow
     @pytest.mark.parametrize('node, override', [
         ('model_node', 'bending_order:=99'),                      # outside the range
         ('model_node', 'robot_description:=/nonexistent.yaml'),   # the core refuses it
@@ -394,6 +404,7 @@ if INNER:
         assert len(lines) == 1 and override.split(':=')[0] in lines[0], run.stderr[-2000:]
         assert lines[0].startswith(f'{node}: error: '), lines[0]
 
+    @pytest.mark.slow
     def test_a_renamed_node_still_publishes_every_output():
         node = ModelNode(cli_args=['--ros-args', '-r', '__node:=left_model'])
         try:
@@ -405,6 +416,7 @@ if INNER:
         finally:
             node.destroy_node()
 
+    @pytest.mark.slow
     def test_dof_order_change_rebuilds_the_model(system):
         model, _, probe = system
         client = AsyncParameterClient(probe.node, 'model_node')
@@ -424,6 +436,7 @@ if INNER:
         )
         send_and_wait(probe, command(time.time_ns()))
 
+    @pytest.mark.slow
     @pytest.mark.parametrize(
         'case',
         [
@@ -471,6 +484,7 @@ if INNER:
             model.core.set_parameters({'max_iterations': 40, 'warm_start': True})
         send_and_wait(probe, command(time.time_ns()))  # still serving
 
+    @pytest.mark.slow
     def test_stale_and_foreign_frame_loads_are_reported(system):
         _, _, probe = system
         probe.wrench.publish(
@@ -521,6 +535,7 @@ if INNER:
         values = {kv.key: kv.value for kv in status.values}
         assert float(values['S1 rmse_mm']) > 0.0
 
+    @pytest.mark.slow
     @pytest.mark.parametrize('data', [[1.0] * 5, [float('nan')] * 18, [7.0] * 18])
     def test_bad_voltages_are_reported_and_the_sensor_node_carries_on(system, data):
         _, sensor, probe = system
@@ -539,6 +554,7 @@ if INNER:
         probe.voltages.publish(msgs.float_array(factory(), good))
         assert probe.wait(lambda r: r['pss_lengths/measured'])
 
+    @pytest.mark.slow
     def test_a_far_future_prediction_does_not_stall_the_pairing(system):
         _, sensor, probe = system
         calibration = sensor.core.calibration
@@ -561,6 +577,7 @@ if INNER:
                 for m in r['pss_lengths/error']))
         assert len(sensor.core.pending) <= 1
 
+    @pytest.mark.slow
     def test_the_inverse_node_answers_a_target_as_its_core(system):
         from rdsr_model.cores.inverse_core import InverseCore
         from rdsr_model.nodes.inverse_node import InverseNode
@@ -602,6 +619,7 @@ if INNER:
                 each.destroy_node()
             thread.join(timeout=5)
 
+    @pytest.mark.slow
     @pytest.mark.parametrize('executor', ['single', 'multi', 'events'])
     def test_the_model_node_answers_a_command_under_each_executor(system, executor):
         # The node executable in its own process, in a namespace of its own: no cross-talk
@@ -657,6 +675,7 @@ if INNER:
             probe.destroy_node()
             thread.join(timeout=5)
 
+    @pytest.mark.slow
     def test_a_bad_executor_is_one_line_and_exit_2():
         run = subprocess.run(
             [sys.executable, '-m', 'rdsr_model.nodes.model_node', '--executor', 'static',

@@ -110,8 +110,9 @@ def outputs_of(path, distro='jazzy'):
     return out
 
 
-@pytest.mark.parametrize('distro,storage', [('jazzy', 'mcap'), ('jazzy', 'sqlite3'),
-                                            ('humble', 'mcap'), ('humble', 'sqlite3')])
+@pytest.mark.parametrize('distro,storage', [('jazzy', 'mcap')] + [
+    pytest.param(*case, marks=pytest.mark.slow)
+    for case in (('jazzy', 'sqlite3'), ('humble', 'mcap'), ('humble', 'sqlite3'))])
 def test_recorded_bag_replays_in_full(session, tmp_path, distro, storage):
     recorded = tmp_path / 'recorded'
     record(recorded, session, distro, storage)
@@ -201,6 +202,7 @@ def test_a_topic_that_is_not_the_input_can_be_ignored(session, tmp_path):
         replay(recorded, tmp_path / 'y', ignore=['rod_lengths'], model_parameters=MODEL)
 
 
+@pytest.mark.slow
 def test_missing_report_topic_is_said_once(session, tmp_path):
     recorded = tmp_path / 'no_truth'
     record(recorded, [row for row in session if row[0] != '/tip/ground_truth'])

@@ -310,6 +310,7 @@ print(' '.join(hashlib.sha1(a.tobytes()).hexdigest() for a in arrays))
 """
 
 
+@pytest.mark.slow     # compiles every kernel afresh: about 40 s
 def test_a_fresh_compile_and_a_cache_load_compute_the_same_bits(tmp_path):
     """
     The kernels a process compiles and those the next loads from numba's cache agree exactly.
