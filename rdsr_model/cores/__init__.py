@@ -15,7 +15,8 @@
 """
 The cores layer: the transport-free node cores and what they speak.
 
-The topic table, messages by field name, parameters, diagnostics, markers and the PSS
-calibration model. The rclpy nodes and the offline replay drive the same cores. Imports
-``maths``, ``gvs`` and ``inverse``; never bag I/O, never rclpy.
+The topic table, messages by field name, parameters, diagnostics, markers, the PSS
+calibration model, and what the four cores share (``node_core``). The rclpy nodes and the
+offline replay drive the same cores. Imports ``maths``, ``gvs`` and ``inverse``; never bag
+I/O, never rclpy.
 """

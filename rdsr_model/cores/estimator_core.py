@@ -27,7 +27,7 @@ records each new one in it. Bad input never raises, is reported, and changes no 
 from __future__ import annotations
 
 import time
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -40,10 +40,9 @@ from ..inverse.tip_load import (PLAUSIBLE_MISFIT, WRENCH_NAMES, EstimatorOptions
 from ..gvs.yaml_config import ConfigError
 from ..resources import config_path
 from . import messages as msgs
-from .diagnostics import StatusReporter
+from .node_core import ANOTHER_ROBOT, NodeCore
 from .pss_calibration import record_tare, recorded_noise, tare_offsets
-from .parameters import (ESTIMATOR_PARAMETERS, check_model_parameters, validate,
-                         with_defaults)
+from .parameters import ESTIMATOR_PARAMETERS
 
 _KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_rod_forces', 'rod_force_timeout',
          'min_length_ratio', 'max_length_ratio', 'record_tare'}
@@ -93,15 +92,13 @@ def check_plausible(field: str, model: RobotModel, measured: np.ndarray, min_rat
     return measured
 
 
-class EstimatorCore:
+class EstimatorCore(NodeCore):
     """Estimates the tip load from measured sensor lengths and publishes it with its spread."""
 
-    def __init__(self, factory: msgs.MessageFactory, publish: Callable[[str, Any], None],
-                 parameters: dict | None = None):
-        self.factory = factory
-        self.publish = publish
-        self.params = with_defaults(ESTIMATOR_PARAMETERS, parameters)
-        check_model_parameters(self.params)
+    SPECS, NODE = ESTIMATOR_PARAMETERS, 'estimator_node'
+
+    def __init__(self, factory, publish, parameters=None):
+        super().__init__(factory, publish, parameters)
         self.estimator = _estimator(self.params)
         model = self.estimator.model
         self.rod_names = [rod.name for rod in model.rods if rod.actuated]
@@ -115,30 +112,19 @@ class EstimatorCore:
         self.estimated = 0
         self.implausible = 0    # of the estimated: published with a WARN, not warm-started from
         self.failed = 0
-        self.status = StatusReporter(factory, publish, 'estimator_node',
-                                     self.params['diagnostics_period'])
 
     # -- parameters ---------------------------------------------------------
-    def set_parameters(self, changes: dict) -> tuple[bool, str]:
-        """Apply parameter changes atomically; (False, reason) leaves everything as it was."""
-        try:
-            checked = validate(ESTIMATOR_PARAMETERS, changes)
-            params = dict(self.params, **checked)
-            check_model_parameters(params)
-            estimator, offsets = self.estimator, self.offsets
-            if set(checked) - _KEEP:
-                estimator = _estimator(params)
-            if 'calibration' in checked:
-                offsets = tare_offsets(params['calibration'], self.sensor_names)
-        except (ValueError, ConfigError, OSError) as err:
-            return False, f'rejected: {err}'
-        if estimator is not self.estimator:
-            if [s.name for s in estimator.model.sensors] != self.sensor_names:
-                return False, 'rejected: robot_description: another robot needs a new node'
-            self.estimator, self.last_good = estimator, None
-        self.params, self.offsets = params, offsets
-        self.status.period = params['diagnostics_period']
-        return True, ''
+    def _prepare(self, checked: dict, params: dict) -> dict[str, Any]:
+        """Build a new estimator (same robot) and tare offsets where the change needs them."""
+        built = {}
+        if set(checked) - _KEEP:
+            built.update(estimator=_estimator(params), last_good=None)
+        if 'calibration' in checked:
+            built['offsets'] = tare_offsets(params['calibration'], self.sensor_names)
+        if 'estimator' in built and (
+                [s.name for s in built['estimator'].model.sensors] != self.sensor_names):
+            raise ValueError(ANOTHER_ROBOT)
+        return built
 
     # -- inputs -------------------------------------------------------------
     def on_rod_lengths(self, msg) -> bool:
@@ -269,8 +255,3 @@ class EstimatorCore:
         if elapsed is not None:
             values['callback_time_ms'] = f'{1e3 * elapsed:.3f}'
         self.status.report(stamp, level, message, values)
-
-    @property
-    def last_error(self) -> str:
-        """Return the last warning or error reported."""
-        return self.status.last_error

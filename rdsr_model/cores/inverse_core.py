@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -42,8 +42,8 @@ from ..gvs.strain_presets import ladder_of
 from ..gvs.yaml_config import ConfigError
 from ..resources import config_path
 from . import messages as msgs
-from .diagnostics import StatusReporter
-from .parameters import INVERSE_PARAMETERS, check_model_parameters, validate, with_defaults
+from .node_core import ANOTHER_ROBOT, NodeCore
+from .parameters import INVERSE_PARAMETERS
 
 _KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_orientation', 'tip_load_enabled',
          'max_tip_force', 'max_tip_moment', 'load_timeout'}   # changes that need no new solver
@@ -71,15 +71,13 @@ def _inverse(params: dict) -> InverseStatics:
     return inverse
 
 
-class InverseCore:
+class InverseCore(NodeCore):
     """Turns tip targets into rod-length targets under the current load."""
 
-    def __init__(self, factory: msgs.MessageFactory, publish: Callable[[str, Any], None],
-                 parameters: dict | None = None):
-        self.factory = factory
-        self.publish = publish
-        self.params = with_defaults(INVERSE_PARAMETERS, parameters)
-        check_model_parameters(self.params)
+    SPECS, NODE = INVERSE_PARAMETERS, 'inverse_node'
+
+    def __init__(self, factory, publish, parameters=None):
+        super().__init__(factory, publish, parameters)
         self.inverses = {'base': _inverse(self.params)}
         self.rod_names = self.inverses['base'].problem.rod_names
         self.command: np.ndarray | None = None          # the current rod lengths
@@ -87,26 +85,16 @@ class InverseCore:
         self.published = 0
         self.unreachable = 0
         self.failed = 0
-        self.status = StatusReporter(factory, publish, 'inverse_node',
-                                     self.params['diagnostics_period'])
 
     # -- parameters ---------------------------------------------------------
-    def set_parameters(self, changes: dict) -> tuple[bool, str]:
-        """Apply parameter changes atomically; (False, reason) leaves everything as it was."""
-        try:
-            checked = validate(INVERSE_PARAMETERS, changes)
-            params = dict(self.params, **checked)
-            check_model_parameters(params)
-            inverses = self.inverses
-            if set(checked) - _KEEP:
-                inverses = {'base': _inverse(params)}
-        except (ValueError, ConfigError, OSError) as err:
-            return False, f'rejected: {err}'
-        if inverses['base'].problem.rod_names != self.rod_names:
-            return False, 'rejected: robot_description: another robot needs a new node'
-        self.inverses, self.params = inverses, params
-        self.status.period = params['diagnostics_period']
-        return True, ''
+    def _prepare(self, checked: dict, params: dict) -> dict[str, Any]:
+        """Build a new inverse statics (of the same robot) when the change needs one."""
+        if not set(checked) - _KEEP:
+            return {}
+        inverse = _inverse(params)
+        if inverse.problem.rod_names != self.rod_names:
+            raise ValueError(ANOTHER_ROBOT)
+        return {'inverses': {'base': inverse}}
 
     # -- inputs -------------------------------------------------------------
     def on_rod_lengths(self, msg) -> bool:
@@ -249,8 +237,3 @@ class InverseCore:
         if elapsed is not None:
             values['callback_time_ms'] = f'{1e3 * elapsed:.3f}'
         self.status.report(stamp, level, message, values)
-
-    @property
-    def last_error(self) -> str:
-        """Return the last warning or error reported."""
-        return self.status.last_error

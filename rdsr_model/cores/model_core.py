@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import math
 import time
-from typing import Any, Callable, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -43,9 +43,9 @@ from ..gvs.yaml_config import ConfigError
 from ..maths.rotations import matrix_to_quaternion
 from ..resources import config_path
 from . import messages as msgs
-from .diagnostics import StatusReporter
 from .markers import backbone_markers
-from .parameters import MODEL_PARAMETERS, check_model_parameters, validate, with_defaults
+from .node_core import NodeCore
+from .parameters import MODEL_PARAMETERS
 
 _REBUILD = {
     'robot_description',
@@ -168,52 +168,33 @@ def strain_orders(params: dict) -> dict[str, int]:
             'shear_y': params['shear_order'], 'shear_z': params['shear_order']}
 
 
-class ModelCore:
+class ModelCore(NodeCore):
     """Solves on each rod-length command and publishes shape, forces, sensors and diagnostics."""
 
-    def __init__(
-        self,
-        factory: msgs.MessageFactory,
-        publish: Callable[[str, Any], None],
-        parameters: dict | None = None,
-    ):
-        self.factory = factory
-        self.publish = publish
-        self.params = with_defaults(MODEL_PARAMETERS, parameters)
-        check_model_parameters(self.params)
+    SPECS, NODE = MODEL_PARAMETERS, 'model_node'
+
+    def __init__(self, factory, publish, parameters=None):
+        super().__init__(factory, publish, parameters)
         self.estimator = _Estimator(self.params)
         self.estimator.warm_up()
         self.last_good: StaticResult | None = None
         self.cold_next = False  # the last solve ran out of time from last_good: start cold
         self.load: tuple[int, str, np.ndarray] | None = None  # stamp, 'base'|'tip', wrench
-        self.status = StatusReporter(factory, publish, 'model_node',
-                                     self.params['diagnostics_period'])
         self.solved = 0
         self.failed = 0
         self._last_markers: int | None = None   # stamp of the last marker array published
         self.stability = KeptStability(STALE_JACOBIAN_MARGIN)
 
     # -- parameters ---------------------------------------------------------
-    def set_parameters(self, changes: dict) -> tuple[bool, str]:
-        """Apply parameter changes atomically; (False, reason) leaves everything as it was."""
-        try:
-            checked = validate(MODEL_PARAMETERS, changes)
-            params = dict(self.params, **checked)
-            check_model_parameters(params)
-        except ValueError as err:
-            return False, str(err)
-        if _REBUILD & set(checked):
-            try:
-                estimator = _Estimator(params)
-                estimator.warm_up()
-            except (ConfigError, ValueError, OSError) as err:
-                return False, f'rejected: {err}'
-            if _PHYSICS & set(checked):
-                self.last_good = None     # other physics: the next solve follows its load path
-            self.estimator = estimator
-        self.params = params
-        self.status.period = params['diagnostics_period']
-        return True, ''
+    def _prepare(self, checked: dict, params: dict) -> dict[str, Any]:
+        """Build a new estimator when the change needs one; other physics drop last_good."""
+        if not _REBUILD & set(checked):
+            return {}
+        estimator = _Estimator(params)
+        estimator.warm_up()
+        if _PHYSICS & set(checked):     # other physics: the next solve follows its load path
+            return {'estimator': estimator, 'last_good': None}
+        return {'estimator': estimator}
 
     # -- inputs -------------------------------------------------------------
     def on_tip_wrench(self, msg) -> bool:
@@ -399,8 +380,3 @@ class ModelCore:
         if elapsed is not None:
             values['callback_time_ms'] = f'{1e3 * elapsed:.3f}'
         self.status.report(stamp, level, message, values)
-
-    @property
-    def last_error(self) -> str:
-        """Return the last warning or error reported."""
-        return self.status.last_error

@@ -365,9 +365,14 @@ INVERSE_PARAMETERS = (
 )
 
 
-def check_model_parameters(params: dict[str, Any]) -> None:
-    """Check the model parameters against each other; ValueError names the parameter."""
-    if params['tip_frame'] == params['base_frame']:
+def check_together(params: dict[str, Any]) -> None:
+    """
+    Check all of a node's parameters against each other; ValueError names the parameter.
+
+    Each is valid on its own (``validate``); a node with a tip frame needs it apart from its
+    base frame.
+    """
+    if 'tip_frame' in params and params['tip_frame'] == params['base_frame']:
         raise ValueError(
             f"tip_frame: '{params['tip_frame']}' is also the base_frame; the two must differ"
         )

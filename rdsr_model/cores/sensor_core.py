@@ -28,14 +28,14 @@ from __future__ import annotations
 import bisect
 import time
 from collections import deque
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
 from ..gvs.yaml_config import ConfigError
 from . import messages as msgs
-from .diagnostics import StatusReporter
-from .parameters import SENSOR_PARAMETERS, validate, with_defaults
+from .node_core import NodeCore
+from .parameters import SENSOR_PARAMETERS
 from .pss_calibration import load_calibration
 
 
@@ -79,18 +79,13 @@ def _calibration(path: str):
         raise ConfigError(f'calibration: {err}') from err
 
 
-class SensorCore:
+class SensorCore(NodeCore):
     """Converts DAQ voltages and compares them with the predicted sensor lengths."""
 
-    def __init__(
-        self,
-        factory: msgs.MessageFactory,
-        publish: Callable[[str, Any], None],
-        parameters: dict | None = None,
-    ):
-        self.factory = factory
-        self.publish = publish
-        self.params = with_defaults(SENSOR_PARAMETERS, parameters)
+    SPECS, NODE = SENSOR_PARAMETERS, 'sensor_node'
+
+    def __init__(self, factory, publish, parameters=None):
+        super().__init__(factory, publish, parameters)
         self.calibration = _calibration(self.params['calibration'])
         self.names = list(self.calibration.names)
         self.measured: deque[tuple[int, np.ndarray]] = deque()  # NaN: implausible channel
@@ -99,27 +94,18 @@ class SensorCore:
         self.implausible = np.zeros(len(self.names), dtype=int)  # samples per sensor
         self.unpaired = 0
         self.restarts = 0
-        self.status = StatusReporter(factory, publish, 'sensor_node',
-                                     self.params['diagnostics_period'])
 
-    def set_parameters(self, changes: dict) -> tuple[bool, str]:
-        """Apply parameter changes atomically; (False, reason) leaves everything as it was."""
-        try:
-            checked = validate(SENSOR_PARAMETERS, changes)
-            calibration = self.calibration
-            if 'calibration' in checked:
-                calibration = _calibration(checked['calibration'])
-        except (ValueError, ConfigError) as err:
-            return False, str(err)
+    def _prepare(self, checked: dict, params: dict) -> dict[str, Any]:
+        """Load a new calibration; other sensors start the pairing and the errors afresh."""
+        if 'calibration' not in checked:
+            return {}
+        calibration = _calibration(params['calibration'])
+        built = {'calibration': calibration, 'names': list(calibration.names)}
         if calibration.names != self.calibration.names:
-            self.errors = RunningError(len(calibration.names))
-            self.implausible = np.zeros(len(calibration.names), dtype=int)
-            self.measured.clear()
-            self.pending.clear()
-        self.calibration, self.names = calibration, list(calibration.names)
-        self.params.update(checked)
-        self.status.period = self.params['diagnostics_period']
-        return True, ''
+            size = len(calibration.names)
+            built.update(errors=RunningError(size), implausible=np.zeros(size, dtype=int),
+                         measured=deque(), pending=deque())
+        return built
 
     @property
     def tolerance_ns(self) -> int:
@@ -305,8 +291,3 @@ class SensorCore:
                 values[f'{name} rmse_mm'] = f'{1e3 * errors.rmse[i]:.3f}'
                 values[f'{name} rmse_percent'] = f'{1e2 * errors.relative_rmse[i]:.3f}'
         self.status.report(stamp, level, message, values)
-
-    @property
-    def last_error(self) -> str:
-        """Return the last warning or error reported."""
-        return self.status.last_error

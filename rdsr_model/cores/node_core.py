@@ -1,0 +1,79 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""
+What the four node cores share: parameters, a status reporter and atomic parameter changes.
+
+A core is a ``NodeCore`` that names its parameter table (``SPECS``) and its node (``NODE``, a
+key of ``diagnostics.STATUS_NAMES``), builds its own state after ``NodeCore.__init__``, and says
+in ``_prepare`` what a parameter change needs; ``set_parameters`` does the rest.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+from . import messages as msgs
+from .diagnostics import StatusReporter
+from .parameters import ParameterSpec, check_together, validate, with_defaults
+
+ANOTHER_ROBOT = 'robot_description: another robot needs a new node'
+
+
+class NodeCore:
+    """The parameters and the status of a node core, and its all-or-nothing ``set_parameters``."""
+
+    SPECS: tuple[ParameterSpec, ...] = ()
+    NODE = ''
+
+    def __init__(self, factory: msgs.MessageFactory, publish: Callable[[str, Any], None],
+                 parameters: dict | None = None):
+        """Check ``parameters`` (the rest default) and report to ``publish(topic, message)``."""
+        self.factory = factory
+        self.publish = publish
+        self.params = with_defaults(self.SPECS, parameters)
+        check_together(self.params)
+        self.status = StatusReporter(factory, publish, self.NODE,
+                                     self.params['diagnostics_period'])
+
+    def set_parameters(self, changes: dict) -> tuple[bool, str]:
+        """Apply parameter changes atomically; (False, reason) leaves everything as it was."""
+        try:
+            checked = validate(self.SPECS, changes)
+            params = dict(self.params, **checked)
+            check_together(params)
+            built = self._prepare(checked, params)
+        except (ValueError, OSError) as err:        # a ConfigError is a ValueError
+            return False, f'rejected: {err}'
+        for name, value in built.items():
+            setattr(self, name, value)
+        self.params = params
+        self.status.period = params['diagnostics_period']
+        return True, ''
+
+    def _prepare(self, checked: dict, params: dict) -> dict[str, Any]:
+        """
+        Build what a parameter change needs, touching nothing of the core; {} for nothing.
+
+        ``checked`` holds the changed parameters, ``params`` all of them with the change, both
+        checked already. Raise ValueError (ConfigError) or OSError, with the reason, to reject
+        the change (another robot, a file that does not load). Return the attributes to set,
+        by name (a new solver, state to start afresh): they are set with ``params``, or none.
+        """
+        return {}
+
+    @property
+    def last_error(self) -> str:
+        """Return the last warning or error reported."""
+        return self.status.last_error
