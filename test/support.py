@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""Helpers shared by the tests: central differences, message numbers, walks, kernel loads."""
+"""Helpers shared by the tests: differences, message numbers, walks, kernel loads, Recorder."""
 
 import array
 import dataclasses
@@ -23,6 +23,8 @@ import subprocess
 import sys
 
 import numpy as np
+
+from rdsr_model.cores import messages as msgs
 
 CONFIG = pathlib.Path(__file__).resolve().parent.parent / 'config'
 
@@ -114,3 +116,31 @@ def kernels_loaded_by(build: str, drive: str) -> list[str]:
     called, new = (run.stdout.splitlines() + ['', ''])[:2]
     assert int(called) > 0, 'no compiled kernel was called'
     return new.split()
+
+
+class Recorder:
+    """A core's ``publish``: keeps what it publishes, as (topic, message) pairs."""
+
+    def __init__(self):
+        self.items = []
+
+    def __call__(self, topic, msg):
+        self.items.append((topic, msg))
+
+    def take(self):
+        """Return what was published since the last take, and forget it."""
+        items, self.items = self.items, []
+        return items
+
+    def topics(self):
+        return [t for t, _ in self.items]
+
+    def last(self, topic, items=None):
+        """Return the last message on ``topic`` in ``items`` (default: all kept)."""
+        return [m for t, m in (self.items if items is None else items) if t == topic][-1]
+
+    def status(self, items=None):
+        """Return the level, message and values of the last status in ``items`` (or kept)."""
+        status = self.last('/diagnostics', items).status[0]
+        return msgs.diagnostic_level(status), status.message, {
+            kv.key: kv.value for kv in status.values}

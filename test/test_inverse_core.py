@@ -16,7 +16,7 @@
 
 import numpy as np
 import pytest
-from support import kernels_loaded_by
+from support import kernels_loaded_by, Recorder
 from rosbags.typesys import Stores, get_typestore
 
 from rdsr_model.cores import messages as msgs
@@ -32,23 +32,6 @@ MADE = np.array([0.158, 0.163, 0.161, 0.325, 0.336, 0.331])
 LOAD = np.array([0.4, 1.1, -0.7, 0.0, 0.0, 0.0])
 GRAVITY = [9.81, 0.0, 0.0]
 PARAMS = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'strains': 'paper'}   # fast
-
-
-class Recorder:
-    def __init__(self):
-        self.items = []
-
-    def __call__(self, topic, msg):
-        self.items.append((topic, msg))
-
-    def take(self):
-        items, self.items = self.items, []
-        return items
-
-    def status(self, items):
-        status = [m for t, m in items if t == '/diagnostics'][-1].status[0]
-        return msgs.diagnostic_level(status), status.message, {
-            kv.key: kv.value for kv in status.values}
 
 
 @pytest.fixture

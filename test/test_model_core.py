@@ -18,7 +18,8 @@ import dataclasses
 
 import numpy as np
 import pytest
-from support import bending_walk, kernels_loaded_by, message_numbers, NON_FINITE_WORD
+from support import (bending_walk, kernels_loaded_by, message_numbers, NON_FINITE_WORD,
+                     Recorder)
 from rosbags.typesys import Stores, get_typestore
 
 from rdsr_model.cores import messages as msgs
@@ -36,28 +37,6 @@ F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
 RODS = [f'rod_{i}' for i in range(1, 7)]
 S = [0.150, 0.160, 0.180, 0.310, 0.310, 0.340]
 UNREACHABLE = [0.32, 0.09, 0.09, 0.66, 0.17, 0.17]  # no branch from rest reaches it
-
-
-class Recorder:
-    def __init__(self):
-        self.items = []
-
-    def __call__(self, topic, msg):
-        self.items.append((topic, msg))
-
-    def topics(self):
-        return [t for t, _ in self.items]
-
-    def last(self, topic):
-        return [m for t, m in self.items if t == topic][-1]
-
-    def status(self):
-        status = self.last('/diagnostics').status[0]
-        return (
-            msgs.diagnostic_level(status),
-            status.message,
-            {kv.key: kv.value for kv in status.values},
-        )
 
 
 @pytest.fixture
