@@ -31,16 +31,13 @@ from typing import Any
 
 import numpy as np
 
-from ..gvs.description import load_description
 from ..gvs.model import RobotModel
 from ..gvs.solver import SolverError, SolverOptions
-from ..gvs.strain_presets import ladder_of
 from ..inverse.tip_load import (PLAUSIBLE_MISFIT, WRENCH_NAMES, EstimatorOptions,
                                 TipLoadEstimate, TipLoadEstimator)
 from ..gvs.yaml_config import ConfigError
-from ..resources import config_path
 from . import messages as msgs
-from .node_core import ANOTHER_ROBOT, NodeCore
+from .node_core import ANOTHER_ROBOT, NodeCore, robot_of
 from .pss_calibration import record_tare, recorded_noise, tare_offsets
 from .parameters import ESTIMATOR_PARAMETERS
 
@@ -51,12 +48,8 @@ _KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_rod_forces', 'rod
 
 def _estimator(params: dict) -> TipLoadEstimator:
     """Build the estimator a parameter set describes; ConfigError names the parameter."""
-    path = params['robot_description'] or str(config_path('rdsr_two_module.yaml'))
-    try:
-        description = ladder_of(params['strains'])[0].apply(load_description(path))
-    except ConfigError as err:
-        raise ConfigError(f'robot_description: {err}') from err
-    model = RobotModel(description)
+    description, ladder = robot_of(params)
+    model = RobotModel(ladder[0].apply(description))
     unknowns = WRENCH_NAMES[:3] if params['estimate'] == 'force' else WRENCH_NAMES
     # The calibration's residual per sensor where it records one, sensor_noise at least.
     noise = np.fmax(recorded_noise(params['calibration'], [s.name for s in model.sensors]),
@@ -129,14 +122,7 @@ class EstimatorCore(NodeCore):
     # -- inputs -------------------------------------------------------------
     def on_rod_lengths(self, msg) -> bool:
         """Keep the rod command the next measurements are paired with."""
-        try:
-            msgs.stamp_ns(msg)
-            self.command = self.estimator.solver.check_lengths(
-                msgs.values_by_name(msg, self.rod_names))
-        except (ValueError, AttributeError, TypeError) as err:
-            self.report(msgs.stamp_or_now(msg), msgs.ERROR, f'rod_lengths rejected: {err}')
-            return False
-        return True
+        return self._keep_command(msg, self.rod_names, self.estimator.solver)
 
     def on_rod_forces(self, msg) -> bool:
         """Keep measured rod forces (effort, N) for the next measurements."""

@@ -34,15 +34,12 @@ from typing import Any
 
 import numpy as np
 
-from ..gvs.description import load_description
 from ..inverse.statics import InverseOptions, InverseResult, InverseStatics
 from ..gvs.model import RobotModel
 from ..gvs.solver import SolverError, SolverOptions
-from ..gvs.strain_presets import ladder_of
 from ..gvs.yaml_config import ConfigError
-from ..resources import config_path
 from . import messages as msgs
-from .node_core import ANOTHER_ROBOT, NodeCore
+from .node_core import ANOTHER_ROBOT, NodeCore, robot_of
 from .parameters import INVERSE_PARAMETERS
 
 _KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_orientation', 'tip_load_enabled',
@@ -51,11 +48,8 @@ _KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_orientation', 'ti
 
 def _inverse(params: dict) -> InverseStatics:
     """Build the inverse statics a parameter set describes; ConfigError names the parameter."""
-    path = params['robot_description'] or str(config_path('rdsr_two_module.yaml'))
-    try:
-        description = ladder_of(params['strains'])[0].apply(load_description(path))
-    except ConfigError as err:
-        raise ConfigError(f'robot_description: {err}') from err
+    robot, ladder = robot_of(params)
+    description = ladder[0].apply(robot)
     options = InverseOptions(
         min_length_ratio=params['min_rod_length_ratio'],
         max_length_ratio=params['max_rod_length_ratio'],
@@ -99,14 +93,7 @@ class InverseCore(NodeCore):
     # -- inputs -------------------------------------------------------------
     def on_rod_lengths(self, msg) -> bool:
         """Keep the current command: the reference the answers stay close to."""
-        try:
-            msgs.stamp_ns(msg)
-            self.command = self.inverses['base'].solver.check_lengths(
-                msgs.values_by_name(msg, self.rod_names))
-        except (ValueError, AttributeError, TypeError) as err:
-            self.report(msgs.stamp_or_now(msg), msgs.ERROR, f'rod_lengths rejected: {err}')
-            return False
-        return True
+        return self._keep_command(msg, self.rod_names, self.inverses['base'].solver)
 
     def on_tip_wrench(self, msg) -> bool:
         """Keep the current tip load; reject (with a diagnostic) a bad stamp, frame or value."""

@@ -31,20 +31,17 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..gvs.checks import KeptStability, Stability, ValidityCheck, ValidityLimits, stability
-from ..gvs.description import load_description
 from ..gvs.model import RobotModel
 from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
 from ..gvs.scene import Scene
 from ..gvs.solver import OUT_OF_TIME, SolverOptions, StaticResult, StaticsSolver
 from ..gvs.statics import StaticsProblem
-from ..gvs.strain_presets import StrainSet, ladder_of
+from ..gvs.strain_presets import StrainSet
 from ..gvs.strain_selection import Selection, StrainSelector
-from ..gvs.yaml_config import ConfigError
 from ..maths.rotations import matrix_to_quaternion
-from ..resources import config_path
 from . import messages as msgs
 from .markers import backbone_markers
-from .node_core import NodeCore
+from .node_core import NodeCore, robot_of
 from .parameters import MODEL_PARAMETERS
 
 _REBUILD = {
@@ -93,16 +90,9 @@ class _Estimator:
     """The strain selector and the output helpers of its rungs, for one parameter set."""
 
     def __init__(self, params: dict):
-        path = params['robot_description'] or str(config_path('rdsr_two_module.yaml'))
         custom = StrainSet.of('custom', params['intervals'], params['zanna_order'],
                               **strain_orders(params))
-        try:
-            description = load_description(path)
-            ladder = ladder_of(params['strains'], custom)
-            for strains in ladder:
-                strains.apply(description)      # a bad order is a robot_description error
-        except ConfigError as err:
-            raise ConfigError(f'robot_description: {err}') from err
+        description, ladder = robot_of(params, custom)
         gravity = np.array(params['gravity']) if params['gravity_enabled'] else np.zeros(3)
         self.options = SolverOptions(
             tolerance=params['solver_tolerance'],

@@ -24,11 +24,34 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
+from ..gvs.description import RobotDescription, load_description
+from ..gvs.strain_presets import StrainSet, ladder_of
+from ..gvs.yaml_config import ConfigError
+from ..resources import config_path
 from . import messages as msgs
 from .diagnostics import StatusReporter
 from .parameters import ParameterSpec, check_together, validate, with_defaults
 
 ANOTHER_ROBOT = 'robot_description: another robot needs a new node'
+
+
+def robot_of(params: dict,
+             custom: StrainSet | None = None) -> tuple[RobotDescription, list[StrainSet]]:
+    """
+    Return the robot description a node's parameters name and their strain ladder.
+
+    Every rung is applied to the robot once, so a strain order it cannot take is found here;
+    ConfigError names ``robot_description``. ``custom`` is the ladder's custom set.
+    """
+    path = params['robot_description'] or str(config_path('rdsr_two_module.yaml'))
+    try:
+        description = load_description(path)
+        ladder = ladder_of(params['strains'], custom)
+        for strains in ladder:
+            strains.apply(description)
+    except ConfigError as err:
+        raise ConfigError(f'robot_description: {err}') from err
+    return description, ladder
 
 
 class NodeCore:
@@ -72,6 +95,16 @@ class NodeCore:
         by name (a new solver, state to start afresh): they are set with ``params``, or none.
         """
         return {}
+
+    def _keep_command(self, msg, rod_names: list[str], solver) -> bool:
+        """Keep a rod-length command ``solver`` accepts as ``self.command``; report a bad one."""
+        try:
+            msgs.stamp_ns(msg)
+            self.command = solver.check_lengths(msgs.values_by_name(msg, rod_names))
+        except (ValueError, AttributeError, TypeError) as err:
+            self.report(msgs.stamp_or_now(msg), msgs.ERROR, f'rod_lengths rejected: {err}')
+            return False
+        return True
 
     @property
     def last_error(self) -> str:
