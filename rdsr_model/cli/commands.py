@@ -1,0 +1,67 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The command line assembled: the registry of subcommands, their parser, and ``main``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from ..gvs.yaml_config import ConfigError
+from ..offline.bag_io import BagError
+from . import batch, calibrate, estimate, identify, inverse, replay, report, simulate, solve
+from .options import Parser
+
+# name -> (add its parser to the subparsers, run it on the parsed options: an exit status),
+# in the order of the help.
+COMMANDS = {
+    'solve': (solve.add_parser, solve.run),
+    'estimate': (estimate.add_parser, estimate.run),
+    'replay': (replay.add_parser, replay.run),
+    'simulate-session': (simulate.add_parser, simulate.run),
+    'calibrate': (calibrate.add_parser, calibrate.run),
+    'identify': (identify.add_parser, identify.run),
+    'report': (report.add_parser, report.run),
+    'inverse': (inverse.add_parser, inverse.run),
+    'batch': (batch.add_parser, batch.run),
+}
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """Return the parser of every subcommand."""
+    parser = Parser(prog='rdsr_model', description='GVS statics of rod-driven soft robots.')
+    sub = parser.add_subparsers(dest='command', required=True, parser_class=Parser)
+    for add_parser, _ in COMMANDS.values():
+        add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one command; exit status 0 done, 1 not converged, 2 bad input."""
+    started = time.perf_counter()
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return COMMANDS[args.command][1](args, started)
+    except (ConfigError, ValueError, BagError) as err:
+        print(f'rdsr_model: error: {err}', file=sys.stderr)
+        return 2
+    except BrokenPipeError:     # the reader (e.g. head) went away
+        sys.stderr.close()
+        return 0
+    except OSError as err:      # a file or folder that cannot be written or read
+        print(f'rdsr_model: error: {err.filename or ""}: {err.strerror or err}', file=sys.stderr)
+        return 2
