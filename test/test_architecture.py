@@ -15,9 +15,9 @@
 """
 The layers: each imports only those below it, and only nodes/ imports ROS.
 
-maths -> gvs -> inverse -> cores -> offline -> nodes (and cli); resources.py is a leaf any layer
-but maths, gvs and inverse may use. The core and the offline tools import with every ROS package
-blocked.
+maths -> gvs -> inverse -> cores -> offline -> nodes, and offline -> batch -> cli; resources.py
+is a leaf any layer but maths, gvs and inverse may use. The layer graph has no cycle. The core and
+the offline tools import with every ROS package blocked.
 """
 
 import ast
@@ -38,7 +38,7 @@ ALLOWED = {
     'nodes': {'maths', 'gvs', 'inverse', 'cores', 'resources'},
     'resources': set(),
     'cli': {'maths', 'gvs', 'inverse', 'cores', 'offline', 'resources', 'batch'},
-    'batch': {'maths', 'gvs', 'inverse', 'cores', 'offline', 'resources', 'cli'},   # CLI commands
+    'batch': {'maths', 'gvs', 'inverse', 'cores', 'offline', 'resources'},  # commands: injected
     '__main__': {'cli', 'resources'},
     '__init__': set(),          # its public names are loaded lazily, by name
 }
@@ -86,6 +86,49 @@ def test_each_layer_imports_only_those_below_it(name, layer, path):
 
 def test_every_layer_is_known():
     assert {layer for _, layer, _ in modules()} == set(ALLOWED)
+
+
+def layer_graph():
+    """Return the layers' import graph: what ALLOWED permits and every import between layers."""
+    graph = {layer: set(targets) for layer, targets in ALLOWED.items()}
+    for name, layer, path in modules():
+        for target in imports(name, path):
+            target_layer = layer_of(target)
+            if target_layer is not None and target_layer != layer:
+                graph[layer].add(target_layer)
+    return graph
+
+
+def find_cycle(graph):
+    """Return a cycle of a directed graph as [a, b, ..., a], or None if it has none."""
+    done, path = set(), []
+
+    def visit(node):
+        if node in path:
+            return path[path.index(node):] + [node]
+        if node in done:
+            return None
+        path.append(node)
+        for target in sorted(graph.get(node, ())):
+            found = visit(target)
+            if found:
+                return found
+        path.pop()
+        done.add(node)
+        return None
+
+    return next((found for node in sorted(graph) if (found := visit(node))), None)
+
+
+def test_the_cycle_check_finds_cycles():
+    assert find_cycle({'a': {'b'}, 'b': {'c'}, 'c': {'a'}}) == ['a', 'b', 'c', 'a']
+    assert find_cycle({'a': {'b'}, 'b': {'b'}}) == ['b', 'b']
+    assert find_cycle({'a': {'b', 'c'}, 'b': {'c'}, 'c': set()}) is None
+
+
+def test_the_layer_graph_has_no_cycle():
+    cycle = find_cycle(layer_graph())
+    assert cycle is None, 'the layers import in a circle: ' + ' -> '.join(cycle)
 
 
 def test_core_imports_without_ros():

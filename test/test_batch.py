@@ -27,8 +27,7 @@ import pytest
 import yaml
 
 from rdsr_model.batch.plan import PlanError, load_plan
-from rdsr_model.batch.run import run_batch
-from rdsr_model.cli import main
+from rdsr_model.cli import main, run_batch, run_command
 from rdsr_model.offline.bag_io import BagReader
 
 pytest.importorskip('distributed')     # the batch extra: scripts/setup_venv.sh installs it
@@ -263,3 +262,31 @@ def test_solve_jobs_are_study_cases_equal_to_single_solves(tmp_path, capsys):
         assert batched['strains'] == single['strains']['set'] and batched['stable']
         assert batched['tip_position'] == pytest.approx(single['tip_position'], abs=1e-12)
     assert '## Solves (study cases)' in (out / 'summary.md').read_text()
+
+
+REFUSED = "argument --rods: expected finite comma-separated numbers, got 'nan,1,1,1,1,1'"
+
+
+def test_the_command_runner_returns_argparse_exits_instead_of_raising(capsys):
+    assert run_command(['solve', '--rods', 'nan,1,1,1,1,1']) == 2
+    assert capsys.readouterr().err == f'rdsr_model solve: error: {REFUSED}\n'
+    assert run_command(['solve', '--help']) == 0
+    assert capsys.readouterr().out.startswith('usage: rdsr_model solve')
+
+
+def test_a_job_the_cli_refuses_fails_alone_and_its_worker_lives(tmp_path):
+    """Argparse's exit (SystemExit, no Exception) in a job once killed its worker, and three."""
+    rods = '0.150,0.160,0.180,0.310,0.310,0.340'
+    plan = write_plan(tmp_path, [{'kind': 'solve', 'name': 'refused', 'rods': 'nan,1,1,1,1,1'},
+                                 {'kind': 'solve', 'name': 'fine', 'rods': rods,
+                                  'strains': 'paper'}], retries=0)
+    out = tmp_path / 'out'
+    assert main(['batch', str(plan), '--out', str(out), '--workers', '1', '--quiet']) == 1
+    summary = json.loads((out / 'summary.json').read_text())
+    statuses = [(r['id'], r['status']) for r in summary['records']]
+    assert statuses == [('refused', 'failed'), ('fine', 'ok')]
+    reason = f'solve exited 2: rdsr_model solve: error: {REFUSED}'
+    assert summary['records'][0]['reason'] == reason
+    failed = record(out, 'refused', 'failed')       # written by the job on its worker
+    assert failed['reason'] == reason and failed['steps'][0]['exit'] == 2
+    assert record(out, 'fine')['solve']['stable']

@@ -19,7 +19,9 @@ Batch runs on Dask: many sessions, sweeps and fits, from a laptop to a cluster.
 
 The batch layer only schedules: every job runs the same CLI commands a user would run one by
 one (``replay``, ``simulate-session``, ``calibrate``, ``identify``, ``solve``), in a worker, so its
-results are those commands' results. Needs the optional extra ``pip install '.[batch]'``.
+results are those commands' results. It imports no CLI: the batch command hands it the command
+runner (``rdsr_model.cli.run_command``, ``run_batch(..., command=...)``). Needs the optional
+extra ``pip install '.[batch]'``.
 
 A plan (YAML; relative paths are against the plan's folder)::
 

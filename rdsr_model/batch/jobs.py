@@ -51,9 +51,13 @@ def complete(out: str | Path, job_id: str) -> dict | None:
         return None
 
 
-def run_job(job: dict, out: str) -> dict:
-    """Run the job's commands; return its record (also written as its folder's job.json)."""
-    from ..cli import main
+def run_job(job: dict, out: str, command) -> dict:
+    """
+    Run the job's commands; return its record (also written as its folder's job.json).
+
+    ``command(argv)`` runs one command line and returns its exit status: the CLI's
+    ``run_command``, handed in (this layer imports no CLI).
+    """
     where = folders(out)
     scratch = where['scratch'] / f"{job['id']}-{uuid.uuid4().hex[:8]}"
     scratch.mkdir(parents=True)
@@ -67,8 +71,9 @@ def run_job(job: dict, out: str) -> dict:
         begun = time.perf_counter()
         with _STDOUT, contextlib.redirect_stdout(stdout), contextlib.redirect_stderr(stderr):
             try:
-                status = main(argv)
-            except Exception as err:    # a bug, not bad input: record it, the batch goes on
+                status = command(argv)
+            except (Exception, SystemExit) as err:  # a bug, not bad input: the batch goes on
+                # (SystemExit too: a step that exits must not take its worker with it)
                 status = 3
                 print(f'{type(err).__name__}: {err}', file=stderr)
         name = f'{k}-{argv[0]}'

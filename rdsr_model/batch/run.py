@@ -26,6 +26,7 @@ lazily: only when a batch runs.
 from __future__ import annotations
 
 import contextlib
+import functools
 import json
 import logging
 import os
@@ -45,14 +46,22 @@ class SchedulerError(RuntimeError):
     """The scheduler address cannot be reached (the message is one line naming it)."""
 
 
-def run_batch(plan_path: str | Path, out: str | Path, *, scheduler: str | None = None,
-              workers: int | None = None, progress: bool = True, execute=run_job,
-              timeout: float = CONNECT_TIMEOUT_S) -> dict:
+def run_batch(plan_path: str | Path, out: str | Path, *, command=None,
+              scheduler: str | None = None, workers: int | None = None, progress: bool = True,
+              execute=None, timeout: float = CONNECT_TIMEOUT_S) -> dict:
     """
     Run the plan's jobs not yet complete into OUT; write and return the summary.
 
-    ``execute(job, out)`` runs one job on a worker and returns its record (``run_job``).
+    ``command(argv)`` runs one step of a job and returns its exit status, raising nothing for
+    bad input: the CLI's ``run_command`` (this layer imports no CLI), a module-level function,
+    sent to the workers by reference. ``execute(job, out)`` runs one job on a worker and
+    returns its record (default: ``run_job`` with ``command``).
     """
+    if execute is None:
+        if command is None:
+            raise TypeError('run_batch: give command (e.g. rdsr_model.cli.run_command) or '
+                            'execute')
+        execute = functools.partial(run_job, command=command)
     plan = load_plan(plan_path)
     if workers is not None and not 1 <= workers <= 1024:
         raise PlanError(f'--workers: {workers}; accepted range [1, 1024]')

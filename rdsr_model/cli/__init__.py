@@ -20,12 +20,14 @@ Each command module (``solve``, ``estimate``, ``inverse``, ``identify``, ``repla
 subparser, and ``run(args, started)``, which runs it on the parsed options and returns the exit
 status: 0 done, 1 not converged or failed, 2 bad input. ``options`` holds what they share
 (argument types, option builders, range checks, the strict-JSON writer); ``commands`` the
-registry of the commands, the parser and ``main``.
+registry of the commands, the parser, ``run_command`` (one argument list parsed and run: its
+exit status, never SystemExit) and ``main``.
 
 The package may import every layer: ``maths``, ``gvs``, ``inverse``, ``cores``, ``offline``,
-``batch`` and ``resources``.
+``batch`` and ``resources``; none of them imports it. The batch layer reaches the commands
+through ``run_command``, handed to it by the batch command (``run_batch``).
 """
 
-from .commands import build_parser, main
+from .commands import build_parser, main, run_batch, run_command
 
-__all__ = ['build_parser', 'main']
+__all__ = ['build_parser', 'main', 'run_batch', 'run_command']

@@ -36,8 +36,8 @@ def add_parser(sub) -> None:
     bat.add_argument('--quiet', action='store_true', help='no progress bar')
 
 
-def run(args, started: float) -> int:
-    """Run a batch plan; exit 1 if a job failed."""
+def run(args, started: float, *, command) -> int:
+    """Run a batch plan; exit 1 if a job failed. ``command(argv)`` runs each step of a job."""
     import importlib.util
     if importlib.util.find_spec('distributed') is None:
         raise ValueError("batch: needs Dask distributed: pip install '.[batch]'")
@@ -47,7 +47,7 @@ def run(args, started: float) -> int:
     if args.workers is not None and args.scheduler:
         raise ValueError('--workers: sizes the embedded LocalCluster; not with --scheduler')
     try:
-        summary = run_batch(args.plan, args.out, scheduler=args.scheduler,
+        summary = run_batch(args.plan, args.out, command=command, scheduler=args.scheduler,
                             workers=args.workers, progress=not args.quiet,
                             timeout=args.connect_timeout)
     except SchedulerError as err:

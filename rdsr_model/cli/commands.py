@@ -12,11 +12,17 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The command line assembled: the registry of subcommands, their parser, and ``main``."""
+"""
+The command line assembled: the registry of subcommands, their parser, one runner, ``main``.
+
+``run_command(argv)`` parses one argument list and runs its command, returning the exit status
+and never raising SystemExit; ``main`` and every step of a batch job go through it.
+"""
 
 from __future__ import annotations
 
 import argparse
+import functools
 import sys
 import time
 
@@ -24,20 +30,6 @@ from ..gvs.yaml_config import ConfigError
 from ..offline.bag_io import BagError
 from . import batch, calibrate, estimate, identify, inverse, replay, report, simulate, solve
 from .options import Parser
-
-# name -> (add its parser to the subparsers, run it on the parsed options: an exit status),
-# in the order of the help.
-COMMANDS = {
-    'solve': (solve.add_parser, solve.run),
-    'estimate': (estimate.add_parser, estimate.run),
-    'replay': (replay.add_parser, replay.run),
-    'simulate-session': (simulate.add_parser, simulate.run),
-    'calibrate': (calibrate.add_parser, calibrate.run),
-    'identify': (identify.add_parser, identify.run),
-    'report': (report.add_parser, report.run),
-    'inverse': (inverse.add_parser, inverse.run),
-    'batch': (batch.add_parser, batch.run),
-}
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -49,11 +41,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> int:
-    """Run one command; exit status 0 done, 1 not converged, 2 bad input."""
+def run_command(argv: list[str]) -> int:
+    """
+    Run one command line; return its exit status: 0 done, 1 not converged, 2 bad input.
+
+    Raises no SystemExit: argparse's exit (``--help`` 0; a bad argument 2, after its one-line
+    message on stderr) is returned as the status.
+    """
     started = time.perf_counter()
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as stop:      # argparse has printed its help or its one-line error
+        return stop.code if isinstance(stop.code, int) else 0 if stop.code is None else 2
     try:
         return COMMANDS[args.command][1](args, started)
     except (ConfigError, ValueError, BagError) as err:
@@ -65,3 +64,30 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as err:      # a file or folder that cannot be written or read
         print(f'rdsr_model: error: {err.filename or ""}: {err.strerror or err}', file=sys.stderr)
         return 2
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run one command (default: this process's arguments); exit status as ``run_command``."""
+    return run_command(sys.argv[1:] if argv is None else argv)
+
+
+def run_batch(plan_path, out, **options) -> dict:
+    """Run a batch plan with these commands as its jobs' steps (``batch.run.run_batch``)."""
+    from ..batch.run import run_batch
+    return run_batch(plan_path, out, command=run_command, **options)
+
+
+# name -> (add its parser to the subparsers, run it on the parsed options and the start time:
+# the exit status), in the order of the help. The batch command is handed run_command for its
+# jobs' steps: the batch layer imports no CLI.
+COMMANDS = {
+    'solve': (solve.add_parser, solve.run),
+    'estimate': (estimate.add_parser, estimate.run),
+    'replay': (replay.add_parser, replay.run),
+    'simulate-session': (simulate.add_parser, simulate.run),
+    'calibrate': (calibrate.add_parser, calibrate.run),
+    'identify': (identify.add_parser, identify.run),
+    'report': (report.add_parser, report.run),
+    'inverse': (inverse.add_parser, inverse.run),
+    'batch': (batch.add_parser, functools.partial(batch.run, command=run_command)),
+}
