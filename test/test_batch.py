@@ -275,7 +275,7 @@ def test_the_command_runner_returns_argparse_exits_instead_of_raising(capsys):
 
 
 def test_a_job_the_cli_refuses_fails_alone_and_its_worker_lives(tmp_path):
-    """Argparse's exit (SystemExit, no Exception) in a job once killed its worker, and three."""
+    """Argparse's exit in a job (SystemExit, no Exception) once killed every worker it met."""
     rods = '0.150,0.160,0.180,0.310,0.310,0.340'
     plan = write_plan(tmp_path, [{'kind': 'solve', 'name': 'refused', 'rods': 'nan,1,1,1,1,1'},
                                  {'kind': 'solve', 'name': 'fine', 'rods': rods,
@@ -290,3 +290,33 @@ def test_a_job_the_cli_refuses_fails_alone_and_its_worker_lives(tmp_path):
     failed = record(out, 'refused', 'failed')       # written by the job on its worker
     assert failed['reason'] == reason and failed['steps'][0]['exit'] == 2
     assert record(out, 'fine')['solve']['stable']
+
+
+@pytest.mark.parametrize('top, job, field', [
+    ({'params': 'no_params.yaml'}, {'kind': 'solve'}, 'params: {}/no_params.yaml'),
+    ({'robot': 'no_robot.yaml'}, {'kind': 'solve'}, 'robot: {}/no_robot.yaml'),
+    ({}, {'kind': 'identify', 'data': 'no_table.csv', 'keys': 'robot.links.*.body.density'},
+     'jobs[0]: data: {}/no_table.csv'),
+    ({}, {'kind': 'replay', 'bag': 'no_bag', 'calibration': 'no_cal.yaml'},
+     'jobs[0]: calibration: {}/no_cal.yaml'),
+    ({}, {'kind': 'session', 'product': {'calibration': ['cal.yaml', 'no_cal.yaml']}},
+     'jobs[0]: calibration: {}/no_cal.yaml'),
+])
+def test_a_plan_naming_a_missing_input_is_refused_before_anything_runs(
+        tmp_path, capsys, top, job, field):
+    """A missing params or robot file once ran as if none were given."""
+    (tmp_path / 'cal.yaml').write_text('')
+    plan = write_plan(tmp_path, [job], **top)
+    message = f'{plan}: {field.format(tmp_path)}: no such file or folder'
+    with pytest.raises(PlanError) as refused:
+        load_plan(plan)
+    assert str(refused.value) == message
+    out = tmp_path / 'out'
+    assert main(['batch', str(plan), '--out', str(out)]) == 2
+    assert capsys.readouterr().err == f'rdsr_model: error: {message}\n'
+    assert not out.exists()
+
+
+def test_what_a_job_writes_itself_or_a_replay_reads_is_not_required_beforehand(tmp_path):
+    plan = load_plan(write_plan(tmp_path, [SESSIONS, MISSING]))
+    assert [job['id'] for job in plan['jobs']] == ['session-seed=0', 'session-seed=1', 'missing']

@@ -17,8 +17,9 @@ A batch plan: YAML read into jobs, each a chain of single-run CLI commands.
 
 Every job is expanded here into the exact ``python -m rdsr_model ...`` argument lists a user
 would type, so a batch job gives what running those commands one by one gives. ``{job}`` in
-an argument stands for the job's folder; the worker puts its scratch folder there. No module
-here imports the engine.
+an argument stands for the job's folder; the worker puts its scratch folder there. A plan that
+names a missing input (``robot``, ``params``, a job's ``calibration`` or ``data``) is refused
+before any job runs. No module here imports the engine.
 """
 
 from __future__ import annotations
@@ -48,6 +49,10 @@ FIELDS = {
 }
 REQUIRED = {'replay': ('bag',), 'session': (), 'identify': ('data', 'keys'), 'solve': ()}
 PATHS = {'bag', 'calibration', 'data'}
+# Paths a job reads that must be there before it runs: a plan naming a missing one is refused.
+# Not a replay's bag: that job fails alone, with the replay's reason; nor what a job writes
+# itself (a session's calibration), which is no field.
+INPUTS = {'calibration', 'data'}
 DEFAULT_RETRIES = 2
 
 
@@ -68,7 +73,8 @@ def load_plan(path: str | Path) -> dict:
     shared = {}
     for key in ('robot', 'params'):
         if data.get(key) is not None:
-            shared[key] = _path(base, _typed(f'{path}: {key}', data[key], TEXT))
+            shared[key] = _existing(f'{path}: {key}',
+                                    _path(base, _typed(f'{path}: {key}', data[key], TEXT)))
     retries = data.get('retries', DEFAULT_RETRIES)
     if not isinstance(retries, int) or isinstance(retries, bool) or not 0 <= retries <= 10:
         raise PlanError(f'{path}: retries: {retries!r}; accepted an integer in [0, 10]')
@@ -125,6 +131,8 @@ def expand(entry, base: Path, where: str) -> list[dict]:
         for key, value in values.items():
             value = _typed(f'{where}: {key}', value, fields[key])
             values[key] = _path(base, value) if key in PATHS else value
+            if key in INPUTS:
+                _existing(f'{where}: {key}', values[key])
         label = '-'.join([name] + [f'{key}={_label(value)}' for key, value in chosen.items()])
         jobs.append({'id': re.sub(r'[^A-Za-z0-9._=-]+', '_', label), 'kind': kind,
                      'fields': values})
@@ -212,6 +220,13 @@ def _typed(where: str, value, kind):
 def _path(base: Path, value: str) -> str:
     """Return a plan path made absolute against the plan's folder (workers read it there)."""
     return str(base / Path(value).expanduser())
+
+
+def _existing(where: str, path: str) -> str:
+    """Return ``path`` if it exists; PlanError names the key and the path if not."""
+    if not Path(path).exists():
+        raise PlanError(f'{where}: {path}: no such file or folder')
+    return path
 
 
 def _glob(base: Path, pattern, where: str) -> list[str]:
