@@ -17,11 +17,15 @@
 import json
 import subprocess
 import sys
+import warnings
 
 import numpy as np
 import pytest
 
 from support import NON_FINITE_WORD
+
+from rdsr_model.cores.parameters import INVERSE_PARAMETERS
+from rdsr_model.inverse.statics import unit_quaternion
 
 GRAVITY = '0,0,-9.81'
 WRENCH = '0.5,0,-1,0,0,0'
@@ -107,3 +111,35 @@ def test_inverse_bad_arguments_give_one_line_and_exit_2(args, fragment):
     assert out.returncode == 2
     assert fragment in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize('option, value, parameter', [
+    ('--max-length-ratio', '1e300', 'max_rod_length_ratio'),    # fuzzing found it accepted
+    ('--min-length-ratio', '0.3', 'min_rod_length_ratio'),
+    ('--max-rod-force', '2e4', 'max_rod_force'),
+    ('--force-weight', '1e7', 'force_weight'),
+])
+def test_inverse_options_are_held_to_the_inverse_nodes_parameter_ranges(option, value, parameter):
+    spec = next(spec for spec in INVERSE_PARAMETERS if spec.name == parameter)
+    out = run('inverse', '--tip', '0.3,0,0', option, value)
+    assert out.returncode == 2
+    assert out.stderr == (f'rdsr_model: error: {option}: {float(value):g}; accepted range '
+                          f'[{spec.low:g}, {spec.high:g}]\n')
+
+
+def test_a_far_from_unit_orientation_is_one_line_naming_the_tolerance():
+    """A norm of 1e300 once printed numpy's overflow warnings before the error."""
+    out = run('inverse', '--tip', '0.3,0,0', '--orientation', '1e300,0,0,0')
+    assert out.returncode == 2
+    assert out.stderr == ('rdsr_model: error: --orientation: expected a unit quaternion qx, qy, '
+                          'qz, qw (norm within 0.001 of 1), got [1e+300, 0.0, 0.0, 0.0]\n')
+
+
+def test_the_cli_and_the_inverse_node_share_one_unit_quaternion_rule():
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')      # no overflow on the way
+        np.testing.assert_allclose(unit_quaternion([0, 0, 0, 1 + 0.9e-3]), [0, 0, 0, 1])
+        for bad in ([1e300, 0, 0, 0], [1e308, 1e308, 1e308, 0], [0, 0, 0, 1.0011], [0, 0, 1],
+                    [0, 0, np.nan, 1]):
+            with pytest.raises(ValueError, match=r'^orientation: .*norm within 0\.001 of 1'):
+                unit_quaternion(bad)

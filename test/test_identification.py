@@ -36,7 +36,7 @@ from rdsr_model.gvs.strain_presets import LADDER, PAPER
 from rdsr_model.gvs.yaml_config import ConfigError, read_yaml
 from rdsr_model.maths.units import GRAM_FORCE
 from rdsr_model.offline.bag_io import bag_writer
-from rdsr_model.offline.identification import read_session, read_table
+from rdsr_model.offline.identification import TABLE_MAX_LOAD_GF, read_session, read_table
 from rdsr_model.offline.session import GRAVITY, SessionOptions, simulate_session
 
 TWO = CONFIG / 'rdsr_two_module.yaml'
@@ -278,3 +278,19 @@ def test_a_bad_table_and_a_bag_without_ground_truth_exit_2(capsys, tmp_path):
         writer.write('rod_lengths', 1, msgs.joint_state(f, 1, ['rod_1'], position=[0.16]))
     code, _, err = run_cli(capsys, 'identify', bag, '--params', E)
     assert code == 2 and "'/tip_wrench'" in err and err.count('\n') == 1
+
+
+@pytest.mark.parametrize('row, cell', [
+    ('0,1e300,-29', 'X_m: 1e+300 mm outside the plausible range [-10000, 10000] mm'),
+    ('0,162,-1e5', 'Z_m: -100000 mm outside the plausible range [-10000, 10000] mm'),
+    ('1e300,162,-29', f'load_gf: 1e+300 gf outside the plausible range [0, '
+                      f'{TABLE_MAX_LOAD_GF:g}] gf'),
+])
+def test_an_implausible_table_value_is_one_line_naming_the_file_cell_and_range(capsys, tmp_path,
+                                                                               row, cell):
+    """A tip of 1e300 mm once ended the fit in a traceback (OverflowError: math range error)."""
+    table = tmp_path / 'huge.csv'
+    table.write_text(f'load_gf,X_m,Z_m\n100,149,-63\n{row}\n')
+    code, _, err = run_cli(capsys, 'identify', table, '--robot', ONE, '--params', E, '--quiet')
+    assert code == 2
+    assert err == f'rdsr_model: error: {table}: row 2, {cell}\n'

@@ -25,7 +25,7 @@ from ..gvs.model import RobotModel
 from ..gvs.strain_presets import PRESETS, ladder_of
 from ..gvs.yaml_config import read_yaml
 from ..resources import config_path
-from .options import DISTRO, floats, print_json, writable_file
+from .options import DISTRO, description_options, floats, print_json, writable_file
 
 
 def add_parser(sub) -> None:
@@ -39,10 +39,7 @@ def add_parser(sub) -> None:
     idf.add_argument('--params', required=True, metavar='KEY[,KEY...]',
                      help='dotted description keys to fit, * over list items, e.g. '
                           'robot.links.*.body.youngs_modulus,robot.links.*.body.density')
-    idf.add_argument('--robot', default=None,
-                     help='robot description YAML (default: bundled two-module)')
-    idf.add_argument('--set', action='append', default=[], metavar='dotted.key=value',
-                     help='override a description key first (also: a start value)')
+    description_options(idf, 'override a description key first (also: a start value)')
     idf.add_argument('--gravity', type=floats(3), metavar='gx,gy,gz',
                      help="gravity (m/s^2, base frame); default: a table the description's "
                           "scene, a bag the model node's parameters (--ros-params)")

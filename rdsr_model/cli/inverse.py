@@ -25,7 +25,11 @@ from ..gvs.model import RobotModel
 from ..gvs.solver import SolverOptions
 from ..gvs.strain_presets import PRESETS, ladder_of
 from ..resources import config_path
-from .options import floats, in_range, model_spec, print_json
+from .options import description_options, floats, in_range, model_spec, print_json
+
+# The inverse options checked against the inverse node's parameter table: option -> parameter.
+NODE_PARAMETERS = {'max_rod_force': 'max_rod_force', 'min_length_ratio': 'min_rod_length_ratio',
+                   'max_length_ratio': 'max_rod_length_ratio', 'force_weight': 'force_weight'}
 
 
 def add_parser(sub) -> None:
@@ -48,10 +52,7 @@ def add_parser(sub) -> None:
     inv.add_argument('--from', dest='start', type=floats(), metavar='l1,...',
                      help='current rod lengths (m): the start and the reference the answer '
                           'stays close to (default: the rest lengths)')
-    inv.add_argument('--robot', default=None,
-                     help='robot description YAML (default: bundled two-module)')
-    inv.add_argument('--set', action='append', default=[], metavar='dotted.key=value',
-                     help='override a description key')
+    description_options(inv, 'override a description key')
     inv.add_argument('--strains', choices=[p for p in PRESETS if p != 'auto'], default='medium',
                      help="strain field (default medium: within 0.6 mm of full under load; "
                           "paper: fast but tens of mm off; custom: the description's own)")
@@ -74,12 +75,18 @@ def add_parser(sub) -> None:
 
 def run(args, started: float) -> int:
     """Find rod lengths for a tip target and print them; exit 1 when not reached."""
-    from ..inverse.statics import InverseOptions, InverseStatics
+    from ..cores.parameters import INVERSE_PARAMETERS
+    from ..inverse.statics import InverseOptions, InverseStatics, unit_quaternion
     in_range('--tolerance', args.tolerance, model_spec('solver_tolerance'))
     options = InverseOptions(max_rod_force=args.max_rod_force,
                              min_length_ratio=args.min_length_ratio,
                              max_length_ratio=args.max_length_ratio,
                              force_weight=args.force_weight, orientation=args.orientation_mode)
+    for name, parameter in NODE_PARAMETERS.items():     # the node accepts no more
+        in_range(f"--{name.replace('_', '-')}", getattr(args, name),
+                 model_spec(parameter, INVERSE_PARAMETERS))
+    if args.orientation is not None:
+        unit_quaternion(args.orientation, '--orientation')
     description = load_description(args.robot or str(config_path('rdsr_two_module.yaml')),
                                    args.set)
     model = RobotModel(ladder_of(args.strains)[0].apply(description))

@@ -94,6 +94,14 @@ def robot_options(parser) -> None:
                              f'{tolerance.high:g})')
 
 
+def description_options(parser, set_help: str) -> None:
+    """Add --robot and --set: the robot description, and a key of it overridden."""
+    parser.add_argument('--robot', default=None,
+                        help='robot description YAML (default: bundled two-module)')
+    parser.add_argument('--set', action='append', default=[], metavar='dotted.key=value',
+                        help=set_help)
+
+
 def named_floats(text: str) -> dict[str, float]:
     """Parse an argparse value: comma-separated NAME=number pairs, finite, each name once."""
     out = {}

@@ -74,6 +74,7 @@ RESTORE_NORM = 0.1      # beyond this scaled residual (Newton brings back less)
 RESTORE_WEIGHT = 10.0   # m of tip error that 1 force_scale of excess force weighs
 FORCE_SLACK = 1e-5      # N: an answer's forces may exceed the limit by this (linearisation)
 DISTANCE_GAIN = 1e-3    # phase 1 stops when a step would shorten the distance by less (x tol)
+UNIT_TOLERANCE = 1e-3   # a target orientation's quaternion norm: within this of 1
 
 
 @dataclass(frozen=True)
@@ -656,12 +657,7 @@ class InverseStatics:
             raise ValueError(f'tip: expected 3 finite numbers (m), got {position.tolist()}')
         if orientation is None:
             return position, None
-        orientation = np.asarray(orientation, dtype=float).reshape(-1)
-        norm = float(np.linalg.norm(orientation)) if orientation.size == 4 else math.nan
-        if not (np.all(np.isfinite(orientation)) and abs(norm - 1.0) <= 1e-3):
-            raise ValueError(f'orientation: expected a unit quaternion qx, qy, qz, qw (norm '
-                             f'within 1e-3 of 1), got {orientation.tolist()}')
-        return position, orientation / norm
+        return position, unit_quaternion(orientation)
 
     def _failed(self, position, orientation, reason, started) -> InverseResult:
         k = self.problem.active_index.size
@@ -672,6 +668,22 @@ class InverseStatics:
             orientation_error=math.nan, rod_forces=np.full(k, math.nan), iterations=0,
             solve_time_s=time.perf_counter() - started, active_limits=(), objective=math.nan,
             distance=math.nan)
+
+
+def unit_quaternion(orientation, name: str = 'orientation') -> np.ndarray:
+    """
+    Return a target orientation x, y, z, w normalised; ValueError unless a unit quaternion.
+
+    Its norm must be within ``UNIT_TOLERANCE`` of 1 (the inverse node's and the CLI's rule);
+    the message names ``name``. The norm is taken without overflow, so 1e300 is refused quietly.
+    """
+    orientation = np.asarray(orientation, dtype=float).reshape(-1)
+    finite = orientation.size == 4 and np.all(np.isfinite(orientation))
+    norm = math.hypot(*orientation) if finite else math.nan
+    if not abs(norm - 1.0) <= UNIT_TOLERANCE:
+        raise ValueError(f'{name}: expected a unit quaternion qx, qy, qz, qw (norm within '
+                         f'{UNIT_TOLERANCE:g} of 1), got {orientation.tolist()}')
+    return orientation / norm
 
 
 def _equality_qp(hessian, gradient, a, e, inequality, bound) -> np.ndarray | None:

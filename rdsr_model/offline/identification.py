@@ -36,6 +36,7 @@ import numpy as np
 import yaml
 
 from ..cores import messages as msgs
+from ..cores.parameters import TIP_LOAD
 from ..cores.pss_calibration import load_calibration
 from ..cores.topics import TOPICS
 from ..inverse.identification import Fit, Observation, Parameter, with_values
@@ -44,6 +45,9 @@ from ..maths.units import GRAM_FORCE
 from .bag_io import BagError, BagReader
 
 TABLE_COLUMNS = {'measured': ('X_m', 'Z_m'), 'model': ('X_e', 'Z_e')}
+TABLE_REACH_MM = 1e4    # |X|, |Z| at most: a tip 10 m from its base is no soft robot's
+# The heaviest plausible load (gf): the largest tip force any node can be set to accept.
+TABLE_MAX_LOAD_GF = next(s.high for s in TIP_LOAD if s.name == 'max_tip_force') / GRAM_FORCE
 SKIPPED_PHASE = 'calibration'
 
 
@@ -52,7 +56,9 @@ def read_table(path: str | Path, column: str = 'measured') -> list[Observation]:
     Return the observations of a Table-I CSV (load_gf and X, Z columns in mm; # comments).
 
     ``column`` 'measured' fits X_m, Z_m; 'model' the paper's model column X_e, Z_e. The load
-    hangs from the tip: (0, 0, -load g) N in base axes. ValueError names the row and column.
+    hangs from the tip: (0, 0, -load g) N in base axes. ValueError names the row and column
+    (and the range, for an implausible value: a tip beyond ``TABLE_REACH_MM``, a load beyond
+    ``TABLE_MAX_LOAD_GF``).
     """
     if column not in TABLE_COLUMNS:
         raise ValueError(f'--column: {column!r}; accepted: {", ".join(TABLE_COLUMNS)}')
@@ -65,6 +71,9 @@ def read_table(path: str | Path, column: str = 'measured') -> list[Observation]:
     rows = list(csv.DictReader(io.StringIO('\n'.join(lines))))
     x_key, z_key = TABLE_COLUMNS[column]
     needed = ('load_gf', x_key, z_key)
+    plausible = {'load_gf': (0.0, TABLE_MAX_LOAD_GF, 'gf'),
+                 x_key: (-TABLE_REACH_MM, TABLE_REACH_MM, 'mm'),
+                 z_key: (-TABLE_REACH_MM, TABLE_REACH_MM, 'mm')}
     header = list(rows[0]) if rows else []
     missing = [k for k in needed if k not in header]
     if not rows or missing:
@@ -82,6 +91,10 @@ def read_table(path: str | Path, column: str = 'measured') -> list[Observation]:
                 raise ValueError(f'{path}: row {i + 1}, {key}: {row[key]!r} is not a number')
         if values['load_gf'] < 0.0:
             raise ValueError(f'{path}: row {i + 1}, load_gf: {values["load_gf"]} must be >= 0')
+        for key, (low, high, unit) in plausible.items():
+            if not low <= values[key] <= high:
+                raise ValueError(f'{path}: row {i + 1}, {key}: {values[key]:g} {unit} outside '
+                                 f'the plausible range [{low:g}, {high:g}] {unit}')
         out.append(Observation(
             rods=np.zeros(0),
             tip_wrench=np.array([0.0, 0.0, -values['load_gf'] * GRAM_FORCE, 0.0, 0.0, 0.0]),
