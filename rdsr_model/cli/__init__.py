@@ -23,9 +23,10 @@ status: 0 done, 1 not converged or failed, 2 bad input. ``options`` holds what t
 registry of the commands, the parser, ``run_command`` (one argument list parsed and run: its
 exit status, never SystemExit) and ``main``.
 
-The package may import every layer: ``maths``, ``gvs``, ``inverse``, ``cores``, ``offline``,
-``batch`` and ``resources``; none of them imports it. The batch layer reaches the commands
-through ``run_command``, handed to it by the batch command (``run_batch``).
+The package may import every layer but ``nodes``: ``maths``, ``gvs``, ``inverse``, ``cores``,
+``offline``, ``batch`` and ``resources``; none of them imports it. The batch layer reaches the
+commands only through ``run_command``, which the batch command's ``run`` is given by the registry
+and hands on (as ``run_batch`` does, the batch run for Python callers).
 """
 
 from .commands import build_parser, main, run_batch, run_command
