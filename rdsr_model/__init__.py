@@ -80,9 +80,9 @@ _API = {
     'write_overlay': 'offline.identification',
     'load_plan': 'batch.plan',              # the batch layer; Dask only when a batch runs
     'PlanError': 'batch.plan',
-    'run_batch': 'batch.run',
+    'run_batch': 'cli.commands',           # the batch run with the CLI's commands as its steps
     'SchedulerError': 'batch.run',
-    'run_job': 'batch.jobs',
+    'run_job': 'cli.commands',
 }
 __all__ = sorted(_API)
 

@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The two tiers: plain pytest leaves the slow tests out, --full adds them, -m slow runs them alone."""
+"""The two tiers: plain pytest leaves the slow tests out, --full adds them, -m slow runs those."""
 
 import subprocess
 import sys

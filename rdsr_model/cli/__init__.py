@@ -29,6 +29,6 @@ commands only through ``run_command``, which the batch command's ``run`` is give
 and hands on (as ``run_batch`` does, the batch run for Python callers).
 """
 
-from .commands import build_parser, main, run_batch, run_command
+from .commands import build_parser, main, run_batch, run_command, run_job
 
-__all__ = ['build_parser', 'main', 'run_batch', 'run_command']
+__all__ = ['build_parser', 'main', 'run_batch', 'run_command', 'run_job']

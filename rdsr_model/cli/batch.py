@@ -18,6 +18,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..batch.run import CONNECT_TIMEOUT_S
+
 
 def add_parser(sub) -> None:
     """Add the ``batch`` subcommand."""
@@ -31,8 +33,9 @@ def add_parser(sub) -> None:
                           'LocalCluster on this machine)')
     bat.add_argument('--workers', type=int, help='LocalCluster worker processes (default: '
                                                  'one per core, at most one per job)')
-    bat.add_argument('--connect-timeout', type=float, default=10.0, metavar='S',
-                     help='give up reaching --scheduler after this long (default 10 s)')
+    bat.add_argument('--connect-timeout', type=float, default=CONNECT_TIMEOUT_S, metavar='S',
+                     help='give up reaching --scheduler after this long (default '
+                          f'{CONNECT_TIMEOUT_S:g} s)')
     bat.add_argument('--quiet', action='store_true', help='no progress bar')
 
 

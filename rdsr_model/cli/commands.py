@@ -26,6 +26,7 @@ import functools
 import sys
 import time
 
+from ..batch.run import CONNECT_TIMEOUT_S
 from ..gvs.yaml_config import ConfigError
 from ..offline.bag_io import BagError
 from . import batch, calibrate, estimate, identify, inverse, replay, report, simulate, solve
@@ -71,10 +72,23 @@ def main(argv: list[str] | None = None) -> int:
     return run_command(sys.argv[1:] if argv is None else argv)
 
 
-def run_batch(plan_path, out, **options) -> dict:
-    """Run a batch plan with these commands as its jobs' steps (``batch.run.run_batch``)."""
+def run_batch(plan_path, out, *, scheduler: str | None = None, workers: int | None = None,
+              progress: bool = True, timeout: float = CONNECT_TIMEOUT_S) -> dict:
+    """
+    Run a batch plan with these commands as its jobs' steps; write and return the summary.
+
+    ``batch.run.run_batch`` with ``run_command``: a Dask scheduler address (default an embedded
+    LocalCluster of ``workers`` processes), a progress bar, and the scheduler's connect timeout.
+    """
     from ..batch.run import run_batch
-    return run_batch(plan_path, out, command=run_command, **options)
+    return run_batch(plan_path, out, command=run_command, scheduler=scheduler, workers=workers,
+                     progress=progress, timeout=timeout)
+
+
+def run_job(job: dict, out: str) -> dict:
+    """Run one job of a plan here with these commands as its steps (``batch.jobs.run_job``)."""
+    from ..batch.jobs import run_job
+    return run_job(job, out, run_command)
 
 
 # name -> (add its parser to the subparsers, run it on the parsed options and the start time:
