@@ -73,16 +73,17 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run_batch(plan_path, out, *, scheduler: str | None = None, workers: int | None = None,
-              progress: bool = True, timeout: float = CONNECT_TIMEOUT_S) -> dict:
+              progress: bool = True, execute=None, timeout: float = CONNECT_TIMEOUT_S) -> dict:
     """
     Run a batch plan with these commands as its jobs' steps; write and return the summary.
 
     ``batch.run.run_batch`` with ``run_command``: a Dask scheduler address (default an embedded
     LocalCluster of ``workers`` processes), a progress bar, and the scheduler's connect timeout.
+    ``execute(job, out)``, if given, runs each whole job instead (returning its record).
     """
     from ..batch.run import run_batch
     return run_batch(plan_path, out, command=run_command, scheduler=scheduler, workers=workers,
-                     progress=progress, timeout=timeout)
+                     progress=progress, execute=execute, timeout=timeout)
 
 
 def run_job(job: dict, out: str) -> dict:
