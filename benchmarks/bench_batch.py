@@ -41,9 +41,8 @@ from pathlib import Path  # noqa: E402
 
 import yaml  # noqa: E402
 
-from rdsr_model.batch.jobs import run_job  # noqa: E402
 from rdsr_model.batch.plan import load_plan  # noqa: E402
-from rdsr_model.cli import run_batch, run_command  # noqa: E402
+from rdsr_model.cli import run_batch, run_job  # noqa: E402
 
 SAMPLE = Path(__file__).resolve().parent.parent / 'data' / 'sample_session'
 
@@ -66,9 +65,9 @@ def main() -> None:
         {'kind': 'replay', 'name': f'r{k}', 'bag': str(SAMPLE), 'report': args.report}
         for k in range(args.jobs)]}))
     jobs = load_plan(plan)['jobs']
-    run_job(dict(jobs[0], id='warm-up'), str(work / 'serial'), run_command)   # compile kernels
+    run_job(dict(jobs[0], id='warm-up'), str(work / 'serial'))     # compile the kernels
     started = time.perf_counter()
-    serial = [run_job(job, str(work / 'serial'), run_command) for job in jobs]
+    serial = [run_job(job, str(work / 'serial')) for job in jobs]
     serial_s = time.perf_counter() - started
     begun = time.perf_counter()
     summary = run_batch(plan, work / 'batch', workers=args.workers, progress=False)
