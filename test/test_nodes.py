@@ -59,7 +59,7 @@ def test_nodes_in_a_private_network_namespace(tmp_path, selection, count):
     if problem:
         pytest.skip(problem)
     env = dict(
-        os.environ,
+        {k: v for k, v in os.environ.items() if k != 'PYTEST_ADDOPTS'},   # colcon test's
         RDSR_MODEL_NODE_TEST='inner',
         ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
         ROS_DOMAIN_ID='42',

@@ -14,6 +14,7 @@
 
 """The two tiers: plain pytest leaves the slow tests out, --full adds them, -m slow runs those."""
 
+import os
 import subprocess
 import sys
 
@@ -23,10 +24,12 @@ SLOW = 'test/test_statics_numba.py::test_a_fresh_compile_and_a_cache_load_comput
 
 
 def collected(*options: str) -> list[str]:
+    # Not the options of the run around this one (colcon test passes its own, -q among them).
+    env = {k: v for k, v in os.environ.items() if k != 'PYTEST_ADDOPTS'}
     out = subprocess.run(
         [sys.executable, '-m', 'pytest', '--collect-only', '-q', '-n', '0', '-p',
          'no:cacheprovider', 'test/test_statics_numba.py', *options],
-        cwd=CONFIG.parent, capture_output=True, text=True, timeout=120)
+        cwd=CONFIG.parent, env=env, capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-2000:]
     return [line for line in out.stdout.splitlines() if '::' in line]
 
