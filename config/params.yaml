@@ -69,6 +69,7 @@
     max_length_ratio: 2.0
     use_rod_forces: true
     rod_force_timeout: 0.5          # s
+    max_rod_force: 30.0             # N, plausible |measured rod force|; a push within buckling
     solver_tolerance: 1.0e-10
     solve_time_budget: 0.05         # s per statics solve of the fit; 0: no limit
     diagnostics_period: 0.1

@@ -158,6 +158,65 @@ def test_bad_input_is_reported_and_changes_no_later_estimate(core, handler, msg,
     assert np.array_equal(core.last_good.wrench, fresh.last_good.wrench)
 
 
+@pytest.mark.parametrize('rod, force, parameters', [
+    ('rod_1', 1e6, {}), ('rod_2', 1e300, {}), ('rod_3', -1e6, {}), ('rod_4', 30.5, {}),
+    ('rod_5', -24.9, {}), ('rod_6', 20.5, {'max_rod_force': 20.0}),
+    ('rod_6', -24.9, {'max_rod_force': 100.0}),
+])
+def test_implausible_rod_forces_are_rejected_and_the_good_ones_kept(core, rod, force,
+                                                                    parameters):
+    core, out = core
+    lengths, forces = measurement(core, LOAD)
+    fresh = EstimatorCore(F, Recorder(), PARAMS)
+    for c in (core, fresh):
+        assert c.set_parameters(parameters) == (True, '')
+        c.on_rod_lengths(joint_state(1, RODS, position=S))
+        assert c.on_rod_forces(joint_state(2, RODS, effort=forces))
+    bad = forces.copy()
+    bad[RODS.index(rod)] = force
+    assert not core.on_rod_forces(joint_state(3, RODS, effort=bad))
+    largest = parameters.get('max_rod_force', 30.0)
+    high, low = f'{largest:.6g}', f'{-min(largest, 24.8369):.6g}'     # buckling: 24.84 N
+    assert core.last_error == (
+        f'rod_forces/measured rejected: effort[{rod}]: {force!r} N outside the plausible range '
+        f"[{low}, {high}] N (max_rod_force {largest:g} N; a push at most the rod's buckling "
+        'load in its channel)')
+    for c in (core, fresh):      # the good forces, as if the bad ones never came
+        assert c.on_measured(joint_state(4, SENSORS, position=lengths))
+    assert np.array_equal(core.last_good.wrench, fresh.last_good.wrench)
+    assert np.array_equal(core.last_good.covariance, fresh.last_good.covariance)
+    assert out.status(out.take())[2]['rod_forces'] == 'True'
+
+
+def test_a_tare_is_taken_only_with_a_good_estimate(core):
+    core, out = core
+    unloaded, unloaded_forces = measurement(core, None)
+    loaded, forces = measurement(core, LOAD)
+    fresh = EstimatorCore(F, Recorder(), PARAMS)
+    for c in (core, fresh):
+        c.on_rod_lengths(joint_state(1, RODS, position=S))
+        assert c.on_rod_forces(joint_state(2, RODS, effort=forces))
+        assert c.on_measured(joint_state(3, SENSORS, position=loaded))
+        c.on_tare(F.new('std_msgs/msg/Empty'))
+    out.take()
+    # The tip is loaded, and the rod forces say so: no tare on this one.
+    assert core.on_measured(joint_state(4, SENSORS, position=loaded))
+    level, message, _ = out.status(out.take())
+    assert level == msgs.WARN and message.startswith('estimate implausible') and message.endswith(
+        '; the tare is not taken: the next measurement tries it')
+    assert core.tare_requested and np.all(core.offsets == 0.0)
+    # Unloaded, it is taken, as by a core that never had the loaded measurement.
+    for c in (core, fresh):
+        assert c.on_rod_forces(joint_state(5, RODS, effort=unloaded_forces))
+        assert c.on_measured(joint_state(6, SENSORS, position=unloaded + 1e-4))
+        assert not c.tare_requested
+        assert c.on_measured(joint_state(7, SENSORS, position=loaded))
+    assert any(s.message.startswith('tared') for t, m in out.take() if t == '/diagnostics'
+               for s in m.status)
+    assert np.array_equal(core.offsets, fresh.offsets) and np.any(core.offsets != 0.0)
+    assert np.array_equal(core.last_good.wrench, fresh.last_good.wrench)
+
+
 def test_no_command_no_estimate(core):
     core, out = core
     lengths, _ = measurement(core, LOAD)

@@ -23,7 +23,10 @@ inf or nan, and every bad input is diagnosed (a False return with an ERROR or
 WARN status, or a WARN for inputs that are used but flagged). Checked after every
 burst: a good input is answered bitwise as a fresh core answers it. A twin model
 core that only sees the good inputs must answer every good command bitwise alike:
-bad inputs leave no trace, also with warm starts.
+bad inputs leave no trace, also with warm starts. The estimator core's fuzz adds inputs
+that make estimates fail or come out implausible, and a core that only sees what was
+answered well: failed and implausible estimates leave no trace either, also under a
+time budget (on a deterministic clock).
 """
 
 import math
@@ -456,36 +459,111 @@ def test_sensor_core_fuzz(factory):
 # -- the estimator core ---------------------------------------------------------
 
 
-def test_estimator_core_fuzz():
+class SolverClock:
     """
-    Bad inputs to the estimator core are rejected and change no later estimate.
+    The statics solver's clock in the budgeted fuzz: each reading 1/1024 s after the last.
 
-    The fuzzed core gets every input; its twin only the good ones. After every good
-    measurement both publish the same estimate, bitwise.
+    A wall-clock budget cuts a solve short wherever the machine is at that moment, so two cores
+    in the same state given the same input need not give the same answer: no bitwise
+    comparison can hold. On this clock a budget of k/1024 s is k clock readings of a solve
+    (exact binary fractions): the solves the budget cuts short, and where, follow from the state
+    and the input alone, so the budgeted twins are compared bitwise as the unbudgeted ones.
+    """
+
+    TICK = 2.0**-10
+
+    def __init__(self):
+        self.now = 0.0
+
+    def perf_counter(self):
+        self.now += self.TICK
+        return self.now
+
+
+ESTIMATOR_CLASSES, ESTIMATOR_WEIGHTS = zip(*[
+    ('good_measured', 0.26), ('good_command', 0.04), ('command_jump', 0.04),
+    ('infeasible_command', 0.04), ('good_forces', 0.08), ('tare', 0.05), ('far_measured', 0.05),
+    ('lagging_measured', 0.04), ('bad_measured', 0.05), ('bad_measured_names', 0.05),
+    ('bad_command', 0.05), ('bad_command_names', 0.05), ('bad_forces', 0.05),
+    ('absurd_forces', 0.06), ('bad_stamp', 0.05), ('bad_parameter', 0.04)])
+MEASUREMENTS = ('good_measured', 'far_measured', 'lagging_measured')
+# Absurd measured rod forces (N): every one beyond max_rod_force (30 N) or, pushing, beyond the
+# rods' buckling load in the channel (24.8 N).
+ABSURD_FORCES = [1e300, -1e300, 1e6, -1e6, 1e4, -100.0, 30.5, -24.9, 1e20, -5e3]
+
+
+@pytest.mark.parametrize('budget', ['unbudgeted', 'budgeted'])
+def test_estimator_core_fuzz(budget, monkeypatch):
+    """Bad inputs, failed and implausible estimates change no later estimate (quick)."""
+    fuzz_estimator_core(monkeypatch, budget, steps=200, seed=SEED + 2)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('budget', ['unbudgeted', 'budgeted'])
+def test_estimator_core_fuzz_long(budget, monkeypatch):
+    """Bad inputs, failed and implausible estimates change no later estimate (long)."""
+    fuzz_estimator_core(monkeypatch, budget, steps=2500, seed=SEED)
+
+
+def fuzz_estimator_core(monkeypatch, budget, steps, seed):
+    """
+    Fuzz three estimator cores; every good estimate must be the same, bitwise, in each.
+
+    The fuzzed core gets every input. Its twin gets the good ones: every command, rod-force
+    message, tare request and measurement of the good classes (none of which is rejected),
+    whatever became of it in the fuzzed core; after each good-class measurement both return
+    alike and publish the same estimate. The answered core gets what the fuzzed core answered:
+    the good commands, rod forces and tare requests, and only the measurements the fuzzed core
+    answered with a good estimate (published with an OK status), so no failed estimate, no
+    implausible one and nothing rejected; it publishes the same estimate for each of those.
+    Measurements far from any equilibrium (``far_measured``), of another command's shape
+    (``lagging_measured``), command jumps, commands without an equilibrium, rod forces of
+    another load and tares on a loaded tip make estimates fail or come out implausible.
+    ``budget`` 'budgeted': a budget of 3 readings of ``SolverClock`` cuts solves short.
     """
     from rdsr_model.cores.estimator_core import EstimatorCore
+    from rdsr_model.gvs import solver as solver_module
     from rdsr_model.gvs.sampling import sensor_lengths
     from rdsr_model.gvs.scene import Scene
-    from rdsr_model.gvs.solver import StaticsSolver
+    from rdsr_model.gvs.solver import OUT_OF_TIME, StaticsSolver
     from rdsr_model.gvs.statics import StaticsProblem
 
     factory = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
-    rng = np.random.default_rng(SEED)
+    rng = np.random.default_rng(seed)
     params = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'solve_time_budget': 0.0}
-    outs = {'fuzzed': Outputs(), 'twin': Outputs()}
-    cores = {name: EstimatorCore(factory, outs[name], params) for name in outs}
+    counts, outcomes = Counter(), Counter()
+    if budget == 'budgeted':
+        monkeypatch.setattr(solver_module, 'time', SolverClock())
+        params['solve_time_budget'] = 3 * SolverClock.TICK
+        solve = StaticsSolver.solve
+
+        def counted(solver, *args, **kwargs):
+            result = solve(solver, *args, **kwargs)
+            outcomes['solves cut short'] += result.reason.startswith(OUT_OF_TIME)
+            return result
+
+        monkeypatch.setattr(StaticsSolver, 'solve', counted)
+    names = ('fuzzed', 'twin', 'answered')
+    outs = {name: Outputs() for name in names}
+    cores = {name: EstimatorCore(factory, outs[name], params) for name in names}
     model = cores['twin'].estimator.model
     rods = [rod.name for rod in model.rods]
     sensors = [s.name for s in model.sensors]
-    command = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
-    truths = []
-    for force in ([0, 0, 0], [0.5, 1.0, -0.5], [-0.3, 0.2, 1.5]):
-        problem = StaticsProblem(model, Scene(gravity=[9.81, 0, 0],
-                                              tip_wrench=np.r_[force, 0, 0, 0]))
-        result = StaticsSolver(problem).solve(command).require()
-        truths.append((sensor_lengths(model, result.q), result.rod_forces))
+    sensor_rest = model.sensor_rest_lengths
+    rod_rest = model.rod_paths.rest
+    commands = [np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340]),
+                np.array([0.152, 0.158, 0.181, 0.312, 0.309, 0.338]),
+                np.array([0.153, 0.157, 0.183, 0.307, 0.313, 0.337])]
+    truths = []         # per command: (sensor lengths, rod forces) under three tip forces
+    for command in commands:
+        truths.append([])
+        for force in ([0, 0, 0], [0.5, 1.0, -0.5], [-0.3, 0.2, 1.5]):
+            problem = StaticsProblem(model, Scene(gravity=[9.81, 0, 0],
+                                                  tip_wrench=np.r_[force, 0, 0, 0]))
+            result = StaticsSolver(problem).solve(command).require()
+            truths[-1].append((sensor_lengths(model, result.q), result.rod_forces))
+    current, load = 0, 0     # the command the cores have, the tip force on the robot
     clock = 10 * S
-    counts = Counter()
 
     def state(stamp, names, **fields):
         return msgs.joint_state(factory, stamp, names, **fields)
@@ -511,54 +589,109 @@ def test_estimator_core_fuzz():
             values = values[:-1]
         return names, np.array(values, dtype=float)
 
-    sensor_rest = model.sensor_rest_lengths
-    rod_rest = model.rod_paths.rest
-    for step in range(600):
+    def outcome(ok, items):
+        """Say what the fuzzed core made of a measurement: answered, implausible or failed."""
+        said = statuses(items)
+        outcomes['out of time'] += any(OUT_OF_TIME in message for _, message in said)
+        outcomes['tare not taken'] += any('the tare is not taken' in m for _, m in said)
+        if not ok:
+            assert [t for t, _, _ in items] == ['/diagnostics'], items
+            if said == [(msgs.WARN, 'no rod_lengths command yet: nothing to estimate')]:
+                return 'no command'
+            assert diagnosed(items, 'estimate', [msgs.ERROR]), said
+            return 'failed'
+        if said[-1][0] == msgs.OK:
+            return 'answered'
+        assert said[-1][0] == msgs.WARN and said[-1][1].startswith('estimate implausible'), said
+        return 'implausible'
+
+    def give(handler, msg, to=names):
+        """Give a good input to cores (all by default); assert they take it alike."""
+        got = [getattr(cores[n], handler)(msg) for n in to]
+        items = [outs[n].take() for n in to]
+        assert all(g == got[0] for g in got), (handler, got)
+        return got[0], items
+
+    last = 'answered'
+    for step in range(steps):
         clock += int(rng.integers(1, 20)) * MS
-        lengths, forces = truths[rng.integers(len(truths))]
-        measured = lengths + 1e-4 * rng.standard_normal(lengths.size)
-        kind = str(rng.choice(['good_measured', 'good_command', 'good_forces', 'tare',
-                               'bad_measured', 'bad_measured_names', 'bad_command',
-                               'bad_command_names', 'bad_forces', 'bad_stamp', 'bad_parameter'],
-                              p=[0.2, 0.05, 0.05, 0.02, 0.15, 0.1, 0.1, 0.08, 0.1, 0.1, 0.05]))
+        kind = str(rng.choice(ESTIMATOR_CLASSES, p=ESTIMATOR_WEIGHTS))
         counts[kind] += 1
-        if kind.startswith('good') or kind == 'tare':
-            msg = {'good_measured': state(clock, sensors, position=measured),
-                   'good_command': state(clock, rods, position=command),
-                   'good_forces': state(clock, rods, effort=forces),
-                   'tare': factory.new('std_msgs/msg/Empty')}[kind]
-            handler = {'good_measured': 'on_measured', 'good_command': 'on_rod_lengths',
-                       'good_forces': 'on_rod_forces', 'tare': 'on_tare'}[kind]
-            got = [getattr(cores[n], handler)(msg) for n in cores]
-            if kind == 'good_measured':
-                assert got[0] == got[1], kind
-                items = {n: outs[n].take() for n in cores}
-                assert answers_of(items['fuzzed']) == answers_of(items['twin']), step
+        if kind == 'command_jump':
+            current = (current + 1 + int(rng.integers(len(commands) - 1))) % len(commands)
+        if rng.random() < 0.03:
+            load = int(rng.integers(3))
+        if kind == 'tare' and rng.random() < 0.75:
+            load = 0        # the tip unloaded for the tare (else the rod forces refuse it)
+        command = commands[current]
+        lengths, forces = truths[current][load]
+        measured = lengths + 1e-4 * rng.standard_normal(lengths.size)
+        if kind == 'far_measured':        # within the plausible lengths, far from any shape
+            measured = np.clip(measured + rng.uniform(-0.005, 0.005, lengths.size),
+                               0.6 * sensor_rest, 1.8 * sensor_rest)
+        elif kind == 'lagging_measured':   # the shape of another command
+            other = (current + 1 + int(rng.integers(len(commands) - 1))) % len(commands)
+            measured = truths[other][rng.integers(3)][0] + 1e-4 * rng.standard_normal(18)
+        if kind in MEASUREMENTS:
+            if kind == 'good_measured' and rng.random() < 0.5:  # with the rod forces, as a rate
+                assert give('on_rod_forces', state(clock, rods, effort=forces))[0]
+            msg = state(clock, sensors, position=measured)
+            ok, items = give('on_measured', msg, ('fuzzed', 'twin'))
+            assert answers_of(items[0]) == answers_of(items[1]), (step, kind)
+            now = outcome(ok, items[0])
+            outcomes[now] += 1
+            if now == 'answered':
+                ok, answered = give('on_measured', msg, ['answered'])
+                assert ok and answers_of(answered[0]) == answers_of(items[0]), (step, kind, last)
+                outcomes['answered after a failure'] += last != 'answered'
+            if now != 'no command':
+                last = now
+            continue
+        if kind in ('good_command', 'command_jump'):
+            assert give('on_rod_lengths', state(clock, rods, position=command))[0], step
+            continue
+        if kind == 'infeasible_command':   # accepted; no equilibrium: the estimates fail
+            factors = INFEASIBLE[rng.integers(len(INFEASIBLE))]
+            assert give('on_rod_lengths', state(clock, rods, position=rod_rest * factors))[0]
+            continue
+        if kind == 'good_forces':
+            assert give('on_rod_forces', state(clock, rods, effort=forces))[0], step
+            continue
+        if kind == 'tare':
+            give('on_tare', factory.new('std_msgs/msg/Empty'))
             continue
         core = cores['fuzzed']
         if kind == 'bad_parameter':
             name, value = [('sensor_noise', 0.0), ('estimate', 'torque'), ('strains', 'auto'),
                            ('prior_std', float('nan')), ('tip_frame', 'base_link'),
-                           ('min_length_ratio', 2.0), ('no_such', 1)][rng.integers(7)]
+                           ('min_length_ratio', 2.0), ('no_such', 1),
+                           ('max_rod_force', 0.0)][rng.integers(8)]
             before = dict(core.params)
             ok, reason = core.set_parameters({name: value})
             assert not ok and name in reason and core.params == before, (name, reason)
             continue
+        fragment = 'rejected'
         if kind == 'bad_measured':
             msg, handler = state(clock, sensors, position=bad_values(measured, sensor_rest)), \
                 'on_measured'
         elif kind == 'bad_measured_names':
-            names, values = bad_names(sensors, measured)
-            msg, handler = state(clock, names, position=values), 'on_measured'
+            names_, values = bad_names(sensors, measured)
+            msg, handler = state(clock, names_, position=values), 'on_measured'
         elif kind == 'bad_command':
             msg, handler = state(clock, rods, position=bad_values(command, rod_rest)), \
                 'on_rod_lengths'
         elif kind == 'bad_command_names':
-            names, values = bad_names(rods, command)
-            msg, handler = state(clock, names, position=values), 'on_rod_lengths'
+            names_, values = bad_names(rods, command)
+            msg, handler = state(clock, names_, position=values), 'on_rod_lengths'
         elif kind == 'bad_forces':
-            names, values = bad_names(rods, forces)
-            msg, handler = state(clock, names, effort=values), 'on_rod_forces'
+            names_, values = bad_names(rods, forces)
+            msg, handler = state(clock, names_, effort=values), 'on_rod_forces'
+        elif kind == 'absurd_forces':
+            values = np.array(forces)
+            i = int(rng.integers(values.size))
+            values[i] = rng.choice(ABSURD_FORCES)
+            msg, handler = state(clock, rods, effort=values), 'on_rod_forces'
+            fragment = f'rod_forces/measured rejected: effort[{rods[i]}]: '
         else:
             msg = state(clock, sensors, position=measured)
             set_stamp(msg, *BAD_STAMPS[rng.integers(len(BAD_STAMPS))])
@@ -567,9 +700,15 @@ def test_estimator_core_fuzz():
         items = outs['fuzzed'].take()
         assert not ok, (kind, msg)
         assert [t for t, _, _ in items] == ['/diagnostics'], (kind, items)
-        assert diagnosed(items, 'rejected', [msgs.ERROR]), (kind, statuses(items))
-    assert min(counts.values()) >= 5, counts
-    assert cores['twin'].estimated > 50
+        assert diagnosed(items, fragment, [msgs.ERROR]), (kind, statuses(items))
+        if kind == 'absurd_forces':
+            assert 'plausible range' in core.last_error and '\n' not in core.last_error
+    assert set(counts) == set(ESTIMATOR_CLASSES) and min(counts.values()) >= 5, counts
+    assert cores['twin'].estimated > steps // 12, outcomes
+    # The failures the fuzz is for: estimates failed and implausible, good ones after them.
+    assert min(outcomes[o] for o in ('failed', 'implausible', 'answered after a failure',
+                                     'tare not taken')) >= 2, outcomes
+    assert budget == 'unbudgeted' or outcomes['solves cut short'] >= 10, outcomes
 
 
 def answers_of(items):

@@ -21,7 +21,9 @@ load (``inverse/tip_load.py``), warm from the last good one: ``tip_wrench/estima
 (stamped with the measurement's stamp, in ``base_frame`` or ``tip_frame`` axes), its
 covariance, and a status with the observability. A tare request makes the next measurement the
 unloaded reference; with a ``calibration`` file the core starts from the tare recorded there and
-records each new one in it. Bad input never raises, is reported, and changes no later estimate.
+records each new one in it. Bad input never raises, is reported, and changes no later estimate;
+nor does a measurement without a good estimate (failed, or implausible): only a good one moves
+the warm start, and takes a requested tare.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ from typing import Any
 
 import numpy as np
 
+from ..gvs.checks import rod_buckling_loads
 from ..gvs.model import RobotModel
 from ..gvs.solver import SolverError, SolverOptions
 from ..inverse.tip_load import (PLAUSIBLE_MISFIT, WRENCH_NAMES, EstimatorOptions,
@@ -42,7 +45,7 @@ from .pss_calibration import record_tare, recorded_noise, tare_offsets
 from .parameters import ESTIMATOR_PARAMETERS
 
 _KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_rod_forces', 'rod_force_timeout',
-         'min_length_ratio', 'max_length_ratio', 'record_tare'}
+         'min_length_ratio', 'max_length_ratio', 'max_rod_force', 'record_tare'}
 #         (changes that need no new estimator)
 
 
@@ -65,6 +68,11 @@ def _estimator(params: dict) -> TipLoadEstimator:
     return estimator
 
 
+def _buckling(model: RobotModel) -> np.ndarray:
+    """Return each actuated rod's buckling load in its channel (N): the most it can push."""
+    return rod_buckling_loads(model)[[rod.actuated for rod in model.rods]]
+
+
 def check_plausible(field: str, model: RobotModel, measured: np.ndarray, min_ratio: float,
                     max_ratio: float) -> np.ndarray:
     """
@@ -74,15 +82,26 @@ def check_plausible(field: str, model: RobotModel, measured: np.ndarray, min_rat
     nodes' ``min_length_ratio`` and ``max_length_ratio``).
     """
     rest = model.sensor_rest_lengths
-    low, high = min_ratio * rest, max_ratio * rest
-    bad = np.flatnonzero(~np.isnan(measured) & ((measured < low) | (measured > high)))
+    return check_range(field, [sensor.name for sensor in model.sensors], measured,
+                       min_ratio * rest, max_ratio * rest, 'm',
+                       f'min_length_ratio {min_ratio:g}, max_length_ratio {max_ratio:g} of its '
+                       'rest length')
+
+
+def check_range(field: str, names: list[str], values: np.ndarray, low: np.ndarray,
+                high: np.ndarray, unit: str, why: str) -> np.ndarray:
+    """
+    Return the values (NaN: not measured) if each lies in its [low, high].
+
+    ValueError names the first one outside: ``field[name]``, the value, its range in ``unit``
+    and ``why`` that range.
+    """
+    bad = np.flatnonzero(~np.isnan(values) & ((values < low) | (values > high)))
     if bad.size:
         i = int(bad[0])
-        raise ValueError(f'{field}[{model.sensors[i].name}]: {float(measured[i])!r} m outside '
-                         f'the plausible range [{low[i]:.6g}, {high[i]:.6g}] m '
-                         f'(min_length_ratio {min_ratio:g}, max_length_ratio {max_ratio:g} of '
-                         'its rest length)')
-    return measured
+        raise ValueError(f'{field}[{names[i]}]: {float(values[i])!r} {unit} outside the '
+                         f'plausible range [{low[i]:.6g}, {high[i]:.6g}] {unit} ({why})')
+    return values
 
 
 class EstimatorCore(NodeCore):
@@ -95,6 +114,7 @@ class EstimatorCore(NodeCore):
         self.estimator = _estimator(self.params)
         model = self.estimator.model
         self.rod_names = [rod.name for rod in model.rods if rod.actuated]
+        self.buckling = _buckling(model)
         self.sensor_names = [sensor.name for sensor in model.sensors]
         self.command: np.ndarray | None = None
         self.rod_forces: tuple[int, np.ndarray] | None = None      # stamp, forces
@@ -112,6 +132,7 @@ class EstimatorCore(NodeCore):
         built = {}
         if set(checked) - _KEEP:
             built.update(estimator=_estimator(params), last_good=None)
+            built['buckling'] = _buckling(built['estimator'].model)
         if 'calibration' in checked:
             built['offsets'] = tare_offsets(params['calibration'], self.sensor_names)
         if 'estimator' in built and (
@@ -128,11 +149,12 @@ class EstimatorCore(NodeCore):
         """Keep measured rod forces (effort, N) for the next measurements."""
         try:
             stamp = msgs.stamp_ns(msg)
-            self.rod_forces = (stamp, msgs.values_by_name(msg, self.rod_names, 'effort'))
+            forces = self._plausible_forces(msgs.values_by_name(msg, self.rod_names, 'effort'))
         except (ValueError, AttributeError, TypeError) as err:
             self.report(msgs.stamp_or_now(msg), msgs.ERROR,
                         f'rod_forces/measured rejected: {err}')
             return False
+        self.rod_forces = (stamp, forces)
         return True
 
     def on_tare(self, msg=None) -> None:
@@ -153,23 +175,30 @@ class EstimatorCore(NodeCore):
         if self.command is None:
             self.report(stamp, msgs.WARN, 'no rod_lengths command yet: nothing to estimate')
             return False
+        # Nothing of the core changes before the estimate is good: a requested tare is tried
+        # on this measurement and taken only with a good estimate (the next one tries again).
+        offsets, previous, tare = self.offsets, self.last_good, self.tare_requested
+        untaken = '; the tare is not taken: the next measurement tries it' if tare else ''
         try:
-            if self.tare_requested:
+            if tare:
                 tared = self.estimator.tare(self.command, measured)
-                self.offsets = np.where(np.isnan(tared), self.offsets, tared)   # unmeasured: kept
-                self.tare_requested, self.last_good = False, None
-                self.report(stamp, msgs.OK, 'tared: the tip taken as unloaded now')
-                self._record_tare(stamp)
+                offsets = np.where(np.isnan(tared), offsets, tared)     # unmeasured: kept
+                previous = None
             estimate = self.estimator.estimate(self.command, measured, self._fresh_forces(stamp),
-                                               self.offsets, self.last_good)
+                                               offsets, previous)
         except (ValueError, ArithmeticError, SolverError) as err:
-            self.report(stamp, msgs.ERROR, f'estimate rejected: {err}')
+            self.report(stamp, msgs.ERROR, f'estimate rejected: {err}{untaken}')
             return False
         if not estimate.converged:
-            self.report(stamp, msgs.ERROR, f'estimate failed: {estimate.reason}', estimate)
+            self.report(stamp, msgs.ERROR, f'estimate failed: {estimate.reason}{untaken}',
+                        estimate)
             return False
         if estimate.plausible:
             self.last_good = estimate       # warm starts only from fits that explain their data
+            if tare:
+                self.offsets, self.tare_requested = offsets, False
+                self.report(stamp, msgs.OK, 'tared: the tip taken as unloaded now')
+                self._record_tare(stamp)
         else:
             self.implausible += 1
         self.estimated += 1
@@ -188,7 +217,7 @@ class EstimatorCore(NodeCore):
             level = msgs.WARN
             message = (f'estimate implausible: the data misfit is {estimate.misfit:.3g} noise '
                        f'deviations (at most {PLAUSIBLE_MISFIT:g} expected): another '
-                       'equilibrium, or the model or the calibration is off')
+                       f'equilibrium, or the model or the calibration is off{untaken}')
         self.report(stamp, level, message, estimate, time.perf_counter() - started)
         return True
 
@@ -197,6 +226,14 @@ class EstimatorCore(NodeCore):
         """Return measured lengths; ValueError for one outside the plausible length ratios."""
         return check_plausible('position', self.estimator.model, measured,
                                self.params['min_length_ratio'], self.params['max_length_ratio'])
+
+    def _plausible_forces(self, forces: np.ndarray) -> np.ndarray:
+        """Return measured rod forces (N); ValueError for one beyond max_rod_force or buckling."""
+        largest = self.params['max_rod_force']
+        return check_range('effort', self.rod_names, forces,
+                           -np.minimum(self.buckling, largest), np.full(forces.size, largest),
+                           'N', f'max_rod_force {largest:g} N; a push at most the rod\'s '
+                           'buckling load in its channel')
 
     def _record_tare(self, stamp: int) -> None:
         """Write the tare into the calibration file, when there is one and it is wanted."""

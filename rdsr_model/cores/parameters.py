@@ -26,6 +26,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..inverse.statics import ORIENTATIONS, InverseOptions
+from ..gvs.checks import ValidityLimits
 from ..gvs.strain_presets import PRESETS
 from ..gvs.strain_selection import SENSOR_TOLERANCE, TIP_TOLERANCE
 from ..inverse.tip_load import EstimatorOptions
@@ -311,6 +312,10 @@ ESTIMATOR_PARAMETERS = (
     ParameterSpec('use_rod_forces', True, 'use measured rod forces when they come'),
     ParameterSpec('rod_force_timeout', 0.5,
                   'measured rod forces older than this (s) are stale and left out', 0.0, 3600.0),
+    ParameterSpec('max_rod_force', ValidityLimits.max_rod_force,
+                  'largest plausible measured rod force magnitude (N); a push also at most the '
+                  "rod's buckling load in its channel: rod_forces/measured beyond is rejected",
+                  0.01, 1e4),
     ParameterSpec('solver_tolerance', 1e-10, 'scaled residual tolerance', 1e-14, 1e-4),
     ParameterSpec('solve_time_budget', 0.05,
                   'wall time (s) after which a statics solve of the fit gives up; 0: no limit',
