@@ -214,7 +214,8 @@ def main() -> None:
     elif before is not None:
         classes = {'before': before, 'now': TipLoadEstimator}
     elif args.before:
-        print(f'(git revision {args.before} not readable: no before / now ratio)')
+        print(f'(git revision {args.before} not readable, or newer than the move of the '
+              'estimator to inverse/ at 37aac5c: no before / now ratio)')
     report(run(description, classes, rods, forces, measured), args.steps)
 
 

@@ -21,8 +21,8 @@ GVS statics of rod-driven soft continuum robots: the flat public API.
     result = solver.solve([0.150, 0.160, 0.180, 0.310, 0.310, 0.340]).require()
 
 The names live in the layer packages (``maths``, ``gvs``, ``inverse``, ``cores``, ``offline``,
-``batch``) and are loaded on first use, so ``import rdsr_model`` stays cheap and pulls in no
-optional package.
+``batch``, and ``cli`` for the batch run with the CLI's commands) and are loaded on first use,
+so ``import rdsr_model`` stays cheap and pulls in no optional package.
 """
 
 import importlib

@@ -34,14 +34,19 @@ def pytest_addoption(parser):
                      help='the full tier: also the tests marked slow')
 
 
+def _full(config) -> bool:
+    """Tell whether the slow tests are in: --full, or a -m expression that names them."""
+    return config.getoption('--full') or 'slow' in config.option.markexpr
+
+
 def pytest_report_header(config):
-    if not (config.getoption('--full') or config.option.markexpr):
+    if not _full(config):
         return 'the quick tier: tests marked slow are left out (pytest --full runs them)'
 
 
 def pytest_collection_modifyitems(config, items):
     """Leave the slow tests out of the quick tier (deselected and counted, not skipped)."""
-    if config.getoption('--full') or config.option.markexpr:
+    if _full(config):
         return
     slow = [item for item in items if item.get_closest_marker('slow')]
     if slow:

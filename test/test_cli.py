@@ -185,7 +185,6 @@ def test_numbers_in_the_usual_forms_and_unknown_keys_in_a_file(tmp_path):
     assert f'{broken}: invalid YAML at line' in out.stderr
 
 
-@pytest.mark.slow
 def test_session_calibrate_replay_report(tmp_path):
     bag, cal, out, report = (tmp_path / n for n in ('session', 'cal.yaml', 'out', 'report'))
     assert run('simulate-session', '--out', str(bag), '--configurations', '1').returncode == 0

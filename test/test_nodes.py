@@ -18,8 +18,8 @@ Integration tests of the model and sensor nodes on real rclpy.
 The outer test re-runs this file inside a private network namespace with only
 loopback (``unshare -n``) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, so no DDS
 traffic leaves the machine; the inner tests are skipped outside it. It runs once per tier:
-the quick tier's inner tests (the model and sensor nodes against their cores), and, marked
-slow, the rest.
+the quick tier's inner tests (the model, sensor and inverse nodes against their cores), and,
+marked slow, the rest.
 """
 
 import os
@@ -52,7 +52,7 @@ def _namespace_problem() -> str | None:
 
 @pytest.mark.skipif(INNER, reason='this is the inner run')
 @pytest.mark.parametrize('selection, count', [
-    ('', 8), pytest.param('-m slow', 34, marks=pytest.mark.slow)], ids=['quick', 'slow'])
+    ('', 9), pytest.param('-m slow', 33, marks=pytest.mark.slow)], ids=['quick', 'slow'])
 def test_nodes_in_a_private_network_namespace(tmp_path, selection, count):
     pytest.importorskip('rclpy', reason='rclpy is not installed (pip install .[ros])')
     problem = _namespace_problem()
@@ -577,7 +577,6 @@ if INNER:
                 for m in r['pss_lengths/error']))
         assert len(sensor.core.pending) <= 1
 
-    @pytest.mark.slow
     def test_the_inverse_node_answers_a_target_as_its_core(system):
         from rdsr_model.cores.inverse_core import InverseCore
         from rdsr_model.nodes.inverse_node import InverseNode

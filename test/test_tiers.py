@@ -36,6 +36,6 @@ def collected(*options: str) -> list[str]:
 
 def test_the_quick_tier_leaves_the_slow_tests_out_and_full_adds_them():
     quick, full, slow = collected(), collected('--full'), collected('-m', 'slow')
-    assert slow == [SLOW]
+    assert slow == [SLOW] and collected('-m', 'not linter') == quick
     assert SLOW not in quick and len(quick) > 30
     assert sorted(quick + slow) == sorted(full)

@@ -20,8 +20,9 @@ Batch runs on Dask: many sessions, sweeps and fits, from a laptop to a cluster.
 The batch layer only schedules: every job runs the same CLI commands a user would run one by
 one (``replay``, ``simulate-session``, ``calibrate``, ``identify``, ``solve``), in a worker, so its
 results are those commands' results. It imports no CLI: the batch command hands it the command
-runner (``rdsr_model.cli.run_command``, ``run_batch(..., command=...)``). Needs the optional
-extra ``pip install '.[batch]'``.
+runner (``rdsr_model.cli.run_command``, ``run.run_batch(..., command=...)``); from Python,
+``rdsr_model.run_batch`` and ``rdsr_model.run_job`` run a plan or a job with the CLI's
+commands. Needs the optional extra ``pip install '.[batch]'``.
 
 A plan (YAML; relative paths are against the plan's folder)::
 
@@ -56,8 +57,7 @@ themselves: on a cluster the plan's files and DIR must be on storage every worke
 
 import importlib
 
-_API = {'load_plan': 'plan', 'PlanError': 'plan', 'run_batch': 'run',
-        'SchedulerError': 'run', 'run_job': 'jobs'}
+_API = {'load_plan': 'plan', 'PlanError': 'plan', 'SchedulerError': 'run'}
 
 
 def __getattr__(name):

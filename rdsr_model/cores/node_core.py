@@ -25,7 +25,7 @@ from __future__ import annotations
 from typing import Any, Callable
 
 from ..gvs.description import RobotDescription, load_description
-from ..gvs.strain_presets import StrainSet, ladder_of
+from ..gvs.strain_presets import DESCRIBED, StrainSet, ladder_of
 from ..gvs.yaml_config import ConfigError
 from ..resources import config_path
 from . import messages as msgs
@@ -36,7 +36,7 @@ ANOTHER_ROBOT = 'robot_description: another robot needs a new node'
 
 
 def robot_of(params: dict,
-             custom: StrainSet | None = None) -> tuple[RobotDescription, list[StrainSet]]:
+             custom: StrainSet = DESCRIBED) -> tuple[RobotDescription, tuple[StrainSet, ...]]:
     """
     Return the robot description a node's parameters name and their strain ladder.
 

@@ -24,7 +24,7 @@ positive, and relative.
 
 For every observation (command, tip load, gravity) the statics r(x; p) = 0 are solved and the
 implicit function theorem gives dx/dtheta = -J^-1 dr/dtheta with the solver's LU factors of
-J at x (as ``tip_load_estimation``). dr/dtheta is a difference of residuals at the same x of
+J at x (as ``tip_load``). dr/dtheta is a difference of residuals at the same x of
 models rebuilt with one parameter moved (r is linear in E through K and in the density through
 Q_e, so the difference is exact for them); no solve is differenced. The whitened residuals
 (predicted - measured) / sigma and their rows are minimised by Levenberg-Marquardt.
