@@ -36,6 +36,8 @@ S = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
 LOAD = np.array([0.4, 1.1, -0.7, 0, 0, 0])
 PARAMS = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'solve_time_budget': 0.0}
 CONFIG = config_path('pss_calibration.yaml').parent
+SENSED = ('backbone/estimated', 'tip_pose/estimated', 'pss_lengths/fitted',
+          'pss_lengths/residual', 'pss_strains/estimated')
 
 
 @pytest.fixture
@@ -63,7 +65,7 @@ def test_an_estimate_is_published_with_its_covariance(core):
     assert core.on_measured(joint_state(5 * 10**8, SENSORS, position=lengths))
     items = out.take()
     assert [t for t, _ in items] == ['tip_wrench/estimated', 'tip_wrench/estimated/covariance',
-                                     '/diagnostics']
+                                     *SENSED, '/diagnostics']
     wrench = items[0][1]
     assert msgs.stamp_ns(wrench) == 5 * 10**8 and wrench.header.frame_id == 'base_link'
     frame, values = msgs.read_wrench(wrench)
@@ -151,7 +153,9 @@ def test_bad_input_is_reported_and_changes_no_later_estimate(core, handler, msg,
     for c in (core, fresh):
         c.on_rod_lengths(joint_state(1, RODS, position=S))
     assert not getattr(core, handler)(msg)
-    messages = [s.message for t, m in out.take() if t == '/diagnostics' for s in m.status]
+    items = out.take()
+    assert [t for t, _ in items] == ['/diagnostics']       # no estimate, no sensed state
+    messages = [s.message for t, m in items for s in m.status]
     assert any(fragment in m for m in messages), messages
     for c in (core, fresh):
         assert c.on_measured(joint_state(5, SENSORS, position=lengths))

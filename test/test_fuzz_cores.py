@@ -40,6 +40,7 @@ from rosbags.typesys import Stores, get_typestore
 from rdsr_model.cores import messages as msgs
 from rdsr_model.cores.model_core import ModelCore
 from rdsr_model.cores.sensor_core import SensorCore
+from rdsr_model.cores.topics import DIAGNOSTICS, outputs
 
 SEED = 9
 MS = 1_000_000
@@ -487,6 +488,7 @@ ESTIMATOR_CLASSES, ESTIMATOR_WEIGHTS = zip(*[
     ('bad_command', 0.05), ('bad_command_names', 0.05), ('bad_forces', 0.05),
     ('absurd_forces', 0.06), ('bad_stamp', 0.05), ('bad_parameter', 0.04)])
 MEASUREMENTS = ('good_measured', 'far_measured', 'lagging_measured')
+ESTIMATES = set(outputs('estimator_node')) - {DIAGNOSTICS.name}
 # Absurd measured rod forces (N): every one beyond max_rod_force (30 N) or, pushing, beyond the
 # rods' buckling load in the channel (24.8 N).
 ABSURD_FORCES = [1e300, -1e300, 1e6, -1e6, 1e4, -100.0, 30.5, -24.9, 1e20, -5e3]
@@ -512,10 +514,11 @@ def fuzz_estimator_core(monkeypatch, budget, steps, seed):
     The fuzzed core gets every input. Its twin gets the good ones: every command, rod-force
     message, tare request and measurement of the good classes (none of which is rejected),
     whatever became of it in the fuzzed core; after each good-class measurement both return
-    alike and publish the same estimate. The answered core gets what the fuzzed core answered:
-    the good commands, rod forces and tare requests, and only the measurements the fuzzed core
-    answered with a good estimate (published with an OK status), so no failed estimate, no
-    implausible one and nothing rejected; it publishes the same estimate for each of those.
+    alike and publish the same estimate and sensed state. The answered core gets what the
+    fuzzed core answered: the good commands, rod forces and tare requests, and only the
+    measurements the fuzzed core answered with a good estimate (published with an OK status), so
+    no failed estimate, no implausible one and nothing rejected; it publishes the same estimate
+    and sensed state for each of those.
     Measurements far from any equilibrium (``far_measured``), of another command's shape
     (``lagging_measured``), command jumps, commands without an equilibrium, rod forces of
     another load and tares on a loaded tip make estimates fail or come out implausible.
@@ -600,6 +603,7 @@ def fuzz_estimator_core(monkeypatch, budget, steps, seed):
                 return 'no command'
             assert diagnosed(items, 'estimate', [msgs.ERROR]), said
             return 'failed'
+        assert {t for t, _, _ in items} == ESTIMATES | {DIAGNOSTICS.name}, items
         if said[-1][0] == msgs.OK:
             return 'answered'
         assert said[-1][0] == msgs.WARN and said[-1][1].startswith('estimate implausible'), said
@@ -712,5 +716,9 @@ def fuzz_estimator_core(monkeypatch, budget, steps, seed):
 
 
 def answers_of(items):
-    return {topic: numbers for topic, _, numbers in items
-            if topic in ('tip_wrench/estimated', 'tip_wrench/estimated/covariance')}
+    """
+    Return the numbers of every estimator output but the status: estimate and sensed state.
+
+    The fuzz measures every sensor, so no residual is NaN (NaN would never compare equal).
+    """
+    return {topic: numbers for topic, _, numbers in items if topic in ESTIMATES}

@@ -183,3 +183,35 @@ class _AlwaysFalse(dict):
 
     def __getitem__(self, key):
         return False
+
+
+@pytest.mark.parametrize('factory', factories())
+def test_a_pose_with_covariance_round_trips(factory):
+    g = np.eye(4)
+    g[:3, :3] = [[0, 0, 1], [0, 1, 0], [-1, 0, 0]]
+    g[:3, 3] = [0.1, -0.2, 0.3]
+    covariance = np.arange(36.0).reshape(6, 6) * 1e-6
+    msg = msgs.pose_with_covariance_stamped(factory, 3 * 10**9 + 4, 'base_link', g, covariance)
+    assert msgs.stamp_ns(msg) == 3 * 10**9 + 4 and msg.header.frame_id == 'base_link'
+    assert np.allclose(msgs.read_pose(msg.pose.pose), g)
+    assert np.array_equal(np.array(msg.pose.covariance).reshape(6, 6), covariance)
+
+
+def test_a_pose_with_covariance_is_the_same_message_from_rosbags_and_rclpy():
+    """Serialised by rosbags, read by rclpy: the message rclpy's classes build."""
+    serialization = pytest.importorskip('rclpy.serialization', reason='rclpy not installed')
+    rclpy_factory = msgs.MessageFactory.for_rclpy()
+    try:
+        cls = rclpy_factory.message_class('geometry_msgs/msg/PoseWithCovarianceStamped')
+    except ImportError:
+        pytest.skip('geometry_msgs not importable')
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    rng = np.random.default_rng(2)
+    g = np.eye(4)
+    g[:3, 3] = rng.normal(size=3)
+    covariance = rng.normal(size=(6, 6))
+    build = (lambda f: msgs.pose_with_covariance_stamped(f, 5 * 10**9 + 6, 'tip', g,
+                                                         covariance))
+    raw = typestore.serialize_cdr(build(msgs.MessageFactory.for_typestore(typestore)),
+                                  'geometry_msgs/msg/PoseWithCovarianceStamped')
+    assert serialization.deserialize_message(bytes(raw), cls) == build(rclpy_factory)

@@ -69,7 +69,7 @@ def test_the_sensitivities_are_those_of_whole_solves(medium):
     z0 = w0 / estimator.unit
     measured = sensor_lengths(medium, truth(medium, S, w0)[1].q)
     data = estimator._data(measured, None, None)
-    _, rows, _ = estimator._linearise(z0, S, data, None)
+    _, rows, _, _ = estimator._linearise(z0, S, data, None)
 
     def predicted(z):
         return sensor_lengths(medium, truth(medium, S, z * estimator.unit)[1].q) / 1e-4

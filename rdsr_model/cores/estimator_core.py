@@ -19,9 +19,13 @@ Each measured set of sensor lengths (``pss_lengths/measured``) is paired with th
 command and, when fresh, the last measured rod forces, and turns into an estimate of the tip
 load (``inverse/tip_load.py``), warm from the last good one: ``tip_wrench/estimated``
 (stamped with the measurement's stamp, in ``base_frame`` or ``tip_frame`` axes), its
-covariance, and a status with the observability. A tare request makes the next measurement the
-unloaded reference; with a ``calibration`` file the core starts from the tare recorded there and
-records each new one in it. Bad input never raises, is reported, and changes no later estimate;
+covariance, and a status with the observability. With each estimate goes the sensed state, the
+model at the estimated load (same stamp; poses in ``base_frame``): ``backbone/estimated``
+(sampled as the model node's ``backbone``), ``tip_pose/estimated`` with the covariance the
+wrench's propagates to, and the sensors' ``pss_lengths/fitted``, ``pss_lengths/residual``
+(measured - tare offset - fitted; NaN: left out) and ``pss_strains/estimated``. A tare request
+makes the next measurement the unloaded reference; with a ``calibration`` file the core starts
+from the tare recorded there and records each new one in it. Bad input never raises, is reported, and changes no later estimate;
 nor does a measurement without a good estimate (failed, or implausible): only a good one moves
 the warm start, and takes a requested tare.
 """
@@ -35,17 +39,20 @@ import numpy as np
 
 from ..gvs.checks import rod_buckling_loads
 from ..gvs.model import RobotModel
+from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
 from ..gvs.solver import SolverError, SolverOptions
 from ..inverse.tip_load import (PLAUSIBLE_MISFIT, WRENCH_NAMES, EstimatorOptions,
                                 TipLoadEstimate, TipLoadEstimator)
 from ..gvs.yaml_config import ConfigError
+from ..maths.rotations import matrix_to_quaternion
 from . import messages as msgs
 from .node_core import ANOTHER_ROBOT, NodeCore, robot_of
 from .pss_calibration import record_tare, recorded_noise, tare_offsets
 from .parameters import ESTIMATOR_PARAMETERS
 
 _KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_rod_forces', 'rod_force_timeout',
-         'min_length_ratio', 'max_length_ratio', 'max_rod_force', 'record_tare'}
+         'min_length_ratio', 'max_length_ratio', 'max_rod_force', 'record_tare',
+         'backbone_samples'}
 #         (changes that need no new estimator)
 
 
@@ -66,6 +73,13 @@ def _estimator(params: dict) -> TipLoadEstimator:
     estimator = TipLoadEstimator(model, gravity, params['estimate_frame'], solver, options)
     estimator.warm_up()     # loads the compiled kernels: the first estimate has its budget
     return estimator
+
+
+def _sampler(model: RobotModel, samples: int) -> ShapeSampler:
+    """Return the backbone sampler, the compiled kernels of its outputs loaded (at rest)."""
+    sampler = ShapeSampler(model, samples)
+    matrix_to_quaternion(sampler.poses(np.zeros(model.dof))[0][:, :3, :3])
+    return sampler
 
 
 def _buckling(model: RobotModel) -> np.ndarray:
@@ -115,6 +129,7 @@ class EstimatorCore(NodeCore):
         model = self.estimator.model
         self.rod_names = [rod.name for rod in model.rods if rod.actuated]
         self.buckling = _buckling(model)
+        self.sampler = _sampler(model, self.params['backbone_samples'])
         self.sensor_names = [sensor.name for sensor in model.sensors]
         self.command: np.ndarray | None = None
         self.rod_forces: tuple[int, np.ndarray] | None = None      # stamp, forces
@@ -133,6 +148,9 @@ class EstimatorCore(NodeCore):
         if set(checked) - _KEEP:
             built.update(estimator=_estimator(params), last_good=None)
             built['buckling'] = _buckling(built['estimator'].model)
+        if 'estimator' in built or 'backbone_samples' in checked:
+            model = built.get('estimator', self.estimator).model
+            built['sampler'] = _sampler(model, params['backbone_samples'])
         if 'calibration' in checked:
             built['offsets'] = tare_offsets(params['calibration'], self.sensor_names)
         if 'estimator' in built and (
@@ -208,6 +226,7 @@ class EstimatorCore(NodeCore):
                      msgs.wrench_stamped(self.factory, stamp, frame, estimate.wrench))
         self.publish('tip_wrench/estimated/covariance',
                      msgs.matrix_array(self.factory, estimate.covariance))
+        self._publish_sensed(stamp, estimate, measured - offsets)
         # A weak direction is a property of the scene (the axial force of a straight robot),
         # not a fault: said in every status, at the OK statuses' rate.
         weak = estimate.observability.weak
@@ -222,6 +241,20 @@ class EstimatorCore(NodeCore):
         return True
 
     # -- internals ----------------------------------------------------------
+    def _publish_sensed(self, stamp: int, estimate: TipLoadEstimate, tared: np.ndarray) -> None:
+        """Publish the model's shape, tip and sensors at an estimate; ``tared``: measured - c."""
+        f, frame, model = self.factory, self.params['base_frame'], self.estimator.model
+        q = estimate.result.q
+        backbone, tip = self.sampler.poses(q)
+        fitted = sensor_lengths(model, q)
+        self.publish('backbone/estimated', msgs.pose_array(f, stamp, frame, backbone))
+        self.publish('tip_pose/estimated', msgs.pose_with_covariance_stamped(
+            f, stamp, frame, tip, estimate.tip_covariance))
+        for topic, values in (('pss_lengths/fitted', fitted),
+                              ('pss_lengths/residual', tared - fitted),
+                              ('pss_strains/estimated', strains_of(model, fitted))):
+            self.publish(topic, msgs.joint_state(f, stamp, self.sensor_names, position=values))
+
     def _plausible(self, measured: np.ndarray) -> np.ndarray:
         """Return measured lengths; ValueError for one outside the plausible length ratios."""
         return check_plausible('position', self.estimator.model, measured,

@@ -433,6 +433,23 @@ def pose_stamped(factory: MessageFactory, stamp: int, frame_id: str, g: np.ndarr
             or factory.new('geometry_msgs/msg/PoseStamped', **fields))
 
 
+def pose_with_covariance_stamped(factory: MessageFactory, stamp: int, frame_id: str,
+                                 g: np.ndarray, covariance: np.ndarray):
+    """
+    Return a geometry_msgs/PoseWithCovarianceStamped of a 4x4 pose and its 6x6 covariance.
+
+    The covariance's order is the message's: x, y, z, then rotations about the fixed X, Y, Z
+    axes (m, rad), row-major.
+    """
+    flat = np.asarray(covariance, dtype=float).reshape(36)
+    return factory.new(
+        'geometry_msgs/msg/PoseWithCovarianceStamped',
+        header=header(factory, stamp, frame_id),
+        pose=factory.new('geometry_msgs/msg/PoseWithCovariance', pose=pose(factory, g),
+                         covariance=factory.floats(flat)),
+    )
+
+
 def wrench_stamped(factory: MessageFactory, stamp: int, frame_id: str, wrench) -> Any:
     """Return a geometry_msgs/WrenchStamped of fx, fy, fz, mx, my, mz (N, N m)."""
     f = [float(v) for v in wrench]

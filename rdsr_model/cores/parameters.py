@@ -178,6 +178,8 @@ TIP_LOAD = (   # the tip_wrench input of the model and inverse nodes
                   'a tip load older than this (s, by stamps) is stale: solved without it',
                   0.0, 3600.0),
 )
+BACKBONE_SAMPLES = ParameterSpec(   # the model and estimator nodes' backbone PoseArrays
+    'backbone_samples', 34, 'poses in the backbone PoseArray', 2, 1000)
 MODEL_PARAMETERS = (
     ROBOT_DESCRIPTION,
     ParameterSpec(
@@ -238,7 +240,7 @@ MODEL_PARAMETERS = (
                   'wall time (s) after which a solve gives up and reports it; 0: no limit',
                   0.0, 10.0),
     ParameterSpec('warm_start', True, 'start from the last good solution'),
-    ParameterSpec('backbone_samples', 34, 'poses in the backbone PoseArray', 2, 1000),
+    BACKBONE_SAMPLES,
     ParameterSpec('marker_period', 0.033,
                   'least time (s, by command stamps) between marker arrays; 0: every command',
                   0.0, 60.0),
@@ -320,6 +322,7 @@ ESTIMATOR_PARAMETERS = (
     ParameterSpec('solve_time_budget', 0.05,
                   'wall time (s) after which a statics solve of the fit gives up; 0: no limit',
                   0.0, 10.0),
+    BACKBONE_SAMPLES,
     DIAGNOSTICS_PERIOD,
 )
 

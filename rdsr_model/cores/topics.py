@@ -15,6 +15,9 @@
 """
 The topics of the robot and the nodes: one table of names, message types, sources and QoS.
 
+The estimator node's outputs beyond the wrench are the sensed state: the shape, tip pose
+(with its covariance), sensor lengths and strains of the model at the estimated load.
+
 Names follow the ROS 2 topic-name rules: a name starting with ``/`` is fully qualified, any
 other is relative to the node's namespace (``/`` here, as for ``ros2 run`` without
 ``__ns``). ``ros2 bag record`` stores fully-qualified names; :func:`resolve` gives them.
@@ -79,6 +82,11 @@ _TABLE = (
     Topic('tip_wrench/estimated', 'geometry_msgs/msg/WrenchStamped', 'estimator_node'),
     Topic('tip_wrench/estimated/covariance', 'std_msgs/msg/Float64MultiArray',
           'estimator_node'),
+    Topic('backbone/estimated', 'geometry_msgs/msg/PoseArray', 'estimator_node'),
+    Topic('tip_pose/estimated', 'geometry_msgs/msg/PoseWithCovarianceStamped', 'estimator_node'),
+    Topic('pss_lengths/fitted', 'sensor_msgs/msg/JointState', 'estimator_node'),
+    Topic('pss_lengths/residual', 'sensor_msgs/msg/JointState', 'estimator_node'),
+    Topic('pss_strains/estimated', 'sensor_msgs/msg/JointState', 'estimator_node'),
     Topic('tip_pose/target', 'geometry_msgs/msg/PoseStamped', 'planner'),
     Topic('rod_lengths/target', 'sensor_msgs/msg/JointState', 'inverse_node'),
     Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'nodes'),

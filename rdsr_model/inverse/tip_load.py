@@ -34,7 +34,8 @@ A line-search trial is solved without J; when the step was short (``LAST_STEP`` 
 and the next step its rows give is within the tolerance, the trial is the estimate: solved at
 the reported wrench, its covariance from the rows one short step back.
 
-With A the whitened sensitivities stacked on the prior's, the covariance of z is (A^T A)^-1.
+With A the whitened sensitivities stacked on the prior's, the covariance of z is (A^T A)^-1;
+the tip pose's follows to first order from the same dx/dz (``TipLoadEstimate.tip_covariance``).
 Observability is read from the data alone: the singular values of the whitened measurement
 sensitivities; along a right singular vector v with singular value sv the data fix z to
 1 / sv (N), and a direction where that exceeds ``weak_std`` is weakly observable, answered by the
@@ -56,6 +57,7 @@ from ..gvs.scene import Scene
 from ..gvs.solver import (CONVERGED as SOLVED, Newton, Run, SolverOptions, StaticResult,
                           StaticsSolver, condition, factorise, newton_step)
 from ..gvs.statics import StaticsProblem
+from .statics import TipKinematics
 
 WRENCH_NAMES = ('fx', 'fy', 'fz', 'mx', 'my', 'mz')
 CONVERGED = 'converged'
@@ -128,11 +130,23 @@ class TipLoadEstimate:
     solve_time_s: float
     result: StaticResult | None = field(default=None, repr=False)   # the shape, when converged
     misfit: float = math.nan         # rms of the whitened data residual: about 1 when it fits
+    # d(tip position (m), rotation vector (rad)) / d(fx .. mz), base axes, 6 x 6 (columns of
+    # what is not estimated: 0), from the fit's dx/dz; None unless converged.
+    tip_sensitivity: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def plausible(self) -> bool:
         """Tell whether the data fit as their noise says they should (misfit within bounds)."""
         return self.misfit <= PLAUSIBLE_MISFIT
+
+    @property
+    def tip_covariance(self) -> np.ndarray:
+        """
+        Return the tip pose's 6 x 6 covariance, x y z rx ry rz (m, rad; base axes).
+
+        Propagated to first order from the wrench's: S C S^T, S the tip sensitivity.
+        """
+        return self.tip_sensitivity @ self.covariance @ self.tip_sensitivity.T
 
 
 class TipLoadEstimator:
@@ -154,6 +168,7 @@ class TipLoadEstimator:
         self.problem = StaticsProblem(model, Scene(gravity=gravity, tip_frame=frame),
                                       tip_load=True)
         self.solver = StaticsSolver(self.problem, solver_options)
+        self.kinematics = TipKinematics(model)
         self.unit = np.array([1.0, 1.0, 1.0] + [model.total_length] * 3)  # w = unit * z
 
     def warm_up(self) -> TipLoadEstimate | None:
@@ -243,7 +258,7 @@ class TipLoadEstimator:
                 # solved where it is, without the Jacobian and rows there.
                 following = np.linalg.lstsq(design, -trial_target, rcond=None)[0]
                 if np.all(np.abs(following) <= small):
-                    linear = trial[0], rows, trial[2]
+                    linear = trial[0], rows, trial[2], linear[3]
                     break
             linear, exact = self._linearise_solved(trial[0], lengths, data), True
             if linear[0] is None:
@@ -258,7 +273,7 @@ class TipLoadEstimator:
             if linear[0] is None:
                 return self._failed(f'statics failed at the estimate: {linear[2]}', iteration,
                                     started)
-        result, rows, residual = linear
+        result, rows, residual, dx = linear
         result = self._polished(result, z, lengths)
         if not result.converged:
             return self._failed(f'statics failed at the estimate: {result.reason}', iteration,
@@ -271,6 +286,11 @@ class TipLoadEstimator:
             design.T @ design) * scale[None, :]
         wrench = np.zeros(6)
         wrench[index] = scale * z
+        # The tip moves by [R J_v; R J_w] dq (``TipKinematics``), dq = (dq/dz) dw / unit.
+        tip_jacobian = self.kinematics.pose_and_jacobian(result.q)[1]
+        sensitivity = np.zeros((6, 6))
+        sensitivity[:, index] = (np.vstack([tip_jacobian[3:], tip_jacobian[:3]])
+                                 @ dx[:self.problem.dof] / scale)
         n_sensors = data['sensors'].size
         fitted = residual[:n_sensors] * data['sigma']
         misfit = float(np.sqrt(np.mean(residual**2)))
@@ -278,7 +298,8 @@ class TipLoadEstimator:
             converged=True, reason=CONVERGED, wrench=wrench, covariance=covariance,
             observability=self._observability(rows), iterations=iteration,
             sensor_residual_rms=float(np.sqrt(np.mean(fitted**2))),
-            solve_time_s=time.perf_counter() - started, result=result, misfit=misfit)
+            solve_time_s=time.perf_counter() - started, result=result, misfit=misfit,
+            tip_sensitivity=sensitivity)
 
     def tare(self, lengths, measured) -> np.ndarray:
         """Return per-sensor offsets (m), measured minus predicted, unloaded; NaN: not measured."""
@@ -320,7 +341,7 @@ class TipLoadEstimator:
         self._set_load(z)
         result = self._solve(lengths, last, exact=rows and exact)
         if not result.converged:
-            return None, None, result.reason
+            return None, None, result.reason, None
         return self._measure(result, data, rows)
 
     def _set_load(self, z: np.ndarray) -> None:
@@ -333,11 +354,15 @@ class TipLoadEstimator:
         """Return ``_linearise`` of a result solved at the load set, J refactored at its x."""
         result = self._refactored(result, lengths)
         if not result.converged:
-            return None, None, result.reason
+            return None, None, result.reason, None
         return self._measure(result, data, True)
 
     def _measure(self, result: StaticResult, data: dict, rows: bool):
-        """Return the result, the rows (None unless ``rows``; J factored at x) and residual."""
+        """
+        Return the result, the rows (None unless ``rows``; J factored at x), residual and dx/dz.
+
+        dx/dz (the state's sensitivity to the unknowns) is None unless ``rows``.
+        """
         opts, p, index = self.options, self.problem, self.options.index
         x, n, used, paths = result.x, p.dof, data['used'], self.model.sensor_paths
         if rows:
@@ -349,7 +374,7 @@ class TipLoadEstimator:
         if data['rod_forces'] is not None:
             residual.append((x[n:] - data['rod_forces']) / opts.rod_force_noise)
         if not rows:
-            return result, None, np.concatenate(residual)
+            return result, None, np.concatenate(residual), None
         factor = result.warm_start.factor       # of R J C at x (``_solve``)
         rate = p.tip_wrench_rate(x)[:, index] * self.unit[index]       # dr/dz
         # dx/dz = -J^-1 dr/dz, solved as (R J C) y = R dr/dz, dx = -C y (the solver's scaling).
@@ -357,7 +382,7 @@ class TipLoadEstimator:
         rows = [ds_dq @ dx[:n] / data['sigma'][:, None]]
         if data['rod_forces'] is not None:
             rows.append(dx[n:] / opts.rod_force_noise)
-        return result, np.vstack(rows), np.concatenate(residual)
+        return result, np.vstack(rows), np.concatenate(residual), dx
 
     def _solve(self, lengths: np.ndarray, last: StaticResult | None,
                exact: bool = True) -> StaticResult:
