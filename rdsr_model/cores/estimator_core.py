@@ -25,9 +25,9 @@ model at the estimated load (same stamp; poses in ``base_frame``): ``backbone/es
 wrench's propagates to, and the sensors' ``pss_lengths/fitted``, ``pss_lengths/residual``
 (measured - tare offset - fitted; NaN: left out) and ``pss_strains/estimated``. A tare request
 makes the next measurement the unloaded reference; with a ``calibration`` file the core starts
-from the tare recorded there and records each new one in it. Bad input never raises, is reported, and changes no later estimate;
-nor does a measurement without a good estimate (failed, or implausible): only a good one moves
-the warm start, and takes a requested tare.
+from the tare recorded there and records each new one in it. Bad input never raises, is
+reported, and changes no later estimate; nor does a measurement without a good estimate (failed,
+or implausible): only a good one moves the warm start, and takes a requested tare.
 """
 
 from __future__ import annotations
