@@ -206,6 +206,14 @@ def test_session_calibrate_replay_report(tmp_path):
     assert set(summary['force_error']) == {'0', '100', '200', '300'}
     for row in summary['force_error'].values():
         assert row['n'] > 0 and max(row['rmse_n']['y'], row['rmse_n']['z']) < 0.05
+    # The sensed state lands in the bag, one per estimate; its tip is about the model's.
+    estimated = int(done.stdout.split('tip loads estimated: ')[1].split()[0])
+    for topic in ('backbone/estimated', 'tip_pose/estimated', 'pss_lengths/fitted',
+                  'pss_lengths/residual', 'pss_strains/estimated'):
+        assert f'/{topic} {estimated},' in done.stdout, topic
+    assert set(summary['sensed_tip_error']) == set(summary['tip_error'])
+    for load, row in summary['sensed_tip_error'].items():
+        assert row['n'] > 0 and row['mean_mm'] < summary['tip_error'][load]['mean_mm'] + 1.0
     presets = summary['strain_presets']
     assert list(presets) == ['paper', 'full', 'auto']
     for load in ('0', '300'):

@@ -111,7 +111,8 @@ def test_a_bad_node_argument_is_one_line_and_exit_2(argv, named, capsys):
 if INNER:
     import rclpy
     from diagnostic_msgs.msg import DiagnosticArray
-    from geometry_msgs.msg import PoseArray, PoseStamped, WrenchStamped
+    from geometry_msgs.msg import (PoseArray, PoseStamped, PoseWithCovarianceStamped,
+                                   WrenchStamped)
     from rclpy.executors import SingleThreadedExecutor
     from rclpy.parameter import Parameter
     from rclpy.parameter_client import AsyncParameterClient
@@ -140,6 +141,9 @@ if INNER:
             'pss_lengths/error': JointState,
             'tip_wrench/estimated': WrenchStamped,
             'tip_wrench/estimated/covariance': Float64MultiArray,
+            'backbone/estimated': PoseArray,
+            'tip_pose/estimated': PoseWithCovarianceStamped,
+            'pss_lengths/residual': JointState,
         }
 
         def __init__(self):
@@ -245,7 +249,8 @@ if INNER:
         time.sleep(0.3)
         probe.measured.publish(measured)
         assert probe.wait(lambda r: r['tip_wrench/estimated']
-                          and r['tip_wrench/estimated/covariance']), 'no estimate'
+                          and r['tip_wrench/estimated/covariance'] and r['tip_pose/estimated']
+                          and r['pss_lengths/residual']), 'no estimate'
         direct = []
         core = EstimatorCore(factory(), lambda t, m: direct.append((t, m)), {})
         core.on_rod_lengths(command(stamp))
@@ -259,6 +264,14 @@ if INNER:
                            msgs.read_wrench(expected['tip_wrench/estimated'])[1], atol=1e-9)
         assert np.allclose(covariance.data,
                            expected['tip_wrench/estimated/covariance'].data, rtol=1e-9)
+        with probe.lock:
+            tip = probe.received['tip_pose/estimated'][-1]
+            residual = probe.received['pss_lengths/residual'][-1]
+        assert msgs.stamp_ns(tip) == stamp and tip.header.frame_id == 'base_link'
+        assert np.allclose(tip.pose.covariance, expected['tip_pose/estimated'].pose.covariance,
+                           rtol=1e-6, atol=1e-15)
+        assert np.allclose(residual.position, expected['pss_lengths/residual'].position,
+                           atol=1e-9)
         assert probe.diagnostics('rdsr_model: tip load')
 
     def test_outputs_match_the_core_and_carry_the_command_stamp(system):

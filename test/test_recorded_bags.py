@@ -209,7 +209,9 @@ def test_missing_report_topic_is_said_once(session, tmp_path):
     report = replay(recorded, tmp_path / 'out', model_parameters=MODEL, sensor_parameters=SENSOR)
     assert report.notes[0] == 'no /tip/ground_truth in the bag: the report will have no tip errors'
 
-    assert collect(tmp_path / 'out')['missing'] == ['no /tip/ground_truth: no tip errors']
+    assert collect(tmp_path / 'out')['missing'] == [
+        'no /tip/ground_truth: no tip errors',
+        'no /tip_pose/estimated: no sensed-shape tip errors (no tip-load estimates)']
     done = subprocess.run([sys.executable, '-m', 'rdsr_model', 'replay', str(recorded), '--out',
                            str(tmp_path / 'cli'), '--report', str(tmp_path / 'report'),
                            '--quiet'], capture_output=True, text=True, timeout=300)

@@ -50,7 +50,11 @@ def test_report_numbers_match_a_hand_computation(tmp_path):
                       msgs.joint_state(f, stamp, names, position=predicted))
             out.write('pss_lengths/error', stamp,
                       msgs.joint_state(f, stamp, names[:len(error)], position=error))
+    assert collect(bag)['missing'] == [
+        'no /session/phase: every command reported, the calibration phase included',
+        'no /tip_pose/estimated: no sensed-shape tip errors (no tip-load estimates)']
     summary = summarize(collect(bag), 0.330)
+    assert summary['sensed_tip_error'] == {}
     assert summary['tip_error']['0']['n'] == 2
     assert summary['tip_error']['0']['mean_mm'] == pytest.approx((1.0 + 5.0) / 2)
     assert summary['tip_error']['100']['max_mm'] == pytest.approx(2.0)
@@ -67,7 +71,46 @@ def test_report_numbers_match_a_hand_computation(tmp_path):
     assert written['tip_error'] == summary['tip_error']
     half = summarize(collect(bag), 0.165)['tip_error']['0']['mean_percent_of_length']
     assert half == pytest.approx(2 * summary['tip_error']['0']['mean_percent_of_length'])
-    assert '% of 330 mm' in (tmp_path / 'report' / 'summary.md').read_text()
+    text = (tmp_path / 'report' / 'summary.md').read_text()
+    assert '% of 330 mm' in text and 'Sensed-shape' not in text
+    assert text.count('no /tip_pose/estimated') == 1
     for name in ('tip_error.png', 'sensor_error.png', 'sensor_rmse.png', 'summary.json',
                  'summary.md'):
         assert (tmp_path / 'report' / name).stat().st_size > 0
+
+
+def test_sensed_tips_are_compared_with_the_truth_of_the_command_in_force(tmp_path):
+    bag = tmp_path / 'sensed'
+    rods = [f'rod_{i}' for i in range(1, 7)]
+    truths = {10: [0.3, 0, 0], 20: [0.2, 0, 0.1]}
+    sensed = {5: [0, 0, 0.1], 12: [0.002, 0, 0], 15: [0, 0.004, 0], 25: [0, 0, 0.001]}
+    with bag_writer(bag) as out:
+        f = msgs.MessageFactory.for_typestore(out.typestore)
+        for stamp in sorted(set(truths) | set(sensed)):
+            g = np.eye(4)
+            if stamp in truths:
+                grams = 0.0 if stamp == 10 else 100.0
+                out.write('tip_wrench', stamp, msgs.wrench_stamped(
+                    f, stamp, 'base_link', [grams * GRAM_FORCE, 0, 0, 0, 0, 0]))
+                out.write('rod_lengths', stamp,
+                          msgs.joint_state(f, stamp, rods, position=[0.16] * 6))
+                g[:3, 3] = truths[stamp]
+                out.write('tip_pose', stamp, msgs.pose_stamped(f, stamp, 'base_link', g))
+                out.write('tip/ground_truth', stamp, f.new(
+                    'geometry_msgs/msg/PointStamped', header=msgs.header(f, stamp, 'base_link'),
+                    point=msgs.point(f, truths[stamp])))
+                out.write('pss_lengths/predicted', stamp,
+                          msgs.joint_state(f, stamp, ['S1'], position=[0.05]))
+            else:       # a measurement's estimate: the truth of the last command before it
+                g[:3, 3] = np.add(truths[max([t for t in truths if t < stamp], default=10)],
+                                  sensed[stamp])
+                out.write('tip_pose/estimated', stamp, msgs.pose_with_covariance_stamped(
+                    f, stamp, 'base_link', g, np.eye(6)))
+    summary = write_report(bag, tmp_path / 'report', 0.330)
+    assert summary['tip_error']['0']['mean_mm'] == summary['tip_error']['100']['mean_mm'] == 0.0
+    rows = summary['sensed_tip_error']      # stamp 5, before any command: not compared
+    assert rows['0']['n'] == 2 and rows['0']['mean_mm'] == pytest.approx(3.0)
+    assert rows['0']['max_mm'] == pytest.approx(4.0)
+    assert rows['100']['n'] == 1 and rows['100']['mean_mm'] == pytest.approx(1.0)
+    assert not any('tip_pose/estimated' in note for note in summary['missing'])
+    assert '## Sensed-shape tip position error' in (tmp_path / 'report' / 'summary.md').read_text()

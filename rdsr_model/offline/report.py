@@ -15,7 +15,9 @@
 """
 The evaluation report of a replayed bag, as the paper's Figs. 5, 7 and 8 and eq. (19).
 
-Tip error: model tip_pose against tip/ground_truth of the same stamp, per load. Sensor
+Tip error: model tip_pose against tip/ground_truth of the same stamp, per load; the sensed
+shape's (tip_pose/estimated, the estimator's model at its estimated load, stamped with each
+measurement) against the ground truth of the command in force at its stamp. Sensor
 error: pss_lengths/error (measured - predicted) per sensor and load, and the RMSE, absolute
 and relative to the measured length (eq. 19). Loads are read from the tip_wrench in force
 at each command, in gram-force. Force error: tip_wrench/estimated (the estimator's) against
@@ -24,6 +26,7 @@ the tip_wrench in force, per axis and load, where both are in the same frame.
 
 from __future__ import annotations
 
+import bisect
 import json
 import math
 from collections import defaultdict
@@ -43,7 +46,8 @@ NEEDED = ('tip_pose', 'pss_lengths/predicted')
 OPTIONAL = {'tip/ground_truth': 'no tip errors',
             'pss_lengths/error': 'no sensor errors (the bag has no DAQ samples)',
             'tip_wrench': 'every command counted at 0 gf',
-            'session/phase': 'every command reported, the calibration phase included'}
+            'session/phase': 'every command reported, the calibration phase included',
+            'tip_pose/estimated': 'no sensed-shape tip errors (no tip-load estimates)'}
 
 
 def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluation',
@@ -60,12 +64,13 @@ def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluat
     """
     roles = {TOPICS[key].fully_qualified: key for key in (
         'tip_pose', 'tip/ground_truth', 'pss_lengths/predicted', 'pss_lengths/error',
-        'session/phase', 'tip_wrench', 'rod_lengths', 'tip_wrench/estimated')}
+        'session/phase', 'tip_wrench', 'rod_lengths', 'tip_wrench/estimated',
+        'tip_pose/estimated')}
     for key, name in (inputs or {}).items():
         roles = {t: r for t, r in roles.items() if r != key}
         roles[resolve(name)] = key
     names_of = {r: t for t, r in roles.items()}
-    tips, truths, predicted, errors, loads, forces = {}, {}, {}, {}, {}, []
+    tips, sensed, truths, predicted, errors, loads, forces = {}, {}, {}, {}, {}, {}, []
     load, active, names = 0.0, phase is None, {}
     known = ('', np.zeros(3))       # the tip load in force: frame, force (N)
     with BagReader(bag, distro) as reader:
@@ -99,6 +104,8 @@ def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluat
                 loads[stamp] = 10.0 * round(load / 10.0)
             elif topic == 'tip_pose':
                 tips[stamp] = msgs.read_pose(msg.pose)[:3, 3]
+            elif topic == 'tip_pose/estimated':
+                sensed[stamp] = msgs.read_pose(msg.pose.pose)[:3, 3]
             elif topic == 'tip/ground_truth':
                 truths[stamp] = np.array([msg.point.x, msg.point.y, msg.point.z])
             elif topic == 'tip_wrench/estimated':
@@ -109,7 +116,7 @@ def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluat
                 by_name = dict(zip(*msgs.read_joint_positions(msg)))
                 (predicted if topic == 'pss_lengths/predicted' else errors)[stamp] = by_name
                 names.update(dict.fromkeys(by_name))
-    return {'tips': tips, 'truths': truths, 'predicted': predicted, 'errors': errors,
+    return {'tips': tips, 'sensed_tips': sensed, 'truths': truths, 'predicted': predicted, 'errors': errors,
             'loads': loads, 'sensor_names': list(names), 'missing': missing,
             'force_errors': forces}
 
@@ -120,10 +127,8 @@ def summarize(data: dict, body_length: float) -> dict:
 
     ``body_length`` (m) is the robot's straight length, which tip errors are relative to.
     """
-    by_load_tip = defaultdict(list)
-    for stamp, tip in data['tips'].items():
-        if stamp in data['truths'] and stamp in data['loads']:
-            by_load_tip[data['loads'][stamp]].append(np.linalg.norm(tip - data['truths'][stamp]))
+    by_load_tip = _tip_errors(data, data['tips'])
+    by_load_sensed = _tip_errors(data, data.get('sensed_tips', {}), held=True)
     names = data['sensor_names']
     by_load_sensor = defaultdict(lambda: {name: [] for name in names})   # (error, measured)
     for stamp, error in data['errors'].items():
@@ -132,12 +137,7 @@ def summarize(data: dict, body_length: float) -> dict:
             for name, value in error.items():
                 if name in data['predicted'][stamp]:
                     pairs[name].append((value, data['predicted'][stamp][name] + value))
-    tip = {}
-    for load, values in sorted(by_load_tip.items()):
-        v = 1e3 * np.array(values)
-        tip[f'{load:g}'] = {'n': int(v.size), 'mean_mm': float(v.mean()),
-                            'median_mm': float(np.median(v)), 'max_mm': float(v.max()),
-                            'mean_percent_of_length': float(v.mean() / (1e3 * body_length) * 100)}
+    tip = _tip_rows(by_load_tip, body_length)
     sensors = {}
     for load, per_sensor in sorted(by_load_sensor.items()):
         row = {'n': max(len(pairs) for pairs in per_sensor.values()), 'n_per_sensor': {},
@@ -164,12 +164,43 @@ def summarize(data: dict, body_length: float) -> dict:
                               'rmse_n': dict(zip('xyz', np.sqrt(np.mean(e**2, axis=0)).tolist())),
                               'mean_n': dict(zip('xyz', e.mean(axis=0).tolist())),
                               'max_norm_n': float(np.linalg.norm(e, axis=1).max())}
-    return {'tip_error': tip, 'sensor_error': sensors, 'force_error': force,
+    return {'tip_error': tip, 'sensed_tip_error': _tip_rows(by_load_sensed, body_length),
+            'sensor_error': sensors, 'force_error': force,
             'missing': data.get('missing', []), 'body_length_m': body_length,
             '_raw': {'tip': {k: v for k, v in by_load_tip.items()},
+                     'sensed_tip': dict(by_load_sensed),
                      'force': {k: np.array(v) for k, v in by_load_force.items()},
                      'sensor': {k: {name: [e for e, _ in pairs] for name, pairs in v.items()}
                                 for k, v in by_load_sensor.items()}}}
+
+
+def _tip_errors(data: dict, tips: dict, held: bool = False) -> dict[float, list[float]]:
+    """
+    Return per load the distances (m) of tips to the ground truth of their command's stamp.
+
+    A tip's command has its stamp, or, ``held``, is the last command at or before it (sensed
+    tips are stamped with the measurement, several per command).
+    """
+    by_load, commands = defaultdict(list), sorted(data['loads'])
+    for stamp, tip in tips.items():
+        if held:
+            i = bisect.bisect_right(commands, stamp) - 1
+            stamp = commands[i] if i >= 0 else None
+        if stamp in data['truths'] and stamp in data['loads']:
+            by_load[data['loads'][stamp]].append(np.linalg.norm(tip - data['truths'][stamp]))
+    return by_load
+
+
+def _tip_rows(by_load: dict, body_length: float) -> dict:
+    """Return per load (gf, as text) the count, mean, median and max (mm) of tip errors."""
+    rows = {}
+    for load, values in sorted(by_load.items()):
+        v = 1e3 * np.array(values)
+        rows[f'{load:g}'] = {'n': int(v.size), 'mean_mm': float(v.mean()),
+                             'median_mm': float(np.median(v)), 'max_mm': float(v.max()),
+                             'mean_percent_of_length': float(v.mean() / (1e3 * body_length)
+                                                             * 100)}
+    return rows
 
 
 def compare_presets(bag: str | Path, data: dict, model_parameters: dict | None,
@@ -260,8 +291,19 @@ def _figures(out: Path, raw: dict, summary: dict, names: list[str]) -> None:
     loads = sorted(raw['tip'])
     if loads:
         fig, ax = plt.subplots(figsize=(6, 4))
-        ax.boxplot([1e3 * np.array(raw['tip'][k]) for k in loads])
-        ax.set_xticks(range(1, len(loads) + 1), [f'{k:g} gf' for k in loads])
+        sensed = [k for k in loads if k in raw['sensed_tip']]
+        width = 0.35 if sensed else 0.5
+        ax.boxplot([1e3 * np.array(raw['tip'][k]) for k in loads], widths=width,
+                   positions=np.arange(len(loads)) - (width / 2 if sensed else 0.0),
+                   patch_artist=True, boxprops={'facecolor': 'white'},
+                   label='predicted (tip_pose)' if sensed else None)
+        if sensed:
+            ax.boxplot([1e3 * np.array(raw['sensed_tip'][k]) for k in sensed], widths=width,
+                       positions=[loads.index(k) + width / 2 for k in sensed], patch_artist=True,
+                       boxprops={'facecolor': 'C1'}, medianprops={'color': 'k'},
+                       label='sensed (tip_pose/estimated)')
+            ax.legend()
+        ax.set_xticks(range(len(loads)), [f'{k:g} gf' for k in loads])
         ax.set_ylabel('tip position error (mm)')
         mm = 1e3 * summary['body_length_m']
         right = ax.secondary_yaxis('right',
@@ -322,14 +364,25 @@ def _preset_cell(row: dict) -> str:
             + (f', sensors {sensor:.3f}' if sensor is not None else ''))
 
 
+def _tip_line(load: str, row: dict) -> str:
+    return (f"| {load} | {row['n']} | {row['mean_mm']:.2f} | {row['median_mm']:.2f} | "
+            f"{row['max_mm']:.2f} | {row['mean_percent_of_length']:.2f} |")
+
+
 def _markdown(summary: dict, names: list[str]) -> str:
     lines = ['# Evaluation report', '', '## Tip position error (Fig. 5)', '',
              '| load (gf) | n | mean (mm) | median (mm) | max (mm) | mean (% of '
              f"{1e3 * summary['body_length_m']:g} mm) |",
              '|---|---|---|---|---|---|']
-    for load, row in summary['tip_error'].items():
-        lines.append(f"| {load} | {row['n']} | {row['mean_mm']:.2f} | {row['median_mm']:.2f} | "
-                     f"{row['max_mm']:.2f} | {row['mean_percent_of_length']:.2f} |")
+    lines += [_tip_line(load, row) for load, row in summary['tip_error'].items()]
+    if summary.get('sensed_tip_error'):
+        lines += ['', '## Sensed-shape tip position error', '',
+                  'tip_pose/estimated (the model at the estimated tip load, one per '
+                  'measurement) against the ground truth of the command in force.', '',
+                  '| load (gf) | n | mean (mm) | median (mm) | max (mm) | mean (% of '
+                  f"{1e3 * summary['body_length_m']:g} mm) |",
+                  '|---|---|---|---|---|---|']
+        lines += [_tip_line(load, row) for load, row in summary['sensed_tip_error'].items()]
     lines += ['', '## Sensor RMSE, eq. (19) (Fig. 8)', '',
               '| sensor | ' + ' | '.join(f'{k} gf (mm, %)' for k in summary['sensor_error'])
               + ' |',
