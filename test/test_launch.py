@@ -76,3 +76,25 @@ def test_every_launched_node_exists_with_its_parameters(monkeypatch):
         for path in node['parameters']:
             sections = yaml.safe_load(Path(path).read_text())
             assert 'ros__parameters' in sections[f"/**/{node['name']}"], path
+
+
+RVIZ_DISPLAYS = {'rviz_default_plugins/MarkerArray': 'visualization_msgs/msg/MarkerArray',
+                 'rviz_default_plugins/PoseArray': 'geometry_msgs/msg/PoseArray',
+                 'rviz_default_plugins/Pose': 'geometry_msgs/msg/PoseStamped',
+                 'rviz_default_plugins/PoseWithCovariance':
+                     'geometry_msgs/msg/PoseWithCovarianceStamped'}
+
+
+def test_the_rviz_displays_show_table_topics_of_their_types():
+    """Each display's topic is a node output of the type the display takes; views distinct."""
+    from rdsr_model.cores.topics import by_name
+
+    config = yaml.safe_load((ROOT / 'rviz' / 'rdsr_model.rviz').read_text())
+    shown = {}
+    for display in config['Visualization Manager']['Displays']:
+        if 'Topic' in display:
+            topic = by_name(display['Topic']['Value'])
+            assert topic is not None and topic.msgtype == RVIZ_DISPLAYS[display['Class']]
+            shown[topic.name] = display
+    assert {'backbone', 'backbone/estimated', 'tip_pose/estimated'} <= set(shown)
+    assert shown['backbone']['Color'] != shown['backbone/estimated']['Color']
