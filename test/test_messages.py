@@ -115,13 +115,18 @@ def test_numbers_for_diagnostics_never_read_inf_or_nan():
     assert msgs.number(float('inf')) == msgs.number(float('nan')) == 'none'
 
 
-def test_rclpy_poses_built_by_slots_equal_those_built_by_fields():
+def rclpy_class(msgtype: str):
+    """Return rclpy.serialization, an rclpy factory and its class of msgtype; skip without."""
     serialization = pytest.importorskip('rclpy.serialization', reason='rclpy not installed')
     factory = msgs.MessageFactory.for_rclpy()
     try:
-        pose_class = factory.message_class('geometry_msgs/msg/PoseArray')
+        return serialization, factory, factory.message_class(msgtype)
     except ImportError:
-        pytest.skip('geometry_msgs not importable')
+        pytest.skip(f'{msgtype.split("/")[0]} not importable')
+
+
+def test_rclpy_poses_built_by_slots_equal_those_built_by_fields():
+    serialization, factory, pose_class = rclpy_class('geometry_msgs/msg/PoseArray')
     rng = np.random.default_rng(4)
     xyz, quaternions = rng.normal(size=(7, 3)), rng.normal(size=(7, 4))
     fast = factory.poses(xyz, quaternions)
@@ -199,12 +204,7 @@ def test_a_pose_with_covariance_round_trips(factory):
 
 def test_a_pose_with_covariance_is_the_same_message_from_rosbags_and_rclpy():
     """Serialised by rosbags, read by rclpy: the message rclpy's classes build."""
-    serialization = pytest.importorskip('rclpy.serialization', reason='rclpy not installed')
-    rclpy_factory = msgs.MessageFactory.for_rclpy()
-    try:
-        cls = rclpy_factory.message_class('geometry_msgs/msg/PoseWithCovarianceStamped')
-    except ImportError:
-        pytest.skip('geometry_msgs not importable')
+    serialization, rclpy_factory, cls = rclpy_class('geometry_msgs/msg/PoseWithCovarianceStamped')
     typestore = get_typestore(Stores.ROS2_JAZZY)
     rng = np.random.default_rng(2)
     g = np.eye(4)

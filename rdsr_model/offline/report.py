@@ -116,8 +116,8 @@ def collect(bag: str | Path, distro: str = 'jazzy', phase: str | None = 'evaluat
                 by_name = dict(zip(*msgs.read_joint_positions(msg)))
                 (predicted if topic == 'pss_lengths/predicted' else errors)[stamp] = by_name
                 names.update(dict.fromkeys(by_name))
-    return {'tips': tips, 'sensed_tips': sensed, 'truths': truths, 'predicted': predicted, 'errors': errors,
-            'loads': loads, 'sensor_names': list(names), 'missing': missing,
+    return {'tips': tips, 'sensed_tips': sensed, 'truths': truths, 'predicted': predicted,
+            'errors': errors, 'loads': loads, 'sensor_names': list(names), 'missing': missing,
             'force_errors': forces}
 
 
