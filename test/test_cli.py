@@ -214,6 +214,7 @@ def test_session_calibrate_replay_report(tmp_path):
     assert set(summary['sensed_tip_error']) == set(summary['tip_error'])
     for load, row in summary['sensed_tip_error'].items():
         assert row['n'] > 0 and row['mean_mm'] < summary['tip_error'][load]['mean_mm'] + 1.0
+        assert f"{load:>5} gf: sensed tip error mean {row['mean_mm']:.2f} mm" in done.stdout
     presets = summary['strain_presets']
     assert list(presets) == ['paper', 'full', 'auto']
     for load in ('0', '300'):

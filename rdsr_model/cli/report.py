@@ -45,10 +45,11 @@ def report_options(args) -> dict:
 
 
 def print_report(summary: dict, folder: str) -> None:
-    """Print the report's tip errors and where it went."""
-    for load, row in summary['tip_error'].items():
-        print(f"  {load:>5} gf: tip error mean {row['mean_mm']:.2f} mm "
-              f"({row['mean_percent_of_length']:.2f} % of length), max {row['max_mm']:.2f} mm")
+    """Print the report's tip errors, predicted and sensed, and where it went."""
+    for key, what in (('tip_error', 'tip error'), ('sensed_tip_error', 'sensed tip error')):
+        for load, row in summary[key].items():
+            print(f"  {load:>5} gf: {what} mean {row['mean_mm']:.2f} mm "
+                  f"({row['mean_percent_of_length']:.2f} % of length), max {row['max_mm']:.2f} mm")
     print(f'report written to {folder}')
 
 
