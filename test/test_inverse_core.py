@@ -14,6 +14,8 @@
 
 """The inverse-statics core with rosbags message classes (no ROS needed)."""
 
+import warnings
+
 import numpy as np
 import pytest
 from support import kernels_loaded_by, Recorder
@@ -161,6 +163,22 @@ def test_bad_input_is_reported_and_changes_no_later_answer(core, handler, msg, f
         assert c.on_target(target(3, goals[1]))
     assert np.array_equal(published_lengths(out.take()[0]),
                           published_lengths(twin_out.take()[0]))
+
+
+@pytest.mark.parametrize('use_orientation', [False, True])
+def test_a_huge_orientation_prints_no_warning(core, use_orientation):
+    """Refused with the unit-quaternion rule when used, ignored when not: numpy says nothing."""
+    core, out = core
+    assert core.set_parameters({'use_orientation': use_orientation})[0]
+    goal = forward(core, MADE)
+    msg = target(2, goal)
+    msg.pose.orientation.x = 1e300
+    with warnings.catch_warnings():
+        warnings.simplefilter('error')
+        assert core.on_target(msg) is not use_orientation
+    messages = [s.message for t, m in out.take() if t == '/diagnostics' for s in m.status]
+    refused = any('orientation: expected a unit quaternion' in m for m in messages)
+    assert refused is use_orientation, messages
 
 
 def test_parameters_rebuild_and_are_checked(core):

@@ -122,17 +122,17 @@ class InverseCore(NodeCore):
             if frame != self.params['base_frame']:
                 raise ValueError(f"header.frame_id '{frame}': targets are in the base frame "
                                  f"'{self.params['base_frame']}'")
-            g = msgs.read_pose(msg.pose)
-            o = msg.pose.orientation
+            p, o = msg.pose.position, msg.pose.orientation     # checked before any use
+            position = np.array([p.x, p.y, p.z], dtype=float)
             quaternion = np.array([o.x, o.y, o.z, o.w], dtype=float)
-            if not np.all(np.isfinite(g[:3, 3])):
+            if not np.all(np.isfinite(position)):
                 raise ValueError('pose.position: values must be finite numbers')
             orientation = quaternion if self.params['use_orientation'] else None
             kind, wrench = self._load_for(stamp)
             inverse = self._inverse_for(kind, wrench)
             reference = self.command if self.command is not None else (
                 inverse.problem.rest_lengths)
-            answer = inverse.solve(g[:3, 3], orientation, reference=reference)
+            answer = inverse.solve(position, orientation, reference=reference)
         except (ValueError, AttributeError, TypeError) as err:
             self.report(stamp, msgs.ERROR, f'tip_pose/target rejected: {err}')
             return False
