@@ -128,7 +128,7 @@ def summarize(data: dict, body_length: float) -> dict:
     ``body_length`` (m) is the robot's straight length, which tip errors are relative to.
     """
     by_load_tip = _tip_errors(data, data['tips'])
-    by_load_sensed = _tip_errors(data, data.get('sensed_tips', {}), held=True)
+    by_load_sensed = _tip_errors(data, data['sensed_tips'], held=True)
     names = data['sensor_names']
     by_load_sensor = defaultdict(lambda: {name: [] for name in names})   # (error, measured)
     for stamp, error in data['errors'].items():
@@ -364,25 +364,23 @@ def _preset_cell(row: dict) -> str:
             + (f', sensors {sensor:.3f}' if sensor is not None else ''))
 
 
-def _tip_line(load: str, row: dict) -> str:
-    return (f"| {load} | {row['n']} | {row['mean_mm']:.2f} | {row['median_mm']:.2f} | "
-            f"{row['max_mm']:.2f} | {row['mean_percent_of_length']:.2f} |")
+def _tip_table(summary: dict, key: str) -> list[str]:
+    """Return the markdown table of a summary's tip errors per load (``tip_error``...)."""
+    return ['| load (gf) | n | mean (mm) | median (mm) | max (mm) | mean (% of '
+            f"{1e3 * summary['body_length_m']:g} mm) |", '|---|---|---|---|---|---|'] + [
+        f"| {load} | {row['n']} | {row['mean_mm']:.2f} | {row['median_mm']:.2f} | "
+        f"{row['max_mm']:.2f} | {row['mean_percent_of_length']:.2f} |"
+        for load, row in summary[key].items()]
 
 
 def _markdown(summary: dict, names: list[str]) -> str:
-    lines = ['# Evaluation report', '', '## Tip position error (Fig. 5)', '',
-             '| load (gf) | n | mean (mm) | median (mm) | max (mm) | mean (% of '
-             f"{1e3 * summary['body_length_m']:g} mm) |",
-             '|---|---|---|---|---|---|']
-    lines += [_tip_line(load, row) for load, row in summary['tip_error'].items()]
+    lines = ['# Evaluation report', '', '## Tip position error (Fig. 5)', '']
+    lines += _tip_table(summary, 'tip_error')
     if summary.get('sensed_tip_error'):
         lines += ['', '## Sensed-shape tip position error', '',
                   'tip_pose/estimated (the model at the estimated tip load, one per '
-                  'measurement) against the ground truth of the command in force.', '',
-                  '| load (gf) | n | mean (mm) | median (mm) | max (mm) | mean (% of '
-                  f"{1e3 * summary['body_length_m']:g} mm) |",
-                  '|---|---|---|---|---|---|']
-        lines += [_tip_line(load, row) for load, row in summary['sensed_tip_error'].items()]
+                  'measurement) against the ground truth of the command in force.', '']
+        lines += _tip_table(summary, 'sensed_tip_error')
     lines += ['', '## Sensor RMSE, eq. (19) (Fig. 8)', '',
               '| sensor | ' + ' | '.join(f'{k} gf (mm, %)' for k in summary['sensor_error'])
               + ' |',
