@@ -64,6 +64,7 @@
     sensor_noise: 0.0001            # m, per sensor length
     rod_force_noise: 0.05           # N
     prior_std: 10.0                 # N (moments / body length)
+    modulus_std: 0.2                # prior std of ln(modulus scale) per module; 0: exact
     weak_std: 0.5                   # N: a direction known worse than this is weakly observable
     min_length_ratio: 0.5           # plausible measured lengths: [0.5, 2] x rest length
     max_length_ratio: 2.0

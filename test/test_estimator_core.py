@@ -96,7 +96,7 @@ def test_rod_forces_join_the_data_while_fresh(core):
 
 def test_a_tare_removes_the_offsets(core):
     core, out = core
-    offsets = np.random.default_rng(4).normal(scale=3e-4, size=18)
+    offsets = np.random.default_rng(4).normal(scale=5e-4, size=18)
     unloaded, _ = measurement(core, None, offsets)
     loaded, _ = measurement(core, LOAD, offsets)
     core.on_rod_lengths(joint_state(1, RODS, position=S))
@@ -272,7 +272,9 @@ def test_a_tare_is_recorded_in_the_calibration_file_and_read_back(tmp_path):
     later.on_rod_lengths(joint_state(1, RODS, position=S))
     for each in (core, later):
         assert each.on_measured(joint_state(4, SENSORS, position=loaded))
-    assert np.array_equal(later.last_good.wrench, core.last_good.wrench)
+    # Warm from the tare's estimate and cold: within the fit's tolerance (1e-2 std).
+    spread = np.sqrt(np.diag(core.last_good.covariance))
+    assert np.all(np.abs(later.last_good.wrench - core.last_good.wrench) <= 1e-2 * spread)
     assert np.allclose(later.last_good.wrench, LOAD, atol=1e-3)
 
 
@@ -314,7 +316,7 @@ def test_the_calibration_s_length_noise_weighs_each_sensor(tmp_path, core):
             text = text.replace('  sensors: {}', '  sensors: {' + ', '.join(
                 f'{name}: {{length_noise: {noise}}}' for name in SENSORS) + '}')
         path.write_text(text)
-        each = EstimatorCore(F, Recorder(), dict(PARAMS, calibration=str(path)))
+        each = EstimatorCore(F, Recorder(), dict(PARAMS, calibration=str(path), modulus_std=0.0))
         each.on_rod_lengths(joint_state(1, RODS, position=S))
         assert each.on_measured(joint_state(2, SENSORS, position=lengths))
         spreads.append(np.sqrt(np.diag(each.last_good.covariance))[:3])

@@ -100,20 +100,28 @@ def test_the_backbone_is_the_model_node_s_at_the_estimated_load(estimated):
                   ) < 1e-12
 
 
-def tip_of(estimator, wrench):
-    """Return the tip pose (4, 4) of a whole statics solve at the command S under ``wrench``."""
-    problem = StaticsProblem(estimator.model, Scene(gravity=[9.81, 0, 0], tip_wrench=wrench))
+def tip_of(estimator, parameters):
+    """
+    Return the tip pose (4, 4) of a whole statics solve at the command S.
+
+    ``parameters``: the tip wrench, then the logarithms of the modulus scales.
+    """
+    problem = StaticsProblem(estimator.model, Scene(gravity=[9.81, 0, 0],
+                                                    tip_wrench=parameters[:6]))
+    problem.set_modulus_scale(np.exp(parameters[6:]))
     result = StaticsSolver(problem, estimator.solver.options).solve(S).require()
     return estimator.kinematics.pose_and_jacobian(result.q)[0]
 
 
-def finite_sensitivity(estimator, wrench, columns, steps=(1e-4,) * 3 + (1e-5,) * 3):
-    """Return d(tip position, rotation vector)/d(wrench) by central differences of solves."""
-    out = np.zeros((6, 6))
+def finite_sensitivity(estimator, estimate, columns, steps=(1e-4,) * 3 + (1e-5,) * 5):
+    """Return d(tip position, rotation vector)/d(wrench, e) by central differences of solves."""
+    parameters = np.r_[estimate.wrench, np.log(estimate.modulus_scale)]
+    out = np.zeros((6, 8))
     for i in columns:
-        step = np.zeros(6)
+        step = np.zeros(8)
         step[i] = steps[i]
-        plus, minus = tip_of(estimator, wrench + step), tip_of(estimator, wrench - step)
+        plus, minus = tip_of(estimator, parameters + step), tip_of(estimator,
+                                                                   parameters - step)
         out[:, i] = np.r_[plus[:3, 3] - minus[:3, 3],
                           rotation_vector(plus[:3, :3] @ minus[:3, :3].T)] / (2 * steps[i])
     return out
@@ -131,7 +139,7 @@ def test_the_tip_sensitivity_is_that_of_whole_solves():
     measured = sensor_lengths(model, StaticsSolver(problem).solve(S).require().q)
     estimate = estimator.estimate(S, measured)
     assert estimate.converged and np.allclose(estimate.wrench, wrench, atol=1e-3)   # prior
-    finite = finite_sensitivity(estimator, estimate.wrench, range(6))
+    finite = finite_sensitivity(estimator, estimate, range(8))
     assert np.max(np.abs(estimate.tip_sensitivity - finite)) < 1e-6 * np.max(np.abs(finite))
 
 
@@ -139,18 +147,23 @@ def test_the_tip_covariance_is_the_wrench_s_propagated(estimated):
     """Published: S C S^T, S within 2e-3 of the solves' (the fit's rows, a short step back)."""
     core, items, _ = estimated
     estimate = core.last_good
-    finite = finite_sensitivity(core.estimator, estimate.wrench, range(3))
-    assert np.all(estimate.tip_sensitivity[:, 3:] == 0.0)      # the force alone is estimated
+    finite = finite_sensitivity(core.estimator, estimate, [0, 1, 2, 6, 7])
+    assert np.all(estimate.tip_sensitivity[:, 3:6] == 0.0)    # the force and the moduli
     assert np.max(np.abs(estimate.tip_sensitivity - finite)) < 2e-3 * np.max(np.abs(finite))
     published = np.array(items['tip_pose/estimated'].pose.covariance).reshape(6, 6)
-    expected = finite @ estimate.covariance @ finite.T
+    expected = finite @ estimate.joint_covariance @ finite.T
     assert np.max(np.abs(published - expected)) < 5e-3 * np.max(np.abs(expected))
     assert np.array_equal(published, estimate.tip_covariance.reshape(-1).reshape(6, 6))
     assert np.all(np.diag(published)[:3] > 1e-10)
 
 
-def test_the_tip_scatter_over_sensor_noise_is_the_covariance_s(estimated):
-    core, _, lengths = estimated
+def test_the_tip_scatter_over_sensor_noise_is_the_covariance_s():
+    """With the moduli taken as exact: with them estimated the prior shrinks the scatter."""
+    out = Recorder()
+    core = EstimatorCore(F, out, {**TIGHT, 'modulus_std': 0.0})
+    lengths, _ = measurement(core, LOAD)
+    core.on_rod_lengths(joint_state(1, RODS, position=S))
+    assert core.on_measured(joint_state(2, SENSORS, position=lengths))
     rng = np.random.default_rng(11)
     covariance = core.last_good.tip_covariance
     inverse = np.linalg.pinv(covariance, rcond=1e-9)

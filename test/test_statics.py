@@ -228,3 +228,51 @@ def test_set_tip_wrench_sets_rather_than_accumulates(two_module, frame):
     fresh = StaticsProblem(two_module, scene)
     assert np.array_equal(problem.dead, fresh.dead)
     assert np.array_equal(problem.follower, fresh.follower)
+
+
+@pytest.mark.parametrize('rung', [0, 3])
+@pytest.mark.parametrize('rod_stiffness', [True, False])
+def test_a_modulus_scale_is_a_model_built_with_that_modulus(rung, rod_stiffness):
+    """K scaled in place: the compiled kernels' K too, the answer that of the scaled model."""
+    from rdsr_model.gvs.strain_presets import LADDER
+    nominal = load_description(CONFIG / 'rdsr_two_module.yaml')
+    scale = np.array([0.85, 1.2])
+    scaled = load_description(CONFIG / 'rdsr_two_module.yaml', [
+        f'robot.links.{link.name}.body.youngs_modulus={float(link.body.youngs_modulus * s)!r}'
+        for link, s in zip(nominal.soft_links, scale)])
+    scene = Scene(gravity=[9.81, 0, 0], tip_wrench=[0.3, 0.5, -0.4, 0, 0, 0],
+                  rod_stiffness=rod_stiffness)
+    problem = StaticsProblem(RobotModel(LADDER[rung].apply(nominal)), scene)
+    reference = StaticsProblem(RobotModel(LADDER[rung].apply(scaled)), scene)
+    problem.set_modulus_scale(scale)
+    assert np.allclose(problem.stiffness, reference.stiffness, rtol=1e-13,
+                       atol=1e-13 * np.max(np.abs(reference.stiffness)))
+    rods = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+    ours, theirs = (StaticsSolver(p).solve(rods).require() for p in (problem, reference))
+    assert np.allclose(ours.x, theirs.x, rtol=0, atol=1e-10 * np.max(np.abs(theirs.x)))
+    assert not np.allclose(ours.x, StaticsSolver(StaticsProblem(
+        RobotModel(LADDER[rung].apply(nominal)), scene)).solve(rods).require().x, atol=1e-4)
+
+
+def test_the_modulus_rate_is_the_derivative_of_the_residual(two_module):
+    problem = StaticsProblem(two_module, Scene(gravity=[9.81, 0, 0]))
+    rods = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+    x = StaticsSolver(problem).solve(rods).require().x
+    scale = np.array([0.9, 1.1])
+
+    def residual(s):
+        problem.set_modulus_scale(s)
+        return problem.residual(x, rods)
+
+    numeric = central_difference(residual, scale, 1e-6)
+    problem.set_modulus_scale(scale)
+    assert np.allclose(problem.modulus_rate(x), numeric, rtol=1e-7, atol=1e-9)
+    assert not problem.modulus_rate(x)[problem.dof:].any()
+
+
+@pytest.mark.parametrize('scale', [[1.0], [1.0, 0.0], [1.0, np.inf], [np.nan, 1.0]])
+def test_a_bad_modulus_scale_names_the_field(two_module, scale):
+    problem = StaticsProblem(two_module, Scene())
+    with pytest.raises(ValueError, match=r'modulus_scale: expected 2 values in \(0, inf\)'):
+        problem.set_modulus_scale(scale)
+    assert np.array_equal(problem.modulus_scale, [1.0, 1.0])

@@ -27,7 +27,7 @@ from rdsr_model.gvs.scene import Scene
 from rdsr_model.gvs.solver import StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
 from rdsr_model.gvs.strain_presets import LADDER
-from rdsr_model.inverse.tip_load import EstimatorOptions, TipLoadEstimator
+from rdsr_model.inverse.tip_load import EstimatorOptions, MODULUS_RESOLVED, TipLoadEstimator
 from support import CONFIG, central_difference
 
 HANGING = [9.81, 0.0, 0.0]
@@ -42,9 +42,10 @@ def medium():
     return RobotModel(LADDER[2].apply(load_description(CONFIG / 'rdsr_two_module.yaml')))
 
 
-def truth(model, rods, wrench, frame='base'):
+def truth(model, rods, wrench, frame='base', modulus_scale=(1.0, 1.0)):
     """Solve the statics under a known tip wrench; return the sensor lengths and the result."""
     problem = StaticsProblem(model, Scene(gravity=HANGING, tip_wrench=wrench, tip_frame=frame))
+    problem.set_modulus_scale(modulus_scale)
     result = StaticsSolver(problem).solve(rods).require()
     return sensor_lengths(model, result.q), result
 
@@ -66,13 +67,14 @@ def test_the_sensitivities_are_those_of_whole_solves(medium):
     """Rows of the fit (implicit function theorem) against finite differences of solves."""
     estimator = TipLoadEstimator(medium, HANGING, options=EstimatorOptions(unknowns=WRENCH))
     w0 = np.array([0.4, 0.9, -0.6, 0.005, -0.01, 0.02])
-    z0 = w0 / estimator.unit
+    z0 = np.r_[w0 / estimator.unit, np.log([0.9, 1.15])]       # the load, then e = ln(E / E0)
     measured = sensor_lengths(medium, truth(medium, S, w0)[1].q)
-    data = estimator._data(measured, None, None)
+    data = estimator._data(measured, None, None, None)
     _, rows, _, _ = estimator._linearise(z0, S, data, None)
 
     def predicted(z):
-        return sensor_lengths(medium, truth(medium, S, z * estimator.unit)[1].q) / 1e-4
+        return sensor_lengths(medium, truth(medium, S, z[:6] * estimator.unit, 'base',
+                                            np.exp(z[6:]))[1].q) / 1e-4
 
     assert np.allclose(rows, central_difference(predicted, z0, 1e-4), rtol=1e-5, atol=1e-5)
 
@@ -130,7 +132,7 @@ def test_an_unobservable_moment_is_reported_not_answered_with_noise(rung, medium
     model = medium if rung == 2 else RobotModel(
         LADDER[rung].apply(load_description(CONFIG / 'rdsr_two_module.yaml')))
     clean, _ = truth(model, STRAIGHT, [0.5, 0, 0, 0, 0, 0])
-    options = EstimatorOptions(unknowns=('fy', 'fz', 'mx'), prior_std=1.0)
+    options = EstimatorOptions(unknowns=('fy', 'fz', 'mx'), prior_std=1.0, modulus_std=0.0)
     estimator = TipLoadEstimator(model, HANGING, options=options)
     noise = 0.0 if rung else options.sensor_noise
     noisy = clean + noise * np.random.default_rng(5).standard_normal(clean.size)
@@ -163,7 +165,8 @@ def test_measured_rod_forces_make_the_axial_force_observable(medium):
     assert any(w.startswith('1.00 fx') for w in alone.observability.weak)
     forces = result.rod_forces[estimator.problem.active_index]
     both = estimator.estimate(STRAIGHT, clean, rod_forces=forces)
-    assert both.observability.weak == ()
+    # Straight and hanging, nothing bends: the moduli stay unknown, the load is observed.
+    assert both.observability.weak == ('modulus of module_1', 'modulus of module_2')
     assert np.sqrt(both.covariance[0, 0]) < 0.2 * np.sqrt(alone.covariance[0, 0])
 
 
@@ -246,10 +249,12 @@ def test_warm_estimates_are_solved_at_the_wrench_they_report(medium):
         cold = estimator.estimate(rods, measured)
         assert estimate.converged and cold.converged
         problem.set_tip_wrench(estimate.wrench)
+        problem.set_modulus_scale(estimate.modulus_scale)
         assert problem.scaled_norm(problem.residual(estimate.result.x, rods)) <= 1e-10
         spread = np.sqrt(np.diag(estimate.covariance))[:3]
         assert np.all(np.abs(estimate.wrench - cold.wrench)[:3] <= 0.03 * spread)
-        assert np.allclose(estimate.covariance, cold.covariance, rtol=0.02, atol=1e-12)
+        # the moduli, weakly fixed, within the fit's tolerance: the covariance moves with them
+        assert np.allclose(estimate.covariance, cold.covariance, rtol=0.05, atol=1e-12)
         previous = estimate
 
 
@@ -266,3 +271,54 @@ def test_the_warm_up_estimates_no_load_near_rest_and_leaves_the_estimator_as_it_
         estimator.problem.rest_lengths), converged=False, x=None)
     monkeypatch.setattr(StaticsSolver, 'solve', lambda *args, **kwargs: failed)
     assert estimator.warm_up() is None
+
+
+def test_a_wrong_modulus_is_found_with_the_load(medium):
+    """Truth 15 % softer and 20 % stiffer than described: the fit finds both, and the load."""
+    scale, wrench = np.array([0.85, 1.2]), np.array([0.5, 1.2, -0.8, 0, 0, 0])
+    measured, result = truth(medium, S, wrench, modulus_scale=scale)
+    forces = result.rod_forces[result.rod_forces != 0.0]
+    options = EstimatorOptions(relative_tolerance=1e-6)
+    estimate = TipLoadEstimator(medium, HANGING, options=options).estimate(S, measured, forces)
+    assert estimate.converged, estimate.reason
+    assert np.allclose(estimate.wrench, wrench, atol=1e-3)          # the priors pull a little
+    assert np.allclose(estimate.modulus_scale, scale, rtol=1e-3)
+    assert np.all(estimate.observability.modulus_resolution < 0.5)
+    assert estimate.observability.weak == () and estimate.misfit < 0.05
+    low, high = estimate.modulus_interval().T
+    assert np.all((low < scale) & (scale < high))
+    exact = TipLoadEstimator(medium, HANGING, options=dataclasses.replace(
+        options, modulus_std=0.0)).estimate(S, measured, forces)       # the description's
+    assert np.max(np.abs(exact.wrench - wrench)) > 0.5 and not exact.plausible
+    assert np.array_equal(exact.modulus_scale, [1.0, 1.0])
+
+
+def test_a_weakly_observable_modulus_stays_at_its_prior_and_widens_the_covariance(medium):
+    """
+    Straight, hanging, a transverse tip force, the sensors alone: a bend scales as f / E.
+
+    The data fix the moduli to about 0.6 of the prior's spread (through the weight) and leave
+    the rest to the prior: the fit stays at the prior, and the force's spread grows.
+    """
+    prior = np.array([1.1, 0.9])
+    clean, _ = truth(medium, STRAIGHT, [0, 0.5, 0, 0, 0, 0], modulus_scale=prior)
+    free = TipLoadEstimator(medium, HANGING).estimate(STRAIGHT, clean, modulus_prior=prior)
+    fixed = TipLoadEstimator(medium, HANGING, options=EstimatorOptions(
+        modulus_std=0.0)).estimate(STRAIGHT, clean, modulus_prior=prior)
+    assert np.allclose(free.modulus_scale, prior, rtol=1e-6)
+    assert np.all(free.observability.modulus_resolution > MODULUS_RESOLVED)
+    assert free.observability.weak[-2:] == ('modulus of module_1', 'modulus of module_2')
+    assert np.array_equal(fixed.modulus_scale, prior)
+    assert np.allclose(free.wrench, fixed.wrench, atol=1e-6)
+    assert np.all(np.diag(free.covariance)[:3] >= np.diag(fixed.covariance)[:3] * (1 - 1e-3))
+    assert np.diag(free.covariance)[1] > 1.5 * np.diag(fixed.covariance)[1]
+
+
+@pytest.mark.parametrize('prior', [[1.0], [1.0, 0.0], [1.0, np.nan]])
+def test_a_bad_modulus_prior_names_the_field(medium, prior):
+    estimator = TipLoadEstimator(medium, HANGING)
+    with pytest.raises(ValueError, match=r'modulus_prior: expected 2 scales in \(0, inf\) '
+                                         r'\(module_1, module_2\)'):
+        estimator.estimate(S, np.full(18, 0.05), modulus_prior=prior)
+    with pytest.raises(ValueError, match='modulus_std: 2.0; accepted range'):
+        EstimatorOptions(modulus_std=2.0)

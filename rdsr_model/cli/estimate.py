@@ -61,6 +61,10 @@ def add_parser(sub) -> None:
                          default=getattr(defaults, name), metavar=unit.upper(),
                          help=f'{name.replace("_", " ")} ({unit}; default '
                               f'{getattr(defaults, name):g})')
+    est.add_argument('--modulus-std', type=float, default=defaults.modulus_std, metavar='X',
+                     help="prior std of ln(body modulus / the description's), each module, "
+                          f'estimated with the load (default {defaults.modulus_std:g}; 0: the '
+                          'description taken as exact)')
     est.add_argument('--json', action='store_true', help='print one JSON object')
 
 
@@ -73,7 +77,8 @@ def run(args, started: float) -> int:
     unknowns = (tuple(u.strip() for u in args.unknowns.split(',')) if args.unknowns
                 else WRENCH_NAMES[:3] if args.estimate == 'force' else WRENCH_NAMES)
     EstimatorOptions(unknowns=unknowns, sensor_noise=args.sensor_noise,
-                     rod_force_noise=args.rod_force_noise, prior_std=args.prior_std)  # checks
+                     rod_force_noise=args.rod_force_noise, prior_std=args.prior_std,
+                     modulus_std=args.modulus_std)  # checks
     description = load_description(args.robot or str(config_path('rdsr_two_module.yaml')),
                                    args.set)
     model = RobotModel(ladder_of(args.strains)[0].apply(description))
@@ -82,7 +87,8 @@ def run(args, started: float) -> int:
     offsets = tare_offsets(args.calibration or '', names)
     noise = np.fmax(recorded_noise(args.calibration or '', names), args.sensor_noise)
     options = EstimatorOptions(unknowns=unknowns, sensor_noise=tuple(noise.tolist()),
-                               rod_force_noise=args.rod_force_noise, prior_std=args.prior_std)
+                               rod_force_noise=args.rod_force_noise, prior_std=args.prior_std,
+                               modulus_std=args.modulus_std)
     gravity = description.gravity if args.gravity is None else args.gravity
     estimator = TipLoadEstimator(model, gravity, args.tip_frame,
                                  SolverOptions(tolerance=args.tolerance), options)
@@ -104,6 +110,7 @@ def run(args, started: float) -> int:
             'singular_values': estimate.observability.singular_values.tolist(),
             'weak': list(estimate.observability.weak),
             'weak_std': options.weak_std},
+        'modulus': _modulus_report(estimator, estimate),
         'iterations': estimate.iterations,
         'sensor_residual_rms_m': estimate.sensor_residual_rms,
         'tared': bool(np.any(offsets != 0.0)),
@@ -119,6 +126,19 @@ def run(args, started: float) -> int:
     else:
         _print_estimate(report)
     return 0 if estimate.converged else 1
+
+
+def _modulus_report(estimator: TipLoadEstimator, estimate) -> dict:
+    """Return each module's modulus scale, with its 95 % interval where it is estimated."""
+    if not estimate.converged:
+        return {}
+    report = {name: {'scale': scale} for name, scale in
+              zip(estimator.modulus_names, estimate.modulus_scale.tolist())}
+    if estimate.modulus_covariance.size:
+        for name, interval, ratio in zip(estimator.modulus_names, estimate.modulus_interval(),
+                                         estimate.observability.modulus_resolution):
+            report[name].update(interval=interval.tolist(), resolution=float(ratio))
+    return report
 
 
 def _measured_sensors(args, model: RobotModel) -> np.ndarray:
@@ -157,6 +177,10 @@ def _print_estimate(report: dict) -> None:
         print(f"  {name} = {report['wrench'][name]:+.4f} {unit} (std {report['std'][name]:.4f})")
     print(f"frame: {report['frame']}; sensor residual rms "
           f"{1e3 * report['sensor_residual_rms_m']:.4f} mm")
+    for name, modulus in report['modulus'].items():
+        interval = (f" (95 %: {modulus['interval'][0]:.3f}-{modulus['interval'][1]:.3f})"
+                    if 'interval' in modulus else ' (not estimated)')
+        print(f"  modulus of {name}: {modulus['scale']:.3f} x the description's{interval}")
     for weak in report['observability']['weak']:
         print(f'weakly observable: {weak} (the prior answers it, not the data)')
     print('tip position (m): ' + ', '.join(f'{v:.5f}' for v in report['tip_position']))

@@ -66,7 +66,8 @@ def _estimator(params: dict) -> TipLoadEstimator:
                     params['sensor_noise'])
     options = EstimatorOptions(unknowns=unknowns, sensor_noise=tuple(noise.tolist()),
                                rod_force_noise=params['rod_force_noise'],
-                               prior_std=params['prior_std'], weak_std=params['weak_std'])
+                               prior_std=params['prior_std'], weak_std=params['weak_std'],
+                               modulus_std=params['modulus_std'])
     gravity = params['gravity'] if params['gravity_enabled'] else [0.0, 0.0, 0.0]
     solver = SolverOptions(tolerance=params['solver_tolerance'],
                            time_budget=params['solve_time_budget'])
@@ -278,6 +279,17 @@ class EstimatorCore(NodeCore):
         except (ConfigError, OSError) as err:
             self.report(stamp, msgs.ERROR, f'tare not recorded in {path}: {err}')
 
+    def _modulus_values(self, estimate: TipLoadEstimate) -> dict:
+        """Return each module's modulus scale, its 95 % interval and how well the data fix it."""
+        names = self.estimator.modulus_names
+        values = {f'modulus_scale_{n}': f'{s:.4g}' for n, s in zip(names, estimate.modulus_scale)}
+        if estimate.modulus_covariance.size:
+            for name, (low, high), ratio in zip(names, estimate.modulus_interval(),
+                                                estimate.observability.modulus_resolution):
+                values[f'modulus_interval_{name}'] = f'{low:.4g} {high:.4g}'
+                values[f'modulus_resolution_{name}'] = f'{ratio:.3g}'
+        return values
+
     def _fresh_forces(self, stamp: int) -> np.ndarray | None:
         if not self.params['use_rod_forces'] or self.rod_forces is None:
             return None
@@ -307,7 +319,8 @@ class EstimatorCore(NodeCore):
                                              observability.singular_values),
                     weak=('; '.join(observability.weak) or 'none'),
                     **{f'std_{name}': msgs.number(float(np.sqrt(estimate.covariance[i, i])))
-                       for i, name in enumerate(WRENCH_NAMES)})
+                       for i, name in enumerate(WRENCH_NAMES)},
+                    **self._modulus_values(estimate))
         if elapsed is not None:
             values['callback_time_ms'] = f'{1e3 * elapsed:.3f}'
         self.status.report(stamp, level, message, values)

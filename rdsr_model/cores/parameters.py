@@ -307,6 +307,9 @@ ESTIMATOR_PARAMETERS = (
     ParameterSpec('prior_std', _ESTIMATOR_DEFAULTS.prior_std,
                   'prior standard deviation of each unknown (N; moments / body length)',
                   1e-3, 1e6),
+    ParameterSpec('modulus_std', _ESTIMATOR_DEFAULTS.modulus_std,
+                  "prior standard deviation of ln(body modulus / the description's), each "
+                  'module, estimated with the load; 0: the modulus is taken as exact', 0.0, 1.0),
     ParameterSpec('weak_std', _ESTIMATOR_DEFAULTS.weak_std,
                   'a direction the data fix worse than this (N) is weakly observable',
                   1e-4, 1e3),

@@ -16,7 +16,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -167,14 +167,35 @@ class RobotModel:
     def _stiffness(self) -> tuple[np.ndarray, np.ndarray]:
         k_body = np.zeros((self.dof, self.dof))
         k_rods = np.zeros((self.dof, self.dof))
-        for i, basis in self.bases.items():
-            order = max(o for _, o in basis.orders)
-            x, w = gauss_legendre(0.0, basis.length, order + 2)
-            phi = self.phi(i, x)
+        for i in self.bases:
+            phi, w = self._stiffness_quadrature(i)
             body = body_stiffness(self.links[i].body)
             k_body += generalized_stiffness(phi, w, body)
             k_rods += generalized_stiffness(phi, w, self.screw_stiffness(i) - body)
         return k_body, k_rods
+
+    def _stiffness_quadrature(self, link: int) -> tuple[np.ndarray, np.ndarray]:
+        """Return Phi at a soft link's Gauss points, exact for its K, and their weights."""
+        basis = self.bases[link]
+        x, w = gauss_legendre(0.0, basis.length, max(o for _, o in basis.orders) + 2)
+        return self.phi(link, x), w
+
+    def modulus_stiffness(self, link: int, with_rods: bool = True) -> np.ndarray:
+        """
+        Return dK/dE * E of one soft link's body modulus E: its share of K (eq. 13).
+
+        K is linear in E (Sigma^1 is, and Sigma^3 - Sigma^2 of each rod through the link has
+        -E in it, eq. 18), so a modulus scaled by s changes K by (s - 1) times this.
+        """
+        desc = self.links[link]
+        sigma = body_stiffness(desc.body)
+        if with_rods:
+            limp = replace(desc.body, youngs_modulus=0.0)
+            for rod in self.rods_present(link):
+                rods = self.links[rod.link].rods
+                sigma = sigma + rod_bending_stiffness(desc.body, rods) - rod_bending_stiffness(
+                    limp, rods)
+        return generalized_stiffness(*self._stiffness_quadrature(link), sigma)
 
     def line_density(self, link: int) -> float:
         """Mass per unit length of a soft link: body plus rods running through it."""

@@ -81,6 +81,9 @@ class StaticsProblem:
         self.stiffness = model.body_stiffness + (
             model.rod_stiffness if scene.rod_stiffness else 0.0
         )
+        self.modulus_links = list(model.bases)    # soft links, each with its body modulus
+        self.modulus_scale = np.ones(len(self.modulus_links))
+        self._modulus_parts = None      # dK/ds per soft link (``set_modulus_scale``), when used
         self.rest_lengths = model.rod_paths.rest[self.active]
         first = model.links[0].body
         self.force_scale = (
@@ -184,6 +187,39 @@ class StaticsProblem:
         self._assemble_loads()
         self.scene = scene
         self.load_version += 1
+
+    def set_modulus_scale(self, scale) -> None:
+        """
+        Scale each soft link's body modulus: ``scale`` s_j, one per ``modulus_links``.
+
+        K = K(1) + sum_j (s_j - 1) K_j, K_j = ``RobotModel.modulus_stiffness`` of link j (K is
+        linear in E), set in place, so the compiled kernels see it; the rows keep their
+        nominal scaling. The answers are those of a model built with the scaled moduli.
+        """
+        scale = np.asarray(scale, dtype=float).reshape(-1)
+        if scale.shape != self.modulus_scale.shape or not np.all(
+                (scale > 0.0) & (scale < np.inf)):
+            raise ValueError(f'modulus_scale: expected {self.modulus_scale.size} values in '
+                             f'(0, inf), one per soft link, got {scale.tolist()}')
+        parts = self._modulus_stiffness()
+        self.stiffness[...] = self._nominal_stiffness + np.tensordot(scale - 1.0, parts, 1)
+        self.modulus_scale = scale
+        self.load_version += 1
+
+    def modulus_rate(self, x: np.ndarray) -> np.ndarray:
+        """Return dr/ds (size, soft links) for the modulus scales s: (K_j q, 0) (eq. 12)."""
+        rate = np.zeros((self.size, self.modulus_scale.size))
+        rate[:self.dof] = np.tensordot(self._modulus_stiffness(), x[:self.dof], (2, 0)).T
+        return rate
+
+    def _modulus_stiffness(self) -> np.ndarray:
+        """Return the K_j of ``set_modulus_scale``, made on first use, and keep K(1)."""
+        if self._modulus_parts is None:
+            rods = self.scene.rod_stiffness
+            self._modulus_parts = np.array([self.model.modulus_stiffness(i, with_rods=rods)
+                                            for i in self.modulus_links])
+            self._nominal_stiffness = self.stiffness.copy()
+        return self._modulus_parts
 
     def split(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Return q and the force of every rod (zero for free rods)."""

@@ -16,18 +16,24 @@
 Tip-load sensing: the tip wrench from the measured sensor lengths (the paper's future work).
 
 The unknowns z are a subset of the tip wrench w = (fx, fy, fz, mx, my, mz), moments divided by
-the body length L so that every unknown is a force (N) at the tip. For a rod command l, measured
-sensor lengths s_m (standard deviation sigma_s each), tare offsets c and, optionally, measured
-rod forces f_m (sigma_f), the estimate minimises
+the body length L so that every unknown is a force (N) at the tip, and, unless
+``modulus_std`` is 0, the logarithm of each soft link's body-modulus scale, e = ln(E / E_0): the
+model's own stiffness, never exactly the robot's. For a rod command l, measured sensor lengths
+s_m (standard deviation sigma_s each), tare offsets c and, optionally, measured rod forces f_m
+(sigma_f), the estimate minimises
 
-    |(s_m - c - s(q))/sigma_s|^2 + |(f_m - u)/sigma_f|^2 + |(z - z_p)/sigma_p|^2
+    |(s_m - c - s(q))/sigma_s|^2 + |(f_m - u)/sigma_f|^2 + |w/sigma_p|^2 + |(e - e_p)/sigma_e|^2
 
-subject to the statics r(x; w) = 0 (eq. 12), x = (q, u), by Gauss-Newton on z. The
-sensitivities come from the implicit function theorem at the solved x: dx/dz = -J^-1 dr/dz
-with dr/dw from ``StaticsProblem.tip_wrench_rate``, ds/dz = (ds/dq)(dq/dz), du/dz from the
-same dx/dz: no finite differences. Each iteration solves the statics warm from the last: chord
-steps with the last solution's factorisation of J (residuals only, to ``FIT_TOLERANCE``), then J
-once at the solution, for exact sensitivities and the next solve's chord. Warm, the first step
+subject to the statics r(x; w, e) = 0 (eq. 12), x = (q, u), by Gauss-Newton on z, e_p the
+prior scales' logarithms (1: the description's; ``modulus_prior``). A rod force depends on the
+stiffness as much as on the load, so with e unknown it weighs as its sensitivity to both says,
+and where the data cannot fix e it stays at e_p and widens the load's covariance instead of
+biasing it. The sensitivities come from the implicit function theorem at the solved x:
+dx/dz = -J^-1 dr/dz with dr/dw from ``StaticsProblem.tip_wrench_rate`` and dr/de from
+``modulus_rate``, ds/dz = (ds/dq)(dq/dz), du/dz from the same dx/dz: no finite differences.
+Each iteration solves the statics warm from the last: chord steps with the last solution's
+factorisation of J (residuals only, to ``FIT_TOLERANCE``), then J once at the solution, for
+exact sensitivities and the next solve's chord. Warm, the first step
 takes its sensitivities from the last estimate's factorisation instead (a quasi-Newton step,
 no J); the estimate's own are exact, and its state is polished to the solver's tolerance.
 A line-search trial is solved without J; when the step was short (``LAST_STEP`` tolerances)
@@ -36,10 +42,12 @@ the reported wrench, its covariance from the rows one short step back.
 
 With A the whitened sensitivities stacked on the prior's, the covariance of z is (A^T A)^-1;
 the tip pose's follows to first order from the same dx/dz (``TipLoadEstimate.tip_covariance``).
-Observability is read from the data alone: the singular values of the whitened measurement
-sensitivities; along a right singular vector v with singular value sv the data fix z to
-1 / sv (N), and a direction where that exceeds ``weak_std`` is weakly observable, answered by the
-prior, not by noise.
+Observability is read from the data, the modulus left free within its prior: the singular
+values of the whitened measurement sensitivities to the load, the modulus eliminated (R_ww of
+the QR factors of [A_e A_w] over the data and the modulus prior); along a right singular vector
+v with singular value sv the data fix the load to 1 / sv (N), and a direction where that
+exceeds ``weak_std`` is weakly observable, answered by the prior, not by noise. A modulus scale
+is observable where the data at least halve its prior's spread (``MODULUS_RESOLVED``).
 """
 
 from __future__ import annotations
@@ -70,6 +78,8 @@ CHORD_FIRST = 0.9           # the first (the tangent predictor, where r is most 
 LAST_STEP = 10.0            # a step this many tolerances long may end the fit unrelinearised
 FIT_TOLERANCE = 1e-7        # scaled residual of the fit's own solves; the estimate is then
 #                             polished to the solver's tolerance (1e-7 moves a sensor ~1e-9 m)
+MODULUS_MAX_STEP = 0.1      # largest change of a modulus scale's logarithm on one step
+MODULUS_RESOLVED = 0.5      # a modulus is observable where its std is this much of its prior's
 
 
 @dataclass(frozen=True)
@@ -80,6 +90,7 @@ class EstimatorOptions:
     sensor_noise: float | tuple[float, ...] = 1e-4   # m, std of a measured length, or per sensor
     rod_force_noise: float = 0.05    # N, of a measured rod force
     prior_std: float = 10.0          # N (moments / L); inf: no prior
+    modulus_std: float = 0.2         # of ln(modulus scale), each soft link; 0: not estimated
     weak_std: float = 0.5            # N: a direction the data fix less well is weakly observable
     max_iterations: int = 20
     step_tolerance: float = 1e-5     # N: converged when no unknown would move more,
@@ -98,6 +109,8 @@ class EstimatorOptions:
                 raise ValueError(f'{name}: {value}; accepted range (0, inf)')
         if not 0.0 < self.prior_std <= math.inf:
             raise ValueError(f'prior_std: {self.prior_std}; accepted range (0, inf]')
+        if not 0.0 <= self.modulus_std <= 1.0:
+            raise ValueError(f'modulus_std: {self.modulus_std}; accepted range [0, 1]')
         if not 1 <= self.max_iterations <= 1000:
             raise ValueError(f'max_iterations: {self.max_iterations}; accepted range [1, 1000]')
 
@@ -109,11 +122,13 @@ class EstimatorOptions:
 
 @dataclass(frozen=True)
 class Observability:
-    """Singular values (1/N) of the whitened data sensitivities and the weak directions."""
+    """Singular values (1/N) of the whitened load sensitivities and the weak directions."""
 
     singular_values: np.ndarray
-    directions: np.ndarray          # rows: right singular vectors over the unknowns
-    weak: tuple[str, ...]           # e.g. '0.99 mx + 0.12 fz', one per weak direction
+    directions: np.ndarray          # rows: right singular vectors over the load unknowns
+    weak: tuple[str, ...]           # e.g. '0.99 mx + 0.12 fz', or 'modulus of module_1'
+    # per soft link, the modulus scale's std after the fit over its prior's (1: not estimated)
+    modulus_resolution: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 @dataclass(frozen=True)
@@ -130,9 +145,15 @@ class TipLoadEstimate:
     solve_time_s: float
     result: StaticResult | None = field(default=None, repr=False)   # the shape, when converged
     misfit: float = math.nan         # rms of the whitened data residual: about 1 when it fits
-    # d(tip position (m), rotation vector (rad)) / d(fx .. mz), base axes, 6 x 6 (columns of
-    # what is not estimated: 0), from the fit's dx/dz; None unless converged.
+    # d(tip position (m), rotation vector (rad)) / d(fx .. mz, e), base axes, 6 x (6 + soft
+    # links estimated) (columns of what is not estimated: 0), from the fit's dx/dz; None unless
+    # converged.
     tip_sensitivity: np.ndarray | None = field(default=None, repr=False)
+    modulus_scale: np.ndarray | None = None     # E / E_0 per soft link: estimated or the prior
+    # of e = ln(modulus_scale) over the links estimated (0 x 0: none), and the joint covariance
+    # of (fx .. mz, e), the wrench block ``covariance``
+    modulus_covariance: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
+    joint_covariance: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def plausible(self) -> bool:
@@ -144,9 +165,17 @@ class TipLoadEstimate:
         """
         Return the tip pose's 6 x 6 covariance, x y z rx ry rz (m, rad; base axes).
 
-        Propagated to first order from the wrench's: S C S^T, S the tip sensitivity.
+        Propagated to first order from the wrench's and the modulus scales': S C S^T, S the
+        tip sensitivity, C the joint covariance.
         """
-        return self.tip_sensitivity @ self.covariance @ self.tip_sensitivity.T
+        return self.tip_sensitivity @ self.joint_covariance @ self.tip_sensitivity.T
+
+    def modulus_interval(self, level: float = 0.95) -> np.ndarray:
+        """Return the modulus scales' two-sided ``level`` interval, (soft links estimated, 2)."""
+        from scipy.stats import norm
+        spread = norm.ppf(0.5 + level / 2.0) * np.sqrt(np.diag(self.modulus_covariance))
+        scale = self.modulus_scale[:spread.size]
+        return np.stack([scale * np.exp(-spread), scale * np.exp(spread)], axis=1)
 
 
 class TipLoadEstimator:
@@ -170,6 +199,9 @@ class TipLoadEstimator:
         self.solver = StaticsSolver(self.problem, solver_options)
         self.kinematics = TipKinematics(model)
         self.unit = np.array([1.0, 1.0, 1.0] + [model.total_length] * 3)  # w = unit * z
+        self.modulus_names = tuple(model.links[i].name for i in self.problem.modulus_links)
+        self.loads = self.options.index.size            # z = (load, e): sizes
+        self.moduli = len(self.modulus_names) if self.options.modulus_std > 0.0 else 0
 
     def warm_up(self) -> TipLoadEstimate | None:
         """
@@ -191,31 +223,52 @@ class TipLoadEstimator:
         return untimed.estimate(lengths, measured, previous=first)
 
     def estimate(self, lengths, measured, rod_forces=None, offsets=None,
-                 previous: TipLoadEstimate | None = None) -> TipLoadEstimate:
+                 previous: TipLoadEstimate | None = None,
+                 modulus_prior=None) -> TipLoadEstimate:
         """
         Estimate the tip wrench for a rod command and measured sensor lengths (m, S1..Sn).
 
         A length that is NaN was not measured: that sensor is left out of the fit. ``rod_forces``
         (N, the actuated rods), when measured, join the data; ``offsets`` (m) are the tare
-        offsets, subtracted from the measurements; ``previous`` warm-starts.
+        offsets, subtracted from the measurements; ``previous`` warm-starts; ``modulus_prior``
+        (one per soft link, default 1) scales the description's moduli: the prior's mean, or
+        the moduli used where they are not estimated.
         """
         started = time.perf_counter()
         index = self.options.index
         lengths = self.solver.check_lengths(lengths)
-        data = self._data(measured, rod_forces, offsets)
-        fresh = np.zeros(index.size)
+        data = self._data(measured, rod_forces, offsets, modulus_prior)
         if previous is None or not previous.converged:
-            return self._fit(lengths, data, fresh, None, started)
-        first = self._fit(lengths, data, previous.wrench[index] / self.unit[index],
-                          previous.result, started)
+            return self._cold(lengths, data, started)
+        warm = np.r_[previous.wrench[index] / self.unit[index],
+                     np.log(previous.modulus_scale[:self.moduli])]
+        first = self._fit(lengths, data, warm, previous.result, started)
         if first.converged and first.plausible:
             return first
         # From the last estimate the statics can land on another equilibrium (a load far
         # from the last one): fresh, from no load and the straight robot, on the load path.
-        again = self._fit(lengths, data, fresh, None, started)
+        again = self._cold(lengths, data, started)
         if again.converged and (not first.converged or again.misfit < first.misfit):
             return again
         return first
+
+    def _cold(self, lengths, data: dict, started: float) -> TipLoadEstimate:
+        """
+        Fit from no load and the straight robot, on the load path.
+
+        With moduli to estimate, the load first, the moduli at their prior, then both from
+        there: load and stiffness trade off (a deflection scales as f / E), and Gauss-Newton
+        on both from no load wanders.
+        """
+        if not data['moduli']:
+            return self._fit(lengths, data, data['prior_mean'], None, started)
+        frozen = self._with_moduli(data, 0)
+        load = self._fit(lengths, frozen, frozen['prior_mean'], None, started)
+        if not load.converged:
+            return load
+        index = self.options.index
+        z = np.r_[load.wrench[index] / self.unit[index], data['prior_mean'][self.loads:]]
+        return self._fit(lengths, data, z, load.result, started)
 
     def _fit(self, lengths, data: dict, z: np.ndarray, last: StaticResult | None,
              started: float) -> TipLoadEstimate:
@@ -228,21 +281,21 @@ class TipLoadEstimator:
         if linear[0] is None:
             return self._failed(f'statics failed at the first load: {linear[2]}', 0, started)
         for iteration in range(1, opts.max_iterations + 1):
-            design, target, step, small = self._gauss_newton(z, linear)
+            design, target, step, small = self._gauss_newton(z, linear, data)
             if not exact and np.all(np.abs(step) <= small):
                 linear, exact = self._linearise_solved(linear[0], lengths, data), True
                 if linear[0] is None:
                     return self._failed(f'statics failed at the first load: {linear[2]}', 0,
                                         started)
-                design, target, step, small = self._gauss_newton(z, linear)
+                design, target, step, small = self._gauss_newton(z, linear, data)
             if np.all(np.abs(step) <= small):
                 break                   # z is the estimate, linearised where it is
             result, rows, cost = linear[0], linear[1], float(target @ target)
-            step *= min(1.0, opts.max_step / np.max(np.abs(step)))
+            step /= max(1.0, np.max(np.abs(step) / data['max_step']))
             for _ in range(LINE_SEARCH_TRIALS):     # a shorter step until the cost falls
                 trial = self._linearise(z + step, lengths, data, result, rows=False)
                 if trial[0] is not None:
-                    trial_target = self._system(z + step, rows, trial[2])[1]
+                    trial_target = self._system(z + step, rows, trial[2], data)[1]
                     if trial_target @ trial_target <= cost:
                         break
                 step *= 0.5
@@ -268,48 +321,57 @@ class TipLoadEstimator:
             return self._failed(f'no convergence in {opts.max_iterations} iterations',
                                 opts.max_iterations, started)
         if not exact:           # the line search ended the fit on the first, inexact rows
-            self._set_load(z)
+            self._set_load(z, data)
             linear = self._linearise_solved(linear[0], lengths, data)
             if linear[0] is None:
                 return self._failed(f'statics failed at the estimate: {linear[2]}', iteration,
                                     started)
         result, rows, residual, dx = linear
-        result = self._polished(result, z, lengths)
+        result = self._polished(result, z, lengths, data)
         if not result.converged:
             return self._failed(f'statics failed at the estimate: {result.reason}', iteration,
                                 started)
         residual = self._measure(result, data, False)[2]
-        design = self._system(z, rows, residual)[0]
-        scale = self.unit[index]
-        covariance = np.zeros((6, 6))
-        covariance[np.ix_(index, index)] = scale[:, None] * np.linalg.pinv(
+        design = self._system(z, rows, residual, data)[0]
+        # The joint covariance over (fx .. mz, e): w = unit * z, e as it is.
+        moduli = data['moduli']
+        scale = np.r_[self.unit[index], np.ones(moduli)]
+        where = np.r_[index, 6 + np.arange(moduli)]
+        joint = np.zeros((6 + moduli,) * 2)
+        joint[np.ix_(where, where)] = scale[:, None] * np.linalg.pinv(
             design.T @ design) * scale[None, :]
         wrench = np.zeros(6)
-        wrench[index] = scale * z
-        # The tip moves by [R J_v; R J_w] dq (``TipKinematics``), dq = (dq/dz) dw / unit.
+        wrench[index] = scale[:self.loads] * z[:self.loads]
+        # The tip moves by [R J_v; R J_w] dq (``TipKinematics``), dq = (dq/dz) dz.
         tip_jacobian = self.kinematics.pose_and_jacobian(result.q)[1]
-        sensitivity = np.zeros((6, 6))
-        sensitivity[:, index] = (np.vstack([tip_jacobian[3:], tip_jacobian[:3]])
+        sensitivity = np.zeros((6, 6 + moduli))
+        sensitivity[:, where] = (np.vstack([tip_jacobian[3:], tip_jacobian[:3]])
                                  @ dx[:self.problem.dof] / scale)
         n_sensors = data['sensors'].size
         fitted = residual[:n_sensors] * data['sigma']
         misfit = float(np.sqrt(np.mean(residual**2)))
         return TipLoadEstimate(
-            converged=True, reason=CONVERGED, wrench=wrench, covariance=covariance,
-            observability=self._observability(rows), iterations=iteration,
+            converged=True, reason=CONVERGED, wrench=wrench, covariance=joint[:6, :6],
+            observability=self._observability(rows, joint, moduli), iterations=iteration,
             sensor_residual_rms=float(np.sqrt(np.mean(fitted**2))),
             solve_time_s=time.perf_counter() - started, result=result, misfit=misfit,
-            tip_sensitivity=sensitivity)
+            tip_sensitivity=sensitivity, modulus_scale=self.problem.modulus_scale.copy(),
+            modulus_covariance=joint[6:, 6:], joint_covariance=joint)
 
-    def tare(self, lengths, measured) -> np.ndarray:
-        """Return per-sensor offsets (m), measured minus predicted, unloaded; NaN: not measured."""
+    def tare(self, lengths, measured, modulus_prior=None) -> np.ndarray:
+        """
+        Return per-sensor offsets (m), measured minus predicted, unloaded; NaN: not measured.
+
+        The prediction is at the ``modulus_prior`` scales (default 1), as ``estimate``'s.
+        """
         self.problem.set_tip_wrench(np.zeros(6))
+        self.problem.set_modulus_scale(self._modulus_prior(modulus_prior))
         result = self.solver.solve(lengths).require()
         return np.asarray(measured, dtype=float) - sensor_lengths(self.model, result.q)
 
     # -- steps --------------------------------------------------------------
-    def _data(self, measured, rod_forces, offsets) -> dict:
-        """Check and gather the measurements; ValueError names the field and its size."""
+    def _data(self, measured, rod_forces, offsets, modulus_prior) -> dict:
+        """Check and gather the measurements and the prior; ValueError names the field."""
         n = len(self.model.sensors)
         measured = np.asarray(measured, dtype=float).reshape(-1)
         used = ~np.isnan(measured)
@@ -325,8 +387,31 @@ class TipLoadEstimator:
             if rod_forces.size != rods or not np.all(np.isfinite(rod_forces)):
                 raise ValueError(f'rod_forces: expected {rods} finite forces in N '
                                  f'({", ".join(self.problem.rod_names)})')
-        return {'sensors': (measured - offsets)[used], 'used': used, 'rod_forces': rod_forces,
-                'sigma': self.sensor_noise[used]}
+        data = {'sensors': (measured - offsets)[used], 'used': used, 'rod_forces': rod_forces,
+                'sigma': self.sensor_noise[used],
+                'log_prior': np.log(self._modulus_prior(modulus_prior))}
+        return self._with_moduli(data, self.moduli)
+
+    def _with_moduli(self, data: dict, moduli: int) -> dict:
+        """Return the data with the first ``moduli`` soft links' moduli unknown, the rest fixed."""
+        opts = self.options
+        return {**data, 'moduli': moduli,
+                'prior_mean': np.r_[np.zeros(self.loads), data['log_prior'][:moduli]],
+                'prior_std': np.r_[np.full(self.loads, opts.prior_std),
+                                   np.full(moduli, opts.modulus_std)],
+                'max_step': np.r_[np.full(self.loads, opts.max_step),
+                                  np.full(moduli, MODULUS_MAX_STEP)]}
+
+    def _modulus_prior(self, modulus_prior) -> np.ndarray:
+        """Return the prior modulus scales (default 1); ValueError unless one positive per link."""
+        n = len(self.modulus_names)
+        if modulus_prior is None:
+            return np.ones(n)
+        prior = np.asarray(modulus_prior, dtype=float).reshape(-1)
+        if prior.size != n or not np.all((prior > 0.0) & (prior < math.inf)):
+            raise ValueError(f'modulus_prior: expected {n} scales in (0, inf) '
+                             f'({", ".join(self.modulus_names)})')
+        return prior
 
     def _linearise(self, z: np.ndarray, lengths, data: dict, last: StaticResult | None,
                    rows: bool = True, exact: bool = True):
@@ -338,17 +423,22 @@ class TipLoadEstimator:
         residual alone (rows None). ``exact`` False: the rows from the factorisation the solve
         ended with, which may be of J elsewhere (the last solution's).
         """
-        self._set_load(z)
+        self._set_load(z, data)
         result = self._solve(lengths, last, exact=rows and exact)
         if not result.converged:
             return None, None, result.reason, None
         return self._measure(result, data, rows)
 
-    def _set_load(self, z: np.ndarray) -> None:
+    def _set_load(self, z: np.ndarray, data: dict) -> None:
+        """Set the problem's tip wrench and modulus scales to those of z (or the prior's)."""
         wrench = np.zeros(6)
         index = self.options.index
-        wrench[index] = self.unit[index] * z
+        wrench[index] = self.unit[index] * z[:self.loads]
         self.problem.set_tip_wrench(wrench)
+        log_scale = np.r_[z[self.loads:], data['log_prior'][data['moduli']:]]
+        scale = np.exp(log_scale)
+        if not np.array_equal(scale, self.problem.modulus_scale):
+            self.problem.set_modulus_scale(scale)
 
     def _linearise_solved(self, result: StaticResult, lengths, data: dict):
         """Return ``_linearise`` of a result solved at the load set, J refactored at its x."""
@@ -377,6 +467,8 @@ class TipLoadEstimator:
             return result, None, np.concatenate(residual), None
         factor = result.warm_start.factor       # of R J C at x (``_solve``)
         rate = p.tip_wrench_rate(x)[:, index] * self.unit[index]       # dr/dz
+        if data['moduli']:              # dr/de = s dr/ds
+            rate = np.hstack([rate, p.modulus_rate(x) * p.modulus_scale])
         # dx/dz = -J^-1 dr/dz, solved as (R J C) y = R dr/dz, dx = -C y (the solver's scaling).
         dx = -p.col_scale[:, None] * dgetrs(factor.lu, factor.piv, rate / p.row_scale[:, None])[0]
         rows = [ds_dq @ dx[:n] / data['sigma'][:, None]]
@@ -429,10 +521,10 @@ class TipLoadEstimator:
                        jacobian=factor.jacobian, condition=cond,
                        jacobian_evaluations=result.jacobian_evaluations + 1)
 
-    def _polished(self, result: StaticResult, z: np.ndarray, lengths: np.ndarray
+    def _polished(self, result: StaticResult, z: np.ndarray, lengths: np.ndarray, data: dict
                   ) -> StaticResult:
         """Return the result solved at z to the solver's tolerance, by chord steps if they do."""
-        self._set_load(z)
+        self._set_load(z, data)
         if result.residual_norm <= self.solver.options.tolerance:
             return result
         started = time.perf_counter()
@@ -474,32 +566,42 @@ class TipLoadEstimator:
                 return None
         return None
 
-    def _gauss_newton(self, z: np.ndarray, linear: tuple):
+    def _gauss_newton(self, z: np.ndarray, linear: tuple, data: dict):
         """Return the whitened system, the Gauss-Newton step and its tolerance per unknown."""
-        design, target = self._system(z, linear[1], linear[2])
+        design, target = self._system(z, linear[1], linear[2], data)
         step = np.linalg.lstsq(design, -target, rcond=None)[0]
         spread = np.sqrt(np.diag(np.linalg.pinv(design.T @ design)))
         return design, target, step, np.maximum(self.options.step_tolerance,
                                                 self.options.relative_tolerance * spread)
 
-    def _system(self, z: np.ndarray, rows: np.ndarray, residual: np.ndarray
+    def _system(self, z: np.ndarray, rows: np.ndarray, residual: np.ndarray, data: dict
                 ) -> tuple[np.ndarray, np.ndarray]:
-        """Return the whitened rows and residual of the data with the prior's (zero mean) below."""
-        if math.isinf(self.options.prior_std):
-            return rows, residual
-        k = z.size
-        return (np.vstack([rows, np.eye(k) / self.options.prior_std]),
-                np.concatenate([residual, z / self.options.prior_std]))
+        """Return the whitened rows and residual of the data with the prior's below."""
+        std = data['prior_std']
+        finite = np.isfinite(std)               # prior_std inf: no prior on the load
+        return (np.vstack([rows, np.eye(z.size)[finite] / std[finite, None]]),
+                np.concatenate([residual, (z - data['prior_mean'])[finite] / std[finite]]))
 
-    def _observability(self, rows: np.ndarray) -> Observability:
+    def _observability(self, rows: np.ndarray, joint: np.ndarray, moduli: int
+                       ) -> Observability:
+        """Return the load's observability, the moduli free within their prior, and theirs."""
+        k, opts = self.loads, self.options
+        if moduli:          # R_ww of the QR factors of [A_e A_w; I / sigma_e 0]: e eliminated
+            prior = np.hstack([np.eye(moduli) / opts.modulus_std, np.zeros((moduli, k))])
+            stacked = np.vstack([np.hstack([rows[:, k:], rows[:, :k]]), prior])
+            rows = np.linalg.qr(stacked, mode='r')[moduli:, moduli:]
         _, values, directions = np.linalg.svd(rows, full_matrices=False)
-        k = rows.shape[1]
         values = np.concatenate([values, np.zeros(k - values.size)])
         if directions.shape[0] < k:       # fewer data than unknowns: complete the basis
             directions = np.linalg.svd(np.vstack([rows, np.zeros((k, k))]))[2]
-        weak = tuple(self._describe(v) for sv, v in zip(values, directions)
-                     if sv == 0.0 or 1.0 / sv > self.options.weak_std)
-        return Observability(values, directions, weak)
+        weak = [self._describe(v) for sv, v in zip(values, directions)
+                if sv == 0.0 or 1.0 / sv > opts.weak_std]
+        resolution = np.ones(len(self.modulus_names))
+        if moduli:
+            resolution = np.sqrt(np.diag(joint)[6:]) / opts.modulus_std
+            weak += [f'modulus of {name}' for name, ratio in zip(self.modulus_names, resolution)
+                     if ratio > MODULUS_RESOLVED]
+        return Observability(values, directions, tuple(weak), resolution)
 
     def _describe(self, direction: np.ndarray) -> str:
         """Return a direction over the unknowns as words: '0.99 mx + 0.12 fz'."""
@@ -514,6 +616,7 @@ class TipLoadEstimator:
         return TipLoadEstimate(
             converged=False, reason=reason, wrench=np.full(6, np.nan),
             covariance=np.full((6, 6), np.nan),
-            observability=Observability(np.full(k, np.nan), np.full((k, k), np.nan), ()),
+            observability=Observability(np.full(k, np.nan), np.full((k, k), np.nan), (),
+                                        np.full(len(self.modulus_names), np.nan)),
             iterations=iterations, sensor_residual_rms=math.nan,
             solve_time_s=time.perf_counter() - started)
