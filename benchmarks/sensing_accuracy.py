@@ -24,9 +24,11 @@ plus N(0, 0.1 mm) each, and its rod forces plus N(0, 0.05 N) each. The same draw
 row: rows differ only by the truth's modulus and whether the rod forces are given.
 
 Estimator: as the estimator node builds it at its default parameters with ``gravity_enabled:
-True`` (``estimator_core._estimator``: the nominal modulus, its default strain preset, force
-unknowns, sensor noise 0.1 mm, rod-force noise 0.05 N, the default prior, solver tolerance and
-solve time budget), with and without the measured rod forces. Within a session each case is
+True`` (``estimator_core._estimator``: the description's modulus as the prior of each module's,
+estimated with the load (``modulus_std``), its default strain preset, force unknowns, sensor
+noise 0.1 mm, rod-force noise 0.05 N, the default prior, solver tolerance and solve time
+budget), with and without the measured rod forces; ``--modulus-std 0`` takes the description's
+modulus as exact, as the estimator did before it estimated it. Within a session each case is
 estimated warm from the last plausible estimate, as the node does; a session starts cold.
 
 Two tables: over every converged estimate (what the node publishes), and over the plausible
@@ -47,9 +49,9 @@ cases); targets missed: of the sensed tip within 1 mm in every case, transverse 
 Then the worst sensed tip of each row, plausible and implausible, with its case.
 
 Usage: ``taskset -c 1 python benchmarks/sensing_accuracy.py [--cases N] [--loads K]
-[--seed S] [--strains PRESET]``: N cases per row (default 800, about 3.5 min on one core) in
-N // K sessions (default K = 5); ``--strains`` replaces the node's default preset, for
-comparison; markdown on stdout, progress on stderr.
+[--seed S] [--strains PRESET] [--modulus-std X]``: N cases per row (default 800, about 5 min on
+one core) in N // K sessions (default K = 5); ``--strains`` and ``--modulus-std`` replace the
+node's defaults, for comparison; markdown on stdout, progress on stderr.
 """
 
 from __future__ import annotations
@@ -262,12 +264,15 @@ def main(argv=None) -> None:
     parser.add_argument('--seed', type=int, default=1)
     parser.add_argument('--strains', choices=('paper', 'shear', 'medium', 'full'),
                         help="the estimator's strain preset instead of the node's default")
+    parser.add_argument('--modulus-std', type=float,
+                        help="the estimator's modulus prior instead of the node's default")
     args = parser.parse_args(argv)
     sessions = max(1, args.cases // args.loads)
     started = time.perf_counter()
     truths = {e: Truth(e) for e in ERRORS}
     params = with_defaults(ESTIMATOR_PARAMETERS, {
-        **NODE_PARAMETERS, **({'strains': args.strains} if args.strains else {})})
+        **NODE_PARAMETERS, **({'strains': args.strains} if args.strains else {}),
+        **({} if args.modulus_std is None else {'modulus_std': args.modulus_std})})
     rows = [Row(e, rods, params) for e in ERRORS for rods in (False, True)]
     n = len(truths[0.0].model.sensors)
     rng = np.random.default_rng(args.seed)
@@ -292,7 +297,8 @@ def main(argv=None) -> None:
           f'noise {SENSOR_NOISE * 1e3:g} mm, rod-force noise {ROD_FORCE_NOISE} N. Estimator: '
           f'the node\'s defaults with gravity ({params["strains"]} strains, sensor_noise '
           f'{params["sensor_noise"] * 1e3:g} mm, rod_force_noise {params["rod_force_noise"]} N, '
-          f'solve_time_budget {params["solve_time_budget"]} s), nominal modulus, warm from the '
+          f'solve_time_budget {params["solve_time_budget"]} s), modulus_std '
+          f'{params["modulus_std"]:g} about the nominal modulus, warm from the '
           f'last plausible estimate within a session. Force x is the hanging direction (axial '
           f'for the straight robot), y and z across it; axial / transverse: split along and '
           f'across the truth\'s backbone at the tip (transverse: RMS per component). '

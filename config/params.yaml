@@ -65,6 +65,9 @@
     rod_force_noise: 0.05           # N
     prior_std: 10.0                 # N (moments / body length)
     modulus_std: 0.2                # prior std of ln(modulus scale) per module; 0: exact
+    self_calibration: false         # learn the modulus scales slowly, into the calibration file
+    self_calibration_gain: 0.01     # share of the way to each good estimate's scales
+    self_calibration_period: 10.0   # s between records of the learned scales
     weak_std: 0.5                   # N: a direction known worse than this is weakly observable
     min_length_ratio: 0.5           # plausible measured lengths: [0.5, 2] x rest length
     max_length_ratio: 2.0

@@ -516,8 +516,9 @@ def fuzz_estimator_core(monkeypatch, budget, steps, seed):
     whatever became of it in the fuzzed core; after each good-class measurement both return
     alike and publish the same estimate and sensed state. The answered core gets what the
     fuzzed core answered: the good commands, rod forces and tare requests, and only the
-    measurements the fuzzed core answered with a good estimate (published with an OK status), so
-    no failed estimate, no implausible one and nothing rejected; it publishes the same estimate
+    measurements the fuzzed core answered with a good estimate (published with an OK status, or
+    a WARN that it is inconsistent), so no failed estimate, no implausible one and nothing
+    rejected; it publishes the same estimate
     and sensed state for each of those.
     Measurements far from any equilibrium (``far_measured``), of another command's shape
     (``lagging_measured``), command jumps, commands without an equilibrium, rod forces of
@@ -593,7 +594,12 @@ def fuzz_estimator_core(monkeypatch, budget, steps, seed):
         return names, np.array(values, dtype=float)
 
     def outcome(ok, items):
-        """Say what the fuzzed core made of a measurement: answered, implausible or failed."""
+        """
+        Say what the fuzzed core made of a measurement: answered, implausible or failed.
+
+        Answered: a good estimate, OK or with a WARN that the model does not fit the data
+        within the noise (inconsistent: a good fit all the same, warm-started from).
+        """
         said = statuses(items)
         outcomes['out of time'] += any(OUT_OF_TIME in message for _, message in said)
         outcomes['tare not taken'] += any('the tare is not taken' in m for _, m in said)
@@ -605,6 +611,9 @@ def fuzz_estimator_core(monkeypatch, budget, steps, seed):
             return 'failed'
         assert {t for t, _, _ in items} == ESTIMATES | {DIAGNOSTICS.name}, items
         if said[-1][0] == msgs.OK:
+            return 'answered'
+        if said[-1][0] == msgs.WARN and said[-1][1].startswith('estimate inconsistent'):
+            outcomes['inconsistent'] += 1
             return 'answered'
         assert said[-1][0] == msgs.WARN and said[-1][1].startswith('estimate implausible'), said
         return 'implausible'

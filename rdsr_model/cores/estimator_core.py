@@ -25,9 +25,14 @@ model at the estimated load (same stamp; poses in ``base_frame``): ``backbone/es
 wrench's propagates to, and the sensors' ``pss_lengths/fitted``, ``pss_lengths/residual``
 (measured - tare offset - fitted; NaN: left out) and ``pss_strains/estimated``. A tare request
 makes the next measurement the unloaded reference; with a ``calibration`` file the core starts
-from the tare recorded there and records each new one in it. Bad input never raises, is
-reported, and changes no later estimate; nor does a measurement without a good estimate (failed,
-or implausible): only a good one moves the warm start, and takes a requested tare.
+from the tare recorded there and records each new one in it. Each module's body modulus is
+estimated with the load, about a prior scale (1, or the calibration file's); with
+``self_calibration`` the prior moves a little toward each consistent estimate where the data
+fix the modulus, and is recorded in the calibration file now and then. A fit the model cannot
+explain within its noise (the consistency check) is published with a WARN. Bad input never
+raises, is reported, and changes no later estimate; nor does a measurement without a good
+estimate (failed, or implausible): only a good one moves the warm start, and takes a requested
+tare.
 """
 
 from __future__ import annotations
@@ -41,18 +46,20 @@ from ..gvs.checks import rod_buckling_loads
 from ..gvs.model import RobotModel
 from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
 from ..gvs.solver import SolverError, SolverOptions
-from ..inverse.tip_load import (PLAUSIBLE_MISFIT, WRENCH_NAMES, EstimatorOptions,
-                                TipLoadEstimate, TipLoadEstimator)
+from ..inverse.tip_load import (MODULUS_RESOLVED, PLAUSIBLE_MISFIT, WRENCH_NAMES,
+                                EstimatorOptions, TipLoadEstimate, TipLoadEstimator)
 from ..gvs.yaml_config import ConfigError
 from ..maths.rotations import matrix_to_quaternion
 from . import messages as msgs
 from .node_core import ANOTHER_ROBOT, NodeCore, robot_of
-from .pss_calibration import record_tare, recorded_noise, tare_offsets
+from .pss_calibration import (modulus_scales, record_modulus, record_tare, recorded_noise,
+                              tare_offsets)
 from .parameters import ESTIMATOR_PARAMETERS
 
 _KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_rod_forces', 'rod_force_timeout',
          'min_length_ratio', 'max_length_ratio', 'max_rod_force', 'record_tare',
-         'backbone_samples'}
+         'backbone_samples', 'self_calibration', 'self_calibration_gain',
+         'self_calibration_period'}
 #         (changes that need no new estimator)
 
 
@@ -135,11 +142,16 @@ class EstimatorCore(NodeCore):
         self.command: np.ndarray | None = None
         self.rod_forces: tuple[int, np.ndarray] | None = None      # stamp, forces
         self.offsets = tare_offsets(self.params['calibration'], self.sensor_names)
+        self.modulus_prior = modulus_scales(self.params['calibration'],
+                                            self.estimator.modulus_names)
+        self.learned = 0                # estimates the self-calibration moved the prior by
+        self.recorded_stamp: int | None = None     # of the last record of the learned scales
         self.tare_requested = False
         self.left_out: list[str] = []           # sensors missing from the last measurement
         self.last_good: TipLoadEstimate | None = None
         self.estimated = 0
         self.implausible = 0    # of the estimated: published with a WARN, not warm-started from
+        self.inconsistent = 0   # of the plausible: the model does not fit within the noise
         self.failed = 0
 
     # -- parameters ---------------------------------------------------------
@@ -154,6 +166,8 @@ class EstimatorCore(NodeCore):
             built['sampler'] = _sampler(model, params['backbone_samples'])
         if 'calibration' in checked:
             built['offsets'] = tare_offsets(params['calibration'], self.sensor_names)
+            built['modulus_prior'] = modulus_scales(params['calibration'],
+                                                    self.estimator.modulus_names)
         if 'estimator' in built and (
                 [s.name for s in built['estimator'].model.sensors] != self.sensor_names):
             raise ValueError(ANOTHER_ROBOT)
@@ -200,11 +214,11 @@ class EstimatorCore(NodeCore):
         untaken = '; the tare is not taken: the next measurement tries it' if tare else ''
         try:
             if tare:
-                tared = self.estimator.tare(self.command, measured)
+                tared = self.estimator.tare(self.command, measured, self.modulus_prior)
                 offsets = np.where(np.isnan(tared), offsets, tared)     # unmeasured: kept
                 previous = None
             estimate = self.estimator.estimate(self.command, measured, self._fresh_forces(stamp),
-                                               offsets, previous)
+                                               offsets, previous, self.modulus_prior)
         except (ValueError, ArithmeticError, SolverError) as err:
             self.report(stamp, msgs.ERROR, f'estimate rejected: {err}{untaken}')
             return False
@@ -218,6 +232,10 @@ class EstimatorCore(NodeCore):
                 self.offsets, self.tare_requested = offsets, False
                 self.report(stamp, msgs.OK, 'tared: the tip taken as unloaded now')
                 self._record_tare(stamp)
+            if estimate.consistent:
+                self._learn(stamp, estimate)
+            else:
+                self.inconsistent += 1
         else:
             self.implausible += 1
         self.estimated += 1
@@ -238,6 +256,12 @@ class EstimatorCore(NodeCore):
             message = (f'estimate implausible: the data misfit is {estimate.misfit:.3g} noise '
                        f'deviations (at most {PLAUSIBLE_MISFIT:g} expected): another '
                        f'equilibrium, or the model or the calibration is off{untaken}')
+        elif not estimate.consistent:
+            level = msgs.WARN
+            message = ('estimate inconsistent: normalised misfit '
+                       f'{estimate.normalised_misfit:.3g}, more than noise gives: the model no '
+                       'longer fits the data (a modulus beyond its prior, a load not at the '
+                       'tip, a sensor or its tare off)')
         self.report(stamp, level, message, estimate, time.perf_counter() - started)
         return True
 
@@ -269,6 +293,28 @@ class EstimatorCore(NodeCore):
                            'N', f'max_rod_force {largest:g} N; a push at most the rod\'s '
                            'buckling load in its channel')
 
+    def _learn(self, stamp: int, estimate: TipLoadEstimate) -> None:
+        """Move the modulus prior toward a consistent estimate where the data fix it."""
+        if not self.params['self_calibration'] or not estimate.modulus_covariance.size:
+            return
+        fixed = estimate.observability.modulus_resolution <= MODULUS_RESOLVED
+        if not np.any(fixed):
+            return
+        gain = self.params['self_calibration_gain']
+        log_prior = np.log(self.modulus_prior)
+        self.modulus_prior = np.exp(np.where(
+            fixed, log_prior + gain * (np.log(estimate.modulus_scale) - log_prior), log_prior))
+        self.learned += 1
+        path = self.params['calibration']
+        if path and (self.recorded_stamp is None or stamp - self.recorded_stamp
+                     >= self.params['self_calibration_period'] * 1e9):
+            self.recorded_stamp = stamp
+            try:
+                record_modulus(path, dict(zip(self.estimator.modulus_names, self.modulus_prior)),
+                               self.learned, stamp)
+            except (ConfigError, OSError) as err:
+                self.report(stamp, msgs.ERROR, f'modulus scales not recorded in {path}: {err}')
+
     def _record_tare(self, stamp: int) -> None:
         """Write the tare into the calibration file, when there is one and it is wanted."""
         path = self.params['calibration']
@@ -283,6 +329,9 @@ class EstimatorCore(NodeCore):
         """Return each module's modulus scale, its 95 % interval and how well the data fix it."""
         names = self.estimator.modulus_names
         values = {f'modulus_scale_{n}': f'{s:.4g}' for n, s in zip(names, estimate.modulus_scale)}
+        values.update({f'modulus_prior_{n}': f'{s:.4g}'
+                       for n, s in zip(names, self.modulus_prior)})
+        values['self_calibrated_estimates'] = self.learned
         if estimate.modulus_covariance.size:
             for name, (low, high), ratio in zip(names, estimate.modulus_interval(),
                                                 estimate.observability.modulus_resolution):
@@ -303,6 +352,7 @@ class EstimatorCore(NodeCore):
         """Publish the estimator status (also used by the transports for unexpected errors)."""
         self.failed += level == msgs.ERROR
         values = {'estimated': self.estimated, 'failed': self.failed,
+                  'implausible': self.implausible, 'inconsistent': self.inconsistent,
                   'left_out': ' '.join(self.left_out) or 'none',
                   'has_estimate': self.last_good is not None,
                   'rod_forces': self._fresh_forces(stamp) is not None,
@@ -315,6 +365,8 @@ class EstimatorCore(NodeCore):
                 values.update(
                     sensor_residual_rms_mm=f'{1e3 * estimate.sensor_residual_rms:.4f}',
                     misfit=f'{estimate.misfit:.3g}',
+                    normalised_misfit=f'{estimate.normalised_misfit:.3g}',
+                    consistent=estimate.consistent,
                     singular_values=' '.join(msgs.number(v) for v in
                                              observability.singular_values),
                     weak=('; '.join(observability.weak) or 'none'),

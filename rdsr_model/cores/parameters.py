@@ -310,6 +310,15 @@ ESTIMATOR_PARAMETERS = (
     ParameterSpec('modulus_std', _ESTIMATOR_DEFAULTS.modulus_std,
                   "prior standard deviation of ln(body modulus / the description's), each "
                   'module, estimated with the load; 0: the modulus is taken as exact', 0.0, 1.0),
+    ParameterSpec('self_calibration', False,
+                  "learn each module's modulus scale slowly over good estimates: the prior of "
+                  'the next ones, recorded in the calibration file'),
+    ParameterSpec('self_calibration_gain', 0.01,
+                  'share of the way from the prior to an estimate each observable module moves',
+                  1e-6, 1.0),
+    ParameterSpec('self_calibration_period', 10.0,
+                  'least time (s, of measurement stamps) between two records of the learned '
+                  'scales in the calibration file', 0.0, 1e6),
     ParameterSpec('weak_std', _ESTIMATOR_DEFAULTS.weak_std,
                   'a direction the data fix worse than this (N) is weakly observable',
                   1e-4, 1e3),

@@ -18,7 +18,9 @@ PSS calibration: DAQ voltage -> resistance -> strain -> length (the paper's Fig.
 The file may also hold, per sensor, the ``length_noise`` (m) the calibration fit left, and
 the tip-load estimator's tare (``pss_calibration.tare``): the length offsets (m) per sensor,
 measured minus predicted while the tip was unloaded, with the rod command and the stamp they
-were taken at. The sensor node uses neither.
+were taken at, and the body-modulus scales per module the estimator learned
+(``pss_calibration.modulus``: its self-calibration, the prior of its next start). The sensor
+node uses none of them.
 """
 
 from __future__ import annotations
@@ -51,6 +53,7 @@ class Calibration:
     gain: np.ndarray
     offset: np.ndarray
     tare: dict[str, float] = field(default_factory=dict)   # sensor -> length offset (m)
+    modulus: dict[str, float] = field(default_factory=dict)    # module -> modulus scale
     length_noise: np.ndarray | None = None   # m per channel, the fit's residual; NaN: none
 
     @property
@@ -134,7 +137,7 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
         if rows[-1][2] == 0.0:
             raise ConfigError(f'pss_calibration.sensors.{name}.gain: must be nonzero')
     rest_length, rest_resistance, gain, offset, noise = (np.array(col) for col in zip(*rows))
-    tare = _tare(top)
+    tare, modulus = _tare(top), _modulus(top)
     divider = kind == 'voltage_divider'
     return Calibration(
         names=tuple(names),
@@ -153,6 +156,7 @@ def load_calibration(path: str | Path | None = None) -> Calibration:
         gain=gain,
         offset=offset,
         tare=tare,
+        modulus=modulus,
         length_noise=noise,
     )
 
@@ -168,6 +172,32 @@ def _tare(top: Reader) -> dict[str, float]:
     if not isinstance(offsets.data, dict):
         raise ConfigError('pss_calibration.tare.offsets: expected a mapping sensor: offset (m)')
     return {str(name): offsets.number(name, -TARE_LIMIT, TARE_LIMIT) for name in offsets.data}
+
+
+MODULUS_LIMITS = (0.1, 10.0)     # a recorded modulus scale outside is not a correction
+
+
+def _modulus(top: Reader) -> dict[str, float]:
+    """Read ``pss_calibration.modulus.scales`` (module -> scale); empty without one."""
+    if top.get('modulus', None) is None:
+        return {}
+    scales = top.child('modulus').child('scales')
+    return {str(name): scales.number(name, *MODULUS_LIMITS) for name in scales.data}
+
+
+def modulus_scales(path: str | Path, modules: tuple[str, ...]) -> np.ndarray:
+    """Return the modulus scales file ``path`` records, in ``modules`` order; 1 where none."""
+    if not path:
+        return np.ones(len(modules))
+    try:
+        recorded = load_calibration(path).modulus
+    except ConfigError as err:
+        raise ConfigError(f'calibration: {err}') from err
+    unknown = sorted(set(recorded) - set(modules))
+    if unknown:
+        raise ConfigError(f'calibration: {path}: modulus scale of {unknown[0]}, not a module '
+                          f'of the robot ({", ".join(modules)})')
+    return np.array([recorded.get(name, 1.0) for name in modules])
 
 
 def tare_offsets(path: str | Path, names: list[str]) -> np.ndarray:
@@ -205,13 +235,29 @@ def record_tare(path: str | Path, offsets: dict[str, float], rod_lengths, stamp_
     ``stamp_ns`` the stamp of the measurement they come from. The file's leading comment
     lines are kept; ConfigError if it cannot be read, OSError if it cannot be written.
     """
+    _record(path, 'tare', {'stamp_ns': int(stamp_ns),
+                           'rod_lengths': [float(v) for v in rod_lengths],
+                           'offsets': {name: float(v) for name, v in offsets.items()}})
+
+
+def record_modulus(path: str | Path, scales: dict[str, float], estimates: int,
+                   stamp_ns: int) -> None:
+    """
+    Write the modulus scales per module into the calibration file ``path``, as ``record_tare``.
+
+    ``estimates``: how many estimates they were learned from; ``stamp_ns``: the last one's.
+    """
+    _record(path, 'modulus', {'stamp_ns': int(stamp_ns), 'estimates': int(estimates),
+                              'scales': {name: float(v) for name, v in scales.items()}})
+
+
+def _record(path: str | Path, key: str, value: dict) -> None:
+    """Set ``pss_calibration.<key>`` in a valid calibration file, atomically, header kept."""
     path = Path(path)
-    load_calibration(path)                      # only a valid calibration gets a tare
+    load_calibration(path)                      # only a valid calibration is written into
     text = path.read_text()
     data = read_yaml(path)
-    data['pss_calibration']['tare'] = {
-        'stamp_ns': int(stamp_ns), 'rod_lengths': [float(v) for v in rod_lengths],
-        'offsets': {name: float(v) for name, v in offsets.items()}}
+    data['pss_calibration'][key] = value
     header = ''.join(f'{line}\n' for line in takewhile(lambda line: line.startswith('#'),
                                                        text.splitlines()))
     handle, scratch = tempfile.mkstemp(prefix=f'.{path.name}.', dir=path.parent)

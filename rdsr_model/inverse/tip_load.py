@@ -52,6 +52,7 @@ is observable where the data at least halve its prior's spread (``MODULUS_RESOLV
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -72,6 +73,7 @@ CONVERGED = 'converged'
 LINE_SEARCH_TRIALS = 8
 PLAUSIBLE_MISFIT = 3.0    # rms of the whitened residual beyond which a fit does not explain
 #                           its data: another equilibrium, or a model or calibration that is off
+CONSISTENCY_LEVEL = 1e-3  # a fit whose chi-square noise exceeds this rarely is inconsistent
 CHORD_STEPS = 16            # chord steps a warm solve may take before the solver takes over
 CHORD_CONTRACTION = 0.5     # each must shrink the scaled residual by this factor at least,
 CHORD_FIRST = 0.9           # the first (the tangent predictor, where r is most nonlinear) this
@@ -145,6 +147,11 @@ class TipLoadEstimate:
     solve_time_s: float
     result: StaticResult | None = field(default=None, repr=False)   # the shape, when converged
     misfit: float = math.nan         # rms of the whitened data residual: about 1 when it fits
+    # The consistency check: chi-square of the whitened data and prior residuals over its
+    # degrees of freedom (data and prior rows less unknowns): about 1 when the model fits,
+    # and whether noise alone would exceed it with probability CONSISTENCY_LEVEL at least.
+    normalised_misfit: float = math.nan
+    consistent: bool = False
     # d(tip position (m), rotation vector (rad)) / d(fx .. mz, e), base axes, 6 x (6 + soft
     # links estimated) (columns of what is not estimated: 0), from the fit's dx/dz; None unless
     # converged.
@@ -157,7 +164,7 @@ class TipLoadEstimate:
 
     @property
     def plausible(self) -> bool:
-        """Tell whether the data fit as their noise says they should (misfit within bounds)."""
+        """Tell whether the fit explains its data at all (misfit within bounds): its branch."""
         return self.misfit <= PLAUSIBLE_MISFIT
 
     @property
@@ -350,11 +357,16 @@ class TipLoadEstimator:
         n_sensors = data['sensors'].size
         fitted = residual[:n_sensors] * data['sigma']
         misfit = float(np.sqrt(np.mean(residual**2)))
+        target = self._system(z, rows, residual, data)[1]
+        freedom = max(1, target.size - z.size)
+        normalised = float(target @ target) / freedom
         return TipLoadEstimate(
             converged=True, reason=CONVERGED, wrench=wrench, covariance=joint[:6, :6],
             observability=self._observability(rows, joint, moduli), iterations=iteration,
             sensor_residual_rms=float(np.sqrt(np.mean(fitted**2))),
             solve_time_s=time.perf_counter() - started, result=result, misfit=misfit,
+            normalised_misfit=normalised,
+            consistent=normalised <= _consistency_limit(freedom),
             tip_sensitivity=sensitivity, modulus_scale=self.problem.modulus_scale.copy(),
             modulus_covariance=joint[6:, 6:], joint_covariance=joint)
 
@@ -620,3 +632,10 @@ class TipLoadEstimator:
                                         np.full(len(self.modulus_names), np.nan)),
             iterations=iterations, sensor_residual_rms=math.nan,
             solve_time_s=time.perf_counter() - started)
+
+
+@functools.lru_cache(maxsize=256)
+def _consistency_limit(freedom: int) -> float:
+    """Return the normalised chi-square noise exceeds with probability CONSISTENCY_LEVEL."""
+    from scipy.stats import chi2
+    return float(chi2.isf(CONSISTENCY_LEVEL, freedom)) / freedom
