@@ -38,7 +38,10 @@ takes its sensitivities from the last estimate's factorisation instead (a quasi-
 no J); the estimate's own are exact, and its state is polished to the solver's tolerance.
 A line-search trial is solved without J; when the step was short (``LAST_STEP`` tolerances)
 and the next step its rows give is within the tolerance, the trial is the estimate: solved at
-the reported wrench, its covariance from the rows one short step back.
+the reported wrench, its covariance from the rows one short step back. Along a stream, an
+estimate first tracks the last one: one step on the statics and the fit together from the last
+solution, its factorisation and its dx/dz, then one on exact rows (``_track``): about one
+Jacobian and a few residuals an estimate.
 
 With A the whitened sensitivities stacked on the prior's, the covariance of z is (A^T A)^-1;
 the tip pose's follows to first order from the same dx/dz (``TipLoadEstimate.tip_covariance``).
@@ -78,6 +81,8 @@ CHORD_STEPS = 16            # chord steps a warm solve may take before the solve
 CHORD_CONTRACTION = 0.5     # each must shrink the scaled residual by this factor at least,
 CHORD_FIRST = 0.9           # the first (the tangent predictor, where r is most nonlinear) this
 LAST_STEP = 10.0            # a step this many tolerances long may end the fit unrelinearised
+TRACK_STEP = 100.0          # the second step of a tracked estimate may be this long (1 std at
+#                             the default relative_tolerance) on the rows of the first
 FIT_TOLERANCE = 1e-7        # scaled residual of the fit's own solves; the estimate is then
 #                             polished to the solver's tolerance (1e-7 moves a sensor ~1e-9 m)
 MODULUS_MAX_STEP = 0.1      # largest change of a modulus scale's logarithm on one step
@@ -161,6 +166,7 @@ class TipLoadEstimate:
     # of (fx .. mz, e), the wrench block ``covariance``
     modulus_covariance: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)))
     joint_covariance: np.ndarray | None = field(default=None, repr=False)
+    state_sensitivity: np.ndarray | None = field(default=None, repr=False)  # dx/dz of the rows
 
     @property
     def plausible(self) -> bool:
@@ -249,7 +255,9 @@ class TipLoadEstimator:
             return self._cold(lengths, data, started)
         warm = np.r_[previous.wrench[index] / self.unit[index],
                      np.log(previous.modulus_scale[:self.moduli])]
-        first = self._fit(lengths, data, warm, previous.result, started)
+        first = self._track(lengths, data, previous, warm, started)
+        if first is None:
+            first = self._fit(lengths, data, warm, previous.result, started)
         if first.converged and first.plausible:
             return first
         # From the last estimate the statics can land on another equilibrium (a load far
@@ -265,7 +273,8 @@ class TipLoadEstimator:
 
         With moduli to estimate, the load first, the moduli at their prior, then both from
         there: load and stiffness trade off (a deflection scales as f / E), and Gauss-Newton
-        on both from no load wanders.
+        on both from no load wanders. Where both do not converge (data far from any shape of
+        the model), the load's fit is the answer, its reason saying the moduli stayed.
         """
         if not data['moduli']:
             return self._fit(lengths, data, data['prior_mean'], None, started)
@@ -275,12 +284,17 @@ class TipLoadEstimator:
             return load
         index = self.options.index
         z = np.r_[load.wrench[index] / self.unit[index], data['prior_mean'][self.loads:]]
-        return self._fit(lengths, data, z, load.result, started)
+        both = self._fit(lengths, data, z, load.result, started)
+        if both.converged:
+            return both
+        return replace(load, reason=f'{CONVERGED}, the moduli at their prior ({both.reason} '
+                                    'with them estimated)',
+                       solve_time_s=time.perf_counter() - started)
 
     def _fit(self, lengths, data: dict, z: np.ndarray, last: StaticResult | None,
              started: float) -> TipLoadEstimate:
         """Fit from the load z (scaled unknowns) and the statics state ``last`` (None: cold)."""
-        opts, index = self.options, self.options.index
+        opts = self.options
         # Warm, the first rows come from the last solution's factorisation (a quasi-Newton
         # step: no Jacobian); every later one, and the estimate's, from J at the state.
         exact = last is None
@@ -333,13 +347,96 @@ class TipLoadEstimator:
             if linear[0] is None:
                 return self._failed(f'statics failed at the estimate: {linear[2]}', iteration,
                                     started)
+        return self._finish(z, linear, lengths, data, iteration, started)
+
+    def _track(self, lengths, data: dict, previous: TipLoadEstimate, z: np.ndarray,
+               started: float) -> TipLoadEstimate | None:
+        """
+        One Gauss-Newton step on the statics and the fit together, from the last estimate.
+
+        Linearised at the last solution x0 (load z, its factorisation of J and its dx/dz): for
+        the new command the state is x0 - J^-1 (r(x0) + R dz) = x_l + (dx/dz) dz, x_l the
+        chord step of the command, so the data are predicted linear in dz: one least-squares
+        step, the statics solved there by chord steps from the predicted state, J once at the
+        solution for exact rows. The step they give next, if short (``TRACK_STEP`` tolerances),
+        is taken on them and solved by chord steps; if the one after is within the tolerance,
+        that is the estimate, its spreads from the rows one step back where that step was
+        short (``LAST_STEP``: a few residuals and one Jacobian in all), else from J there. Else
+        the fit goes on from there. None where there is nothing to track from or the chord
+        steps do not converge.
+        """
+        p, n, result = self.problem, self.problem.dof, previous.result
+        warm, dx = result.warm_start, previous.state_sensitivity
+        if warm is None or warm.problem is not p or dx is None or dx.shape[1] != z.size:
+            return None
+        self._set_load(z, data)
+        with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+            moved = warm.x + newton_step(p, warm.factor, p.residual(warm.x, lengths))
+        predicted, ds_dq = self.model.sensor_paths.lengths_and_jacobian(moved[:n])[:2]
+        used, sigma = data['used'], data['sigma']
+        rows = [ds_dq[used] @ dx[:n] / sigma[:, None]]
+        residual = [(predicted[used] - data['sensors']) / sigma]
+        if data['rod_forces'] is not None:
+            rows.append(dx[n:] / self.options.rod_force_noise)
+            residual.append((moved[n:] - data['rod_forces']) / self.options.rod_force_noise)
+        design, target = self._system(z, np.vstack(rows), np.concatenate(residual), data)
+        step = np.linalg.lstsq(design, -target, rcond=None)[0]
+        step /= max(1.0, np.max(np.abs(step) / data['max_step']))
+        z = z + step
+        self._set_load(z, data)
+        newton, tolerance = Newton(p, self.solver.options), self.solver.options.tolerance
+        with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+            run = self._chord(newton, replace(warm, x=moved + dx @ step), lengths,
+                              max(tolerance, FIT_TOLERANCE))
+        if run is None:
+            return None
+        factor = factorise(p, p.evaluate(run.x, lengths)[1])
+        if factor is None:
+            return None
+        newton.jacobians += 1
+        solved = self.solver._result(newton, run._replace(factor=factor), lengths, 0,
+                                     time.perf_counter() - started, warm)
+        linear = self._measure(solved, data, True)
+        design, _, following, small = self._gauss_newton(z, linear, data)
+        if np.all(np.abs(following) <= small):
+            return self._finish(z, linear, lengths, data, 1, started)
+        if np.any(np.abs(following) > TRACK_STEP * small):
+            return self._fit(lengths, data, z, solved, started)
+        # dx/dz at the solution: the next state is predicted to first order, as above.
+        self._set_load(z + following, data)
+        with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+            run = self._chord(Newton(p, self.solver.options),
+                              replace(solved.warm_start, x=solved.x + linear[3] @ following),
+                              lengths, tolerance)
+        if run is None:
+            return self._fit(lengths, data, z, solved, started)
+        z = z + following
+        solved = self.solver._result(newton, run._replace(factor=factor), lengths, 0,
+                                     time.perf_counter() - started, warm)
+        residual = self._measure(solved, data, False)[2]
+        after = np.linalg.lstsq(design, -self._system(z, linear[1], residual, data)[1],
+                                rcond=None)[0]
+        if not np.all(np.abs(after) <= small):
+            return self._fit(lengths, data, z, solved, started)
+        if np.all(np.abs(following) <= LAST_STEP * small):
+            return self._finish(z, (solved, linear[1], residual, linear[3]), lengths, data, 2,
+                                started)
+        linear = self._linearise_solved(solved, lengths, data)      # rows one std back: 5 % off
+        if linear[0] is None:
+            return self._fit(lengths, data, z, solved, started)
+        return self._finish(z, linear, lengths, data, 2, started)
+
+    def _finish(self, z: np.ndarray, linear: tuple, lengths, data: dict, iteration: int,
+                started: float) -> TipLoadEstimate:
+        """Return the estimate at z, its statics polished, its spreads from the rows."""
+        index = self.options.index
         result, rows, residual, dx = linear
         result = self._polished(result, z, lengths, data)
         if not result.converged:
             return self._failed(f'statics failed at the estimate: {result.reason}', iteration,
                                 started)
         residual = self._measure(result, data, False)[2]
-        design = self._system(z, rows, residual, data)[0]
+        design, target = self._system(z, rows, residual, data)
         # The joint covariance over (fx .. mz, e): w = unit * z, e as it is.
         moduli = data['moduli']
         scale = np.r_[self.unit[index], np.ones(moduli)]
@@ -357,7 +454,6 @@ class TipLoadEstimator:
         n_sensors = data['sensors'].size
         fitted = residual[:n_sensors] * data['sigma']
         misfit = float(np.sqrt(np.mean(residual**2)))
-        target = self._system(z, rows, residual, data)[1]
         freedom = max(1, target.size - z.size)
         normalised = float(target @ target) / freedom
         return TipLoadEstimate(
@@ -368,7 +464,7 @@ class TipLoadEstimator:
             normalised_misfit=normalised,
             consistent=normalised <= _consistency_limit(freedom),
             tip_sensitivity=sensitivity, modulus_scale=self.problem.modulus_scale.copy(),
-            modulus_covariance=joint[6:, 6:], joint_covariance=joint)
+            modulus_covariance=joint[6:, 6:], joint_covariance=joint, state_sensitivity=dx)
 
     def tare(self, lengths, measured, modulus_prior=None) -> np.ndarray:
         """
