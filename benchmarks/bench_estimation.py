@@ -20,13 +20,15 @@ step every rod changes by up to 1 mm and every force component by up to 0.02 N (
 walks). The truth is solved with FULL strains; the measured sensor lengths are its lengths
 plus 0.1 mm of Gaussian noise. Estimators of (fx, fy, fz) on the paper, medium (LADDER[2]) and
 full strains each warm-start from their own last estimate; the first estimate (cold) is not
-timed.
+timed. ``now`` is today's estimator at its defaults (each module's modulus estimated with the
+load), ``now, moduli exact`` the same with ``modulus_std`` 0.
 
-Before / after: the estimator as it was at ``--before`` (a git revision, default the commit
-this work started from) is loaded from git in the same process, its ``tip_load_estimation``,
-``solver`` and ``statics`` modules next to the current ones (both on the current compiled
-kernels), and both run on the same data, step by step in turn, so the ratio is of medians of
-this run. Without git (or with ``--before ''``) only the current estimator runs.
+Before / now: the package as it was at ``--before`` (a git revision, default the commit before
+the estimator learned the modulus) is extracted from git and imported beside today's as
+``rdsr_model_before``, with its own description, model, solver and kernels (compiled on first
+use: the first run takes a minute longer); every estimator runs on the same data, step by step
+in turn, so the ratio is of medians of this run. Without git (or with ``--before ''``) only
+today's run.
 
 Run on one core: ``taskset -c 0 python benchmarks/bench_estimation.py``.
 """
@@ -39,25 +41,28 @@ for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
     os.environ.setdefault(_var, '1')
 
 import argparse  # noqa: E402
-import importlib.util  # noqa: E402
+import importlib  # noqa: E402
+import io  # noqa: E402
 import pathlib  # noqa: E402
 import subprocess  # noqa: E402
 import sys  # noqa: E402
+import tarfile  # noqa: E402
+import tempfile  # noqa: E402
+from types import SimpleNamespace  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-import rdsr_model.gvs  # noqa: E402
 from rdsr_model.gvs.description import load_description  # noqa: E402
 from rdsr_model.gvs.model import RobotModel  # noqa: E402
 from rdsr_model.gvs.sampling import sensor_lengths  # noqa: E402
 from rdsr_model.gvs.scene import Scene  # noqa: E402
 from rdsr_model.gvs.solver import StaticsSolver  # noqa: E402
 from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
-from rdsr_model.gvs.strain_presets import FULL, LADDER, PAPER  # noqa: E402
-from rdsr_model.inverse.tip_load import TipLoadEstimator  # noqa: E402
+from rdsr_model.gvs.strain_presets import FULL  # noqa: E402
+from rdsr_model.inverse.tip_load import EstimatorOptions, TipLoadEstimator  # noqa: E402
 from rdsr_model.resources import config_path  # noqa: E402
 
-BEFORE = '3d3b78d'          # the commit the estimator speed-up started from
+BEFORE = 'b149580'          # the commit before the estimator learned the modulus
 HANGING = (9.81, 0.0, 0.0)
 START = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
 START_FORCE = np.array([0.3, 0.5, -0.4])
@@ -65,56 +70,48 @@ ROD_STEP = 1e-3             # m per rod per step, at most
 FORCE_STEP = 0.02           # N per component per step, at most
 NOISE = 1e-4                # m, sensor noise
 ROOT = pathlib.Path(__file__).resolve().parent.parent
+STRAINS = ('paper', 'medium', 'full')
 
 
-BEFORE_MODULES = ('statics', 'solver', 'tip_load_estimation')     # in import order
+def package(name: str, estimator, **options) -> SimpleNamespace:
+    """Return what a run needs of one package: its loader, model, presets and estimator."""
+    root = importlib.import_module(name)
+    presets = importlib.import_module(f'{name}.gvs.strain_presets')
+    rungs = {rung.name: rung for rung in presets.LADDER}
+
+    def make(strains: str):
+        model = root.RobotModel(rungs[strains].apply(root.load_description(
+            config_path('rdsr_two_module.yaml'))))
+        return estimator(model, HANGING, **options)
+
+    return SimpleNamespace(make=make)
 
 
-def load_before(revision: str):
+def load_before(revision: str) -> SimpleNamespace | None:
     """
-    Return the TipLoadEstimator class of ``revision``, or None without git.
+    Return the package of ``revision`` imported as ``rdsr_model_before``, or None without git.
 
-    Its ``statics``, ``solver`` and ``tip_load_estimation`` modules are read with ``git show``
-    and loaded as modules of the package (``rdsr_model.gvs._before_*``), each importing the
-    others' old versions; every other module is the current one (the compiled kernels too, so
-    the old estimator runs on today's kernels: the ratio is of the estimator and solver alone).
-    """
-    sources = {}
-    for name in BEFORE_MODULES:
-        try:
-            sources[name] = subprocess.run(
-                ['git', '-C', str(ROOT), 'show', f'{revision}:rdsr_model/gvs/{name}.py'],
-                check=True, capture_output=True, text=True).stdout
-        except (OSError, subprocess.CalledProcessError):
-            return None
-    for name in BEFORE_MODULES:
-        for other in BEFORE_MODULES:
-            sources[name] = sources[name].replace(f'from .{other} import',
-                                                  f'from ._before_{other} import')
-    for name in BEFORE_MODULES:
-        full = f'rdsr_model.gvs._before_{name}'
-        spec = importlib.util.spec_from_loader(full, loader=None)
-        module = importlib.util.module_from_spec(spec)
-        module.__package__ = 'rdsr_model.gvs'
-        module.__file__ = str(pathlib.Path(rdsr_model.gvs.__file__).parent / f'_before_{name}.py')
-        sys.modules[full] = module
-        exec(compile(sources[name], f'{revision}:{name}.py', 'exec'), module.__dict__)
-    return sys.modules['rdsr_model.gvs._before_tip_load_estimation'].TipLoadEstimator
-
-
-def runs_here(cls, description, lengths, data) -> bool:
-    """
-    Tell whether an older estimator class runs on today's kernels (one estimate on paper).
-
-    Its modules call the compiled kernels with their own argument lists, which change when a
-    kernel does (the compiled Jacobian's came with its layout's ``strain_of``).
+    ``git archive`` of its ``rdsr_model`` into a scratch folder; its modules import one another
+    relatively, so the copy runs on its own solver and kernels. Revisions before the move of
+    the estimator to ``inverse/`` (37aac5c) had it in ``gvs/tip_load_estimation``.
     """
     try:
-        cls(RobotModel(PAPER.apply(description)), HANGING).estimate(lengths, data)
-    except (TypeError, ValueError) as err:
-        print(f'(the older estimator failed: {err})')
-        return False
-    return True
+        archive = subprocess.run(['git', '-C', str(ROOT), 'archive', revision, 'rdsr_model'],
+                                 check=True, capture_output=True).stdout
+    except (OSError, subprocess.CalledProcessError):
+        return None
+    scratch = pathlib.Path(tempfile.mkdtemp(prefix='rdsr_before_'))
+    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
+        tar.extractall(scratch)     # our own repository's files
+    (scratch / 'rdsr_model').rename(scratch / 'rdsr_model_before')
+    sys.path.insert(0, str(scratch))
+    for where in ('inverse.tip_load', 'gvs.tip_load_estimation'):
+        try:
+            module = importlib.import_module(f'rdsr_model_before.{where}')
+        except ImportError:
+            continue
+        return package('rdsr_model_before', module.TipLoadEstimator)
+    return None
 
 
 def streams(steps: int, seed: int):
@@ -142,15 +139,14 @@ def measurements(description, rods, forces, seed: int) -> np.ndarray:
     return clean + NOISE * rng.standard_normal(clean.shape)
 
 
-def run(description, classes: dict, rods, forces, measured) -> dict:
-    """Estimate along the streams with each class on each strain set, in turn at each step."""
+def run(packages: dict, rods, forces, measured) -> dict:
+    """Estimate along the streams with each package on each strain set, in turn at each step."""
     rows = {}
-    for strains in (PAPER, LADDER[2], FULL):
-        model = RobotModel(strains.apply(description))
-        estimators = {name: cls(model, HANGING) for name, cls in classes.items()}
-        previous = {name: None for name in classes}
+    for strains in STRAINS:
+        estimators = {name: pkg.make(strains) for name, pkg in packages.items()}
+        previous = {name: None for name in packages}
         record = {name: dict(times=[], iterations=[], errors=[], wrench=[], std=[], failed=0)
-                  for name in classes}
+                  for name in packages}
         for step, (lengths, force, data) in enumerate(zip(rods, forces, measured)):
             for name, estimator in estimators.items():
                 estimate = estimator.estimate(lengths, data, previous=previous[name])
@@ -166,7 +162,7 @@ def run(description, classes: dict, rods, forces, measured) -> dict:
                 record[name]['errors'].append(estimate.wrench[:3] - force)
                 record[name]['wrench'].append(estimate.wrench[:3])
                 record[name]['std'].append(np.sqrt(np.diag(estimate.covariance)[:3]))
-        rows[strains.name] = (model.dof, record)
+        rows[strains] = (estimators['now'].model.dof, record)
     return rows
 
 
@@ -185,8 +181,8 @@ def report(rows: dict, steps: int) -> None:
             t = 1e3 * np.array(r['times'])
             rmse = np.sqrt(np.mean(np.array(r['errors'])**2, axis=0))
             ratio = apart = ''
-            if name == 'now' and 'before' in medians:
-                ratio = f'{medians["before"] / medians["now"]:.2f}x'
+            if name != 'before' and 'before' in medians:
+                ratio = f'{medians["before"] / medians[name]:.2f}x'
                 if len(r['wrench']) == len(record['before']['wrench']):
                     apart = np.abs(np.array(r['wrench']) - record['before']['wrench'])
                     apart = f'{np.max(apart / np.array(r["std"])):.4f}'
@@ -204,19 +200,17 @@ def main() -> None:
                         help="git revision to compare with ('': none)")
     args = parser.parse_args()
     description = load_description(config_path('rdsr_two_module.yaml'))
-    classes = {'now': TipLoadEstimator}
     rods, forces = streams(args.steps, args.seed)
     measured = measurements(description, rods, forces, args.seed)
+    packages = {'now': package('rdsr_model', TipLoadEstimator),
+                'now, moduli exact': package('rdsr_model', TipLoadEstimator,
+                                             options=EstimatorOptions(modulus_std=0.0))}
     before = load_before(args.before) if args.before else None
-    if before is not None and not runs_here(before, description, rods[0], measured[0]):
-        print(f'(git revision {args.before} does not run on today\'s kernels: no before / now '
-              'ratio)')
-    elif before is not None:
-        classes = {'before': before, 'now': TipLoadEstimator}
+    if before is not None:
+        packages = {'before': before, **packages}
     elif args.before:
-        print(f'(git revision {args.before} not readable, or newer than the move of the '
-              'estimator to inverse/ at 37aac5c: no before / now ratio)')
-    report(run(description, classes, rods, forces, measured), args.steps)
+        print(f'(git revision {args.before} not readable: no before / now ratio)')
+    report(run(packages, rods, forces, measured), args.steps)
 
 
 if __name__ == '__main__':

@@ -276,3 +276,27 @@ def test_a_bad_modulus_scale_names_the_field(two_module, scale):
     with pytest.raises(ValueError, match=r'modulus_scale: expected 2 values in \(0, inf\)'):
         problem.set_modulus_scale(scale)
     assert np.array_equal(problem.modulus_scale, [1.0, 1.0])
+
+
+def test_a_contact_force_is_a_point_wrench_and_its_rate_the_derivative(two_module):
+    """set_contact_force solves as the scene's point force would; its rate by differences."""
+    rods = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
+    force = np.array([0.2, -0.4, 0.3])
+    scene = Scene(gravity=[9.81, 0, 0])
+    problem = StaticsProblem(two_module, scene, contact=('module_2', 0.07))
+    problem.set_contact_force(force)
+    reference = StaticsProblem(two_module, scene.with_changes(
+        point_wrenches=(PointWrench('module_2', 0.07, np.r_[force, 0, 0, 0]),)))
+    ours, theirs = (StaticsSolver(p).solve(rods).require() for p in (problem, reference))
+    assert np.allclose(ours.x, theirs.x, rtol=0, atol=1e-12)
+
+    def residual(f):
+        problem.set_contact_force(f)
+        return problem.residual(ours.x, rods)
+
+    numeric = central_difference(residual, force, 1e-4)
+    assert np.allclose(problem.contact_force_rate(ours.x), numeric, rtol=1e-7, atol=1e-9)
+    with pytest.raises(ValueError, match='without a contact'):
+        StaticsProblem(two_module, scene).set_contact_force(force)
+    with pytest.raises(ValueError, match=r'contact.position: 0.2 outside \[0, 0.16\] m'):
+        StaticsProblem(two_module, scene, contact=('module_2', 0.2))

@@ -65,10 +65,13 @@ class StaticsProblem:
 
     ``tip_load``: keep a tip load even while the scene's is zero (or absent), so that
     ``set_tip_wrench`` and ``tip_wrench_rate`` work from zero, as a tip-load estimate needs.
-    The compiled kernels work in arrays made once per problem: one thread at a time.
+    ``contact``: (link name, local abscissa in m) of a point force along the body, zero until
+    ``set_contact_force`` (a dead load, base axes), its rate ``contact_force_rate``: a contact
+    estimate's. The compiled kernels work in arrays made once per problem: one thread at a time.
     """
 
-    def __init__(self, model: RobotModel, scene: Scene, tip_load: bool = False):
+    def __init__(self, model: RobotModel, scene: Scene, tip_load: bool = False,
+                 contact: tuple[str, float] | None = None):
         self.model = model
         self.scene = scene
         self.active = np.array(
@@ -98,7 +101,9 @@ class StaticsProblem:
         self.load_version = 0
         self._tip = None  # (index of the tip load among the point loads, 0 dead / 1 follower)
         self._tip_load = tip_load
-        if scene.has_loads or tip_load:
+        self._contact_at = contact
+        self._contact = None        # (index of the contact among the point loads, 0: dead)
+        if scene.has_loads or tip_load or contact is not None:
             self._build_loads()
         arguments = _compiled_arguments(self) if _COMPILED is not None else None
         self._compiled_args, self._jacobian_args = arguments or (None, None)
@@ -141,17 +146,26 @@ class StaticsProblem:
             wrench = scene.tip_wrench if scene.tip_wrench is not None else np.zeros(6)
             add(last, model.links[last].length, _moment_first(wrench), scene.tip_frame == 'base')
         names = [link.name for link in model.links]
+
+        def located(field: str, link: str, position: float) -> int:
+            if link not in names:
+                raise ValueError(
+                    f'{field}.link: {link!r} is not a link; accepted: {", ".join(names)}'
+                )
+            i = names.index(link)
+            if not 0.0 <= position <= model.links[i].length:
+                raise ValueError(
+                    f'{field}.position: {position} outside [0, {model.links[i].length}] m'
+                )
+            return i
+
         for pw in scene.point_wrenches:
-            if pw.link not in names:
-                raise ValueError(
-                    f'point_wrench.link: {pw.link!r} is not a link; accepted: {", ".join(names)}'
-                )
-            i = names.index(pw.link)
-            if not 0.0 <= pw.position <= model.links[i].length:
-                raise ValueError(
-                    f'point_wrench.position: {pw.position} outside [0, {model.links[i].length}] m'
-                )
-            add(i, pw.position, _moment_first(pw.wrench), pw.frame == 'base')
+            add(located('point_wrench', pw.link, pw.position), pw.position,
+                _moment_first(pw.wrench), pw.frame == 'base')
+        if self._contact_at is not None:
+            link, position = self._contact_at
+            self._contact = (len(points), 0)
+            add(located('contact', link, position), position, np.zeros(6), True)
         tree, stations, _ = model.build_tree(points)
         self.tree = tree
         self._stations = stations
@@ -343,8 +357,28 @@ class StaticsProblem:
         """
         if self._tip is None:
             raise ValueError('tip_wrench: this problem was built without a tip load')
-        point, kind = self._tip
-        # The six unit wrenches at the tip station, moment first, as six load cases of one call.
+        return self._unit_rates(*self._tip, x)
+
+    def set_contact_force(self, force) -> None:
+        """Set the contact's force (fx, fy, fz; base axes), as ``set_tip_wrench`` the tip's."""
+        if self._contact is None:
+            raise ValueError('contact: this problem was built without a contact')
+        force = np.asarray(force, dtype=float).reshape(-1)
+        if force.shape != (3,) or not np.all(np.isfinite(force)):
+            raise ValueError(f'contact force: expected 3 finite values in N, got {force}')
+        self._point_loads[0][self._contact[0]] = np.r_[np.zeros(3), force]
+        self._assemble_loads()
+        self.load_version += 1
+
+    def contact_force_rate(self, x: np.ndarray) -> np.ndarray:
+        """Return dr/df (size, 3) for the contact force f (base axes), as ``tip_wrench_rate``."""
+        if self._contact is None:
+            raise ValueError('contact: this problem was built without a contact')
+        return self._unit_rates(*self._contact, x)[:, :3]
+
+    def _unit_rates(self, point: int, kind: int, x: np.ndarray) -> np.ndarray:
+        """Return dr/dw (size, 6) of a wrench at one point load, its six unit wrenches at once."""
+        # The six unit wrenches at the station, moment first, as six load cases of one call.
         cases = np.zeros((2, 6, self.tree.size, 6))
         cases[kind, :, self._stations[point]] = [_moment_first(unit) for unit in np.eye(6)]
         rate = np.zeros((self.size, 6))

@@ -157,6 +157,7 @@ class TipLoadEstimate:
     # and whether noise alone would exceed it with probability CONSISTENCY_LEVEL at least.
     normalised_misfit: float = math.nan
     consistent: bool = False
+    chi_square: float = math.nan     # of the whitened data and prior residuals
     # d(tip position (m), rotation vector (rad)) / d(fx .. mz, e), base axes, 6 x (6 + soft
     # links estimated) (columns of what is not estimated: 0), from the fit's dx/dz; None unless
     # converged.
@@ -192,15 +193,25 @@ class TipLoadEstimate:
 
 
 class TipLoadEstimator:
-    """Estimates the tip wrench of one robot, in 'base' or 'tip' axes, warm from the last."""
+    """
+    Estimates the tip wrench of one robot, in 'base' or 'tip' axes, warm from the last.
+
+    ``contact``: (link name, local abscissa in m): the force of a point contact there
+    instead (base axes; force unknowns only), as ``inverse/contact.py`` fits at each place.
+    """
 
     def __init__(self, model: RobotModel, gravity=(0.0, 0.0, 0.0), frame: str = 'base',
                  solver_options: SolverOptions | None = None,
-                 options: EstimatorOptions | None = None):
+                 options: EstimatorOptions | None = None,
+                 contact: tuple[str, float] | None = None):
         if model.sensor_paths is None:
             raise ValueError(f'{model.description.name}: no sensors to estimate a load from')
         self.model = model
         self.options = options or EstimatorOptions()
+        self.contact = contact
+        if contact is not None and (frame != 'base' or np.any(self.options.index >= 3)):
+            raise ValueError(f'contact: a force in base axes; unknowns {self.options.unknowns} '
+                             f'and frame {frame!r} given')
         noise = np.asarray(self.options.sensor_noise, dtype=float).reshape(-1)
         n = len(model.sensors)
         if noise.size not in (1, n):
@@ -208,7 +219,7 @@ class TipLoadEstimator:
                              f'sensor ({n})')
         self.sensor_noise = np.broadcast_to(noise, (n,))     # m, per sensor
         self.problem = StaticsProblem(model, Scene(gravity=gravity, tip_frame=frame),
-                                      tip_load=True)
+                                      tip_load=contact is None, contact=contact)
         self.solver = StaticsSolver(self.problem, solver_options)
         self.kinematics = TipKinematics(model)
         self.unit = np.array([1.0, 1.0, 1.0] + [model.total_length] * 3)  # w = unit * z
@@ -226,7 +237,8 @@ class TipLoadEstimator:
         """
         scene = self.problem.scene
         untimed = TipLoadEstimator(self.model, scene.gravity, scene.tip_frame,
-                                   replace(self.solver.options, time_budget=0.0), self.options)
+                                   replace(self.solver.options, time_budget=0.0), self.options,
+                                   self.contact)
         lengths = self.problem.rest_lengths * 1.002
         near_rest = untimed.solver.solve(lengths)
         if not near_rest.converged:
@@ -455,13 +467,14 @@ class TipLoadEstimator:
         fitted = residual[:n_sensors] * data['sigma']
         misfit = float(np.sqrt(np.mean(residual**2)))
         freedom = max(1, target.size - z.size)
-        normalised = float(target @ target) / freedom
+        chi_square = float(target @ target)
+        normalised = chi_square / freedom
         return TipLoadEstimate(
             converged=True, reason=CONVERGED, wrench=wrench, covariance=joint[:6, :6],
             observability=self._observability(rows, joint, moduli), iterations=iteration,
             sensor_residual_rms=float(np.sqrt(np.mean(fitted**2))),
             solve_time_s=time.perf_counter() - started, result=result, misfit=misfit,
-            normalised_misfit=normalised,
+            normalised_misfit=normalised, chi_square=chi_square,
             consistent=normalised <= _consistency_limit(freedom),
             tip_sensitivity=sensitivity, modulus_scale=self.problem.modulus_scale.copy(),
             modulus_covariance=joint[6:, 6:], joint_covariance=joint, state_sensitivity=dx)
@@ -472,7 +485,7 @@ class TipLoadEstimator:
 
         The prediction is at the ``modulus_prior`` scales (default 1), as ``estimate``'s.
         """
-        self.problem.set_tip_wrench(np.zeros(6))
+        self._apply(np.zeros(6))
         self.problem.set_modulus_scale(self._modulus_prior(modulus_prior))
         result = self.solver.solve(lengths).require()
         return np.asarray(measured, dtype=float) - sensor_lengths(self.model, result.q)
@@ -542,11 +555,18 @@ class TipLoadEstimator:
         wrench = np.zeros(6)
         index = self.options.index
         wrench[index] = self.unit[index] * z[:self.loads]
-        self.problem.set_tip_wrench(wrench)
+        self._apply(wrench)
         log_scale = np.r_[z[self.loads:], data['log_prior'][data['moduli']:]]
         scale = np.exp(log_scale)
         if not np.array_equal(scale, self.problem.modulus_scale):
             self.problem.set_modulus_scale(scale)
+
+    def _apply(self, wrench: np.ndarray) -> None:
+        """Set the estimated load: the tip wrench, or the contact's force."""
+        if self.contact is None:
+            self.problem.set_tip_wrench(wrench)
+        else:
+            self.problem.set_contact_force(wrench[:3])
 
     def _linearise_solved(self, result: StaticResult, lengths, data: dict):
         """Return ``_linearise`` of a result solved at the load set, J refactored at its x."""
@@ -574,7 +594,8 @@ class TipLoadEstimator:
         if not rows:
             return result, None, np.concatenate(residual), None
         factor = result.warm_start.factor       # of R J C at x (``_solve``)
-        rate = p.tip_wrench_rate(x)[:, index] * self.unit[index]       # dr/dz
+        rate = (p.tip_wrench_rate(x) if self.contact is None else p.contact_force_rate(x))[
+            :, index] * self.unit[index]                                   # dr/dz
         if data['moduli']:              # dr/de = s dr/ds
             rate = np.hstack([rate, p.modulus_rate(x) * p.modulus_scale])
         # dx/dz = -J^-1 dr/dz, solved as (R J C) y = R dr/dz, dx = -C y (the solver's scaling).
