@@ -270,6 +270,30 @@ def test_estimate_gives_the_load_back_as_strict_json(tmp_path):
     assert report['std']['fx'] > 0 and report['std']['mz'] > 0
 
 
+def test_estimate_contact_finds_a_tip_load_at_the_tip():
+    """--contact: a load at the tip, placed there (the last candidate), its force given back."""
+    sensors, forces = measured_sensors([0.5, 1.2, -0.8, 0, 0, 0])
+    text = ','.join(f'{k}={v!r}' for k, v in sensors.items())
+    rods = ','.join(repr(forces[f'rod_{i}']) for i in range(1, 7))
+    out = run('estimate', '--rods', S, '--gravity', '9.81,0,0', '--sensors', text,
+              '--rod-forces', rods, '--contact', '--json')
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    contact = report['contact']
+    assert report['converged'] and contact['arc_length'] == pytest.approx(0.33, abs=0.005)
+    assert contact['force'] == pytest.approx([0.5, 1.2, -0.8], abs=0.02)
+    assert len(contact['candidates']) == len(contact['costs']) == 32
+    costs = [np.inf if c is None else c for c in contact['costs']]     # None: failed there
+    assert np.argmin(costs) == 31 and 'modulus' in report and 'backbone' in report
+    text = run('estimate', '--rods', S, '--gravity', '9.81,0,0', '--sensors', text,
+               '--rod-forces', rods, '--contact').stdout
+    assert 'contact at 330.0 mm along the body' in text, text
+    bad = run('estimate', '--rods', S, '--sensors', 'S1=0.05', '--contact', '--tip-frame', 'tip')
+    assert bad.returncode == 2 and bad.stderr.strip() == (
+        'rdsr_model: error: --contact: a force in base axes; accepted with --estimate force, '
+        '--unknowns of fx, fy, fz and --tip-frame base')
+
+
 def test_estimate_subtracts_the_tare_a_calibration_file_records(tmp_path):
     from rdsr_model.cores.pss_calibration import record_tare
     sensors, _ = measured_sensors([0.0, 0.6, 0.3, 0, 0, 0])

@@ -61,6 +61,8 @@ def test_noise_free_data_give_the_place_and_the_force_back(estimator, link, x, f
     assert abs(estimate.arc_length - place) < 3e-3 and estimate.arc_length_std < 7e-3
     assert estimate.observable == (estimate.arc_length_std <= estimator.place_std)
     assert np.linalg.norm(estimate.force - force) < 0.03 * np.linalg.norm(force)
+    spread = np.sqrt(np.trace(estimate.covariance)) / np.linalg.norm(force)
+    assert estimate.force_observable == (spread <= 0.05) and spread < 0.2   # the rod forces
     backbone = estimator.sampler.poses(result.q)[0][:, :3, 3]
     truth = [np.interp(place, estimator.candidates, backbone[:, k]) for k in range(3)]
     assert np.linalg.norm(estimate.point - truth) < 2e-3

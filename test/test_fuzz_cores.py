@@ -462,7 +462,7 @@ def test_sensor_core_fuzz(factory):
 
 class SolverClock:
     """
-    The statics solver's clock in the budgeted fuzz: each reading 1/1024 s after the last.
+    The solver's and the estimator's clock in the budgeted fuzz: each reading 1/1024 s later.
 
     A wall-clock budget cuts a solve short wherever the machine is at that moment, so two cores
     in the same state given the same input need not give the same answer: no bitwise
@@ -481,6 +481,7 @@ class SolverClock:
         return self.now
 
 
+ESTIMATE_TICKS = 40     # the budgeted estimates' budget, in readings of the shared clock
 ESTIMATOR_CLASSES, ESTIMATOR_WEIGHTS = zip(*[
     ('good_measured', 0.26), ('good_command', 0.04), ('command_jump', 0.04),
     ('infeasible_command', 0.04), ('good_forces', 0.08), ('tare', 0.05), ('far_measured', 0.05),
@@ -523,7 +524,8 @@ def fuzz_estimator_core(monkeypatch, budget, steps, seed):
     Measurements far from any equilibrium (``far_measured``), of another command's shape
     (``lagging_measured``), command jumps, commands without an equilibrium, rod forces of
     another load and tares on a loaded tip make estimates fail or come out implausible.
-    ``budget`` 'budgeted': a budget of 3 readings of ``SolverClock`` cuts solves short.
+    ``budget`` 'budgeted': a budget of 3 readings of ``SolverClock`` cuts solves short, one of
+    ``ESTIMATE_TICKS`` estimates.
     """
     from rdsr_model.cores.estimator_core import EstimatorCore
     from rdsr_model.gvs import solver as solver_module
@@ -534,11 +536,16 @@ def fuzz_estimator_core(monkeypatch, budget, steps, seed):
 
     factory = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
     rng = np.random.default_rng(seed)
-    params = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'solve_time_budget': 0.0}
+    params = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'solve_time_budget': 0.0,
+              'estimate_time_budget': 0.0}
     counts, outcomes = Counter(), Counter()
-    if budget == 'budgeted':
-        monkeypatch.setattr(solver_module, 'time', SolverClock())
+    if budget == 'budgeted':        # the solves' and the estimates' budgets, on one clock
+        from rdsr_model.inverse import tip_load
+        solver_clock = SolverClock()
+        monkeypatch.setattr(solver_module, 'time', solver_clock)
+        monkeypatch.setattr(tip_load, 'time', solver_clock)
         params['solve_time_budget'] = 3 * SolverClock.TICK
+        params['estimate_time_budget'] = ESTIMATE_TICKS * SolverClock.TICK
         solve = StaticsSolver.solve
 
         def counted(solver, *args, **kwargs):
@@ -602,6 +609,7 @@ def fuzz_estimator_core(monkeypatch, budget, steps, seed):
         """
         said = statuses(items)
         outcomes['out of time'] += any(OUT_OF_TIME in message for _, message in said)
+        outcomes['estimate cut short'] += any('of the estimate' in m for _, m in said)
         outcomes['tare not taken'] += any('the tare is not taken' in m for _, m in said)
         if not ok:
             assert [t for t, _, _ in items] == ['/diagnostics'], items
@@ -722,6 +730,7 @@ def fuzz_estimator_core(monkeypatch, budget, steps, seed):
     assert min(outcomes[o] for o in ('failed', 'implausible', 'answered after a failure',
                                      'tare not taken')) >= 2, outcomes
     assert budget == 'unbudgeted' or outcomes['solves cut short'] >= 10, outcomes
+    assert budget == 'unbudgeted' or outcomes['estimate cut short'] >= 1, outcomes
 
 
 def answers_of(items):

@@ -204,7 +204,8 @@ if INNER:
         unlimited = [Parameter('solve_time_budget', value=0.0)]    # a busy CI fails no solve
         model = ModelNode(parameter_overrides=every + unlimited)
         sensor = SensorNode(parameter_overrides=every[1:])
-        estimator = EstimatorNode(parameter_overrides=every[1:] + unlimited)
+        estimator = EstimatorNode(parameter_overrides=every[1:] + unlimited + [
+            Parameter('estimate_time_budget', value=0.0)])
         probe = Probe()
         executor = SingleThreadedExecutor()
         for node in (model, sensor, estimator, probe.node):
@@ -252,7 +253,8 @@ if INNER:
                           and r['tip_wrench/estimated/covariance'] and r['tip_pose/estimated']
                           and r['pss_lengths/residual']), 'no estimate'
         direct = []
-        core = EstimatorCore(factory(), lambda t, m: direct.append((t, m)), {})
+        core = EstimatorCore(factory(), lambda t, m: direct.append((t, m)),
+                             {'solve_time_budget': 0.0, 'estimate_time_budget': 0.0})
         core.on_rod_lengths(command(stamp))
         assert core.on_measured(measured)
         expected = dict(direct)

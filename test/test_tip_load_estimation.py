@@ -322,3 +322,47 @@ def test_a_bad_modulus_prior_names_the_field(medium, prior):
         estimator.estimate(S, np.full(18, 0.05), modulus_prior=prior)
     with pytest.raises(ValueError, match='modulus_std: 2.0; accepted range'):
         EstimatorOptions(modulus_std=2.0)
+
+
+class Clock:
+    """A clock read by the estimator and its solver: each reading one tick after the last."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def perf_counter(self):
+        self.now += 1.0
+        return self.now
+
+
+@pytest.mark.parametrize('ticks, outcome', [(5, 'failed'), (25, 'moduli skipped'),
+                                            (80, 'converged')])
+def test_an_estimate_past_its_time_budget_stops_and_says_what_it_skipped(
+        medium, monkeypatch, ticks, outcome):
+    """
+    On a clock of readings (the whole cold estimate takes 32): bounded, what was left named.
+
+    5: the load's fit stops after its first iteration; 25: the load's fit is done and the
+    moduli's is skipped; 80: the estimate, as without a budget.
+    """
+    from rdsr_model.gvs import solver as solver_module
+    from rdsr_model.inverse import tip_load
+    measured, _ = truth(medium, S, [0.5, 1.2, -0.8, 0, 0, 0])
+    unlimited = TipLoadEstimator(medium, HANGING).estimate(S, measured)
+    clock = Clock()
+    monkeypatch.setattr(solver_module, 'time', clock)
+    monkeypatch.setattr(tip_load, 'time', clock)
+    estimator = TipLoadEstimator(medium, HANGING, options=EstimatorOptions(time_budget=ticks))
+    estimate = estimator.estimate(S, measured)
+    assert clock.now <= ticks + 20                 # past the deadline: the step under way
+    if outcome == 'converged':
+        assert estimate.reason == 'converged'
+        assert np.array_equal(estimate.wrench, unlimited.wrench)
+    elif outcome == 'moduli skipped':
+        assert estimate.converged and estimate.reason == (
+            'converged with the moduli at their prior; their fit skipped: gave up at the time '
+            f'budget of the estimate, {1e3 * ticks:g} ms')
+        assert estimate.modulus_covariance.size == 0        # the load's fit alone
+    else:
+        assert not estimate.converged and estimate.reason == (
+            f'gave up at the time budget of the estimate, {1e3 * ticks:g} ms after 1 iteration')

@@ -47,6 +47,9 @@ def add_parser(sub) -> None:
                      help='the tip force, or the force and the moment (default force)')
     est.add_argument('--unknowns', metavar='fx,fy,...',
                      help='estimate this subset of fx, fy, fz, mx, my, mz instead')
+    est.add_argument('--contact', action='store_true',
+                     help='one point force at an unknown place along the body instead of the '
+                          'tip load: its place (arc length), force (base axes) and observability')
     est.add_argument('--tip-frame', choices=('base', 'tip'), default='base',
                      help='axes of the estimated wrench: base (a dead load) or tip (follower)')
     est.add_argument('--strains', choices=[p for p in PRESETS if p != 'auto'], default='full',
@@ -76,6 +79,9 @@ def run(args, started: float) -> int:
         raise ValueError('--sensors, --sensors-file: give exactly one')
     unknowns = (tuple(u.strip() for u in args.unknowns.split(',')) if args.unknowns
                 else WRENCH_NAMES[:3] if args.estimate == 'force' else WRENCH_NAMES)
+    if args.contact and (set(unknowns) - set(WRENCH_NAMES[:3]) or args.tip_frame != 'base'):
+        raise ValueError('--contact: a force in base axes; accepted with --estimate force, '
+                         '--unknowns of fx, fy, fz and --tip-frame base')
     EstimatorOptions(unknowns=unknowns, sensor_noise=args.sensor_noise,
                      rod_force_noise=args.rod_force_noise, prior_std=args.prior_std,
                      modulus_std=args.modulus_std)  # checks
@@ -95,6 +101,8 @@ def run(args, started: float) -> int:
     rods = rod_command(args.rods, estimator.problem, description.name)
     measured = _measured_sensors(args, model)
     estimator.warm_up()     # loads the kernels
+    if args.contact:
+        return _contact(args, estimator, rods, measured, offsets, started)
     startup = time.perf_counter() - started
     estimate = estimator.estimate(rods, measured, args.rod_forces, offsets)
     spread = np.sqrt(np.diag(estimate.covariance))
@@ -125,6 +133,42 @@ def run(args, started: float) -> int:
         print_json(report)
     else:
         _print_estimate(report)
+    return 0 if estimate.converged else 1
+
+
+def _contact(args, estimator: TipLoadEstimator, rods, measured, offsets, started) -> int:
+    """Estimate a point contact's place and force, print them; 0 converged, 1 not."""
+    from ..inverse.contact import ContactEstimator
+    contact = ContactEstimator(estimator.model, estimator.problem.scene.gravity,
+                               estimator.solver.options, estimator.options)
+    startup = time.perf_counter() - started
+    estimate = contact.estimate(rods, measured, args.rod_forces, offsets)
+    report = {
+        'converged': estimate.converged, 'reason': estimate.reason,
+        'contact': {'arc_length': estimate.arc_length, 'arc_length_std': estimate.arc_length_std,
+                    'observable': estimate.observable, 'force': estimate.force.tolist(),
+                    'covariance': estimate.covariance.tolist(), 'point': estimate.point.tolist(),
+                    'candidates': estimate.candidates.tolist(), 'costs': estimate.costs.tolist()},
+        'solve_time_s': estimate.solve_time_s, 'startup_s': startup,
+    }
+    if estimate.converged:
+        report['modulus'] = _modulus_report(estimator, estimate.fit)
+        report.update(shape_fields(estimator.model, estimate.fit.result, rods, args.samples))
+    if args.json:
+        print_json(report)
+        return 0 if estimate.converged else 1
+    state = 'converged' if estimate.converged else 'FAILED'
+    print(f"{state}: {estimate.reason}; {1e3 * estimate.solve_time_s:.0f} ms over "
+          f"{estimate.candidates.size} candidate places (start-up {startup:.2f} s)")
+    if estimate.converged:
+        spread = np.sqrt(np.diag(estimate.covariance))
+        seen = ('observable' if estimate.observable else
+                f'not observable: the data do not fix it to {1e3 * contact.place_std:g} mm')
+        print(f'  contact at {1e3 * estimate.arc_length:.1f} mm along the body (std '
+              f'{1e3 * estimate.arc_length_std:.1f} mm; {seen}), point (m): '
+              + ', '.join(f'{v:.5f}' for v in estimate.point))
+        for name, value, std in zip(WRENCH_NAMES[:3], estimate.force, spread):
+            print(f'  {name} = {value:+.4f} N (std {std:.4f})')
     return 0 if estimate.converged else 1
 
 

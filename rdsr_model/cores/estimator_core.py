@@ -46,7 +46,7 @@ from ..gvs.checks import rod_buckling_loads
 from ..gvs.model import RobotModel
 from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
 from ..gvs.solver import SolverError, SolverOptions
-from ..inverse.tip_load import (MODULUS_RESOLVED, PLAUSIBLE_MISFIT, WRENCH_NAMES,
+from ..inverse.tip_load import (CONVERGED, MODULUS_RESOLVED, PLAUSIBLE_MISFIT, WRENCH_NAMES,
                                 EstimatorOptions, TipLoadEstimate, TipLoadEstimator)
 from ..gvs.yaml_config import ConfigError
 from ..maths.rotations import matrix_to_quaternion
@@ -74,7 +74,8 @@ def _estimator(params: dict) -> TipLoadEstimator:
     options = EstimatorOptions(unknowns=unknowns, sensor_noise=tuple(noise.tolist()),
                                rod_force_noise=params['rod_force_noise'],
                                prior_std=params['prior_std'], weak_std=params['weak_std'],
-                               modulus_std=params['modulus_std'])
+                               modulus_std=params['modulus_std'],
+                               time_budget=params['estimate_time_budget'])
     gravity = params['gravity'] if params['gravity_enabled'] else [0.0, 0.0, 0.0]
     solver = SolverOptions(tolerance=params['solver_tolerance'],
                            time_budget=params['solve_time_budget'])
@@ -262,6 +263,8 @@ class EstimatorCore(NodeCore):
                        f'{estimate.normalised_misfit:.3g}, more than noise gives: the model no '
                        'longer fits the data (a modulus beyond its prior, a load not at the '
                        'tip, a sensor or its tare off)')
+        if estimate.reason != CONVERGED:        # work skipped at the time budget, or the moduli
+            message += f' ({estimate.reason})'
         self.report(stamp, level, message, estimate, time.perf_counter() - started)
         return True
 

@@ -377,11 +377,14 @@ class Newton:
     """Newton's method with Jacobian reuse and a line search on r(x) = 0 (module docstring)."""
 
     def __init__(
-        self, problem: StaticsProblem, options: SolverOptions, deadline: float = np.inf
+        self, problem: StaticsProblem, options: SolverOptions, deadline: float = np.inf,
+        budget: float | None = None
     ):
         self.problem = problem
         self.options = options
         self.deadline = deadline  # perf_counter time at which runs give up
+        # s, the time they had, for the reason they give up with (default the options')
+        self.budget = options.time_budget if budget is None else budget
         self.iterations = 0  # over all runs
         self.jacobians = 0
 
@@ -391,7 +394,7 @@ class Newton:
 
     def budget_reason(self) -> str:
         """Say that a solve gave up at its time budget."""
-        return f'{OUT_OF_TIME} of {1e3 * self.options.time_budget:g} ms'
+        return f'{OUT_OF_TIME} of {1e3 * self.budget:g} ms'
 
     def run(self, x0: np.ndarray, lengths: np.ndarray, load_scale: float,
             factor: Factor | None = None, limit: int | None = None) -> Run:
@@ -617,7 +620,7 @@ class StaticsSolver:
         return lengths
 
     def solve(self, lengths, initial: StaticResult | None = None,
-              guess: np.ndarray | None = None) -> StaticResult:
+              guess: np.ndarray | None = None, deadline: float = np.inf) -> StaticResult:
         """
         Solve for rod lengths (m, actuated rods in order).
 
@@ -629,17 +632,20 @@ class StaticsSolver:
         tangent predictor, no evaluation). Cold solves meet the lengths without
         loads first, then add the loads. On failure, steps the command (and the
         load) from the last good state, and finally from the straight, unloaded
-        state.
+        state. It gives up at its ``time_budget``, or at ``deadline`` (a ``time.perf_counter``
+        time: the caller's own budget) if that comes first.
         """
         # Trial states far from any equilibrium overflow; the runs report non-finite residuals.
         with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
-            return self._solve(lengths, initial, guess)
+            return self._solve(lengths, initial, guess, deadline)
 
-    def _solve(self, lengths, initial: StaticResult | None, guess) -> StaticResult:
+    def _solve(self, lengths, initial: StaticResult | None, guess,
+               deadline: float) -> StaticResult:
         start = time.perf_counter()
         lengths = self.check_lengths(lengths)
         budget = self.options.time_budget
-        newton = Newton(self.problem, self.options, start + budget if budget > 0.0 else np.inf)
+        deadline = min(deadline, start + budget if budget > 0.0 else np.inf)
+        newton = Newton(self.problem, self.options, deadline, max(0.0, deadline - start))
         steps = 0
         warm = initial.warm_start if self.options.warm_start and initial is not None else None
         if warm is not None and not warm.fits(self.problem):

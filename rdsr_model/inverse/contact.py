@@ -28,7 +28,10 @@ place), its covariance that fit's.
 The place is observable where the profile has one clear minimum: its parabola curves upward,
 sigma_s is at most ``place_std``, and no candidate beyond the neighbours explains the data
 nearly as well (within ``AMBIGUITY`` of the best cost). A small force, or one along the
-backbone, bends too little to be placed: its place is reported unobservable, not guessed.
+backbone, bends too little to be placed: its place is reported unobservable, not guessed. The
+force is observable where its spread (the square root of its covariance's trace) is at most
+``FORCE_RESOLVED`` of its size: from the sensors alone a bend tells f / E, so with the modulus
+free within its prior the force rarely is; measured rod forces tell the two apart.
 """
 
 from __future__ import annotations
@@ -45,6 +48,7 @@ from ..gvs.solver import SolverOptions
 from .tip_load import EstimatorOptions, TipLoadEstimate, TipLoadEstimator
 
 AMBIGUITY = 4.0      # a second place within this chi-square of the best: two places fit
+FORCE_RESOLVED = 0.05   # a force known to this share of its size is observable
 
 
 @dataclass(frozen=True)
@@ -56,6 +60,7 @@ class ContactEstimate:
     arc_length: float           # m from the base along the body
     arc_length_std: float       # m; inf where the profile has no curved minimum
     observable: bool            # the place: one clear minimum, within ``place_std``
+    force_observable: bool      # the force: its spread within FORCE_RESOLVED of its size
     force: np.ndarray           # N, base axes
     covariance: np.ndarray      # 3 x 3, N^2: the best candidate's
     point: np.ndarray           # m, the contact's backbone point in the base frame
@@ -103,7 +108,8 @@ class ContactEstimator:
         if not np.any(np.isfinite(costs)):
             nan = np.full(3, np.nan)
             return ContactEstimate(False, f'no candidate place converged: {fits[0].reason}',
-                                   math.nan, math.inf, False, nan, np.full((3, 3), np.nan),
+                                   math.nan, math.inf, False, False, nan,
+                                   np.full((3, 3), np.nan),
                                    nan, self.candidates, costs,
                                    solve_time_s=time.perf_counter() - started)
         best = int(np.argmin(costs))
@@ -120,22 +126,35 @@ class ContactEstimator:
                 fit = refit
         poses = self.sampler.poses(fit.result.q)[0][:, :3, 3]
         point = np.array([np.interp(place, self.candidates, poses[:, k]) for k in range(3)])
+        force, covariance = fit.wrench[:3].copy(), fit.covariance[:3, :3].copy()
         return ContactEstimate(
             True, 'converged', place, spread, spread <= self.place_std and not ambiguous,
-            fit.wrench[:3].copy(), fit.covariance[:3, :3].copy(), point, self.candidates,
+            math.sqrt(np.trace(covariance)) <= FORCE_RESOLVED * np.linalg.norm(force),
+            force, covariance, point, self.candidates,
             costs, fit, time.perf_counter() - started,
             tuple(f if f.converged else None for f in fits))
 
     def _vertex(self, best: int, costs: np.ndarray) -> tuple[float, float]:
-        """Return the place of the profile's minimum and its std, from the best three."""
-        if best == 0 or best == costs.size - 1 or not np.all(
-                np.isfinite(costs[best - 1:best + 2])):
+        """
+        Return the place of the profile's minimum and its std, from the best three candidates.
+
+        At an end of the body (the tip, most often) the three are the end and the next two
+        inward; the vertex is kept within them. A profile that does not curve upward there
+        gives the std from its slope at the end (where the cost has risen by 1).
+        """
+        first = min(max(best - 1, 0), costs.size - 3)
+        s, c = self.candidates[first:first + 3], costs[first:first + 3]
+        if not np.all(np.isfinite(c)):
             return float(self.candidates[best]), math.inf
-        s = self.candidates[best - 1:best + 2]
-        a, b, _ = np.polyfit(s, costs[best - 1:best + 2], 2)
-        if a <= 0.0:
-            return float(self.candidates[best]), math.inf
-        return float(np.clip(-b / (2 * a), s[0], s[2])), float(math.sqrt(1.0 / a))
+        a, b, _ = np.polyfit(s, c, 2)
+        if a > 0.0:
+            return float(np.clip(-b / (2 * a), s[0], s[2])), float(math.sqrt(1.0 / a))
+        if best in (0, costs.size - 1):
+            inward = 1 if best == 0 else -1
+            rise = costs[best + inward] - costs[best]
+            step = abs(self.candidates[best + inward] - self.candidates[best])
+            return float(self.candidates[best]), float(step / rise) if rise > 0 else math.inf
+        return float(self.candidates[best]), math.inf
 
 
 def _cost(fit: TipLoadEstimate) -> float:

@@ -66,8 +66,8 @@ from scipy.linalg.lapack import dgetrs
 from ..gvs.model import RobotModel
 from ..gvs.sampling import sensor_lengths
 from ..gvs.scene import Scene
-from ..gvs.solver import (CONVERGED as SOLVED, Newton, Run, SolverOptions, StaticResult,
-                          StaticsSolver, condition, factorise, newton_step)
+from ..gvs.solver import (CONVERGED as SOLVED, OUT_OF_TIME, Newton, Run, SolverOptions,
+                          StaticResult, StaticsSolver, condition, factorise, newton_step)
 from ..gvs.statics import StaticsProblem
 from .statics import TipKinematics
 
@@ -103,6 +103,7 @@ class EstimatorOptions:
     step_tolerance: float = 1e-5     # N: converged when no unknown would move more,
     relative_tolerance: float = 1e-2  # or more than this of its standard deviation
     max_step: float = 1.0            # N, largest change of an unknown on one step
+    time_budget: float = 0.0         # s an estimate may take, its solves included; 0: no limit
 
     def __post_init__(self):
         unknown = [u for u in self.unknowns if u not in WRENCH_NAMES]
@@ -118,6 +119,8 @@ class EstimatorOptions:
             raise ValueError(f'prior_std: {self.prior_std}; accepted range (0, inf]')
         if not 0.0 <= self.modulus_std <= 1.0:
             raise ValueError(f'modulus_std: {self.modulus_std}; accepted range [0, 1]')
+        if not 0.0 <= self.time_budget < math.inf:
+            raise ValueError(f'time_budget: {self.time_budget}; accepted: 0 (no limit) or more')
         if not 1 <= self.max_iterations <= 1000:
             raise ValueError(f'max_iterations: {self.max_iterations}; accepted range [1, 1000]')
 
@@ -226,6 +229,7 @@ class TipLoadEstimator:
         self.modulus_names = tuple(model.links[i].name for i in self.problem.modulus_links)
         self.loads = self.options.index.size            # z = (load, e): sizes
         self.moduli = len(self.modulus_names) if self.options.modulus_std > 0.0 else 0
+        self._deadline = math.inf       # of the estimate under way (``time_budget``)
 
     def warm_up(self) -> TipLoadEstimate | None:
         """
@@ -237,8 +241,8 @@ class TipLoadEstimator:
         """
         scene = self.problem.scene
         untimed = TipLoadEstimator(self.model, scene.gravity, scene.tip_frame,
-                                   replace(self.solver.options, time_budget=0.0), self.options,
-                                   self.contact)
+                                   replace(self.solver.options, time_budget=0.0),
+                                   replace(self.options, time_budget=0.0), self.contact)
         lengths = self.problem.rest_lengths * 1.002
         near_rest = untimed.solver.solve(lengths)
         if not near_rest.converged:
@@ -257,9 +261,13 @@ class TipLoadEstimator:
         (N, the actuated rods), when measured, join the data; ``offsets`` (m) are the tare
         offsets, subtracted from the measurements; ``previous`` warm-starts; ``modulus_prior``
         (one per soft link, default 1) scales the description's moduli: the prior's mean, or
-        the moduli used where they are not estimated.
+        the moduli used where they are not estimated. Past ``time_budget`` the work left is
+        skipped, and the reason says what: the fit's further iterations (the estimate fails),
+        the fresh fit after an implausible warm one, or the moduli's fit after the load's.
         """
         started = time.perf_counter()
+        budget = self.options.time_budget
+        self._deadline = started + budget if budget > 0.0 else math.inf
         index = self.options.index
         lengths = self.solver.check_lengths(lengths)
         data = self._data(measured, rod_forces, offsets, modulus_prior)
@@ -272,6 +280,9 @@ class TipLoadEstimator:
             first = self._fit(lengths, data, warm, previous.result, started)
         if first.converged and first.plausible:
             return first
+        if self._out_of_time():
+            return replace(first, reason=f'{first.reason}; the fresh fit from no load skipped: '
+                                         f'{self._budget_reason()}')
         # From the last estimate the statics can land on another equilibrium (a load far
         # from the last one): fresh, from no load and the straight robot, on the load path.
         again = self._cold(lengths, data, started)
@@ -294,13 +305,16 @@ class TipLoadEstimator:
         load = self._fit(lengths, frozen, frozen['prior_mean'], None, started)
         if not load.converged:
             return load
+        if self._out_of_time():
+            return replace(load, reason=f'{CONVERGED} with the moduli at their prior; their fit '
+                                        f'skipped: {self._budget_reason()}')
         index = self.options.index
         z = np.r_[load.wrench[index] / self.unit[index], data['prior_mean'][self.loads:]]
         both = self._fit(lengths, data, z, load.result, started)
         if both.converged:
             return both
-        return replace(load, reason=f'{CONVERGED}, the moduli at their prior ({both.reason} '
-                                    'with them estimated)',
+        return replace(load, reason=f'{CONVERGED} with the moduli at their prior; with them '
+                                    f'estimated, {both.reason}',
                        solve_time_s=time.perf_counter() - started)
 
     def _fit(self, lengths, data: dict, z: np.ndarray, last: StaticResult | None,
@@ -314,6 +328,10 @@ class TipLoadEstimator:
         if linear[0] is None:
             return self._failed(f'statics failed at the first load: {linear[2]}', 0, started)
         for iteration in range(1, opts.max_iterations + 1):
+            if iteration > 1 and self._out_of_time():
+                done = iteration - 1
+                return self._failed(f'{self._budget_reason()} after {done} iteration'
+                                    + 's' * (done != 1), done, started)
             design, target, step, small = self._gauss_newton(z, linear, data)
             if not exact and np.all(np.abs(step) <= small):
                 linear, exact = self._linearise_solved(linear[0], lengths, data), True
@@ -561,6 +579,12 @@ class TipLoadEstimator:
         if not np.array_equal(scale, self.problem.modulus_scale):
             self.problem.set_modulus_scale(scale)
 
+    def _out_of_time(self) -> bool:
+        return time.perf_counter() > self._deadline
+
+    def _budget_reason(self) -> str:
+        return f'{OUT_OF_TIME} of the estimate, {1e3 * self.options.time_budget:g} ms'
+
     def _apply(self, wrench: np.ndarray) -> None:
         """Set the estimated load: the tip wrench, or the contact's force."""
         if self.contact is None:
@@ -633,7 +657,7 @@ class TipLoadEstimator:
                 if factor is not None:
                     return self.solver._result(newton, run._replace(factor=factor), lengths, 0,
                                                time.perf_counter() - started, warm)
-        result = self.solver.solve(lengths, last)
+        result = self.solver.solve(lengths, last, deadline=self._deadline)
         return self._refactored(result, lengths) if exact else result
 
     def _refactored(self, result: StaticResult, lengths: np.ndarray) -> StaticResult:
@@ -661,7 +685,7 @@ class TipLoadEstimator:
         with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
             run = self._chord(newton, result.warm_start, lengths, self.solver.options.tolerance)
         if run is None:
-            return self.solver.solve(lengths, result)
+            return self.solver.solve(lengths, result, deadline=self._deadline)
         return self.solver._result(newton, run._replace(factor=result.warm_start.factor),
                                    lengths, 0, time.perf_counter() - started, result.warm_start)
 
