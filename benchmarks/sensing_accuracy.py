@@ -49,9 +49,10 @@ cases); targets missed: of the sensed tip within 1 mm in every case, transverse 
 Then the worst sensed tip of each row, plausible and implausible, with its case.
 
 Usage: ``taskset -c 1 python benchmarks/sensing_accuracy.py [--cases N] [--loads K]
-[--seed S] [--strains PRESET] [--modulus-std X]``: N cases per row (default 800, about 5 min on
-one core) in N // K sessions (default K = 5); ``--strains`` and ``--modulus-std`` replace the
-node's defaults, for comparison; markdown on stdout, progress on stderr.
+[--seed S] [--strains PRESET] [--modulus-std X] [--estimate-time-budget S]``: N cases per row
+(default 800, about 5 min on one core) in N // K sessions (default K = 5); ``--strains``,
+``--modulus-std`` and ``--estimate-time-budget`` replace the node's defaults, for comparison;
+markdown on stdout, progress on stderr.
 """
 
 from __future__ import annotations
@@ -266,13 +267,17 @@ def main(argv=None) -> None:
                         help="the estimator's strain preset instead of the node's default")
     parser.add_argument('--modulus-std', type=float,
                         help="the estimator's modulus prior instead of the node's default")
+    parser.add_argument('--estimate-time-budget', type=float,
+                        help="the estimator's time budget (s) instead of the node's default")
     args = parser.parse_args(argv)
     sessions = max(1, args.cases // args.loads)
     started = time.perf_counter()
     truths = {e: Truth(e) for e in ERRORS}
     params = with_defaults(ESTIMATOR_PARAMETERS, {
         **NODE_PARAMETERS, **({'strains': args.strains} if args.strains else {}),
-        **({} if args.modulus_std is None else {'modulus_std': args.modulus_std})})
+        **({} if args.modulus_std is None else {'modulus_std': args.modulus_std}),
+        **({} if args.estimate_time_budget is None else {
+            'estimate_time_budget': args.estimate_time_budget})})
     rows = [Row(e, rods, params) for e in ERRORS for rods in (False, True)]
     n = len(truths[0.0].model.sensors)
     rng = np.random.default_rng(args.seed)

@@ -76,7 +76,7 @@
     max_rod_force: 30.0             # N, plausible |measured rod force|; a push within buckling
     solver_tolerance: 1.0e-10
     solve_time_budget: 0.05         # s per statics solve of the fit; 0: no limit
-    estimate_time_budget: 0.05      # s per estimate, every solve included; 0: no limit
+    estimate_time_budget: 0.2       # s per estimate, every solve included; 0: no limit
     backbone_samples: 34            # poses in backbone/estimated
     diagnostics_period: 0.1
 /**/inverse_node:

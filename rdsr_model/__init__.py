@@ -54,6 +54,8 @@ _API = {
     'TipLoadEstimator': 'inverse.tip_load',
     'EstimatorOptions': 'inverse.tip_load',
     'TipLoadEstimate': 'inverse.tip_load',
+    'ContactEstimator': 'inverse.contact',
+    'ContactEstimate': 'inverse.contact',
     'Identification': 'inverse.identification',
     'IdentificationOptions': 'inverse.identification',
     'Observation': 'inverse.identification',

@@ -334,7 +334,7 @@ ESTIMATOR_PARAMETERS = (
     ParameterSpec('solve_time_budget', 0.05,
                   'wall time (s) after which a statics solve of the fit gives up; 0: no limit',
                   0.0, 10.0),
-    ParameterSpec('estimate_time_budget', 0.05,
+    ParameterSpec('estimate_time_budget', 0.2,
                   'wall time (s) an estimate may take, all its solves included: the work left '
                   'is skipped and the status says what; 0: no limit', 0.0, 10.0),
     BACKBONE_SAMPLES,

@@ -187,32 +187,30 @@ def _modulus(top: Reader) -> dict[str, float]:
 
 def modulus_scales(path: str | Path, modules: tuple[str, ...]) -> np.ndarray:
     """Return the modulus scales file ``path`` records, in ``modules`` order; 1 where none."""
-    if not path:
-        return np.ones(len(modules))
-    try:
-        recorded = load_calibration(path).modulus
-    except ConfigError as err:
-        raise ConfigError(f'calibration: {err}') from err
-    unknown = sorted(set(recorded) - set(modules))
-    if unknown:
-        raise ConfigError(f'calibration: {path}: modulus scale of {unknown[0]}, not a module '
-                          f'of the robot ({", ".join(modules)})')
-    return np.array([recorded.get(name, 1.0) for name in modules])
+    return _recorded(path, 'modulus', list(modules), 1.0, 'modulus scale', 'a module',
+                     ', '.join(modules))
 
 
 def tare_offsets(path: str | Path, names: list[str]) -> np.ndarray:
     """Return the tare offsets (m) file ``path`` records, in ``names`` order; '' gives zeros."""
+    return _recorded(path, 'tare', names, 0.0, 'tare offset', 'a sensor',
+                     f'{names[0]}..{names[-1]}')
+
+
+def _recorded(path: str | Path, section: str, names: list[str], default: float, what: str,
+              whose: str, listed: str) -> np.ndarray:
+    """Return what ``section`` of file ``path`` records by name, in ``names`` order."""
     if not path:
-        return np.zeros(len(names))
+        return np.full(len(names), default)
     try:
-        tare = load_calibration(path).tare
+        recorded = getattr(load_calibration(path), section)
     except ConfigError as err:
         raise ConfigError(f'calibration: {err}') from err
-    unknown = sorted(set(tare) - set(names))
+    unknown = sorted(set(recorded) - set(names))
     if unknown:
-        raise ConfigError(f'calibration: {path}: tare offset of {unknown[0]}, not a sensor of '
-                          f'the robot ({names[0]}..{names[-1]})')
-    return np.array([tare.get(name, 0.0) for name in names])
+        raise ConfigError(f'calibration: {path}: {what} of {unknown[0]}, not {whose} of the '
+                          f'robot ({listed})')
+    return np.array([recorded.get(name, default) for name in names])
 
 
 def recorded_noise(path: str | Path, names: list[str]) -> np.ndarray:

@@ -15,8 +15,9 @@
 """
 The inverse layer: problems solved on the forward model, not part of it.
 
-Tip-load estimation from the sensor lengths (``tip_load``), inverse statics, the rod lengths
-that put the tip at a target (``statics``), and identification of material parameters from
-recorded data (``identification``). Each solves the forward statics of ``gvs`` inside its own
+Tip-load estimation from the sensor lengths, with each module's modulus (``tip_load``), and of
+one point contact's place and force along the body (``contact``); inverse statics, the rod
+lengths that put the tip at a target (``statics``); and identification of material parameters
+from recorded data (``identification``). Each solves the forward statics of ``gvs`` inside its own
 iteration and reuses its factorisations and compiled kernels. Imports ``maths`` and ``gvs``.
 """
