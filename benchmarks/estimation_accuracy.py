@@ -30,8 +30,9 @@ and offset c_i ~ N(0, 0.05 mm); white noise n_i ~ N(0, 1) per case at sigma = 0,
 0.2 mm. Measured rod forces: the truth's plus N(0, 0.05 N). The same draws serve every row
 (only sigma and the truth's modulus change), so rows differ by what they name alone.
 
-Estimator: the bundled description (nominal modulus), ``FULL`` strains (``paper`` and medium,
-``LADDER[2]``, for comparison), ``EstimatorOptions(sensor_noise=max(sigma, 0.05 mm))``,
+Estimator: the bundled description (its modulus the prior of each module's, estimated with the
+load: the default ``modulus_std``), ``FULL`` strains (``paper`` and medium, ``LADDER[2]``, for
+comparison), ``EstimatorOptions(sensor_noise=max(sigma, 0.05 mm))``,
 the tip force (fx, fy, fz) only, with and without the measured rod forces (rod-force noise
 0.05 N), in the base frame. Within a session the cases are estimated in order, each warm from
 the last estimate (``previous=``), as a node would; a new session starts with ``None``.
