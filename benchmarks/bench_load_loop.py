@@ -29,7 +29,8 @@ It times:
 
 Everything runs in a private network namespace with only loopback; needs root (``unshare -n``).
 
-Usage: ``python benchmarks/bench_load_loop.py [--rate 200] [--command-rate 100] [--seconds 10]``
+Usage: ``python benchmarks/bench_load_loop.py [--rate 200] [--command-rate 100] [--seconds 10]
+[--modulus-std 0.2]``
 """
 
 from __future__ import annotations
@@ -86,7 +87,8 @@ def run_inner(args) -> dict:
     ros = ['--ros-args', '-p', 'gravity_enabled:=true']
     nodes = [subprocess.Popen([sys.executable, '-m', f'rdsr_model.nodes.{name}', *ros, *extra],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-             for name, extra in (('estimator_node', ['-p', f'strains:={args.strains}']),
+             for name, extra in (('estimator_node', ['-p', f'strains:={args.strains}', '-p',
+                                                    f'modulus_std:={args.modulus_std}']),
                                  ('model_node', ['-p', f'strains:={args.model_strains}', '-r',
                                                  'tip_wrench:=tip_wrench/estimated']))]
     rclpy.init()
@@ -209,6 +211,8 @@ def main() -> None:
     parser.add_argument('--seconds', type=float, default=10.0)
     parser.add_argument('--step-force', type=float, default=1.0, help='N, along +z')
     parser.add_argument('--strains', default='medium', help="the estimator's strains")
+    parser.add_argument('--modulus-std', type=float, default=0.2,
+                        help="the estimator's modulus prior (0: the modulus taken as exact)")
     parser.add_argument('--model-strains', default='auto', help="the model node's strains")
     args = parser.parse_args()
     if os.environ.get(INNER) == '1':
