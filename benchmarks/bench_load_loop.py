@@ -85,12 +85,11 @@ def run_inner(args) -> dict:
 
     sensors, tips = truth(args.step_force)
     ros = ['--ros-args', '-p', 'gravity_enabled:=true']
+    estimator_args = ['-p', f'strains:={args.strains}', '-p', f'modulus_std:={args.modulus_std}']
+    model_args = ['-p', f'strains:={args.model_strains}', '-r', 'tip_wrench:=tip_wrench/estimated']
     nodes = [subprocess.Popen([sys.executable, '-m', f'rdsr_model.nodes.{name}', *ros, *extra],
                               stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-             for name, extra in (('estimator_node', ['-p', f'strains:={args.strains}', '-p',
-                                                    f'modulus_std:={args.modulus_std}']),
-                                 ('model_node', ['-p', f'strains:={args.model_strains}', '-r',
-                                                 'tip_wrench:=tip_wrench/estimated']))]
+             for name, extra in (('estimator_node', estimator_args), ('model_node', model_args))]
     rclpy.init()
     node = rclpy.create_node('loop_driver')
     lock = threading.Lock()
