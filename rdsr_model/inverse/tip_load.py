@@ -85,7 +85,7 @@ TRACK_STEP = 100.0          # the second step of a tracked estimate may be this 
 #                             the default relative_tolerance) on the rows of the first
 FIT_TOLERANCE = 1e-7        # scaled residual of the fit's own solves; the estimate is then
 #                             polished to the solver's tolerance (1e-7 moves a sensor ~1e-9 m)
-MODULUS_MAX_STEP = 0.1      # largest change of a modulus scale's logarithm on one step
+MODULUS_MAX_STEP = 0.5      # largest change of a modulus scale's logarithm on one step
 MODULUS_RESOLVED = 0.5      # a modulus is observable where its std is this much of its prior's
 
 
