@@ -62,7 +62,7 @@ class ContactEstimate:
     observable: bool            # the place: one clear minimum, within ``place_std``
     force_observable: bool      # the force: its spread within FORCE_RESOLVED of its size
     force: np.ndarray           # N, base axes
-    covariance: np.ndarray      # 3 x 3, N^2: the best candidate's
+    covariance: np.ndarray      # 3 x 3, N^2: of the fit at the place
     point: np.ndarray           # m, the contact's backbone point in the base frame
     candidates: np.ndarray      # m, arc lengths tried
     costs: np.ndarray           # chi-square of each candidate's fit (inf: failed)
