@@ -59,6 +59,7 @@ import functools
 import math
 import time
 from dataclasses import dataclass, field, replace
+from statistics import NormalDist
 
 import numpy as np
 from scipy.linalg.lapack import dgetrs
@@ -189,8 +190,8 @@ class TipLoadEstimate:
 
     def modulus_interval(self, level: float = 0.95) -> np.ndarray:
         """Return the modulus scales' two-sided ``level`` interval, (soft links estimated, 2)."""
-        from scipy.stats import norm
-        spread = norm.ppf(0.5 + level / 2.0) * np.sqrt(np.diag(self.modulus_covariance))
+        spread = NormalDist().inv_cdf(0.5 + level / 2.0) * np.sqrt(
+            np.diag(self.modulus_covariance))
         scale = self.modulus_scale[:spread.size]
         return np.stack([scale * np.exp(-spread), scale * np.exp(spread)], axis=1)
 
@@ -460,12 +461,13 @@ class TipLoadEstimator:
                 started: float) -> TipLoadEstimate:
         """Return the estimate at z, its statics polished, its spreads from the rows."""
         index = self.options.index
-        result, rows, residual, dx = linear
-        result = self._polished(result, z, lengths, data)
+        solved, rows, residual, dx = linear
+        result = self._polished(solved, z, lengths, data)
         if not result.converged:
             return self._failed(f'statics failed at the estimate: {result.reason}', iteration,
                                 started)
-        residual = self._measure(result, data, False)[2]
+        if result is not solved:                # polished: the residual where it is now
+            residual = self._measure(result, data, False)[2]
         design, target = self._system(z, rows, residual, data)
         # The joint covariance over (fx .. mz, e): w = unit * z, e as it is.
         moduli = data['moduli']
