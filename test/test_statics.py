@@ -270,6 +270,18 @@ def test_the_modulus_rate_is_the_derivative_of_the_residual(two_module):
     assert not problem.modulus_rate(x)[problem.dof:].any()
 
 
+def test_the_stiffness_change_is_that_of_k_between_two_modulus_scales(two_module):
+    problem = StaticsProblem(two_module, Scene(gravity=[9.81, 0, 0]))
+    before, after = np.array([0.9, 1.05]), np.array([1.2, 0.8])
+    problem.set_modulus_scale(before)
+    stiffness = problem.stiffness.copy()
+    problem.set_modulus_scale(after)
+    change = problem.stiffness_change(before)
+    assert np.allclose(change, problem.stiffness - stiffness, rtol=0,
+                       atol=1e-13 * np.max(np.abs(stiffness)))
+    assert not np.any(problem.stiffness_change(after))
+
+
 @pytest.mark.parametrize('scale', [[1.0], [1.0, 0.0], [1.0, np.inf], [np.nan, 1.0]])
 def test_a_bad_modulus_scale_names_the_field(two_module, scale):
     problem = StaticsProblem(two_module, Scene())
@@ -284,7 +296,9 @@ def test_a_contact_force_is_a_point_wrench_and_its_rate_the_derivative(two_modul
     force = np.array([0.2, -0.4, 0.3])
     scene = Scene(gravity=[9.81, 0, 0])
     problem = StaticsProblem(two_module, scene, contact=('module_2', 0.07))
+    assert not problem.contact_force.any()
     problem.set_contact_force(force)
+    assert np.array_equal(problem.contact_force, force)
     reference = StaticsProblem(two_module, scene.with_changes(
         point_wrenches=(PointWrench('module_2', 0.07, np.r_[force, 0, 0, 0]),)))
     ours, theirs = (StaticsSolver(p).solve(rods).require() for p in (problem, reference))

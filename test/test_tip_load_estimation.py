@@ -231,6 +231,8 @@ def test_the_tip_wrench_rate_is_six_unit_loads_in_one_call(medium, frame):
                 single = generalized_load(problem.tree, x[:problem.dof], medium.base, *rows,
                                           False)[0]
                 assert np.allclose(rate[:problem.dof, i], -single, rtol=0, atol=1e-12)
+            # some of the columns, in the order asked: those of all six
+            assert np.array_equal(problem.tip_wrench_rate(x, (4, 0, 2)), rate[:, [4, 0, 2]])
     assert not rate[problem.dof:].any()
 
 
@@ -335,14 +337,14 @@ class Clock:
         return self.now
 
 
-@pytest.mark.parametrize('ticks, outcome', [(5, 'failed'), (25, 'moduli skipped'),
+@pytest.mark.parametrize('ticks, outcome', [(5, 'failed'), (30, 'moduli skipped'),
                                             (80, 'converged')])
 def test_an_estimate_past_its_time_budget_stops_and_says_what_it_skipped(
         medium, monkeypatch, ticks, outcome):
     """
-    On a clock of readings (the whole cold estimate takes 32): bounded, what was left named.
+    On a clock of readings (the whole cold estimate takes 37): bounded, what was left named.
 
-    5: the load's fit stops after its first iteration; 25: the load's fit is done and the
+    5: the load's fit stops after its first iteration; 30: the load's fit is done and the
     moduli's is skipped; 80: the estimate, as without a budget.
     """
     from rdsr_model.gvs import solver as solver_module
@@ -366,3 +368,49 @@ def test_an_estimate_past_its_time_budget_stops_and_says_what_it_skipped(
     else:
         assert not estimate.converged and estimate.reason == (
             f'gave up at the time budget of the estimate, {1e3 * ticks:g} ms after 1 iteration')
+
+
+def test_rows_of_a_jacobian_factored_at_other_moduli_are_corrected_for_them(medium):
+    """
+    J factored at the moduli s0, the rows at the solution for s1 (3 % off): corrected, nearer.
+
+    Corrected for K's change, the part of J's change the moduli make directly, the rows are
+    nearer J's there (the rest is the state's move: 1.8 % of the largest row against 3 %).
+    """
+    estimator = TipLoadEstimator(medium, HANGING)
+    wrench = np.array([0.3, -0.5, 0.6, 0, 0, 0])
+    data = estimator._data(truth(medium, S, wrench)[0], None, None, None)
+    before, after = np.array([1.0, 1.0]), np.array([1.03, 0.97])
+    z = np.concatenate([wrench[:3], np.log(before)])
+    stale = estimator._linearise(z, S, data, None)[0]
+    z[3:] = np.log(after)
+    exact = estimator._linearise(z, S, data, stale)
+    moved = dataclasses.replace(exact[0], warm_start=dataclasses.replace(
+        exact[0].warm_start, factor=stale.warm_start.factor))
+    uncorrected = estimator._measure(moved, data, True)[1]
+    corrected = estimator._measure(moved, data, True, factored_at=before)[1]
+    size = np.max(np.abs(exact[1]))
+    assert np.max(np.abs(uncorrected - exact[1])) > 5e-3 * size
+    assert np.max(np.abs(corrected - exact[1])) < 0.7 * np.max(np.abs(uncorrected - exact[1]))
+
+
+def test_warm_estimates_agree_on_the_compiled_kernels_and_on_numpy(medium):
+    """The chord steps compiled (with Broyden's updates) or in numpy: one estimate."""
+    from rdsr_model.gvs.kinematics import compiled_kernels
+    rng = np.random.default_rng(5)
+    wrench = np.array([0.3, -0.5, 0.6, 0, 0, 0])
+    streams = [(S + 1e-3 * step * np.array([1, -1, 0.5, -0.5, 1, 0]),
+                truth(medium, S + 1e-3 * step * np.array([1, -1, 0.5, -0.5, 1, 0]), wrench)[0]
+                + 1e-4 * rng.standard_normal(18)) for step in range(3)]
+    answers = []
+    for compiled in (True, False):
+        with compiled_kernels(compiled):
+            estimator, previous = TipLoadEstimator(medium, HANGING), None
+            for rods, measured in streams:
+                previous = estimator.estimate(rods, measured, previous=previous)
+                assert previous.converged and previous.iterations <= 4
+            answers.append(previous)
+    ours, theirs = answers
+    spread = np.sqrt(np.diag(theirs.covariance))[:3]
+    assert np.all(np.abs(ours.wrench - theirs.wrench)[:3] <= 0.03 * spread)
+    assert np.allclose(ours.covariance, theirs.covariance, rtol=0.05, atol=1e-12)

@@ -42,6 +42,8 @@ from .kinematics import generalized_load, generalized_loads, TreeBuilder
 from .model import RobotModel
 from .scene import Scene
 
+FORCE_COLUMNS = (0, 1, 2)       # of a wrench (fx, fy, fz, mx, my, mz): its force
+
 
 class WarmRun(NamedTuple):
     """
@@ -220,6 +222,11 @@ class StaticsProblem:
         self.modulus_scale = scale
         self.load_version += 1
 
+    def stiffness_change(self, scale) -> np.ndarray:
+        """Return K - K(scale) (dof, dof): K's change since the modulus scales were ``scale``."""
+        change = self.modulus_scale - np.asarray(scale, dtype=float)
+        return np.tensordot(change, self._modulus_stiffness(), 1)
+
     def modulus_rate(self, x: np.ndarray) -> np.ndarray:
         """Return dr/ds (size, soft links) for the modulus scales s: (K_j q, 0) (eq. 12)."""
         rate = np.zeros((self.size, self.modulus_scale.size))
@@ -347,17 +354,18 @@ class StaticsProblem:
                                                 self.dead, self.follower, False)[0]
         return rate
 
-    def tip_wrench_rate(self, x: np.ndarray) -> np.ndarray:
+    def tip_wrench_rate(self, x: np.ndarray, columns=None) -> np.ndarray:
         """
         Return dr/dw (size, 6) for the tip wrench w = (fx, fy, fz, mx, my, mz), in its frame.
 
         Q_e is linear in the loads (eq. 15), so column i is -Q_e(q) of the unit wrench e_i at
-        the tip alone; it does not depend on w. The six come from one call
-        (``generalized_loads``: the poses once, six backward passes).
+        the tip alone; it does not depend on w. They come from one call (``generalized_loads``:
+        the poses once, a backward pass each). ``columns``: those of w wanted (default all),
+        in that order.
         """
         if self._tip is None:
             raise ValueError('tip_wrench: this problem was built without a tip load')
-        return self._unit_rates(*self._tip, x)
+        return self._unit_rates(*self._tip, x, columns)
 
     def set_contact_force(self, force) -> None:
         """Set the contact's force (fx, fy, fz; base axes), as ``set_tip_wrench`` the tip's."""
@@ -374,14 +382,22 @@ class StaticsProblem:
         """Return dr/df (size, 3) for the contact force f (base axes), as ``tip_wrench_rate``."""
         if self._contact is None:
             raise ValueError('contact: this problem was built without a contact')
-        return self._unit_rates(*self._contact, x)[:, :3]
+        return self._unit_rates(*self._contact, x, FORCE_COLUMNS)
 
-    def _unit_rates(self, point: int, kind: int, x: np.ndarray) -> np.ndarray:
-        """Return dr/dw (size, 6) of a wrench at one point load, its six unit wrenches at once."""
-        # The six unit wrenches at the station, moment first, as six load cases of one call.
-        cases = np.zeros((2, 6, self.tree.size, 6))
-        cases[kind, :, self._stations[point]] = [_moment_first(unit) for unit in np.eye(6)]
-        rate = np.zeros((self.size, 6))
+    @property
+    def contact_force(self) -> np.ndarray:
+        """Return the contact's force (fx, fy, fz; base axes), as last set."""
+        if self._contact is None:
+            raise ValueError('contact: this problem was built without a contact')
+        return self._point_loads[0][self._contact[0]][3:].copy()
+
+    def _unit_rates(self, point: int, kind: int, x: np.ndarray, columns=None) -> np.ndarray:
+        """Return dr/dw (size, k) of a wrench at one point load, k of its unit wrenches at once."""
+        units = np.eye(6) if columns is None else np.eye(6)[list(columns)]
+        # The unit wrenches at the station, moment first, as load cases of one call.
+        cases = np.zeros((2, len(units), self.tree.size, 6))
+        cases[kind, :, self._stations[point]] = [_moment_first(unit) for unit in units]
+        rate = np.zeros((self.size, len(units)))
         rate[:self.dof] = -generalized_loads(self.tree, x[:self.dof], self.model.base,
                                              cases[0], cases[1]).T
         return rate

@@ -40,8 +40,8 @@ A line-search trial is solved without J; when the step was short (``LAST_STEP`` 
 and the next step its rows give is within the tolerance, the trial is the estimate: solved at
 the reported wrench, its covariance from the rows one short step back. Along a stream, an
 estimate first tracks the last one: one step on the statics and the fit together from the last
-solution, its factorisation and its dx/dz, then one on exact rows (``_track``): about one
-Jacobian and a few residuals an estimate.
+solution, its factorisation and its dx/dz, then steps on the rows of J at that solution
+(``_track``): one Jacobian and a few residuals an estimate.
 
 With A the whitened sensitivities stacked on the prior's, the covariance of z is (A^T A)^-1;
 the tip pose's follows to first order from the same dx/dz (``TipLoadEstimate.tip_covariance``).
@@ -60,6 +60,7 @@ import math
 import time
 from dataclasses import dataclass, field, replace
 from statistics import NormalDist
+from typing import NamedTuple
 
 import numpy as np
 from scipy.linalg.lapack import dgetrs
@@ -67,8 +68,9 @@ from scipy.linalg.lapack import dgetrs
 from ..gvs.model import RobotModel
 from ..gvs.sampling import sensor_lengths
 from ..gvs.scene import Scene
-from ..gvs.solver import (CONVERGED as SOLVED, OUT_OF_TIME, Newton, Run, SolverOptions,
-                          StaticResult, StaticsSolver, condition, factorise, newton_step)
+from ..gvs.solver import (BROYDEN_GUARD, CONVERGED as SOLVED, OUT_OF_TIME, Newton, Run,
+                          SolverOptions, StaticResult, StaticsSolver, condition, factorise,
+                          newton_step)
 from ..gvs.statics import StaticsProblem
 from .statics import TipKinematics
 
@@ -82,8 +84,9 @@ CHORD_STEPS = 16            # chord steps a warm solve may take before the solve
 CHORD_CONTRACTION = 0.5     # each must shrink the scaled residual by this factor at least,
 CHORD_FIRST = 0.9           # the first (the tangent predictor, where r is most nonlinear) this
 LAST_STEP = 10.0            # a step this many tolerances long may end the fit unrelinearised
-TRACK_STEP = 100.0          # the second step of a tracked estimate may be this long (1 std at
-#                             the default relative_tolerance) on the rows of the first
+TRACK_ITERATIONS = 4        # Gauss-Newton steps a tracked estimate may take on one J
+TRACK_STEP = 100.0          # a further step of a tracked estimate may be this long (1 std at
+#                             the default relative_tolerance) on the rows of its J
 FIT_TOLERANCE = 1e-7        # scaled residual of the fit's own solves; the estimate is then
 #                             polished to the solver's tolerance (1e-7 moves a sensor ~1e-9 m)
 MODULUS_MAX_STEP = 0.5      # largest change of a modulus scale's logarithm on one step
@@ -140,6 +143,21 @@ class Observability:
     weak: tuple[str, ...]           # e.g. '0.99 mx + 0.12 fz', or 'modulus of module_1'
     # per soft link, the modulus scale's std after the fit over its prior's (1: not estimated)
     modulus_resolution: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+
+class GaussNewton(NamedTuple):
+    """A Gauss-Newton step of the whitened system A dz = -b: A^+ and (A^T A)^+ with it."""
+
+    target: np.ndarray          # b
+    step: np.ndarray            # -A^+ b
+    small: np.ndarray           # per unknown, the step within which z is the estimate
+    pinv: np.ndarray            # A^+
+    covariance: np.ndarray      # (A^T A)^+, of z
+
+    @property
+    def converged(self) -> bool:
+        """Tell whether the step is within the tolerance: z is the estimate."""
+        return bool(np.all(np.abs(self.step) <= self.small))
 
 
 @dataclass(frozen=True)
@@ -333,17 +351,17 @@ class TipLoadEstimator:
                 done = iteration - 1
                 return self._failed(f'{self._budget_reason()} after {done} iteration'
                                     + 's' * (done != 1), done, started)
-            design, target, step, small = self._gauss_newton(z, linear, data)
-            if not exact and np.all(np.abs(step) <= small):
+            gn = self._gauss_newton(z, linear, data)
+            if not exact and gn.converged:
                 linear, exact = self._linearise_solved(linear[0], lengths, data), True
                 if linear[0] is None:
                     return self._failed(f'statics failed at the first load: {linear[2]}', 0,
                                         started)
-                design, target, step, small = self._gauss_newton(z, linear, data)
-            if np.all(np.abs(step) <= small):
+                gn = self._gauss_newton(z, linear, data)
+            if gn.converged:
                 break                   # z is the estimate, linearised where it is
-            result, rows, cost = linear[0], linear[1], float(target @ target)
-            step /= max(1.0, np.max(np.abs(step) / data['max_step']))
+            result, rows, cost = linear[0], linear[1], float(gn.target @ gn.target)
+            step = gn.step / max(1.0, np.max(np.abs(gn.step) / data['max_step']))
             for _ in range(LINE_SEARCH_TRIALS):     # a shorter step until the cost falls
                 trial = self._linearise(z + step, lengths, data, result, rows=False)
                 if trial[0] is not None:
@@ -357,12 +375,11 @@ class TipLoadEstimator:
                                         iteration, started)
                 break       # no shorter step lowers the cost: z is the minimum found
             z = z + step
-            if exact and np.all(np.abs(step) <= LAST_STEP * small):
+            if exact and np.all(np.abs(step) <= LAST_STEP * gn.small):
                 # A short step: these rows hold at z (to ~|step| / N), so the next step they
                 # give is the next Gauss-Newton step; within the tolerance, z is the estimate,
                 # solved where it is, without the Jacobian and rows there.
-                following = np.linalg.lstsq(design, -trial_target, rcond=None)[0]
-                if np.all(np.abs(following) <= small):
+                if np.all(np.abs(gn.pinv @ trial_target) <= gn.small):
                     linear = trial[0], rows, trial[2], linear[3]
                     break
             linear, exact = self._linearise_solved(trial[0], lengths, data), True
@@ -372,29 +389,32 @@ class TipLoadEstimator:
         else:
             return self._failed(f'no convergence in {opts.max_iterations} iterations',
                                 opts.max_iterations, started)
+        covariance = gn.covariance      # of the rows the fit ended on
         if not exact:           # the line search ended the fit on the first, inexact rows
             self._set_load(z, data)
-            linear = self._linearise_solved(linear[0], lengths, data)
+            linear, covariance = self._linearise_solved(linear[0], lengths, data), None
             if linear[0] is None:
                 return self._failed(f'statics failed at the estimate: {linear[2]}', iteration,
                                     started)
-        return self._finish(z, linear, lengths, data, iteration, started)
+        return self._finish(z, linear, lengths, data, iteration, started, covariance)
 
     def _track(self, lengths, data: dict, previous: TipLoadEstimate, z: np.ndarray,
                started: float) -> TipLoadEstimate | None:
         """
-        One Gauss-Newton step on the statics and the fit together, from the last estimate.
+        Gauss-Newton steps on the statics and the fit together from the last estimate, one J.
 
         Linearised at the last solution x0 (load z, its factorisation of J and its dx/dz): for
         the new command the state is x0 - J^-1 (r(x0) + R dz) = x_l + (dx/dz) dz, x_l the
         chord step of the command, so the data are predicted linear in dz: one least-squares
         step, the statics solved there by chord steps from the predicted state, J once at the
-        solution for exact rows. The step they give next, if short (``TRACK_STEP`` tolerances),
-        is taken on them and solved by chord steps; if the one after is within the tolerance,
-        that is the estimate, its spreads from the rows one step back where that step was
-        short (``LAST_STEP``: a few residuals and one Jacobian in all), else from J there. Else
-        the fit goes on from there. None where there is nothing to track from or the chord
-        steps do not converge.
+        solution for exact rows. Each further step (at most ``TRACK_ITERATIONS`` in all, each
+        within ``TRACK_STEP`` tolerances) is solved by chord steps on that J from the state
+        dx/dz predicts, its rows from the load rates and the sensors' Jacobian at the new
+        state and that J corrected for the moduli's change (``_measure``): within about 2 %
+        of J's own there after a step of a third of a std. The first step within the
+        tolerance ends it: that is the estimate, its spreads from those rows. Else the fit
+        goes on from there. None where there is nothing to track from or the chord steps to
+        the first step do not converge.
         """
         p, n, result = self.problem, self.problem.dof, previous.result
         warm, dx = result.warm_start, previous.state_sensitivity
@@ -411,55 +431,51 @@ class TipLoadEstimator:
             rows.append(dx[n:] / self.options.rod_force_noise)
             residual.append((moved[n:] - data['rod_forces']) / self.options.rod_force_noise)
         design, target = self._system(z, np.vstack(rows), np.concatenate(residual), data)
-        step = np.linalg.lstsq(design, -target, rcond=None)[0]
+        step = -_pseudo_inverse(design)[0] @ target
         step /= max(1.0, np.max(np.abs(step) / data['max_step']))
         z = z + step
         self._set_load(z, data)
         newton, tolerance = Newton(p, self.solver.options), self.solver.options.tolerance
         with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
-            run = self._chord(newton, replace(warm, x=moved + dx @ step), lengths,
+            run = self._chord(newton, moved + dx @ step, warm.factor, lengths,
                               max(tolerance, FIT_TOLERANCE))
         if run is None:
             return None
         factor = factorise(p, p.evaluate(run.x, lengths)[1])
         if factor is None:
             return None
+        factored_at = p.modulus_scale.copy()
         newton.jacobians += 1
         solved = self.solver._result(newton, run._replace(factor=factor), lengths, 0,
                                      time.perf_counter() - started, warm)
         linear = self._measure(solved, data, True)
-        design, _, following, small = self._gauss_newton(z, linear, data)
-        if np.all(np.abs(following) <= small):
-            return self._finish(z, linear, lengths, data, 1, started)
-        if np.any(np.abs(following) > TRACK_STEP * small):
-            return self._fit(lengths, data, z, solved, started)
-        # dx/dz at the solution: the next state is predicted to first order, as above.
-        self._set_load(z + following, data)
-        with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
-            run = self._chord(Newton(p, self.solver.options),
-                              replace(solved.warm_start, x=solved.x + linear[3] @ following),
-                              lengths, tolerance)
-        if run is None:
-            return self._fit(lengths, data, z, solved, started)
-        z = z + following
-        solved = self.solver._result(newton, run._replace(factor=factor), lengths, 0,
-                                     time.perf_counter() - started, warm)
-        residual = self._measure(solved, data, False)[2]
-        after = np.linalg.lstsq(design, -self._system(z, linear[1], residual, data)[1],
-                                rcond=None)[0]
-        if not np.all(np.abs(after) <= small):
-            return self._fit(lengths, data, z, solved, started)
-        if np.all(np.abs(following) <= LAST_STEP * small):
-            return self._finish(z, (solved, linear[1], residual, linear[3]), lengths, data, 2,
-                                started)
-        linear = self._linearise_solved(solved, lengths, data)      # rows one std back: 5 % off
-        if linear[0] is None:
-            return self._fit(lengths, data, z, solved, started)
-        return self._finish(z, linear, lengths, data, 2, started)
+        gn = self._gauss_newton(z, linear, data)
+        for iteration in range(1, TRACK_ITERATIONS + 1):
+            if gn.converged:
+                return self._finish(z, linear, lengths, data, iteration, started, gn.covariance)
+            if iteration == TRACK_ITERATIONS or np.any(np.abs(gn.step) > TRACK_STEP * gn.small):
+                break
+            # dx/dz at the solution: the next state is predicted to first order, as above.
+            self._set_load(z + gn.step, data)
+            with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+                run = self._chord(Newton(p, self.solver.options),
+                                  solved.x + linear[3] @ gn.step, factor, lengths, tolerance)
+            if run is None:
+                break
+            z = z + gn.step
+            solved = self.solver._result(newton, run._replace(factor=factor), lengths, 0,
+                                         time.perf_counter() - started, warm)
+            linear = self._measure(solved, data, True, factored_at)
+            gn = self._gauss_newton(z, linear, data)
+        return self._fit(lengths, data, z, solved, started)
 
     def _finish(self, z: np.ndarray, linear: tuple, lengths, data: dict, iteration: int,
-                started: float) -> TipLoadEstimate:
-        """Return the estimate at z, its statics polished, its spreads from the rows."""
+                started: float, covariance: np.ndarray | None = None) -> TipLoadEstimate:
+        """
+        Return the estimate at z, its statics polished, its spreads from the rows.
+
+        ``covariance``: of z, (A^T A)^+ of the rows, if known.
+        """
         index = self.options.index
         solved, rows, residual, dx = linear
         result = self._polished(solved, z, lengths, data)
@@ -474,8 +490,9 @@ class TipLoadEstimator:
         scale = np.r_[self.unit[index], np.ones(moduli)]
         where = np.r_[index, 6 + np.arange(moduli)]
         joint = np.zeros((6 + moduli,) * 2)
-        joint[np.ix_(where, where)] = scale[:, None] * np.linalg.pinv(
-            design.T @ design) * scale[None, :]
+        if covariance is None:
+            covariance = _pseudo_inverse(design)[1]
+        joint[np.ix_(where, where)] = scale[:, None] * covariance * scale[None, :]
         wrench = np.zeros(6)
         wrench[index] = scale[:self.loads] * z[:self.loads]
         # The tip moves by [R J_v; R J_w] dq (``TipKinematics``), dq = (dq/dz) dz.
@@ -576,8 +593,7 @@ class TipLoadEstimator:
         index = self.options.index
         wrench[index] = self.unit[index] * z[:self.loads]
         self._apply(wrench)
-        log_scale = np.r_[z[self.loads:], data['log_prior'][data['moduli']:]]
-        scale = np.exp(log_scale)
+        scale = np.exp(np.concatenate([z[self.loads:], data['log_prior'][data['moduli']:]]))
         if not np.array_equal(scale, self.problem.modulus_scale):
             self.problem.set_modulus_scale(scale)
 
@@ -588,11 +604,13 @@ class TipLoadEstimator:
         return f'{OUT_OF_TIME} of the estimate, {1e3 * self.options.time_budget:g} ms'
 
     def _apply(self, wrench: np.ndarray) -> None:
-        """Set the estimated load: the tip wrench, or the contact's force."""
+        """Set the estimated load, the tip wrench or the contact's force, unless it is set."""
+        p = self.problem
         if self.contact is None:
-            self.problem.set_tip_wrench(wrench)
-        else:
-            self.problem.set_contact_force(wrench[:3])
+            if not np.array_equal(p.scene.tip_wrench, wrench):
+                p.set_tip_wrench(wrench)
+        elif not np.array_equal(p.contact_force, wrench[:3]):
+            p.set_contact_force(wrench[:3])
 
     def _linearise_solved(self, result: StaticResult, lengths, data: dict):
         """Return ``_linearise`` of a result solved at the load set, J refactored at its x."""
@@ -601,11 +619,15 @@ class TipLoadEstimator:
             return None, None, result.reason, None
         return self._measure(result, data, True)
 
-    def _measure(self, result: StaticResult, data: dict, rows: bool):
+    def _measure(self, result: StaticResult, data: dict, rows: bool,
+                 factored_at: np.ndarray | None = None):
         """
         Return the result, the rows (None unless ``rows``; J factored at x), residual and dx/dz.
 
-        dx/dz (the state's sensitivity to the unknowns) is None unless ``rows``.
+        dx/dz (the state's sensitivity to the unknowns) is None unless ``rows``. With
+        ``factored_at``, the modulus scales at which J was factored near x, the rows are of J
+        corrected for the moduli since: (J + dK)^-1 = J^-1 - J^-1 dK J^-1 to first order, dK
+        exact (``StaticsProblem.stiffness_change``).
         """
         opts, p, index = self.options, self.problem, self.options.index
         x, n, used, paths = result.x, p.dof, data['used'], self.model.sensor_paths
@@ -620,12 +642,19 @@ class TipLoadEstimator:
         if not rows:
             return result, None, np.concatenate(residual), None
         factor = result.warm_start.factor       # of R J C at x (``_solve``)
-        rate = (p.tip_wrench_rate(x) if self.contact is None else p.contact_force_rate(x))[
-            :, index] * self.unit[index]                                   # dr/dz
+        if self.contact is None:                                            # dr/dz
+            rate = p.tip_wrench_rate(x, index) * self.unit[index]
+        else:
+            rate = p.contact_force_rate(x)[:, index] * self.unit[index]
         if data['moduli']:              # dr/de = s dr/ds
             rate = np.hstack([rate, p.modulus_rate(x) * p.modulus_scale])
         # dx/dz = -J^-1 dr/dz, solved as (R J C) y = R dr/dz, dx = -C y (the solver's scaling).
         dx = -p.col_scale[:, None] * dgetrs(factor.lu, factor.piv, rate / p.row_scale[:, None])[0]
+        if factored_at is not None:
+            change = np.zeros_like(dx)
+            change[:n] = p.stiffness_change(factored_at) @ dx[:n]
+            dx -= p.col_scale[:, None] * dgetrs(factor.lu, factor.piv,
+                                                change / p.row_scale[:, None])[0]
         rows = [ds_dq @ dx[:n] / data['sigma'][:, None]]
         if data['rod_forces'] is not None:
             rows.append(dx[n:] / opts.rod_force_noise)
@@ -649,7 +678,7 @@ class TipLoadEstimator:
         if warm is not None and warm.problem is p and warm.fits(p):
             newton = Newton(p, options)
             with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
-                run = self._chord(newton, warm, lengths,
+                run = self._chord(newton, warm.x, warm.factor, lengths,
                                   max(options.tolerance, FIT_TOLERANCE))
             if run is not None:
                 factor = warm.factor
@@ -685,32 +714,41 @@ class TipLoadEstimator:
         started = time.perf_counter()
         newton = Newton(self.problem, self.solver.options)
         with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
-            run = self._chord(newton, result.warm_start, lengths, self.solver.options.tolerance)
+            run = self._chord(newton, result.x, result.warm_start.factor, lengths,
+                              self.solver.options.tolerance)
         if run is None:
             return self.solver.solve(lengths, result, deadline=self._deadline)
         return self.solver._result(newton, run._replace(factor=result.warm_start.factor),
                                    lengths, 0, time.perf_counter() - started, result.warm_start)
 
-    def _chord(self, newton: Newton, warm, lengths: np.ndarray, tolerance: float) -> Run | None:
+    def _chord(self, newton: Newton, x: np.ndarray, factor, lengths: np.ndarray,
+               tolerance: float, r: np.ndarray | None = None) -> Run | None:
         """
-        Solve r(x) = 0 to ``tolerance`` by chord steps dx = -J0^-1 r(x), J0 ``warm``'s LU.
+        Solve r(x) = 0 to ``tolerance`` by chord steps dx = -J0^-1 r(x), J0 ``factor``'s LU.
 
-        Converges linearly, at the rate of J's change since (~0.1 per step for a 1 mm rod or
-        a 0.1 N tip change); None, to leave it to the solver, unless every step contracts
-        the scaled residual by ``CHORD_CONTRACTION`` (the first, the tangent predictor, by
-        ``CHORD_FIRST``), stays within the solver's ``max_step``, and the tolerance is met
-        within ``CHORD_STEPS``.
+        From x (``r``: r(x), if known). Converges linearly, at the rate of J's change since J0
+        (~0.1 per step for a 1 mm rod or a 0.1 N tip change); None, to leave it to the solver,
+        unless every step contracts the scaled residual by ``CHORD_CONTRACTION`` (the first,
+        the tangent predictor, by ``CHORD_FIRST``), stays within the solver's ``max_step``, and
+        the tolerance is met within ``CHORD_STEPS``. On the compiled kernels, in one call,
+        J0 updated by Broyden's steps (``StaticsProblem.warm_solve``, at an unchanged command:
+        its predictor is the first chord step, its refresh ratio ``CHORD_CONTRACTION``).
         """
-        p = self.problem
-        x = warm.x.copy()
-        r = p.residual(x, lengths)
+        p, max_step = self.problem, self.solver.options.max_step
+        r = p.residual(x, lengths) if r is None else r
         norm = p.scaled_norm(r)
-        for _ in range(CHORD_STEPS + 1):
-            if norm <= tolerance:
-                return Run(reason=SOLVED, x=x, norm=norm, residual=r)
-            if newton.iterations == CHORD_STEPS:
+        if norm <= tolerance:
+            return Run(reason=SOLVED, x=x.copy(), norm=norm, residual=r)
+        compiled = p.warm_solve(x, r, lengths, lengths, factor.lu, factor.piv, tolerance,
+                                max_step, CHORD_STEPS, CHORD_CONTRACTION, BROYDEN_GUARD,
+                                predictor_cap=max_step)
+        if compiled is not None:
+            newton.iterations += compiled.evaluations
+            if compiled.outcome != SOLVED:
                 return None
-            dx = newton_step(p, warm.factor, r)
+            return Run(reason=SOLVED, x=compiled.x, norm=compiled.norm, residual=compiled.r)
+        for _ in range(CHORD_STEPS):
+            dx = newton_step(p, factor, r)
             if newton.damping(dx) < 1.0:
                 return None
             x = x + dx
@@ -719,15 +757,17 @@ class TipLoadEstimator:
             last, norm = norm, p.scaled_norm(r)
             if not norm <= (CHORD_FIRST if newton.iterations == 1 else CHORD_CONTRACTION) * last:
                 return None
+            if norm <= tolerance:
+                return Run(reason=SOLVED, x=x, norm=norm, residual=r)
         return None
 
-    def _gauss_newton(self, z: np.ndarray, linear: tuple, data: dict):
-        """Return the whitened system, the Gauss-Newton step and its tolerance per unknown."""
+    def _gauss_newton(self, z: np.ndarray, linear: tuple, data: dict) -> GaussNewton:
+        """Return the Gauss-Newton step of the rows and residual of ``linear``."""
         design, target = self._system(z, linear[1], linear[2], data)
-        step = np.linalg.lstsq(design, -target, rcond=None)[0]
-        spread = np.sqrt(np.diag(np.linalg.pinv(design.T @ design)))
-        return design, target, step, np.maximum(self.options.step_tolerance,
-                                                self.options.relative_tolerance * spread)
+        pinv, covariance = _pseudo_inverse(design)
+        small = np.maximum(self.options.step_tolerance,
+                           self.options.relative_tolerance * np.sqrt(np.diag(covariance)))
+        return GaussNewton(target, -pinv @ target, small, pinv, covariance)
 
     def _system(self, z: np.ndarray, rows: np.ndarray, residual: np.ndarray, data: dict
                 ) -> tuple[np.ndarray, np.ndarray]:
@@ -775,6 +815,18 @@ class TipLoadEstimator:
                                         np.full(len(self.modulus_names), np.nan)),
             iterations=iterations, sensor_residual_rms=math.nan,
             solve_time_s=time.perf_counter() - started)
+
+
+def _pseudo_inverse(design: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Return A^+ and (A^T A)^+ of the whitened system A, by one SVD.
+
+    Singular values below lstsq's cut (eps max(shape) of the largest) count as zero.
+    """
+    u, values, vt = np.linalg.svd(design, full_matrices=False)
+    kept = values > np.finfo(float).eps * max(design.shape) * values[0]
+    scaled = vt[kept].T / values[kept]
+    return scaled @ u[:, kept].T, scaled @ scaled.T
 
 
 @functools.lru_cache(maxsize=256)
