@@ -230,7 +230,7 @@ def test_the_cholesky_verdict_is_the_eigenvalue_verdict(two_module, column):
             size = np.abs(np.linalg.eigvals(reduced)).max() if reduced.size else 1.0
             if abs(expected - threshold) <= CLEAR * size:
                 continue
-            problem = SimpleNamespace(stiffness=stiffness, dof=n)
+            problem = SimpleNamespace(stiffness=stiffness, dof=n, rod_compliance=False)
             for compiled in modes():
                 with compiled_kernels(compiled):
                     check = checks._stability_of(problem, jac, threshold)
@@ -256,7 +256,7 @@ def test_compiled_and_numpy_checks_agree(two_module, column):
     if checks._KERNELS is None:
         pytest.skip('numba not installed: no compiled check to compare')
     for jac, stiffness, n in [*random_jacobians(), *solved_jacobians(two_module, column)]:
-        problem = SimpleNamespace(stiffness=stiffness, dof=n)
+        problem = SimpleNamespace(stiffness=stiffness, dof=n, rod_compliance=False)
         for threshold in THRESHOLDS:
             with compiled_kernels(True):
                 compiled = checks._stability_of(problem, jac, threshold)
@@ -280,7 +280,7 @@ def test_the_lazy_eigenvalue_is_the_eigvalsh_one(two_module, column, monkeypatch
     lazy = 0
     for jac, stiffness, n in [*random_jacobians(), *solved_jacobians(two_module, column)]:
         expected, symmetric = reference_eigenvalue(jac, stiffness, n)
-        problem = SimpleNamespace(stiffness=stiffness, dof=n)
+        problem = SimpleNamespace(stiffness=stiffness, dof=n, rod_compliance=False)
         for compiled in modes():
             calls.clear()
             with compiled_kernels(compiled):

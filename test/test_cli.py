@@ -379,3 +379,23 @@ def test_replay_lists_ten_rejections_and_counts_the_rest(tmp_path):
     lines = out.stdout.splitlines()
     assert sum(line.startswith('  rejected: ') for line in lines) == 10
     assert '  ... and 2 more rejected' in lines
+
+
+def test_solve_reports_the_rods_as_springs_where_they_are_dependent_or_matter():
+    """Four rods at 90 degrees: springs; three per module: a warning of their stretch."""
+    four = CONFIG.parent / 'examples' / 'four_rod_module.yaml'
+    out = run('solve', '--robot', str(four), '--rods', '0.199,0.199,0.199,0.199', '--json')
+    assert out.returncode == 0, out.stderr
+    report = json.loads(out.stdout)
+    assert report['effects']['rod_compliance'] and report['condition'] < 1e4
+    forces = list(report['rod_forces'].values())
+    assert np.allclose(forces, forces[0], rtol=1e-9) and forces[0] > 0
+    loaded = ['--rods', S, '--gravity', '9.81,0,0', '--json']
+    inextensible = json.loads(run('solve', *loaded).stdout)
+    effect = inextensible['effects']['rod_compliance_tip_effect_m']
+    assert not inextensible['effects']['rod_compliance'] and 5e-4 < effect < 2e-3
+    assert inextensible['warnings'][0].startswith('rods: their stretch (EA) would move the tip')
+    springs = json.loads(run('solve', *loaded, '--rod-compliance', 'on').stdout)
+    assert springs['effects']['rod_compliance'] and not springs['warnings']
+    moved = np.subtract(springs['tip_position'], inextensible['tip_position'])
+    assert abs(np.linalg.norm(moved) - effect) < 0.02 * effect     # the estimate, to 2 %

@@ -137,13 +137,20 @@ def test_command_jump_of_30_mm_warm_started(two_module):
 
 
 def test_infeasible_command_is_reported(two_module):
-    """An inextensible backbone cannot meet the S command (the notes' counting argument)."""
+    """
+    An inextensible backbone and rods cannot meet the S command (the notes' counting argument).
+
+    Each module's three rods at 120 degrees then sum to three lengths (dependent rods): as
+    axial springs, the default there, they stretch to meet it.
+    """
     overrides = [
         f'robot.links.{m}.strains={{bend_y: 3, bend_z: 3}}' for m in ('module_1', 'module_2')
     ]
     model = RobotModel(load_description(CONFIG / 'rdsr_two_module.yaml', overrides))
+    assert StaticsProblem(model, Scene()).rod_compliance
     solver = StaticsSolver(
-        StaticsProblem(model, Scene()), SolverOptions(max_iterations=20, continuation_depth=3)
+        StaticsProblem(model, Scene(rod_compliance=False)),
+        SolverOptions(max_iterations=20, continuation_depth=3)
     )
     result = solver.solve(S_COMMAND)
     assert not result.converged
@@ -228,8 +235,9 @@ def test_newton_names_why_it_stops(two_module, monkeypatch):
     late = run(start, deadline=0.0, time_budget=0.001)[0]
     assert late.reason == 'gave up at the time budget of 1 ms' and not late.converged
     one_bend = [f'robot.links.{m}.strains={{bend_y: 1}}' for m in ('module_1', 'module_2')]
-    flat = StaticsProblem(
-        RobotModel(load_description(CONFIG / 'rdsr_two_module.yaml', one_bend)), Scene()
+    flat = StaticsProblem(  # inextensible rods: as springs, their forces would be determined
+        RobotModel(load_description(CONFIG / 'rdsr_two_module.yaml', one_bend)),
+        Scene(rod_compliance=False)
     )
     assert Newton(flat, SolverOptions()).run(np.zeros(flat.size), S_COMMAND, 1.0).reason == (
         SINGULAR  # 6 length rows, 2 coordinates: B has rank 2

@@ -20,7 +20,7 @@ import time
 
 import numpy as np
 
-from ..gvs.checks import ValidityCheck, stability
+from ..gvs.checks import ValidityCheck, rod_compliance_effect, stability
 from ..gvs.description import load_description
 from ..gvs.model import RobotModel
 from ..gvs.sampling import ShapeSampler, pose_rows, sensor_lengths, strains_of
@@ -46,9 +46,17 @@ def add_parser(sub) -> None:
         help='tip wrench (N, N m), base-frame axes unless --tip-frame tip',
     )
     solve.add_argument('--tip-frame', choices=('base', 'tip'), default='base')
+    solve.add_argument('--rod-compliance', choices=tuple(COMPLIANCE), default='auto',
+                       help='the actuated rods as axial springs (EA); auto: where their '
+                            'lengths are dependent (four rods at 90 degrees); elsewhere a '
+                            'warning says when their stretch moves the tip beyond '
+                            '--strain-tolerance')
     strain_options(solve, "custom: the description's own strains")
     solve.add_argument('--json', action='store_true', help='print one JSON object')
     solve.add_argument('--plot', metavar='PNG', help='draw the backbone with the sensors marked')
+
+
+COMPLIANCE = {'auto': None, 'on': True, 'off': False}     # --rod-compliance: Scene's
 
 
 def run(args, started: float) -> int:
@@ -64,6 +72,7 @@ def run(args, started: float) -> int:
     scene = Scene.from_description(description)
     if args.gravity is not None:
         scene = scene.with_changes(gravity=args.gravity)
+    scene = scene.with_changes(rod_compliance=COMPLIANCE[args.rod_compliance])
     selector = StrainSelector(description, scene, SolverOptions(tolerance=args.tolerance),
                               ladder_of(args.strains), *tolerances)
     frame = args.tip_frame if args.tip_wrench is not None else None
@@ -76,8 +85,9 @@ def run(args, started: float) -> int:
     startup = time.perf_counter() - started
     begun = time.perf_counter()
     selection = selector.solve(rods, frame, args.tip_wrench)
-    elapsed = time.perf_counter() - begun
     result, model = selection.result, selector.rung(selection.rung).model
+    elapsed = time.perf_counter() - begun
+    effect = _compliance_effect(result, rods)
     estimate = selection.estimate
     report = {
         'converged': result.converged,
@@ -90,6 +100,10 @@ def run(args, started: float) -> int:
         'startup_s': startup,
         'continuation_steps': result.continuation_steps,
         'limit_points': list(result.limit_points),
+        'effects': {'gravity': scene.has_gravity, 'tip_wrench': frame is not None,
+                    'rod_stiffness': scene.rod_stiffness,
+                    'rod_compliance': bool(result.problem.rod_compliance),
+                    'rod_compliance_tip_effect_m': effect},
         'strains': {'preset': args.strains, 'set': selection.strains.label(), 'dof': model.dof,
                     'estimated_tip_error_m': estimate and estimate.tip,
                     'estimated_sensor_error_m': estimate and estimate.sensors,
@@ -99,6 +113,11 @@ def run(args, started: float) -> int:
     }
     if result.converged:
         report.update(shape_fields(model, result, rods, args.samples))
+        if effect is not None and effect > selector.tolerance:
+            report['warnings'].insert(0, (
+                f'rods: their stretch (EA) would move the tip {1e3 * effect:.3g} mm, beyond '
+                f'strain_tolerance {1e3 * selector.tolerance:.3g} mm; solve them as axial '
+                'springs with --rod-compliance on'))
         if args.plot:
             from ..offline.plotting import plot_backbone
 
@@ -108,6 +127,20 @@ def run(args, started: float) -> int:
     else:
         _print_summary(report)
     return 0 if result.converged else 1
+
+
+def _compliance_effect(result, rods: np.ndarray) -> float | None:
+    """
+    Return how far (m) the tip would move were the answer's inextensible rods axial springs.
+
+    Estimated from the answer (``rod_compliance_effect``); None where the rods are springs
+    already, or there is no answer or no actuated rod.
+    """
+    problem = result.problem
+    if (not result.converged or result.jacobian is None or problem.rod_compliance
+            or not problem.active_index.size):
+        return None
+    return rod_compliance_effect(problem, result.x, rods, result.jacobian)
 
 
 def shape_fields(model: RobotModel, result, rods: np.ndarray, samples: int) -> dict:
@@ -127,7 +160,7 @@ def shape_fields(model: RobotModel, result, rods: np.ndarray, samples: int) -> d
         'q': dict(zip(model.coordinate_names(), q.tolist())),
         'stable': check.stable,
         'min_stiffness_eigenvalue': check.min_eigenvalue,
-        'warnings': ValidityCheck(model).warnings(q, result.rod_forces),
+        'warnings': ValidityCheck(model).warnings(q, result.rod_forces, result.condition),
     }
 
 
@@ -144,6 +177,11 @@ def _print_summary(report: dict) -> None:
           + (f", estimated errors against full: tip {1e3 * estimate:.3f} mm, sensors "
              f"{1e3 * strains['estimated_sensor_error_m']:.3f} mm"
              if estimate is not None else ''))
+    effects = report['effects']
+    effect = effects['rod_compliance_tip_effect_m']
+    print('rods: ' + ('axial springs' if effects['rod_compliance'] else 'inextensible')
+          + (f' (their stretch would move the tip {1e3 * effect:.3f} mm)' if effect is not None
+             else ''))
     if report['converged']:
         print(f"stability: {'stable' if report['stable'] else 'UNSTABLE'} (smallest scaled "
               f"stiffness eigenvalue {report['min_stiffness_eigenvalue']:.3g})")

@@ -245,7 +245,7 @@ class ModelCore(NodeCore):
             # The solver's last Jacobian spares an evaluation on the callback's path where its
             # verdict is clear, made once while it is kept; near critical J at x decides.
             check = self.stability(result.problem, result.x, lengths, result.jacobian)
-            concerns = rung.validity.warnings(result.q, result.rod_forces)
+            concerns = rung.validity.warnings(result.q, result.rod_forces, result.condition)
         except (ValueError, np.linalg.LinAlgError) as err:
             check, concerns = None, [f'equilibrium checks failed: {err}']
         if check is None or check.stable:

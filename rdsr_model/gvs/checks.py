@@ -23,6 +23,9 @@ the scaled coordinates), so the smallest eigenvalue reads as a fraction of the e
 stiffness: 1 for a coordinate as stiff as at rest, 0 at a bifurcation or limit point, negative
 when the equilibrium is unstable. A dead tip moment makes H unsymmetric (the load is not
 conservative); then the eigenvalue with the smallest real part decides (divergence).
+Rods solved as axial springs (``rod_compliance``) are not constraints but stiffness: the
+test is then on D^-1/2 (H + B^T C^-1 B) D^-1/2, B = dl/dq and C = diag(l_cmd / EA), the
+Schur complement of the Jacobian, the tangent of the energy in q alone.
 A Jacobian passed in (a solver's last, perhaps from a chord step a few mm of rod travel back)
 decides only a clear verdict: below a ``margin`` the check is repeated on the exact one.
 For a symmetric M no eigenvalue is needed for the verdict: lambda_min(M) > t iff M - t I is
@@ -42,6 +45,8 @@ what it can be trusted for.
   soft matrix, good to a factor of about 2); never below the rod's own Euler load, pinned at
   both ends over its length.
 - A rod force beyond ``max_rod_force``.
+- A Jacobian whose condition number passes ``DETERMINED_CONDITION``: the command leaves a
+  direction of the answer free (four inextensible rods at 90 degrees share a force freely).
 """
 
 from __future__ import annotations
@@ -61,6 +66,7 @@ from .statics import StaticsProblem
 SURFACE_ANGLES = 16        # fibres sampled around the outer surface
 POINTS_PER_INTERVAL = 4    # abscissae sampled along each integration interval
 STABLE_EIGENVALUE = 1e-9   # the smallest scaled eigenvalue above which an equilibrium is stable
+DETERMINED_CONDITION = 1e12     # condition of R J C beyond which the answer is not determined
 EPS = np.finfo(np.float64).eps
 
 
@@ -188,7 +194,10 @@ def _stability_of(problem: StaticsProblem, jac: np.ndarray, threshold: float) ->
     factorisation, see the module docstring), the eigenvalue computed only when read; else the
     eigenvalue with the smallest real part, computed here, decides.
     """
-    if compiled_checks():
+    if problem.rod_compliance:
+        reduced, symmetric = compliant_tangent(jac, problem.stiffness, problem.dof)
+        above = symmetric and eigenvalues_exceed(reduced, threshold)
+    elif compiled_checks():
         reduced, symmetric, above = _KERNELS[0](jac, problem.stiffness, problem.dof, threshold)
     else:
         reduced, symmetric = reduced_tangent(jac, problem.stiffness, problem.dof)
@@ -225,6 +234,24 @@ def reduced_tangent(jac: np.ndarray, stiffness: np.ndarray, n: int) -> tuple[np.
     return reduced, bool(np.all(np.abs(reduced - reduced.T) <= atol + 1e-9 * np.abs(reduced.T)))
 
 
+def compliant_tangent(jac: np.ndarray, stiffness: np.ndarray, n: int
+                      ) -> tuple[np.ndarray, bool]:
+    """
+    Return M = D^-1/2 (H + B^T C^-1 B) D^-1/2 for rods as axial springs, and its symmetry.
+
+    ``jac`` = [[H, B^T], [B, -C]], C = diag(l_cmd / EA) > 0: the rods' springs stiffen every
+    direction that stretches them, so the tangent of the energy in q alone is the Schur
+    complement, positive definite at a stable equilibrium; D = diag(``stiffness``). Symmetric
+    as ``reduced_tangent``'s.
+    """
+    scale = 1.0 / np.sqrt(np.abs(np.diag(stiffness)))
+    constraints = jac[n:, :n]
+    tangent = jac[:n, :n] + constraints.T @ (constraints / -np.diag(jac[n:, n:])[:, None])
+    reduced = scale[:, None] * tangent * scale[None, :]
+    atol = 1e-12 * np.abs(reduced).max()
+    return reduced, bool(np.all(np.abs(reduced - reduced.T) <= atol + 1e-9 * np.abs(reduced.T)))
+
+
 def smallest_eigenvalue(reduced: np.ndarray, symmetric: bool) -> float:
     """
     Return the smallest eigenvalue of M (the smallest real part if not ``symmetric``).
@@ -253,6 +280,29 @@ def eigenvalues_exceed(reduced: np.ndarray, threshold: float) -> bool:
     except np.linalg.LinAlgError:
         return False
     return True
+
+
+def rod_compliance_effect(problem: StaticsProblem, x: np.ndarray, lengths: np.ndarray,
+                          jacobian: np.ndarray) -> float:
+    """
+    Return how far (m) the tip would move were inextensible rods axial springs, to first order.
+
+    At the solution x of ``problem`` (rods inextensible; ``jacobian`` its J there), the springs
+    add -l_cmd u / EA to each length row; one Newton step dx = -J^-1 dr (J with the springs'
+    diagonal) moves the tip by dp = R J_v dq (``kinematics.station_pose_jacobians``).
+    """
+    model, n = problem.model, problem.dof
+    compliance = 1.0 / model.rod_axial_stiffness[problem.active]
+    change = np.zeros(problem.size)
+    change[n:] = -lengths * compliance * x[n:]
+    springs = jacobian.copy()
+    springs[n:, n:] -= np.diag(lengths * compliance)
+    step = np.linalg.solve(springs, -change)
+    last = len(model.links) - 1
+    tree, stations, _ = model.build_tree([(last, model.links[last].length)])
+    poses, body = kinematics.station_pose_jacobians(tree, x[:n], model.base)
+    rotation, linear = poses[stations[0]][:3, :3], body[stations[0]][3:]
+    return float(np.linalg.norm(rotation @ linear @ step[:n]))
 
 
 def rod_buckling_loads(model: RobotModel) -> np.ndarray:
@@ -290,9 +340,20 @@ class ValidityCheck:
         self.starts, self.radius = np.array(starts), np.array(radius)
         self.buckling = rod_buckling_loads(model).tolist()
 
-    def warnings(self, q: np.ndarray, rod_forces: np.ndarray) -> list[str]:
-        """Return one warning per limit the equilibrium (q, rod forces) passes."""
+    def warnings(self, q: np.ndarray, rod_forces: np.ndarray,
+                 condition: float | None = None) -> list[str]:
+        """
+        Return one warning per limit the equilibrium (q, rod forces) passes.
+
+        ``condition``: of the solve's Jacobian, if known; beyond ``DETERMINED_CONDITION`` the
+        command does not determine the answer.
+        """
         out = []
+        if condition is not None and not condition <= DETERMINED_CONDITION:
+            out.append(f'the answer is not determined by the command: condition {condition:.3g} '
+                       f'(beyond {DETERMINED_CONDITION:g}); the rod forces, or a shape, are free '
+                       'along a direction the rods do not constrain (dependent rods: solve '
+                       'them as axial springs, rod_compliance)')
         xi = (self.phi @ q).reshape(-1, 6) + REST_STRAIN
         surface = _KERNELS[1] if compiled_checks() else surface_extremes
         inverted, where, strains = surface(xi, self.starts, self.radius, self.cos, self.sin)

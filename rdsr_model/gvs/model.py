@@ -76,6 +76,10 @@ class RobotModel:
         self.base[:3, :3] = quaternion_to_matrix(description.base_orientation)
         self.base[:3, 3] = description.base_position
         self.rods = self._make_rods()
+        # EA of each rod (N): its axial stiffness, for rod compliance (``StaticsProblem``)
+        self.rod_axial_stiffness = np.array([
+            self.links[rod.link].rods.youngs_modulus * np.pi * self.links[rod.link].rods.radius**2
+            for rod in self.rods])
         self.sensors = self._make_sensors()
         self.rod_paths = self._rod_paths()
         self.sensor_paths = self._sensor_paths()

@@ -67,6 +67,9 @@ class Scene:
     rod_stiffness: add the rods' own bending/torsion to Sigma (eq. 18).
     rod_actuation: rods are length-controlled with unknown force; when false
     every rod is free (stiffness only, zero force).
+    rod_compliance: each actuated rod an axial spring (EA) between its command and its
+    path, l(q) = l_cmd (1 + u / EA); None: where the rods' lengths are dependent (then
+    inextensible rods leave their forces undetermined), else not (``StaticsProblem``).
     """
 
     gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
@@ -75,6 +78,7 @@ class Scene:
     point_wrenches: tuple[PointWrench, ...] = ()
     rod_stiffness: bool = True
     rod_actuation: bool = True
+    rod_compliance: bool | None = None
 
     def __post_init__(self):
         gravity = np.asarray(self.gravity, dtype=float).reshape(-1)

@@ -237,10 +237,14 @@ class _Path(NamedTuple):
                 self.s0 + t * (self.s1 - self.s0))
 
     def rate(self, problem: StaticsProblem, x: np.ndarray) -> np.ndarray:
-        """Return dr/dt at x: (s1 - s0) dr/ds, and -(lengths1 - lengths0) on the length rows."""
+        """
+        Return dr/dt at x: (s1 - s0) dr/ds, and the command's change on the length rows.
+
+        That is -(lengths1 - lengths0) times the rods' stretch (``command_stretch``).
+        """
         rate = ((self.s1 - self.s0) * problem.load_rate(x) if self.s1 != self.s0
                 else np.zeros(problem.size))
-        rate[problem.dof:] -= self.lengths1 - self.lengths0
+        rate[problem.dof:] -= (self.lengths1 - self.lengths0) * problem.command_stretch(x)
         return rate
 
     @property
@@ -283,13 +287,13 @@ class WarmStart:
         """
         Return the tangent predictor for a new command, or None unless ``current``.
 
-        The length rows of r shift by the command change; one Newton step with the
-        saved factorisation follows.
+        The length rows of r shift by the command change (times the rods' stretch); one
+        Newton step with the saved factorisation follows.
         """
         if not self.current(problem):
             return None
         r = self.residual.copy()
-        r[problem.dof:] += self.lengths - lengths
+        r[problem.dof:] += (self.lengths - lengths) * problem.command_stretch(self.x)
         return self.x + newton_step(problem, self.factor, r)
 
 

@@ -90,6 +90,12 @@ class StaticsProblem:
         self.modulus_scale = np.ones(len(self.modulus_links))
         self._modulus_parts = None      # dK/ds per soft link (``set_modulus_scale``), when used
         self.rest_lengths = model.rod_paths.rest[self.active]
+        # 1 / EA of each actuated rod where the rods are axial springs, else 0 (inextensible)
+        self.rod_compliance = (self.active_index.size > 0 and (
+            scene.rod_compliance if scene.rod_compliance is not None
+            else rods_dependent(model, self.active_index)))
+        self.compliance = (1.0 / model.rod_axial_stiffness[self.active] if self.rod_compliance
+                           else np.zeros(self.active_index.size))
         first = model.links[0].body
         self.force_scale = (
             first.youngs_modulus * np.pi * (first.outer_radius**2 - first.inner_radius**2)
@@ -323,11 +329,12 @@ class StaticsProblem:
             l_all, dl, cache = paths.lengths_and_jacobian(q)
             b_t = dl[self.active_index]
             r[:n] += b_t.T @ x[n:]
-            r[n:] = l_all[self.active_index] - lengths
+            r[n:] = l_all[self.active_index] - lengths * (1.0 + self.compliance * x[n:])
             if jacobian:
                 jac[:n, :n] += paths.force_hessian(forces, cache)
                 jac[:n, n:] = b_t.T
                 jac[n:, :n] = b_t
+                jac[n:, n:] = np.diag(-lengths * self.compliance)
         if self.tree is not None and load_scale != 0.0:
             load, d_load = generalized_load(
                 self.tree,
@@ -341,6 +348,15 @@ class StaticsProblem:
             if jacobian:
                 jac[:n, :n] -= d_load
         return r, jac
+
+    def command_stretch(self, x: np.ndarray) -> np.ndarray:
+        """
+        Return 1 + u / EA per actuated rod: -dr/dl_cmd on its length row (eq. 16-17).
+
+        The length rows are l(q) - l_cmd (1 + u / EA), so a command change dl moves them by
+        -dl (1 + u / EA) at fixed x; 1 for inextensible rods.
+        """
+        return 1.0 + self.compliance * x[self.dof:]
 
     def load_rate(self, x: np.ndarray) -> np.ndarray:
         """
@@ -416,6 +432,19 @@ class StaticsProblem:
         return float(np.max(np.abs(r) / self.row_scale)) if r.size else 0.0
 
 
+def rods_dependent(model: RobotModel, active: np.ndarray) -> bool:
+    """
+    Tell whether the actuated rods' lengths are linearly dependent in q (rank of dl/dq).
+
+    Tested at rest; four rods at 90 degrees have l1 + l3 = l2 + l4 for every q, so
+    inextensible rods there leave a combination of their forces undetermined.
+    """
+    jacobian = model.rod_paths.lengths_and_jacobian(np.zeros(model.dof))[1][active]
+    values = np.linalg.svd(jacobian, compute_uv=False)
+    return bool(values.size < active.size
+                or values[-1] <= 1e-9 * max(values[0], np.finfo(float).tiny))
+
+
 def _compiled_module():
     """Return the compiled residual's module, or None without numba."""
     try:
@@ -448,7 +477,7 @@ def _compiled_arguments(problem: StaticsProblem) -> tuple[tuple, tuple] | None:
     else:       # the base alone: never run (no loads), but the arguments keep their types
         tree, loads = TreeBuilder(n).build(), (np.zeros((1, 6)), np.zeros((1, 6)))
     stiffness_and_rods = (np.ascontiguousarray(problem.stiffness), *layout[:6],
-                          problem.active_index.astype(np.int64))
+                          problem.active_index.astype(np.int64), problem.compliance)
     rods = len(problem.model.rods)
     residual = (tree.arrays + (problem.model.base, *loads) + tuple(tree.workspace[:8])
                 + stiffness_and_rods + _COMPILED.solver_workspace(rods, n, problem.size))

@@ -18,11 +18,12 @@ Compiled residual of the statics and the warm solve from a factorisation (numba)
 The residual is ``StaticsProblem.residual``'s, eq. (12) with the length rows (16)-(17), in
 one call:
 
-    r_q = K q + B(q) u - s Q_e(q),     r_l = l(q) - l_cmd,
+    r_q = K q + B(q) u - s Q_e(q),     r_l = l(q) - l_cmd (1 + c u),
 
 l and B = dl/dq from the rod paths' kernel (actuation_numba), Q_e from the load kernel
-(kinematics_numba). The numpy ``StaticsProblem.assemble`` stays the reference;
-test_statics_numba checks the two agree.
+(kinematics_numba), c = 1 / EA of each actuated rod where the rods are axial springs, else 0.
+The numpy ``StaticsProblem.assemble`` stays the reference; test_statics_numba checks the two
+agree.
 
 ``warm_solve_kernel`` is the solver's warm start (solver.py) run whole: the tangent
 predictor from a factorisation of R J0 C, then Broyden steps on it (Kelley's form, the
@@ -59,7 +60,8 @@ def solver_workspace(rods: int, n: int, size: int) -> tuple[np.ndarray, ...]:
 @njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
               frame, stiffness, points, table, rows, width, path_scratch, rest, active,
-              path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads, r):
+              compliance, path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads,
+              r):
     """Set r = r(x) (module docstring); path_* and load are scratch."""
     n = stiffness.shape[0]
     for i in range(n):
@@ -74,7 +76,7 @@ def _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_po
                                     path_lengths, path_jacobian)
         for i in range(active.size):
             k = active[i]
-            r[n + i] = path_lengths[k] - lengths[i]
+            r[n + i] = path_lengths[k] - lengths[i] * (1.0 + compliance[i] * x[n + i])
             for j in range(n):
                 r[j] += x[n + i] * path_jacobian[k, j]
     if with_loads and load_scale != 0.0:
@@ -88,8 +90,8 @@ def _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_po
 def residual_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, base,
                     dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
                     stiffness, points, table, rows, width, path_scratch, path_rest, active,
-                    path_lengths, path_jacobian, load, steps, vectors, x, lengths, load_scale,
-                    with_loads, r):
+                    compliance, path_lengths, path_jacobian, load, steps, vectors, x, lengths,
+                    load_scale, with_loads, r):
     """
     Set r to the residual at x (module docstring).
 
@@ -98,18 +100,19 @@ def residual_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, c
     tree = StationArrays(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi)
     _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
               frame, stiffness, points, table, rows, width, path_scratch, path_rest, active,
-              path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads, r)
+              compliance, path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads,
+              r)
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def jacobian_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, base,
                     dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
                     stiffness, points, table, rows, width, path_scratch, path_rest, active,
-                    path_lengths, path_jacobian, load, steps, vectors, scratch, cross, reach,
-                    strain_of, forces, hessian, d_load, x, lengths, load_scale, with_loads, r,
-                    jac):
+                    compliance, path_lengths, path_jacobian, load, steps, vectors, scratch, cross,
+                    reach, strain_of, forces, hessian, d_load, x, lengths, load_scale,
+                    with_loads, r, jac):
     """
-    Set r and J = [[K + d(B u)/dq - s dQ_e/dq, B], [B^T, 0]] at x (``assemble``'s).
+    Set r and J = [[K + d(B u)/dq - s dQ_e/dq, B], [B^T, -diag(l_cmd c)]] at x (``assemble``).
 
     The residual's arguments, then the load Jacobian's work arrays (the tree's ``workspace``
     past the residual's), the rod paths' ``strain_of``, and buffers for the rod forces (all
@@ -120,7 +123,7 @@ def jacobian_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, c
     # r without the loads; it leaves l, B and the paths' scratch of x for J.
     _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
               frame, stiffness, points, table, rows, width, path_scratch, path_rest, active,
-              path_lengths, path_jacobian, load, x, lengths, load_scale, False, r)
+              compliance, path_lengths, path_jacobian, load, x, lengths, load_scale, False, r)
     for i in range(size):
         for j in range(size):
             jac[i, j] = stiffness[i, j] if i < n and j < n else 0.0
@@ -132,6 +135,7 @@ def jacobian_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, c
             for j in range(n):
                 jac[j, n + i] = path_jacobian[k, j]
                 jac[n + i, j] = path_jacobian[k, j]
+            jac[n + i, n + i] = -lengths[i] * compliance[i]
         hessian[:] = 0.0
         force_hessian_kernel(forces, points, table, rows, width, path_scratch, strain_of,
                              hessian)
@@ -185,7 +189,8 @@ def _scaled_norm(r, row_scale):
 def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, base,
                       dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
                       stiffness, points, table, rows, width, path_scratch, path_rest, active,
-                      path_lengths, path_jacobian, load, steps, vectors, with_loads, load_scale,
+                      compliance, path_lengths, path_jacobian, load, steps, vectors, with_loads,
+                      load_scale,
                       x0, r0, lengths0, lengths, lu, piv, row_scale, col_scale, tolerance,
                       max_step, predictor_cap, max_iterations, refresh_ratio, guard, x, r,
                       predicted):
@@ -206,7 +211,8 @@ def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo,
     for i in range(size):
         z[i] = -r0[i] / row_scale[i]
     for i in range(m):
-        z[n + i] = -(r0[n + i] + lengths0[i] - lengths[i]) / row_scale[n + i]
+        z[n + i] = -(r0[n + i] + (lengths0[i] - lengths[i]) * (1.0 + compliance[i] * x0[n + i])
+                     ) / row_scale[n + i]
     _lu_solve(lu, piv, z)
     for i in range(size):
         x[i] = x0[i] + col_scale[i] * z[i]
@@ -217,11 +223,12 @@ def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo,
                 x[k] = x0[k]
                 r[k] = r0[k]
             for k in range(m):
-                r[n + k] += lengths0[k] - lengths[k]
+                r[n + k] += (lengths0[k] - lengths[k]) * (1.0 + compliance[k] * x0[n + k])
             return GAVE_UP, 0, _scaled_norm(r, row_scale)
     _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small,
               frame, stiffness, points, table, rows, width, path_scratch, path_rest, active,
-              path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads, r)
+              compliance, path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads,
+              r)
     norm = _scaled_norm(r, row_scale)
     evaluations = 1
     taken = 0
@@ -265,8 +272,8 @@ def warm_solve_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo,
         taken += 1
         _residual(tree, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers,
                   small, frame, stiffness, points, table, rows, width, path_scratch, path_rest,
-                  active, path_lengths, path_jacobian, load, x, lengths, load_scale, with_loads,
-                  r)
+                  active, compliance, path_lengths, path_jacobian, load, x, lengths, load_scale,
+                  with_loads, r)
         evaluations += 1
         last, norm = norm, _scaled_norm(r, row_scale)
         if not norm < last:     # no decrease: back to the last iterate

@@ -26,7 +26,7 @@ l_ref the reference command (the current one). Newton/SQP on the joint system: a
 with J = dr/dx factored (the solver's scaled LU), the linearised statics give every state
 as an affine function of the length step d,
 
-    dx = -J^-1 r + S d,    S = dx/dl = J^-1 [0; I]    (implicit function theorem),
+    dx = -J^-1 r + S d,    S = dx/dl = J^-1 [0; diag(1 + u / EA)]    (implicit function),
 
 so the tip c + C_q dq and the forces u + du are affine in d too (C_q: the tip's geometric
 Jacobian, ``TipKinematics``). Each step (``init``, ``step``, ``terminate``) solves the quadratic
@@ -251,7 +251,7 @@ class InverseStatics:
         self.last: StaticResult | None = None      # the last reached answer, to warm-start
         self._answer: tuple[int, _State] | None = None   # (load version, its final state)
         n = self.problem.active_index.size
-        # The columns of -dr/dl = [0; I], scaled by the rows' R.
+        # The columns of -dr/dl = [0; I] (times the rods' stretch at x), scaled by the rows' R.
         self._unit = np.hstack([np.zeros((n, model.dof)), np.eye(n)]) / self.problem.row_scale
 
     def set_tip_wrench(self, wrench) -> None:
@@ -392,8 +392,10 @@ class InverseStatics:
         multi-column solve takes milliseconds on this size.
         """
         p = self.problem
+        stretch = p.command_stretch(s.x)
         sens = p.col_scale[:, None] * np.column_stack(
-            [dgetrs(s.factor.lu, s.factor.piv, column)[0] for column in self._unit])
+            [dgetrs(s.factor.lu, s.factor.piv, column * k)[0]
+             for column, k in zip(self._unit, stretch)])
         return newton_step(p, s.factor, s.r), sens
 
     def _corrected(self, s: _State, position, orientation):
