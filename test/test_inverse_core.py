@@ -136,6 +136,9 @@ def pose_with(position):
      "tip_pose/target rejected: header.frame_id 'world'"),
     ('on_target', target(2, pose_with([0.3, np.nan, 0.0])),
      'tip_pose/target rejected: pose.position: values must be finite'),
+    ('on_target', target(2, pose_with([1e300, 0.0, 0.0])),
+     "tip_pose/target rejected: pose.position: 1e+300 m from the robot's base, more than 100 "
+     'times its length'),
     ('on_rod_lengths', msgs.joint_state(F, 2, RODS + ['rod_7'], position=np.full(7, 0.2)),
      "rod_lengths rejected: name: unknown ['rod_7']"),
     ('on_rod_lengths', msgs.joint_state(F, 2, RODS, position=np.full(6, 5.0)),

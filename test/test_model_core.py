@@ -122,11 +122,12 @@ def test_a_snap_through_is_answered_and_flagged():
     """
     A command step across a fold of the last answer's branch is answered, with a warning.
 
-    The defaults (``auto``, no gravity), 200 gf along the base axis, a bending walk whose 56th
-    command crosses a fold (test_load_path checks where the robot lands).
+    ``auto`` without gravity, 200 gf along the base axis, a bending walk whose 56th command
+    crosses a fold (test_load_path checks where the robot lands).
     """
     out = Recorder()
-    core = ModelCore(F, out, {'diagnostics_period': 0.0, 'solve_time_budget': 0.0})
+    core = ModelCore(F, out, {'diagnostics_period': 0.0, 'solve_time_budget': 0.0,
+                              'gravity_enabled': False})
     start = arc_rod_lengths(core.estimator.model, [(0.160, np.deg2rad(25.0), 0.4),
                                                    (0.160, np.deg2rad(15.0), -0.3)])
     assert core.on_tip_wrench(msgs.wrench_stamped(F, 10**9, 'base_link',

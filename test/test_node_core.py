@@ -117,3 +117,14 @@ def test_a_sensor_core_keeps_its_calibration_and_pairing_when_a_change_fails(tmp
         'channels: [', 'channels: [S0, ', 1))
     assert core.set_parameters({'calibration': str(more)}) == (True, '')
     assert core.names[0] == 'S0' and core.pending is not pending    # other sensors: afresh
+
+
+@pytest.mark.parametrize('core', [ModelCore, SensorCore, EstimatorCore, InverseCore],
+                         ids=lambda core: core.NODE)
+def test_the_bundled_parameters_file_lists_every_parameter_at_its_default(core):
+    """A node started without --params-file behaves as with config/params.yaml."""
+    import yaml
+    data = yaml.safe_load((CONFIG / 'params.yaml').read_text())
+    listed = data[f'/**/{core.NODE}']['ros__parameters']
+    defaults = {spec.name: spec.default for spec in core.SPECS}
+    assert listed == defaults

@@ -202,7 +202,8 @@ if INNER:
         rclpy.init()
         every = [Parameter('marker_period', value=0.0), Parameter('diagnostics_period', value=0.0)]
         unlimited = [Parameter('solve_time_budget', value=0.0)]    # a busy CI fails no solve
-        model = ModelNode(parameter_overrides=every + unlimited)
+        weightless = [Parameter('gravity_enabled', value=False)]   # turned on by a test
+        model = ModelNode(parameter_overrides=every + unlimited + weightless)
         sensor = SensorNode(parameter_overrides=every[1:])
         estimator = EstimatorNode(parameter_overrides=every[1:] + unlimited + [
             Parameter('estimate_time_budget', value=0.0)])
@@ -358,16 +359,19 @@ if INNER:
         assert not bad.results[0].successful and 'queue_depth' in bad.results[0].reason
 
     @pytest.mark.slow
-    def test_the_bundled_parameters_reach_a_node_in_a_namespace():
+    def test_the_bundled_parameters_reach_a_node_in_a_namespace(tmp_path):
         """The file's sections are /**/node: a node launched in a namespace reads its own."""
         from support import CONFIG
+        changed = tmp_path / 'params.yaml'      # the bundled file, one value off its default
+        changed.write_text((CONFIG / 'params.yaml').read_text().replace(
+            'gravity_enabled: true', 'gravity_enabled: false', 1))
         context = rclpy.Context()
-        rclpy.init(args=['--ros-args', '-r', '__ns:=/robot', '--params-file',
-                         str(CONFIG / 'params.yaml')], context=context)
+        rclpy.init(args=['--ros-args', '-r', '__ns:=/robot', '--params-file', str(changed)],
+                   context=context)
         try:
             node = ModelNode(context=context)
             assert node.get_fully_qualified_name() == '/robot/model_node'
-            assert node.get_parameter('gravity_enabled').value is True     # its default: False
+            assert node.get_parameter('gravity_enabled').value is False    # its default: True
             node.destroy_node()
         finally:
             rclpy.try_shutdown(context=context)

@@ -236,3 +236,21 @@ def test_bad_stamps_are_rejected(core):
     bad.header.stamp.sec, bad.header.stamp.nanosec = 2**31 - 1, 2**32 - 1
     assert not core.on_predicted(bad) and not core.pending
     assert 'header.stamp' in last(out, '/diagnostics').status[0].message
+
+
+@pytest.mark.parametrize('absurd', [1e300, 10.0, 1e-9])
+def test_an_implausible_prediction_is_rejected_and_leaves_the_errors_finite(core, absurd):
+    """A finite but absurd predicted length never enters the running errors."""
+    core, out = core
+    bad = np.full(18, 0.05)
+    bad[4] = absurd
+    core.on_voltages(volts_msg(core, np.full(18, 0.051)), 1000 * MS)
+    assert not core.on_predicted(msgs.joint_state(F, 1000 * MS, NAMES, position=bad))
+    status = last(out, '/diagnostics').status[0]
+    assert msgs.diagnostic_level(status) == msgs.WARN
+    assert 'position[S5]' in status.message and 'outside the plausible range' in status.message
+    for k in range(1, 1001):
+        core.on_voltages(volts_msg(core, np.full(18, 0.051)), (1000 + 10 * k) * MS)
+        core.on_predicted(prediction((1000 + 10 * k) * MS))
+    core.flush()
+    assert core.errors.count == 1000 and np.allclose(core.errors.rmse, 0.001)

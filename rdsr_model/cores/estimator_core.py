@@ -51,7 +51,7 @@ from ..inverse.tip_load import (CONVERGED, MODULUS_RESOLVED, PLAUSIBLE_MISFIT, W
 from ..gvs.yaml_config import ConfigError
 from ..maths.rotations import matrix_to_quaternion
 from . import messages as msgs
-from .node_core import ANOTHER_ROBOT, NodeCore, robot_of
+from .node_core import ANOTHER_ROBOT, NodeCore, check_range, robot_of
 from .pss_calibration import (modulus_scales, record_modulus, record_tare, recorded_noise,
                               tare_offsets)
 from .parameters import ESTIMATOR_PARAMETERS
@@ -109,22 +109,6 @@ def check_plausible(field: str, model: RobotModel, measured: np.ndarray, min_rat
                        min_ratio * rest, max_ratio * rest, 'm',
                        f'min_length_ratio {min_ratio:g}, max_length_ratio {max_ratio:g} of its '
                        'rest length')
-
-
-def check_range(field: str, names: list[str], values: np.ndarray, low: np.ndarray,
-                high: np.ndarray, unit: str, why: str) -> np.ndarray:
-    """
-    Return the values (NaN: not measured) if each lies in its [low, high].
-
-    ValueError names the first one outside: ``field[name]``, the value, its range in ``unit``
-    and ``why`` that range.
-    """
-    bad = np.flatnonzero(~np.isnan(values) & ((values < low) | (values > high)))
-    if bad.size:
-        i = int(bad[0])
-        raise ValueError(f'{field}[{names[i]}]: {float(values[i])!r} {unit} outside the '
-                         f'plausible range [{low[i]:.6g}, {high[i]:.6g}] {unit} ({why})')
-    return values
 
 
 class EstimatorCore(NodeCore):

@@ -65,6 +65,9 @@ def _inverse(params: dict) -> InverseStatics:
     return inverse
 
 
+REACH_BOUND = 100.0    # a target farther from the base than this times the length: refused
+
+
 class InverseCore(NodeCore):
     """Turns tip targets into rod-length targets under the current load."""
 
@@ -130,6 +133,12 @@ class InverseCore(NodeCore):
             orientation = quaternion if self.params['use_orientation'] else None
             kind, wrench = self._load_for(stamp)
             inverse = self._inverse_for(kind, wrench)
+            model = inverse.model
+            distance = math.hypot(*(position - model.base[:3, 3]))
+            if not distance <= REACH_BOUND * model.total_length:
+                raise ValueError(f'pose.position: {distance:.6g} m from the robot\'s base, more '
+                                 f'than {REACH_BOUND:g} times its length '
+                                 f'({model.total_length:g} m): out of any reach')
             reference = self.command if self.command is not None else (
                 inverse.problem.rest_lengths)
             answer = inverse.solve(position, orientation, reference=reference)

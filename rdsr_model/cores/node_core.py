@@ -24,6 +24,8 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
+import numpy as np
+
 from ..gvs.description import RobotDescription, load_description
 from ..gvs.strain_presets import DESCRIBED, StrainSet, ladder_of
 from ..gvs.yaml_config import ConfigError
@@ -52,6 +54,22 @@ def robot_of(params: dict,
     except ConfigError as err:
         raise ConfigError(f'robot_description: {err}') from err
     return description, ladder
+
+
+def check_range(field: str, names: list[str], values: np.ndarray, low: np.ndarray,
+                high: np.ndarray, unit: str, why: str) -> np.ndarray:
+    """
+    Return the values (NaN: not measured) if each lies in its [low, high].
+
+    ValueError names the first one outside: ``field[name]``, the value, its range in ``unit``
+    and ``why`` that range.
+    """
+    bad = np.flatnonzero(~np.isnan(values) & ((values < low) | (values > high)))
+    if bad.size:
+        i = int(bad[0])
+        raise ValueError(f'{field}[{names[i]}]: {float(values[i])!r} {unit} outside the '
+                         f'plausible range [{low[i]:.6g}, {high[i]:.6g}] {unit} ({why})')
+    return values
 
 
 class NodeCore:

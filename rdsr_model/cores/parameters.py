@@ -163,7 +163,7 @@ DIAGNOSTICS_PERIOD = ParameterSpec(
     'diagnostics_period', 0.1,
     'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0)
 GRAVITY = (   # the model, estimator and inverse nodes' gravity
-    ParameterSpec('gravity_enabled', False, 'simulate gravity'),
+    ParameterSpec('gravity_enabled', True, 'simulate gravity'),
     ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)', high=100.0),
 )
 TIP_LOAD = (   # the tip_wrench input of the model and inverse nodes

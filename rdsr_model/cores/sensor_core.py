@@ -34,7 +34,7 @@ import numpy as np
 
 from ..gvs.yaml_config import ConfigError
 from . import messages as msgs
-from .node_core import NodeCore
+from .node_core import NodeCore, check_range
 from .parameters import SENSOR_PARAMETERS
 from .pss_calibration import load_calibration
 
@@ -161,6 +161,9 @@ class SensorCore(NodeCore):
             predicted = np.array([by_name[n] for n in self.names])
             if not np.all(np.isfinite(predicted)):
                 raise ValueError('position: values must be finite numbers')
+            low, high = self._plausible_range()
+            check_range('position', self.names, predicted, low, high, 'm',
+                        'min_length_ratio, max_length_ratio of its rest length')
         except (ValueError, AttributeError, TypeError) as err:
             self.report(msgs.stamp_or_now(msg), msgs.WARN,
                         f'pss_lengths/predicted rejected: {err}')
@@ -185,10 +188,14 @@ class SensorCore(NodeCore):
     def _names(self, mask: np.ndarray) -> list[str]:
         return [n for n, keep in zip(self.names, mask) if keep]
 
+    def _plausible_range(self) -> tuple[np.ndarray, np.ndarray]:
+        """Return each sensor's plausible lengths (m): the length ratios of its rest length."""
+        rest = self.calibration.rest_length
+        return self.params['min_length_ratio'] * rest, self.params['max_length_ratio'] * rest
+
     def _flag_implausible(self, stamp: int, lengths: np.ndarray) -> np.ndarray:
         """Return the lengths with NaN for channels outside the plausible range, warned about."""
-        rest = self.calibration.rest_length
-        low, high = self.params['min_length_ratio'] * rest, self.params['max_length_ratio'] * rest
+        low, high = self._plausible_range()
         bad = ~((lengths >= low) & (lengths <= high))
         if not bad.any():
             return lengths
