@@ -399,3 +399,19 @@ def test_solve_reports_the_rods_as_springs_where_they_are_dependent_or_matter():
     assert springs['effects']['rod_compliance'] and not springs['warnings']
     moved = np.subtract(springs['tip_position'], inextensible['tip_position'])
     assert abs(np.linalg.norm(moved) - effect) < 0.02 * effect     # the estimate, to 2 %
+
+
+def test_identify_reads_the_robot_a_table_names_and_refuses_one_with_actuated_rods(tmp_path):
+    table = CONFIG.parent / 'data' / 'table_i.csv'
+    fit = ['identify', str(table), '--params', 'robot.links.*.body.youngs_modulus', '--quiet']
+    out = run(*fit)
+    assert out.returncode == 0, out.stderr                 # the one-module rig, as it names
+    refused = run(*fit, '--robot', str(CONFIG / 'rdsr_two_module.yaml'))
+    assert refused.returncode == 2 and 'Traceback' not in refused.stderr
+    assert ('a table of tip positions under loads has no rod commands' in refused.stderr
+            and 'rdsr_two_module has 6 actuated rods' in refused.stderr)
+    unnamed = tmp_path / 'table.csv'
+    unnamed.write_text('\n'.join(line for line in table.read_text().splitlines()
+                                 if not line.startswith('# robot:')))
+    assert 'rdsr_two_module has 6 actuated rods' in run(
+        'identify', str(unnamed), '--params', 'robot.links.*.body.youngs_modulus').stderr

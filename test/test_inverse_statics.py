@@ -19,7 +19,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from rdsr_model.gvs.checks import stability
+from rdsr_model.gvs.checks import rod_buckling_loads, stability
 from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs
 from rdsr_model.gvs.description import load_description
 from rdsr_model.inverse.statics import (InverseOptions, InverseStatics, TipKinematics,
@@ -65,14 +65,15 @@ def witness(model, rng, gravity, wrench, inverse):
         if np.any(lengths < inverse.low) or np.any(lengths > inverse.high):
             continue
         pose, result = forward_tip(model, gravity, wrench, lengths)
-        if (np.max(np.abs(result.rod_forces)) <= inverse.options.max_rod_force
+        forces = result.rod_forces[inverse.problem.active_index]
+        if (np.all(forces <= inverse.pull) and np.all(-forces <= inverse.push)
                 and stability(result.problem, result.x, lengths).stable):   # the robot holds it
             return lengths, pose
 
 
 def assert_within_limits(inverse, lengths, forces):
     assert np.all(lengths >= inverse.low) and np.all(lengths <= inverse.high)
-    assert np.max(np.abs(forces)) <= inverse.options.max_rod_force + 1e-5
+    assert np.all(forces <= inverse.pull + 1e-5) and np.all(-forces <= inverse.push + 1e-5)
 
 
 def test_tip_jacobian_matches_finite_differences(paper):
@@ -146,7 +147,7 @@ def test_orientation_targets(paper):
             opts, reference = inverse.options, inverse.problem.rest_lengths
             cost = (np.sum(((made - reference) / opts.length_scale) ** 2)
                     + opts.force_weight * np.sum((forces / opts.force_scale) ** 2))
-            assert answer.objective <= cost + 1e-9
+            assert answer.objective <= cost * (1.0 + 1e-9)     # equal, to the tip tolerance
 
 
 def test_full_strain_preset_round_trip():
@@ -191,7 +192,8 @@ def random_feasible_distances(model, inverse, gravity, target, rng, count):
     while len(out) < count:
         lengths = rng.uniform(inverse.low, inverse.high)
         pose, result = forward_tip(model, gravity, None, lengths)
-        if np.max(np.abs(result.rod_forces)) <= inverse.options.max_rod_force:
+        forces = result.rod_forces[inverse.problem.active_index]
+        if np.all(forces <= inverse.pull) and np.all(-forces <= inverse.push):
             out.append(np.linalg.norm(pose[:3, 3] - target))
     return np.array(out)
 
@@ -342,3 +344,34 @@ def test_the_warm_up_reaches_a_pose_near_rest_and_leaves_the_inverse_as_it_was(
         inverse.problem.rest_lengths), converged=False, x=None)
     monkeypatch.setattr(StaticsSolver, 'solve', lambda *args, **kwargs: failed)
     assert inverse.warm_up() is None
+
+
+def test_a_push_is_limited_by_the_rod_buckling_load(paper):
+    """
+    The default push limit is the buckling load in the channel, below max_rod_force.
+
+    On rods of 0.3 mm radius (buckling at 5.3 N), a target that one command reaches pushing
+    a rod beyond that is reached by another within the limits, or reported out of reach or
+    beyond a limit; never answered with a buckled rod.
+    """
+    inverse = InverseStatics(paper, GRAVITIES[0])
+    buckling = rod_buckling_loads(paper)[inverse.problem.active]
+    assert np.array_equal(inverse.push, np.minimum(buckling, inverse.options.max_rod_force))
+    assert np.all(inverse.push < inverse.options.max_rod_force)        # 24.8 N against 30
+    thin = RobotModel(PAPER.apply(load_description(CONFIG / 'rdsr_two_module.yaml', [
+        f'robot.links.{name}.rods.radius=0.0003' for name in ('module_1', 'module_2')])))
+    inverse = InverseStatics(thin, GRAVITIES[0])
+    rng, checked = np.random.default_rng(3), 0
+    while checked < 3:
+        lengths = arc_rod_lengths(thin, random_arcs(thin, rng))
+        if np.any(lengths < inverse.low) or np.any(lengths > inverse.high):
+            continue
+        pose, result = forward_tip(thin, GRAVITIES[0], None, lengths)
+        if not np.any(-result.rod_forces[inverse.problem.active_index] > inverse.push):
+            continue
+        answer = inverse.solve(pose[:3, 3], reference=lengths, start=lengths)
+        if answer.reachable:
+            assert np.all(-answer.rod_forces <= inverse.push + 1e-5), answer.rod_forces
+        else:
+            assert 'limit' in answer.reason or 'nearest reachable tip' in answer.reason
+        checked += 1

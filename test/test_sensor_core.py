@@ -254,3 +254,17 @@ def test_an_implausible_prediction_is_rejected_and_leaves_the_errors_finite(core
         core.on_predicted(prediction((1000 + 10 * k) * MS))
     core.flush()
     assert core.errors.count == 1000 and np.allclose(core.errors.rmse, 0.001)
+
+
+def test_a_robot_with_more_sensors_than_the_calibration_is_refused_naming_both_counts(core):
+    """A three-module robot (27 sensors) against the 18-channel calibration: no pairing."""
+    core, out = core
+    core.on_voltages(volts_msg(core, np.full(18, 0.05)), 1000 * MS)
+    names = [f'S{i}' for i in range(1, 28)]
+    assert not core.on_predicted(msgs.joint_state(F, 1000 * MS, names,
+                                                  position=np.full(27, 0.05)))
+    message = last(out, '/diagnostics').status[0].message
+    assert 'the robot predicts 27 sensors, the calibration has 18 channels' in message
+    assert 'S19, S20' in message
+    core.flush()
+    assert core.errors.count == 0

@@ -75,12 +75,22 @@ def run(args, started: float) -> int:
     from ..inverse.identification import (Identification, IdentificationOptions, forward_tips,
                                           resolve_parameter, start_values)
     from ..gvs.description import apply_overrides, parse_description
-    from ..offline.identification import read_session, read_table, set_arguments, write_overlay
+    from ..offline.identification import (read_session, read_table, set_arguments, table_robot,
+                                          write_overlay)
     if args.out:
         writable_file('--out', args.out)
-    robot = args.robot or str(config_path('rdsr_two_module.yaml'))
+    table = Path(args.data).suffix.lower() == '.csv'
+    robot = args.robot or (table and table_robot(args.data)) or str(
+        config_path('rdsr_two_module.yaml'))
     data = apply_overrides(read_yaml(robot), args.set)
     description = parse_description(data)
+    actuated = sum(link.rods.count for link in description.soft_links
+                   if link.rods is not None and link.rods.actuated)
+    if table and actuated:
+        raise ValueError(f'{args.data}: a table of tip positions under loads has no rod '
+                         f'commands, so it fits a robot whose rods are free (actuated: false), '
+                         f'such as the Table I rig (--robot config/rdsr_one_module.yaml); '
+                         f'{description.name} has {actuated} actuated rods')
     names = [name.strip() for name in args.params.split(',')]
     if not all(names) or len(set(names)) != len(names):
         raise ValueError(f'--params {args.params!r}: expected distinct comma-separated keys')
@@ -89,7 +99,6 @@ def run(args, started: float) -> int:
     options = IdentificationOptions(strains=strains, tip_noise=args.tip_noise,
                                     sensor_noise=args.sensor_noise, noise_known=args.noise_known,
                                     rcond=args.rcond, max_iterations=args.max_iterations)
-    table = Path(args.data).suffix.lower() == '.csv'
     if table and args.calibration:
         raise ValueError('--calibration: reads DAQ voltages of a bag; a table has none')
     if table:

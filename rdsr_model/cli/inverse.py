@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+from ..gvs.checks import ValidityCheck
 from ..gvs.description import load_description
 from ..gvs.model import RobotModel
 from ..gvs.solver import SolverOptions
@@ -144,6 +145,8 @@ def _inverse_report(answer, names: list[str], model: RobotModel) -> dict:
         'distance_m': answer.distance,
         'stable': answer.stable,
         'min_stiffness_eigenvalue': answer.min_stiffness_eigenvalue,
+        'warnings': ([] if answer.result is None else ValidityCheck(model).warnings(
+            answer.result.q, answer.result.rod_forces, answer.result.condition)),
         'iterations': answer.iterations,
         'solve_time_s': answer.solve_time_s,
     }

@@ -158,6 +158,12 @@ class SensorCore(NodeCore):
             missing = [n for n in self.names if n not in by_name]
             if missing:
                 raise ValueError(f'name: missing {missing}')
+            uncalibrated = [n for n in by_name if n not in self.calibration.names]
+            if uncalibrated:
+                raise ValueError(
+                    f'name: the robot predicts {len(by_name)} sensors, the calibration has '
+                    f'{len(self.names)} channels: {", ".join(uncalibrated)} not calibrated '
+                    '(calibration: a PSS calibration of this robot, one channel per sensor)')
             predicted = np.array([by_name[n] for n in self.names])
             if not np.all(np.isfinite(predicted)):
                 raise ValueError('position: values must be finite numbers')

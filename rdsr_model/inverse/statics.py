@@ -20,11 +20,12 @@ Unknowns (x, l), x = (q, u). With the statics r(x; l) = 0 (eq. 12 with the lengt
 six rods for three (or five, six) constraints, the redundancy is resolved by
 
     min  |(l - l_ref) / length_scale|^2 + force_weight |u / force_scale|^2
-    s.t. r(x; l) = 0,  c(q) = 0,  l_min <= l <= l_max,  |u| <= max_rod_force,
+    s.t. r(x; l) = 0,  c(q) = 0,  l_min <= l <= l_max,  -u_push <= u <= max_rod_force,
 
-l_ref the reference command (the current one). Newton/SQP on the joint system: at (x, l),
-with J = dr/dx factored (the solver's scaled LU), the linearised statics give every state
-as an affine function of the length step d,
+l_ref the reference command (the current one), u_push the smaller of max_rod_force and the
+rod's buckling load in its channel (``gvs.checks.rod_buckling_loads``). Newton/SQP on the
+joint system: at (x, l), with J = dr/dx factored (the solver's scaled LU), the linearised
+statics give every state as an affine function of the length step d,
 
     dx = -J^-1 r + S d,    S = dx/dl = J^-1 [0; diag(1 + u / EA)]    (implicit function),
 
@@ -56,7 +57,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.linalg.lapack import dgetrs
 
-from ..gvs.checks import stability
+from ..gvs.checks import rod_buckling_loads, stability
 from ..gvs.kinematics import station_pose_jacobians
 from ..gvs.model import RobotModel
 from ..gvs.scene import Scene
@@ -72,6 +73,7 @@ RESTORE_TRIALS = 4      # halvings of a step whose statics residual blows up,
 RESTORE_NORM = 0.1      # beyond this scaled residual (Newton brings back less)
 RESTORE_WEIGHT = 10.0   # m of tip error that 1 force_scale of excess force weighs
 FORCE_SLACK = 1e-5      # N: an answer's forces may exceed the limit by this (linearisation)
+FORCE_LIMITS = 'max_rod_force; a push at most the rod\'s buckling load in its channel'
 DISTANCE_GAIN = 1e-3    # phase 1 stops when a step would shorten the distance by less (x tol)
 UNIT_TOLERANCE = 1e-3   # a target orientation's quaternion norm: within this of 1
 
@@ -243,6 +245,10 @@ class InverseStatics:
                                       tip_load=True)
         self.solver = StaticsSolver(self.problem, solver_options)
         self.kinematics = TipKinematics(model)
+        # Per rod, the largest pull (max_rod_force) and push (that, or the buckling load)
+        self.pull = np.full(self.problem.active_index.size, self.options.max_rod_force)
+        self.push = np.minimum(rod_buckling_loads(model)[self.problem.active],
+                               self.options.max_rod_force)
         self.low, self.high = self.options.bounds(self.problem.rest_lengths)
         self.low = np.maximum(self.low, self.solver.options.min_length_ratio
                               * self.problem.rest_lengths)
@@ -421,7 +427,7 @@ class InverseStatics:
         (e0, u0), (e1, u1) = before, self._corrected(new, position, orientation)
         if old.nearest:
             def merit(e, u):
-                excess = np.maximum(np.abs(u) - opts.max_rod_force, 0.0)
+                excess = np.maximum(self._force_excess(u), 0.0)
                 return float(e @ e + np.sum((RESTORE_WEIGHT * excess / opts.force_scale) ** 2))
             return merit(e1, u1) < merit(e0, u0)
         old.penalty = 1.5 * float(np.max(np.abs(old.multipliers)))
@@ -552,9 +558,8 @@ class InverseStatics:
         box = min(opts.max_step, s.radius)
         low = np.maximum(self.low - lengths, -box) / ls
         high = np.minimum(self.high - lengths, box) / ls
-        force = opts.max_rod_force / fs
         inequality = np.vstack([np.eye(lengths.size), -np.eye(lengths.size), gz, -gz])
-        bound = np.concatenate([high, -low, force - u0 / fs, force + u0 / fs])
+        bound = np.concatenate([high, -low, (self.pull - u0) / fs, (self.push + u0) / fs])
         az = a * ls
         z = _equality_qp(s.hessian, gradient, az, e, inequality, bound)
         if z is not None:
@@ -584,9 +589,15 @@ class InverseStatics:
         out = [f'{n} min length' for n, v, lo in zip(names, lengths, self.low) if v <= lo + slack]
         out += [f'{n} max length' for n, v, hi in zip(names, lengths, self.high)
                 if v >= hi - slack]
-        out += [f'{n} max force' for n, f in zip(names, forces)
-                if abs(f) >= opts.max_rod_force * (1.0 - 1e-6)]
+        out += [f'{n} max force' for n, f, pull in zip(names, forces, self.pull)
+                if f >= pull * (1.0 - 1e-6)]
+        out += [f'{n} max push' for n, f, push in zip(names, forces, self.push)
+                if -f >= push * (1.0 - 1e-6)]
         return tuple(sorted(out))
+
+    def _force_excess(self, forces: np.ndarray) -> np.ndarray:
+        """Return each rod's force beyond its limits (N; negative within): pull, or push."""
+        return np.maximum(forces - self.pull, -forces - self.push)
 
     def _objective(self, lengths, forces, reference) -> float:
         opts = self.options
@@ -604,7 +615,7 @@ class InverseStatics:
             orientation_error=self._orientation_error(s.pose, orientation), rod_forces=forces,
             iterations=s.iterations, active_limits=self._active(s.lengths, forces),
             objective=self._objective(s.lengths, forces, reference))
-        over = np.abs(forces) - self.options.max_rod_force
+        over = self._force_excess(forces)
         if reason in (REACHED, UNREACHABLE) and s.factor is not None:
             # The robot rests only at a stable equilibrium: an unstable answer is none.
             check = stability(self.problem, s.x, s.lengths, s.factor.jacobian)
@@ -619,7 +630,7 @@ class InverseStatics:
                     **common)
         if reason == REACHED and np.max(over) > FORCE_SLACK:
             reason = (f'reached, but the force of {self.problem.rod_names[int(np.argmax(over))]} '
-                      f'exceeds max_rod_force by {np.max(over):.3g} N')
+                      f'exceeds its limit by {np.max(over):.3g} N ({FORCE_LIMITS})')
         if reason == REACHED:
             result = self._result(s)
             self.last, self._answer = result, (self.problem.load_version, s)
@@ -627,7 +638,7 @@ class InverseStatics:
                                  lengths=s.lengths.copy(), result=result,
                                  solve_time_s=time.perf_counter() - started, **common)
         if reason == UNREACHABLE and np.max(over) > FORCE_SLACK:
-            reason = (f'the rod forces cannot be kept within max_rod_force: '
+            reason = (f'the rod forces cannot be kept within their limits ({FORCE_LIMITS}): '
                       f'{self.problem.rod_names[int(np.argmax(over))]} at '
                       f'{forces[int(np.argmax(over))]:.3g} N at the stationary point')
         if reason == UNREACHABLE:

@@ -42,6 +42,7 @@ from ..cores.topics import TOPICS
 from ..inverse.identification import Fit, Observation, Parameter, with_values
 from ..gvs.model import RobotModel
 from ..maths.units import GRAM_FORCE
+from ..resources import config_path
 from .bag_io import BagError, BagReader
 
 TABLE_COLUMNS = {'measured': ('X_m', 'Z_m'), 'model': ('X_e', 'Z_e')}
@@ -49,6 +50,27 @@ TABLE_REACH_MM = 1e4    # |X|, |Z| at most: a tip 10 m from its base is no soft 
 # The heaviest plausible load (gf): the largest tip force any node can be set to accept.
 TABLE_MAX_LOAD_GF = next(s.high for s in TIP_LOAD if s.name == 'max_tip_force') / GRAM_FORCE
 SKIPPED_PHASE = 'calibration'
+
+
+def table_robot(path: str | Path) -> str | None:
+    """
+    Return the robot description a table names in a ``# robot: FILE`` comment, or None.
+
+    FILE is found beside the table, else among the bundled configurations.
+    """
+    try:
+        lines = Path(path).read_text().splitlines()
+    except (OSError, UnicodeDecodeError):
+        return None         # read_table says why
+    for line in lines:
+        text = line.strip()
+        if text.startswith('#') and text[1:].strip().startswith('robot:'):
+            name = text[1:].strip()[len('robot:'):].strip()
+            if not name:
+                return None
+            beside = Path(path).parent / name
+            return str(beside if beside.is_file() else config_path(Path(name).name))
+    return None
 
 
 def read_table(path: str | Path, column: str = 'measured') -> list[Observation]:
