@@ -26,6 +26,7 @@ from pathlib import Path
 import pytest
 import yaml
 
+from support import CONFIG
 from rdsr_model.batch.plan import PlanError, load_plan
 from rdsr_model.cli import main, run_batch, run_command
 from rdsr_model.offline.bag_io import BagReader
@@ -303,6 +304,7 @@ def test_a_job_the_cli_refuses_fails_alone_and_its_worker_lives(tmp_path):
     ({'robot': 'no_robot.yaml'}, {'kind': 'solve'}, 'robot: {}/no_robot.yaml'),
     ({}, {'kind': 'identify', 'data': 'no_table.csv', 'keys': 'robot.links.*.body.density'},
      'jobs[0]: data: {}/no_table.csv'),
+    ({}, {'kind': 'solve', 'robot': 'no_robot.yaml'}, 'jobs[0]: robot: {}/no_robot.yaml'),
     ({}, {'kind': 'replay', 'bag': 'no_bag', 'calibration': 'no_cal.yaml'},
      'jobs[0]: calibration: {}/no_cal.yaml'),
     ({}, {'kind': 'session', 'product': {'calibration': ['cal.yaml', 'no_cal.yaml']}},
@@ -326,3 +328,16 @@ def test_a_plan_naming_a_missing_input_is_refused_before_anything_runs(
 def test_what_a_job_writes_itself_or_a_replay_reads_is_not_required_beforehand(tmp_path):
     plan = load_plan(write_plan(tmp_path, [SESSIONS, MISSING]))
     assert [job['id'] for job in plan['jobs']] == ['session-seed=0', 'session-seed=1', 'missing']
+
+
+def test_a_job_may_name_its_own_robot(tmp_path):
+    """A job's robot replaces the plan's for that job alone (solve and identify)."""
+    one = str(CONFIG / 'rdsr_one_module.yaml')
+    plan = load_plan(write_plan(tmp_path, [
+        {'kind': 'solve', 'name': 'own', 'robot': one},
+        {'kind': 'solve', 'name': 'shared'},
+        {'kind': 'identify', 'data': str(CONFIG.parent / 'data' / 'table_i.csv'),
+         'keys': 'robot.links.*.body.youngs_modulus', 'robot': one}],
+        robot=str(CONFIG / 'rdsr_two_module.yaml')))
+    robots = [step[step.index('--robot') + 1] for job in plan['jobs'] for step in job['steps']]
+    assert robots == [one, str(CONFIG / 'rdsr_two_module.yaml'), one]

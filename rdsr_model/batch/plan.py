@@ -40,19 +40,20 @@ REPLAY = {'strains': TEXT, 'calibration': TEXT, 'no_estimator': BOOL, 'skip_corr
 FIELDS = {
     'replay': dict(REPLAY, bag=TEXT),
     'session': dict(REPLAY, configurations=INT, seed=INT, calibrate=BOOL, identify=TEXT),
-    'identify': {'data': TEXT, 'keys': TEXT, 'set': TEXTS, 'strains': TEXT,
+    'identify': {'data': TEXT, 'keys': TEXT, 'robot': TEXT, 'set': TEXTS, 'strains': TEXT,
                  'calibration': TEXT, 'column': TEXT, 'tip_noise': FLOAT,
                  'sensor_noise': FLOAT, 'noise_known': BOOL, 'distro': TEXT},
-    'solve': {'rods': TEXT, 'tip_wrench': TEXT, 'tip_frame': TEXT, 'gravity': TEXT,
+    'solve': {'robot': TEXT, 'rods': TEXT, 'tip_wrench': TEXT, 'tip_frame': TEXT,
+              'gravity': TEXT,
               'strains': TEXT, 'strain_tolerance': FLOAT, 'strain_sensor_tolerance': FLOAT,
               'set': TEXTS, 'tolerance': FLOAT},
 }
 REQUIRED = {'replay': ('bag',), 'session': (), 'identify': ('data', 'keys'), 'solve': ()}
-PATHS = {'bag', 'calibration', 'data'}
+PATHS = {'bag', 'calibration', 'data', 'robot'}   # a job's robot: the plan's, for it alone
 # Paths a job reads that must be there before it runs: a plan naming a missing one is refused.
 # Not a replay's bag: that job fails alone, with the replay's reason; nor what a job writes
 # itself (a session's calibration), which is no field.
-INPUTS = {'calibration', 'data'}
+INPUTS = {'calibration', 'data', 'robot'}
 DEFAULT_RETRIES = 2
 
 
@@ -142,6 +143,8 @@ def expand(entry, base: Path, where: str) -> list[dict]:
 def steps(kind: str, fields: dict, shared: dict) -> list[list[str]]:
     """Return the CLI argument lists of one job, in order; ``{job}`` is its folder."""
     params = ['--params', shared['params']] if 'params' in shared else []
+    if 'robot' in fields:
+        shared = dict(shared, robot=fields['robot'])
     if kind == 'solve':         # a study case: one scene on one strain field
         argv = ['solve', '--json'] + (['--robot', shared['robot']] if 'robot' in shared else [])
         for item in fields.get('set', []):
