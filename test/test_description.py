@@ -123,6 +123,22 @@ def test_missing_key_is_named(raw):
         parse_description(data)
 
 
+def test_a_misspelt_key_is_named_with_the_key_it_replaces(raw):
+    """A typo in a file: the required key reported missing, the typo beside it."""
+    data = copy.deepcopy(raw)
+    rods = data['robot']['links'][0]['rods']
+    rods['offset_radus'] = rods.pop('offset_radius')
+    with pytest.raises(ConfigError, match=(
+            r'robot.links\[0\].rods.offset_radius: missing required key; '
+            r'robot.links\[0\].rods.offset_radus is no key: a typo of offset_radius\?$')):
+        parse_description(data)
+    rods['offset_radius'] = rods.pop('offset_radus')
+    rods['desnity'] = 1.0       # beside the key it is near: unknown, named with it
+    with pytest.raises(ConfigError, match=r'rods.desnity: unknown key; did you mean '
+                                          r'robot.links\[0\].rods.density\?'):
+        parse_description(data)
+
+
 def test_overrides_by_index_and_by_name(raw):
     a = parse_description(mutate(raw, 'robot.links.0.body.density', '1200'))
     b = parse_description(mutate(raw, 'robot.links.module_1.body.density', '1200'))

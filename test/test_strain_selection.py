@@ -24,7 +24,8 @@ from rdsr_model.gvs.scene import Scene
 from rdsr_model.gvs.solver import SolverOptions, StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
 from rdsr_model.gvs.strain_presets import FULL, LADDER, PAPER, StrainSet, embedding, ladder_of
-from rdsr_model.gvs.strain_selection import CARRY_LIMIT, RECHECK_LENGTH, StrainSelector
+from rdsr_model.gvs.strain_selection import (CARRY_LIMIT, RECHECK_LENGTH, Estimate,
+                                             StrainSelector)
 from rdsr_model.maths.units import GRAM_FORCE
 from support import CONFIG
 
@@ -197,3 +198,13 @@ def test_a_warm_start_from_another_rung_reaches_the_same_answer(
         below = cold
     back = selector._solve(0, rods, frame, wrench, cold)
     assert np.allclose(back.x, selector._solve(0, rods, frame, wrench, None).x, atol=1e-8)
+
+
+def test_an_estimate_beyond_the_tolerances_is_a_warning_that_says_by_how_much():
+    description = load_description(CONFIG / 'rdsr_two_module.yaml')
+    selector = StrainSelector(description, Scene(), SolverOptions(), LADDER, 5e-4, 1e-4)
+    assert selector.beyond_tolerance(None) is None
+    assert selector.beyond_tolerance(Estimate(4e-4, 5e-5)) is None
+    assert selector.beyond_tolerance(Estimate(3.5e-3, 5e-5)) == (
+        'strains: estimated errors against the full strain model, tip 3.5 mm and sensors '
+        '0.05 mm, beyond strain_tolerance 0.5 mm or strain_sensor_tolerance 0.1 mm')

@@ -113,6 +113,9 @@ def run(args, started: float) -> int:
     }
     if result.converged:
         report.update(shape_fields(model, result, rods, args.samples))
+        beyond = selector.beyond_tolerance(estimate)
+        if beyond:
+            report['warnings'].insert(0, beyond)
         if effect is not None and effect > selector.tolerance:
             report['warnings'].insert(0, (
                 f'rods: their stretch (EA) would move the tip {1e3 * effect:.3g} mm, beyond '

@@ -252,13 +252,9 @@ class ModelCore(NodeCore):
             self.last_good = result     # warm starts stay on stable branches
         self.solved += 1
         self._publish_estimate(stamp, result, rung)
-        if selection.estimate is not None and not est.selector.within(selection.estimate):
-            concerns.insert(0, f'strains: estimated errors against the full strain model, tip '
-                               f'{1e3 * selection.estimate.tip:.3g} mm and sensors '
-                               f'{1e3 * selection.estimate.sensors:.3g} mm, beyond '
-                               f'strain_tolerance {1e3 * est.selector.tolerance:.3g} mm or '
-                               f'strain_sensor_tolerance '
-                               f'{1e3 * est.selector.sensor_tolerance:.3g} mm')
+        beyond = est.selector.beyond_tolerance(selection.estimate)
+        if beyond:
+            concerns.insert(0, beyond)
         if check is not None and not check.stable:
             concerns.insert(0, f'unstable equilibrium (smallest scaled stiffness eigenvalue '
                                f'{check.min_eigenvalue:.3g})')

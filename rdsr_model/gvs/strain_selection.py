@@ -206,6 +206,15 @@ class StrainSelector:
         return estimate.tip <= self.tolerance and (
             self.sensor_tolerance == 0.0 or estimate.sensors <= self.sensor_tolerance)
 
+    def beyond_tolerance(self, estimate: Estimate | None) -> str | None:
+        """Return a warning that an estimate misses the tolerances, saying by how much; or None."""
+        if estimate is None or self.within(estimate):
+            return None
+        return (f'strains: estimated errors against the full strain model, tip '
+                f'{1e3 * estimate.tip:.3g} mm and sensors {1e3 * estimate.sensors:.3g} mm, '
+                f'beyond strain_tolerance {1e3 * self.tolerance:.3g} mm or '
+                f'strain_sensor_tolerance {1e3 * self.sensor_tolerance:.3g} mm')
+
     def _solve(self, k: int, lengths, frame, wrench, previous: StaticResult | None
                ) -> StaticResult:
         """Solve on rung k: warm from ``previous`` if it is this rung's, else from its state."""

@@ -88,7 +88,10 @@ class Reader:
             self.asked.append(name)
         if name not in self.data:
             if default is ...:
-                raise ConfigError(f'{self.key(name)}: missing required key')
+                # The key that is there instead: a typo of this one, named with it.
+                near = difflib.get_close_matches(name, [str(k) for k in self.data], 1, 0.6)
+                typo = f'; {self.key(near[0])} is no key: a typo of {name}?' if near else ''
+                raise ConfigError(f'{self.key(name)}: missing required key{typo}')
             return default
         return self.data[name]
 
