@@ -33,14 +33,14 @@ def test_there_are_examples():
 
 @pytest.mark.parametrize('path', EXAMPLES, ids=[p.stem for p in EXAMPLES])
 def test_an_example_robot_solves_under_its_weight_and_a_tip_load(path):
-    """Each actuated rod shortened by 1 mm, gravity along -z and 0.5 N down at the tip."""
+    """Hanging (gravity along the backbone, +x), each rod 1 mm short, 0.5 N down, 0.2 across."""
     description = load_description(path)
     rods = [link.rods for link in description.soft_links if link.rods is not None]
     command = ','.join(f'{rod.rest_length - 1e-3!r}' for rod in rods if rod.actuated
                        for _ in range(rod.count))
     out = subprocess.run([sys.executable, '-m', 'rdsr_model', 'solve', '--robot', str(path),
-                          '--rods', command, '--gravity', '0,0,-9.81', '--tip-wrench',
-                          '0,0,-0.5,0,0,0', '--json'], capture_output=True, text=True,
+                          '--rods', command, '--gravity', '9.81,0,0', '--tip-wrench',
+                          '0.5,0,0.2,0,0,0', '--json'], capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 0, out.stderr
     report = json.loads(out.stdout)

@@ -102,6 +102,7 @@ def run(args, started: float) -> int:
         'limit_points': list(result.limit_points),
         'effects': {'gravity': scene.has_gravity, 'tip_wrench': frame is not None,
                     'rod_stiffness': scene.rod_stiffness,
+                    'rod_actuation': bool(result.problem.active_index.size),
                     'rod_compliance': bool(result.problem.rod_compliance),
                     'rod_compliance_tip_effect_m': effect},
         'strains': {'preset': args.strains, 'set': selection.strains.label(), 'dof': model.dof,
@@ -182,7 +183,8 @@ def _print_summary(report: dict) -> None:
              if estimate is not None else ''))
     effects = report['effects']
     effect = effects['rod_compliance_tip_effect_m']
-    print('rods: ' + ('axial springs' if effects['rod_compliance'] else 'inextensible')
+    print('rods: ' + ('free (none actuated)' if not effects['rod_actuation']
+                      else 'axial springs' if effects['rod_compliance'] else 'inextensible')
           + (f' (their stretch would move the tip {1e3 * effect:.3f} mm)' if effect is not None
              else ''))
     if report['converged']:
