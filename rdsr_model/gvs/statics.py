@@ -19,10 +19,11 @@ Unknowns x = (q, u), u the forces of the length-controlled rods (u > 0 pulls).
 A rod pulled with force u does work -u dl on the body, so with B = dl/dq
 (eq. 14, read as B = integral Phi_xi^T Phi_a dX) the equilibrium reads
 
-    r_q = K q + B(q) u - Q_e(q) = 0,     r_l = l(q) - l_cmd = 0,
+    r_q = K q + B(q) u - Q_e(q) = 0,     r_l = l(q) - l_cmd (1 + c u) = 0,
 
-which is the paper's (12) with its actuation sign folded into u. The Jacobian
-is analytic: [[K + d(B u)/dq - dQ_e/dq, B], [B^T, 0]]. Only the effects the
+which is the paper's (12) with its actuation sign folded into u; c = 1 / EA where the rods
+are axial springs (``Scene.rod_compliance``), else 0. The Jacobian is analytic:
+[[K + d(B u)/dq - dQ_e/dq, B], [B^T, -diag(l_cmd c)]]. Only the effects the
 scene calls for are assembled: without loads there is no kinematic recursion.
 With numba the residual and the Jacobian are one compiled call each (statics_numba),
 as is a warm solve from a factorisation (``warm_solve``); ``assemble`` is the numpy
@@ -90,10 +91,10 @@ class StaticsProblem:
         self.modulus_scale = np.ones(len(self.modulus_links))
         self._modulus_parts = None      # dK/ds per soft link (``set_modulus_scale``), when used
         self.rest_lengths = model.rod_paths.rest[self.active]
-        # 1 / EA of each actuated rod where the rods are axial springs, else 0 (inextensible)
         self.rod_compliance = (self.active_index.size > 0 and (
             scene.rod_compliance if scene.rod_compliance is not None
             else rods_dependent(model, self.active_index)))
+        # 1 / EA of each actuated rod where the rods are axial springs, else 0 (inextensible)
         self.compliance = (1.0 / model.rod_axial_stiffness[self.active] if self.rod_compliance
                            else np.zeros(self.active_index.size))
         first = model.links[0].body
@@ -372,12 +373,12 @@ class StaticsProblem:
 
     def tip_wrench_rate(self, x: np.ndarray, columns=None) -> np.ndarray:
         """
-        Return dr/dw (size, 6) for the tip wrench w = (fx, fy, fz, mx, my, mz), in its frame.
+        Return dr/dw (size, 6: or one per ``columns``) for the tip wrench w, in its frame.
 
         Q_e is linear in the loads (eq. 15), so column i is -Q_e(q) of the unit wrench e_i at
         the tip alone; it does not depend on w. They come from one call (``generalized_loads``:
-        the poses once, a backward pass each). ``columns``: those of w wanted (default all),
-        in that order.
+        the poses once, a backward pass each). w = (fx, fy, fz, mx, my, mz); ``columns``:
+        those of w wanted (default all), in that order.
         """
         if self._tip is None:
             raise ValueError('tip_wrench: this problem was built without a tip load')
