@@ -78,3 +78,14 @@ def test_a_namespaced_recording_calibrates_with_remaps(tmp_path):
     with pytest.raises(BagError, match='--remap /robot/rods: the bag has no such topic'):
         calibrate(namespaced, tmp_path / 'bad.yaml', model_parameters=MODEL,
                   remap={'/robot/rods': 'rod_lengths'})
+
+
+def test_a_robot_whose_sensors_the_calibration_lacks_is_refused_naming_both_counts(tmp_path):
+    """The three-module robot (27 sensors) against the bundled 18-channel calibration."""
+    recorded = tmp_path / 'session'
+    simulate_session(recorded, SessionOptions(configurations=1, seed=5))
+    three = dict(MODEL, robot_description=str(CONFIG.parent / 'examples' / 'three_module.yaml'))
+    with pytest.raises(ValueError, match=r'calibration: 18 channels \(S1, .*S18\), the robot '
+                                         r'three_module has 27 sensors'):
+        calibrate(recorded, tmp_path / 'cal.yaml', model_parameters=three)
+    assert not (tmp_path / 'cal.yaml').exists()

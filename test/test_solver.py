@@ -191,12 +191,12 @@ def test_500_random_paper_configurations_converge(two_module):
 
 def test_a_failing_solve_stops_at_its_time_budget(two_module):
     problem = StaticsProblem(two_module, Scene(gravity=HANGING))
-    slow = problem.rest_lengths * np.array([0.5, 2.0, 2.0, 0.5, 2.0, 2.0])  # fails after ~0.1 s
-    unlimited = StaticsSolver(problem).solve(slow)
+    slow = problem.rest_lengths * np.array([0.5, 2.0, 2.0, 0.5, 2.0, 2.0])  # fails in ~80 steps
+    unlimited = StaticsSolver(problem).solve(slow)      # 2.5 ms here, warm
     assert not unlimited.converged and 'budget' not in unlimited.reason
-    budgeted = StaticsSolver(problem, SolverOptions(time_budget=0.002)).solve(slow)
+    budgeted = StaticsSolver(problem, SolverOptions(time_budget=0.0003)).solve(slow)
     assert not budgeted.converged and budgeted.x is None
-    assert budgeted.reason.startswith('gave up at the time budget of 2 ms')
+    assert budgeted.reason.startswith('gave up at the time budget of 0.3 ms')
     assert budgeted.iterations < unlimited.iterations
     assert StaticsSolver(problem, SolverOptions(time_budget=1.0)).solve(S_COMMAND).converged
 

@@ -71,6 +71,13 @@ def calibrate(bag: str | Path, out: str | Path, *, distro: str = 'jazzy',
 
         core = ModelCore(factory, publish, dict(offline(model_parameters), strains=strains))
         model = core.estimator.model
+        sensors = [sensor.name for sensor in model.sensors]
+        if sensors != list(nominal.names):
+            raise ValueError(f'calibration: {len(nominal.names)} channels '
+                             f'({", ".join(nominal.names)}), the robot '
+                             f'{model.description.name} has {len(sensors)} sensors '
+                             f'({", ".join(sensors)}): a nominal calibration of this robot, '
+                             'one channel per sensor in order')
         rest = model.rod_paths.rest
         span = {s.name: s.span[1] - s.span[0] for s in model.sensors}
         sensor_rod = {s.name: s.rod for s in model.sensors}
