@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from ..gvs.checks import rod_buckling_loads
+from ..gvs.checks import PUSH_LIMIT, rod_buckling_loads
 from ..gvs.model import RobotModel
 from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
 from ..gvs.solver import SolverError, SolverOptions
@@ -277,8 +277,7 @@ class EstimatorCore(NodeCore):
         largest = self.params['max_rod_force']
         return check_range('effort', self.rod_names, forces,
                            -np.minimum(self.buckling, largest), np.full(forces.size, largest),
-                           'N', f'max_rod_force {largest:g} N; a push at most the rod\'s '
-                           'buckling load in its channel')
+                           'N', f'max_rod_force {largest:g} N; {PUSH_LIMIT}')
 
     def _learn(self, stamp: int, estimate: TipLoadEstimate) -> None:
         """Move the modulus prior toward a consistent estimate where the data fix it."""

@@ -61,11 +61,13 @@ from . import kinematics
 from .description import SoftLink
 from .kinematics import REST_STRAIN
 from .model import RobotModel
+from .sampling import TipKinematics
 from .statics import StaticsProblem
 
 SURFACE_ANGLES = 16        # fibres sampled around the outer surface
 POINTS_PER_INTERVAL = 4    # abscissae sampled along each integration interval
 STABLE_EIGENVALUE = 1e-9   # the smallest scaled eigenvalue above which an equilibrium is stable
+PUSH_LIMIT = "a push at most the rod's buckling load in its channel"   # force limits' rule
 DETERMINED_CONDITION = 1e12     # condition of R J C beyond which the answer is not determined
 EPS = np.finfo(np.float64).eps
 
@@ -289,7 +291,7 @@ def rod_compliance_effect(problem: StaticsProblem, x: np.ndarray, lengths: np.nd
 
     At the solution x of ``problem`` (rods inextensible; ``jacobian`` its J there), the springs
     add -l_cmd u / EA to each length row; one Newton step dx = -J^-1 dr (J with the springs'
-    diagonal) moves the tip by dp = R J_v dq (``kinematics.station_pose_jacobians``).
+    diagonal) moves the tip by dp = R J_v dq (``TipKinematics``).
     """
     model, n = problem.model, problem.dof
     compliance = 1.0 / model.rod_axial_stiffness[problem.active]
@@ -298,11 +300,7 @@ def rod_compliance_effect(problem: StaticsProblem, x: np.ndarray, lengths: np.nd
     springs = jacobian.copy()
     springs[n:, n:] -= np.diag(lengths * compliance)
     step = np.linalg.solve(springs, -change)
-    last = len(model.links) - 1
-    tree, stations, _ = model.build_tree([(last, model.links[last].length)])
-    poses, body = kinematics.station_pose_jacobians(tree, x[:n], model.base)
-    rotation, linear = poses[stations[0]][:3, :3], body[stations[0]][3:]
-    return float(np.linalg.norm(rotation @ linear @ step[:n]))
+    return float(np.linalg.norm(TipKinematics(model).pose_and_jacobian(x[:n])[1][3:] @ step[:n]))
 
 
 def rod_buckling_loads(model: RobotModel) -> np.ndarray:

@@ -24,7 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..maths.rotations import matrix_to_quaternion
-from .kinematics import station_poses
+from .kinematics import station_pose_jacobians, station_poses
 from .model import RobotModel
 
 
@@ -99,3 +99,24 @@ def strains_of(model: RobotModel, lengths: np.ndarray) -> np.ndarray:
 def sensor_strains(model: RobotModel, q: np.ndarray) -> np.ndarray:
     """Return the sensors' engineering strains at q."""
     return strains_of(model, sensor_lengths(model, q))
+
+
+class TipKinematics:
+    """Tip pose and its geometric Jacobian in base-frame axes (rows: rotation, then position)."""
+
+    def __init__(self, model: RobotModel):
+        last = len(model.links) - 1
+        self.model = model
+        self.tree, stations, _ = model.build_tree([(last, model.links[last].length)])
+        self.station = stations[0]
+
+    def pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Return the tip pose g (4, 4) and dC/dq (6, n): [R J_w; R J_v], J the body Jacobian (9).
+
+        A change dq turns the tip by R J_w dq (rad, base axes) and moves it by R J_v dq (m).
+        """
+        poses, jacobians = station_pose_jacobians(self.tree, q, self.model.base)
+        pose, body = poses[self.station], jacobians[self.station]
+        rotation = pose[:3, :3]
+        return pose, np.vstack([rotation @ body[:3], rotation @ body[3:]])

@@ -57,9 +57,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.linalg.lapack import dgetrs
 
-from ..gvs.checks import rod_buckling_loads, stability
-from ..gvs.kinematics import station_pose_jacobians
+from ..gvs.checks import PUSH_LIMIT, rod_buckling_loads, stability
 from ..gvs.model import RobotModel
+from ..gvs.sampling import TipKinematics
 from ..gvs.scene import Scene
 from ..gvs.solver import (CONVERGED as SOLVED, Newton, Run, SolverOptions, StaticResult,
                           StaticsSolver, factorise, newton_step)
@@ -73,7 +73,7 @@ RESTORE_TRIALS = 4      # halvings of a step whose statics residual blows up,
 RESTORE_NORM = 0.1      # beyond this scaled residual (Newton brings back less)
 RESTORE_WEIGHT = 10.0   # m of tip error that 1 force_scale of excess force weighs
 FORCE_SLACK = 1e-5      # N: an answer's forces may exceed the limit by this (linearisation)
-FORCE_LIMITS = 'max_rod_force; a push at most the rod\'s buckling load in its channel'
+FORCE_LIMITS = f'max_rod_force; {PUSH_LIMIT}'
 DISTANCE_GAIN = 1e-3    # phase 1 stops when a step would shorten the distance by less (x tol)
 UNIT_TOLERANCE = 1e-3   # a target orientation's quaternion norm: within this of 1
 
@@ -176,27 +176,6 @@ class InverseResult:
         if not np.all(np.isfinite(self.tip_rotation)):
             return np.full(4, math.nan)
         return matrix_to_quaternion(self.tip_rotation)
-
-
-class TipKinematics:
-    """Tip pose and its geometric Jacobian in base-frame axes (rows: rotation, then position)."""
-
-    def __init__(self, model: RobotModel):
-        last = len(model.links) - 1
-        self.model = model
-        self.tree, stations, _ = model.build_tree([(last, model.links[last].length)])
-        self.station = stations[0]
-
-    def pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """
-        Return the tip pose g (4, 4) and dC/dq (6, n): [R J_w; R J_v], J the body Jacobian (9).
-
-        A change dq turns the tip by R J_w dq (rad, base axes) and moves it by R J_v dq (m).
-        """
-        poses, jacobians = station_pose_jacobians(self.tree, q, self.model.base)
-        pose, body = poses[self.station], jacobians[self.station]
-        rotation = pose[:3, :3]
-        return pose, np.vstack([rotation @ body[:3], rotation @ body[3:]])
 
 
 def rotation_vector(rotation: np.ndarray) -> np.ndarray:
