@@ -6,8 +6,12 @@
     tip_wrench_topic: tip_wrench
     base_frame: base_link
     tip_frame: rdsr_tip
+    publish_tf: true               # /tf: the tip (tip_frame) and tf_prefix + each module's end
+    tf_prefix: rdsr_
     gravity_enabled: true
     gravity: [9.81, 0.0, 0.0]      # the robot hangs along the base +x axis
+    base_orientation: [0.0, 0.0, 0.0, 1.0]   # the robot's base in base_frame (x, y, z, w);
+    # REP 103, z up: [0.0, 0.7071068, 0.0, 0.7071068] with gravity [0.0, 0.0, -9.81]
     tip_load_enabled: true
     max_tip_force: 100.0           # N; larger tip loads are rejected
     max_tip_moment: 10.0           # N m
@@ -56,11 +60,14 @@
     queue_depth: 100
     base_frame: base_link
     tip_frame: rdsr_tip
+    publish_tf: true                # /tf: the sensed tip and module ends, tf_prefix + name
+    tf_prefix: rdsr_sensed_
     estimate_frame: base            # base | tip: the axes of tip_wrench/estimated
     estimate: force                 # force | wrench (force and moment)
     strains: medium                 # paper | shear | medium | full
     gravity_enabled: true
     gravity: [9.81, 0.0, 0.0]
+    base_orientation: [0.0, 0.0, 0.0, 1.0]
     sensor_noise: 0.0001            # m, per sensor length
     rod_force_noise: 0.05           # N
     prior_std: 10.0                 # N (moments / body length)
@@ -93,6 +100,7 @@
     strains: medium                 # paper (fast, tens of mm off under load) | shear | medium | full
     gravity_enabled: true
     gravity: [9.81, 0.0, 0.0]
+    base_orientation: [0.0, 0.0, 0.0, 1.0]
     tip_load_enabled: true
     max_tip_force: 100.0            # N; larger tip loads are rejected
     max_tip_moment: 10.0            # N m

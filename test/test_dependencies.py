@@ -44,6 +44,7 @@ PROVIDERS = {
     'sensor_msgs': ('sensor_msgs', 'ros-jazzy-sensor-msgs'),
     'diagnostic_msgs': ('diagnostic_msgs', 'ros-jazzy-diagnostic-msgs'),
     'visualization_msgs': ('visualization_msgs', 'ros-jazzy-visualization-msgs'),
+    'tf2_msgs': ('tf2_msgs', None),          # /tf where installed; no wheel on PyPI
     'ament_index_python': ('ament_index_python', None),    # with ROS; no launch wheels here
     'launch': ('launch', None),
     'launch_ros': ('launch_ros', None),
@@ -94,7 +95,7 @@ def message_packages(folder: str, used: bool = True) -> set[str]:
     for path in (ROOT / folder).rglob('*.py'):
         for node in ast.walk(ast.parse(path.read_text(), str(path))):
             if isinstance(node, ast.Constant) and isinstance(node.value, str):
-                match = re.fullmatch(r'([a-z_]+)/msg/[A-Za-z0-9]+', node.value)
+                match = re.fullmatch(r'([a-z][a-z0-9_]*)/msg/[A-Za-z0-9]+', node.value)
                 if match:
                     found.add(match.group(1))
     return found

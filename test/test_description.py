@@ -21,6 +21,7 @@ import pytest
 import yaml
 
 from support import CONFIG
+from rdsr_model.gvs import description_schema as schema
 from rdsr_model.gvs.description import (
     ConfigError,
     apply_overrides,
@@ -88,7 +89,11 @@ def mutate(raw, dotted, value):
             '[[0.003, 0.2]]',
             r'spans\[0\].*0 <= start < end <= 0.16',
         ),
-        ('robot.links.module_1.strains', '{bend_x: 2}', r'strains.bend_x: unknown strain'),
+        (
+            'robot.links.module_1.strains',
+            '{bend_x: 2}',
+            r'strains.bend_x: unknown key; did you mean .*strains.bend_z\?',
+        ),
         (
             'robot.links.module_1.strains',
             '{bend_y: -1}',
@@ -154,3 +159,57 @@ def test_unreadable_and_invalid_files(tmp_path):
     bad.write_text('robot: [unclosed')
     with pytest.raises(ConfigError, match='invalid YAML'):
         load_description(bad)
+
+
+# Where each section of the schema is in the bundled two-module robot.
+SECTION_IN_BUNDLED = {
+    'robot': 'robot', 'robot.base': 'robot.base', 'robot.links[i]': 'robot.links.module_1',
+    'robot.links[i] (type: soft)': 'robot.links.module_1',
+    'robot.links[i].body': 'robot.links.module_1.body',
+    'robot.links[i].rods': 'robot.links.module_1.rods',
+    'robot.links[i].sensors': 'robot.links.module_1.sensors',
+    'robot.links[i].strains': 'robot.links.module_1.strains',
+    'robot.links[i].discretization': 'robot.links.module_1.discretization',
+    'robot.links[i] (type: rigid)': 'robot.links.connector', 'scene': 'scene',
+}
+BOUNDED = [(section, field) for section in schema.SECTIONS for field in section.fields
+           if field.kind in ('number', 'integer')]
+DEFAULTED = [(section, field) for section in schema.SECTIONS for field in section.fields
+             if field.kind in ('number', 'integer', 'boolean', 'vector', 'choice')
+             and not field.required and field.default is not None]
+
+
+def mapping_at(data, dotted):
+    """Return the mapping at a dotted path of a description, list items by name."""
+    node = data
+    for part in dotted.split('.'):
+        node = node[part] if isinstance(node, dict) else next(
+            item for item in node if item.get('name') == part)
+    return node
+
+
+def test_every_section_of_the_schema_is_in_the_bundled_robot():
+    assert set(SECTION_IN_BUNDLED) == {section.path for section in schema.SECTIONS}
+
+
+@pytest.mark.parametrize('section, field', BOUNDED, ids=lambda v: getattr(v, 'path', None)
+                         or getattr(v, 'name', None))
+def test_the_parser_enforces_each_range_of_the_schema(raw, section, field):
+    """The reference's range is the parser's: just past either end is refused, naming the key."""
+    where = SECTION_IN_BUNDLED[section.path]
+    beyond_low = field.low if field.low_open else field.low - 1
+    for value in (field.high + max(1.0, abs(field.high)), beyond_low):
+        data = copy.deepcopy(raw)
+        mapping_at(data, where)[field.name] = int(value) if field.kind == 'integer' else value
+        with pytest.raises(ConfigError, match=rf'\.{field.name}: .*outside the accepted range'):
+            parse_description(data)
+
+
+@pytest.mark.parametrize('section, field', DEFAULTED, ids=lambda v: getattr(v, 'path', None)
+                         or getattr(v, 'name', None))
+def test_a_key_left_out_takes_the_schemas_default(raw, section, field):
+    where = SECTION_IN_BUNDLED[section.path]
+    left_out, given = copy.deepcopy(raw), copy.deepcopy(raw)
+    mapping_at(left_out, where).pop(field.name, None)
+    mapping_at(given, where)[field.name] = field.default
+    assert repr(parse_description(left_out)) == repr(parse_description(given))

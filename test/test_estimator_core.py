@@ -37,7 +37,7 @@ LOAD = np.array([0.4, 1.1, -0.7, 0, 0, 0])
 PARAMS = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'solve_time_budget': 0.0,
           'estimate_time_budget': 0.0}
 CONFIG = config_path('pss_calibration.yaml').parent
-SENSED = ('backbone/estimated', 'tip_pose/estimated', 'pss_lengths/fitted',
+SENSED = ('backbone/estimated', 'tip_pose/estimated', '/tf', 'pss_lengths/fitted',
           'pss_lengths/residual', 'pss_strains/estimated')
 
 

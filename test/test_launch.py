@@ -97,4 +97,6 @@ def test_the_rviz_displays_show_table_topics_of_their_types():
             assert topic is not None and topic.msgtype == RVIZ_DISPLAYS[display['Class']]
             shown[topic.name] = display
     assert {'backbone', 'backbone/estimated', 'tip_pose/estimated'} <= set(shown)
+    assert 'rviz_default_plugins/TF' in {d['Class'] for d in
+                                         config['Visualization Manager']['Displays']}
     assert shown['backbone']['Color'] != shown['backbone/estimated']['Color']

@@ -31,6 +31,7 @@ from rdsr_model.gvs.checks import stable_on as checks_stable_on
 from rdsr_model.gvs.configurations import arc_rod_lengths
 from rdsr_model.gvs.sampling import ShapeSampler
 from rdsr_model.gvs.solver import OUT_OF_TIME
+from rdsr_model.maths.rotations import quaternion_to_matrix
 from rdsr_model.maths.units import GRAM_FORCE
 
 F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
@@ -57,6 +58,7 @@ def test_outputs_per_command(core):
     assert out.topics() == [
         'backbone',
         'tip_pose',
+        '/tf',
         'rod_forces',
         'backbone_markers',
         'pss_lengths/predicted',
@@ -72,6 +74,78 @@ def test_outputs_per_command(core):
     assert np.allclose(out.last('rod_forces').effort, result.rod_forces)
     assert list(out.last('pss_lengths/predicted').name) == [f'S{i}' for i in range(1, 19)]
     assert out.status()[0] == msgs.OK
+
+
+def transforms(msg):
+    """Return {child frame: (parent frame, 4x4 pose)} of a TFMessage."""
+    out = {}
+    for t in msg.transforms:
+        g = np.eye(4)
+        r, p = t.transform.rotation, t.transform.translation
+        g[:3, :3] = quaternion_to_matrix(np.array([r.x, r.y, r.z, r.w]))
+        g[:3, 3] = p.x, p.y, p.z
+        out[t.child_frame_id] = (t.header.frame_id, g)
+    return out
+
+
+def test_the_tip_and_the_module_ends_are_broadcast_on_tf(core):
+    core, out = core
+    assert core.on_rod_lengths(command(10**9))
+    frames = transforms(out.last('/tf'))
+    assert sorted(frames) == ['rdsr_module_1', 'rdsr_module_2', 'rdsr_tip']
+    assert {parent for parent, _ in frames.values()} == {'base_link'}
+    assert msgs.stamp_ns(out.last('/tf').transforms[0]) == 10**9
+    model, q = core.estimator.model, core.last_good.q
+    assert np.allclose(frames['rdsr_tip'][1], msgs.read_pose(out.last('tip_pose').pose))
+    assert np.allclose(frames['rdsr_module_2'][1], frames['rdsr_tip'][1])
+    # Module 1's end: the backbone pose at its arc length, from a sampler of the model's own.
+    end = ShapeSampler(model, np.array([0.0, model.links[0].length])).poses(q)[0][1]
+    assert np.allclose(frames['rdsr_module_1'][1], end, atol=1e-12)
+    assert not np.allclose(end, frames['rdsr_tip'][1], atol=1e-3)
+
+
+def test_tf_is_left_out_when_switched_off_or_when_tf2_msgs_is_missing():
+    out = Recorder()
+    core = ModelCore(F, out, {'publish_tf': False, 'tf_prefix': 'arm_'})
+    assert core.on_rod_lengths(command(1))
+    assert '/tf' not in out.topics() and 'tip_pose' in out.topics()
+    typestore = get_typestore(Stores.ROS2_JAZZY)
+    types = {k: v for k, v in typestore.types.items() if not k.startswith('tf2_msgs/')}
+
+    class NoTf:       # a typestore as rclpy without tf2_msgs installed
+        fielddefs = typestore.fielddefs
+
+    NoTf.types = types
+    out = Recorder()
+    core = ModelCore(msgs.MessageFactory.for_typestore(NoTf), out, {'tf_prefix': 'arm_'})
+    assert core.on_rod_lengths(command(1))
+    assert '/tf' not in out.topics() and out.status()[0] == msgs.OK
+    assert core.set_parameters({'tf_prefix': 'arm2_'}) == (True, '')
+
+
+def test_a_z_up_base_frame_turns_every_output_and_takes_gravity_along_minus_z():
+    """REP 103: the robot hanging along -z of base_link; the same physics, turned."""
+    turn = [0.0, np.sqrt(0.5), 0.0, np.sqrt(0.5)]       # +x of the robot to -z
+    plain, z_up = Recorder(), Recorder()
+    ModelCore(F, plain, {'gravity': [9.81, 0.0, 0.0]}).on_rod_lengths(command(1))
+    ModelCore(F, z_up, {'gravity': [0.0, 0.0, -9.81], 'base_orientation': turn}).on_rod_lengths(
+        command(1))
+    rotation = quaternion_to_matrix(np.array(turn))
+    tip_plain = msgs.read_pose(plain.last('tip_pose').pose)
+    tip_z_up = msgs.read_pose(z_up.last('tip_pose').pose)
+    assert np.allclose(tip_z_up[:3, 3], rotation @ tip_plain[:3, 3], atol=1e-9)
+    assert np.allclose(tip_z_up[:3, :3], rotation @ tip_plain[:3, :3], atol=1e-9)
+    assert tip_z_up[2, 3] < -0.2        # it hangs down
+    assert np.allclose(z_up.last('rod_forces').effort, plain.last('rod_forces').effort,
+                       atol=1e-7)
+    assert np.allclose(z_up.last('pss_lengths/predicted').position,
+                       plain.last('pss_lengths/predicted').position, atol=1e-12)
+
+
+def test_a_base_orientation_that_is_no_unit_quaternion_is_refused():
+    with pytest.raises(ValueError, match=r'base_orientation: .* has norm 2; accepted: a unit '
+                                         r'quaternion'):
+        ModelCore(F, Recorder(), {'base_orientation': [0.0, 0.0, 0.0, 2.0]})
 
 
 def test_names_are_matched_by_name(core):

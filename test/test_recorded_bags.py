@@ -266,3 +266,26 @@ def test_diagnostics_of_other_nodes_pass_through(tmp_path):
         names = [s.name for m in reader.messages() if m.topic == '/diagnostics'
                  for s in reader.deserialize(m).status]
     assert 'actuation: motors' in names and 'rdsr_model: statics' in names
+
+
+def test_transforms_of_other_nodes_pass_through_and_ours_are_replaced(tmp_path):
+    """A recording's /tf holds the robot's other frames too: only our own are replayed anew."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    factory = msgs.MessageFactory.for_typestore(store)
+    recorded = tmp_path / 'tf'
+    at_rest = np.array([np.eye(4)])
+    with Writer(recorded, version=9, storage_plugin=StoragePlugin.MCAP) as writer:
+        rods = writer.add_connection('/rod_lengths', 'sensor_msgs/msg/JointState', typestore=store)
+        tf = writer.add_connection('/tf', 'tf2_msgs/msg/TFMessage', typestore=store)
+        command = msgs.joint_state(factory, 5, [f'rod_{i}' for i in range(1, 7)],
+                                   position=np.array([0.16] * 3 + [0.33] * 3))
+        writer.write(rods, 5, store.serialize_cdr(command, command.__msgtype__))
+        for child in ('camera', 'rdsr_tip'):      # the camera's, then an earlier one of ours
+            message = msgs.transforms(factory, 5, 'base_link', [child], at_rest)
+            writer.write(tf, 6, store.serialize_cdr(message, message.__msgtype__))
+    report = replay(recorded, tmp_path / 'out', model_parameters=MODEL)
+    assert report.dropped == {'/tf': 1}
+    with BagReader(tmp_path / 'out') as reader:
+        children = [[t.child_frame_id for t in reader.deserialize(m).transforms]
+                    for m in reader.messages() if m.topic == '/tf']
+    assert children == [['rdsr_module_1', 'rdsr_module_2', 'rdsr_tip'], ['camera']]

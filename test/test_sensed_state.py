@@ -49,14 +49,19 @@ def estimated():
 def test_the_sensed_state_goes_with_the_estimate(estimated):
     core, items, lengths = estimated
     q = core.last_good.result.q
-    for topic in SENSED:
-        assert msgs.stamp_ns(items[topic]) == 7 * 10**8 + 3
+    stamped = [items[topic] for topic in SENSED if topic != '/tf'] + items['/tf'].transforms
+    assert all(msgs.stamp_ns(msg) == 7 * 10**8 + 3 for msg in stamped)
     for topic in ('backbone/estimated', 'tip_pose/estimated'):
         assert items[topic].header.frame_id == items['tip_wrench/estimated'].header.frame_id
     backbone = [msgs.read_pose(p) for p in items['backbone/estimated'].poses]
     assert len(backbone) == 34 and np.allclose(backbone[0], np.eye(4))
     tip = msgs.read_pose(items['tip_pose/estimated'].pose.pose)
     assert np.allclose(tip, core.sampler.poses(q)[1]) and np.allclose(tip, backbone[-1])
+    frames = {t.child_frame_id: t for t in items['/tf'].transforms}
+    assert list(frames) == ['rdsr_sensed_module_1', 'rdsr_sensed_module_2', 'rdsr_sensed_tip']
+    where = frames['rdsr_sensed_tip'].transform.translation
+    assert frames['rdsr_sensed_tip'].header.frame_id == 'base_link'
+    assert np.allclose([where.x, where.y, where.z], tip[:3, 3])
     fitted = msgs.values_by_name(items['pss_lengths/fitted'], SENSORS)
     assert np.allclose(fitted, lengths, atol=1e-9)        # noise-free data: fitted exactly
     strains = msgs.values_by_name(items['pss_strains/estimated'], SENSORS)

@@ -29,7 +29,8 @@ import time
 from ..batch.run import CONNECT_TIMEOUT_S
 from ..gvs.yaml_config import ConfigError
 from ..offline.bag_io import BagError
-from . import batch, calibrate, estimate, identify, inverse, replay, report, simulate, solve
+from . import (batch, calibrate, estimate, identify, inverse, reference, replay, report,
+               simulate, solve)
 from .options import Parser
 
 
@@ -105,4 +106,5 @@ COMMANDS = {
     'report': (report.add_parser, report.run),
     'inverse': (inverse.add_parser, inverse.run),
     'batch': (batch.add_parser, functools.partial(batch.run, command=run_command)),
+    'reference': (reference.add_parser, reference.run),
 }

@@ -188,11 +188,9 @@ def print_json(report: dict) -> None:
 
 def node_parameters(args, node: str) -> dict:
     """Return a node's parameters from --params, with --strains and the strain tolerances."""
-    from ..cores.parameters import (ESTIMATOR_PARAMETERS, MODEL_PARAMETERS, SENSOR_PARAMETERS,
-                                    load_ros_parameters)
-    specs = {'model_node': MODEL_PARAMETERS, 'sensor_node': SENSOR_PARAMETERS,
-             'estimator_node': ESTIMATOR_PARAMETERS}[node]
-    params = load_ros_parameters(args.params or config_path('params.yaml'), node, specs)
+    from ..cores.parameters import NODE_PARAMETERS, load_ros_parameters
+    params = load_ros_parameters(args.params or config_path('params.yaml'), node,
+                                 NODE_PARAMETERS[node])
     if node == 'model_node':
         if getattr(args, 'strains', None) is not None:
             params['strains'] = args.strains

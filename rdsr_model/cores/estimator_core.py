@@ -51,10 +51,11 @@ from ..inverse.tip_load import (CONVERGED, MODULUS_RESOLVED, PLAUSIBLE_MISFIT, W
 from ..gvs.yaml_config import ConfigError
 from ..maths.rotations import matrix_to_quaternion
 from . import messages as msgs
-from .node_core import ANOTHER_ROBOT, NodeCore, check_range, robot_of
+from .node_core import ANOTHER_ROBOT, broadcast_frames, NodeCore, check_range, robot_of
 from .pss_calibration import (modulus_scales, record_modulus, record_tare, recorded_noise,
                               tare_offsets)
 from .parameters import ESTIMATOR_PARAMETERS
+from .topics import TRANSFORMS
 
 _KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_rod_forces', 'rod_force_timeout',
          'min_length_ratio', 'max_length_ratio', 'max_rod_force', 'record_tare',
@@ -252,16 +253,27 @@ class EstimatorCore(NodeCore):
         self.report(stamp, level, message, estimate, time.perf_counter() - started)
         return True
 
+    @property
+    def frames(self) -> list[str]:
+        """Return the child frames broadcast on /tf (none without tf2_msgs or publish_tf)."""
+        if not self.factory.available(TRANSFORMS.msgtype):
+            return []
+        tip = self.params['tf_prefix'] + 'tip'
+        return broadcast_frames(self.estimator.model, self.params, tip)
+
     # -- internals ----------------------------------------------------------
     def _publish_sensed(self, stamp: int, estimate: TipLoadEstimate, tared: np.ndarray) -> None:
         """Publish the model's shape, tip and sensors at an estimate; ``tared``: measured - c."""
         f, frame, model = self.factory, self.params['base_frame'], self.estimator.model
         q = estimate.result.q
-        backbone, tip = self.sampler.poses(q)
+        backbone, tip, ends = self.sampler.frames(q)
         fitted = sensor_lengths(model, q)
         self.publish('backbone/estimated', msgs.pose_array(f, stamp, frame, backbone))
         self.publish('tip_pose/estimated', msgs.pose_with_covariance_stamped(
             f, stamp, frame, tip, estimate.tip_covariance))
+        if self.frames:
+            self.publish(TRANSFORMS.name, msgs.transforms(f, stamp, frame, self.frames,
+                                                          np.concatenate([ends, tip[None]])))
         for topic, values in (('pss_lengths/fitted', fitted),
                               ('pss_lengths/residual', tared - fitted),
                               ('pss_strains/estimated', strains_of(model, fitted))):

@@ -58,6 +58,7 @@ class MessageFactory:
         self._sequence = sequence
         self._byte = byte
         self._classes: dict[str, type] = {}
+        self._available: dict[str, bool] = {}
         # rclpy messages construct every field by default, so filling them in place is the
         # cheap way to build many small ones; rosbags dataclasses need every field up front.
         self._fill_in_place = False
@@ -104,6 +105,16 @@ class MessageFactory:
         if msgtype not in self._classes:
             self._classes[msgtype] = self._lookup(msgtype)
         return self._classes[msgtype]
+
+    def available(self, msgtype: str) -> bool:
+        """Return whether this backend has the message type (tf2_msgs, say, is optional)."""
+        if msgtype not in self._available:
+            try:
+                self.message_class(msgtype)
+                self._available[msgtype] = True
+            except (ImportError, KeyError, AttributeError):
+                self._available[msgtype] = False
+        return self._available[msgtype]
 
     def new(self, msgtype: str, /, **fields) -> Any:
         """Build a message of type ``msgtype`` with every field set (defaults for the rest)."""
@@ -424,6 +435,23 @@ def pose_array(factory: MessageFactory, stamp: int, frame_id: str, poses: np.nda
                   poses=factory.poses(poses[:, :3, 3], matrix_to_quaternion(poses[:, :3, :3])))
     return (factory.by_slots('geometry_msgs/msg/PoseArray', **fields)
             or factory.new('geometry_msgs/msg/PoseArray', **fields))
+
+
+def transforms(factory: MessageFactory, stamp: int, parent: str, children: list[str],
+               poses: np.ndarray):
+    """Return a tf2_msgs/TFMessage: each child frame's (N, 4, 4) pose in ``parent``."""
+    quaternions = matrix_to_quaternion(poses[:, :3, :3])
+    out = []
+    for child, g, (qx, qy, qz, qw) in zip(children, poses, quaternions.tolist()):
+        x, y, z = g[:3, 3].tolist()
+        transform = factory.new(
+            'geometry_msgs/msg/Transform',
+            translation=factory.new('geometry_msgs/msg/Vector3', x=x, y=y, z=z),
+            rotation=factory.new('geometry_msgs/msg/Quaternion', x=qx, y=qy, z=qz, w=qw))
+        out.append(factory.new('geometry_msgs/msg/TransformStamped',
+                               header=header(factory, stamp, parent), child_frame_id=child,
+                               transform=transform))
+    return factory.new('tf2_msgs/msg/TFMessage', transforms=out)
 
 
 def pose_stamped(factory: MessageFactory, stamp: int, frame_id: str, g: np.ndarray):

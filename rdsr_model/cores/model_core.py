@@ -41,8 +41,9 @@ from ..gvs.strain_selection import Selection, StrainSelector
 from ..maths.rotations import matrix_to_quaternion
 from . import messages as msgs
 from .markers import backbone_markers
-from .node_core import NodeCore, robot_of
+from .node_core import broadcast_frames, NodeCore, robot_of
 from .parameters import MODEL_PARAMETERS
+from .topics import TRANSFORMS
 
 _REBUILD = {
     'robot_description',
@@ -59,6 +60,7 @@ _REBUILD = {
     'zanna_order',
     'gravity_enabled',
     'gravity',
+    'base_orientation',
     'solver_tolerance',
     'max_iterations',
     'solve_time_budget',
@@ -174,6 +176,13 @@ class ModelCore(NodeCore):
         self.failed = 0
         self._last_markers: int | None = None   # stamp of the last marker array published
         self.stability = KeptStability(STALE_JACOBIAN_MARGIN)
+
+    @property
+    def frames(self) -> list[str]:
+        """Return the child frames broadcast on /tf (none without tf2_msgs or publish_tf)."""
+        if not self.factory.available(TRANSFORMS.msgtype):
+            return []
+        return broadcast_frames(self.estimator.model, self.params, self.params['tip_frame'])
 
     # -- parameters ---------------------------------------------------------
     def _prepare(self, checked: dict, params: dict) -> dict[str, Any]:
@@ -303,11 +312,14 @@ class ModelCore(NodeCore):
         est, f, frame = self.estimator, self.factory, self.params['base_frame']
         model = rung.model
         q = result.q
-        backbone, tip = rung.sampler.poses(q)
+        backbone, tip, ends = rung.sampler.frames(q)
         lengths = sensor_lengths(model, q)
         poses = msgs.pose_array(f, stamp, frame, backbone)
         self.publish('backbone', poses)
         self.publish('tip_pose', msgs.pose_stamped(f, stamp, frame, tip))
+        if self.frames:
+            self.publish(TRANSFORMS.name, msgs.transforms(f, stamp, frame, self.frames,
+                                                          np.concatenate([ends, tip[None]])))
         forces = result.rod_forces[est.actuated]
         self.publish('rod_forces', msgs.joint_state(f, stamp, est.rod_names, effort=forces))
         if msgs.due(stamp, self._last_markers, self.params['marker_period']):

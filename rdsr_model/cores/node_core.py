@@ -26,7 +26,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..gvs.description import RobotDescription, load_description
+from ..gvs.description import RobotDescription, load_description, mounted
 from ..gvs.strain_presets import DESCRIBED, StrainSet, ladder_of
 from ..gvs.yaml_config import ConfigError
 from ..resources import config_path
@@ -40,20 +40,32 @@ ANOTHER_ROBOT = 'robot_description: another robot needs a new node'
 def robot_of(params: dict,
              custom: StrainSet = DESCRIBED) -> tuple[RobotDescription, tuple[StrainSet, ...]]:
     """
-    Return the robot description a node's parameters name and their strain ladder.
+    Return the robot description a node's parameters name, on its mount, and their strains.
 
     Every rung is applied to the robot once, so a strain order it cannot take is found here;
     ConfigError names ``robot_description``. ``custom`` is the ladder's custom set.
     """
     path = params['robot_description'] or str(config_path('rdsr_two_module.yaml'))
     try:
-        description = load_description(path)
+        description = mounted(load_description(path), params['base_orientation'])
         ladder = ladder_of(params['strains'], custom)
         for strains in ladder:
             strains.apply(description)
     except ConfigError as err:
         raise ConfigError(f'robot_description: {err}') from err
     return description, ladder
+
+
+def broadcast_frames(model, params: dict, tip: str) -> list[str]:
+    """
+    Return the child frames a node broadcasts on /tf: each module's end, then the tip ``tip``.
+
+    Modules are ``tf_prefix`` + their name, in the order of ``model.bases``; none without
+    ``publish_tf``.
+    """
+    if not params['publish_tf']:
+        return []
+    return [params['tf_prefix'] + model.links[i].name for i in model.bases] + [tip]
 
 
 def check_range(field: str, names: list[str], values: np.ndarray, low: np.ndarray,

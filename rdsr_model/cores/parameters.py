@@ -30,6 +30,7 @@ from ..gvs.checks import ValidityLimits
 from ..gvs.strain_presets import PRESETS
 from ..gvs.strain_selection import SENSOR_TOLERANCE, TIP_TOLERANCE
 from ..inverse.tip_load import EstimatorOptions
+from ..gvs.description_schema import QUATERNION_NORM_TOLERANCE
 from ..gvs.yaml_config import ConfigError, check_integer, check_number, read_yaml
 
 
@@ -39,8 +40,8 @@ class ParameterSpec:
     One parameter: its default (which sets its type), description and accepted values.
 
     Numbers lie in [low, high] (in steps of ``step`` from low, when set); lists of
-    numbers have a Euclidean norm of at most ``high``; ``nonempty`` strings must not
-    be empty; strings with ``choices`` must be one of them.
+    numbers have a Euclidean norm of at most ``high`` (of 1, with ``unit_norm``);
+    ``nonempty`` strings must not be empty; strings with ``choices`` must be one of them.
     """
 
     name: str
@@ -52,6 +53,7 @@ class ParameterSpec:
     read_only: bool = False
     nonempty: bool = False
     choices: tuple[str, ...] = ()
+    unit_norm: bool = False
 
     @property
     def constraints(self) -> str:
@@ -60,6 +62,8 @@ class ParameterSpec:
             return f'one of: {", ".join(self.choices)}'
         if self.nonempty:
             return 'must not be empty'
+        if self.unit_norm:
+            return f'Euclidean norm 1 (within {QUATERNION_NORM_TOLERANCE:g})'
         if isinstance(self.default, list) and self.high is not None:
             return f'Euclidean norm at most {self.high}'
         return ''
@@ -103,6 +107,10 @@ class ParameterSpec:
                 raise ValueError(
                     f'{self.name}: {value!r}; accepted: a Euclidean norm of at most {self.high}'
                 )
+            if self.unit_norm and not abs(math.hypot(*value) - 1.0) <= QUATERNION_NORM_TOLERANCE:
+                raise ValueError(f'{self.name}: {value!r} has norm {math.hypot(*value):.6g}; '
+                                 f'accepted: a unit quaternion (norm 1 within '
+                                 f'{QUATERNION_NORM_TOLERANCE:g})')
             return value
         if self.step and (value - self.low) % self.step:
             raise ValueError(
@@ -162,9 +170,14 @@ ROBOT_DESCRIPTION = ParameterSpec(
 DIAGNOSTICS_PERIOD = ParameterSpec(
     'diagnostics_period', 0.1,
     'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0)
-GRAVITY = (   # the model, estimator and inverse nodes' gravity
+GRAVITY = (   # the model, estimator and inverse nodes' gravity, and the robot's mount
     ParameterSpec('gravity_enabled', True, 'simulate gravity'),
     ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)', high=100.0),
+    ParameterSpec('base_orientation', [0.0, 0.0, 0.0, 1.0],
+                  "orientation of the robot description's base in base_frame, quaternion x, y, "
+                  'z, w; the backbone leaves it along its +x: [0, 0.7071068, 0, 0.7071068] hangs '
+                  'it along -z of a z-up base_frame (REP 103), with gravity [0, 0, -9.81]',
+                  unit_norm=True),
 )
 TIP_LOAD = (   # the tip_wrench input of the model and inverse nodes
     ParameterSpec('tip_load_enabled', True, 'solve under the tip_wrench messages'),
@@ -200,6 +213,9 @@ MODEL_PARAMETERS = (
                   nonempty=True),
     ParameterSpec('tip_frame', 'rdsr_tip', 'frame of follower tip loads; not the base frame',
                   nonempty=True),
+    ParameterSpec('publish_tf', True, 'broadcast the tip (tip_frame) and the module ends '
+                  '(tf_prefix + module name) in base_frame on /tf, where tf2_msgs is installed'),
+    ParameterSpec('tf_prefix', 'rdsr_', 'prefix of the module-end frames on /tf'),
     *GRAVITY,
     *TIP_LOAD,
     ParameterSpec('min_rod_length_ratio', 0.5,
@@ -293,6 +309,10 @@ ESTIMATOR_PARAMETERS = (
     ParameterSpec('base_frame', 'base_link', 'frame of base-axes estimates', nonempty=True),
     ParameterSpec('tip_frame', 'rdsr_tip', 'frame of tip-axes estimates; not the base frame',
                   nonempty=True),
+    ParameterSpec('publish_tf', True, 'broadcast the sensed tip (tf_prefix + tip) and module '
+                  'ends (tf_prefix + module name) in base_frame on /tf, where tf2_msgs is '
+                  'installed'),
+    ParameterSpec('tf_prefix', 'rdsr_sensed_', 'prefix of the sensed frames on /tf'),
     ParameterSpec('estimate_frame', 'base', 'axes of the estimated wrench: base or tip',
                   choices=('base', 'tip')),
     ParameterSpec('estimate', 'force', 'unknowns: the tip force, or the force and the moment',
@@ -386,6 +406,10 @@ INVERSE_PARAMETERS = (
     ParameterSpec('solver_tolerance', 1e-10, 'statics: scaled residual tolerance', 1e-14, 1e-4),
     DIAGNOSTICS_PERIOD,
 )
+
+
+NODE_PARAMETERS = {'model_node': MODEL_PARAMETERS, 'sensor_node': SENSOR_PARAMETERS,
+                   'estimator_node': ESTIMATOR_PARAMETERS, 'inverse_node': INVERSE_PARAMETERS}
 
 
 def check_together(params: dict[str, Any]) -> None:

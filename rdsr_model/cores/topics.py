@@ -13,7 +13,7 @@
 # limitations under the License.
 
 """
-The topics of the robot and the nodes: one table of names, message types, sources and QoS.
+The topics of the robot and the nodes: one table of names, message types, sources, QoS, frames.
 
 The estimator node's outputs beyond the wrench are the sensed state: the shape, tip pose
 (with its covariance), sensor lengths and strains of the model at the estimated load.
@@ -41,6 +41,7 @@ class QosProfile:
 
 RELIABLE = QosProfile('reliable', 10)       # rclpy's create_publisher(type, name, 10)
 SENSOR_DATA = QosProfile('best_effort', 5)  # rclpy.qos.qos_profile_sensor_data
+TF = QosProfile('reliable', 100)            # tf2_ros.TransformBroadcaster's
 
 
 @dataclass(frozen=True)
@@ -50,13 +51,20 @@ class Topic:
 
     ``source`` is who publishes it: 'actuation' (the robot's stack), 'daq' (the sensor
     acquisition), 'reference' (ground truth and session bookkeeping), 'planner' (whoever
-    asks for tip targets) or a node of ours.
+    asks for tip targets), a node of ours, or several. ``frame`` is the frame its stamped
+    messages are in (the parameter that names it); empty: none.
     """
 
     name: str
     msgtype: str
-    source: str
+    source: str | tuple[str, ...]
     qos: QosProfile = RELIABLE
+    frame: str = ''
+
+    @property
+    def sources(self) -> tuple[str, ...]:
+        """Return who publishes it."""
+        return (self.source,) if isinstance(self.source, str) else self.source
 
     @property
     def fully_qualified(self) -> str:
@@ -64,41 +72,50 @@ class Topic:
         return resolve(self.name)
 
 
+BASE_FRAME = 'base_frame'
 _TABLE = (
     Topic('rod_lengths', 'sensor_msgs/msg/JointState', 'actuation'),
-    Topic('tip_wrench', 'geometry_msgs/msg/WrenchStamped', 'actuation'),
+    Topic('tip_wrench', 'geometry_msgs/msg/WrenchStamped', 'actuation',
+          frame='base_frame (a dead load) or tip_frame (a follower load)'),
     Topic('rod_forces/measured', 'sensor_msgs/msg/JointState', 'actuation'),
     Topic('tip_wrench/tare', 'std_msgs/msg/Empty', 'actuation'),
     Topic('daq/voltages', 'std_msgs/msg/Float64MultiArray', 'daq', SENSOR_DATA),
-    Topic('tip/ground_truth', 'geometry_msgs/msg/PointStamped', 'reference'),
+    Topic('tip/ground_truth', 'geometry_msgs/msg/PointStamped', 'reference', frame=BASE_FRAME),
     Topic('session/phase', 'std_msgs/msg/String', 'reference'),
-    Topic('backbone', 'geometry_msgs/msg/PoseArray', 'model_node'),
-    Topic('tip_pose', 'geometry_msgs/msg/PoseStamped', 'model_node'),
+    Topic('backbone', 'geometry_msgs/msg/PoseArray', 'model_node', frame=BASE_FRAME),
+    Topic('tip_pose', 'geometry_msgs/msg/PoseStamped', 'model_node', frame=BASE_FRAME),
     Topic('rod_forces', 'sensor_msgs/msg/JointState', 'model_node'),
     Topic('pss_lengths/predicted', 'sensor_msgs/msg/JointState', 'model_node'),
-    Topic('backbone_markers', 'visualization_msgs/msg/MarkerArray', 'model_node'),
+    Topic('backbone_markers', 'visualization_msgs/msg/MarkerArray', 'model_node',
+          frame=BASE_FRAME),
     Topic('pss_lengths/measured', 'sensor_msgs/msg/JointState', 'sensor_node'),
     Topic('pss_lengths/error', 'sensor_msgs/msg/JointState', 'sensor_node'),
-    Topic('tip_wrench/estimated', 'geometry_msgs/msg/WrenchStamped', 'estimator_node'),
+    Topic('tip_wrench/estimated', 'geometry_msgs/msg/WrenchStamped', 'estimator_node',
+          frame='base_frame, or tip_frame with estimate_frame: tip'),
     Topic('tip_wrench/estimated/covariance', 'std_msgs/msg/Float64MultiArray',
           'estimator_node'),
-    Topic('backbone/estimated', 'geometry_msgs/msg/PoseArray', 'estimator_node'),
-    Topic('tip_pose/estimated', 'geometry_msgs/msg/PoseWithCovarianceStamped', 'estimator_node'),
+    Topic('backbone/estimated', 'geometry_msgs/msg/PoseArray', 'estimator_node',
+          frame=BASE_FRAME),
+    Topic('tip_pose/estimated', 'geometry_msgs/msg/PoseWithCovarianceStamped', 'estimator_node',
+          frame=BASE_FRAME),
     Topic('pss_lengths/fitted', 'sensor_msgs/msg/JointState', 'estimator_node'),
     Topic('pss_lengths/residual', 'sensor_msgs/msg/JointState', 'estimator_node'),
     Topic('pss_strains/estimated', 'sensor_msgs/msg/JointState', 'estimator_node'),
-    Topic('tip_pose/target', 'geometry_msgs/msg/PoseStamped', 'planner'),
+    Topic('tip_pose/target', 'geometry_msgs/msg/PoseStamped', 'planner', frame=BASE_FRAME),
     Topic('rod_lengths/target', 'sensor_msgs/msg/JointState', 'inverse_node'),
+    Topic('/tf', 'tf2_msgs/msg/TFMessage', ('model_node', 'estimator_node'), TF,
+          frame='base_frame, parent of the module ends and the tip (publish_tf)'),
     Topic('/diagnostics', 'diagnostic_msgs/msg/DiagnosticArray', 'nodes'),
 )
 TOPICS = {topic.name: topic for topic in _TABLE}
 DIAGNOSTICS = TOPICS['/diagnostics']
+TRANSFORMS = TOPICS['/tf']
 NODES = ('model_node', 'sensor_node', 'estimator_node', 'inverse_node')
 
 
 def outputs(node: str) -> dict[str, Topic]:
     """Return the topics ``node`` publishes, by name (``/diagnostics`` included)."""
-    return {t.name: t for t in _TABLE if t.source in (node, 'nodes')}
+    return {t.name: t for t in _TABLE if node in t.sources or 'nodes' in t.sources}
 
 
 def by_name(name: str) -> Topic | None:

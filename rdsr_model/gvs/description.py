@@ -17,14 +17,16 @@
 from __future__ import annotations
 
 import copy
-import math
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from ..maths.rotations import matrix_to_quaternion, quaternion_to_matrix
 from ..maths.strain_basis import STRAIN_NAMES
+from .description_schema import (BASE, BODY, DISCRETIZATION, LINK, QUATERNION_NORM_TOLERANCE,
+                                 RIGID_LINK, ROBOT, RODS, SCENE, SENSORS, SOFT_LINK, STRAINS)
 from .yaml_config import ConfigError, Reader, parse_yaml, read_yaml
 
 
@@ -111,50 +113,34 @@ class RobotDescription:
 
 
 def _body(r: Reader) -> Body:
-    inner = r.number('inner_radius', 0.0, 1.0)
-    outer = r.number('outer_radius', 0.0, 1.0, low_open=True)
-    if inner >= outer:
+    body = Body(**BODY.read(r))
+    if body.inner_radius >= body.outer_radius:
         raise ConfigError(
-            f'{r.key("inner_radius")}: {inner} must be below outer_radius {outer}, '
-            f'range [0, {outer})'
+            f'{r.key("inner_radius")}: {body.inner_radius} must be below outer_radius '
+            f'{body.outer_radius}, range [0, {body.outer_radius})'
         )
-    body = Body(
-        youngs_modulus=r.number('youngs_modulus', 0.0, 1e12, low_open=True),
-        poisson_ratio=r.number('poisson_ratio', -1.0, 0.5, low_open=True, default=0.5),
-        inner_radius=inner,
-        outer_radius=outer,
-        density=r.number('density', 0.0, 1e5),
-    )
     r.reject_unknown()
     return body
 
 
-def _rods(r: Reader, body: Body) -> RodSet:
-    radius = r.number('radius', 0.0, body.outer_radius, low_open=True)
-    low, high = body.inner_radius + radius, body.outer_radius - radius
-    offset = r.number('offset_radius', 0.0, 1.0, low_open=True)
-    if not low <= offset <= high:
+def _within(r: Reader, name: str, value: float, low: float, high: float, why: str) -> None:
+    if not low <= value <= high:
         raise ConfigError(
-            f'{r.key("offset_radius")}: {offset} puts the rod outside the body; '
-            f'accepted range [{low:.6g}, {high:.6g}] m'
-        )
-    rods = RodSet(
-        count=r.integer('count', 1, 12),
-        offset_radius=offset,
-        angle_offset=r.number('angle_offset', -2 * math.pi, 2 * math.pi, default=0.0),
-        youngs_modulus=r.number('youngs_modulus', 0.0, 1e13, low_open=True),
-        poisson_ratio=r.number('poisson_ratio', -1.0, 0.5, low_open=True, default=0.33),
-        radius=radius,
-        density=r.number('density', 0.0, 1e5, default=0.0),
-        rest_length=r.number('rest_length', 0.0, 100.0, low_open=True),
-        actuated=r.boolean('actuated', default=True),
-    )
+            f'{r.key(name)}: {value} {why}; accepted range [{low:.6g}, {high:.6g}] m')
+
+
+def _rods(r: Reader, body: Body) -> RodSet:
+    rods = RodSet(**RODS.read(r))
+    _within(r, 'radius', rods.radius, 0.0, body.outer_radius, 'is above the body\'s outer_radius')
+    _within(r, 'offset_radius', rods.offset_radius, body.inner_radius + rods.radius,
+            body.outer_radius - rods.radius, 'puts the rod outside the body')
     r.reject_unknown()
     return rods
 
 
 def _sensors(r: Reader, body: Body, length: float) -> SensorSet:
-    radius = r.number('radius', 0.0, body.outer_radius)
+    radius = SENSORS['radius'].read(r)
+    _within(r, 'radius', radius, 0.0, body.outer_radius, 'is above the body\'s outer_radius')
     spans = r.get('spans')
     if not isinstance(spans, list) or not spans:
         raise ConfigError(f'{r.key("spans")}: expected a list of [start, end] pairs in m')
@@ -189,48 +175,34 @@ def _strains(r: Reader) -> dict[str, int]:
             f'{r.key("strains")}: expected a mapping strain name -> Legendre order'
         )
     sr = Reader(strains, r.key('strains'))
-    for name in strains:
-        if name not in STRAIN_NAMES:
-            raise ConfigError(
-                f'{sr.key(str(name))}: unknown strain; accepted: {", ".join(STRAIN_NAMES)}'
-            )
-    return {name: sr.integer(name, 0, 12) for name in STRAIN_NAMES if name in strains}
+    orders = {name: order for name, order in STRAINS.read(sr).items() if order is not None}
+    sr.reject_unknown()
+    return orders
 
 
 def _soft_link(r: Reader, name: str) -> SoftLink:
-    length = r.number('length', 0.0, 100.0, low_open=True)
+    length = SOFT_LINK['length'].read(r)
     body = _body(r.child('body'))
     rods = _rods(r.child('rods'), body) if r.get('rods', None) is not None else None
     sensors = (
         _sensors(r.child('sensors'), body, length) if r.get('sensors', None) is not None else None
     )
     disc = Reader(r.get('discretization', {}), r.key('discretization'))
-    order = disc.integer('zanna_order', 2, 4, default=4)
-    if order not in (2, 4):
-        raise ConfigError(f'{disc.key("zanna_order")}: {order}; accepted values 2 or 4')
-    link = SoftLink(
-        name=name,
-        length=length,
-        body=body,
-        rods=rods,
-        sensors=sensors,
-        strains=_strains(r),
-        intervals=disc.integer('intervals', 1, 200, default=4),
-        zanna_order=order,
-    )
+    link = SoftLink(name=name, length=length, body=body, rods=rods, sensors=sensors,
+                    strains=_strains(r), **DISCRETIZATION.read(disc))
     disc.reject_unknown()
     r.reject_unknown()
     return link
 
 
 def parse_description(data: dict) -> RobotDescription:
-    """Validate a description mapping (the YAML document)."""
+    """Validate a description mapping (the YAML document), key by key as :data:`SECTIONS`."""
     top = Reader(data, '')
     robot = top.child('robot')
     base = Reader(robot.get('base', {}), robot.key('base'))
-    quaternion = base.vector('orientation', 4, default=[0.0, 0.0, 0.0, 1.0])
-    norm = np.linalg.norm(quaternion)
-    if abs(norm - 1.0) > 1e-6:
+    pose = BASE.read(base)
+    norm = np.linalg.norm(pose['orientation'])
+    if abs(norm - 1.0) > QUATERNION_NORM_TOLERANCE:
         raise ConfigError(f'{base.key("orientation")}: quaternion norm {norm:.6g}, must be 1')
     raw_links = robot.get('links')
     if not isinstance(raw_links, list) or not raw_links:
@@ -239,30 +211,21 @@ def parse_description(data: dict) -> RobotDescription:
     for i, raw in enumerate(raw_links):
         r = Reader(raw, f'{robot.key("links")}[{i}]')
         name = r.get('name', f'link_{i + 1}')
-        kind = r.get('type')
-        if kind == 'soft':
+        if LINK['type'].read(r) == 'soft':
             links.append(_soft_link(r, str(name)))
-        elif kind == 'rigid':
-            links.append(
-                RigidLink(
-                    str(name),
-                    r.number('length', 0.0, 100.0),
-                    r.number('mass', 0.0, 1e3, default=0.0),
-                )
-            )
         else:
-            raise ConfigError(f'{r.key("type")}: {kind!r}; accepted values soft or rigid')
+            links.append(RigidLink(str(name), **RIGID_LINK.read(r)))
         r.reject_unknown()
     if isinstance(links[0], RigidLink):
         raise ConfigError(f'{robot.key("links")}[0].type: the first link must be soft')
     _check_rod_lengths(links, robot.key('links'))
     scene = Reader(top.get('scene', {}), 'scene')
     description = RobotDescription(
-        name=str(robot.get('name', 'rdsr')),
-        base_position=base.vector('position', 3, default=[0.0, 0.0, 0.0]),
-        base_orientation=quaternion / norm,
+        name=ROBOT['name'].read(robot),
+        base_position=pose['position'],
+        base_orientation=pose['orientation'] / norm,
         links=tuple(links),
-        gravity=scene.vector('gravity', 3, default=[0.0, 0.0, 0.0]),
+        gravity=SCENE['gravity'].read(scene),
     )
     for reader in (top, robot, base, scene):
         reader.reject_unknown()
@@ -329,6 +292,22 @@ def with_discretization(description: RobotDescription, strains: dict[str, int], 
                           zanna_order=zanna_order) if isinstance(link, SoftLink) else link
                   for link in description.links)
     return replace(description, links=links)
+
+
+def mounted(description: RobotDescription, orientation) -> RobotDescription:
+    """
+    Return the description with its base turned by ``orientation`` (quaternion x, y, z, w).
+
+    The base pose becomes the mount's rotation composed with the described one, so the outputs,
+    gravity and base-axes loads are in the mount's frame.
+    """
+    if list(orientation) == [0.0, 0.0, 0.0, 1.0]:
+        return description
+    turn = quaternion_to_matrix(np.asarray(orientation, dtype=float)
+                                / np.linalg.norm(orientation))
+    rotation = turn @ quaternion_to_matrix(description.base_orientation)
+    return replace(description, base_position=turn @ description.base_position,
+                   base_orientation=matrix_to_quaternion(rotation))
 
 
 def apply_overrides(data: dict, overrides: list[str]) -> dict:

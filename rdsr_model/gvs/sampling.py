@@ -30,7 +30,9 @@ from .model import RobotModel
 
 class ShapeSampler:
     """
-    Poses at fixed arc-length samples (m from the base) of the backbone, and the tip.
+    Poses at arc-length samples (m from the base) of the backbone, the tip and the module ends.
+
+    The module ends are the soft links' distal ends, in the order of ``model.bases``.
 
     With ``span_points`` > 0, also that many evenly spaced points along each sensor's span, on
     the sensor's own line (offset from the backbone), from the same pose recursion: on a tree
@@ -47,9 +49,13 @@ class ShapeSampler:
         self.arc_length = np.asarray(samples, dtype=float)
         self.span_points = span_points
         last = len(model.links) - 1
-        points = [model.locate(s) for s in self.arc_length] + [(last, model.links[last].length)]
+        ends = [(i, model.links[i].length) for i in model.bases]
+        points = ([model.locate(s) for s in self.arc_length] + ends
+                  + [(last, model.links[last].length)])
         self.tree, stations, _ = model.build_tree(points)
-        self.stations = np.array(stations[:-1])
+        samples = len(self.arc_length)
+        self.stations = np.array(stations[:samples])
+        self.end_stations = np.array(stations[samples:-1])
         self.tip_station = stations[-1]
         arcs = []
         for sensor in model.sensors if span_points else ():
@@ -64,6 +70,11 @@ class ShapeSampler:
         """Return SE(3) matrices (N, 4, 4) at the samples, and the tip pose (4, 4)."""
         poses = station_poses(self.tree, q, self.model.base)
         return poses[self.stations], poses[self.tip_station]
+
+    def frames(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return the sample poses, the tip pose and the soft links' end poses (M, 4, 4)."""
+        poses = station_poses(self.tree, q, self.model.base)
+        return poses[self.stations], poses[self.tip_station], poses[self.end_stations]
 
     def spans(self, q: np.ndarray) -> np.ndarray:
         """Return the span points (sensors x points, 3)."""

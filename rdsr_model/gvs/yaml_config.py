@@ -25,6 +25,7 @@ from __future__ import annotations
 import difflib
 import math
 import re
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -136,6 +137,84 @@ class Reader:
         if not isinstance(value, bool):
             raise ConfigError(f'{self.key(name)}: expected true or false, got {value!r}')
         return value
+
+
+@dataclass(frozen=True)
+class Field:
+    """
+    One key of a YAML mapping: its kind, accepted values, default, unit and meaning.
+
+    Kinds: number, integer, boolean, vector (``size`` numbers), text, choice (one of
+    ``choices``), and mapping or list (read by their parser; listed here to be documented).
+    ``rule`` states a condition on other keys that the parser checks.
+    """
+
+    name: str
+    kind: str
+    meaning: str
+    unit: str = ''
+    low: float = -math.inf
+    high: float = math.inf
+    low_open: bool = False
+    default: Any = ...
+    size: int = 0
+    choices: tuple = ()
+    rule: str = ''
+
+    @property
+    def required(self) -> bool:
+        """Return whether the key must be given."""
+        return self.default is ...
+
+    @property
+    def accepted(self) -> str:
+        """Return the accepted values as text, e.g. ``(0, 1e+12]``."""
+        if self.kind in ('number', 'integer'):
+            return f'{"(" if self.low_open else "["}{self.low:g}, {self.high:g}]'
+        if self.kind == 'vector':
+            return f'{self.size} finite numbers'
+        if self.kind == 'boolean':
+            return 'true or false'
+        if self.kind == 'choice':
+            return ' or '.join(str(c) for c in self.choices)
+        return self.kind
+
+    def read(self, reader: 'Reader') -> Any:
+        """Return this key's value from ``reader``, checked; ConfigError naming the key."""
+        if self.default is None and self.name not in reader.data:
+            return reader.get(self.name, None)
+        if self.kind == 'number':
+            return reader.number(self.name, self.low, self.high, self.default, self.low_open)
+        if self.kind == 'integer':
+            return reader.integer(self.name, int(self.low), int(self.high), self.default)
+        if self.kind == 'boolean':
+            return reader.boolean(self.name, self.default)
+        if self.kind == 'vector':
+            return reader.vector(self.name, self.size, self.default)
+        value = reader.get(self.name, self.default)
+        if self.kind == 'choice' and (value not in self.choices or isinstance(value, bool)):
+            raise ConfigError(
+                f'{reader.key(self.name)}: {value!r}; accepted values {self.accepted}')
+        if self.kind == 'text':
+            return str(value)
+        return value
+
+
+@dataclass(frozen=True)
+class Section:
+    """A YAML mapping's keys (``path`` as the reference shows it, e.g. ``robot.base``)."""
+
+    path: str
+    meaning: str
+    fields: tuple[Field, ...]
+
+    def __getitem__(self, name: str) -> Field:
+        """Return the field called ``name``."""
+        return next(f for f in self.fields if f.name == name)
+
+    def read(self, reader: 'Reader') -> dict[str, Any]:
+        """Return the checked values of the section's plain keys (not its mappings or lists)."""
+        return {f.name: f.read(reader) for f in self.fields if f.kind not in ('mapping', 'list')}
 
 
 class _Loader(yaml.SafeLoader):

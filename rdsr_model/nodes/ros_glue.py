@@ -144,10 +144,19 @@ def create_publishers(node: Node, factory: MessageFactory, source: str) -> dict:
     Create the publishers of the topics ``source`` publishes (topic table: name, type, QoS).
 
     ``source`` is the table's name for the node ('model_node'), whatever it is renamed to.
+    A topic whose message package is not installed (tf2_msgs, say) is left out, with a warning.
     """
-    return {topic.name: node.create_publisher(factory.message_class(topic.msgtype), topic.name,
-                                              qos(topic.qos))
-            for topic in outputs(source).values()}
+    publishers = {}
+    for topic in outputs(source).values():
+        if not factory.available(topic.msgtype):
+            package = topic.msgtype.split('/')[0]
+            node.get_logger().warning(
+                f'{package} is not installed: {topic.name} is not published (install '
+                f"ros-$ROS_DISTRO-{package.replace('_', '-')})")
+            continue
+        publishers[topic.name] = node.create_publisher(factory.message_class(topic.msgtype),
+                                                       topic.name, qos(topic.qos))
+    return publishers
 
 
 def subscribe(node: Node, factory: MessageFactory, key: str, name: str, callback: Callable,

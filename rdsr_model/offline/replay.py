@@ -37,7 +37,7 @@ from ..cores.model_core import ModelCore
 from ..cores.parameters import (ESTIMATOR_PARAMETERS, MODEL_PARAMETERS, SENSOR_PARAMETERS,
                                 with_defaults)
 from ..cores.sensor_core import SensorCore
-from ..cores.topics import DIAGNOSTICS, NODES, TOPICS, outputs, resolve
+from ..cores.topics import DIAGNOSTICS, NODES, TOPICS, TRANSFORMS, outputs, resolve
 from ..gvs.yaml_config import ConfigError
 from .bag_io import BagError, BagReader, DISTROS, bag_writer, one_line
 from .progress import Progress
@@ -243,6 +243,7 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
                              if estimator_params is not None and sensor is not None else None)
             except (ConfigError, ValueError) as err:
                 raise BagError(f'cannot set up the cores: {err}') from err
+            frames = {*model.frames, *(estimator.frames if estimator is not None else ())}
             for done, message in enumerate(reader.messages(), start=1):
                 report.messages += 1
                 clock['t'] = message.timestamp
@@ -258,7 +259,7 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
                             'is damaged (--skip-corrupt skips such messages)') from err
                     report.skipped[topic] = report.skipped.get(topic, 0) + 1
                     continue
-                if topic in plan.ours and _earlier_output(msg, topic):
+                if topic in plan.ours and _earlier_output(msg, topic, frames):
                     report.dropped[topic] = report.dropped.get(topic, 0) + 1
                     continue
                 if message.topic not in offered:
@@ -283,11 +284,13 @@ def replay(in_bag: str | Path, out_bag: str | Path, *, distro: str = 'jazzy',
     return report
 
 
-def _earlier_output(msg, topic: str) -> bool:
-    """Whether a message on one of our output topics came from our cores."""
-    if topic != DIAGNOSTICS.fully_qualified:
-        return True
-    return any(status.name in OUR_STATUSES for status in msg.status)
+def _earlier_output(msg, topic: str, frames: set[str]) -> bool:
+    """Whether a message on one of our output topics came from our cores (broadcasting frames)."""
+    if topic == DIAGNOSTICS.fully_qualified:
+        return any(status.name in OUR_STATUSES for status in msg.status)
+    if topic == TRANSFORMS.fully_qualified:     # the robot's other frames stay
+        return bool(msg.transforms) and all(t.child_frame_id in frames for t in msg.transforms)
+    return True
 
 
 def _dispatch(msg, timestamp, role, model, sensor, report) -> None:
