@@ -26,7 +26,12 @@ Tables: the discretisation sweep (largest tip error over all cases, median and p
 per scene, what the paper's strains, ``FULL``, ``FULL`` without shear, without torsion, with
 stretch order 0 and the ``auto`` preset cost in millimetres and in time; auto's rungs, its
 estimate against its actual error, and the ratios between consecutive rungs' errors; and the
-time each effect (gravity, tip load, rod stiffness) costs on the default preset (auto).
+time each effect (gravity, tip load, rod stiffness, the rods' axial compliance) costs on the
+default preset (auto), and how far it moves the tip. The strain comparisons keep the rods
+inextensible, as the reference has them; the compliance row lets ``auto`` make them springs
+where their stretch moves the tip beyond the strain tolerance, as the nodes do, and times the
+solves that follow (the switch itself, once, re-solves the command and builds the springs'
+problems).
 
 Usage: ``taskset -c 0 python benchmarks/study.py --out study [--update-readme]``
 """
@@ -100,6 +105,7 @@ class Setting:
     gravity: bool = True
     tip_load: bool = True
     rod_stiffness: bool = True
+    rod_compliance: bool | None = False     # None: auto decides (springs where they matter)
 
     def label(self) -> str:
         return (f'{self.strains.label()} z{self.strains.zanna_order} '
@@ -182,7 +188,8 @@ def step_of(lengths: np.ndarray, size: float = 1e-3) -> np.ndarray:
 def scene_of(setting: Setting, case: Case, with_load: bool = True) -> Scene:
     wrench = case.wrench() if setting.tip_load and with_load else None
     return Scene(gravity=case.gravity if setting.gravity else (0.0, 0.0, 0.0),
-                 tip_wrench=wrench, rod_stiffness=setting.rod_stiffness)
+                 tip_wrench=wrench, rod_stiffness=setting.rod_stiffness,
+                 rod_compliance=setting.rod_compliance)
 
 
 def solve_all(setting: Setting, problems: list[Case], repeats: int = 2,
@@ -305,11 +312,17 @@ def effects() -> list[tuple[str, Setting]]:
         ('without the tip load', Setting(tip_load=False)),
         ('without any load (no kinematics)', Setting(gravity=False, tip_load=False)),
         ('without rod stiffness', Setting(rod_stiffness=False)),
+        ('rods as springs where they matter (rod_compliance auto)',
+         Setting(rod_compliance=None)),
     ]
 
 
 def fresh(selector: StrainSelector) -> None:
-    """Forget the selector's decisions (its built models and solvers stay)."""
+    """
+    Forget the selector's strain decisions (its built models and solvers stay).
+
+    Rods made springs stay springs, as in a node: the times are those of solves with springs.
+    """
     selector.current, selector.estimate, selector._decided_at = 0, None, None
 
 
@@ -325,7 +338,7 @@ def solve_auto(setting: Setting, problems: list[Case], ladder_check: bool = Fals
     options = SolverOptions(tolerance=setting.tolerance)
     out = {key: [] for key in ('rung', 'estimate', 'tips', 'cold_ms', 'decision_ms', 'warm_ms',
                                'warm_decided', 'redecide_ms', 'redecided', 'rung_after',
-                               'rung_estimates', 'rung_tips')}
+                               'rung_estimates', 'rung_tips', 'springs')}
     for case in problems:
         scene = scene_of(setting, case, with_load=False)
         wrench = case.wrench() if setting.tip_load else None
@@ -348,6 +361,7 @@ def solve_auto(setting: Setting, problems: list[Case], ladder_check: bool = Fals
                     min(best[2], warm_s), min(best[3], again_s))
         rung = selector.rung(first.rung)
         out['rung'].append(first.rung)
+        out['springs'].append(bool(first.result.problem.rod_compliance))
         out['estimate'].append(np.nan if first.estimate is None else first.estimate.tip)
         out['tips'].append(rung.tip(first.result.q) if first.result.converged
                            else np.full(3, np.nan))
@@ -574,13 +588,16 @@ def markdown(rows, front, scene_rows, auto, effect_rows, problems, meta) -> str:
             f"{r['tip_error_max_mm']:.2e}{failed} | {r['sensor_error_max_mm']:.2e} | "
             f"{'yes' if i in front else ''} |")
     lines += ['', 'What each effect costs on the default preset (`auto`), over all cases: median '
-              'time of the first (deciding) solve and of a warm 1 mm step, and the rungs chosen:',
-              '', '| scene | first solve median (ms) | warm median (ms) | rungs chosen |',
-              '|---|---|---|---|']
+              'time of the first (deciding) solve and of a warm 1 mm step, the rungs chosen, '
+              'the cases solved with the rods as springs, and the largest tip change against '
+              'the first row:',
+              '', '| scene | first solve median (ms) | warm median (ms) | rungs chosen | '
+              'springs | tip change max (mm) |', '|---|---|---|---|---|---|']
     for r in effect_rows:
         rungs = ', '.join(f'{k} {v}' for k, v in r['rungs'].items())
         lines.append(f"| {r['group']} | {r['cold_median_ms']:.2f} | {r['warm_median_ms']:.2f} "
-                     f"| {rungs} |")
+                     f"| {rungs} | {r['springs']} of {len(problems)} | "
+                     f"{r['tip_change_max_mm']:.3g} |")
     best = min((rows[i] for i in front if rows[i]['tip_error_max_mm'] < 0.5),
                key=lambda r: r['warm_median_ms'], default=None)
     paper = next(r for r in rows if r['setting'] == PAPER_SET.label())
@@ -623,17 +640,22 @@ def main() -> None:
             continue
         results.append(row(setting, data[setting], reference, group))
     scene_rows = {h: per_scene(data[s], reference, problems) for h, s in VARIANTS}
-    effect_rows, auto = [], None
+    effect_rows, auto, default_tips = [], None, None
     for k, (group, setting) in enumerate(effects(), start=len(plan)):
         progress(k, total, group)
         runs = solve_auto(setting, problems, ladder_check=auto is None)
         if auto is None:
             auto = auto_tables(runs, reference, data[FULL_SET], problems)
             auto['runs'] = {key: value.tolist() for key, value in runs.items()}
+        if default_tips is None:
+            default_tips = runs['tips']
         effect_rows.append({
             'group': group, 'cold_median_ms': float(np.median(runs['cold_ms'])),
             'warm_median_ms': float(np.median(runs['warm_ms'])),
-            'rungs': dict(Counter(LADDER[i].name for i in runs['rung']))})
+            'rungs': dict(Counter(LADDER[i].name for i in runs['rung'])),
+            'springs': int(np.sum(runs['springs'])),
+            'tip_change_max_mm': float(1e3 * np.nanmax(np.linalg.norm(
+                runs['tips'] - default_tips, axis=1)))})
     progress(total, total, 'done')
     front = pareto(results, 'warm_median_ms', 'tip_error_max_mm')
     meta = {'date': time.strftime('%Y-%m-%d'), 'cases': len(problems), 'random': args.random,

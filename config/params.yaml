@@ -12,6 +12,7 @@
     gravity: [9.81, 0.0, 0.0]      # the robot hangs along the base +x axis
     base_orientation: [0.0, 0.0, 0.0, 1.0]   # the robot's base in base_frame (x, y, z, w);
     # REP 103, z up: [0.0, 0.7071068, 0.0, 0.7071068] with gravity [0.0, 0.0, -9.81]
+    rod_compliance: auto           # auto | on | off: the rods as axial springs (EA)
     tip_load_enabled: true
     max_tip_force: 100.0           # N; larger tip loads are rejected
     max_tip_moment: 10.0           # N m
@@ -68,6 +69,7 @@
     gravity_enabled: true
     gravity: [9.81, 0.0, 0.0]
     base_orientation: [0.0, 0.0, 0.0, 1.0]
+    rod_compliance: auto
     sensor_noise: 0.0001            # m, per sensor length
     rod_force_noise: 0.05           # N
     prior_std: 10.0                 # N (moments / body length)
@@ -101,6 +103,7 @@
     gravity_enabled: true
     gravity: [9.81, 0.0, 0.0]
     base_orientation: [0.0, 0.0, 0.0, 1.0]
+    rod_compliance: auto
     tip_load_enabled: true
     max_tip_force: 100.0            # N; larger tip loads are rejected
     max_tip_moment: 10.0            # N m

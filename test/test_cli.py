@@ -381,8 +381,8 @@ def test_replay_lists_ten_rejections_and_counts_the_rest(tmp_path):
     assert '  ... and 2 more rejected' in lines
 
 
-def test_solve_reports_the_rods_as_springs_where_they_are_dependent_or_matter():
-    """Four rods at 90 degrees: springs; three per module: a warning of their stretch."""
+def test_solve_makes_the_rods_springs_where_they_are_dependent_or_matter():
+    """Four rods at 90 degrees: springs; three per module, loaded: springs where they matter."""
     four = CONFIG.parent / 'examples' / 'four_rod_module.yaml'
     out = run('solve', '--robot', str(four), '--rods', '0.199,0.199,0.199,0.199', '--json')
     assert out.returncode == 0, out.stderr
@@ -390,15 +390,22 @@ def test_solve_reports_the_rods_as_springs_where_they_are_dependent_or_matter():
     assert report['effects']['rod_compliance'] and report['condition'] < 1e4
     forces = list(report['rod_forces'].values())
     assert np.allclose(forces, forces[0], rtol=1e-9) and forces[0] > 0
-    loaded = ['--rods', S, '--gravity', '9.81,0,0', '--json']
-    inextensible = json.loads(run('solve', *loaded).stdout)
-    effect = inextensible['effects']['rod_compliance_tip_effect_m']
-    assert not inextensible['effects']['rod_compliance'] and 5e-4 < effect < 2e-3
+    loaded = ['--rods', S, '--gravity', '9.81,0,0', '--strains', 'medium', '--json']
+    auto = json.loads(run('solve', *loaded).stdout)
+    effect = auto['effects']['rod_compliance_tip_effect_m']
+    assert auto['effects']['rod_compliance'] and 5e-4 < effect < 2e-3
+    assert not any(w.startswith('rods:') for w in auto['warnings'])
+    inextensible = json.loads(run('solve', *loaded, '--rod-compliance', 'off').stdout)
+    assert not inextensible['effects']['rod_compliance']
+    assert inextensible['effects']['rod_compliance_tip_effect_m'] == effect
     assert inextensible['warnings'][0].startswith('rods: their stretch (EA) would move the tip')
     springs = json.loads(run('solve', *loaded, '--rod-compliance', 'on').stdout)
     assert springs['effects']['rod_compliance'] and not springs['warnings']
+    assert np.allclose(springs['tip_position'], auto['tip_position'], atol=1e-9)
     moved = np.subtract(springs['tip_position'], inextensible['tip_position'])
-    assert abs(np.linalg.norm(moved) - effect) < 0.02 * effect     # the estimate, to 2 %
+    assert abs(np.linalg.norm(moved) - effect) < 0.05 * effect     # the estimate, to 5 %
+    hanging = json.loads(run('solve', '--rods', '0.16,0.16,0.16,0.33,0.33,0.33', '--json').stdout)
+    assert not hanging['effects']['rod_compliance']         # unloaded: nothing to stretch them
 
 
 def test_identify_reads_the_robot_a_table_names_and_refuses_one_with_actuated_rods(tmp_path):

@@ -14,6 +14,8 @@
 
 """Contact sensing: one point force at an unknown place along the body."""
 
+import functools
+
 import numpy as np
 import pytest
 
@@ -24,8 +26,11 @@ from rdsr_model.gvs.scene import PointWrench, Scene
 from rdsr_model.gvs.solver import StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
 from rdsr_model.gvs.strain_presets import LADDER
-from rdsr_model.inverse.contact import ContactEstimator
+from rdsr_model.inverse import contact
 from support import CONFIG
+
+# The rods inextensible, as the truths here are (their springs have tests of their own).
+ContactEstimator = functools.partial(contact.ContactEstimator, rod_compliance=False)
 
 HANGING = (9.81, 0.0, 0.0)
 S = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])

@@ -35,7 +35,7 @@ SENSORS = [f'S{i}' for i in range(1, 19)]
 S = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
 LOAD = np.array([0.4, 1.1, -0.7, 0, 0, 0])
 PARAMS = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'solve_time_budget': 0.0,
-          'estimate_time_budget': 0.0}
+          'estimate_time_budget': 0.0, 'rod_compliance': 'off'}     # as the truths here
 CONFIG = config_path('pss_calibration.yaml').parent
 SENSED = ('backbone/estimated', 'tip_pose/estimated', '/tf', 'pss_lengths/fitted',
           'pss_lengths/residual', 'pss_strains/estimated')
@@ -340,3 +340,17 @@ def test_a_new_core_has_loaded_every_kernel_an_estimate_needs(core):
              f'position=np.array({lengths.tolist()})))\n'
              'assert core.estimated == 1, core.failed')
     assert kernels_loaded_by(build, drive) == []
+
+
+def test_a_sensed_equilibrium_past_a_limit_is_a_warning():
+    """The estimate's equilibrium is checked as the model node's are: here its rod forces."""
+    lengths, forces = measurement(EstimatorCore(F, Recorder(), PARAMS), LOAD)
+    assert np.max(np.abs(forces)) > 1.0
+    for limit, expected in ((1.0, msgs.WARN), (30.0, msgs.OK)):
+        out = Recorder()
+        core = EstimatorCore(F, out, {**PARAMS, 'max_rod_force': limit})
+        core.on_rod_lengths(joint_state(1, RODS, position=S))
+        assert core.on_measured(joint_state(2, SENSORS, position=lengths))
+        level, message, _ = out.status()
+        assert level == expected and message.startswith('estimated'), message
+        assert ('beyond max_rod_force 1 N' in message) == (limit == 1.0)

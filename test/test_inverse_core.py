@@ -33,7 +33,8 @@ RODS = [f'rod_{i}' for i in range(1, 7)]
 MADE = np.array([0.158, 0.163, 0.161, 0.325, 0.336, 0.331])
 LOAD = np.array([0.4, 1.1, -0.7, 0.0, 0.0, 0.0])
 GRAVITY = [9.81, 0.0, 0.0]
-PARAMS = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'strains': 'paper'}   # fast
+PARAMS = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'strains': 'paper',   # fast
+          'rod_compliance': 'off'}     # the rods inextensible, as the truths here
 
 
 @pytest.fixture

@@ -15,6 +15,7 @@
 """Inverse statics: round trips through independent forward solves, limits, optimality."""
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
@@ -22,8 +23,8 @@ import pytest
 from rdsr_model.gvs.checks import rod_buckling_loads, stability
 from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs
 from rdsr_model.gvs.description import load_description
-from rdsr_model.inverse.statics import (InverseOptions, InverseStatics, TipKinematics,
-                                        rotation_vector)
+from rdsr_model.inverse import statics
+from rdsr_model.inverse.statics import InverseOptions, TipKinematics, rotation_vector
 from rdsr_model.gvs.kinematics import compiled_kernels
 from rdsr_model.gvs.model import RobotModel
 from rdsr_model.gvs.sampling import ShapeSampler
@@ -33,6 +34,9 @@ from rdsr_model.gvs.statics import StaticsProblem
 from rdsr_model.gvs.strain_presets import FULL, PAPER
 from rdsr_model.maths.rotations import matrix_to_quaternion
 from support import CONFIG, central_difference
+
+# The rods inextensible, as the truths here are (their springs have tests of their own).
+InverseStatics = functools.partial(statics.InverseStatics, rod_compliance=False)
 
 GRAVITIES = ([0.0, 0.0, -9.81], [9.81, 0.0, 0.0])     # lateral, hanging
 MAX_TIP_FORCE = 0.3 * 9.81                             # 300 gf

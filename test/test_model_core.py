@@ -210,7 +210,7 @@ def test_a_snap_through_is_answered_and_flagged():
         assert core.on_rod_lengths(command(10**9 + 2_000_000 * k, lengths))
         level, message, _ = out.status()
         assert ('snap-through' in message) == (k == 55), (k, message)
-    assert level == msgs.WARN and 'followed past 0.859 of this command step' in message
+    assert level == msgs.WARN and 'followed past 0.734 of this command step' in message
 
 
 def test_loads_frames_and_staleness(core):
@@ -246,7 +246,9 @@ def test_tip_load_matches_a_direct_solve(core):
     core.on_tip_wrench(msgs.wrench_stamped(F, 0, 'base_link', [1.0, 0.5, -0.5, 0, 0, 0]))
     core.on_rod_lengths(command(0))
     model = core.estimator.model
-    scene = Scene(gravity=[9.81, 0, 0], tip_wrench=[1.0, 0.5, -0.5, 0, 0, 0])
+    assert core.last_good.problem.rod_compliance        # the rods' stretch matters here
+    scene = Scene(gravity=[9.81, 0, 0], tip_wrench=[1.0, 0.5, -0.5, 0, 0, 0],
+                  rod_compliance=True)
     direct = StaticsSolver(StaticsProblem(model, scene)).solve(S).require()
     assert np.allclose(core.last_good.x, direct.x, atol=1e-9)
 

@@ -23,10 +23,13 @@ from rdsr_model.gvs.checks import (DETERMINED_CONDITION, ValidityCheck, reduced_
                                    smallest_eigenvalue, stability, compliant_tangent)
 from rdsr_model.gvs.description import load_description
 from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs.sampling import sensor_lengths
 from rdsr_model.gvs.scene import Scene
 from rdsr_model.gvs.solver import StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
+from rdsr_model.gvs.strain_presets import LADDER
 from rdsr_model.inverse.statics import InverseStatics, TipKinematics
+from rdsr_model.inverse.tip_load import EstimatorOptions, TipLoadEstimator
 from rdsr_model.resources import config_path
 
 FOUR_RODS = CONFIG.parent / 'examples' / 'four_rod_module.yaml'
@@ -163,3 +166,51 @@ def test_the_inverse_reaches_a_target_with_four_rods(four_rods):
     assert answer.converged and answer.reachable, answer.reason
     solved = StaticsSolver(problem).solve(answer.lengths).require()
     assert np.linalg.norm(tip.pose_and_jacobian(solved.q)[0][:3, 3] - target) < 1e-6
+
+
+def springs_truth(model, rods, force):
+    """Return the robot as it is, its rods stretching: its sensor lengths and the solve."""
+    problem = StaticsProblem(model, Scene(gravity=[9.81, 0, 0], tip_wrench=np.r_[force, 0, 0, 0],
+                                          rod_compliance=True))
+    result = StaticsSolver(problem).solve(rods).require()
+    return sensor_lengths(model, result.q), result
+
+
+@pytest.fixture(scope='module')
+def medium():
+    return RobotModel(LADDER[2].apply(load_description(config_path('rdsr_two_module.yaml'))))
+
+
+def test_the_estimator_makes_the_rods_springs_where_their_stretch_matters(medium):
+    """A 1.2 N load: inextensible rods miss it; auto decides springs and gives it back."""
+    force = np.array([0.4, 1.1, -0.2])
+    measured, _ = springs_truth(medium, S, force)
+    options = EstimatorOptions(modulus_std=0.0)
+    kept = TipLoadEstimator(medium, [9.81, 0, 0], options=options, rod_compliance=False)
+    biased = kept.estimate(S, measured)
+    assert not kept.problem.rod_compliance and kept.rods.effect > 5e-4
+    auto = TipLoadEstimator(medium, [9.81, 0, 0], options=options)
+    estimate = auto.estimate(S, measured)
+    assert auto.rods.springs and estimate.result.problem.rod_compliance
+    assert np.allclose(estimate.wrench[:3], force, atol=1e-4)
+    assert np.linalg.norm(biased.wrench[:3] - force) > 20 * np.linalg.norm(
+        estimate.wrench[:3] - force)
+    again = auto.estimate(S, measured, previous=estimate)       # warm, on the springs
+    assert np.allclose(again.wrench[:3], force, atol=1e-4)
+
+
+def test_the_inverse_makes_the_rods_springs_and_reaches_the_target_on_them(medium):
+    force = np.array([0.0, 1.0, 0.5])
+    _, truth = springs_truth(medium, S, force)
+    target = TipKinematics(medium).pose_and_jacobian(truth.q)[0][:3, 3]
+    inverse = InverseStatics(medium, [9.81, 0, 0])
+    inverse.set_tip_wrench(np.r_[force, 0, 0, 0])
+    answer = inverse.solve(target, reference=S)
+    assert answer.reachable and inverse.rods.springs and answer.result.problem.rod_compliance
+    springs = StaticsProblem(medium, Scene(gravity=[9.81, 0, 0], tip_wrench=np.r_[force, 0, 0, 0],
+                                           rod_compliance=True))
+    reached = StaticsSolver(springs).solve(answer.lengths).require()
+    tip = TipKinematics(medium).pose_and_jacobian(reached.q)[0][:3, 3]
+    assert np.linalg.norm(tip - target) < 1e-6
+    later = inverse.solve(target + [0.0, 0.002, 0.0], reference=answer.lengths)
+    assert later.reachable and later.result.problem.rod_compliance      # for good

@@ -14,6 +14,8 @@
 
 """The estimator core's sensed state: the model's shape, tip and sensors at the estimate."""
 
+import functools
+
 import numpy as np
 import pytest
 from support import Recorder
@@ -29,7 +31,11 @@ from rdsr_model.gvs.scene import Scene
 from rdsr_model.gvs.solver import SolverOptions, StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
 from rdsr_model.inverse.statics import rotation_vector
-from rdsr_model.inverse.tip_load import EstimatorOptions, TipLoadEstimator, WRENCH_NAMES
+from rdsr_model.inverse import tip_load
+from rdsr_model.inverse.tip_load import EstimatorOptions, WRENCH_NAMES
+
+# The rods inextensible, as the truths here are (their springs have tests of their own).
+TipLoadEstimator = functools.partial(tip_load.TipLoadEstimator, rod_compliance=False)
 
 F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
 TIGHT = {**PARAMS, 'solver_tolerance': 1e-14}
@@ -90,7 +96,8 @@ def test_the_backbone_is_the_model_node_s_at_the_estimated_load(estimated):
     core, items, _ = estimated
     out = Recorder()
     model = ModelCore(F, out, {'strains': 'medium', 'gravity_enabled': True,
-                               'solver_tolerance': 1e-14, 'solve_time_budget': 0.0})
+                               'solver_tolerance': 1e-14, 'solve_time_budget': 0.0,
+                               'rod_compliance': 'off'})
     wrench = msgs.read_wrench(items['tip_wrench/estimated'])[1]
     assert model.on_tip_wrench(msgs.wrench_stamped(F, 7 * 10**8, 'base_link', wrench))
     assert model.on_rod_lengths(joint_state(7 * 10**8 + 3, RODS, position=S))

@@ -40,6 +40,11 @@ SCENES = {   # name: rods, gravity, tip force (N, base axes)
 }
 
 
+def inextensible(gravity):
+    """Return the scene of the strain tests: the rods inextensible, as the errors are taken."""
+    return Scene(gravity=gravity, rod_compliance=False)
+
+
 @pytest.fixture(scope='module')
 def description():
     return load_description(CONFIG / 'rdsr_two_module.yaml')
@@ -121,7 +126,7 @@ def test_the_paper_strains_miss_shear_and_torsion_under_load(description, errors
 @pytest.mark.parametrize('scene', list(SCENES))
 def test_the_estimate_tracks_the_error(description, errors, scene):
     rods, gravity, force = SCENES[scene]
-    selector = StrainSelector(description, Scene(gravity=gravity), SolverOptions(), LADDER)
+    selector = StrainSelector(description, inextensible(gravity), SolverOptions(), LADDER)
     frame, wrench = ('base', np.r_[force, 0, 0, 0]) if np.any(force) else (None, None)
     for k in range(len(LADDER) - 1):
         result = selector._solve(k, rods, frame, wrench, None)
@@ -141,7 +146,7 @@ def test_auto_picks_the_cheapest_rung_within_the_tolerances(
     tolerance = 5e-4
     cheapest = next(k for k, (tip, sensors) in enumerate(errors[scene])
                     if tip < tolerance and (sensor_tolerance == 0 or sensors < sensor_tolerance))
-    selector = StrainSelector(description, Scene(gravity=gravity), SolverOptions(), LADDER,
+    selector = StrainSelector(description, inextensible(gravity), SolverOptions(), LADDER,
                               tolerance, sensor_tolerance)
     chosen = selector.solve(rods, 'base', np.r_[force, 0, 0, 0])
     assert chosen.decided and chosen.rung == cheapest
@@ -151,7 +156,7 @@ def test_auto_picks_the_cheapest_rung_within_the_tolerances(
 
 
 def test_decisions_wait_for_a_material_change(description):
-    selector = StrainSelector(description, Scene(gravity=HANGING), SolverOptions(), LADDER)
+    selector = StrainSelector(description, inextensible(HANGING), SolverOptions(), LADDER)
     wrench = np.r_[0, 0, 2.0, 0, 0, 0]
     first = selector.solve(S, 'base', wrench)
     assert first.decided
@@ -170,9 +175,9 @@ def test_decisions_wait_for_a_material_change(description):
 
 
 def test_a_fixed_preset_never_estimates(description):
-    selector = StrainSelector(description, Scene(gravity=HANGING), SolverOptions(), (PAPER,))
+    selector = StrainSelector(description, inextensible(HANGING), SolverOptions(), (PAPER,))
     chosen = selector.solve(S, 'base', np.r_[0, 0, 2.0, 0, 0, 0])
-    assert not chosen.decided and chosen.estimate is None and chosen.strains is PAPER
+    assert chosen.estimate is None and chosen.strains is PAPER
     _, direct = tip_of(description, PAPER, S, HANGING, [0, 0, 2.0])
     assert np.allclose(chosen.result.x, direct.x, atol=1e-10)
 
@@ -187,7 +192,7 @@ def test_a_warm_start_from_another_rung_reaches_the_same_answer(
     The last scene is the issue's hard case, where the paper's answer is 286 mm off and
     Newton from it lands on another equilibrium.
     """
-    selector = StrainSelector(description, Scene(gravity=gravity), SolverOptions(), LADDER)
+    selector = StrainSelector(description, inextensible(gravity), SolverOptions(), LADDER)
     frame, wrench = ('base', np.r_[force, 0, 0, 0]) if np.any(force) else (None, None)
     below = selector._solve(0, rods, frame, wrench, None)
     for k in range(1, len(LADDER)):
@@ -208,3 +213,29 @@ def test_an_estimate_beyond_the_tolerances_is_a_warning_that_says_by_how_much():
     assert selector.beyond_tolerance(Estimate(3.5e-3, 5e-5)) == (
         'strains: estimated errors against the full strain model, tip 3.5 mm and sensors '
         '0.05 mm, beyond strain_tolerance 0.5 mm or strain_sensor_tolerance 0.1 mm')
+
+
+def test_the_rods_become_springs_where_their_stretch_moves_the_tip_beyond_the_tolerance(
+        description):
+    """S hanging under 300 gf: the rods' stretch is about a mm at the tip; then springs."""
+    rods, gravity, force = SCENES['S, hanging, 300 gf side load']
+    wrench = np.r_[force, 0, 0, 0]
+    auto = StrainSelector(description, Scene(gravity=gravity), SolverOptions(), (PAPER,))
+    chosen = auto.solve(rods, 'base', wrench)
+    assert chosen.decided and chosen.result.problem.rod_compliance and auto.rods.springs
+    assert 5e-4 < chosen.compliance_effect < 3e-3
+    springs = StaticsProblem(RobotModel(PAPER.apply(description)),
+                             Scene(gravity=gravity, tip_wrench=wrench, rod_compliance=True))
+    direct = StaticsSolver(springs).solve(rods).require()
+    assert np.allclose(chosen.result.x, direct.x, atol=1e-9)
+    later = auto.solve(STRAIGHT, None, None, chosen.result)   # for good, unloaded too
+    assert later.result.problem.rod_compliance
+    kept = StrainSelector(description, inextensible(gravity), SolverOptions(), (PAPER,))
+    off = kept.solve(rods, 'base', wrench)
+    assert not off.result.problem.rod_compliance
+    assert off.compliance_effect == pytest.approx(chosen.compliance_effect, rel=1e-9)
+    assert kept.rods.warning(off.result.problem).startswith('rods: their stretch (EA) would')
+    assert auto.rods.warning(chosen.result.problem) is None
+    light = StrainSelector(description, Scene(), SolverOptions(), (PAPER,))
+    unloaded = light.solve(STRAIGHT)
+    assert not unloaded.result.problem.rod_compliance and unloaded.compliance_effect < 1e-9

@@ -15,6 +15,7 @@
 """Tip-load sensing: recovery, sensitivities, covariance and observability."""
 
 import dataclasses
+import functools
 
 import numpy as np
 import pytest
@@ -27,8 +28,12 @@ from rdsr_model.gvs.scene import Scene
 from rdsr_model.gvs.solver import StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
 from rdsr_model.gvs.strain_presets import LADDER
-from rdsr_model.inverse.tip_load import EstimatorOptions, MODULUS_RESOLVED, TipLoadEstimator
+from rdsr_model.inverse import tip_load
+from rdsr_model.inverse.tip_load import EstimatorOptions, MODULUS_RESOLVED
 from support import CONFIG, central_difference
+
+# The rods inextensible, as the truths here are (their springs have tests of their own).
+TipLoadEstimator = functools.partial(tip_load.TipLoadEstimator, rod_compliance=False)
 
 HANGING = [9.81, 0.0, 0.0]
 S = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])

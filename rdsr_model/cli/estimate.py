@@ -22,6 +22,7 @@ import time
 import numpy as np
 
 from ..gvs.description import load_description
+from ..gvs.scene import ROD_COMPLIANCE
 from ..gvs.model import RobotModel
 from ..gvs.solver import SolverOptions
 from ..gvs.strain_presets import PRESETS, ladder_of
@@ -29,7 +30,7 @@ from ..gvs.yaml_config import read_yaml
 from ..inverse.tip_load import WRENCH_NAMES, EstimatorOptions, TipLoadEstimator
 from ..resources import config_path
 from .options import (floats, in_range, model_spec, named_floats, print_json, robot_options,
-                      rod_command)
+                      rod_command, rod_compliance_option)
 from .solve import shape_fields
 
 
@@ -43,6 +44,7 @@ def add_parser(sub) -> None:
                      help='measured sensor lengths in m, a mapping name: length')
     est.add_argument('--rod-forces', type=floats(), metavar='f1,...',
                      help='measured forces of the actuated rods (N, positive pulls)')
+    rod_compliance_option(est)
     est.add_argument('--estimate', choices=('force', 'wrench'), default='force',
                      help='the tip force, or the force and the moment (default force)')
     est.add_argument('--unknowns', metavar='fx,fy,...',
@@ -97,7 +99,8 @@ def run(args, started: float) -> int:
                                modulus_std=args.modulus_std)
     gravity = description.gravity if args.gravity is None else args.gravity
     estimator = TipLoadEstimator(model, gravity, args.tip_frame,
-                                 SolverOptions(tolerance=args.tolerance), options)
+                                 SolverOptions(tolerance=args.tolerance), options,
+                                 rod_compliance=ROD_COMPLIANCE[args.rod_compliance])
     rods = rod_command(args.rods, estimator.problem, description.name)
     measured = _measured_sensors(args, model)
     estimator.warm_up()     # loads the kernels
@@ -140,7 +143,8 @@ def _contact(args, estimator: TipLoadEstimator, rods, measured, offsets, started
     """Estimate a point contact's place and force, print them; 0 converged, 1 not."""
     from ..inverse.contact import ContactEstimator
     contact = ContactEstimator(estimator.model, estimator.problem.scene.gravity,
-                               estimator.solver.options, estimator.options)
+                               estimator.solver.options, estimator.options,
+                               rod_compliance=ROD_COMPLIANCE[args.rod_compliance])
     startup = time.perf_counter() - started
     estimate = contact.estimate(rods, measured, args.rod_forces, offsets)
     report = {

@@ -22,11 +22,13 @@ import numpy as np
 
 from ..gvs.checks import ValidityCheck
 from ..gvs.description import load_description
+from ..gvs.scene import ROD_COMPLIANCE
 from ..gvs.model import RobotModel
 from ..gvs.solver import SolverOptions
 from ..gvs.strain_presets import PRESETS, ladder_of
 from ..resources import config_path
-from .options import description_options, floats, in_range, model_spec, print_json
+from .options import (description_options, floats, in_range, model_spec, print_json,
+                      rod_compliance_option)
 
 # The inverse options checked against the inverse node's parameter table: option -> parameter.
 NODE_PARAMETERS = {'max_rod_force': 'max_rod_force', 'min_length_ratio': 'min_rod_length_ratio',
@@ -48,6 +50,7 @@ def add_parser(sub) -> None:
                      metavar='fx,fy,fz,mx,my,mz',
                      help='current tip wrench (N, N m), base-frame axes unless --tip-frame tip')
     inv.add_argument('--tip-frame', choices=('base', 'tip'), default='base')
+    rod_compliance_option(inv)
     inv.add_argument('--gravity', type=floats(3), metavar='gx,gy,gz',
                      help="gravity (m/s^2, base frame); default: the description's scene")
     inv.add_argument('--from', dest='start', type=floats(), metavar='l1,...',
@@ -93,7 +96,8 @@ def run(args, started: float) -> int:
     model = RobotModel(ladder_of(args.strains)[0].apply(description))
     gravity = description.gravity if args.gravity is None else args.gravity
     inverse = InverseStatics(model, gravity, args.tip_frame,
-                             SolverOptions(tolerance=args.tolerance), options)
+                             SolverOptions(tolerance=args.tolerance), options,
+                             ROD_COMPLIANCE[args.rod_compliance])
     names = inverse.problem.rod_names
     if not names:
         raise ValueError(f'{description.name}: no actuated rods to command')

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..gvs.scene import ROD_COMPLIANCE
 from ..gvs.statics import StaticsProblem
 from ..gvs.strain_presets import PRESETS
 from ..resources import config_path
@@ -130,6 +131,12 @@ def strain_options(parser, custom: str, default: str | None = 'auto') -> None:
                             metavar='M', help=f'auto: largest estimated {what} against full, m '
                             f'({spec.low:g} to {spec.high:g}; default {spec.default:g}'
                             + ('; 0: not used)' if spec.low == 0 else ')'))
+
+
+def rod_compliance_option(parser) -> None:
+    """Add --rod-compliance, the nodes' rod_compliance parameter (its table's help)."""
+    parser.add_argument('--rod-compliance', choices=tuple(ROD_COMPLIANCE), default='auto',
+                        help=model_spec('rod_compliance').description)
 
 
 def strain_tolerances(args) -> dict:

@@ -20,11 +20,11 @@ import time
 
 import numpy as np
 
-from ..gvs.checks import ValidityCheck, rod_compliance_effect, stability
+from ..gvs.checks import ValidityCheck, stability
 from ..gvs.description import load_description
 from ..gvs.model import RobotModel
 from ..gvs.sampling import ShapeSampler, pose_rows, sensor_lengths, strains_of
-from ..gvs.scene import Scene
+from ..gvs.scene import ROD_COMPLIANCE, Scene
 from ..gvs.solver import SolverOptions, StaticsSolver
 from ..gvs.statics import StaticsProblem
 from ..gvs.strain_presets import ladder_of
@@ -32,7 +32,8 @@ from ..gvs.strain_selection import StrainSelector
 from ..maths.rotations import matrix_to_quaternion
 from ..resources import config_path
 from .options import (STRAIN_TOLERANCES, floats, in_range, model_spec, print_json, robot_options,
-                      rod_command, strain_options, strain_tolerances, writable_file)
+                      rod_command, rod_compliance_option, strain_options, strain_tolerances,
+                      writable_file)
 
 
 def add_parser(sub) -> None:
@@ -46,17 +47,10 @@ def add_parser(sub) -> None:
         help='tip wrench (N, N m), base-frame axes unless --tip-frame tip',
     )
     solve.add_argument('--tip-frame', choices=('base', 'tip'), default='base')
-    solve.add_argument('--rod-compliance', choices=tuple(COMPLIANCE), default='auto',
-                       help='the actuated rods as axial springs (EA); auto: where their '
-                            'lengths are dependent (four rods at 90 degrees); elsewhere a '
-                            'warning says when their stretch moves the tip beyond '
-                            '--strain-tolerance')
+    rod_compliance_option(solve)
     strain_options(solve, "custom: the description's own strains")
     solve.add_argument('--json', action='store_true', help='print one JSON object')
     solve.add_argument('--plot', metavar='PNG', help='draw the backbone with the sensors marked')
-
-
-COMPLIANCE = {'auto': None, 'on': True, 'off': False}     # --rod-compliance: Scene's
 
 
 def run(args, started: float) -> int:
@@ -72,7 +66,7 @@ def run(args, started: float) -> int:
     scene = Scene.from_description(description)
     if args.gravity is not None:
         scene = scene.with_changes(gravity=args.gravity)
-    scene = scene.with_changes(rod_compliance=COMPLIANCE[args.rod_compliance])
+    scene = scene.with_changes(rod_compliance=ROD_COMPLIANCE[args.rod_compliance])
     selector = StrainSelector(description, scene, SolverOptions(tolerance=args.tolerance),
                               ladder_of(args.strains), *tolerances)
     frame = args.tip_frame if args.tip_wrench is not None else None
@@ -87,7 +81,7 @@ def run(args, started: float) -> int:
     selection = selector.solve(rods, frame, args.tip_wrench)
     result, model = selection.result, selector.rung(selection.rung).model
     elapsed = time.perf_counter() - begun
-    effect = _compliance_effect(result, rods)
+    effect = selection.compliance_effect
     estimate = selection.estimate
     report = {
         'converged': result.converged,
@@ -117,11 +111,9 @@ def run(args, started: float) -> int:
         beyond = selector.beyond_tolerance(estimate)
         if beyond:
             report['warnings'].insert(0, beyond)
-        if effect is not None and effect > selector.tolerance:
-            report['warnings'].insert(0, (
-                f'rods: their stretch (EA) would move the tip {1e3 * effect:.3g} mm, beyond '
-                f'strain_tolerance {1e3 * selector.tolerance:.3g} mm; solve them as axial '
-                'springs with --rod-compliance on'))
+        stretch = selector.rods.warning(result.problem)
+        if stretch:
+            report['warnings'].insert(0, stretch)
         if args.plot:
             from ..offline.plotting import plot_backbone
 
@@ -131,20 +123,6 @@ def run(args, started: float) -> int:
     else:
         _print_summary(report)
     return 0 if result.converged else 1
-
-
-def _compliance_effect(result, rods: np.ndarray) -> float | None:
-    """
-    Return how far (m) the tip would move were the answer's inextensible rods axial springs.
-
-    Estimated from the answer (``rod_compliance_effect``); None where the rods are springs
-    already, or there is no answer or no actuated rod.
-    """
-    problem = result.problem
-    if (not result.converged or result.jacobian is None or problem.rod_compliance
-            or not problem.active_index.size):
-        return None
-    return rod_compliance_effect(problem, result.x, rods, result.jacobian)
 
 
 def shape_fields(model: RobotModel, result, rods: np.ndarray, samples: int) -> dict:
@@ -183,10 +161,11 @@ def _print_summary(report: dict) -> None:
              if estimate is not None else ''))
     effects = report['effects']
     effect = effects['rod_compliance_tip_effect_m']
+    springs = effects['rod_compliance']
     print('rods: ' + ('free (none actuated)' if not effects['rod_actuation']
-                      else 'axial springs' if effects['rod_compliance'] else 'inextensible')
-          + (f' (their stretch would move the tip {1e3 * effect:.3f} mm)' if effect is not None
-             else ''))
+                      else 'axial springs' if springs else 'inextensible')
+          + (f" (their stretch {'moves' if springs else 'would move'} the tip {1e3 * effect:.3f}"
+             ' mm)' if effect is not None else ''))
     if report['converged']:
         print(f"stability: {'stable' if report['stable'] else 'UNSTABLE'} (smallest scaled "
               f"stiffness eigenvalue {report['min_stiffness_eigenvalue']:.3g})")

@@ -42,9 +42,10 @@ from typing import Any
 
 import numpy as np
 
-from ..gvs.checks import PUSH_LIMIT, rod_buckling_loads
+from ..gvs.checks import PUSH_LIMIT, ValidityCheck, ValidityLimits, rod_buckling_loads
 from ..gvs.model import RobotModel
 from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
+from ..gvs.scene import ROD_COMPLIANCE
 from ..gvs.solver import SolverError, SolverOptions
 from ..inverse.tip_load import (CONVERGED, MODULUS_RESOLVED, PLAUSIBLE_MISFIT, WRENCH_NAMES,
                                 EstimatorOptions, TipLoadEstimate, TipLoadEstimator)
@@ -80,9 +81,17 @@ def _estimator(params: dict) -> TipLoadEstimator:
     gravity = params['gravity'] if params['gravity_enabled'] else [0.0, 0.0, 0.0]
     solver = SolverOptions(tolerance=params['solver_tolerance'],
                            time_budget=params['solve_time_budget'])
-    estimator = TipLoadEstimator(model, gravity, params['estimate_frame'], solver, options)
+    estimator = TipLoadEstimator(model, gravity, params['estimate_frame'], solver, options,
+                                 rod_compliance=ROD_COMPLIANCE[params['rod_compliance']])
     estimator.warm_up()     # loads the compiled kernels: the first estimate has its budget
     return estimator
+
+
+def _validity(model: RobotModel, params: dict) -> ValidityCheck:
+    """Return the validity checks of the sensed equilibria (rod forces to max_rod_force)."""
+    check = ValidityCheck(model, ValidityLimits(max_rod_force=params['max_rod_force']))
+    check.warnings(np.zeros(model.dof), np.zeros(len(model.rods)))     # loads its kernel
+    return check
 
 
 def _sampler(model: RobotModel, samples: int) -> ShapeSampler:
@@ -123,6 +132,7 @@ class EstimatorCore(NodeCore):
         model = self.estimator.model
         self.rod_names = [rod.name for rod in model.rods if rod.actuated]
         self.buckling = _buckling(model)
+        self.validity = _validity(model, self.params)
         self.sampler = _sampler(model, self.params['backbone_samples'])
         self.sensor_names = [sensor.name for sensor in model.sensors]
         self.command: np.ndarray | None = None
@@ -147,6 +157,9 @@ class EstimatorCore(NodeCore):
         if set(checked) - _KEEP:
             built.update(estimator=_estimator(params), last_good=None)
             built['buckling'] = _buckling(built['estimator'].model)
+            built['validity'] = _validity(built['estimator'].model, params)
+        if 'max_rod_force' in checked and 'validity' not in built:
+            built['validity'] = _validity(self.estimator.model, params)
         if 'estimator' in built or 'backbone_samples' in checked:
             model = built.get('estimator', self.estimator).model
             built['sampler'] = _sampler(model, params['backbone_samples'])
@@ -250,6 +263,10 @@ class EstimatorCore(NodeCore):
                        'tip, a sensor or its tare off)')
         if estimate.reason != CONVERGED:        # work skipped at the time budget, or the moduli
             message += f' ({estimate.reason})'
+        result = estimate.result        # the equilibrium the sensed state is: past a limit?
+        concerns = self.validity.warnings(result.q, result.rod_forces, result.condition)
+        if concerns:
+            level, message = msgs.WARN, '; '.join([message] + concerns)
         self.report(stamp, level, message, estimate, time.perf_counter() - started)
         return True
 

@@ -36,6 +36,7 @@ import numpy as np
 
 from ..inverse.statics import InverseOptions, InverseResult, InverseStatics
 from ..gvs.model import RobotModel
+from ..gvs.scene import ROD_COMPLIANCE
 from ..gvs.solver import SolverError, SolverOptions
 from ..gvs.yaml_config import ConfigError
 from . import messages as msgs
@@ -58,7 +59,8 @@ def _inverse(params: dict) -> InverseStatics:
         max_iterations=params['max_iterations'])
     gravity = params['gravity'] if params['gravity_enabled'] else [0.0, 0.0, 0.0]
     inverse = InverseStatics(RobotModel(description), gravity, 'base',
-                             SolverOptions(tolerance=params['solver_tolerance']), options)
+                             SolverOptions(tolerance=params['solver_tolerance']), options,
+                             ROD_COMPLIANCE[params['rod_compliance']])
     if not inverse.problem.rod_names:
         raise ConfigError(f'robot_description: {description.name} has no actuated rods')
     inverse.warm_up()       # loads the compiled kernels before the first target
@@ -175,7 +177,8 @@ class InverseCore(NodeCore):
         if kind not in self.inverses:
             base = self.inverses['base']
             self.inverses[kind] = InverseStatics(base.model, base.problem.scene.gravity, kind,
-                                                 base.solver.options, base.options)
+                                                 base.solver.options, base.options,
+                                                 base.rods.scene_setting)
         inverse = self.inverses[kind]
         if not np.array_equal(inverse.problem.scene.tip_wrench, wrench):
             inverse.set_tip_wrench(wrench)

@@ -30,10 +30,11 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..gvs.checks import KeptStability, Stability, ValidityCheck, ValidityLimits, stability
+from ..gvs.checks import (KeptStability, Stability, ValidityCheck, ValidityLimits,
+                          rod_compliance_effect, stability)
 from ..gvs.model import RobotModel
 from ..gvs.sampling import ShapeSampler, sensor_lengths, strains_of
-from ..gvs.scene import Scene
+from ..gvs.scene import ROD_COMPLIANCE, Scene
 from ..gvs.solver import OUT_OF_TIME, SolverOptions, StaticResult, StaticsSolver
 from ..gvs.statics import StaticsProblem
 from ..gvs.strain_presets import StrainSet
@@ -61,6 +62,7 @@ _REBUILD = {
     'gravity_enabled',
     'gravity',
     'base_orientation',
+    'rod_compliance',
     'solver_tolerance',
     'max_iterations',
     'solve_time_budget',
@@ -104,7 +106,8 @@ class _Estimator:
             max_length_ratio=params['max_rod_length_ratio'],
             time_budget=params['solve_time_budget'],
         )
-        self.selector = StrainSelector(description, Scene(gravity=gravity), self.options,
+        scene = Scene(gravity=gravity, rod_compliance=ROD_COMPLIANCE[params['rod_compliance']])
+        self.selector = StrainSelector(description, scene, self.options,
                                        ladder, params['strain_tolerance'],
                                        params['strain_sensor_tolerance'])
         self.limits = ValidityLimits(max_material_strain=params['max_material_strain'],
@@ -146,6 +149,9 @@ class _Estimator:
                 result = StaticsSolver(problem, self.options).warm_up()     # untimed
                 if result.converged:
                     stability(problem, result.x, result.lengths, result.jacobian)
+                    if problem.active_index.size and not problem.rod_compliance:
+                        rod_compliance_effect(problem, result.x, result.lengths,
+                                              result.jacobian)      # a decision's kernels
             rung, q = self.rung(k), np.zeros(model.dof)
             backbone, _, _ = rung.sampler.shape(q)
             matrix_to_quaternion(backbone[:, :3, :3])
@@ -261,9 +267,10 @@ class ModelCore(NodeCore):
             self.last_good = result     # warm starts stay on stable branches
         self.solved += 1
         self._publish_estimate(stamp, result, rung)
-        beyond = est.selector.beyond_tolerance(selection.estimate)
-        if beyond:
-            concerns.insert(0, beyond)
+        for beyond in (est.selector.beyond_tolerance(selection.estimate),
+                       est.selector.rods.warning(result.problem)):
+            if beyond:
+                concerns.insert(0, beyond)
         if check is not None and not check.stable:
             concerns.insert(0, f'unstable equilibrium (smallest scaled stiffness eigenvalue '
                                f'{check.min_eigenvalue:.3g})')
@@ -375,6 +382,11 @@ class ModelCore(NodeCore):
                                   f'{1e3 * selection.estimate.sensors:.3f}'))
             if selection.decided:
                 values['strain_decision_ms'] = f'{1e3 * selection.decision_time_s:.3f}'
+            problem = selection.result.problem
+            values['rods'] = ('free' if not problem.active_index.size else 'axial springs'
+                              if problem.rod_compliance else 'inextensible')
+            if selection.compliance_effect is not None:
+                values['rod_stretch_tip_effect_mm'] = f'{1e3 * selection.compliance_effect:.3f}'
         if elapsed is not None:
             values['callback_time_ms'] = f'{1e3 * elapsed:.3f}'
         self.status.report(stamp, level, message, values)

@@ -31,6 +31,7 @@ from ..gvs.strain_presets import PRESETS
 from ..gvs.strain_selection import SENSOR_TOLERANCE, TIP_TOLERANCE
 from ..inverse.tip_load import EstimatorOptions
 from ..gvs.description_schema import QUATERNION_NORM_TOLERANCE
+from ..gvs.scene import ROD_COMPLIANCE
 from ..gvs.yaml_config import ConfigError, check_integer, check_number, read_yaml
 
 
@@ -170,7 +171,7 @@ ROBOT_DESCRIPTION = ParameterSpec(
 DIAGNOSTICS_PERIOD = ParameterSpec(
     'diagnostics_period', 0.1,
     'least time (s) between OK statuses; warnings and errors go at once', 0.0, 60.0)
-GRAVITY = (   # the model, estimator and inverse nodes' gravity, and the robot's mount
+SCENE = (   # the model, estimator and inverse nodes' gravity, the robot's mount, the rods
     ParameterSpec('gravity_enabled', True, 'simulate gravity'),
     ParameterSpec('gravity', [9.81, 0.0, 0.0], 'gravity in the base frame (m/s^2)', high=100.0),
     ParameterSpec('base_orientation', [0.0, 0.0, 0.0, 1.0],
@@ -178,6 +179,11 @@ GRAVITY = (   # the model, estimator and inverse nodes' gravity, and the robot's
                   'z, w; the backbone leaves it along its +x: [0, 0.7071068, 0, 0.7071068] hangs '
                   'it along -z of a z-up base_frame (REP 103), with gravity [0, 0, -9.81]',
                   unit_norm=True),
+    ParameterSpec('rod_compliance', 'auto',
+                  'the rods as axial springs (EA): auto where their lengths are dependent or '
+                  'their stretch would move the tip 0.5 mm (strain_tolerance, on the model '
+                  'node), from then on; on; or off (inextensible, with a warning)',
+                  choices=tuple(ROD_COMPLIANCE)),
 )
 TIP_LOAD = (   # the tip_wrench input of the model and inverse nodes
     ParameterSpec('tip_load_enabled', True, 'solve under the tip_wrench messages'),
@@ -216,7 +222,7 @@ MODEL_PARAMETERS = (
     ParameterSpec('publish_tf', True, 'broadcast the tip (tip_frame) and the module ends '
                   '(tf_prefix + module name) in base_frame on /tf, where tf2_msgs is installed'),
     ParameterSpec('tf_prefix', 'rdsr_', 'prefix of the module-end frames on /tf'),
-    *GRAVITY,
+    *SCENE,
     *TIP_LOAD,
     ParameterSpec('min_rod_length_ratio', 0.5,
                   'shortest accepted rod-length command, as a fraction of its rest length',
@@ -319,7 +325,7 @@ ESTIMATOR_PARAMETERS = (
                   choices=('force', 'wrench')),
     ParameterSpec('strains', 'medium', "the estimator's strain preset",
                   choices=('paper', 'shear', 'medium', 'full')),
-    *GRAVITY,
+    *SCENE,
     ParameterSpec('sensor_noise', _ESTIMATOR_DEFAULTS.sensor_noise,
                   'standard deviation of a measured sensor length (m)', 1e-7, 0.01),
     ParameterSpec('rod_force_noise', _ESTIMATOR_DEFAULTS.rod_force_noise,
@@ -386,7 +392,7 @@ INVERSE_PARAMETERS = (
     ParameterSpec('strains', 'medium', "the inverse's strain preset (medium: within 0.6 mm of "
                   'full under load; paper: fast, but tens of mm off)',
                   choices=('paper', 'shear', 'medium', 'full')),
-    *GRAVITY,
+    *SCENE,
     *TIP_LOAD,
     ParameterSpec('min_rod_length_ratio', _INVERSE_DEFAULTS.min_length_ratio,
                   'shortest rod an answer may command, as a fraction of its rest length',

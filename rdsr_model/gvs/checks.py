@@ -303,6 +303,51 @@ def rod_compliance_effect(problem: StaticsProblem, x: np.ndarray, lengths: np.nd
     return float(np.linalg.norm(TipKinematics(model).pose_and_jacobian(x[:n])[1][3:] @ step[:n]))
 
 
+class RodSprings:
+    """
+    Whether the rods are axial springs: a setting (True, False), or None: decided by their effect.
+
+    ``decide`` estimates, at an answer with inextensible rods, how far their stretch would move
+    the tip (``rod_compliance_effect``); under None, beyond ``tolerance`` the rods become springs
+    for good (``springs``): springs are never the less accurate model, and cost a diagonal in
+    the Jacobian. Every solver of the package that takes the rods' compliance as a setting
+    (the strain selector, the estimator and inverse cores) decides with one of these.
+    """
+
+    def __init__(self, setting: bool | None, tolerance: float):
+        self.setting = setting
+        self.tolerance = tolerance
+        self.springs = setting is True
+        self.effect: float | None = None    # m, at the last decision
+
+    @property
+    def scene_setting(self) -> bool | None:
+        """Return the ``Scene.rod_compliance`` of the solvers now (None: dependent rods only)."""
+        return True if self.springs else self.setting
+
+    def decide(self, problem: StaticsProblem, x: np.ndarray, lengths: np.ndarray,
+               jacobian: np.ndarray | None = None) -> bool:
+        """Estimate the rods' stretch at an answer; return True if it makes them springs now."""
+        if problem.rod_compliance or not problem.active_index.size:
+            return False
+        if jacobian is None:
+            jacobian = problem.evaluate(x, lengths)[1]
+        effect = rod_compliance_effect(problem, x, lengths, jacobian)
+        self.effect = effect if math.isfinite(effect) else None
+        if self.setting is not None or not effect > self.tolerance:
+            return False
+        self.springs = True
+        return True
+
+    def warning(self, problem: StaticsProblem) -> str | None:
+        """Return a warning that inextensible rods' stretch would move the tip too far; or None."""
+        if problem.rod_compliance or self.effect is None or not self.effect > self.tolerance:
+            return None
+        return (f'rods: their stretch (EA) would move the tip {1e3 * self.effect:.3g} mm, beyond '
+                f'{1e3 * self.tolerance:.3g} mm; solve them as axial springs (rod_compliance on '
+                'or auto)')
+
+
 def rod_buckling_loads(model: RobotModel) -> np.ndarray:
     """Return each rod's buckling load (N) in its channel (see the module docstring)."""
     loads = []

@@ -57,6 +57,9 @@ class PointWrench:
             raise ValueError(f'point_wrench.frame: {self.frame!r}; accepted: {", ".join(FRAMES)}')
 
 
+ROD_COMPLIANCE = {'auto': None, 'on': True, 'off': False}    # a setting's Scene.rod_compliance
+
+
 @dataclass(frozen=True)
 class Scene:
     """
@@ -69,7 +72,8 @@ class Scene:
     every rod is free (stiffness only, zero force).
     rod_compliance: each actuated rod an axial spring (EA) between its command and its
     path, l(q) = l_cmd (1 + u / EA); None: where the rods' lengths are dependent (then
-    inextensible rods leave their forces undetermined), else not (``StaticsProblem``).
+    inextensible rods leave their forces undetermined), else not (``StaticsProblem``), and
+    a ``StrainSelector`` makes them springs where their stretch matters.
     """
 
     gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))

@@ -42,6 +42,14 @@ from estimates above 40 mm). If the current rung was within the tolerances, the 
 are tried, from the answer above, while they are. The rung chosen is the lowest within the
 tolerances whose next lower rung is not, wherever the search started: with estimates that
 fall along the ladder, that is the cheapest, and the same as a fresh start would choose.
+
+Rod compliance is decided at the same moments, first, on any ladder: where the rods are
+inextensible, a decision estimates how far their stretch would move the tip
+(``checks.RodSprings``: one linear solve with the answer's Jacobian). Where the scene leaves
+it to the selector (``Scene.rod_compliance`` None) and that is beyond ``tolerance``, every
+rung's rods become axial springs, the command is solved again from the answer, and they stay
+springs for the selector's life. Where the scene keeps them inextensible (False),
+``rods.warning`` says so.
 """
 
 from __future__ import annotations
@@ -57,6 +65,7 @@ from .description import RobotDescription
 from .model import RobotModel
 from .sampling import ShapeSampler, sensor_lengths
 from .scene import Scene
+from .checks import RodSprings
 from .solver import SolverOptions, StaticResult, StaticsSolver, factorise, newton_step
 from .statics import StaticsProblem
 from .strain_presets import StrainSet, embedding
@@ -81,6 +90,11 @@ class Rung:
         self.options = options
         self.tip_sampler = ShapeSampler(self.model, 2)
         self.solvers: dict[str | None, StaticsSolver] = {}
+
+    def with_springs(self) -> None:
+        """Make the rods axial springs from now on (the model stays; the solvers are new)."""
+        self.scene = self.scene.with_changes(rod_compliance=True)
+        self.solvers = {}
 
     def solver(self, frame: str | None, wrench: np.ndarray | None) -> StaticsSolver:
         """Return the solver for a tip load in 'base' or 'tip' axes, or none (frame None)."""
@@ -120,6 +134,7 @@ class Selection:
     estimate: Estimate | None   # against the top rung, at the last decision; None: not taken
     decided: bool               # whether this solve took a decision
     decision_time_s: float      # spent on estimates and on other rungs' solves
+    compliance_effect: float | None = None  # m, the rods' stretch at the tip, when decided
 
 
 class StrainSelector:
@@ -148,6 +163,7 @@ class StrainSelector:
         self.rungs: dict[int, Rung] = {}
         self.current = 0
         self.estimate: Estimate | None = None
+        self.rods = RodSprings(scene.rod_compliance, tolerance)
         self._decided_at: tuple | None = None   # (lengths, frame, wrench) of the last decision
 
     @property
@@ -175,10 +191,15 @@ class StrainSelector:
         if wrench is not None and not any(wrench.tolist()):
             frame, wrench = None, None      # no tip load: the problem without one
         result = self._solve(self.current, lengths, frame, wrench, previous)
-        if not (self.adaptive and result.converged and self._material(lengths, frame, wrench)):
+        if not (result.converged and self._material(lengths, frame, wrench)):
             return Selection(result, self.current, self.ladder[self.current], self.estimate,
-                             False, 0.0)
+                             False, 0.0, self.rods.effect)
         started = time.perf_counter()
+        result = self._decide_compliance(result, lengths, frame, wrench)
+        if not (self.adaptive and result.converged):
+            self._decided_at = (lengths.tolist(), frame, None if wrench is None else wrench.copy())
+            return Selection(result, self.current, self.ladder[self.current], self.estimate,
+                             True, time.perf_counter() - started, self.rods.effect)
         k, estimate = self.current, self._estimate(self.current, result, lengths, frame, wrench)
         within = self.within(estimate)
         while not self.within(estimate) and k + 1 < len(self.ladder):
@@ -199,7 +220,17 @@ class StrainSelector:
         self.current, self.estimate = k, estimate
         self._decided_at = (lengths.tolist(), frame, None if wrench is None else wrench.copy())
         return Selection(result, k, self.ladder[k], estimate, True,
-                         time.perf_counter() - started)
+                         time.perf_counter() - started, self.rods.effect)
+
+    def _decide_compliance(self, result: StaticResult, lengths, frame, wrench) -> StaticResult:
+        """Make the rods springs where their stretch moves the tip beyond the tolerance."""
+        if not self.rods.decide(result.problem, result.x, lengths, result.jacobian):
+            return result
+        self.scene = self.scene.with_changes(rod_compliance=True)
+        for rung in self.rungs.values():
+            rung.with_springs()
+        springs = self.rung(self.current).solver(frame, wrench).solve(lengths, guess=result.x)
+        return springs if springs.converged else result
 
     def within(self, estimate: Estimate) -> bool:
         """Tell whether an estimate meets the tip tolerance, and the sensors' if one is set."""

@@ -42,9 +42,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..gvs.checks import RodSprings
 from ..gvs.model import RobotModel
 from ..gvs.sampling import ShapeSampler
 from ..gvs.solver import SolverOptions
+from ..gvs.strain_selection import TIP_TOLERANCE
 from .tip_load import EstimatorOptions, TipLoadEstimate, TipLoadEstimator
 
 AMBIGUITY = 4.0      # a second place within this chi-square of the best: two places fit
@@ -77,7 +79,7 @@ class ContactEstimator:
     def __init__(self, model: RobotModel, gravity=(0.0, 0.0, 0.0),
                  solver_options: SolverOptions | None = None,
                  options: EstimatorOptions | None = None, spacing: float = 0.01,
-                 place_std: float = 0.005):
+                 place_std: float = 0.005, rod_compliance: bool | None = None):
         if not 0.001 <= spacing <= 0.1:
             raise ValueError(f'spacing: {spacing} m; accepted range [0.001, 0.1]')
         if not 0.0 < place_std < math.inf:
@@ -90,15 +92,33 @@ class ContactEstimator:
             link = model.links[i]
             for x in np.arange(link.length, 0.0, -spacing)[::-1]:
                 places.append((link.name, float(x), float(model.link_start[i] + x)))
+        self.places = places
         self.candidates = np.array([s for _, _, s in places])
-        self.estimators = [TipLoadEstimator(model, gravity, 'base', solver_options, options,
-                                            contact=(name, x)) for name, x, _ in places]
+        # The rods as springs: rod_compliance, or (None) decided on the best place's fit, for
+        # every place at once, so that the places' fits stay comparable.
+        self.rods = RodSprings(rod_compliance, TIP_TOLERANCE)
+        self.estimators = self._estimators()
         self.sampler = ShapeSampler(model, self.candidates)
+
+    def _estimators(self) -> list[TipLoadEstimator]:
+        return [TipLoadEstimator(self.model, self.gravity, 'base', self.solver_options,
+                                 self.options, (name, x), self.rods.springs)
+                for name, x, _ in self.places]
 
     def estimate(self, lengths, measured, rod_forces=None, offsets=None,
                  previous: ContactEstimate | None = None, modulus_prior=None
                  ) -> ContactEstimate:
         """Estimate the contact for a rod command and measured sensor lengths, as ``estimate``."""
+        found = self._estimate(lengths, measured, rod_forces, offsets, previous, modulus_prior)
+        fit = found.fit
+        if not (found.converged and fit is not None and fit.plausible
+                and self.rods.decide(fit.result.problem, fit.result.x, fit.result.lengths)):
+            return found
+        self.estimators = self._estimators()
+        return self._estimate(lengths, measured, rod_forces, offsets, None, modulus_prior)
+
+    def _estimate(self, lengths, measured, rod_forces, offsets, previous: ContactEstimate | None,
+                  modulus_prior) -> ContactEstimate:
         started = time.perf_counter()
         last = previous.fits if previous is not None and previous.fits else (
             (None,) * len(self.estimators))
@@ -120,7 +140,8 @@ class ContactEstimator:
         if math.isfinite(spread):
             link, x = self.model.locate(place)
             there = TipLoadEstimator(self.model, self.gravity, 'base', self.solver_options,
-                                     self.options, contact=(self.model.links[link].name, x))
+                                     self.options, (self.model.links[link].name, x),
+                                     self.rods.springs)
             refit = there.estimate(lengths, measured, rod_forces, offsets, None, modulus_prior)
             if refit.converged and refit.chi_square <= fit.chi_square:
                 fit = refit

@@ -48,6 +48,7 @@ from typing import Any
 import numpy as np
 from scipy.linalg.lapack import dgetrs
 
+from ..gvs.checks import RodSprings
 from ..gvs.description import RobotDescription, parse_description
 from ..gvs.kinematics import station_jacobians
 from ..gvs.model import RobotModel
@@ -56,6 +57,7 @@ from ..gvs.scene import Scene
 from ..gvs.solver import SolverOptions, StaticResult, StaticsSolver, factorise
 from ..gvs.statics import StaticsProblem
 from ..gvs.strain_presets import FULL, StrainSet
+from ..gvs.strain_selection import TIP_TOLERANCE
 from ..gvs.yaml_config import ConfigError
 
 MATERIAL_KEYS = ('youngs_modulus', 'poisson_ratio', 'density', 'mass')
@@ -215,6 +217,7 @@ class IdentificationOptions:
     max_iterations: int = 30
     step_tolerance: float = 1e-7    # converged when no log-parameter would move more
     solver: SolverOptions = field(default_factory=SolverOptions)
+    rod_compliance: bool | None = None  # None: springs where their stretch matters at the start
 
     def __post_init__(self):
         for name in ('tip_noise', 'sensor_noise', 'rcond', 'step_tolerance'):
@@ -262,8 +265,9 @@ class _Evaluation:
     """The model at one parameter vector, with a statics problem per distinct tip load."""
 
     def __init__(self, data: dict, parameters, values, strains: StrainSet, gravity,
-                 solver_options: SolverOptions):
+                 solver_options: SolverOptions, rod_compliance: bool | None = None):
         description = parse_description(with_values(data, parameters, values))
+        self.rod_compliance = rod_compliance
         self.description: RobotDescription = description
         self.model = RobotModel(strains.apply(description))
         self.gravity = np.asarray(gravity, dtype=float)
@@ -273,7 +277,7 @@ class _Evaluation:
     def solver(self, wrench: np.ndarray) -> StaticsSolver:
         key = tuple(np.asarray(wrench, dtype=float).tolist())
         if key not in self.solvers:
-            scene = Scene(gravity=self.gravity,
+            scene = Scene(gravity=self.gravity, rod_compliance=self.rod_compliance,
                           tip_wrench=wrench if np.any(wrench != 0.0) else None)
             self.solvers[key] = StaticsSolver(StaticsProblem(self.model, scene), self.options)
         return self.solvers[key]
@@ -299,6 +303,8 @@ class Identification:
         self.observations = list(observations)
         self.gravity = np.asarray(gravity, dtype=float)
         self.options = options or IdentificationOptions()
+        # The rods as springs: the options' setting, or decided on the start values' solves
+        self.rods = RodSprings(self.options.rod_compliance, TIP_TOLERANCE)
         self.progress = progress
         self.names = tuple(p.name for p in self.parameters)
         self._check_sizes()
@@ -342,6 +348,15 @@ class Identification:
                                                   self._state_rates(ev, theta, results))])
         return results, residual, design
 
+    def decide_rods(self, theta: np.ndarray) -> None:
+        """Make the rods springs for the fit where their stretch matters in a solve at theta."""
+        if self.rods.springs or self.rods.setting is not None:
+            return
+        _, results = self._solve(theta, None)
+        for result in results:
+            if self.rods.decide(result.problem, result.x, result.lengths, result.jacobian):
+                return
+
     def state_sensitivities(self, theta: np.ndarray, previous: list | None = None):
         """Return the results at theta and dx/dtheta (size, k) of each observation (IFT)."""
         ev, results = self._solve(theta, previous)
@@ -355,7 +370,7 @@ class Identification:
         """Return the model at theta and the solved statics of every observation."""
         values = self.values_of(theta)
         ev = _Evaluation(self.data, self.parameters, values, self.options.strains, self.gravity,
-                         self.options.solver)
+                         self.options.solver, self.rods.scene_setting)
         results = []
         for i, obs in enumerate(self.observations):
             solver = ev.solver(obs.tip_wrench)
@@ -413,7 +428,7 @@ class Identification:
                     shifted[j] = min(shifted[j], 0.5)
                 moved.append((shifted[j], _Evaluation(
                     self.data, self.parameters, shifted, self.options.strains, self.gravity,
-                    self.options.solver)))
+                    self.options.solver, self.rods.scene_setting)))
             (p_up, up), (p_down, down) = moved
             slope = parameter.from_theta(theta[j]) + (1.0 if parameter.leaf == 'poisson_ratio'
                                                       else 0.0)   # dp/dtheta
@@ -452,6 +467,7 @@ class Identification:
         """Return the state at the start values (default: the description's)."""
         start = start_values(self.data, self.parameters) if values is None else values
         theta = self.theta_of(start)
+        self.decide_rods(theta)
         results, residual, design = self.evaluate(theta)
         return {'theta': theta, 'start': np.asarray(start, dtype=float), 'results': results,
                 'residual': residual, 'design': design, 'cost': float(residual @ residual),
@@ -612,5 +628,7 @@ def forward_tips(data: dict, parameters: list[Parameter], values, observations, 
     fit = Identification(data, parameters, observations, gravity,
                          IdentificationOptions(strains=strains,
                                                solver=solver_options or SolverOptions()))
-    results = fit.evaluate(fit.theta_of(values), rows=False)[0]
+    theta = fit.theta_of(values)
+    fit.decide_rods(theta)
+    results = fit.evaluate(theta, rows=False)[0]
     return np.array([fit._tip(r.q)[0] for r in results])

@@ -57,13 +57,14 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.linalg.lapack import dgetrs
 
-from ..gvs.checks import PUSH_LIMIT, rod_buckling_loads, stability
+from ..gvs.checks import PUSH_LIMIT, RodSprings, rod_buckling_loads, stability
 from ..gvs.model import RobotModel
 from ..gvs.sampling import TipKinematics
 from ..gvs.scene import Scene
 from ..gvs.solver import (CONVERGED as SOLVED, Newton, Run, SolverOptions, StaticResult,
                           StaticsSolver, factorise, newton_step)
 from ..gvs.statics import StaticsProblem
+from ..gvs.strain_selection import TIP_TOLERANCE
 from ..maths.rotations import matrix_to_quaternion, quaternion_to_matrix
 
 REACHED = 'reached'
@@ -217,10 +218,13 @@ class InverseStatics:
 
     def __init__(self, model: RobotModel, gravity=(0.0, 0.0, 0.0), frame: str = 'base',
                  solver_options: SolverOptions | None = None,
-                 options: InverseOptions | None = None):
+                 options: InverseOptions | None = None, rod_compliance: bool | None = None):
         self.model = model
         self.options = options or InverseOptions()
-        self.problem = StaticsProblem(model, Scene(gravity=gravity, tip_frame=frame),
+        # The rods as springs: rod_compliance, or (None) where their stretch matters
+        self.rods = RodSprings(rod_compliance, TIP_TOLERANCE)
+        self.problem = StaticsProblem(model, Scene(gravity=gravity, tip_frame=frame,
+                                                   rod_compliance=rod_compliance),
                                       tip_load=True)
         self.solver = StaticsSolver(self.problem, solver_options)
         self.kinematics = TipKinematics(model)
@@ -233,11 +237,23 @@ class InverseStatics:
                               * self.problem.rest_lengths)
         self.high = np.minimum(self.high, self.solver.options.max_length_ratio
                                * self.problem.rest_lengths)
+        self._reset()
+
+    def _reset(self) -> None:
+        """Forget the warm start; set what depends on the problem's rows."""
         self.last: StaticResult | None = None      # the last reached answer, to warm-start
         self._answer: tuple[int, _State] | None = None   # (load version, its final state)
         n = self.problem.active_index.size
         # The columns of -dr/dl = [0; I] (times the rods' stretch at x), scaled by the rows' R.
-        self._unit = np.hstack([np.zeros((n, model.dof)), np.eye(n)]) / self.problem.row_scale
+        self._unit = (np.hstack([np.zeros((n, self.model.dof)), np.eye(n)])
+                      / self.problem.row_scale)
+
+    def _make_springs(self) -> None:
+        """Solve with the rods as axial springs from now on (same load, no warm start)."""
+        self.problem = StaticsProblem(
+            self.model, self.problem.scene.with_changes(rod_compliance=True), tip_load=True)
+        self.solver = StaticsSolver(self.problem, self.solver.options)
+        self._reset()
 
     def set_tip_wrench(self, wrench) -> None:
         """Set the current tip load (fx, fy, fz, mx, my, mz; N, N m) in the problem's frame."""
@@ -253,7 +269,8 @@ class InverseStatics:
         """
         scene = self.problem.scene
         untimed = InverseStatics(self.model, scene.gravity, scene.tip_frame,
-                                 replace(self.solver.options, time_budget=0.0), self.options)
+                                 replace(self.solver.options, time_budget=0.0), self.options,
+                                 self.rods.scene_setting)
         rest = self.problem.rest_lengths
         bent = untimed.solver.solve(rest * np.r_[1.002, np.ones(rest.size - 1)])
         if not bent.converged:
@@ -269,8 +286,20 @@ class InverseStatics:
         ``reference``: the command the objective stays close to (default: the start's).
         ``start``: rod lengths to start from, solved cold; default: the last answer, else
         ``reference``, else the rest lengths. ValueError names a bad target or command.
+        Where the rods' stretch at the answer (reached or nearest) matters (``rods``), they
+        become springs and the target is solved again from that answer's lengths.
         """
+        answer = self._solve(position, orientation, reference, start)
+        final = self._final
+        if final is None or not self.rods.decide(self.problem, *final):
+            return answer
+        self._make_springs()
+        again = self._solve(position, orientation, reference, final[1])
+        return replace(again, solve_time_s=again.solve_time_s + answer.solve_time_s)
+
+    def _solve(self, position, orientation, reference, start) -> InverseResult:
         started = time.perf_counter()
+        self._final: tuple | None = None    # x, lengths, J of the answer's equilibrium
         position, orientation = self._check_target(position, orientation)
         if reference is not None:
             reference = self.solver.check_lengths(reference).copy()
@@ -610,6 +639,8 @@ class InverseStatics:
         if reason == REACHED and np.max(over) > FORCE_SLACK:
             reason = (f'reached, but the force of {self.problem.rod_names[int(np.argmax(over))]} '
                       f'exceeds its limit by {np.max(over):.3g} N ({FORCE_LIMITS})')
+        if reason in (REACHED, UNREACHABLE):
+            self._final = s.x, s.lengths, s.factor and s.factor.jacobian
         if reason == REACHED:
             result = self._result(s)
             self.last, self._answer = result, (self.problem.load_version, s)
@@ -630,6 +661,7 @@ class InverseStatics:
         # An iterate need not be an equilibrium: the nearest tip is where its command puts it.
         landed = self.solver.solve(best[2])
         if landed.converged:
+            self._final = landed.x, landed.lengths, landed.jacobian
             nearest = self.kinematics.pose_and_jacobian(landed.q)[0][:3, 3]
             best = (float(np.linalg.norm(nearest - position)), nearest, best[2])
         return InverseResult(converged=False, reachable=False, reason=reason, nearest=best[1],

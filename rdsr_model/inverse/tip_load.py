@@ -65,6 +65,7 @@ from typing import NamedTuple
 import numpy as np
 from scipy.linalg.lapack import dgetrs
 
+from ..gvs.checks import RodSprings
 from ..gvs.model import RobotModel
 from ..gvs.sampling import sensor_lengths
 from ..gvs.scene import Scene
@@ -72,6 +73,7 @@ from ..gvs.solver import (BROYDEN_GUARD, CONVERGED as SOLVED, OUT_OF_TIME, Newto
                           SolverOptions, StaticResult, StaticsSolver, condition, factorise,
                           newton_step)
 from ..gvs.statics import StaticsProblem
+from ..gvs.strain_selection import TIP_TOLERANCE
 from .statics import TipKinematics
 
 WRENCH_NAMES = ('fx', 'fy', 'fz', 'mx', 'my', 'mz')
@@ -225,7 +227,7 @@ class TipLoadEstimator:
     def __init__(self, model: RobotModel, gravity=(0.0, 0.0, 0.0), frame: str = 'base',
                  solver_options: SolverOptions | None = None,
                  options: EstimatorOptions | None = None,
-                 contact: tuple[str, float] | None = None):
+                 contact: tuple[str, float] | None = None, rod_compliance: bool | None = None):
         if model.sensor_paths is None:
             raise ValueError(f'{model.description.name}: no sensors to estimate a load from')
         self.model = model
@@ -240,7 +242,10 @@ class TipLoadEstimator:
             raise ValueError(f'sensor_noise: {noise.size} values; accepted: one, or one per '
                              f'sensor ({n})')
         self.sensor_noise = np.broadcast_to(noise, (n,))     # m, per sensor
-        self.problem = StaticsProblem(model, Scene(gravity=gravity, tip_frame=frame),
+        # The rods as springs: rod_compliance, or (None) where their stretch matters
+        self.rods = RodSprings(rod_compliance, TIP_TOLERANCE)
+        self.problem = StaticsProblem(model, Scene(gravity=gravity, tip_frame=frame,
+                                                   rod_compliance=rod_compliance),
                                       tip_load=contact is None, contact=contact)
         self.solver = StaticsSolver(self.problem, solver_options)
         self.kinematics = TipKinematics(model)
@@ -261,7 +266,8 @@ class TipLoadEstimator:
         scene = self.problem.scene
         untimed = TipLoadEstimator(self.model, scene.gravity, scene.tip_frame,
                                    replace(self.solver.options, time_budget=0.0),
-                                   replace(self.options, time_budget=0.0), self.contact)
+                                   replace(self.options, time_budget=0.0), self.contact,
+                                   self.rods.scene_setting)
         lengths = self.problem.rest_lengths * 1.002
         near_rest = untimed.solver.solve(lengths)
         if not near_rest.converged:
@@ -283,7 +289,25 @@ class TipLoadEstimator:
         the moduli used where they are not estimated. Past ``time_budget`` the work left is
         skipped, and the reason says what: the fit's further iterations (the estimate fails),
         the fresh fit after an implausible warm one, or the moduli's fit after the load's.
+        Where the rods' stretch at a plausible estimate matters (``rods``), they become springs
+        and the estimate is made again, fresh.
         """
+        found = self._estimate(lengths, measured, rod_forces, offsets, previous, modulus_prior)
+        if not (found.converged and found.plausible
+                and self.rods.decide(self.problem, found.result.x, found.result.lengths)):
+            return found
+        self._make_springs()
+        return self._estimate(lengths, measured, rod_forces, offsets, None, modulus_prior)
+
+    def _make_springs(self) -> None:
+        """Estimate with the rods as axial springs from now on."""
+        self.problem = StaticsProblem(
+            self.model, self.problem.scene.with_changes(rod_compliance=True),
+            tip_load=self.contact is None, contact=self.contact)
+        self.solver = StaticsSolver(self.problem, self.solver.options)
+
+    def _estimate(self, lengths, measured, rod_forces, offsets, previous: TipLoadEstimate | None,
+                  modulus_prior) -> TipLoadEstimate:
         started = time.perf_counter()
         budget = self.options.time_budget
         self._deadline = started + budget if budget > 0.0 else math.inf

@@ -18,9 +18,10 @@ Simulated recording sessions, made the way the paper collected its data.
 A calibration phase (all rods pushed and pulled together, Fig. 6) is followed by N random
 configurations (arc length 155-165 mm, bending angle 0-40 deg, plane angle 0-2 pi per
 module), each held under 0, 100, 200 and 300 gf. The robot hangs along +x under gravity;
-the tip load is a hanging weight. Ground-truth tip positions come from the model with
-camera-like noise; DAQ voltages from the model's sensor lengths through the inverse of a
-"true" calibration (the nominal one with perturbed gains and offsets) plus noise and drift.
+the tip load is a hanging weight. Ground-truth tip positions come from the model (its rods
+axial springs, as real rods are) with camera-like noise; DAQ voltages from the model's sensor
+lengths through the inverse of a "true" calibration (the nominal one with perturbed gains and
+offsets) plus noise and drift.
 """
 
 from __future__ import annotations
@@ -100,7 +101,7 @@ def simulate_session(out, options: SessionOptions = SessionOptions(), distro: st
         solver = solvers.get(grams)
         if solver is None:
             wrench = [grams * GRAM_FORCE, 0, 0, 0, 0, 0] if grams else None
-            scene = Scene(gravity=GRAVITY, tip_wrench=wrench)
+            scene = Scene(gravity=GRAVITY, tip_wrench=wrench, rod_compliance=True)
             solver = solvers[grams] = StaticsSolver(StaticsProblem(model, scene))
         return solver.solve(lengths, previous).require()
 
