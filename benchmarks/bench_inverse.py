@@ -186,7 +186,8 @@ def main() -> None:
         base_cold.append(baseline.solve(point, rest, rest))
 
     truth = RobotModel(FULL.apply(description))
-    robot = StaticsSolver(StaticsProblem(truth, Scene(gravity=HANGING, tip_wrench=WRENCH)))
+    robot = StaticsSolver(StaticsProblem(truth, Scene(gravity=HANGING, tip_wrench=WRENCH,
+                                                      rod_compliance=True)))
     sampler = ShapeSampler(truth, 2)
 
     def landed(answers, points) -> str:

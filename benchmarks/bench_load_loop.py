@@ -67,7 +67,8 @@ def truth(step_force: float) -> tuple[list[np.ndarray], list[np.ndarray]]:
     model = RobotModel(FULL.apply(load_description(config_path('rdsr_two_module.yaml'))))
     sensors, tips = [], []
     for force in (0.0, step_force):
-        scene = Scene(gravity=HANGING, tip_wrench=[0.0, 0.0, force, 0.0, 0.0, 0.0])
+        scene = Scene(gravity=HANGING, tip_wrench=[0.0, 0.0, force, 0.0, 0.0, 0.0],
+                      rod_compliance=True)      # the robot's rods stretch
         result = StaticsSolver(StaticsProblem(model, scene)).solve(COMMAND).require()
         sensors.append(sensor_lengths(model, result.q))
         tips.append(ShapeSampler(model, 2).poses(result.q)[1][:3, 3])

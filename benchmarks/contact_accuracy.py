@@ -71,7 +71,7 @@ NEAREST = 0.020             # m: contacts from here to the tip
 def pressed(model: RobotModel, lengths: np.ndarray, place: float, force: np.ndarray):
     """Return the truth's sensor lengths and rod forces under a point force at ``place``."""
     link, x = model.locate(place)
-    problem = StaticsProblem(model, Scene(gravity=HANGING, point_wrenches=(
+    problem = StaticsProblem(model, Scene(gravity=HANGING, rod_compliance=True, point_wrenches=(
         PointWrench(model.links[link].name, x, np.r_[force, 0.0, 0.0, 0.0]),)))
     result = StaticsSolver(problem).solve(lengths)
     if not result.converged:

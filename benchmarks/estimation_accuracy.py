@@ -151,7 +151,8 @@ class Truth:
     def make(cls, mismatch: float) -> 'Truth':
         """Make the FULL-strain truth with the modulus scaled by 1 + mismatch."""
         model = RobotModel(FULL.apply(description(mismatch)))
-        problem = StaticsProblem(model, Scene(gravity=HANGING), tip_load=True)
+        problem = StaticsProblem(model, Scene(gravity=HANGING, rod_compliance=True),
+                                 tip_load=True)     # its rods stretch, as real ones do
         solver = StaticsSolver(problem)
         result = solver.solve(STRAIGHT).require()
         return cls(model, problem, solver, ShapeSampler(model, 2),

@@ -108,11 +108,12 @@ def description(error: float):
 
 
 class Truth:
-    """The FULL-strain truth at one modulus error: sensor lengths, rod forces and tip."""
+    """The FULL-strain truth (rods as springs) at one modulus error: sensors, rod forces, tip."""
 
     def __init__(self, error: float):
         self.model = RobotModel(FULL.apply(description(error)))
-        self.problem = StaticsProblem(self.model, Scene(gravity=HANGING), tip_load=True)
+        self.problem = StaticsProblem(self.model, Scene(gravity=HANGING, rod_compliance=True),
+                                      tip_load=True)     # its rods stretch, as real ones do
         self.solver = StaticsSolver(self.problem)
         self.sampler = ShapeSampler(self.model, 2)
 

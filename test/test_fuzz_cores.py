@@ -21,12 +21,12 @@ rclpy ones. Checked on every input: no exception escapes, every published number
 is finite and every stamp fits builtin_interfaces/Time, no diagnostic value reads
 inf or nan, and every bad input is diagnosed (a False return with an ERROR or
 WARN status, or a WARN for inputs that are used but flagged). Checked after every
-burst: a good input is answered bitwise as a fresh core answers it. A twin model
-core that only sees the good inputs must answer every good command bitwise alike:
-bad inputs leave no trace, also with warm starts. The estimator core's fuzz adds inputs
-that make estimates fail or come out implausible, and a core that only sees what was
-answered well: failed and implausible estimates leave no trace either, also under a
-time budget (on a deterministic clock).
+burst: a good sensor pair is answered bitwise as a fresh core answers it. Each fuzzed
+model core, warm-started or cold, has a twin that only sees the good inputs and
+must answer every good command bitwise alike: bad inputs leave no trace. The
+estimator core's fuzz adds inputs that make estimates fail or come out implausible,
+and a core that only sees what was answered well: failed and implausible estimates
+leave no trace either, also under a time budget (on a deterministic clock).
 """
 
 import math
@@ -242,21 +242,16 @@ def test_model_core_fuzz(factory):
     params = {'gravity_enabled': True, 'diagnostics_period': 0.0, 'marker_period': 0.0,
               'solve_time_budget': 0.0}
     cold_params = dict(params, warm_start=False)
-    outs = {name: Outputs() for name in ('warm', 'twin', 'cold')}
+    # Each fuzzed core has a twin fed only the good inputs: the cold one is not a fresh core,
+    # for good inputs may have made the rods springs for its life (rod_compliance auto).
+    outs = {name: Outputs() for name in ('warm', 'twin', 'cold', 'cold_twin')}
     cores = {'warm': ModelCore(factory, outs['warm'], params),
              'twin': ModelCore(factory, outs['twin'], params),
-             'cold': ModelCore(factory, outs['cold'], cold_params)}
+             'cold': ModelCore(factory, outs['cold'], cold_params),
+             'cold_twin': ModelCore(factory, outs['cold_twin'], cold_params)}
     fuzzed = ('warm', 'cold')
     rest = cores['warm'].estimator.model.rod_paths.rest
     inputs = ModelInputs(factory, rng, rest)
-    fresh = {}
-    for frame in ('base_link', 'rdsr_tip'):
-        out = Outputs()
-        load, command = probe(inputs, factory, 0, frame)
-        core = ModelCore(factory, out, cold_params)
-        assert core.on_tip_wrench(load)
-        solve(core, command)
-        fresh[frame] = answers(out.take())
     counts = Counter()
     for burst in range(50):
         for _ in range(150):
@@ -265,8 +260,9 @@ def test_model_core_fuzz(factory):
             if expect == 'answer':
                 for n in cores:
                     solve(cores[n], msg)
-                items = {n: outs[n].take() for n in cores}
-                assert answers(items['warm']) == answers(items['twin']), kind
+                items = {n: answers(outs[n].take()) for n in cores}
+                assert items['warm'] == items['twin'], kind
+                assert items['cold'] == items['cold_twin'], kind
                 continue
             if expect == 'load':
                 assert all(cores[n].on_tip_wrench(msg) for n in cores), kind
@@ -290,7 +286,7 @@ def test_model_core_fuzz(factory):
                 items = outs[n].take()
                 assert [t for t, _, _ in items] == ['/diagnostics'], kind
                 assert diagnosed(items, fragment), (kind, statuses(items))
-        # After the burst: a sane load and a command, answered as a fresh core answers them.
+        # After the burst: a sane load and a command, answered as the twins answer them.
         frame = ('base_link', 'rdsr_tip')[burst % 2]
         inputs.clock += 100 * MS
         load, command = probe(inputs, factory, inputs.clock, frame)
@@ -298,8 +294,8 @@ def test_model_core_fuzz(factory):
             assert cores[n].on_tip_wrench(load)
             solve(cores[n], command)
         got = {n: answers(outs[n].take()) for n in cores}
-        assert got['cold'] == fresh[frame], f'burst {burst}: not the fresh core answer'
         assert got['warm'] == got['twin'], f'burst {burst}: bad inputs changed a warm answer'
+        assert got['cold'] == got['cold_twin'], f'burst {burst}: bad inputs changed a cold answer'
     total = sum(counts.values())
     assert set(counts) == set(CLASSES_MODEL) and min(counts.values()) >= 10, counts
     assert total >= 7500, total

@@ -300,7 +300,8 @@ def rod_compliance_effect(problem: StaticsProblem, x: np.ndarray, lengths: np.nd
     springs = jacobian.copy()
     springs[n:, n:] -= np.diag(lengths * compliance)
     step = np.linalg.solve(springs, -change)
-    return float(np.linalg.norm(TipKinematics(model).pose_and_jacobian(x[:n])[1][3:] @ step[:n]))
+    tip_jacobian = TipKinematics.of(model).pose_and_jacobian(x[:n])[1]
+    return float(np.linalg.norm(tip_jacobian[3:] @ step[:n]))
 
 
 class RodSprings:

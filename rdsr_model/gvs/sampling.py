@@ -21,6 +21,8 @@ points.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 from ..maths.rotations import matrix_to_quaternion
@@ -121,6 +123,13 @@ class TipKinematics:
         self.tree, stations, _ = model.build_tree([(last, model.links[last].length)])
         self.station = stations[0]
 
+    @classmethod
+    def of(cls, model: RobotModel) -> TipKinematics:
+        """Return the model's tip kinematics, built once (a tree costs up to ms to build)."""
+        if model not in _TIP_KINEMATICS:
+            _TIP_KINEMATICS[model] = cls(model)
+        return _TIP_KINEMATICS[model]
+
     def pose_and_jacobian(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """
         Return the tip pose g (4, 4) and dC/dq (6, n): [R J_w; R J_v], J the body Jacobian (9).
@@ -131,3 +140,6 @@ class TipKinematics:
         pose, body = poses[self.station], jacobians[self.station]
         rotation = pose[:3, :3]
         return pose, np.vstack([rotation @ body[:3], rotation @ body[3:]])
+
+
+_TIP_KINEMATICS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()

@@ -227,7 +227,7 @@ class InverseStatics:
                                                    rod_compliance=rod_compliance),
                                       tip_load=True)
         self.solver = StaticsSolver(self.problem, solver_options)
-        self.kinematics = TipKinematics(model)
+        self.kinematics = TipKinematics.of(model)
         # Per rod, the largest pull (max_rod_force) and push (that, or the buckling load)
         self.pull = np.full(self.problem.active_index.size, self.options.max_rod_force)
         self.push = np.minimum(rod_buckling_loads(model)[self.problem.active],

@@ -248,7 +248,7 @@ class TipLoadEstimator:
                                                    rod_compliance=rod_compliance),
                                       tip_load=contact is None, contact=contact)
         self.solver = StaticsSolver(self.problem, solver_options)
-        self.kinematics = TipKinematics(model)
+        self.kinematics = TipKinematics.of(model)
         self.unit = np.array([1.0, 1.0, 1.0] + [model.total_length] * 3)  # w = unit * z
         self.modulus_names = tuple(model.links[i].name for i in self.problem.modulus_links)
         self.loads = self.options.index.size            # z = (load, e): sizes

@@ -32,8 +32,9 @@ class EstimatorNode(DeclaredParametersNode):
         super().__init__(self.NAME, **kwargs)
         params = declare_parameters(self, ESTIMATOR_PARAMETERS)
         factory = MessageFactory.for_rclpy()
-        self._outputs = create_publishers(self, factory, 'estimator_node')
+        # The core first: it refuses bad parameters before any topic is set up.
         self.core = EstimatorCore(factory, self._publish, params)
+        self._outputs = create_publishers(self, factory, 'estimator_node')
         attach_core(self, self.core, ESTIMATOR_PARAMETERS)
         depth, core = params['queue_depth'], self.core
         for key, name, handler in (

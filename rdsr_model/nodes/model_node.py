@@ -32,8 +32,9 @@ class ModelNode(DeclaredParametersNode):
         super().__init__(self.NAME, **kwargs)
         params = declare_parameters(self, MODEL_PARAMETERS)
         factory = MessageFactory.for_rclpy()
-        self._outputs = create_publishers(self, factory, 'model_node')
+        # The core first: it refuses bad parameters before any topic is set up.
         self.core = ModelCore(factory, self._publish, params)
+        self._outputs = create_publishers(self, factory, 'model_node')
         attach_core(self, self.core, MODEL_PARAMETERS)
         depth = params['queue_depth']
         subscribe(self, factory, 'rod_lengths', params['rod_lengths_topic'],
