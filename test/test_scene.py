@@ -35,6 +35,17 @@ def test_changes_leave_the_original_alone():
     assert np.array_equal(loaded.gravity, scene.gravity)
 
 
+def test_a_new_tip_wrench_is_checked_and_leaves_the_original_alone():
+    scene = Scene(gravity=[9.81, 0, 0], tip_wrench=[1, 0, 0, 0, 0, 0], rod_compliance=True)
+    loaded = scene.with_tip_wrench([0, 2, 0, 0, 0, 0.1])
+    assert np.array_equal(loaded.tip_wrench, [0, 2, 0, 0, 0, 0.1])
+    assert loaded.rod_compliance is True and np.array_equal(loaded.gravity, scene.gravity)
+    assert np.array_equal(scene.tip_wrench, [1, 0, 0, 0, 0, 0])
+    assert scene.with_tip_wrench(None).tip_wrench is None
+    with pytest.raises(ValueError, match='tip_wrench: expected 6 finite numbers'):
+        scene.with_tip_wrench([0, np.nan, 0, 0, 0, 0])
+
+
 def test_description_gravity(two_module, one_module):
     assert not Scene.from_description(two_module.description).has_gravity
     assert np.allclose(Scene.from_description(one_module.description).gravity, [0, 0, -9.81])

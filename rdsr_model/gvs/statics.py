@@ -90,6 +90,7 @@ class StaticsProblem:
         self.modulus_links = list(model.bases)    # soft links, each with its body modulus
         self.modulus_scale = np.ones(len(self.modulus_links))
         self._modulus_parts = None      # dK/ds per soft link (``set_modulus_scale``), when used
+        self._unit_cases: dict = {}     # the unit loads of ``_unit_rates``, per point and columns
         self.rest_lengths = model.rod_paths.rest[self.active]
         self.rod_compliance = (self.active_index.size > 0 and (
             scene.rod_compliance if scene.rod_compliance is not None
@@ -204,7 +205,7 @@ class StaticsProblem:
         """
         if self._tip is None:
             raise ValueError('tip_wrench: this problem was built without a tip load')
-        scene = self.scene.with_changes(tip_wrench=wrench)  # checks the wrench
+        scene = self.scene.with_tip_wrench(wrench)  # checks the wrench
         point, kind = self._tip
         self._point_loads[kind][point] = _moment_first(scene.tip_wrench)
         self._assemble_loads()
@@ -410,11 +411,15 @@ class StaticsProblem:
 
     def _unit_rates(self, point: int, kind: int, x: np.ndarray, columns=None) -> np.ndarray:
         """Return dr/dw (size, k) of a wrench at one point load, k of its unit wrenches at once."""
-        units = np.eye(6) if columns is None else np.eye(6)[list(columns)]
-        # The unit wrenches at the station, moment first, as load cases of one call.
-        cases = np.zeros((2, len(units), self.tree.size, 6))
-        cases[kind, :, self._stations[point]] = [_moment_first(unit) for unit in units]
-        rate = np.zeros((self.size, len(units)))
+        key = (point, kind, None if columns is None else tuple(np.asarray(columns).tolist()))
+        if key not in self._unit_cases:
+            units = np.eye(6) if columns is None else np.eye(6)[list(key[2])]
+            # The unit wrenches at the station, moment first, as load cases of one call.
+            cases = np.zeros((2, len(units), self.tree.size, 6))
+            cases[kind, :, self._stations[point]] = [_moment_first(unit) for unit in units]
+            self._unit_cases[key] = cases
+        cases = self._unit_cases[key]
+        rate = np.zeros((self.size, cases.shape[1]))
         rate[:self.dof] = -generalized_loads(self.tree, x[:self.dof], self.model.base,
                                              cases[0], cases[1]).T
         return rate

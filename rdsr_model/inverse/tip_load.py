@@ -251,7 +251,8 @@ class TipLoadEstimator:
         self.kinematics = TipKinematics.of(model)
         self.unit = np.array([1.0, 1.0, 1.0] + [model.total_length] * 3)  # w = unit * z
         self.modulus_names = tuple(model.links[i].name for i in self.problem.modulus_links)
-        self.loads = self.options.index.size            # z = (load, e): sizes
+        self.index = self.options.index                 # of the load's unknowns in w
+        self.loads = self.index.size                    # z = (load, e): sizes
         self.moduli = len(self.modulus_names) if self.options.modulus_std > 0.0 else 0
         self._deadline = math.inf       # of the estimate under way (``time_budget``)
 
@@ -294,7 +295,8 @@ class TipLoadEstimator:
         """
         found = self._estimate(lengths, measured, rod_forces, offsets, previous, modulus_prior)
         if not (found.converged and found.plausible
-                and self.rods.decide(self.problem, found.result.x, found.result.lengths)):
+                and self.rods.decide(self.problem, found.result.x, found.result.lengths,
+                                     found.result.jacobian)):
             return found
         self._make_springs()
         return self._estimate(lengths, measured, rod_forces, offsets, None, modulus_prior)
@@ -311,7 +313,7 @@ class TipLoadEstimator:
         started = time.perf_counter()
         budget = self.options.time_budget
         self._deadline = started + budget if budget > 0.0 else math.inf
-        index = self.options.index
+        index = self.index
         lengths = self.solver.check_lengths(lengths)
         data = self._data(measured, rod_forces, offsets, modulus_prior)
         if previous is None or not previous.converged:
@@ -351,7 +353,7 @@ class TipLoadEstimator:
         if self._out_of_time():
             return replace(load, reason=f'{CONVERGED} with the moduli at their prior; their fit '
                                         f'skipped: {self._budget_reason()}')
-        index = self.options.index
+        index = self.index
         z = np.r_[load.wrench[index] / self.unit[index], data['prior_mean'][self.loads:]]
         both = self._fit(lengths, data, z, load.result, started)
         if both.converged:
@@ -436,9 +438,11 @@ class TipLoadEstimator:
         dx/dz predicts, its rows from the load rates and the sensors' Jacobian at the new
         state and that J corrected for the moduli's change (``_measure``): within about 2 %
         of J's own there after a step of a third of a std. The first step within the
-        tolerance ends it: that is the estimate, its spreads from those rows. Else the fit
-        goes on from there. None where there is nothing to track from or the chord steps to
-        the first step do not converge.
+        tolerance ends it: that is the estimate, its spreads from those rows; after a short
+        step (``LAST_STEP`` tolerances), the next step the same rows give from the new
+        residual decides it, and ends it on them. Else the fit goes on from there. None
+        where there is nothing to track from or the chord steps to the first step do not
+        converge.
         """
         p, n, result = self.problem, self.problem.dof, previous.result
         warm, dx = result.warm_start, previous.state_sensitivity
@@ -489,6 +493,14 @@ class TipLoadEstimator:
             z = z + gn.step
             solved = self.solver._result(newton, run._replace(factor=factor), lengths, 0,
                                          time.perf_counter() - started, warm)
+            if np.all(np.abs(gn.step) <= LAST_STEP * gn.small):
+                # A short step: these rows hold at z, so the next step they give is the next
+                # Gauss-Newton step; within the tolerance, z is the estimate (as in ``_fit``).
+                residual = self._measure(solved, data, False)[2]
+                target = self._system(z, linear[1], residual, data)[1]
+                if np.all(np.abs(gn.pinv @ target) <= gn.small):
+                    return self._finish(z, (solved, linear[1], residual, linear[3]), lengths,
+                                        data, iteration + 1, started, gn.covariance)
             linear = self._measure(solved, data, True, factored_at)
             gn = self._gauss_newton(z, linear, data)
         return self._fit(lengths, data, z, solved, started)
@@ -500,7 +512,7 @@ class TipLoadEstimator:
 
         ``covariance``: of z, (A^T A)^+ of the rows, if known.
         """
-        index = self.options.index
+        index = self.index
         solved, rows, residual, dx = linear
         result = self._polished(solved, z, lengths, data)
         if not result.converged:
@@ -510,9 +522,7 @@ class TipLoadEstimator:
             residual = self._measure(result, data, False)[2]
         design, target = self._system(z, rows, residual, data)
         # The joint covariance over (fx .. mz, e): w = unit * z, e as it is.
-        moduli = data['moduli']
-        scale = np.r_[self.unit[index], np.ones(moduli)]
-        where = np.r_[index, 6 + np.arange(moduli)]
+        moduli, scale, where = data['moduli'], data['unknown_scale'], data['unknown_index']
         joint = np.zeros((6 + moduli,) * 2)
         if covariance is None:
             covariance = _pseudo_inverse(design)[1]
@@ -576,13 +586,18 @@ class TipLoadEstimator:
 
     def _with_moduli(self, data: dict, moduli: int) -> dict:
         """Return the data with the first ``moduli`` soft links' moduli unknown, the rest fixed."""
-        opts = self.options
+        opts, index = self.options, self.index
+        std = np.r_[np.full(self.loads, opts.prior_std), np.full(moduli, opts.modulus_std)]
+        finite = np.isfinite(std)               # prior_std inf: no prior on the load
         return {**data, 'moduli': moduli,
                 'prior_mean': np.r_[np.zeros(self.loads), data['log_prior'][:moduli]],
-                'prior_std': np.r_[np.full(self.loads, opts.prior_std),
-                                   np.full(moduli, opts.modulus_std)],
+                'prior_std': std, 'prior_finite': finite,
+                'prior_rows': np.eye(std.size)[finite] / std[finite, None],
                 'max_step': np.r_[np.full(self.loads, opts.max_step),
-                                  np.full(moduli, MODULUS_MAX_STEP)]}
+                                  np.full(moduli, MODULUS_MAX_STEP)],
+                # of the unknowns in (fx .. mz, e): their places and w = unit * z
+                'unknown_index': np.r_[index, 6 + np.arange(moduli)],
+                'unknown_scale': np.r_[self.unit[index], np.ones(moduli)]}
 
     def _modulus_prior(self, modulus_prior) -> np.ndarray:
         """Return the prior modulus scales (default 1); ValueError unless one positive per link."""
@@ -614,7 +629,7 @@ class TipLoadEstimator:
     def _set_load(self, z: np.ndarray, data: dict) -> None:
         """Set the problem's tip wrench and modulus scales to those of z (or the prior's)."""
         wrench = np.zeros(6)
-        index = self.options.index
+        index = self.index
         wrench[index] = self.unit[index] * z[:self.loads]
         self._apply(wrench)
         scale = np.exp(np.concatenate([z[self.loads:], data['log_prior'][data['moduli']:]]))
@@ -653,7 +668,7 @@ class TipLoadEstimator:
         corrected for the moduli since: (J + dK)^-1 = J^-1 - J^-1 dK J^-1 to first order, dK
         exact (``StaticsProblem.stiffness_change``).
         """
-        opts, p, index = self.options, self.problem, self.options.index
+        opts, p, index = self.options, self.problem, self.index
         x, n, used, paths = result.x, p.dof, data['used'], self.model.sensor_paths
         if rows:
             predicted, ds_dq = paths.lengths_and_jacobian(x[:n])[:2]
@@ -796,9 +811,8 @@ class TipLoadEstimator:
     def _system(self, z: np.ndarray, rows: np.ndarray, residual: np.ndarray, data: dict
                 ) -> tuple[np.ndarray, np.ndarray]:
         """Return the whitened rows and residual of the data with the prior's below."""
-        std = data['prior_std']
-        finite = np.isfinite(std)               # prior_std inf: no prior on the load
-        return (np.vstack([rows, np.eye(z.size)[finite] / std[finite, None]]),
+        std, finite = data['prior_std'], data['prior_finite']
+        return (np.vstack([rows, data['prior_rows']]),
                 np.concatenate([residual, (z - data['prior_mean'])[finite] / std[finite]]))
 
     def _observability(self, rows: np.ndarray, joint: np.ndarray, moduli: int
@@ -831,7 +845,7 @@ class TipLoadEstimator:
         return ' '.join(terms).lstrip('+').replace(' +', ' + ').replace(' -', ' - ')
 
     def _failed(self, reason: str, iterations: int, started: float) -> TipLoadEstimate:
-        k = self.options.index.size
+        k = self.loads
         return TipLoadEstimate(
             converged=False, reason=reason, wrench=np.full(6, np.nan),
             covariance=np.full((6, 6), np.nan),
