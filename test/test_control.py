@@ -1,0 +1,147 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The simulated robot, the tip controller and the closed loop against a stiffer truth."""
+
+import numpy as np
+import pytest
+
+from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs
+from rdsr_model.gvs.model import RobotModel
+from rdsr_model.gvs.simulated_robot import ActuatorOptions, SimulatedRobot
+from rdsr_model.gvs.strain_presets import PAPER
+from rdsr_model.inverse.control import ControllerOptions, TipController, Trajectory
+from rdsr_model.inverse.statics import InverseStatics
+from rdsr_model.offline.closed_loop import ClosedLoop, LoopOptions, robot_description
+
+HANGING = (9.81, 0.0, 0.0)
+MS = 1_000_000
+
+
+@pytest.fixture(scope='module')
+def paper_model():
+    return RobotModel(PAPER.apply(robot_description()))
+
+
+def test_the_actuators_take_a_command_after_their_latency_at_their_speed(paper_model):
+    robot = SimulatedRobot(paper_model, HANGING, ActuatorOptions(latency=0.02,
+                                                                 max_rod_speed=0.01))
+    rest = robot.lengths.copy()
+    target = rest + np.array([-3e-3, 1e-3, 0, 0, 0, 2e-3])
+    robot.command(0, target)
+    assert np.array_equal(robot.advance(20 * MS - 1).rod_lengths, rest)   # not yet taken
+    state = robot.advance(120 * MS)     # 0.1 s at 0.01 m/s: 1 mm, the 1 mm rod there
+    moved = state.rod_lengths - rest
+    assert np.allclose(np.abs(moved), np.minimum(np.abs(target - rest), 1e-3 - 1e-11))
+    assert np.allclose(robot.advance(400 * MS).rod_lengths, target, atol=1e-15)
+    # The statics are solved where the rods are: the same as a fresh solve there.
+    fresh = robot.solver.solve(state.rod_lengths).require()
+    tip = robot.kinematics.pose_and_jacobian(fresh.q)[0][:3, 3]
+    assert np.allclose(state.tip, tip, atol=1e-9) and state.result.converged
+    with pytest.raises(ValueError, match='before the last'):
+        robot.advance(100 * MS)
+
+
+def test_the_trajectory_interpolates_and_holds_its_ends():
+    path = Trajectory([0, 10 * MS], [[0.3, 0, 0], [0.3, 0.01, 0]])
+    assert np.allclose(path.at(5 * MS), [0.3, 0.005, 0])
+    assert np.allclose(path.at(-5 * MS), [0.3, 0, 0]) and np.allclose(path.at(1e9), [0.3, 0.01, 0])
+    with pytest.raises(ValueError, match='trajectory'):
+        Trajectory([10, 0], [[0.3, 0, 0], [0.3, 0, 0]])
+
+
+def _target(model, rng, wrench=(0, 0, 0)):
+    """Return a tip the model reaches under ``wrench`` (N): its tip at a random command."""
+    robot = SimulatedRobot(model, HANGING)
+    robot.set_tip_wrench(np.r_[wrench, np.zeros(3)])
+    robot.command(0, arc_rod_lengths(model, random_arcs(model, rng)))
+    return robot.advance(10**10).tip
+
+
+def test_the_controller_holds_on_stale_feedback_and_keeps_its_limits(paper_model):
+    options = ControllerOptions(max_rod_speed=0.01, feedback_timeout=0.05)
+    controller = TipController(InverseStatics(paper_model, HANGING), options)
+    target = _target(paper_model, np.random.default_rng(3))
+    first = controller.tick(10 * MS, target)
+    assert not first.held and first.lengths is not None
+    # No sensed tip yet: every later tick holds the first command, and says why.
+    late = controller.tick(70 * MS, target)
+    assert late.held and 'feedback stale' in late.reason
+    assert np.array_equal(late.lengths, first.lengths)
+    # A sensed tip brings it back; each rod then moves at most max_rod_speed * dt.
+    assert controller.feedback(70 * MS, first.model_tip) is None
+    commands = [first.lengths]
+    for k in range(8, 12):
+        step = controller.tick(k * 10 * MS, target)
+        assert not step.held, step.reason
+        commands.append(step.lengths)
+        assert controller.feedback(k * 10 * MS + 1, step.model_tip) is None
+    steps = np.abs(np.diff(commands, axis=0))
+    assert np.all(steps[1:] <= 0.01 * 0.01 + 1e-15) and np.all(np.isfinite(commands))
+    low, high = controller.inverse.low, controller.inverse.high
+    assert np.all((np.array(commands) >= low) & (np.array(commands) <= high))
+
+
+def test_a_refused_sensed_tip_changes_nothing(paper_model):
+    controller = TipController(InverseStatics(paper_model, HANGING))
+    target = _target(paper_model, np.random.default_rng(4))
+    assert 'no command' in controller.feedback(MS, target)
+    step = controller.tick(10 * MS, target)
+    assert controller.feedback(20 * MS, step.model_tip) is None
+    assert controller.feedback(30 * MS, step.model_tip + 0.001) is None
+    before = controller.correction.copy()
+    assert 'finite' in controller.feedback(40 * MS, [np.nan, 0, 0])
+    assert 'not newer' in controller.feedback(30 * MS, step.model_tip)
+    assert np.array_equal(controller.correction, before) and controller.sensed_at == 30 * MS
+
+
+def test_the_load_filter_averages_noise_and_takes_a_new_load_at_once(paper_model):
+    controller = TipController(InverseStatics(paper_model, HANGING))
+    rng = np.random.default_rng(6)
+    for k in range(200):
+        noisy = np.r_[1.0 + 0.1 * rng.standard_normal(3), np.zeros(3)]
+        controller.set_tip_wrench(k * 10 * MS, noisy)
+    assert np.linalg.norm(controller.load[:3] - 1.0) < 0.05     # one estimate: 0.17 N off
+    controller.set_tip_wrench(2010 * MS, [0.0, 2.0, 0.0, 0, 0, 0])
+    assert np.array_equal(controller.load, [0.0, 2.0, 0.0, 0, 0, 0])
+    assert np.array_equal(controller.inverse.problem.scene.tip_wrench, controller.load)
+
+
+def test_the_correction_brings_a_biased_robot_to_the_reference(paper_model):
+    """A robot whose tip is the model's plus 5 mm: the correction converges to -5 mm."""
+    controller = TipController(InverseStatics(paper_model, HANGING))
+    target = _target(paper_model, np.random.default_rng(5))
+    bias = np.array([0.0, 0.004, -0.003])
+    for k in range(1, 201):             # 2 s at 100 Hz: 10 time constants of k = 5/s
+        step = controller.tick(k * 10 * MS, target)
+        controller.feedback(k * 10 * MS + 1, step.model_tip + bias)
+    assert np.linalg.norm(step.model_tip + bias - target) < 1e-5
+    assert np.allclose(controller.correction, -bias, atol=1e-5)
+
+
+@pytest.mark.parametrize('modulus_error', [-0.2, 0.2])
+def test_closed_loop_reaches_set_points_the_open_loop_misses(modulus_error):
+    """A robot 20 % softer or stiffer than the model, under a tip load the loop is not told."""
+    loop = ClosedLoop(LoopOptions(modulus_error=modulus_error, seed=2))
+    rng = np.random.default_rng(7)
+    for _ in range(2):
+        direction = rng.standard_normal(3)
+        load = direction / np.linalg.norm(direction) * 1.0      # N, about 100 gf
+        target = _target(loop.robot.model, rng, load)
+        record = loop.run(lambda stamp: target, lambda stamp: load, 2.0).arrays()
+        settled = record['tip'][-60:]
+        closed = np.linalg.norm(settled.mean(axis=0) - target)
+        open_loop = np.linalg.norm(loop.open_loop_tip(target, load) - target)
+        assert closed < 0.5e-3 and open_loop > 3e-3, (closed, open_loop)
+        assert not record['held'][-100:].any()
