@@ -24,9 +24,9 @@ the node defaults (``medium`` strains).
 - Set-points: ``--targets`` reachable targets (the robot's own tip at a random configuration
   under its load), each under a new load of 0-300 gf in a random direction, held ``--hold``
   s; the steady-state error is the distance from the target of the robot's mean tip over the
-  hold's last 0.6 s, over the set-points where the controller was not holding then (those
-  are counted with their reason). Open loop: the inverse statics alone (the load unknown to
-  it: none) commands the robot once.
+  hold's last 0.6 s, over the set-points the controller was tracking then (the others, held
+  or aiming at the nearest reachable point, are counted with their reason). Open loop: the
+  inverse statics alone (the load unknown to it: none) commands the robot once.
 - Tracking: a circle of 60 mm diameter across the hanging axis at 0.1 and 0.5 Hz under one
   unknown load, two turns after a 2 s start on its first point; RMSE and maximum of the
   robot's tip against the reference over the second turn, closed and open loop.
@@ -87,8 +87,9 @@ def set_points(options: LoopOptions, targets: int, hold: float) -> dict:
         closed.append(np.linalg.norm(record['tip'][-settled:].mean(axis=0) - target))
         tip = loop.open_loop_tip(target, load)
         open_loop.append(np.nan if tip is None else np.linalg.norm(tip - target))
-        held.append(record['reason'][-1].split(':')[0] if record['held'][-settled:].any()
-                    else None)
+        reasons = {why.split(':')[0] for why in record['reason'][-settled:]
+                   if not why.startswith('tracking')}
+        held.append('; '.join(sorted(reasons)) or None)
         ticks += record['controller_s'].tolist()
         estimates += record['estimator_s'].tolist()
     return dict(closed=np.array(closed), open=np.array(open_loop), ticks=np.array(ticks),
@@ -168,11 +169,11 @@ def main() -> None:
     rods = None if args.no_rod_forces else 0.05
     print(f'\n### Closed-loop tip control ({args.targets} set-points of {args.hold:g} s; '
           f'rod forces {"not measured" if rods is None else "measured, 0.05 N"})\n')
-    print('| modulus error | set-point error, closed (not held): median / max (mm) | open loop: '
+    print('| modulus error | set-point error, closed (tracking): median / max (mm) | open loop: '
           'median / '
           'max (mm) | circle 0.1 Hz RMSE / max, closed (open) (mm) | circle 0.5 Hz RMSE / '
           'max, closed (open) (mm) | tick median / p99 (ms) | estimate + tick p99 (ms) | '
-          'set-points held at the end |')
+          'set-points not tracking at the end |')
     print('|---|---|---|---|---|---|---|---|')
     last = None
     for error in args.errors:
