@@ -84,7 +84,7 @@ class SimulatedRobot:
         self._commands: deque[tuple[int, np.ndarray]] = deque()   # sent, not yet taken
         self._target = self.lengths.copy()      # the command the actuators follow
         self._stamp = start_ns
-        self.state = self._solve(start_ns)
+        self.state = self._solve(start_ns, None)
 
     @property
     def rod_names(self) -> list[str]:
@@ -116,16 +116,16 @@ class SimulatedRobot:
                 and last.warm_start.load_version == self.problem.load_version):
             self.state = RobotState(stamp, *self._measure(last), last)
         else:
-            self.state = self._solve(stamp)
+            self.state = self._solve(stamp, last)
         return self.state
 
-    def _solve(self, stamp: int) -> RobotState:
-        previous = getattr(self, 'state', None)
-        result = self.solver.solve(self.lengths, previous.result if previous else None)
-        result.require()
+    def _solve(self, stamp: int, last: StaticResult | None) -> RobotState:
+        """Solve the statics at the rods' lengths, warm from ``last``; SolverError if it fails."""
+        result = self.solver.solve(self.lengths, last).require()
         return RobotState(stamp, *self._measure(result), result)
 
     def _measure(self, result: StaticResult):
+        """Return the rods' lengths, the tip, the sensors and the rod forces of a solution."""
         q, forces = self.problem.split(result.x)
         tip = self.kinematics.pose_and_jacobian(q)[0][:3, 3]
         return (result.lengths.copy(), tip, sensor_lengths(self.model, q),
