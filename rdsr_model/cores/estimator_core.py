@@ -273,10 +273,8 @@ class EstimatorCore(NodeCore):
     @property
     def frames(self) -> list[str]:
         """Return the child frames broadcast on /tf (none without tf2_msgs or publish_tf)."""
-        if not self.factory.available(TRANSFORMS.msgtype):
-            return []
-        tip = self.params['tf_prefix'] + 'tip'
-        return broadcast_frames(self.estimator.model, self.params, tip)
+        return broadcast_frames(self.factory, self.estimator.model, self.params,
+                                self.params['tf_prefix'] + 'tip')
 
     # -- internals ----------------------------------------------------------
     def _publish_sensed(self, stamp: int, estimate: TipLoadEstimate, tared: np.ndarray) -> None:
@@ -288,8 +286,9 @@ class EstimatorCore(NodeCore):
         self.publish('backbone/estimated', msgs.pose_array(f, stamp, frame, backbone))
         self.publish('tip_pose/estimated', msgs.pose_with_covariance_stamped(
             f, stamp, frame, tip, estimate.tip_covariance))
-        if self.frames:
-            self.publish(TRANSFORMS.name, msgs.transforms(f, stamp, frame, self.frames,
+        frames = self.frames
+        if frames:
+            self.publish(TRANSFORMS.name, msgs.transforms(f, stamp, frame, frames,
                                                           np.concatenate([ends, tip[None]])))
         for topic, values in (('pss_lengths/fitted', fitted),
                               ('pss_lengths/residual', tared - fitted),

@@ -186,9 +186,8 @@ class ModelCore(NodeCore):
     @property
     def frames(self) -> list[str]:
         """Return the child frames broadcast on /tf (none without tf2_msgs or publish_tf)."""
-        if not self.factory.available(TRANSFORMS.msgtype):
-            return []
-        return broadcast_frames(self.estimator.model, self.params, self.params['tip_frame'])
+        return broadcast_frames(self.factory, self.estimator.model, self.params,
+                                self.params['tip_frame'])
 
     # -- parameters ---------------------------------------------------------
     def _prepare(self, checked: dict, params: dict) -> dict[str, Any]:
@@ -324,8 +323,9 @@ class ModelCore(NodeCore):
         poses = msgs.pose_array(f, stamp, frame, backbone)
         self.publish('backbone', poses)
         self.publish('tip_pose', msgs.pose_stamped(f, stamp, frame, tip))
-        if self.frames:
-            self.publish(TRANSFORMS.name, msgs.transforms(f, stamp, frame, self.frames,
+        frames = self.frames
+        if frames:
+            self.publish(TRANSFORMS.name, msgs.transforms(f, stamp, frame, frames,
                                                           np.concatenate([ends, tip[None]])))
         forces = result.rod_forces[est.actuated]
         self.publish('rod_forces', msgs.joint_state(f, stamp, est.rod_names, effort=forces))

@@ -33,6 +33,7 @@ from ..resources import config_path
 from . import messages as msgs
 from .diagnostics import StatusReporter
 from .parameters import ParameterSpec, check_together, validate, with_defaults
+from .topics import TRANSFORMS
 
 ANOTHER_ROBOT = 'robot_description: another robot needs a new node'
 
@@ -56,14 +57,14 @@ def robot_of(params: dict,
     return description, ladder
 
 
-def broadcast_frames(model, params: dict, tip: str) -> list[str]:
+def broadcast_frames(factory: msgs.MessageFactory, model, params: dict, tip: str) -> list[str]:
     """
     Return the child frames a node broadcasts on /tf: each module's end, then the tip ``tip``.
 
     Modules are ``tf_prefix`` + their name, in the order of ``model.bases``; none without
-    ``publish_tf``.
+    ``publish_tf`` or without tf2_msgs (``factory``).
     """
-    if not params['publish_tf']:
+    if not (params['publish_tf'] and factory.available(TRANSFORMS.msgtype)):
         return []
     return [params['tf_prefix'] + model.links[i].name for i in model.bases] + [tip]
 
