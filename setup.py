@@ -52,6 +52,7 @@ setup(
             'ros-jazzy-sensor-msgs',
             'ros-jazzy-diagnostic-msgs',
             'ros-jazzy-visualization-msgs',
+            'ros-jazzy-nav-msgs',
         ],
         'test': ['pytest>=7', 'pytest-xdist>=3'],
         'study': ['pyelastica>=0.3'],
@@ -69,6 +70,8 @@ setup(
             'sensor_node = rdsr_model.nodes.sensor_node:main',
             'estimator_node = rdsr_model.nodes.estimator_node:main',
             'inverse_node = rdsr_model.nodes.inverse_node:main',
+            'sim_node = rdsr_model.nodes.sim_node:main',
+            'controller_node = rdsr_model.nodes.controller_node:main',
         ]
     },
 )

@@ -116,3 +116,71 @@
     max_iterations: 200
     solver_tolerance: 1.0e-10
     diagnostics_period: 0.1
+/**/sim_node:
+  ros__parameters:
+    robot_description: ''
+    strains: full                  # the simulated robot's truth: full (all six strains)
+    modulus_scale: 1.15            # its body's E over the description's: not the nodes' model
+    density_scale: 1.05            # its body's density over the description's
+    gravity_enabled: true
+    gravity: [9.81, 0.0, 0.0]
+    base_orientation: [0.0, 0.0, 0.0, 1.0]
+    rod_lengths_topic: rod_lengths
+    load_topic: sim/tip_wrench
+    queue_depth: 10
+    base_frame: base_link
+    daq_rate: 1000.0               # Hz, daq/voltages
+    truth_rate: 100.0              # Hz the statics are solved at; 0: each sample
+    camera_rate: 30.0              # Hz, tip/ground_truth; 0: none
+    camera_noise: 0.00015          # m per axis
+    rod_force_rate: 0.0            # Hz, rod_forces/measured; 0: none
+    rod_force_noise: 0.05
+    calibration: ''
+    gain_spread: 0.0               # the sensors' gains about the calibration's; 0: exact
+    offset_spread: 0.0
+    voltage_noise: 0.002
+    voltage_drift: 2.0e-05
+    actuation_latency: 0.01        # s from a command to the actuators
+    max_rod_speed: 0.05            # m/s
+    load_source: topic             # topic (load_topic) | random_steps
+    load_step_period: 5.0
+    max_load: 2.94                 # N (300 gf)
+    max_tip_force: 100.0
+    max_tip_moment: 10.0
+    seed: 0
+    solver_tolerance: 1.0e-10
+    diagnostics_period: 0.1
+/**/controller_node:
+  ros__parameters:
+    robot_description: ''
+    target_topic: tip_pose/target
+    trajectory_topic: tip_pose/trajectory
+    feedback_topic: tip_pose/estimated
+    load_topic: tip_wrench/estimated
+    queue_depth: 10
+    rate: 100.0                    # Hz: a rod_lengths command each tick
+    base_frame: base_link
+    strains: medium                # the controller's inverse statics
+    gravity_enabled: true
+    gravity: [9.81, 0.0, 0.0]
+    base_orientation: [0.0, 0.0, 0.0, 1.0]
+    rod_compliance: auto
+    use_load_feedback: true
+    max_tip_force: 100.0
+    max_tip_moment: 10.0
+    min_rod_length_ratio: 0.8      # commands within [0.8, 1.2] x rest length
+    max_rod_length_ratio: 1.2
+    max_rod_force: 30.0
+    force_weight: 0.1
+    tip_tolerance: 1.0e-06
+    max_iterations: 200
+    solver_tolerance: 1.0e-10
+    correction_gain: 5.0           # 1/s, integral gain on the sensed tip's error
+    load_gain: 5.0
+    load_step: 0.5
+    max_correction: 0.03           # m
+    max_rod_speed: 0.02            # m/s per rod
+    feedback_timeout: 0.1          # s without a sensed tip: hold the last command
+    max_feedback_error: 0.05       # m from the model's tip: a sensed tip beyond is refused
+    actuation_latency: 0.0
+    diagnostics_period: 0.1

@@ -76,6 +76,8 @@ _API = {
     'SensorCore': 'cores.sensor_core',
     'EstimatorCore': 'cores.estimator_core',
     'InverseCore': 'cores.inverse_core',
+    'SimCore': 'cores.sim_core',
+    'ControllerCore': 'cores.controller_core',
     'BagError': 'offline.bag_io',
     'replay': 'offline.replay',
     'SessionOptions': 'offline.session',

@@ -44,6 +44,7 @@ PROVIDERS = {
     'sensor_msgs': ('sensor_msgs', 'ros-jazzy-sensor-msgs'),
     'diagnostic_msgs': ('diagnostic_msgs', 'ros-jazzy-diagnostic-msgs'),
     'visualization_msgs': ('visualization_msgs', 'ros-jazzy-visualization-msgs'),
+    'nav_msgs': ('nav_msgs', 'ros-jazzy-nav-msgs'),
     'tf2_msgs': ('tf2_msgs', None),          # /tf where installed; no wheel on PyPI
     'ament_index_python': ('ament_index_python', None),    # with ROS; no launch wheels here
     'launch': ('launch', None),

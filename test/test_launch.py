@@ -26,8 +26,10 @@ import sys
 import types
 from pathlib import Path
 
+import pytest
 import yaml
 
+from rdsr_model.cores.parameters import NODE_PARAMETERS
 from support import CONFIG
 
 ROOT = CONFIG.parent
@@ -38,7 +40,7 @@ class _Recorded:
         self.args, self.kwargs = args, kwargs
 
 
-def load_launch(monkeypatch):
+def load_launch(monkeypatch, file='rdsr_model.launch.py'):
     share = types.ModuleType('ament_index_python.packages')
     share.get_package_share_directory = lambda package: str(ROOT)
     launch = types.ModuleType('launch')
@@ -50,8 +52,7 @@ def load_launch(monkeypatch):
                          'launch_ros': types.ModuleType('launch_ros'),
                          'launch_ros.actions': actions}.items():
         monkeypatch.setitem(sys.modules, name, module)
-    spec = importlib.util.spec_from_file_location('launch_file', ROOT / 'launch' /
-                                                  'rdsr_model.launch.py')
+    spec = importlib.util.spec_from_file_location('launch_file', ROOT / 'launch' / file)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module.generate_launch_description()
@@ -65,15 +66,21 @@ def console_scripts():
     return {entry.split('=')[0].strip() for entry in points['console_scripts']}
 
 
-def test_every_launched_node_exists_with_its_parameters(monkeypatch):
-    description = load_launch(monkeypatch)
+@pytest.mark.parametrize('name, launched', [
+    ('rdsr_model.launch.py', {'model_node', 'sensor_node', 'estimator_node', 'inverse_node'}),
+    ('sim.launch.py', {'model_node', 'sensor_node', 'estimator_node', 'sim_node',
+                       'controller_node'})])
+def test_every_launched_node_exists_with_its_parameters(monkeypatch, name, launched):
+    description = load_launch(monkeypatch, name)
     nodes = [node.kwargs for node in description.args[0]]
-    assert {n['name'] for n in nodes} == {'model_node', 'sensor_node', 'estimator_node',
-                                          'inverse_node'}
+    assert {n['name'] for n in nodes} == launched
     scripts = console_scripts()
     for node in nodes:
         assert node['package'] == 'rdsr_model' and node['executable'] in scripts
         for path in node['parameters']:
+            if isinstance(path, dict):      # overrides: parameters of that node
+                assert set(path) <= {spec.name for spec in NODE_PARAMETERS[node['name']]}
+                continue
             sections = yaml.safe_load(Path(path).read_text())
             assert 'ros__parameters' in sections[f"/**/{node['name']}"], path
 

@@ -26,6 +26,8 @@ from rdsr_model.cores.model_core import ModelCore
 from rdsr_model.cores.node_core import NodeCore
 from rdsr_model.cores.parameters import DIAGNOSTICS_PERIOD, ParameterSpec
 from rdsr_model.cores.sensor_core import SensorCore
+from rdsr_model.cores.controller_core import ControllerCore
+from rdsr_model.cores.sim_core import SimCore
 from rdsr_model.gvs.yaml_config import ConfigError
 
 F = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
@@ -98,8 +100,8 @@ def test_a_new_core_checks_its_parameters_and_reports_its_last_error():
     assert [t for t, _ in core.publish.take()] == ['/diagnostics']
 
 
-def test_the_four_cores_are_node_cores_of_their_nodes():
-    cores = (ModelCore, SensorCore, EstimatorCore, InverseCore)
+def test_the_cores_are_node_cores_of_their_nodes():
+    cores = (ModelCore, SensorCore, EstimatorCore, InverseCore, SimCore, ControllerCore)
     assert all(issubclass(core, NodeCore) for core in cores)
     assert sorted(core.NODE for core in cores) == sorted(STATUS_NAMES)
 
@@ -119,7 +121,8 @@ def test_a_sensor_core_keeps_its_calibration_and_pairing_when_a_change_fails(tmp
     assert core.names[0] == 'S0' and core.pending is not pending    # other sensors: afresh
 
 
-@pytest.mark.parametrize('core', [ModelCore, SensorCore, EstimatorCore, InverseCore],
+@pytest.mark.parametrize('core', [ModelCore, SensorCore, EstimatorCore, InverseCore, SimCore,
+                                  ControllerCore],
                          ids=lambda core: core.NODE)
 def test_the_bundled_parameters_file_lists_every_parameter_at_its_default(core):
     """A node started without --params-file behaves as with config/params.yaml."""

@@ -18,7 +18,8 @@ Integration tests of the model and sensor nodes on real rclpy.
 The outer test re-runs this file inside a private network namespace with only
 loopback (``unshare -n``) and ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST, so no DDS
 traffic leaves the machine; the inner tests are skipped outside it. It runs once per tier:
-the quick tier's inner tests (the model, sensor and inverse nodes against their cores), and,
+the quick tier's inner tests (the model, sensor and inverse nodes against their cores, the
+simulated robot and the controller closing the loop), and,
 marked slow, the rest.
 """
 
@@ -52,7 +53,7 @@ def _namespace_problem() -> str | None:
 
 @pytest.mark.skipif(INNER, reason='this is the inner run')
 @pytest.mark.parametrize('selection, count', [
-    ('', 9), pytest.param('-m slow', 33, marks=pytest.mark.slow)], ids=['quick', 'slow'])
+    ('', 10), pytest.param('-m slow', 33, marks=pytest.mark.slow)], ids=['quick', 'slow'])
 def test_nodes_in_a_private_network_namespace(tmp_path, selection, count):
     pytest.importorskip('rclpy', reason='rclpy is not installed (pip install .[ros])')
     problem = _namespace_problem()
@@ -634,6 +635,59 @@ if INNER:
         finally:
             executor.shutdown()
             for each in (node, probe):
+                each.destroy_node()
+            thread.join(timeout=5)
+
+    def test_the_simulated_robot_and_the_controller_close_the_loop_live():
+        """sim_node, sensor, estimator and controller in a namespace: the tip comes to a target."""
+        from geometry_msgs.msg import PointStamped
+        from rdsr_model.nodes.controller_node import ControllerNode
+        from rdsr_model.nodes.sim_node import SimNode
+        space = {'namespace': '/loop'}
+        nodes = [SimNode(**space, parameter_overrides=[
+                     Parameter('daq_rate', value=50.0), Parameter('truth_rate', value=0.0),
+                     Parameter('camera_rate', value=10.0)]),
+                 SensorNode(**space),
+                 EstimatorNode(**space, parameter_overrides=[
+                     Parameter('publish_tf', value=False),
+                     Parameter('estimate_time_budget', value=0.0)]),
+                 ControllerNode(**space, parameter_overrides=[
+                     Parameter('feedback_timeout', value=0.5)])]
+        probe = rclpy.create_node('loop_probe', namespace='/loop')
+        truths, lock = [], threading.Lock()
+
+        def record(msg):
+            with lock:
+                truths.append([msg.point.x, msg.point.y, msg.point.z])
+
+        probe.create_subscription(PointStamped, 'tip/ground_truth', record, 10)
+        targets = probe.create_publisher(PoseStamped, 'tip_pose/target', 10)
+        executor = SingleThreadedExecutor()
+        for each in nodes + [probe]:
+            executor.add_node(each)
+        thread = threading.Thread(target=executor.spin, daemon=True)
+        thread.start()
+        try:
+            goal = np.eye(4)
+            goal[:3, 3] = [0.31, 0.03, 0.02]
+            end = time.monotonic() + 20.0
+            while targets.get_subscription_count() == 0 and time.monotonic() < end:
+                time.sleep(0.05)
+            targets.publish(msgs.pose_stamped(factory(), time.time_ns(), 'base_link', goal))
+            end, errors = time.monotonic() + 30.0, []
+            while time.monotonic() < end:
+                time.sleep(0.2)
+                with lock:
+                    errors = [np.linalg.norm(np.array(t) - goal[:3, 3]) for t in truths[-3:]]
+                if len(errors) == 3 and max(errors) < 1e-3:
+                    break
+            assert len(errors) == 3 and max(errors) < 1e-3, errors
+            # The truth is built at start: a live change of its modulus is refused, with why.
+            ok, reason = nodes[0].core.set_parameters({'modulus_scale': 1.0})
+            assert not ok and 'restart' in reason
+        finally:
+            executor.shutdown()
+            for each in nodes + [probe]:
                 each.destroy_node()
             thread.join(timeout=5)
 

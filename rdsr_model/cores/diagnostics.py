@@ -28,7 +28,9 @@ from .topics import DIAGNOSTICS
 
 STATUS_NAMES = {'model_node': 'rdsr_model: statics', 'sensor_node': 'rdsr_model: sensors',
                 'estimator_node': 'rdsr_model: tip load',
-                'inverse_node': 'rdsr_model: inverse statics'}
+                'inverse_node': 'rdsr_model: inverse statics',
+                'sim_node': 'rdsr_model: simulated robot',
+                'controller_node': 'rdsr_model: control'}
 HARDWARE_ID = 'rdsr_model'    # offline; a live node sets its fully qualified name
 
 

@@ -34,37 +34,14 @@ from typing import Any
 
 import numpy as np
 
-from ..inverse.statics import InverseOptions, InverseResult, InverseStatics
-from ..gvs.model import RobotModel
-from ..gvs.scene import ROD_COMPLIANCE
-from ..gvs.solver import SolverError, SolverOptions
-from ..gvs.yaml_config import ConfigError
+from ..inverse.statics import InverseResult, InverseStatics
+from ..gvs.solver import SolverError
 from . import messages as msgs
-from .node_core import ANOTHER_ROBOT, NodeCore, robot_of
+from .node_core import ANOTHER_ROBOT, NodeCore, check_wrench, inverse_statics
 from .parameters import INVERSE_PARAMETERS
 
 _KEEP = {'base_frame', 'tip_frame', 'diagnostics_period', 'use_orientation', 'tip_load_enabled',
          'max_tip_force', 'max_tip_moment', 'load_timeout'}   # changes that need no new solver
-
-
-def _inverse(params: dict) -> InverseStatics:
-    """Build the inverse statics a parameter set describes; ConfigError names the parameter."""
-    robot, ladder = robot_of(params)
-    description = ladder[0].apply(robot)
-    options = InverseOptions(
-        min_length_ratio=params['min_rod_length_ratio'],
-        max_length_ratio=params['max_rod_length_ratio'],
-        max_rod_force=params['max_rod_force'], force_weight=params['force_weight'],
-        orientation=params['orientation_mode'], tip_tolerance=params['tip_tolerance'],
-        max_iterations=params['max_iterations'])
-    gravity = params['gravity'] if params['gravity_enabled'] else [0.0, 0.0, 0.0]
-    inverse = InverseStatics(RobotModel(description), gravity, 'base',
-                             SolverOptions(tolerance=params['solver_tolerance']), options,
-                             ROD_COMPLIANCE[params['rod_compliance']])
-    if not inverse.problem.rod_names:
-        raise ConfigError(f'robot_description: {description.name} has no actuated rods')
-    inverse.warm_up()       # loads the compiled kernels before the first target
-    return inverse
 
 
 REACH_BOUND = 100.0    # a target farther from the base than this times the length: refused
@@ -77,7 +54,7 @@ class InverseCore(NodeCore):
 
     def __init__(self, factory, publish, parameters=None):
         super().__init__(factory, publish, parameters)
-        self.inverses = {'base': _inverse(self.params)}
+        self.inverses = {'base': inverse_statics(self.params)}
         self.rod_names = self.inverses['base'].problem.rod_names
         self.command: np.ndarray | None = None          # the current rod lengths
         self.load: tuple[int, str, np.ndarray] | None = None    # stamp, 'base'|'tip', wrench
@@ -90,7 +67,7 @@ class InverseCore(NodeCore):
         """Build a new inverse statics (of the same robot) when the change needs one."""
         if not set(checked) - _KEEP:
             return {}
-        inverse = _inverse(params)
+        inverse = inverse_statics(params)
         if inverse.problem.rod_names != self.rod_names:
             raise ValueError(ANOTHER_ROBOT)
         return {'inverses': {'base': inverse}}
@@ -110,7 +87,7 @@ class InverseCore(NodeCore):
                 raise ValueError(f"header.frame_id '{frame}' is neither the base frame "
                                  f"'{self.params['base_frame']}' nor the tip frame "
                                  f"'{self.params['tip_frame']}'")
-            self._check_wrench(wrench)
+            check_wrench(wrench, self.params)
         except (ValueError, AttributeError, TypeError) as err:
             self.report(msgs.stamp_or_now(msg), msgs.ERROR, f'tip_wrench rejected: {err}')
             return False
@@ -183,16 +160,6 @@ class InverseCore(NodeCore):
         if not np.array_equal(inverse.problem.scene.tip_wrench, wrench):
             inverse.set_tip_wrench(wrench)
         return inverse
-
-    def _check_wrench(self, wrench: np.ndarray) -> None:
-        """Raise ValueError, naming the field, for a wrench not finite or beyond the bounds."""
-        if not np.all(np.isfinite(wrench)):
-            raise ValueError('wrench: values must be finite numbers')
-        for part, values, name, unit in (('force', wrench[:3], 'max_tip_force', 'N'),
-                                         ('torque', wrench[3:], 'max_tip_moment', 'N m')):
-            if math.hypot(*values) > self.params[name]:
-                raise ValueError(f'wrench.{part}: {values.tolist()} {unit}; accepted a magnitude '
-                                 f'of at most {self.params[name]:g} {unit} ({name})')
 
     def _load_for(self, stamp: int) -> tuple[str, np.ndarray]:
         """Return the load's frame kind and wrench at a stamp: zero when off, absent or stale."""

@@ -24,11 +24,17 @@ from __future__ import annotations
 
 from typing import Any, Callable
 
+import math
+
 import numpy as np
 
 from ..gvs.description import RobotDescription, load_description, mounted
+from ..gvs.model import RobotModel
+from ..gvs.scene import ROD_COMPLIANCE
+from ..gvs.solver import SolverOptions
 from ..gvs.strain_presets import DESCRIBED, StrainSet, ladder_of
 from ..gvs.yaml_config import ConfigError
+from ..inverse.statics import InverseOptions, InverseStatics
 from ..resources import config_path
 from . import messages as msgs
 from .diagnostics import StatusReporter
@@ -55,6 +61,46 @@ def robot_of(params: dict,
     except ConfigError as err:
         raise ConfigError(f'robot_description: {err}') from err
     return description, ladder
+
+
+def inverse_statics(params: dict) -> InverseStatics:
+    """
+    Return the inverse statics a node's parameters describe, its kernels loaded.
+
+    ConfigError names the parameter; ``orientation_mode`` where the node has it.
+    """
+    robot, ladder = robot_of(params)
+    description = ladder[0].apply(robot)
+    options = InverseOptions(
+        min_length_ratio=params['min_rod_length_ratio'],
+        max_length_ratio=params['max_rod_length_ratio'],
+        max_rod_force=params['max_rod_force'], force_weight=params['force_weight'],
+        orientation=params.get('orientation_mode', InverseOptions.orientation),
+        tip_tolerance=params['tip_tolerance'], max_iterations=params['max_iterations'])
+    gravity = params['gravity'] if params['gravity_enabled'] else [0.0, 0.0, 0.0]
+    inverse = InverseStatics(RobotModel(description), gravity, 'base',
+                             SolverOptions(tolerance=params['solver_tolerance']), options,
+                             ROD_COMPLIANCE[params['rod_compliance']])
+    if not inverse.problem.rod_names:
+        raise ConfigError(f'robot_description: {description.name} has no actuated rods')
+    inverse.warm_up()       # loads the compiled kernels before the first target
+    return inverse
+
+
+def check_wrench(wrench: np.ndarray, params: dict) -> np.ndarray:
+    """
+    Return a tip wrench if it is finite and within ``max_tip_force`` and ``max_tip_moment``.
+
+    ValueError names the field and the bound.
+    """
+    if not np.all(np.isfinite(wrench)):
+        raise ValueError('wrench: values must be finite numbers')
+    for part, values, name, unit in (('force', wrench[:3], 'max_tip_force', 'N'),
+                                     ('torque', wrench[3:], 'max_tip_moment', 'N m')):
+        if math.hypot(*values) > params[name]:
+            raise ValueError(f'wrench.{part}: {values.tolist()} {unit}; accepted a magnitude '
+                             f'of at most {params[name]:g} {unit} ({name})')
+    return wrench
 
 
 def broadcast_frames(factory: msgs.MessageFactory, model, params: dict, tip: str) -> list[str]:

@@ -25,6 +25,7 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
+from ..inverse.control import ControllerOptions
 from ..inverse.statics import ORIENTATIONS, InverseOptions
 from ..gvs.checks import ValidityLimits
 from ..gvs.strain_presets import PRESETS
@@ -32,6 +33,7 @@ from ..gvs.strain_selection import SENSOR_TOLERANCE, TIP_TOLERANCE
 from ..inverse.tip_load import EstimatorOptions
 from ..gvs.description_schema import QUATERNION_NORM_TOLERANCE
 from ..gvs.scene import ROD_COMPLIANCE
+from ..gvs.simulated_robot import ActuatorOptions
 from ..gvs.yaml_config import ConfigError, check_integer, check_number, read_yaml
 
 
@@ -414,8 +416,141 @@ INVERSE_PARAMETERS = (
 )
 
 
+_ACTUATORS = ActuatorOptions()
+SIM_PARAMETERS = (
+    ParameterSpec('robot_description', '',
+                  "the simulated robot's description YAML; empty: the bundled two-module robot"),
+    ParameterSpec('strains', 'full', "the simulated robot's strains (its truth)",
+                  choices=('paper', 'shear', 'medium', 'full')),
+    ParameterSpec('modulus_scale', 1.15,
+                  "the simulated body's Young's modulus over the description's (a real "
+                  "robot's silicone is never its datasheet; 1: the nodes' model exactly)",
+                  0.1, 10.0),
+    ParameterSpec('density_scale', 1.05,
+                  "the simulated body's density over the description's", 0.1, 10.0),
+    *SCENE[:3],
+    ParameterSpec('rod_lengths_topic', 'rod_lengths',
+                  'sensor_msgs/JointState rod-length commands (m) the actuators follow',
+                  read_only=True),
+    ParameterSpec('load_topic', 'sim/tip_wrench',
+                  'geometry_msgs/WrenchStamped external tip load (base_frame axes) with '
+                  'load_source: topic', read_only=True),
+    ParameterSpec('queue_depth', 10, 'depth of the input subscriptions (keep last)', 1, 10000,
+                  read_only=True),
+    ParameterSpec('base_frame', 'base_link', 'frame of the ground truth and of tip loads',
+                  nonempty=True),
+    ParameterSpec('daq_rate', 1000.0, 'DAQ sample rate (Hz): daq/voltages', 1.0, 10000.0,
+                  read_only=True),
+    ParameterSpec('truth_rate', 100.0,
+                  'rate (Hz) the statics of the simulated robot are solved at, the DAQ samples '
+                  'in between measuring the last solution; 0: at every DAQ sample',
+                  0.0, 10000.0),
+    ParameterSpec('camera_rate', 30.0, 'rate (Hz) of tip/ground_truth; 0: none', 0.0, 10000.0),
+    ParameterSpec('camera_noise', 1.5e-4,
+                  'standard deviation (m, per axis) of the ground-truth tip', 0.0, 0.1),
+    ParameterSpec('rod_force_rate', 0.0,
+                  'rate (Hz) of rod_forces/measured (load cells on the rods); 0: none',
+                  0.0, 10000.0),
+    ParameterSpec('rod_force_noise', 0.05,
+                  'standard deviation (N) of a measured rod force', 0.0, 100.0),
+    ParameterSpec('calibration', '',
+                  'PSS calibration YAML whose inverse turns sensor lengths into voltages; '
+                  'empty: the bundled one'),
+    ParameterSpec('gain_spread', 0.0,
+                  "relative spread of the simulated sensors' gains about the calibration's "
+                  '(0: the calibration is exact)', 0.0, 1.0),
+    ParameterSpec('offset_spread', 0.0,
+                  "spread (V) of the simulated sensors' offsets about the calibration's",
+                  0.0, 1.0),
+    ParameterSpec('voltage_noise', 2e-3, 'standard deviation (V) of a DAQ voltage', 0.0, 1.0),
+    ParameterSpec('voltage_drift', 2e-5,
+                  'largest drift (V/s) of a DAQ channel; each has its own sign and size',
+                  0.0, 1.0),
+    ParameterSpec('actuation_latency', 0.01,
+                  's from a rod-length command to the actuators taking it', 0.0, 9.0),
+    ParameterSpec('max_rod_speed', _ACTUATORS.max_rod_speed,
+                  "fastest a simulated rod moves (m/s)", 1e-4, 100.0),
+    ParameterSpec('load_source', 'topic',
+                  'the external tip load: topic (load_topic messages, none until one comes) or '
+                  'random_steps (a new load every load_step_period, up to max_load, in a '
+                  'random direction)', choices=('topic', 'random_steps')),
+    ParameterSpec('load_step_period', 5.0, 's between random load steps', 0.01, 1e6),
+    ParameterSpec('max_load', 2.94, 'largest random load (N; 2.94 N: 300 gf)', 0.0, 100.0),
+    *TIP_LOAD[1:3],
+    ParameterSpec('seed', 0, 'seed of the noise and the random loads', 0, 2**31 - 1),
+    ParameterSpec('solver_tolerance', 1e-10, 'statics: scaled residual tolerance', 1e-14, 1e-4),
+    DIAGNOSTICS_PERIOD,
+)
+
+
+_CONTROLLER_DEFAULTS = ControllerOptions()
+CONTROLLER_PARAMETERS = (
+    ROBOT_DESCRIPTION,
+    ParameterSpec('target_topic', 'tip_pose/target',
+                  'geometry_msgs/PoseStamped tip set-points, in the base frame', read_only=True),
+    ParameterSpec('trajectory_topic', 'tip_pose/trajectory',
+                  'nav_msgs/Path tip trajectories in the base frame: each pose at its stamp, '
+                  'linear between, held after the last', read_only=True),
+    ParameterSpec('feedback_topic', 'tip_pose/estimated',
+                  'geometry_msgs/PoseWithCovarianceStamped sensed tip (the estimator\'s)',
+                  read_only=True),
+    ParameterSpec('load_topic', 'tip_wrench/estimated',
+                  "geometry_msgs/WrenchStamped estimated tip load (the estimator's, base axes)",
+                  read_only=True),
+    ParameterSpec('queue_depth', 10, 'depth of the input subscriptions (keep last)', 1, 10000,
+                  read_only=True),
+    ParameterSpec('rate', 100.0, 'control rate (Hz): a rod_lengths command each tick',
+                  1.0, 2000.0, read_only=True),
+    ParameterSpec('base_frame', 'base_link', 'frame of targets, sensed tips and loads',
+                  nonempty=True),
+    ParameterSpec('strains', 'medium', "the controller's strain preset (its inverse statics)",
+                  choices=('paper', 'shear', 'medium', 'full')),
+    *SCENE,
+    ParameterSpec('use_load_feedback', True,
+                  'feed the estimated tip load forward (else solve without a tip load)'),
+    *TIP_LOAD[1:3],
+    ParameterSpec('min_rod_length_ratio', _INVERSE_DEFAULTS.min_length_ratio,
+                  'shortest rod a command may have, as a fraction of its rest length',
+                  0.5, 1.0),
+    ParameterSpec('max_rod_length_ratio', _INVERSE_DEFAULTS.max_length_ratio,
+                  'longest rod a command may have, as a multiple of its rest length', 1.0, 2.0),
+    ParameterSpec('max_rod_force', _INVERSE_DEFAULTS.max_rod_force,
+                  "largest rod force magnitude (N) a command may need (pushes also below the "
+                  "rod's buckling load)", 0.01, 1e4),
+    ParameterSpec('force_weight', _INVERSE_DEFAULTS.force_weight,
+                  'redundancy objective: weight of |rod forces / 1 N|^2 against |rod changes / '
+                  '1 mm|^2', 0.0, 1e6),
+    ParameterSpec('tip_tolerance', _INVERSE_DEFAULTS.tip_tolerance,
+                  "the inverse's tip tolerance (m)", 1e-9, 1e-2),
+    ParameterSpec('max_iterations', _INVERSE_DEFAULTS.max_iterations,
+                  'SQP steps per tick at most', 1, 10000),
+    ParameterSpec('solver_tolerance', 1e-10, 'statics: scaled residual tolerance', 1e-14, 1e-4),
+    ParameterSpec('correction_gain', _CONTROLLER_DEFAULTS.correction_gain,
+                  "integral gain (1/s) of the correction on the sensed tip's error", 1e-3, 100.0),
+    ParameterSpec('load_gain', _CONTROLLER_DEFAULTS.load_gain,
+                  "rate (1/s) the feed-forward's load follows the estimates", 1e-3, 1000.0),
+    ParameterSpec('load_step', _CONTROLLER_DEFAULTS.load_step,
+                  'an estimated load this far (N) from the filtered one is taken at once',
+                  1e-3, 100.0),
+    ParameterSpec('max_correction', _CONTROLLER_DEFAULTS.max_correction,
+                  'largest correction (m) of the goal', 1e-4, 1.0),
+    ParameterSpec('max_rod_speed', _CONTROLLER_DEFAULTS.max_rod_speed,
+                  'fastest a command moves a rod (m/s)', 1e-4, 10.0),
+    ParameterSpec('feedback_timeout', _CONTROLLER_DEFAULTS.feedback_timeout,
+                  'no plausible sensed tip for this long (s): hold the last command',
+                  1e-3, 60.0),
+    ParameterSpec('max_feedback_error', 0.05,
+                  "a sensed tip farther than this (m) from the model's tip at the command it "
+                  'answers is implausible: refused', 1e-3, 1.0),
+    ParameterSpec('actuation_latency', _CONTROLLER_DEFAULTS.actuation_latency,
+                  's from a command to the robot following it', 0.0, 9.0),
+    DIAGNOSTICS_PERIOD,
+)
+
+
 NODE_PARAMETERS = {'model_node': MODEL_PARAMETERS, 'sensor_node': SENSOR_PARAMETERS,
-                   'estimator_node': ESTIMATOR_PARAMETERS, 'inverse_node': INVERSE_PARAMETERS}
+                   'estimator_node': ESTIMATOR_PARAMETERS, 'inverse_node': INVERSE_PARAMETERS,
+                   'sim_node': SIM_PARAMETERS, 'controller_node': CONTROLLER_PARAMETERS}
 
 
 def check_together(params: dict[str, Any]) -> None:

@@ -50,9 +50,9 @@ class Topic:
     One topic.
 
     ``source`` is who publishes it: 'actuation' (the robot's stack), 'daq' (the sensor
-    acquisition), 'reference' (ground truth and session bookkeeping), 'planner' (whoever
-    asks for tip targets), a node of ours, or several. ``frame`` is the frame its stamped
-    messages are in (the parameter that names it); empty: none.
+    acquisition), 'reference' (ground truth, session bookkeeping, a simulation's load),
+    'planner' (whoever asks for tip targets), a node of ours, or several. ``frame`` is the
+    frame its stamped messages are in (the parameter that names it); empty: none.
     """
 
     name: str
@@ -74,13 +74,15 @@ class Topic:
 
 BASE_FRAME = 'base_frame'
 _TABLE = (
-    Topic('rod_lengths', 'sensor_msgs/msg/JointState', 'actuation'),
+    Topic('rod_lengths', 'sensor_msgs/msg/JointState', ('actuation', 'controller_node')),
     Topic('tip_wrench', 'geometry_msgs/msg/WrenchStamped', 'actuation',
           frame='base_frame (a dead load) or tip_frame (a follower load)'),
-    Topic('rod_forces/measured', 'sensor_msgs/msg/JointState', 'actuation'),
+    Topic('rod_forces/measured', 'sensor_msgs/msg/JointState', ('actuation', 'sim_node')),
     Topic('tip_wrench/tare', 'std_msgs/msg/Empty', 'actuation'),
-    Topic('daq/voltages', 'std_msgs/msg/Float64MultiArray', 'daq', SENSOR_DATA),
-    Topic('tip/ground_truth', 'geometry_msgs/msg/PointStamped', 'reference', frame=BASE_FRAME),
+    Topic('daq/voltages', 'std_msgs/msg/Float64MultiArray', ('daq', 'sim_node'), SENSOR_DATA),
+    Topic('tip/ground_truth', 'geometry_msgs/msg/PointStamped', ('reference', 'sim_node'),
+          frame=BASE_FRAME),
+    Topic('sim/tip_wrench', 'geometry_msgs/msg/WrenchStamped', 'reference', frame=BASE_FRAME),
     Topic('session/phase', 'std_msgs/msg/String', 'reference'),
     Topic('backbone', 'geometry_msgs/msg/PoseArray', 'model_node', frame=BASE_FRAME),
     Topic('tip_pose', 'geometry_msgs/msg/PoseStamped', 'model_node', frame=BASE_FRAME),
@@ -102,6 +104,7 @@ _TABLE = (
     Topic('pss_lengths/residual', 'sensor_msgs/msg/JointState', 'estimator_node'),
     Topic('pss_strains/estimated', 'sensor_msgs/msg/JointState', 'estimator_node'),
     Topic('tip_pose/target', 'geometry_msgs/msg/PoseStamped', 'planner', frame=BASE_FRAME),
+    Topic('tip_pose/trajectory', 'nav_msgs/msg/Path', 'planner', frame=BASE_FRAME),
     Topic('rod_lengths/target', 'sensor_msgs/msg/JointState', 'inverse_node'),
     Topic('/tf', 'tf2_msgs/msg/TFMessage', ('model_node', 'estimator_node'), TF,
           frame='base_frame, parent of the module ends and the tip (publish_tf)'),
@@ -110,7 +113,8 @@ _TABLE = (
 TOPICS = {topic.name: topic for topic in _TABLE}
 DIAGNOSTICS = TOPICS['/diagnostics']
 TRANSFORMS = TOPICS['/tf']
-NODES = ('model_node', 'sensor_node', 'estimator_node', 'inverse_node')
+NODES = ('model_node', 'sensor_node', 'estimator_node', 'inverse_node')   # launched, replayed
+CONTROL_NODES = ('sim_node', 'controller_node')     # the simulated robot and its controller
 
 
 def outputs(node: str) -> dict[str, Topic]:

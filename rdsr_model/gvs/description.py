@@ -294,6 +294,18 @@ def with_discretization(description: RobotDescription, strains: dict[str, int], 
     return replace(description, links=links)
 
 
+def with_body_scaled(description: RobotDescription, modulus: float = 1.0,
+                     density: float = 1.0) -> RobotDescription:
+    """Return the description with each soft body's Young's modulus and density scaled."""
+    if modulus == density == 1.0:
+        return description
+    links = tuple(
+        replace(link, body=replace(link.body, youngs_modulus=modulus * link.body.youngs_modulus,
+                                   density=density * link.body.density))
+        if isinstance(link, SoftLink) else link for link in description.links)
+    return replace(description, links=links)
+
+
 def mounted(description: RobotDescription, orientation) -> RobotDescription:
     """
     Return the description with its base turned by ``orientation`` (quaternion x, y, z, w).

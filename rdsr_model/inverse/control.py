@@ -116,11 +116,14 @@ class Trajectory:
 class TipController:
     """Rod-length commands for tip references, corrected by the sensed tip (module docstring)."""
 
-    def __init__(self, inverse: InverseStatics, options: ControllerOptions | None = None):
+    def __init__(self, inverse: InverseStatics, options: ControllerOptions | None = None,
+                 start=None):
+        """Control through ``inverse``; ``start``: the rods' lengths now (the first step's)."""
         self.inverse = inverse
         self.options = options or ControllerOptions()
         self.correction = np.zeros(3)
-        self.command: np.ndarray | None = None      # the last command sent
+        # the last command sent, or where the rods start
+        self.command = None if start is None else np.asarray(start, dtype=float).copy()
         # per tick that sent a command: (stamp, reference, cut by a limit)
         self.history: deque[tuple[int, np.ndarray, bool]] = deque(maxlen=HISTORY)
         self.sensed_at: int | None = None           # ns, the last sensed tip's stamp
@@ -185,7 +188,7 @@ class TipController:
         goal = reference + self.correction
         dt = 0.0 if self.last_tick is None else (stamp - self.last_tick) * 1e-9
         self.last_tick = stamp
-        if self.command is not None and (
+        if self.history and (
                 self.sensed_at is None or stamp - self.sensed_at > opts.feedback_timeout * 1e9):
             return self._hold(goal, started, f'feedback stale: no sensed tip for more than '
                                              f'feedback_timeout {opts.feedback_timeout:g} s')

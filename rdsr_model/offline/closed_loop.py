@@ -32,7 +32,7 @@ from typing import Callable
 
 import numpy as np
 
-from ..gvs.description import RobotDescription, SoftLink, load_description
+from ..gvs.description import RobotDescription, load_description, with_body_scaled
 from ..gvs.model import RobotModel
 from ..gvs.scene import Scene
 from ..gvs.simulated_robot import ActuatorOptions, SimulatedRobot
@@ -83,12 +83,8 @@ class LoopRecord:
 
 def robot_description(modulus_error: float = 0.0) -> RobotDescription:
     """Return the bundled two-module robot, its body moduli scaled by 1 + modulus_error."""
-    path = config_path('rdsr_two_module.yaml')
-    nominal = load_description(path)
-    overrides = [f'robot.links.{link.name}.body.youngs_modulus='
-                 f'{link.body.youngs_modulus * (1.0 + modulus_error)!r}'
-                 for link in nominal.links if isinstance(link, SoftLink)]
-    return load_description(path, overrides) if modulus_error else nominal
+    return with_body_scaled(load_description(config_path('rdsr_two_module.yaml')),
+                            1.0 + modulus_error)
 
 
 class ClosedLoop:

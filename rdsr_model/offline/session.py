@@ -18,27 +18,23 @@ Simulated recording sessions, made the way the paper collected its data.
 A calibration phase (all rods pushed and pulled together, Fig. 6) is followed by N random
 configurations (arc length 155-165 mm, bending angle 0-40 deg, plane angle 0-2 pi per
 module), each held under 0, 100, 200 and 300 gf. The robot hangs along +x under gravity;
-the tip load is a hanging weight. Ground-truth tip positions come from the model (its rods
-axial springs, as real rods are) with camera-like noise; DAQ voltages from the model's sensor
-lengths through the inverse of a "true" calibration (the nominal one with perturbed gains and
-offsets) plus noise and drift.
+the tip load is a hanging weight. The robot is the simulated robot node's (``SimCore``): the
+ground-truth tips come from its model (rods axial springs, as real rods are) with camera-like
+noise; the DAQ voltages from its sensor lengths through the inverse of a "true" calibration
+(the nominal one with perturbed gains and offsets) plus noise and drift.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..cores import messages as msgs
-from ..cores.pss_calibration import Calibration, load_calibration
+from ..cores.sim_core import SimCore
 from ..gvs.configurations import arc_rod_lengths, random_arcs
 from ..gvs.description import load_description
-from ..gvs.model import RobotModel
-from ..gvs.sampling import ShapeSampler, sensor_lengths
-from ..gvs.scene import Scene
-from ..gvs.solver import StaticsSolver
-from ..gvs.statics import StaticsProblem
+from ..gvs.solver import SolverError
 from ..gvs.strain_presets import FULL, StrainSet
 from ..maths.units import GRAM_FORCE
 from ..resources import config_path
@@ -46,6 +42,12 @@ from .bag_io import bag_writer
 from .progress import Progress
 
 GRAVITY = np.array([9.81, 0.0, 0.0])
+RECORDED = ('daq/voltages', 'tip/ground_truth')     # of what the simulated robot publishes
+# The session's robot: as described (overrides aside), immediate actuators, solved at every
+# DAQ sample, the camera at each hold's middle (``capture``), no load cells.
+SIMULATED = {'modulus_scale': 1.0, 'density_scale': 1.0, 'truth_rate': 0.0, 'camera_rate': 0.0,
+             'actuation_latency': 0.0, 'max_rod_speed': 100.0, 'max_tip_force': 1e4,
+             'diagnostics_period': 60.0}
 
 
 @dataclass(frozen=True)
@@ -69,82 +71,64 @@ class SessionOptions:
     truth_overrides: tuple[str, ...] = ()   # --set changes of its description, e.g. its E
 
 
-def true_calibration(nominal: Calibration, rng: np.random.Generator,
-                     options: SessionOptions) -> Calibration:
-    """Return the nominal calibration with gains and offsets perturbed: the sensors' truth."""
-    n = len(nominal.names)
-    return replace(nominal,
-                   gain=nominal.gain * (1.0 + options.gain_spread * rng.standard_normal(n)),
-                   offset=nominal.offset + options.offset_spread * rng.standard_normal(n))
-
-
 def simulate_session(out, options: SessionOptions = SessionOptions(), distro: str = 'jazzy',
                      storage: str = 'mcap', overwrite: bool = False,
                      progress: bool = False) -> dict:
     """
     Write a simulated session bag; returns what was simulated (for tests and reports).
 
+    The robot, its sensors and its camera are the simulated robot node's core (``SimCore``),
+    its actuators immediate; each hold's ground truth is stamped with its command.
     ``progress``: a progress bar of the commands on stderr, when it is a terminal.
     """
     rng = np.random.default_rng(options.seed)
     description = load_description(config_path('rdsr_two_module.yaml'),
                                    list(options.truth_overrides))
-    model = RobotModel(options.truth_strains.apply(description))
-    nominal = load_calibration()
-    truth = true_calibration(nominal, rng, options)
-    drift = options.drift_v_per_s * rng.uniform(-1.0, 1.0, len(nominal.names))
-    order = [model.sensors.index(next(s for s in model.sensors if s.name == name))
-             for name in nominal.names]
-    solvers = {}
-
-    def solve(lengths, grams, previous):
-        solver = solvers.get(grams)
-        if solver is None:
-            wrench = [grams * GRAM_FORCE, 0, 0, 0, 0, 0] if grams else None
-            scene = Scene(gravity=GRAVITY, tip_wrench=wrench, rod_compliance=True)
-            solver = solvers[grams] = StaticsSolver(StaticsProblem(model, scene))
-        return solver.solve(lengths, previous).require()
-
-    sampler = ShapeSampler(model, 2)
-    rest = model.rod_paths.rest
-    uniform = np.array([1.0 if rod.link == 0 else 2.0 for rod in model.rods])
-    plan = [('calibration', rest + 1e-3 * step * uniform, 0.0)
-            for step in options.calibration_steps_mm]
-    for _ in range(options.configurations):
-        lengths = arc_rod_lengths(model, random_arcs(model, rng))
-        plan += [('evaluation', lengths, grams) for grams in options.loads_gf]
-    summary = {'commands': [], 'gains': truth.gain.tolist(), 'offsets': truth.offset.tolist()}
-    bar = Progress('simulate', len(plan), 'commands', progress)
     with bag_writer(out, distro, storage, overwrite) as bag:
         f = msgs.MessageFactory.for_typestore(bag.typestore)
-        stamp, phase, previous = options.start_ns, None, None
+        now = [options.start_ns]    # the bag time of what the simulated robot publishes
+        sim = SimCore(f, lambda topic, msg: topic in RECORDED and bag.write(topic, now[0], msg),
+                      dict(SIMULATED, strains=options.truth_strains.name, seed=options.seed,
+                           gravity=GRAVITY.tolist(), camera_noise=options.camera_noise_m,
+                           gain_spread=options.gain_spread,
+                           offset_spread=options.offset_spread,
+                           voltage_noise=options.voltage_noise_v,
+                           voltage_drift=options.drift_v_per_s),
+                      description, options.start_ns)
+        model = sim.robot.model
+        rest = model.rod_paths.rest
+        uniform = np.array([1.0 if rod.link == 0 else 2.0 for rod in model.rods])
+        plan = [('calibration', rest + 1e-3 * step * uniform, 0.0)
+                for step in options.calibration_steps_mm]
+        for _ in range(options.configurations):
+            lengths = arc_rod_lengths(model, random_arcs(model, rng))
+            plan += [('evaluation', lengths, grams) for grams in options.loads_gf]
+        summary = {'commands': [], 'gains': sim.calibration.gain.tolist(),
+                   'offsets': sim.calibration.offset.tolist()}
+        bar = Progress('simulate', len(plan), 'commands', progress)
+        stamp, phase = options.start_ns, None
         hold = int(options.hold_s * 1e9)
         samples = max(1, int(round(options.hold_s * options.daq_rate_hz)))
         for done, (name, lengths, grams) in enumerate(plan, start=1):
             if name != phase:
                 phase = name
                 bag.write('session/phase', stamp, f.new('std_msgs/msg/String', data=name))
-            result = solve(lengths, grams, previous)
-            previous = result
-            bag.write('tip_wrench', stamp,
-                      msgs.wrench_stamped(f, stamp, 'base_link',
-                                          [grams * GRAM_FORCE, 0, 0, 0, 0, 0]))
-            command = msgs.joint_state(f, stamp, [rod.name for rod in model.rods],
-                                       position=lengths)
+            wrench = msgs.wrench_stamped(f, stamp, 'base_link',
+                                         [grams * GRAM_FORCE, 0, 0, 0, 0, 0])
+            command = msgs.joint_state(f, stamp, sim.rod_names, position=lengths)
+            bag.write('tip_wrench', stamp, wrench)
             bag.write('rod_lengths', stamp, command)
-            tip = sampler.poses(result.q)[1][:3, 3]
-            seen = tip + options.camera_noise_m * rng.standard_normal(3)
-            bag.write('tip/ground_truth', stamp + hold // 2, f.new(
-                'geometry_msgs/msg/PointStamped', header=msgs.header(f, stamp, 'base_link'),
-                point=msgs.point(f, seen)))
-            true_lengths = sensor_lengths(model, result.q)[order]
+            sim.on_tip_wrench(wrench)
+            sim.on_rod_lengths(command, stamp)
             for k in range(samples):
-                t = stamp + (k + 1) * hold // (samples + 1)
-                volts = truth.voltages_for(true_lengths) + drift * (t - options.start_ns) / 1e9
-                volts += options.voltage_noise_v * rng.standard_normal(volts.size)
-                bag.write('daq/voltages', t, msgs.float_array(f, volts))
-            summary['commands'].append({'stamp': stamp, 'phase': name, 'load_gf': grams,
-                                        'tip': tip.tolist(), 'sensors': true_lengths.tolist()})
+                now[0] = stamp + (k + 1) * hold // (samples + 1)
+                if not sim.tick(now[0]):
+                    raise SolverError(f'the simulated robot: {sim.last_error}')
+            now[0] = stamp + hold // 2
+            sim.capture(stamp)
+            summary['commands'].append({
+                'stamp': stamp, 'phase': name, 'load_gf': grams, 'tip': sim.state.tip.tolist(),
+                'sensors': sim.state.sensors[sim.channels].tolist()})
             stamp += hold
             bar.update(done)
     return summary

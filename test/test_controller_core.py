@@ -1,0 +1,211 @@
+# Copyright 2026 rdsr_model developers
+#
+# Licensed under the Apache License, Version 2.0 (the "License");
+# you may not use this file except in compliance with the License.
+# You may obtain a copy of the License at
+#
+#     http://www.apache.org/licenses/LICENSE-2.0
+#
+# Unless required by applicable law or agreed to in writing, software
+# distributed under the License is distributed on an "AS IS" BASIS,
+# WITHOUT WARRANTIES OR CONDITIONS OF ANY KIND, either express or implied.
+# See the License for the specific language governing permissions and
+# limitations under the License.
+
+"""The controller's core: closed on the sensor stack's cores against a simulated robot."""
+
+import numpy as np
+import pytest
+from rosbags.typesys import Stores, get_typestore
+
+from rdsr_model.cores import messages as msgs
+from rdsr_model.cores.controller_core import ControllerCore
+from rdsr_model.cores.estimator_core import EstimatorCore
+from rdsr_model.cores.sensor_core import SensorCore
+from rdsr_model.cores.sim_core import SimCore
+
+MS = 1_000_000
+FACTORY = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
+TARGET = np.array([0.31, 0.03, 0.02])
+
+
+def translation(p):
+    g = np.eye(4)
+    g[:3, 3] = p
+    return g
+
+
+def target(stamp, p=TARGET, frame='base_link'):
+    return msgs.pose_stamped(FACTORY, stamp, frame, translation(p))
+
+
+def path(stamps, points, frame='base_link'):
+    return FACTORY.new('nav_msgs/msg/Path', header=msgs.header(FACTORY, 0, frame), poses=[
+        msgs.pose_stamped(FACTORY, s, frame, translation(p)) for s, p in zip(stamps, points)])
+
+
+def feedback(stamp, p, frame='base_link'):
+    return msgs.pose_with_covariance_stamped(FACTORY, stamp, frame, translation(p),
+                                             np.eye(6) * 1e-8)
+
+
+def wrench(stamp, force, frame='base_link'):
+    return msgs.wrench_stamped(FACTORY, stamp, frame, list(force) + [0.0, 0.0, 0.0])
+
+
+class Loop:
+    """The simulated robot, the sensor and estimator cores and the controller, on one clock."""
+
+    def __init__(self, controller=None, sim=None):
+        self.bus = []
+
+        def send(topic, msg):
+            self.bus.append((topic, msg))
+
+        self.sim = SimCore(FACTORY, send, dict({'daq_rate': 100.0, 'truth_rate': 0.0,
+                                                'camera_rate': 0.0}, **(sim or {})))
+        self.sensor = SensorCore(FACTORY, send, {})
+        self.estimator = EstimatorCore(FACTORY, send, {'publish_tf': False})
+        self.controller = ControllerCore(FACTORY, send, controller)
+        self.commands = []
+        self.feedback = True
+
+    def run(self, start, seconds):
+        for k in range(int(round(seconds * 100))):
+            stamp = start + k * 10 * MS
+            self.sim.tick(stamp)
+            self.controller.tick(stamp)
+            while self.bus:
+                topic, msg = self.bus.pop(0)
+                if topic == 'rod_lengths':
+                    self.commands.append(msg)
+                    self.sim.on_rod_lengths(msg, stamp)
+                    self.estimator.on_rod_lengths(msg)
+                elif topic == 'daq/voltages':
+                    self.sensor.on_voltages(msg, stamp)
+                elif topic == 'pss_lengths/measured':
+                    self.estimator.on_measured(msg)
+                elif topic == 'tip_pose/estimated' and self.feedback:
+                    self.controller.on_feedback(msg)
+                elif topic == 'tip_wrench/estimated' and self.feedback:
+                    self.controller.on_tip_wrench(msg)
+        return start + int(round(seconds * 100)) * 10 * MS
+
+
+def settle(controller=None):
+    """Run 4 s to the target: a truth 15 % stiffer, 5 % heavier, under an untold 1.1 N load."""
+    loop = Loop(controller)
+    loop.sim.on_tip_wrench(wrench(0, [1.0, 0.5, 0.0]))
+    loop.controller.on_target(target(0))
+    stamp = loop.run(MS, 4.0)
+    return loop, stamp
+
+
+@pytest.fixture(scope='module')
+def settled():
+    return settle()
+
+
+def test_the_loop_brings_the_robots_tip_to_the_target(settled):
+    loop, _ = settled
+    assert loop.sim.params['modulus_scale'] == 1.15
+    assert np.linalg.norm(loop.sim.state.tip - TARGET) < 5e-4
+    assert loop.controller.counts['held'] == 0 and loop.controller.counts['failed'] == 0
+    # Open loop (no load fed forward, no correction to speak of) the same target is missed.
+    open_loop, _ = settle({'use_load_feedback': False, 'correction_gain': 1e-3})
+    assert np.linalg.norm(open_loop.sim.state.tip - TARGET) > 3e-3
+
+
+def test_stale_feedback_holds_the_last_command_and_says_so(settled):
+    loop, stamp = settled
+    loop.feedback = False
+    before = len(loop.commands)
+    loop.run(stamp, 0.5)
+    sent = [msgs.values_by_name(m, loop.controller.rod_names) for m in loop.commands[before:]]
+    assert len(sent) == 50 and np.array_equal(sent[-1], sent[-20])
+    assert loop.controller.counts['held'] >= 35
+    assert 'feedback stale' in loop.controller.last_error
+
+
+def test_nothing_is_sent_before_a_target():
+    out = []
+    core = ControllerCore(FACTORY, lambda t, m: out.append(t), {'diagnostics_period': 0.0})
+    assert not core.tick(10 * MS)
+    assert out == ['/diagnostics']
+
+
+def test_a_trajectory_is_followed_between_its_stamps():
+    core = ControllerCore(FACTORY, lambda t, m: None)
+    assert core.on_trajectory(path([0, 100 * MS], [TARGET, TARGET + [0, 0.01, 0]]))
+    assert np.allclose(core.reference.at(50 * MS), TARGET + [0, 0.005, 0])
+    assert np.allclose(core.reference.at(10**9), TARGET + [0, 0.01, 0])
+
+
+@pytest.mark.parametrize('msg, named', [
+    (path([0, 0], [TARGET, TARGET]), 'poses[1].header.stamp'),
+    (path([0, 1], [TARGET, [np.nan, 0, 0]]), 'poses[1].pose.position'),
+    (path([], []), 'poses: 0'),
+    (path([0], [TARGET], frame='world'), "header.frame_id 'world'"),
+])
+def test_a_bad_trajectory_is_one_line_and_keeps_the_reference(msg, named):
+    core = ControllerCore(FACTORY, lambda t, m: None)
+    core.on_target(target(0))
+    assert not core.on_trajectory(msg)
+    assert named in core.last_error and '\n' not in core.last_error, core.last_error
+    assert core.reference.stamps.size == 1
+
+
+def _good(rng, stamp, tip):
+    kind = rng.integers(3)
+    if kind == 0:
+        offset = rng.uniform(-0.15, 0.15, 3) if rng.random() < 0.3 else rng.normal(0, 0.01, 3)
+        return 'on_target', target(stamp, TARGET + offset)
+    if kind == 1:
+        return 'on_tip_wrench', wrench(stamp, rng.uniform(-1.5, 1.5, 3))
+    return 'on_feedback', feedback(stamp, tip + rng.normal(0, 2e-3, 3))
+
+
+def _bad(rng, stamp, tip):
+    return [
+        ('on_target', target(stamp, [np.nan, 0.0, 0.0])),
+        ('on_target', target(stamp, TARGET, frame='rdsr_tip')),
+        ('on_trajectory', path([stamp, stamp - 1], [TARGET, TARGET])),
+        ('on_tip_wrench', wrench(stamp, [1e6, 0.0, 0.0])),
+        ('on_tip_wrench', wrench(stamp, [np.inf, 0.0, 0.0])),
+        ('on_tip_wrench', wrench(stamp, [1.0, 0.0, 0.0], frame='rdsr_tip')),
+        ('on_feedback', feedback(stamp, [np.nan, 0.0, 0.0])),
+        ('on_feedback', feedback(stamp, tip + [0.3, 0.0, 0.0])),     # implausibly far
+        ('on_feedback', feedback(stamp - 10**9, tip)),                # older than the last
+    ][rng.integers(9)]
+
+
+@pytest.mark.slow
+def test_fuzzed_no_command_leaves_the_limits_and_bad_input_changes_nothing():
+    rng = np.random.default_rng(7)
+    fuzzed, twin = [], []
+    core = ControllerCore(FACTORY, lambda t, m: t == 'rod_lengths' and fuzzed.append(m))
+    clean = ControllerCore(FACTORY, lambda t, m: t == 'rod_lengths' and twin.append(m))
+    speed, low, high = core.options.max_rod_speed, core.inverse.low, core.inverse.high
+    tip = TARGET
+    for k in range(1, 301):
+        stamp = k * 10 * MS
+        for _ in range(rng.integers(3)):
+            method, msg = _good(rng, stamp, tip)
+            for c in (core, clean):
+                getattr(c, method)(msg)
+        method, msg = _bad(rng, stamp, tip)
+        assert not getattr(core, method)(msg)
+        core.tick(stamp)
+        clean.tick(stamp)
+        if core.last_step is not None and core.last_step.model_tip is not None:
+            tip = core.last_step.model_tip
+    assert len(fuzzed) == len(twin) > 100
+    previous = None
+    for a, b in zip(fuzzed, twin):
+        lengths = msgs.values_by_name(a, core.rod_names)
+        assert np.array_equal(lengths, msgs.values_by_name(b, core.rod_names))
+        assert np.all((low <= lengths) & (lengths <= high))
+        if previous is not None:
+            dt = (msgs.stamp_ns(a) - previous[0]) * 1e-9
+            assert np.all(np.abs(lengths - previous[1]) <= speed * dt + 1e-12)
+        previous = (msgs.stamp_ns(a), lengths)
