@@ -13,6 +13,7 @@
 # limitations under the License.
 
 from glob import glob
+from xml.etree import ElementTree
 
 from setuptools import find_packages, setup
 
@@ -20,7 +21,7 @@ package_name = 'rdsr_model'
 
 setup(
     name=package_name,
-    version='0.1.0',
+    version=ElementTree.parse('package.xml').getroot().findtext('version').strip(),
     packages=find_packages(exclude=['test', 'benchmarks']),
     data_files=[
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
@@ -57,6 +58,7 @@ setup(
         'test': ['pytest>=7', 'pytest-xdist>=3'],
         'study': ['pyelastica>=0.3'],
         'batch': ['dask>=2023.1', 'distributed>=2023.1'],
+        'docs': ['sphinx>=7', 'myst-parser>=2', 'sphinx-argparse>=0.4'],
     },
     zip_safe=True,
     maintainer='rdsr_model developers',

@@ -181,6 +181,7 @@
     max_correction: 0.03           # m
     max_rod_speed: 0.02            # m/s per rod
     feedback_timeout: 0.1          # s without a sensed tip: hold the last command
-    max_feedback_error: 0.05       # m from the model's tip: a sensed tip beyond is refused
+    max_feedback_error: 0.15       # m from the model's tip: a sensed tip beyond is refused
     actuation_latency: 0.0
+    retry_period: 0.2              # s before a failed or unreachable goal is solved again
     diagnostics_period: 0.1

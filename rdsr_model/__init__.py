@@ -27,8 +27,6 @@ so ``import rdsr_model`` stays cheap and pulls in no optional package.
 
 import importlib
 
-__version__ = '0.1.0'
-
 # Public name -> the module that defines it.
 _API = {
     'ConfigError': 'gvs.yaml_config',
@@ -99,7 +97,10 @@ __all__ = sorted(_API)
 
 
 def __getattr__(name: str):
-    """Load a public name from its layer on first use (PEP 562)."""
+    """Load a public name from its layer on first use (PEP 562); ``__version__`` too."""
+    if name == '__version__':
+        from .resources import package_version
+        return package_version()
     if name not in _API:
         raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
     value = getattr(importlib.import_module(f'.{_API[name]}', __name__), name)

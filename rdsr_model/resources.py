@@ -55,6 +55,24 @@ def config_path(name: str) -> Path:
     return config_dir() / name
 
 
+def package_version() -> str:
+    """
+    Return the version in package.xml: its one source (setup.py reads it too).
+
+    The source tree's package.xml, else the install's (share/rdsr_model), else the installed
+    distribution's metadata, which setup.py took from it.
+    """
+    from xml.etree import ElementTree
+
+    for path in (Path(__file__).resolve().parent.parent / 'package.xml',
+                 Path(sys.prefix) / 'share' / PACKAGE / 'package.xml'):
+        if path.is_file():
+            return ElementTree.parse(path).getroot().findtext('version').strip()
+    from importlib.metadata import version
+
+    return version(PACKAGE)
+
+
 BLAS_THREADS = ('OPENBLAS_NUM_THREADS', 'OMP_NUM_THREADS', 'MKL_NUM_THREADS')
 
 

@@ -20,4 +20,4 @@ if [ ! -x .venv/bin/python ]; then
   "$python" -m venv "${site[@]}" .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -e '.[fast,test,ros,batch]' colcon-common-extensions
+.venv/bin/python -m pip install --quiet -e '.[fast,test,ros,batch,docs]' colcon-common-extensions

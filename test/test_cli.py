@@ -434,3 +434,22 @@ def test_reference_prints_and_writes_what_the_docs_hold(tmp_path, what):
     written = run('reference', what, '--out', str(tmp_path / 'reference.md'))
     assert written.returncode == 0 and (tmp_path / 'reference.md').read_text() == text
     assert (CONFIG.parent / 'docs' / f"{what.replace('-', '_')}.md").read_text() == text
+
+
+def test_the_version_is_package_xmls_everywhere():
+    """--version, rdsr_model.__version__ and setup.py all take package.xml's."""
+    import ast
+    from xml.etree import ElementTree
+
+    import rdsr_model
+
+    root = CONFIG.parent
+    version = ElementTree.parse(root / 'package.xml').getroot().findtext('version').strip()
+    run = subprocess.run([sys.executable, '-m', 'rdsr_model', '--version'], capture_output=True,
+                         text=True, timeout=60)
+    assert run.returncode == 0 and run.stdout.strip() == f'rdsr_model {version}', run
+    assert rdsr_model.__version__ == version
+    setup = next(n for n in ast.walk(ast.parse((root / 'setup.py').read_text()))
+                 if isinstance(n, ast.Call) and getattr(n.func, 'id', '') == 'setup')
+    given = next(k.value for k in setup.keywords if k.arg == 'version')
+    assert not isinstance(given, ast.Constant)      # read from package.xml, not written twice

@@ -93,6 +93,25 @@ def test_the_controller_holds_on_stale_feedback_and_keeps_its_limits(paper_model
     assert np.all((np.array(commands) >= low) & (np.array(commands) <= high))
 
 
+def test_a_goal_out_of_reach_is_solved_again_only_after_the_retry_period(paper_model):
+    controller = TipController(InverseStatics(paper_model, HANGING),
+                               ControllerOptions(retry_period=0.05))
+    solves = []
+    solve = controller.inverse.solve
+    controller.inverse.solve = lambda *a, **k: solves.append(a[0]) or solve(*a, **k)
+    far = np.array([0.1, 0.4, 0.0])             # beyond any reach: the nearest point
+    for k in range(1, 11):
+        step = controller.tick(k * 10 * MS, far)
+        assert not step.held and not step.reachable and 'goal unreachable' in step.reason
+        assert controller.feedback(k * 10 * MS, step.model_tip) is None
+    assert len(solves) == 2                     # at 10 ms, and 50 ms later
+    controller.tick(110 * MS, far + [0.0, 0.0, 2e-3])      # moved: at once
+    assert len(solves) == 3
+    controller.set_tip_wrench(115 * MS, [0.0, 1.0, 0.0, 0.0, 0.0, 0.0])   # a load jump: too
+    controller.tick(120 * MS, far + [0.0, 0.0, 2e-3])
+    assert len(solves) == 4
+
+
 def test_a_refused_sensed_tip_changes_nothing(paper_model):
     controller = TipController(InverseStatics(paper_model, HANGING))
     target = _target(paper_model, np.random.default_rng(4))

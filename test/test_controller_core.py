@@ -12,7 +12,7 @@
 # See the License for the specific language governing permissions and
 # limitations under the License.
 
-"""The controller's core: closed on the sensor stack's cores against a simulated robot."""
+"""The controller's core: closed on the sensing cores against a simulated robot (NodeLoop)."""
 
 import numpy as np
 import pytest
@@ -20,9 +20,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from rdsr_model.cores import messages as msgs
 from rdsr_model.cores.controller_core import ControllerCore
-from rdsr_model.cores.estimator_core import EstimatorCore
-from rdsr_model.cores.sensor_core import SensorCore
-from rdsr_model.cores.sim_core import SimCore
+from rdsr_model.offline.node_loop import NodeLoop
 
 MS = 1_000_000
 FACTORY = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
@@ -53,48 +51,9 @@ def wrench(stamp, force, frame='base_link'):
     return msgs.wrench_stamped(FACTORY, stamp, frame, list(force) + [0.0, 0.0, 0.0])
 
 
-class Loop:
-    """The simulated robot, the sensor and estimator cores and the controller, on one clock."""
-
-    def __init__(self, controller=None, sim=None):
-        self.bus = []
-
-        def send(topic, msg):
-            self.bus.append((topic, msg))
-
-        self.sim = SimCore(FACTORY, send, dict({'daq_rate': 100.0, 'truth_rate': 0.0,
-                                                'camera_rate': 0.0}, **(sim or {})))
-        self.sensor = SensorCore(FACTORY, send, {})
-        self.estimator = EstimatorCore(FACTORY, send, {'publish_tf': False})
-        self.controller = ControllerCore(FACTORY, send, controller)
-        self.commands = []
-        self.feedback = True
-
-    def run(self, start, seconds):
-        for k in range(int(round(seconds * 100))):
-            stamp = start + k * 10 * MS
-            self.sim.tick(stamp)
-            self.controller.tick(stamp)
-            while self.bus:
-                topic, msg = self.bus.pop(0)
-                if topic == 'rod_lengths':
-                    self.commands.append(msg)
-                    self.sim.on_rod_lengths(msg, stamp)
-                    self.estimator.on_rod_lengths(msg)
-                elif topic == 'daq/voltages':
-                    self.sensor.on_voltages(msg, stamp)
-                elif topic == 'pss_lengths/measured':
-                    self.estimator.on_measured(msg)
-                elif topic == 'tip_pose/estimated' and self.feedback:
-                    self.controller.on_feedback(msg)
-                elif topic == 'tip_wrench/estimated' and self.feedback:
-                    self.controller.on_tip_wrench(msg)
-        return start + int(round(seconds * 100)) * 10 * MS
-
-
 def settle(controller=None):
     """Run 4 s to the target: a truth 15 % stiffer, 5 % heavier, under an untold 1.1 N load."""
-    loop = Loop(controller)
+    loop = NodeLoop(controller=controller)
     loop.sim.on_tip_wrench(wrench(0, [1.0, 0.5, 0.0]))
     loop.controller.on_target(target(0))
     stamp = loop.run(MS, 4.0)

@@ -29,6 +29,7 @@ import time
 from ..batch.run import CONNECT_TIMEOUT_S
 from ..gvs.yaml_config import ConfigError
 from ..offline.bag_io import BagError
+from ..resources import package_version
 from . import (batch, calibrate, estimate, identify, inverse, reference, replay, report,
                simulate, solve)
 from .options import Parser
@@ -37,6 +38,7 @@ from .options import Parser
 def build_parser() -> argparse.ArgumentParser:
     """Return the parser of every subcommand."""
     parser = Parser(prog='rdsr_model', description='GVS statics of rod-driven soft robots.')
+    parser.add_argument('--version', action='version', version=f'rdsr_model {package_version()}')
     sub = parser.add_subparsers(dest='command', required=True, parser_class=Parser)
     for add_parser, _ in COMMANDS.values():
         add_parser(sub)

@@ -49,7 +49,7 @@ from .node_core import ANOTHER_ROBOT, NodeCore, check_wrench, inverse_statics
 from .parameters import CONTROLLER_PARAMETERS
 
 OPTIONS = ('correction_gain', 'load_gain', 'load_step', 'max_correction', 'max_rod_speed',
-           'feedback_timeout', 'actuation_latency')     # ControllerOptions' fields
+           'feedback_timeout', 'actuation_latency', 'retry_period')   # ControllerOptions'
 INVERSE = ('robot_description', 'strains', 'gravity_enabled', 'gravity', 'base_orientation',
            'rod_compliance', 'min_rod_length_ratio', 'max_rod_length_ratio', 'max_rod_force',
            'force_weight', 'tip_tolerance', 'max_iterations', 'solver_tolerance')

@@ -539,11 +539,15 @@ CONTROLLER_PARAMETERS = (
     ParameterSpec('feedback_timeout', _CONTROLLER_DEFAULTS.feedback_timeout,
                   'no plausible sensed tip for this long (s): hold the last command',
                   1e-3, 60.0),
-    ParameterSpec('max_feedback_error', 0.05,
+    ParameterSpec('max_feedback_error', 0.15,
                   "a sensed tip farther than this (m) from the model's tip at the command it "
-                  'answers is implausible: refused', 1e-3, 1.0),
+                  'answers is implausible: refused (a 20 % modulus error under 300 gf puts '
+                  'them tens of mm apart)', 1e-3, 1.0),
     ParameterSpec('actuation_latency', _CONTROLLER_DEFAULTS.actuation_latency,
                   's from a command to the robot following it', 0.0, 9.0),
+    ParameterSpec('retry_period', _CONTROLLER_DEFAULTS.retry_period,
+                  's before a goal the inverse failed or could not reach is solved again (sooner '
+                  'when it moves 1 mm or the load jumps)', 1e-3, 60.0),
     DIAGNOSTICS_PERIOD,
 )
 

@@ -37,8 +37,11 @@ Limits on every command: the inverse's (rod length range, forces within max_rod_
 the rods' buckling load), each rod's speed (``max_rod_speed``: a longer step is cut short, and
 the cut command checked by a forward solve against the force limits), and a hold: no fresh
 sensed tip for ``feedback_timeout``, or an inverse that fails, and the last command is kept,
-with the reason. Which command a sensed tip answers is the one sent ``actuation_latency``
-before its stamp; the estimator vouches for the tip (it publishes only plausible estimates).
+with the reason. A goal the inverse failed or could not reach (then the command heads for the
+nearest reachable point) is solved again after ``retry_period``, or sooner when the goal moves
+or the load jumps, so one that keeps failing does not cost a full solve every tick. Which
+command a sensed tip answers is the one sent ``actuation_latency`` before its stamp; the
+estimator vouches for the tip (it publishes only plausible estimates).
 """
 
 from __future__ import annotations
@@ -53,6 +56,7 @@ import numpy as np
 from .statics import InverseStatics
 
 HISTORY = 4096      # ticks remembered for the sensed tips' stamps (40 s at 100 Hz)
+RETRY_MOVE = 1e-3   # m: a goal that moved farther than this from a failed one is solved again
 
 
 @dataclass(frozen=True)
@@ -67,10 +71,12 @@ class ControllerOptions:
     max_rod_speed: float = 0.02         # m/s per rod
     feedback_timeout: float = 0.1       # s without a sensed tip: hold
     actuation_latency: float = 0.0      # s from a command to the robot following it
+    retry_period: float = 0.2           # s: a goal the inverse failed or could not reach is
+    #                                     solved again after this, its outcome kept till then
 
     def __post_init__(self):
         for name in ('correction_gain', 'load_gain', 'load_step', 'max_correction',
-                     'max_rod_speed', 'feedback_timeout'):
+                     'max_rod_speed', 'feedback_timeout', 'retry_period'):
             value = getattr(self, name)
             if not 0.0 < value < math.inf:
                 raise ValueError(f'{name}: {value}; accepted range (0, inf)')
@@ -130,6 +136,8 @@ class TipController:
         self.load: np.ndarray | None = None         # the feed-forward's tip load (filtered)
         self.loaded_at = 0                          # ns, of the last load estimate
         self.last_tick: int | None = None
+        # a goal the inverse failed or could not reach: until, goal, lengths, tip, forces, why
+        self._retry: tuple | None = None
 
     def set_tip_wrench(self, stamp: int, wrench) -> None:
         """
@@ -143,6 +151,7 @@ class TipController:
             raise ValueError('tip load: expected 6 finite numbers (N, N m)')
         if self.load is None or np.linalg.norm(wrench - self.load) > self.options.load_step:
             self.load = wrench.copy()
+            self._retry = None          # a new load: a failed goal may solve now
         else:
             dt = max(0.0, (stamp - self.loaded_at) * 1e-9)
             self.load = self.load + (1.0 - math.exp(-self.options.load_gain * dt)) * (
@@ -192,15 +201,27 @@ class TipController:
                 self.sensed_at is None or stamp - self.sensed_at > opts.feedback_timeout * 1e9):
             return self._hold(goal, started, f'feedback stale: no sensed tip for more than '
                                              f'feedback_timeout {opts.feedback_timeout:g} s')
-        answer = self.inverse.solve(goal, reference=self.command)
-        if answer.reachable:
-            lengths, tip, reason = answer.lengths, answer.tip_position, 'tracking'
-        elif answer.converged and answer.nearest_lengths is not None:
-            lengths, tip = answer.nearest_lengths, answer.nearest
-            reason = f'goal unreachable: {answer.reason}'
+        if (self._retry is not None and stamp < self._retry[0]
+                and np.linalg.norm(goal - self._retry[1]) <= RETRY_MOVE):
+            _, _, lengths, tip, forces, reason = self._retry    # a goal that failed: not yet
+            if lengths is None:
+                return self._hold(goal, started, reason)
+            reachable = False
         else:
-            return self._hold(goal, started, f'inverse failed: {answer.reason}')
-        forces, limited = answer.rod_forces, False
+            self._retry = None
+            answer = self.inverse.solve(goal, reference=self.command)
+            lengths, tip, forces = answer.lengths, answer.tip_position, answer.rod_forces
+            reachable, reason = answer.reachable, 'tracking'
+            if not reachable:
+                until = stamp + int(round(opts.retry_period * 1e9))
+                if not (answer.converged and answer.nearest_lengths is not None):
+                    self._retry = (until, goal, None, None, None,
+                                   f'inverse failed: {answer.reason}')
+                    return self._hold(goal, started, self._retry[5])
+                lengths, tip = answer.nearest_lengths, answer.nearest
+                reason = f'goal unreachable: {answer.reason}'
+                self._retry = (until, goal, lengths, tip, forces, reason)
+        limited = False
         if self.command is not None:
             reach = opts.max_rod_speed * dt
             step = np.clip(lengths - self.command, -reach, reach)
@@ -213,10 +234,10 @@ class TipController:
                 tip, forces = checked
                 reason = f'{reason}; max_rod_speed'
         self.command = lengths.copy()
-        self.history.append((stamp, reference.copy(), limited or not answer.reachable))
+        self.history.append((stamp, reference.copy(), limited or not reachable))
         return ControlStep(lengths=self.command.copy(), held=False, reason=reason, goal=goal,
                            correction=self.correction.copy(), model_tip=tip.copy(),
-                           speed_limited=limited, reachable=answer.reachable,
+                           speed_limited=limited, reachable=reachable,
                            solve_time_s=time.perf_counter() - started, rod_forces=forces)
 
     def _forward(self, lengths: np.ndarray):
