@@ -201,11 +201,7 @@ class ControllerCore(NodeCore):
             self.counts['failed'] += 1
             self.report(stamp, msgs.ERROR, f'control step failed: {err}')
             return False
-        self.last_step = step
-        if step.lengths is None:
-            self.counts['failed'] += 1
-            self.report(stamp, msgs.ERROR, f'no command: {step.reason}', started)
-            return False
+        self.last_step = step       # its lengths: a command, or the one held (the rods start)
         problem = self._outside_limits(stamp, step.lengths)
         if problem:
             self.counts['failed'] += 1
