@@ -15,8 +15,9 @@
 """
 GVS statics of rod-driven soft continuum robots: the flat public API.
 
-    from rdsr_model import load_description, RobotModel, Scene, StaticsProblem, StaticsSolver
-    model = RobotModel(load_description('config/rdsr_two_module.yaml'))
+    from rdsr_model import config_path, load_description, RobotModel, Scene, StaticsProblem
+    from rdsr_model import StaticsSolver
+    model = RobotModel(load_description(config_path('rdsr_two_module.yaml')))
     solver = StaticsSolver(StaticsProblem(model, Scene(gravity=[9.81, 0, 0])))
     result = solver.solve([0.150, 0.160, 0.180, 0.310, 0.310, 0.340]).require()
 
@@ -29,6 +30,7 @@ import importlib
 
 # Public name -> the module that defines it.
 _API = {
+    'config_path': 'resources',
     'ConfigError': 'gvs.yaml_config',
     'RobotDescription': 'gvs.description',
     'load_description': 'gvs.description',

@@ -28,7 +28,9 @@ from support import CONFIG
 def test_every_public_name_resolves_to_its_layer(name):
     value = getattr(rdsr_model, name)
     layer = importlib.import_module(f'rdsr_model.{rdsr_model._API[name]}')
-    assert getattr(layer, name) is value and layer.__name__.count('.') == 2
+    # a layer's module, or the package's resources (the bundled files)
+    assert getattr(layer, name) is value and (layer.__name__.count('.') == 2
+                                              or layer.__name__ == 'rdsr_model.resources')
     if callable(value):         # classes and functions; the constants are documented in place
         assert value.__module__ == layer.__name__ and value.__doc__
 
