@@ -17,7 +17,7 @@ Every runnable snippet of the README and the docs runs (those after a ``<!-- run
 
 Each runs in an empty directory, so its paths must work from anywhere: Python blocks with this
 interpreter, shell blocks with bash, the venv's commands (``.venv/bin/...``) as this
-interpreter's.
+interpreter's. The README's ``ros2 bag record`` line holds every input a replay reads.
 """
 
 import re
@@ -54,3 +54,14 @@ def test_a_snippet_runs_from_any_directory(kind, code, tmp_path):
                    code.replace('.venv/bin/', str(Path(sys.executable).parent) + '/')]
     run = subprocess.run(command, cwd=tmp_path, capture_output=True, text=True, timeout=600)
     assert run.returncode == 0, run.stdout[-2000:] + run.stderr[-2000:]
+
+
+def test_the_readme_records_every_input_a_replay_reads():
+    from rdsr_model.cores.topics import TOPICS
+    from rdsr_model.offline.replay import ABSENT, ESTIMATOR_INPUTS, OPTIONAL
+
+    line = next(line for line in (ROOT / 'README.md').read_text().splitlines()
+                if line.startswith('ros2 bag record '))
+    recorded = set(line.split()[3:])
+    inputs = {'rod_lengths', *ABSENT, *OPTIONAL, *ESTIMATOR_INPUTS.values()}
+    assert recorded == {TOPICS[name].fully_qualified for name in inputs}
