@@ -36,20 +36,20 @@ and changes no later command.
 from __future__ import annotations
 
 import time
-from collections import deque
 from typing import Any
 
 import numpy as np
 
 from ..gvs.solver import SolverError
-from ..inverse.control import HISTORY, ControllerOptions, ControlStep, TipController, Trajectory
+from ..inverse.control import ControllerOptions, ControlStep, TipController, Trajectory
 from ..inverse.statics import InverseStatics
 from . import messages as msgs
 from .node_core import ANOTHER_ROBOT, NodeCore, check_wrench, inverse_statics
 from .parameters import CONTROLLER_PARAMETERS
 
 OPTIONS = ('correction_gain', 'load_gain', 'load_step', 'max_correction', 'max_rod_speed',
-           'feedback_timeout', 'actuation_latency', 'retry_period')   # ControllerOptions'
+           'feedback_timeout', 'actuation_latency', 'retry_period',
+           'max_feedback_error')                        # ControllerOptions' fields
 INVERSE = ('robot_description', 'strains', 'gravity_enabled', 'gravity', 'base_orientation',
            'rod_compliance', 'min_rod_length_ratio', 'max_rod_length_ratio', 'max_rod_force',
            'force_weight', 'tip_tolerance', 'max_iterations', 'solver_tolerance')
@@ -74,7 +74,6 @@ class ControllerCore(NodeCore):
         self.controller = TipController(inverse, _options(self.params),
                                         start=inverse.problem.rest_lengths)
         self.reference: Trajectory | None = None
-        self.sent: deque[tuple[int, np.ndarray]] = deque(maxlen=HISTORY)   # stamp, model tip
         self.published: tuple[int, np.ndarray] | None = None
         self.counts = {'commands': 0, 'held': 0, 'refused_feedback': 0, 'failed': 0}
         self.last_step: ControlStep | None = None
@@ -155,7 +154,7 @@ class ControllerCore(NodeCore):
             stamp = msgs.stamp_ns(msg)
             self._check_frame(msg.header.frame_id, 'header.frame_id')
             tip = self._position(msg.pose.pose, 'pose.pose.position')
-            reason = self._implausible(stamp, tip) or self.controller.feedback(stamp, tip)
+            reason = self.controller.feedback(stamp, tip)
         except (ValueError, AttributeError, TypeError) as err:
             reason = str(err)
             stamp = msgs.stamp_or_now(msg)
@@ -211,8 +210,6 @@ class ControllerCore(NodeCore):
                                                      position=step.lengths))
         self.published = (stamp, step.lengths.copy())
         self.counts['held' if step.held else 'commands'] += 1
-        if not step.held:
-            self.sent.append((stamp, step.model_tip))
         level = msgs.WARN if step.held or not step.reachable else msgs.OK
         self.report(stamp, level, ('holding: ' if step.held else '') + step.reason, started)
         return True
@@ -232,18 +229,6 @@ class ControllerCore(NodeCore):
         if not np.all(np.isfinite(position)):
             raise ValueError(f'{field}: values must be finite numbers')
         return position
-
-    def _implausible(self, stamp: int, tip: np.ndarray) -> str | None:
-        """Say why a sensed tip is too far from the model's tip at the command it answers."""
-        acting = stamp - int(round(self.options.actuation_latency * 1e9))
-        model_tip = next((t for s, t in reversed(self.sent) if s <= acting), None)
-        if model_tip is None:
-            return None
-        distance = float(np.linalg.norm(tip - model_tip))
-        if distance > self.params['max_feedback_error']:
-            return (f"{1e3 * distance:.1f} mm from the model's tip at its command; more than "
-                    f"max_feedback_error {1e3 * self.params['max_feedback_error']:g} mm")
-        return None
 
     def _outside_limits(self, stamp: int, lengths: np.ndarray) -> str | None:
         """Say which limit a command breaks (length range, rod speed), or None."""

@@ -22,9 +22,8 @@ in ``_prepare`` what a parameter change needs; ``set_parameters`` does the rest.
 
 from __future__ import annotations
 
-from typing import Any, Callable
-
 import math
+from typing import Any, Callable
 
 import numpy as np
 

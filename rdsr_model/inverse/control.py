@@ -73,6 +73,8 @@ class ControllerOptions:
     actuation_latency: float = 0.0      # s from a command to the robot following it
     retry_period: float = 0.2           # s: a goal the inverse failed or could not reach is
     #                                     solved again after this, its outcome kept till then
+    max_feedback_error: float = math.inf  # m: a sensed tip farther from the model's tip at
+    #                                       the command it answers is implausible: refused
 
     def __post_init__(self):
         for name in ('correction_gain', 'load_gain', 'load_step', 'max_correction',
@@ -80,6 +82,9 @@ class ControllerOptions:
             value = getattr(self, name)
             if not 0.0 < value < math.inf:
                 raise ValueError(f'{name}: {value}; accepted range (0, inf)')
+        if not 0.0 < self.max_feedback_error <= math.inf:
+            raise ValueError(f'max_feedback_error: {self.max_feedback_error}; accepted range '
+                             '(0, inf] m')
         if not 0.0 <= self.actuation_latency < 10.0:
             raise ValueError(f'actuation_latency: {self.actuation_latency}; accepted range '
                              '[0, 10) s')
@@ -130,8 +135,8 @@ class TipController:
         self.correction = np.zeros(3)
         # the last command sent, or where the rods start
         self.command = None if start is None else np.asarray(start, dtype=float).copy()
-        # per tick that sent a command: (stamp, reference, cut by a limit)
-        self.history: deque[tuple[int, np.ndarray, bool]] = deque(maxlen=HISTORY)
+        # per tick that sent a command: (stamp, reference, cut by a limit, the model's tip)
+        self.history: deque[tuple[int, np.ndarray, bool, np.ndarray]] = deque(maxlen=HISTORY)
         self.sensed_at: int | None = None           # ns, the last sensed tip's stamp
         self.load: np.ndarray | None = None         # the feed-forward's tip load (filtered)
         self.loaded_at = 0                          # ns, of the last load estimate
@@ -163,8 +168,9 @@ class TipController:
         """
         Take a sensed tip (m, base frame) at ``stamp`` (ns); return why it is refused, or None.
 
-        Refused: not finite, not newer than the last one, or before any command; a refused
-        tip changes nothing. It integrates unless the command it answers was cut by a limit.
+        Refused: not finite, not newer than the last one, before any command, or farther than
+        ``max_feedback_error`` from the model's tip at the command it answers; a refused tip
+        changes nothing. It integrates unless the command it answers was cut by a limit.
         """
         tip = np.asarray(tip, dtype=float).reshape(-1)
         if tip.size != 3 or not np.all(np.isfinite(tip)):
@@ -174,6 +180,10 @@ class TipController:
         acting = self._acting(stamp - int(round(self.options.actuation_latency * 1e9)))
         if acting is None:
             return 'sensed tip: no command was acting at its stamp yet'
+        distance = float(np.linalg.norm(tip - acting[3]))
+        if distance > self.options.max_feedback_error:
+            return (f"sensed tip: {1e3 * distance:.1f} mm from the model's tip at its command; "
+                    f'more than max_feedback_error {1e3 * self.options.max_feedback_error:g} mm')
         if self.sensed_at is not None and not acting[2]:
             error = self._acting(stamp)[1] - tip          # against the reference then
             dt = (stamp - self.sensed_at) * 1e-9
@@ -234,7 +244,7 @@ class TipController:
                 tip, forces = checked
                 reason = f'{reason}; max_rod_speed'
         self.command = lengths.copy()
-        self.history.append((stamp, reference.copy(), limited or not reachable))
+        self.history.append((stamp, reference.copy(), limited or not reachable, tip.copy()))
         return ControlStep(lengths=self.command.copy(), held=False, reason=reason, goal=goal,
                            correction=self.correction.copy(), model_tip=tip.copy(),
                            speed_limited=limited, reachable=reachable,

@@ -62,8 +62,16 @@ class LoopOptions:
     gravity: tuple[float, float, float] = HANGING
 
 
+class Columns:
+    """A record of lists, one a column, one item a tick."""
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """Return every column as an array."""
+        return {name: np.array(values) for name, values in vars(self).items()}
+
+
 @dataclass
-class LoopRecord:
+class LoopRecord(Columns):
     """Per tick: time (s), reference, robot's tip, sensed tip, command, hold and why, costs."""
 
     time: list = field(default_factory=list)
@@ -75,10 +83,6 @@ class LoopRecord:
     reason: list = field(default_factory=list)
     controller_s: list = field(default_factory=list)
     estimator_s: list = field(default_factory=list)
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """Return every column as an array."""
-        return {name: np.array(values) for name, values in vars(self).items()}
 
 
 def robot_description(modulus_error: float = 0.0) -> RobotDescription:

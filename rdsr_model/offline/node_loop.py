@@ -36,10 +36,11 @@ from ..cores.controller_core import ControllerCore
 from ..cores.estimator_core import EstimatorCore
 from ..cores.sensor_core import SensorCore
 from ..cores.sim_core import SimCore
+from .closed_loop import Columns
 
 
 @dataclass
-class TickRecord:
+class TickRecord(Columns):
     """Per tick: time (s), the robot's tip, whether a command went out, costs (s)."""
 
     time: list = field(default_factory=list)
@@ -47,10 +48,6 @@ class TickRecord:
     commanded: list = field(default_factory=list)
     controller_s: list = field(default_factory=list)
     estimator_s: list = field(default_factory=list)
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        """Return every column as an array."""
-        return {name: np.array(values) for name, values in vars(self).items()}
 
 
 class NodeLoop:
