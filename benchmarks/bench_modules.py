@@ -21,7 +21,8 @@ from the last. It hangs under gravity with a 200 gf tip load; the command is eve
 bent 10 degrees and moving by up to 1 mm per rod per step. Per robot: DOF, the median warm
 solve, one residual and one Jacobian evaluation, the rod Hessian alone, and the time per DOF.
 
-Run on one core: ``taskset -c 0 python benchmarks/bench_modules.py [--plot docs/modules.png]``.
+Run on one core:
+``taskset -c 0 python benchmarks/bench_modules.py [--plot doc/images/modules.png]``.
 """
 
 from __future__ import annotations

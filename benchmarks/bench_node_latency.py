@@ -246,6 +246,11 @@ def main() -> None:
         sys.exit(errors[-3000:])
     print(f'load after: {os.getloadavg()[0]:.2f} (1 min)')
     summary(runs, args.executors, args.rates)
+    silent = sorted({f"{run['node']} on {run['executor']}" for run in runs
+                     if any(r['answered'] == 0 for r in run['results'].values())})
+    if silent or not runs:
+        sys.exit('no baseline or no answer: ' + ('; '.join(silent) or 'no run reported')
+                 + ' answered no command at some rate; the ratios above mean nothing')
 
 
 def ms(value: float | None) -> str:

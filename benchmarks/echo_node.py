@@ -28,6 +28,8 @@ from rdsr_model.nodes.ros_glue import spin
 class EchoNode(Node):
     """Publishes sensor lengths stamped like each command: the model node's last output."""
 
+    NAME = 'model_node'         # it stands in for the model node, under its name
+
     def __init__(self):
         super().__init__('model_node')
         self.publisher = self.create_publisher(JointState, 'pss_lengths/predicted', 10)

@@ -33,7 +33,7 @@ where their stretch moves the tip beyond the strain tolerance, as the nodes do, 
 solves that follow (the switch itself, once, re-solves the command and builds the springs'
 problems).
 
-Usage: ``taskset -c 0 python benchmarks/study.py --out study [--update-readme]``
+Usage: ``taskset -c 0 python benchmarks/study.py --out study [--update-docs]``
 """
 
 from __future__ import annotations
@@ -72,7 +72,7 @@ HANGING = (9.81, 0.0, 0.0)
 HORIZONTAL = (0.0, 0.0, -9.81)
 S_COMMAND = np.array([150, 160, 180, 310, 310, 340]) / 1000
 C_COMMAND = np.array([160, 145, 160, 290, 290, 320]) / 1000
-README_BEGIN, README_END = '<!-- study:begin -->', '<!-- study:end -->'
+STUDY_BEGIN, STUDY_END = '<!-- study:begin -->', '<!-- study:end -->'   # in doc/performance.md
 
 
 def strains(name: str = '', tw: int = -1, b: int = 3, e: int = 0, sh: int = -1, n: int = 4,
@@ -616,8 +616,8 @@ def main() -> None:
     parser.add_argument('--random', type=int, default=5,
                         help='random paper configurations')
     parser.add_argument('--seed', type=int, default=7)
-    parser.add_argument('--update-readme', action='store_true',
-                        help='rewrite the study section of README.md with these results')
+    parser.add_argument('--update-docs', action='store_true',
+                        help='rewrite the study section of doc/performance.md and its figure')
     args = parser.parse_args()
     started = time.perf_counter()
     out = Path(args.out)
@@ -673,15 +673,14 @@ def main() -> None:
     (out / 'study.md').write_text(text)
     print(text)
     print(f"run time {meta['run_time_s']:.0f} s", file=sys.stderr)
-    if args.update_readme:
-        readme = Path(__file__).resolve().parent.parent / 'README.md'
-        docs = readme.parent / 'docs'
-        docs.mkdir(exist_ok=True)
-        plot(results, front, docs / 'study_pareto.png')
-        body = readme.read_text()
-        start, end = body.index(README_BEGIN) + len(README_BEGIN), body.index(README_END)
-        section = '\n\n![error against time](docs/study_pareto.png)\n\n' + text + '\n'
-        readme.write_text(body[:start] + section + body[end:])
+    if args.update_docs:
+        doc = Path(__file__).resolve().parent.parent / 'doc'
+        plot(results, front, doc / 'images' / 'study_pareto.png')
+        page = doc / 'performance.md'
+        body = page.read_text()
+        start, end = body.index(STUDY_BEGIN) + len(STUDY_BEGIN), body.index(STUDY_END)
+        section = '\n\n![error against time](images/study_pareto.png)\n\n' + text + '\n'
+        page.write_text(body[:start] + section + body[end:])
 
 
 if __name__ == '__main__':

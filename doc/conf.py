@@ -15,9 +15,10 @@
 """
 Sphinx configuration of the rdsr_model documentation (``sphinx-build -W doc out/doc``).
 
-The references are written from the code at each build (``builder-inited``), into
-``reference/generated/``: the ROS interface and the robot-description schema from their tables,
-the Python API from the public names; the command line comes from its argparse parsers.
+The references come from the code: the Python API page is written from the public names at each
+build (``builder-inited``, into ``reference/generated/``), the command line from its argparse
+parsers; the ROS interface and the robot-description schema are written from their tables by
+``python -m rdsr_model reference`` into ``reference/``, and test_cli fails when they drift.
 """
 
 import inspect
@@ -84,15 +85,11 @@ def escaped_parser():
 
 
 def generate(app) -> None:
-    """Write the generated reference pages."""
-    from rdsr_model.offline.reference import REFERENCES
-
+    """Write the generated reference page."""
     GENERATED.mkdir(parents=True, exist_ok=True)
-    for kind, build in REFERENCES.items():
-        (GENERATED / f'{kind}.md').write_text(build())
     (GENERATED / 'api.rst').write_text(api_reference())
 
 
 def setup(app):
-    """Generate the references before the sources are read."""
+    """Generate the API reference before the sources are read."""
     app.connect('builder-inited', generate)

@@ -426,14 +426,14 @@ def test_identify_reads_the_robot_a_table_names_and_refuses_one_with_actuated_ro
 
 @pytest.mark.parametrize('what', ['robot-description', 'ros-interface'])
 def test_reference_prints_and_writes_what_the_docs_hold(tmp_path, what):
-    """Each reference printed, written, and the same as the docs/ file generated from it."""
+    """Each reference printed, written, and the same as the doc/reference/ page made from it."""
     from rdsr_model.offline.reference import REFERENCES
     text = REFERENCES[what]()
     printed = run('reference', what)
     assert printed.returncode == 0 and printed.stdout == text
     written = run('reference', what, '--out', str(tmp_path / 'reference.md'))
     assert written.returncode == 0 and (tmp_path / 'reference.md').read_text() == text
-    assert (CONFIG.parent / 'docs' / f"{what.replace('-', '_')}.md").read_text() == text
+    assert (CONFIG.parent / 'doc' / 'reference' / f'{what}.md').read_text() == text
 
 
 def test_the_version_is_package_xmls_everywhere():

@@ -44,6 +44,6 @@ def test_the_docs_build_without_warnings_and_the_references_are_whole(tmp_path):
                for name, module in rdsr_model._API.items())
     cli = (out / 'reference' / 'cli.html').read_text()
     assert all(f'id="rdsr_model-{command}"' in cli for command in COMMANDS)
-    ros = (out / 'reference' / 'generated' / 'ros-interface.html').read_text()
+    ros = (out / 'reference' / 'ros-interface.html').read_text()
     assert all(name in ros for name in TOPICS)
     assert all(spec.name in ros for specs in NODE_PARAMETERS.values() for spec in specs)

@@ -26,7 +26,9 @@ model core, warm-started or cold, has a twin that only sees the good inputs and
 must answer every good command bitwise alike: bad inputs leave no trace. The
 estimator core's fuzz adds inputs that make estimates fail or come out implausible,
 and a core that only sees what was answered well: failed and implausible estimates
-leave no trace either, also under a time budget (on a deterministic clock).
+leave no trace either, also under a time budget (on a deterministic clock). The simulated
+robot's core gets the same bursts of commands, loads, parameter changes and clock ticks,
+and must publish, tick by tick, bitwise what a twin fed only the good inputs publishes.
 """
 
 import math
@@ -40,6 +42,7 @@ from rosbags.typesys import Stores, get_typestore
 from rdsr_model.cores import messages as msgs
 from rdsr_model.cores.model_core import ModelCore
 from rdsr_model.cores.sensor_core import SensorCore
+from rdsr_model.cores.sim_core import SimCore
 from rdsr_model.cores.topics import DIAGNOSTICS, outputs
 
 SEED = 9
@@ -736,3 +739,130 @@ def answers_of(items):
     The fuzz measures every sensor, so no residual is NaN (NaN would never compare equal).
     """
     return {topic: numbers for topic, _, numbers in items if topic in ESTIMATES}
+
+
+# -- the simulated robot's core ---------------------------------------------------
+
+
+class SimInputs:
+    """
+    Generates sim-core inputs: (class, handler, message, good).
+
+    The handler is 'on_rod_lengths', 'on_tip_wrench', 'set_parameters' or 'tick'; a good
+    input goes to the twin too, a bad one must be refused with a reason.
+    """
+
+    def __init__(self, factory, rng, rest):
+        self.f, self.rng, self.rest = factory, rng, rest
+        self.clock = 0
+
+    def command(self, lengths, names=RODS, stamp=None):
+        return msgs.joint_state(self.f, self.clock if stamp is None else stamp, names,
+                                position=np.asarray(lengths, dtype=float))
+
+    def wrench(self, frame, values):
+        return msgs.wrench_stamped(self.f, self.clock, frame, values)
+
+    def next(self):
+        rng = self.rng
+        kind = CLASSES_SIM[rng.choice(len(CLASSES_SIM), p=WEIGHTS_SIM)]
+        lengths = self.rest * (1.0 + rng.uniform(-0.03, 0.03, 6))
+        if kind == 'tick':
+            self.clock += int(rng.integers(1, 8)) * MS
+            return kind, 'tick', self.clock, True
+        if kind == 'good_command':
+            order = rng.permutation(6)
+            return kind, ROD, self.command(lengths[order], [RODS[i] for i in order]), True
+        if kind == 'good_wrench':
+            return kind, LOAD, self.wrench('base_link', rng.uniform(-1.0, 1.0, 6)
+                                           * [1.5, 1.5, 1.5, 0.0, 0.0, 0.0]), True
+        if kind == 'good_parameter':
+            name, value = GOOD_SIM_PARAMETERS[rng.integers(len(GOOD_SIM_PARAMETERS))]
+            return kind, 'set_parameters', {name: value}, True
+        if kind == 'bad_command':
+            case = rng.integers(4)
+            if case == 0:
+                lengths[rng.integers(6)] = rng.choice([np.nan, np.inf, -np.inf, 1e308, 0.0,
+                                                       -0.1, 10.0])
+                return kind, ROD, self.command(lengths), False
+            if case == 1:
+                names = list(RODS)
+                names[rng.integers(6)] = str(rng.choice(['rod_7', '', 'ROD_1']))
+                return kind, ROD, self.command(lengths, names), False
+            if case == 2:
+                return kind, ROD, self.command(lengths[:int(rng.integers(0, 6))],
+                                               RODS[:5]), False
+            sec, nanosec = BAD_STAMPS[rng.integers(len(BAD_STAMPS))]
+            return kind, ROD, set_stamp(self.command(lengths), sec, nanosec), False
+        if kind == 'bad_wrench':
+            case = rng.integers(3)
+            values = rng.uniform(-1.0, 1.0, 6) * [1.5, 1.5, 1.5, 0.0, 0.0, 0.0]
+            if case == 0:
+                values[rng.integers(3)] = rng.choice([np.nan, np.inf, 1e308, 1e6])
+                return kind, LOAD, self.wrench('base_link', values), False
+            if case == 1:
+                frame = str(rng.choice(['', 'rdsr_tip', 'world', 'base_link ']))
+                return kind, LOAD, self.wrench(frame, values), False
+            sec, nanosec = BAD_STAMPS[rng.integers(len(BAD_STAMPS))]
+            return kind, LOAD, set_stamp(self.wrench('base_link', values), sec, nanosec), False
+        if kind == 'bad_tick':
+            return kind, 'tick', int(rng.choice([-1, 2**63, msgs.STAMP_RANGE[1] + 1])), False
+        name, value = BAD_SIM_PARAMETERS[rng.integers(len(BAD_SIM_PARAMETERS))]
+        return kind, 'set_parameters', {name: value}, False
+
+
+CLASSES_SIM, WEIGHTS_SIM = zip(*[
+    ('tick', 0.45), ('good_command', 0.10), ('good_wrench', 0.05), ('good_parameter', 0.03),
+    ('bad_command', 0.15), ('bad_wrench', 0.10), ('bad_tick', 0.04), ('bad_parameter', 0.08)])
+WEIGHTS_SIM = np.array(WEIGHTS_SIM) / sum(WEIGHTS_SIM)
+GOOD_SIM_PARAMETERS = [('camera_rate', 50.0), ('camera_rate', 200.0), ('voltage_noise', 1e-3),
+                       ('rod_force_rate', 100.0), ('camera_noise', 2e-4)]
+BAD_SIM_PARAMETERS = [('modulus_scale', 1.3), ('seed', 4), ('max_rod_speed', 0.1),
+                      ('camera_rate', -1.0), ('camera_rate', float('nan')),
+                      ('voltage_noise', float('inf')), ('no_such_parameter', 1),
+                      ('max_load', -2.0), ('truth_rate', 'fast')]
+PUBLISHED = ('daq/voltages', 'tip/ground_truth', 'rod_forces/measured')
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize('factory', factories())
+def test_sim_core_fuzz(factory):
+    rng = np.random.default_rng(SEED)
+    params = {'diagnostics_period': 0.0, 'camera_rate': 100.0, 'rod_force_rate': 200.0,
+              'actuation_latency': 0.01}
+    outs = {name: Outputs() for name in ('fuzzed', 'twin')}
+    cores = {name: SimCore(factory, outs[name], params) for name in outs}
+    inputs = SimInputs(factory, rng, cores['fuzzed'].robot.problem.rest_lengths)
+    counts, ticks = Counter(), 0
+    for burst in range(25):
+        for _ in range(60):
+            kind, handler, msg, good = inputs.next()
+            counts[kind] += 1
+            received = inputs.clock
+            for name in (outs if good else ('fuzzed',)):
+                core, before = cores[name], dict(cores[name].params)
+                if handler == 'set_parameters':
+                    ok, reason = core.set_parameters(msg)
+                    assert ok == good, (kind, msg, reason)
+                    assert good or (core.params == before and reason), (kind, msg)
+                    continue
+                args = (msg, received) if handler == ROD else (msg,)
+                ok = getattr(core, handler)(*args)
+                if handler == 'tick' and good:
+                    assert ok, core.last_error
+                    continue
+                assert ok == good, (kind, core.last_error)
+                if not good:
+                    items = outs[name].take()
+                    assert [t for t, _, _ in items] == ['/diagnostics'], kind
+                    assert statuses(items)[-1][0] == msgs.ERROR, statuses(items)
+                    assert core.last_error and '\n' not in core.last_error
+            if handler == 'tick' and good:
+                ticks += 1
+                got = {n: [(t, numbers) for t, _, numbers in outs[n].take() if t in PUBLISHED]
+                       for n in outs}
+                assert got['fuzzed'] == got['twin'], f'burst {burst}: bad input changed {kind}'
+                assert got['fuzzed'] and got['fuzzed'][0][0] == 'daq/voltages'
+    assert set(counts) == set(CLASSES_SIM) and min(counts.values()) >= 10, counts
+    assert ticks >= 500 and cores['fuzzed'].solves >= 100, (ticks, cores['fuzzed'].solves)
+    assert np.array_equal(cores['fuzzed'].state.tip, cores['twin'].state.tip)

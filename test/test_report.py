@@ -114,3 +114,42 @@ def test_sensed_tips_are_compared_with_the_truth_of_the_command_in_force(tmp_pat
     assert rows['100']['n'] == 1 and rows['100']['mean_mm'] == pytest.approx(1.0)
     assert not any('tip_pose/estimated' in note for note in summary['missing'])
     assert '## Sensed-shape tip position error' in (tmp_path / 'report' / 'summary.md').read_text()
+
+
+def test_a_live_camera_s_truths_belong_to_the_command_in_force(tmp_path):
+    """Camera stamps of their own (a live recording): each truth joins the command before it."""
+    bag = tmp_path / 'live'
+    rods = [f'rod_{i}' for i in range(1, 7)]
+    commands = {10: ([0.3, 0, 0], 0.0), 20: ([0.2, 0, 0.1], 100.0)}
+    truths = {3: [9, 9, 9], 13: [0.301, 0, 0], 17: [0.3, 0.002, 0], 24: [0.2, 0, 0.104]}
+    sensed = {14: [0.3, 0.001, 0], 22: [0.2, 0, 0.1]}
+    with bag_writer(bag) as out:
+        f = msgs.MessageFactory.for_typestore(out.typestore)
+        for stamp in sorted(set(commands) | set(truths) | set(sensed)):
+            g = np.eye(4)
+            if stamp in commands:
+                tip, grams = commands[stamp]
+                out.write('tip_wrench', stamp, msgs.wrench_stamped(
+                    f, stamp, 'base_link', [grams * GRAM_FORCE, 0, 0, 0, 0, 0]))
+                out.write('rod_lengths', stamp,
+                          msgs.joint_state(f, stamp, rods, position=[0.16] * 6))
+                g[:3, 3] = tip
+                out.write('tip_pose', stamp, msgs.pose_stamped(f, stamp, 'base_link', g))
+                out.write('pss_lengths/predicted', stamp,
+                          msgs.joint_state(f, stamp, ['S1'], position=[0.05]))
+            if stamp in truths:
+                out.write('tip/ground_truth', stamp, f.new(
+                    'geometry_msgs/msg/PointStamped', header=msgs.header(f, stamp, 'base_link'),
+                    point=msgs.point(f, truths[stamp])))
+            if stamp in sensed:
+                g[:3, 3] = sensed[stamp]
+                out.write('tip_pose/estimated', stamp, msgs.pose_with_covariance_stamped(
+                    f, stamp, 'base_link', g, np.eye(6)))
+    summary = summarize(collect(bag), 0.330)
+    tips = summary['tip_error']     # the truth at 3, before any command, is not compared
+    assert tips['0']['n'] == 2 and tips['0']['mean_mm'] == pytest.approx(1.5)
+    assert tips['100']['n'] == 1 and tips['100']['max_mm'] == pytest.approx(4.0)
+    sensed_rows = summary['sensed_tip_error']   # 14: the truth at 13, nearer than 17's
+    assert sensed_rows['0']['n'] == 1 and sensed_rows['0']['mean_mm'] == pytest.approx(
+        np.hypot(1.0, 1.0))
+    assert sensed_rows['100']['mean_mm'] == pytest.approx(4.0)

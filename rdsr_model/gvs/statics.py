@@ -184,13 +184,12 @@ class StaticsProblem:
             self._tip = (tip_point, 0 if scene.tip_frame == 'base' else 1)
         self._assemble_loads()
 
-    def _assemble_loads(self) -> None:
-        """Sum the point loads into the dead and follower rows of the tree, from scratch."""
-        rows = []
-        for loads in self._point_loads:
-            out = np.zeros((self.tree.size, 6))
-            np.add.at(out, self._stations, loads)
-            rows.append(out)
+    def _assemble_loads(self, kinds=(0, 1)) -> None:
+        """Sum the point loads into the dead (kind 0) and follower (1) rows, from scratch."""
+        rows = [self.dead, self.follower] if kinds != (0, 1) else [None, None]
+        for kind in kinds:
+            rows[kind] = np.zeros((self.tree.size, 6))
+            np.add.at(rows[kind], self._stations, self._point_loads[kind])
         self.dead, self.follower = rows
         if getattr(self, '_compiled_args', None) is not None:      # the new loads in place
             args = self._compiled_args
@@ -208,7 +207,7 @@ class StaticsProblem:
         scene = self.scene.with_tip_wrench(wrench)  # checks the wrench
         point, kind = self._tip
         self._point_loads[kind][point] = _moment_first(scene.tip_wrench)
-        self._assemble_loads()
+        self._assemble_loads((kind,))
         self.scene = scene
         self.load_version += 1
 
@@ -221,12 +220,13 @@ class StaticsProblem:
         nominal scaling. The answers are those of a model built with the scaled moduli.
         """
         scale = np.asarray(scale, dtype=float).reshape(-1)
-        if scale.shape != self.modulus_scale.shape or not np.all(
-                (scale > 0.0) & (scale < np.inf)):
+        if scale.shape != self.modulus_scale.shape or not (
+                (scale > 0.0) & (scale < np.inf)).all():
             raise ValueError(f'modulus_scale: expected {self.modulus_scale.size} values in '
                              f'(0, inf), one per soft link, got {scale.tolist()}')
         parts = self._modulus_stiffness()
-        self.stiffness[...] = self._nominal_stiffness + np.tensordot(scale - 1.0, parts, 1)
+        np.add(self._nominal_stiffness, ((scale - 1.0) @ parts.reshape(scale.size, -1)
+                                         ).reshape(self.stiffness.shape), out=self.stiffness)
         self.modulus_scale = scale
         self.load_version += 1
 
@@ -393,7 +393,7 @@ class StaticsProblem:
         if force.shape != (3,) or not np.all(np.isfinite(force)):
             raise ValueError(f'contact force: expected 3 finite values in N, got {force}')
         self._point_loads[0][self._contact[0]] = np.r_[np.zeros(3), force]
-        self._assemble_loads()
+        self._assemble_loads((0,))
         self.load_version += 1
 
     def contact_force_rate(self, x: np.ndarray) -> np.ndarray:

@@ -63,7 +63,7 @@ from statistics import NormalDist
 from typing import NamedTuple
 
 import numpy as np
-from scipy.linalg.lapack import dgetrs
+from scipy.linalg.lapack import dgeqrf, dgesdd, dgetrs
 
 from ..gvs.checks import RodSprings
 from ..gvs.model import RobotModel
@@ -255,6 +255,7 @@ class TipLoadEstimator:
         self.loads = self.index.size                    # z = (load, e): sizes
         self.moduli = len(self.modulus_names) if self.options.modulus_std > 0.0 else 0
         self._deadline = math.inf       # of the estimate under way (``time_budget``)
+        self._unknowns_of = {}          # ``_unknowns`` by the number of moduli estimated
 
     def warm_up(self) -> TipLoadEstimate | None:
         """
@@ -492,7 +493,7 @@ class TipLoadEstimator:
                 break
             z = z + gn.step
             solved = self.solver._result(newton, run._replace(factor=factor), lengths, 0,
-                                         time.perf_counter() - started, warm)
+                                         time.perf_counter() - started, solved.warm_start)
             if np.all(np.abs(gn.step) <= LAST_STEP * gn.small):
                 # A short step: these rows hold at z, so the next step they give is the next
                 # Gauss-Newton step; within the tolerance, z is the estimate (as in ``_fit``).
@@ -586,12 +587,20 @@ class TipLoadEstimator:
 
     def _with_moduli(self, data: dict, moduli: int) -> dict:
         """Return the data with the first ``moduli`` soft links' moduli unknown, the rest fixed."""
+        return {**data, **self._unknowns(moduli),
+                'prior_mean': np.r_[np.zeros(self.loads), data['log_prior'][:moduli]]}
+
+    def _unknowns(self, moduli: int) -> dict:
+        """Return the prior's spreads and rows, the step limits and the places of z's unknowns."""
+        if moduli not in self._unknowns_of:
+            self._unknowns_of[moduli] = self._make_unknowns(moduli)
+        return self._unknowns_of[moduli]
+
+    def _make_unknowns(self, moduli: int) -> dict:
         opts, index = self.options, self.index
         std = np.r_[np.full(self.loads, opts.prior_std), np.full(moduli, opts.modulus_std)]
         finite = np.isfinite(std)               # prior_std inf: no prior on the load
-        return {**data, 'moduli': moduli,
-                'prior_mean': np.r_[np.zeros(self.loads), data['log_prior'][:moduli]],
-                'prior_std': std, 'prior_finite': finite,
+        return {'moduli': moduli, 'prior_std': std, 'prior_finite': finite,
                 'prior_rows': np.eye(std.size)[finite] / std[finite, None],
                 'max_step': np.r_[np.full(self.loads, opts.max_step),
                                   np.full(moduli, MODULUS_MAX_STEP)],
@@ -822,8 +831,8 @@ class TipLoadEstimator:
         if moduli:          # R_ww of the QR factors of [A_e A_w; I / sigma_e 0]: e eliminated
             prior = np.hstack([np.eye(moduli) / opts.modulus_std, np.zeros((moduli, k))])
             stacked = np.vstack([np.hstack([rows[:, k:], rows[:, :k]]), prior])
-            rows = np.linalg.qr(stacked, mode='r')[moduli:, moduli:]
-        _, values, directions = np.linalg.svd(rows, full_matrices=False)
+            rows = np.triu(dgeqrf(stacked)[0][:moduli + k])[moduli:, moduli:]
+        values, directions = _svd(rows)[1:]
         values = np.concatenate([values, np.zeros(k - values.size)])
         if directions.shape[0] < k:       # fewer data than unknowns: complete the basis
             directions = np.linalg.svd(np.vstack([rows, np.zeros((k, k))]))[2]
@@ -861,10 +870,18 @@ def _pseudo_inverse(design: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     Singular values below lstsq's cut (eps max(shape) of the largest) count as zero.
     """
-    u, values, vt = np.linalg.svd(design, full_matrices=False)
+    u, values, vt = _svd(design)
     kept = values > np.finfo(float).eps * max(design.shape) * values[0]
     scaled = vt[kept].T / values[kept]
     return scaled @ u[:, kept].T, scaled @ scaled.T
+
+
+def _svd(matrix: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Return u, s, vt of the thin SVD (LAPACK's dgesdd, as numpy's, without its wrapping)."""
+    u, values, vt, info = dgesdd(matrix, full_matrices=0)
+    if info != 0:
+        raise np.linalg.LinAlgError('SVD did not converge')
+    return u, values, vt
 
 
 @functools.lru_cache(maxsize=256)

@@ -15,9 +15,10 @@
 """
 The evaluation report of a replayed bag, as the paper's Figs. 5, 7 and 8 and eq. (19).
 
-Tip error: model tip_pose against tip/ground_truth of the same stamp, per load; the sensed
-shape's (tip_pose/estimated, the estimator's model at its estimated load, stamped with each
-measurement) against the ground truth of the command in force at its stamp. Sensor
+Tip error: model tip_pose against each tip/ground_truth of its command (a ground truth belongs
+to the command in force at its stamp), per load; the sensed shape's (tip_pose/estimated, the
+estimator's model at its estimated load, stamped with each measurement) against the ground
+truth of the command in force at its stamp nearest it in time. Sensor
 error: pss_lengths/error (measured - predicted) per sensor and load, and the RMSE, absolute
 and relative to the measured length (eq. 19). Loads are read from the tip_wrench in force
 at each command, in gram-force. Force error: tip_wrench/estimated (the estimator's) against
@@ -176,18 +177,35 @@ def summarize(data: dict, body_length: float) -> dict:
 
 def _tip_errors(data: dict, tips: dict, held: bool = False) -> dict[float, list[float]]:
     """
-    Return per load the distances (m) of tips to the ground truth of their command's stamp.
+    Return per load the distances (m) of tips to the ground truth of their command.
 
-    A tip's command has its stamp, or, ``held``, is the last command at or before it (sensed
-    tips are stamped with the measurement, several per command).
+    A ground truth belongs to the command in force at its stamp (the last at or before it):
+    a session's truth has its command's stamp, a live camera's its own. Model tips (stamped
+    with their command) are compared with each truth of their command; ``held``, sensed tips
+    (stamped with their measurement, several per command) with the truth of the command in
+    force at their stamp nearest them in time.
     """
-    by_load, commands = defaultdict(list), sorted(data['loads'])
+    commands = sorted(data['loads'])
+
+    def in_force(stamp: int) -> int | None:
+        i = bisect.bisect_right(commands, stamp) - 1
+        return commands[i] if i >= 0 else None
+
+    truths_of = defaultdict(list)           # command stamp: the stamps of its truths, in order
+    for stamp in sorted(data['truths']):
+        command = in_force(stamp)
+        if command is not None:
+            truths_of[command].append(stamp)
+    by_load = defaultdict(list)
     for stamp, tip in tips.items():
+        command = in_force(stamp) if held else stamp
+        truths = truths_of.get(command)
+        if not truths or command not in data['loads']:
+            continue
         if held:
-            i = bisect.bisect_right(commands, stamp) - 1
-            stamp = commands[i] if i >= 0 else None
-        if stamp in data['truths'] and stamp in data['loads']:
-            by_load[data['loads'][stamp]].append(np.linalg.norm(tip - data['truths'][stamp]))
+            truths = [min(truths, key=lambda truth: abs(truth - stamp))]
+        by_load[data['loads'][command]].extend(
+            np.linalg.norm(tip - data['truths'][truth]) for truth in truths)
     return by_load
 
 
@@ -243,10 +261,8 @@ def compare_presets(bag: str | Path, data: dict, model_parameters: dict | None,
 
 def _preset_errors(data: dict, tips: dict, predicted: dict, measured: dict) -> dict:
     """Return per load: tip error mean and max (mm), sensor RMSE over all sensors (mm)."""
-    tip, sensor = defaultdict(list), defaultdict(list)
+    tip, sensor = _tip_errors(data, tips), defaultdict(list)
     for stamp, load in data['loads'].items():
-        if stamp in tips and stamp in data['truths']:
-            tip[load].append(np.linalg.norm(tips[stamp] - data['truths'][stamp]))
         if stamp in predicted and stamp in measured:
             sensor[load] += [measured[stamp][n] - predicted[stamp][n] for n in measured[stamp]]
     rows = {}
