@@ -40,8 +40,12 @@ of it within the limits is the answer "unreachable", and its tip the nearest rea
 (local: the minimiser reached from the start). A trial is kept when it lowers the merit of its
 phase (phase 1: the distance; phase 2: an l1 penalty, after a second-order correction back
 onto the target), else the box halves. x and l move together, so a step costs one residual
-and Jacobian of the statics, no inner forward solve; the answer is a converged equilibrium of
-its own rod lengths (the result's ``StaticResult``).
+and Jacobian of the statics, no inner forward solve; a short step of phase 2 first restores
+the statics by chord steps on the factorisation it has (residuals alone), so the state it
+reaches is an equilibrium and the last, stationary step needs no Jacobian of its own. The
+answer is a converged equilibrium of its own rod lengths (the result's ``StaticResult``). A
+warm solve under a load moved a little since the last answer starts from that answer's
+factorisation.
 
 Strain field: any model. The paper's 18-DOF preset is the default of the CLI and the node:
 about 0.4 ms a step, warm 2 ms and cold 10 ms (median, ``benchmarks/bench_inverse.py``);
@@ -55,14 +59,14 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.linalg.lapack import dgetrs
+from scipy.linalg.lapack import dgeqrf, dgetrs
 
 from ..gvs.checks import PUSH_LIMIT, RodSprings, rod_buckling_loads, stability
 from ..gvs.model import RobotModel
 from ..gvs.sampling import TipKinematics
 from ..gvs.scene import Scene
-from ..gvs.solver import (CONVERGED as SOLVED, Newton, Run, SolverOptions, StaticResult,
-                          StaticsSolver, factorise, newton_step)
+from ..gvs.solver import (BROYDEN_GUARD, CONVERGED as SOLVED, Newton, Run, SolverOptions,
+                          StaticResult, StaticsSolver, factorise, newton_step)
 from ..gvs.statics import StaticsProblem
 from ..gvs.strain_selection import TIP_TOLERANCE
 from ..maths.rotations import matrix_to_quaternion, quaternion_to_matrix
@@ -72,6 +76,10 @@ UNREACHABLE = 'unreachable'
 ORIENTATIONS = ('full', 'direction')
 RESTORE_TRIALS = 4      # halvings of a step whose statics residual blows up,
 RESTORE_NORM = 0.1      # beyond this scaled residual (Newton brings back less)
+RELINEARISE_NORM = 1e-3  # the last answer's residual under a new load, beyond which J anew
+CHORD_STEPS = 8         # chord steps that restore a step's statics before its J,
+CHORD_STEP = 1e-3       # m, on a step of the rods this long at most,
+CHORD_CONTRACTION = 0.5  # each shrinking the scaled residual by this at least
 RESTORE_WEIGHT = 10.0   # m of tip error that 1 force_scale of excess force weighs
 FORCE_SLACK = 1e-5      # N: an answer's forces may exceed the limit by this (linearisation)
 FORCE_LIMITS = f'max_rod_force; {PUSH_LIMIT}'
@@ -319,11 +327,8 @@ class InverseStatics:
         if start is not None:
             initial = self.solver.solve(np.clip(self.solver.check_lengths(start), self.low,
                                                 self.high))
-        elif self._answer is not None and self._answer[0] == self.problem.load_version:
-            last = self._answer[1]
-            return _State(x=last.x, lengths=last.lengths, r=last.r, norm=last.norm,
-                          factor=last.factor, pose=last.pose,
-                          tip_jacobian=last.tip_jacobian), ''
+        elif self._answer is not None and (state := self._last_answer()) is not None:
+            return state, ''
         elif self.last is not None:
             initial = self.last
         else:
@@ -353,10 +358,13 @@ class InverseStatics:
         s.step = float(np.max(np.abs(d)))
         s.iterations += 1
         if s.step <= self.options.step_tolerance and s.norm <= self.solver.options.tolerance:
-            return      # stationary at an equilibrium: the state is the answer as it is
+            self._settle(s, d, dx0, sens)   # stationary at an equilibrium: the answer
+            return
         for _ in range(RESTORE_TRIALS):
             lengths = np.clip(s.lengths + d, self.low, self.high)
             x = s.x + dx0 + sens @ (lengths - s.lengths)
+            if not s.nearest:       # phase 1 keeps to its linearisation: its path is its own
+                x = self._restored(s, lengths, x)
             new = self._evaluate(x, lengths)
             if new is not None and new.norm <= RESTORE_NORM:
                 break
@@ -388,6 +396,25 @@ class InverseStatics:
         s.x, s.lengths, s.r, s.norm = new.x, new.lengths, new.r, new.norm
         s.factor, s.pose, s.tip_jacobian = new.factor, new.pose, new.tip_jacobian
 
+    def _settle(self, s: _State, d: np.ndarray, dx0: np.ndarray, sens: np.ndarray) -> None:
+        """
+        Take a stationary state's last step (within ``step_tolerance``) on its own J.
+
+        The statics restored by chord steps (``_restored``); the state keeps its factorisation,
+        a step this short away. Where they do not restore it, the state stays as it is.
+        """
+        lengths = np.clip(s.lengths + d, self.low, self.high)
+        if np.array_equal(lengths, s.lengths):
+            return
+        p = self.problem
+        x = self._restored(s, lengths, s.x + dx0 + sens @ (lengths - s.lengths))
+        r = p.residual(x, lengths)
+        norm = p.scaled_norm(r)
+        if not norm <= self.solver.options.tolerance:
+            return
+        s.pose, s.tip_jacobian = self.kinematics.pose_and_jacobian(x[:p.dof])
+        s.x, s.lengths, s.r, s.norm = x, lengths, r, norm
+
     def _back_onto_target(self, s: _State, position, orientation) -> _State | None:
         """Return s moved by the minimum-norm length change that meets the linearised tip."""
         n = self.problem.dof
@@ -397,6 +424,42 @@ class InverseStatics:
         change = np.linalg.lstsq(c_q @ sens[:n], error - c_q @ dx0[:n], rcond=None)[0]
         lengths = np.clip(s.lengths + change, self.low, self.high)
         return self._evaluate(s.x + dx0 + sens @ (lengths - s.lengths), lengths)
+
+    def _last_answer(self) -> _State | None:
+        """
+        Return the last answer's state under the current load, or None to evaluate J anew.
+
+        Under its own load, as it was. Under a load moved since, while its residual stays
+        within ``RELINEARISE_NORM``: J's change is the load's, small, so the state keeps its
+        factorisation for the first step, and each state the steps reach has its own J.
+        """
+        version, last = self._answer
+        r, norm = last.r, last.norm
+        if version != self.problem.load_version:
+            r = self.problem.residual(last.x, last.lengths)
+            norm = self.problem.scaled_norm(r)
+            if not norm <= RELINEARISE_NORM:
+                return None
+        return _State(x=last.x, lengths=last.lengths, r=r, norm=norm, factor=last.factor,
+                      pose=last.pose, tip_jacobian=last.tip_jacobian)
+
+    def _restored(self, s: _State, lengths: np.ndarray, predicted: np.ndarray) -> np.ndarray:
+        """
+        Return the equilibrium at ``lengths`` by chord steps on s's factorisation, if found.
+
+        From s (its residual r at its lengths) the compiled warm solve's predictor is the
+        linearised state ``predicted``; its chord steps cost residuals alone. For a step of
+        at most ``CHORD_STEP`` (a longer one may cross to another branch) and where they
+        converge; else ``predicted``: the step's own linearisation, as without them.
+        """
+        p, options = self.problem, self.solver.options
+        if not np.max(np.abs(lengths - s.lengths)) <= CHORD_STEP:
+            return predicted
+        with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+            run = p.warm_solve(s.x, s.r, s.lengths, lengths, s.factor.lu, s.factor.piv,
+                               options.tolerance, options.max_step, CHORD_STEPS,
+                               CHORD_CONTRACTION, BROYDEN_GUARD, predictor_cap=options.max_step)
+        return run.x if run is not None and run.outcome == SOLVED else predicted
 
     def _linearised(self, s: _State) -> tuple[np.ndarray, np.ndarray]:
         """
@@ -569,6 +632,9 @@ class InverseStatics:
         inequality = np.vstack([np.eye(lengths.size), -np.eye(lengths.size), gz, -gz])
         bound = np.concatenate([high, -low, (self.pull - u0) / fs, (self.push + u0) / fs])
         az = a * ls
+        inside = _inside_qp(s.hessian, gradient, az, e, inequality, bound)
+        if inside is not None:
+            return ls * inside[0], False, inside[1]
         z = _equality_qp(s.hessian, gradient, az, e, inequality, bound)
         if z is not None:
             active = inequality @ z >= bound - 1e-9 * (1.0 + np.abs(bound))
@@ -707,6 +773,30 @@ def unit_quaternion(orientation, name: str = 'orientation') -> np.ndarray:
         raise ValueError(f'{name}: expected a unit quaternion qx, qy, qz, qw (norm within '
                          f'{UNIT_TOLERANCE:g} of 1), got {orientation.tolist()}')
     return orientation / norm
+
+
+def _inside_qp(hessian, gradient, a, e, inequality, bound
+               ) -> tuple[np.ndarray, np.ndarray] | None:
+    """
+    Return z and the multipliers of ``_equality_qp``'s program where no inequality binds.
+
+    Its KKT system [H A^T; A 0] (z, y) = (-g, e), one solve: the program's minimiser where
+    every C z < c holds strictly (within ``_step_program``'s 1e-9 slack), and y the
+    multipliers of A z = e. None where an inequality binds or A is rank-deficient (QR of
+    A^T, as ``_equality_qp``): those take the general program.
+    """
+    k, n = a.shape
+    tri = dgeqrf(a.T)[0][:k]
+    diagonal = np.abs(np.diag(tri))
+    if diagonal.min() <= 1e-10 * max(diagonal.max(), 1e-300):
+        return None
+    kkt = np.zeros((n + k, n + k))
+    kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = hessian, a.T, a
+    solution = np.linalg.solve(kkt, np.concatenate([-gradient, e]))
+    z = solution[:n]
+    if not np.all(inequality @ z < bound - 1e-9 * (1.0 + np.abs(bound))):
+        return None
+    return z, solution[n:]
 
 
 def _equality_qp(hessian, gradient, a, e, inequality, bound) -> np.ndarray | None:
