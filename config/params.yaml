@@ -135,6 +135,7 @@
     camera_noise: 0.00015          # m per axis
     rod_force_rate: 0.0            # Hz, rod_forces/measured; 0: none
     rod_force_noise: 0.05
+    rod_length_rate: 100.0         # Hz, rod_lengths/measured (the actuators); 0: none
     calibration: ''
     gain_spread: 0.0               # the sensors' gains about the calibration's; 0: exact
     offset_spread: 0.0
@@ -157,6 +158,7 @@
     trajectory_topic: tip_pose/trajectory
     feedback_topic: tip_pose/estimated
     load_topic: tip_wrench/estimated
+    measured_lengths_topic: rod_lengths/measured   # where the rods start
     queue_depth: 10
     rate: 100.0                    # Hz: a rod_lengths command each tick
     base_frame: base_link

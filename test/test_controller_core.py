@@ -23,6 +23,7 @@ from rdsr_model.cores.controller_core import ControllerCore
 from rdsr_model.offline.node_loop import NodeLoop
 
 MS = 1_000_000
+RODS = [f'rod_{i}' for i in range(1, 7)]
 FACTORY = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
 TARGET = np.array([0.31, 0.03, 0.02])
 
@@ -114,6 +115,46 @@ def test_a_bad_trajectory_is_one_line_and_keeps_the_reference(msg, named):
     assert core.reference.stamps.size == 1
 
 
+def measured(core, stamp, lengths, names=None):
+    return msgs.joint_state(FACTORY, stamp, names or core.rod_names, position=lengths)
+
+
+def test_the_rods_start_where_the_actuators_say_they_are():
+    """Restarted while bent: the first commands are speed-limited from the rods' lengths."""
+    sent = []
+    core = ControllerCore(FACTORY, lambda t, m: t == 'rod_lengths' and sent.append(m))
+    rest = core.inverse.problem.rest_lengths
+    bent = rest * (1.0 + np.array([0.05, -0.05, 0.0, 0.04, -0.04, 0.0]))
+    assert core.on_measured_lengths(measured(core, 0, bent))
+    core.on_target(target(0))
+    for k in range(1, 4):
+        assert core.tick(k * 10 * MS)
+        assert core.on_feedback(feedback(k * 10 * MS + 5 * MS, core.last_step.model_tip))
+    assert not core.last_step.held
+    lengths = [msgs.values_by_name(m, core.rod_names) for m in sent]
+    assert np.array_equal(lengths[0], bent)            # the first tick: no time to move
+    reach = core.options.max_rod_speed * 10e-3
+    assert all(np.all(np.abs(b - a) <= reach + 1e-12) for a, b in zip(lengths, lengths[1:]))
+    assert np.max(np.abs(lengths[1] - bent)) > 0.5 * reach      # moving, from the bent rods
+    # Once commands go out, they say where the rods go: a report changes nothing.
+    assert core.on_measured_lengths(measured(core, 40 * MS, rest))
+    assert np.array_equal(core.controller.command, lengths[-1])
+
+
+@pytest.mark.parametrize('change, named', [
+    (lambda rest, names: (rest * [1.5, 1, 1, 1, 1, 1], names), 'rod_1: '),
+    (lambda rest, names: (rest * [1, np.nan, 1, 1, 1, 1], names), 'rod_2'),
+    (lambda rest, names: (rest[:5], names[:5]), 'rod_6'),
+])
+def test_a_bad_measured_length_is_one_line_and_keeps_the_start(change, named):
+    core = ControllerCore(FACTORY, lambda t, m: None)
+    rest = core.inverse.problem.rest_lengths
+    lengths, names = change(rest, list(core.rod_names))
+    assert not core.on_measured_lengths(measured(core, 0, lengths, names))
+    assert named in core.last_error and '\n' not in core.last_error, core.last_error
+    assert np.array_equal(core.controller.command, rest) and np.array_equal(core.start, rest)
+
+
 def _good(rng, stamp, tip):
     kind = rng.integers(3)
     if kind == 0:
@@ -135,7 +176,9 @@ def _bad(rng, stamp, tip):
         ('on_feedback', feedback(stamp, [np.nan, 0.0, 0.0])),
         ('on_feedback', feedback(stamp, tip + [0.3, 0.0, 0.0])),     # implausibly far
         ('on_feedback', feedback(stamp - 10**9, tip)),                # older than the last
-    ][rng.integers(9)]
+        ('on_measured_lengths', msgs.joint_state(FACTORY, stamp, RODS, position=[np.inf] * 6)),
+        ('on_measured_lengths', msgs.joint_state(FACTORY, stamp, RODS[:5], position=[0.2] * 5)),
+    ][rng.integers(11)]
 
 
 @pytest.mark.slow

@@ -821,7 +821,7 @@ BAD_SIM_PARAMETERS = [('modulus_scale', 1.3), ('seed', 4), ('max_rod_speed', 0.1
                       ('camera_rate', -1.0), ('camera_rate', float('nan')),
                       ('voltage_noise', float('inf')), ('no_such_parameter', 1),
                       ('max_load', -2.0), ('truth_rate', 'fast')]
-PUBLISHED = ('daq/voltages', 'tip/ground_truth', 'rod_forces/measured')
+PUBLISHED = ('daq/voltages', 'tip/ground_truth', 'rod_forces/measured', 'rod_lengths/measured')
 
 
 @pytest.mark.slow

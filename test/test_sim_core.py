@@ -48,7 +48,7 @@ def test_it_publishes_at_its_rates():
         assert core.tick(k * MS)
     counts = Counter(topic for topic, _ in out)
     assert counts == {'daq/voltages': 1000, 'tip/ground_truth': 30, 'rod_forces/measured': 100,
-                      '/diagnostics': 10}
+                      'rod_lengths/measured': 100, '/diagnostics': 10}
     assert core.solves == 100                # truth_rate 100 Hz
 
 
@@ -65,6 +65,8 @@ def test_the_voltages_read_as_the_truths_sensors_and_the_truth_is_not_the_model(
                        rtol=0, atol=1e-12)
     forces = next(m for t, m in reversed(out) if t == 'rod_forces/measured')
     assert np.allclose(forces.effort, core.state.rod_forces, rtol=0, atol=1e-12)
+    measured = next(m for t, m in reversed(out) if t == 'rod_lengths/measured')
+    assert np.array_equal(msgs.values_by_name(measured, core.rod_names), core.state.rod_lengths)
     # 15 % stiffer, 5 % heavier: under a 1 N load its tip is millimetres from the nominal's.
     assert np.linalg.norm(core.state.tip - nominal.state.tip) > 2e-3
     assert np.allclose(core.state.rod_lengths, nominal.state.rod_lengths, atol=1e-15)
@@ -137,7 +139,9 @@ def test_a_truth_that_does_not_solve_publishes_nothing_and_recovers(monkeypatch)
     assert 'does not solve: no equilibrium' in core.last_error
     assert all(topic == '/diagnostics' for topic, _ in out)
     monkeypatch.setattr(core.robot, 'advance', advance)
-    assert core.tick(3 * MS) and out[-2][0] == 'daq/voltages'
+    out.clear()
+    assert core.tick(3 * MS) and [topic for topic, _ in out] == [
+        'daq/voltages', 'rod_lengths/measured', '/diagnostics']
 
 
 def test_what_the_truth_is_built_from_cannot_change_live():

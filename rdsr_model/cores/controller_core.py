@@ -21,7 +21,9 @@ estimated tip load (``tip_wrench/estimated``, base axes; with ``use_load_feedbac
 the reference plus the integral of the sensed tip's error (``tip_pose/estimated``). The
 reference is the last set-point (``tip_pose/target``) or trajectory (``tip_pose/trajectory``,
 nav_msgs/Path: each pose at its stamp, linear between, held after the last); nothing is sent
-before one. The rods are taken to start at their rest lengths.
+before one. The rods start where the actuators last said they are (``rod_lengths/measured``,
+before the first command), else at their rest lengths: the first command's speed limit is
+from there.
 
 Limits: the inverse's (rod length range, rod forces within ``max_rod_force`` and buckling),
 each rod's speed (``max_rod_speed``; a cut command is checked by a forward solve), and a
@@ -71,8 +73,8 @@ class ControllerCore(NodeCore):
         super().__init__(factory, publish, parameters)
         inverse = inverse_statics(self.params)
         self.rod_names = inverse.problem.rod_names
-        self.controller = TipController(inverse, _options(self.params),
-                                        start=inverse.problem.rest_lengths)
+        self.start = inverse.problem.rest_lengths.copy()   # where the rods are before a command
+        self.controller = TipController(inverse, _options(self.params), start=self.start)
         self.reference: Trajectory | None = None
         self.published: tuple[int, np.ndarray] | None = None
         self.counts = {'commands': 0, 'held': 0, 'refused_feedback': 0, 'failed': 0}
@@ -164,6 +166,33 @@ class ControllerCore(NodeCore):
             return False
         return True
 
+    def on_measured_lengths(self, msg) -> bool:
+        """
+        Take the rods' lengths as the actuators report them (JointState position, by name).
+
+        Before the first command they are where the rods start (each within the command's
+        length range); after it, the commands say where the rods go, and they are not used.
+        """
+        try:
+            msgs.stamp_ns(msg)
+            lengths = msgs.values_by_name(msg, self.rod_names)
+            inverse = self.controller.inverse
+            outside = np.flatnonzero(~np.isfinite(lengths) | (lengths < inverse.low)
+                                     | (lengths > inverse.high))
+            if outside.size:
+                i = int(outside[0])
+                raise ValueError(f'{self.rod_names[i]}: {lengths[i]:.6g} m outside '
+                                 f'[{inverse.low[i]:.6g}, {inverse.high[i]:.6g}] m '
+                                 '(min_rod_length_ratio, max_rod_length_ratio)')
+        except (ValueError, AttributeError, TypeError) as err:
+            self.report(msgs.stamp_or_now(msg), msgs.ERROR,
+                        f'rod_lengths/measured rejected: {err}')
+            return False
+        if self.published is None:
+            self.controller.command = lengths.copy()
+            self.start = lengths.copy()
+        return True
+
     def on_tip_wrench(self, msg) -> bool:
         """Take an estimated tip load (WrenchStamped, base axes) for the feed-forward."""
         try:
@@ -241,7 +270,7 @@ class ControllerCore(NodeCore):
             return (f'{names[i]}: {lengths[i]:.6g} m outside [{inverse.low[i]:.6g}, '
                     f'{inverse.high[i]:.6g}] m (min_rod_length_ratio, max_rod_length_ratio)')
         last_stamp, last = self.published if self.published is not None else (
-            None, inverse.problem.rest_lengths)
+            None, self.start)
         reach = (self.options.max_rod_speed * (stamp - last_stamp) * 1e-9
                  if last_stamp is not None else 0.0)
         fast = np.flatnonzero(np.abs(lengths - last) > reach + SPEED_SLACK)

@@ -453,6 +453,9 @@ SIM_PARAMETERS = (
                   0.0, 10000.0),
     ParameterSpec('rod_force_noise', 0.05,
                   'standard deviation (N) of a measured rod force', 0.0, 100.0),
+    ParameterSpec('rod_length_rate', 100.0,
+                  "rate (Hz) of rod_lengths/measured (the actuators' lengths); 0: none",
+                  0.0, 10000.0),
     ParameterSpec('calibration', '',
                   'PSS calibration YAML whose inverse turns sensor lengths into voltages; '
                   'empty: the bundled one'),
@@ -497,6 +500,10 @@ CONTROLLER_PARAMETERS = (
     ParameterSpec('load_topic', 'tip_wrench/estimated',
                   "geometry_msgs/WrenchStamped estimated tip load (the estimator's, base axes)",
                   read_only=True),
+    ParameterSpec('measured_lengths_topic', 'rod_lengths/measured',
+                  "sensor_msgs/JointState rod lengths the actuators report (position, m): "
+                  'before its first command the controller starts from them, else from the '
+                  'rest lengths', read_only=True),
     ParameterSpec('queue_depth', 10, 'depth of the input subscriptions (keep last)', 1, 10000,
                   read_only=True),
     ParameterSpec('rate', 100.0, 'control rate (Hz): a rod_lengths command each tick',

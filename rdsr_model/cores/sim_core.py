@@ -24,7 +24,8 @@ sensor lengths of the last solution through the inverse of the sensors' true cal
 calibration's gains and offsets spread by ``gain_spread``, ``offset_spread``), with a drift per
 channel and noise. The statics are solved at ``truth_rate`` (0: each sample); at
 ``camera_rate`` the tip goes out with noise (``tip/ground_truth``), at ``rod_force_rate`` the rod
-forces (``rod_forces/measured``). The external tip load comes on ``load_topic`` or as random
+forces (``rod_forces/measured``), at ``rod_length_rate`` the actuators' lengths as they are
+(``rod_lengths/measured``). The external tip load comes on ``load_topic`` or as random
 steps. Bad input never raises, is reported, and changes nothing; a truth that does not solve
 publishes nothing until it solves again, and says so.
 """
@@ -104,7 +105,8 @@ class SimCore(NodeCore):
         self.start_ns = start_ns
         self.state: RobotState | None = self.robot.state    # None: the truth failed to solve
         self.load = np.zeros(6)
-        self._last = {'truth': start_ns, 'camera': None, 'rod_forces': None, 'load': None}
+        self._last = {'truth': start_ns, 'camera': None, 'rod_forces': None, 'rod_lengths': None,
+                      'load': None}
         self.samples = self.solves = self.failed = 0
 
     # -- parameters ---------------------------------------------------------
@@ -185,6 +187,11 @@ class SimCore(NodeCore):
                 self.state.rod_forces.size)
             self.publish('rod_forces/measured',
                          msgs.joint_state(self.factory, stamp, self.rod_names, effort=forces))
+        if p['rod_length_rate'] and msgs.due(stamp, self._last['rod_lengths'],
+                                             1.0 / p['rod_length_rate']):
+            self._last['rod_lengths'] = stamp
+            self.publish('rod_lengths/measured', msgs.joint_state(
+                self.factory, stamp, self.rod_names, position=self.state.rod_lengths))
         self.report(stamp, msgs.OK, 'simulating')
         return True
 

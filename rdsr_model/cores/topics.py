@@ -78,6 +78,7 @@ _TABLE = (
     Topic('tip_wrench', 'geometry_msgs/msg/WrenchStamped', 'actuation',
           frame='base_frame (a dead load) or tip_frame (a follower load)'),
     Topic('rod_forces/measured', 'sensor_msgs/msg/JointState', ('actuation', 'sim_node')),
+    Topic('rod_lengths/measured', 'sensor_msgs/msg/JointState', ('actuation', 'sim_node')),
     Topic('tip_wrench/tare', 'std_msgs/msg/Empty', 'actuation'),
     Topic('daq/voltages', 'std_msgs/msg/Float64MultiArray', ('daq', 'sim_node'), SENSOR_DATA),
     Topic('tip/ground_truth', 'geometry_msgs/msg/PointStamped', ('reference', 'sim_node'),

@@ -40,7 +40,9 @@ class ControllerNode(DeclaredParametersNode):
                 ('tip_pose/target', params['target_topic'], core.on_target),
                 ('tip_pose/trajectory', params['trajectory_topic'], core.on_trajectory),
                 ('tip_pose/estimated', params['feedback_topic'], core.on_feedback),
-                ('tip_wrench/estimated', params['load_topic'], core.on_tip_wrench)):
+                ('tip_wrench/estimated', params['load_topic'], core.on_tip_wrench),
+                ('rod_lengths/measured', params['measured_lengths_topic'],
+                 core.on_measured_lengths)):
             subscribe(self, factory, key, name, guarded(self, handler, core.report), depth)
         self.timer = self.create_timer(1.0 / params['rate'],
                                        guarded(self, self._tick, core.report))

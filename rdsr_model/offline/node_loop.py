@@ -18,9 +18,10 @@ The nodes' cores wired as ``sim.launch.py`` wires the nodes, on one clock, with 
 Each tick (``rate_hz``, 100 by default) the simulated robot (``SimCore``) takes a DAQ sample
 and the controller (``ControllerCore``) sends its command; then every message goes where the
 launch file's topics take it, in order: ``rod_lengths`` to the robot and the estimator,
-``daq/voltages`` to the sensor core, ``pss_lengths/measured`` to the estimator, its sensed tip
-and load to the controller. The cores are the nodes' own, so this is the live loop without
-rclpy's scheduling: what it measures is the code's, not the executor's.
+``daq/voltages`` to the sensor core, ``rod_lengths/measured`` to the controller,
+``pss_lengths/measured`` to the estimator, its sensed tip and load to the controller. The cores
+are the nodes' own, so this is the live loop without rclpy's scheduling: what it measures is
+the code's, not the executor's.
 """
 
 from __future__ import annotations
@@ -100,6 +101,8 @@ class NodeLoop:
                 self.estimator.on_rod_lengths(msg)
             elif topic == 'daq/voltages':
                 self.sensor.on_voltages(msg, stamp)
+            elif topic == 'rod_lengths/measured':
+                self.controller.on_measured_lengths(msg)
             elif topic == 'pss_lengths/measured':
                 started = time.perf_counter()
                 self.estimator.on_measured(msg)
