@@ -379,3 +379,11 @@ def test_a_push_is_limited_by_the_rod_buckling_load(paper):
         else:
             assert 'limit' in answer.reason or 'nearest reachable tip' in answer.reason
         checked += 1
+
+
+def test_a_step_program_not_positive_definite_to_rounding_takes_no_step():
+    """A phase-1 Hessian that rounding leaves indefinite: no step, and no exception."""
+    rows = np.array([[1e4, 1e4, 0.0], [0.0, 1e4, 1e4]])
+    singular = rows.T @ rows + 1e-20 * np.eye(3)      # rank 2 plus nothing rounding keeps
+    singular[2, 2] -= 1e-3
+    assert statics._lsi(singular, np.ones(3), np.eye(3), np.ones(3)) is None

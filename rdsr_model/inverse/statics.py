@@ -646,7 +646,8 @@ class InverseStatics:
         # pulled back as least-squares rows, weighed by RESTORE_WEIGHT.
         broken = RESTORE_WEIGHT * inequality[bound < 0.0]
         excess = RESTORE_WEIGHT * bound[bound < 0.0]
-        nearest = _lsi(az.T @ az + broken.T @ broken + 1e-8 * newton,
+        normal = az.T @ az + broken.T @ broken      # regularised relative to its size
+        nearest = _lsi(normal + 1e-8 * max(1.0, np.trace(normal) / lengths.size) * newton,
                        -az.T @ e - broken.T @ excess,
                        inequality, np.maximum(bound, 0.0))
         if nearest is None:
@@ -823,12 +824,16 @@ def _equality_qp(hessian, gradient, a, e, inequality, bound) -> np.ndarray | Non
 
 def _lsi(hessian, gradient, inequality, bound) -> np.ndarray | None:
     """
-    Solve min 1/2 z^T H z + g^T z s.t. C z <= c (H positive definite); None if infeasible.
+    Solve min 1/2 z^T H z + g^T z s.t. C z <= c (H positive definite); None if infeasible
+    (or H is not positive definite to rounding).
 
     With H = L L^T and v = L^T (z - z0), z0 = -H^-1 g, it is the least distance program
     min |v| s.t. (C L^-T) v <= c - C z0, solved by NNLS (Lawson and Hanson, ch. 23).
     """
-    chol = np.linalg.cholesky(hessian)
+    try:
+        chol = np.linalg.cholesky(hessian)
+    except np.linalg.LinAlgError:       # not positive definite to rounding: no step
+        return None
     z0 = -np.linalg.solve(hessian, gradient)
     g = np.linalg.solve(chol, inequality.T).T          # C L^-T
     h = bound - inequality @ z0
