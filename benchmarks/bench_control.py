@@ -18,7 +18,8 @@ Closed-loop tip control against a robot that is not the model (prints markdown; 
 The loop of ``offline/closed_loop.py`` at 100 Hz: the robot has FULL strains and a body
 modulus 10 % or 20 % above (or below, ``--errors``) the model's, rods as springs, and an
 external tip load the controller is not told; its sensors have 0.1 mm of noise and its rod
-forces 0.05 N (``--no-rod-forces``: not measured). The estimator and the controller run on
+forces 0.05 N (``--no-rod-forces``: not measured). The controller solves with the estimated
+moduli (``--no-modulus-feedback``: the description's). The estimator and the controller run on
 the node defaults (``medium`` strains).
 
 - Set-points: ``--targets`` reachable targets (the robot's own tip at a random configuration
@@ -162,6 +163,8 @@ def main() -> None:
     parser.add_argument('--errors', type=float, nargs='+', default=[0.1, 0.2],
                         help="the robot's body modulus over the model's, less 1")
     parser.add_argument('--no-rod-forces', action='store_true')
+    parser.add_argument('--no-modulus-feedback', action='store_true',
+                        help="the controller solves with the description's moduli")
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--plot', help='PNG of the 0.1 Hz circle at the last modulus error')
     args = parser.parse_args()
@@ -177,7 +180,8 @@ def main() -> None:
     print('|---|---|---|---|---|---|---|---|')
     last = None
     for error in args.errors:
-        options = LoopOptions(modulus_error=error, rod_force_noise=rods, seed=args.seed)
+        options = LoopOptions(modulus_error=error, rod_force_noise=rods, seed=args.seed,
+                              modulus_feedback=not args.no_modulus_feedback)
         points = set_points(options, args.targets, args.hold)
         runs = {f: tracking(options, f) for f in FREQUENCIES}
         ticks = np.concatenate([points['ticks']] + [r['ticks'] for r in runs.values()])

@@ -158,6 +158,7 @@
     trajectory_topic: tip_pose/trajectory
     feedback_topic: tip_pose/estimated
     load_topic: tip_wrench/estimated
+    modulus_topic: body_modulus/estimated
     measured_lengths_topic: rod_lengths/measured   # where the rods start
     queue_depth: 10
     rate: 100.0                    # Hz: a rod_lengths command each tick
@@ -168,6 +169,7 @@
     base_orientation: [0.0, 0.0, 0.0, 1.0]
     rod_compliance: auto
     use_load_feedback: true
+    use_modulus_feedback: true     # solve with the estimated body moduli
     max_tip_force: 100.0
     max_tip_moment: 10.0
     min_rod_length_ratio: 0.8      # commands within [0.8, 1.2] x rest length
@@ -180,6 +182,7 @@
     correction_gain: 5.0           # 1/s, integral gain on the sensed tip's error
     load_gain: 5.0
     load_step: 0.5
+    modulus_gain: 1.0              # 1/s: the model's moduli follow the estimates
     max_correction: 0.03           # m
     max_rod_speed: 0.02            # m/s per rod
     feedback_timeout: 0.1          # s without a sensed tip: hold the last command

@@ -161,6 +161,8 @@ def _good(rng, stamp, tip):
         offset = rng.uniform(-0.15, 0.15, 3) if rng.random() < 0.3 else rng.normal(0, 0.01, 3)
         return 'on_target', target(stamp, TARGET + offset)
     if kind == 1:
+        if rng.random() < 0.3:
+            return 'on_modulus', modulus(stamp, rng.uniform(0.8, 1.25, 2))
         return 'on_tip_wrench', wrench(stamp, rng.uniform(-1.5, 1.5, 3))
     return 'on_feedback', feedback(stamp, tip + rng.normal(0, 2e-3, 3))
 
@@ -178,7 +180,8 @@ def _bad(rng, stamp, tip):
         ('on_feedback', feedback(stamp - 10**9, tip)),                # older than the last
         ('on_measured_lengths', msgs.joint_state(FACTORY, stamp, RODS, position=[np.inf] * 6)),
         ('on_measured_lengths', msgs.joint_state(FACTORY, stamp, RODS[:5], position=[0.2] * 5)),
-    ][rng.integers(11)]
+        ('on_modulus', modulus(stamp, [0.01, 1.0])),
+    ][rng.integers(12)]
 
 
 @pytest.mark.slow
@@ -211,3 +214,37 @@ def test_fuzzed_no_command_leaves_the_limits_and_bad_input_changes_nothing():
             dt = (msgs.stamp_ns(a) - previous[0]) * 1e-9
             assert np.all(np.abs(lengths - previous[1]) <= speed * dt + 1e-12)
         previous = (msgs.stamp_ns(a), lengths)
+
+
+def modulus(stamp, scales, names=('module_1', 'module_2')):
+    return msgs.joint_state(FACTORY, stamp, list(names), position=scales)
+
+
+def test_the_model_solves_with_the_estimated_moduli_filtered():
+    """The first estimate taken as it is, the next ones followed at modulus_gain (log scale)."""
+    core = ControllerCore(FACTORY, lambda t, m: None, {'modulus_gain': 2.0})
+    assert core.on_modulus(modulus(0, [1.2, 0.9]))
+    assert np.allclose(core.inverse.modulus_scale, [1.2, 0.9])
+    assert core.on_modulus(modulus(100 * MS, [1.5, 0.9]))
+    weight = 1.0 - np.exp(-2.0 * 0.1)
+    assert np.allclose(core.inverse.modulus_scale,
+                       [np.exp(np.log(1.2) + weight * np.log(1.5 / 1.2)), 0.9])
+    # A solve sees them: the answer's equilibrium is the scaled model's.
+    core.on_target(target(0))
+    assert core.tick(200 * MS)
+    assert np.array_equal(core.inverse.problem.modulus_scale, core.inverse.modulus_scale)
+    off = ControllerCore(FACTORY, lambda t, m: None, {'use_modulus_feedback': False})
+    assert off.on_modulus(modulus(0, [1.2, 0.9]))
+    assert np.array_equal(off.inverse.modulus_scale, [1.0, 1.0])
+
+
+@pytest.mark.parametrize('msg, named', [
+    (modulus(0, [20.0, 1.0]), 'module_1: 20'),
+    (modulus(0, [1.0, np.nan]), 'module_2'),
+    (modulus(0, [1.0], names=('module_1',)), 'module_2'),
+])
+def test_a_bad_modulus_is_one_line_and_changes_nothing(msg, named):
+    core = ControllerCore(FACTORY, lambda t, m: None)
+    assert not core.on_modulus(msg)
+    assert named in core.last_error and '\n' not in core.last_error, core.last_error
+    assert np.array_equal(core.inverse.modulus_scale, [1.0, 1.0])

@@ -66,7 +66,11 @@ def test_an_estimate_is_published_with_its_covariance(core):
     assert core.on_measured(joint_state(5 * 10**8, SENSORS, position=lengths))
     items = out.take()
     assert [t for t, _ in items] == ['tip_wrench/estimated', 'tip_wrench/estimated/covariance',
-                                     *SENSED, '/diagnostics']
+                                     *SENSED, 'body_modulus/estimated', '/diagnostics']
+    moduli = items[-2][1]       # a plausible, consistent estimate's, by module
+    assert list(moduli.name) == ['module_1', 'module_2']
+    assert np.array_equal(msgs.values_by_name(moduli, ['module_1', 'module_2']),
+                          core.last_good.modulus_scale)
     wrench = items[0][1]
     assert msgs.stamp_ns(wrench) == 5 * 10**8 and wrench.header.frame_id == 'base_link'
     frame, values = msgs.read_wrench(wrench)
@@ -106,6 +110,7 @@ def test_a_tare_removes_the_offsets(core):
     level, message, _ = out.status(items)          # offsets the model cannot explain
     assert level == msgs.WARN and message.startswith('estimate implausible: the data misfit')
     assert not np.allclose(msgs.read_wrench(items[0][1])[1], LOAD, atol=0.05)
+    assert 'body_modulus/estimated' not in [t for t, _ in items]     # not a model that fits
     assert core.last_good is None                  # not a warm start
     assert (core.estimated, core.implausible) == (1, 1)
     core.on_tare(F.new('std_msgs/msg/Empty'))

@@ -489,6 +489,7 @@ ESTIMATOR_CLASSES, ESTIMATOR_WEIGHTS = zip(*[
     ('absurd_forces', 0.06), ('bad_stamp', 0.05), ('bad_parameter', 0.04)])
 MEASUREMENTS = ('good_measured', 'far_measured', 'lagging_measured')
 ESTIMATES = set(outputs('estimator_node')) - {DIAGNOSTICS.name}
+MODULI = 'body_modulus/estimated'      # with plausible, consistent estimates only
 # Absurd measured rod forces (N): every one beyond max_rod_force (30 N) or, pushing, beyond the
 # rods' buckling load in the channel (24.8 N).
 ABSURD_FORCES = [1e300, -1e300, 1e6, -1e6, 1e4, -100.0, 30.5, -24.9, 1e20, -5e3]
@@ -616,7 +617,11 @@ def fuzz_estimator_core(monkeypatch, budget, steps, seed):
                 return 'no command'
             assert diagnosed(items, 'estimate', [msgs.ERROR]), said
             return 'failed'
-        assert {t for t, _, _ in items} == ESTIMATES | {DIAGNOSTICS.name}, items
+        topics = {t for t, _, _ in items}
+        assert topics - {MODULI} == ESTIMATES - {MODULI} | {DIAGNOSTICS.name}, items
+        misfit = said[-1][0] == msgs.WARN and said[-1][1].startswith(
+            ('estimate inconsistent', 'estimate implausible'))
+        assert (MODULI in topics) == (not misfit), said     # moduli of a model that fits
         if said[-1][0] == msgs.OK:
             return 'answered'
         if said[-1][0] == msgs.WARN and said[-1][1].startswith('estimate inconsistent'):

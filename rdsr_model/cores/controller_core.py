@@ -17,7 +17,8 @@ Transport-free core of the controller node: tip references to closed-loop rod le
 
 Each tick (the node's timer, ``rate``) a ``TipController`` (``inverse/control.py``) turns the
 reference of that time into a command on ``rod_lengths``: the inverse statics under the
-estimated tip load (``tip_wrench/estimated``, base axes; with ``use_load_feedback``), aimed at
+estimated tip load (``tip_wrench/estimated``, base axes; with ``use_load_feedback``) and
+body moduli (``body_modulus/estimated``; with ``use_modulus_feedback``), aimed at
 the reference plus the integral of the sensed tip's error (``tip_pose/estimated``). The
 reference is the last set-point (``tip_pose/target``) or trajectory (``tip_pose/trajectory``,
 nav_msgs/Path: each pose at its stamp, linear between, held after the last); nothing is sent
@@ -51,7 +52,8 @@ from .parameters import CONTROLLER_PARAMETERS
 
 OPTIONS = ('correction_gain', 'load_gain', 'load_step', 'max_correction', 'max_rod_speed',
            'feedback_timeout', 'actuation_latency', 'retry_period',
-           'max_feedback_error')                        # ControllerOptions' fields
+           'max_feedback_error', 'modulus_gain')        # ControllerOptions' fields
+MODULUS_RANGE = (0.1, 10.0)     # a modulus scale outside is no estimate of this robot's
 INVERSE = ('robot_description', 'strains', 'gravity_enabled', 'gravity', 'base_orientation',
            'rod_compliance', 'min_rod_length_ratio', 'max_rod_length_ratio', 'max_rod_force',
            'force_weight', 'tip_tolerance', 'max_iterations', 'solver_tolerance')
@@ -111,6 +113,8 @@ class ControllerCore(NodeCore):
     def inverse(self, inverse: InverseStatics) -> None:
         if self.controller.load is not None:
             inverse.set_tip_wrench(self.controller.load)
+        if self.controller.modulus_at is not None:
+            inverse.set_modulus_scale(self.controller.inverse.modulus_scale)
         self.controller.inverse = inverse
 
     # -- inputs -------------------------------------------------------------
@@ -191,6 +195,26 @@ class ControllerCore(NodeCore):
         if self.published is None:
             self.controller.command = lengths.copy()
             self.start = lengths.copy()
+        return True
+
+    def on_modulus(self, msg) -> bool:
+        """Take estimated modulus scales (JointState position, by module) for the model."""
+        try:
+            stamp = msgs.stamp_ns(msg)
+            inverse = self.controller.inverse
+            names = [inverse.model.links[i].name for i in inverse.problem.modulus_links]
+            scale = msgs.values_by_name(msg, names)
+            low, high = MODULUS_RANGE
+            bad = np.flatnonzero(~((scale >= low) & (scale <= high)))
+            if bad.size:
+                raise ValueError(f'{names[bad[0]]}: {scale[bad[0]]:.6g} outside [{low:g}, '
+                                 f'{high:g}] (a scale of the description\'s modulus)')
+        except (ValueError, AttributeError, TypeError) as err:
+            self.report(msgs.stamp_or_now(msg), msgs.ERROR,
+                        f'body_modulus/estimated rejected: {err}')
+            return False
+        if self.params['use_modulus_feedback']:
+            self.controller.set_modulus_scale(stamp, scale)
         return True
 
     def on_tip_wrench(self, msg) -> bool:
@@ -290,6 +314,7 @@ class ControllerCore(NodeCore):
             correction_mm=' '.join(msgs.number(1e3 * v, '.3f') for v in c.correction),
             load_n=('none' if c.load is None
                     else ' '.join(msgs.number(v, '.3f') for v in c.load[:3])),
+            modulus_scale=' '.join(msgs.number(v, '.4f') for v in c.inverse.modulus_scale),
             feedback_age_ms=('none' if c.sensed_at is None
                              else f'{1e-6 * (stamp - c.sensed_at):.1f}'))
         step = self.last_step

@@ -26,7 +26,9 @@ wrench's propagates to, and the sensors' ``pss_lengths/fitted``, ``pss_lengths/r
 (measured - tare offset - fitted; NaN: left out) and ``pss_strains/estimated``. A tare request
 makes the next measurement the unloaded reference; with a ``calibration`` file the core starts
 from the tare recorded there and records each new one in it. Each module's body modulus is
-estimated with the load, about a prior scale (1, or the calibration file's); with
+estimated with the load, about a prior scale (1, or the calibration file's), and published
+with each plausible, consistent estimate (``body_modulus/estimated``: by module, the scale of
+the description's modulus; the controller's feed-forward takes it); with
 ``self_calibration`` the prior moves a little toward each consistent estimate where the data
 fix the modulus, and is recorded in the calibration file now and then. A fit the model cannot
 explain within its noise (the consistency check) is published with a WARN. Bad input never
@@ -245,6 +247,10 @@ class EstimatorCore(NodeCore):
         self.publish('tip_wrench/estimated/covariance',
                      msgs.matrix_array(self.factory, estimate.covariance))
         self._publish_sensed(stamp, estimate, measured - offsets)
+        if estimate.plausible and estimate.consistent:      # a model that fits its data
+            self.publish('body_modulus/estimated', msgs.joint_state(
+                self.factory, stamp, list(self.estimator.modulus_names),
+                position=estimate.modulus_scale))
         # A weak direction is a property of the scene (the axial force of a straight robot),
         # not a fault: said in every status, at the OK statuses' rate.
         weak = estimate.observability.weak

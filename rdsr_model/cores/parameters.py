@@ -500,6 +500,9 @@ CONTROLLER_PARAMETERS = (
     ParameterSpec('load_topic', 'tip_wrench/estimated',
                   "geometry_msgs/WrenchStamped estimated tip load (the estimator's, base axes)",
                   read_only=True),
+    ParameterSpec('modulus_topic', 'body_modulus/estimated',
+                  "sensor_msgs/JointState modulus scales by module (position; the estimator's)",
+                  read_only=True),
     ParameterSpec('measured_lengths_topic', 'rod_lengths/measured',
                   "sensor_msgs/JointState rod lengths the actuators report (position, m): "
                   'before its first command the controller starts from them, else from the '
@@ -515,6 +518,8 @@ CONTROLLER_PARAMETERS = (
     *SCENE,
     ParameterSpec('use_load_feedback', True,
                   'feed the estimated tip load forward (else solve without a tip load)'),
+    ParameterSpec('use_modulus_feedback', True,
+                  "solve with the estimated body moduli (else the description's)"),
     *TIP_LOAD[1:3],
     ParameterSpec('min_rod_length_ratio', _INVERSE_DEFAULTS.min_length_ratio,
                   'shortest rod a command may have, as a fraction of its rest length',
@@ -539,6 +544,9 @@ CONTROLLER_PARAMETERS = (
     ParameterSpec('load_step', _CONTROLLER_DEFAULTS.load_step,
                   'an estimated load this far (N) from the filtered one is taken at once',
                   1e-3, 100.0),
+    ParameterSpec('modulus_gain', _CONTROLLER_DEFAULTS.modulus_gain,
+                  "rate (1/s) the model's moduli follow the estimates (in log scale)",
+                  1e-3, 1000.0),
     ParameterSpec('max_correction', _CONTROLLER_DEFAULTS.max_correction,
                   'largest correction (m) of the goal', 1e-4, 1.0),
     ParameterSpec('max_rod_speed', _CONTROLLER_DEFAULTS.max_rod_speed,

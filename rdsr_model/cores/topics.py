@@ -104,6 +104,7 @@ _TABLE = (
     Topic('pss_lengths/fitted', 'sensor_msgs/msg/JointState', 'estimator_node'),
     Topic('pss_lengths/residual', 'sensor_msgs/msg/JointState', 'estimator_node'),
     Topic('pss_strains/estimated', 'sensor_msgs/msg/JointState', 'estimator_node'),
+    Topic('body_modulus/estimated', 'sensor_msgs/msg/JointState', 'estimator_node'),
     Topic('tip_pose/target', 'geometry_msgs/msg/PoseStamped', 'planner', frame=BASE_FRAME),
     Topic('tip_pose/trajectory', 'nav_msgs/msg/Path', 'planner', frame=BASE_FRAME),
     Topic('rod_lengths/target', 'sensor_msgs/msg/JointState', 'inverse_node'),

@@ -20,7 +20,11 @@ The model is never the robot: at the same command its tip is off the robot's (4-
 model at a goal p_ref + c: the inverse statics (``InverseStatics``, warm from the last answer)
 give the command, under the estimated tip load filtered at ``load_gain`` (one estimate's
 noise, 0.1-0.2 N from the sensors alone, would move the tip by millimetres) unless it moved
-by more than ``load_step``: a new load is taken at once. The correction c
+by more than ``load_step``: a new load is taken at once. Each module's modulus, when the
+estimator gives it, follows its estimates alike in log scale at ``modulus_gain`` (the
+estimate moves with each measurement's noise; the robot's silicone does not), so the model
+the inverse solves is the robot's stiffness as sensed: where the modulus is off, the goal may
+be an equilibrium of the model that the robot reaches on another branch. The correction c
 integrates the sensed error, the reference less the sensed tip p_s (the estimator's, at its
 stamp t_s) against the reference of that tick,
 
@@ -75,10 +79,11 @@ class ControllerOptions:
     #                                     solved again after this, its outcome kept till then
     max_feedback_error: float = math.inf  # m: a sensed tip farther from the model's tip at
     #                                       the command it answers is implausible: refused
+    modulus_gain: float = 1.0           # 1/s: the model's moduli follow the estimates
 
     def __post_init__(self):
         for name in ('correction_gain', 'load_gain', 'load_step', 'max_correction',
-                     'max_rod_speed', 'feedback_timeout', 'retry_period'):
+                     'max_rod_speed', 'feedback_timeout', 'retry_period', 'modulus_gain'):
             value = getattr(self, name)
             if not 0.0 < value < math.inf:
                 raise ValueError(f'{name}: {value}; accepted range (0, inf)')
@@ -140,6 +145,7 @@ class TipController:
         self.sensed_at: int | None = None           # ns, the last sensed tip's stamp
         self.load: np.ndarray | None = None         # the feed-forward's tip load (filtered)
         self.loaded_at = 0                          # ns, of the last load estimate
+        self.modulus_at: int | None = None          # ns, of the last modulus estimate
         self.last_tick: int | None = None
         # a goal the inverse failed or could not reach: until, goal, lengths, tip, forces, why
         self._retry: tuple | None = None
@@ -163,6 +169,24 @@ class TipController:
                 wrench - self.load)
         self.loaded_at = stamp
         self.inverse.set_tip_wrench(self.load)
+
+    def set_modulus_scale(self, stamp: int, scale) -> None:
+        """
+        Take estimated modulus scales (one per soft link, of the description's) at ``stamp``.
+
+        The model's follow them in log scale, a first-order filter of rate ``modulus_gain``;
+        the first is taken as it is.
+        """
+        scale = np.asarray(scale, dtype=float).reshape(-1)
+        current = self.inverse.modulus_scale
+        if scale.shape != current.shape or not np.all((scale > 0.0) & (scale < math.inf)):
+            raise ValueError(f'modulus scales: expected {current.size} in (0, inf)')
+        if self.modulus_at is not None:
+            dt = max(0.0, (stamp - self.modulus_at) * 1e-9)
+            weight = 1.0 - math.exp(-self.options.modulus_gain * dt)
+            scale = np.exp(np.log(current) + weight * (np.log(scale) - np.log(current)))
+        self.modulus_at = stamp
+        self.inverse.set_modulus_scale(scale)
 
     def feedback(self, stamp: int, tip) -> str | None:
         """

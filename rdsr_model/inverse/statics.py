@@ -257,15 +257,27 @@ class InverseStatics:
                       / self.problem.row_scale)
 
     def _make_springs(self) -> None:
-        """Solve with the rods as axial springs from now on (same load, no warm start)."""
+        """Solve with the rods as axial springs from now on (same load and moduli, cold)."""
+        scale = self.problem.modulus_scale
         self.problem = StaticsProblem(
             self.model, self.problem.scene.with_changes(rod_compliance=True), tip_load=True)
+        if np.any(scale != 1.0):
+            self.problem.set_modulus_scale(scale)
         self.solver = StaticsSolver(self.problem, self.solver.options)
         self._reset()
 
     def set_tip_wrench(self, wrench) -> None:
         """Set the current tip load (fx, fy, fz, mx, my, mz; N, N m) in the problem's frame."""
         self.problem.set_tip_wrench(wrench)
+
+    @property
+    def modulus_scale(self) -> np.ndarray:
+        """Return the soft links' modulus scales the model solves with (1: the description's)."""
+        return self.problem.modulus_scale.copy()
+
+    def set_modulus_scale(self, scale) -> None:
+        """Scale each soft link's body modulus (``StaticsProblem.set_modulus_scale``), kept."""
+        self.problem.set_modulus_scale(scale)
 
     def warm_up(self) -> InverseResult | None:
         """
@@ -824,8 +836,9 @@ def _equality_qp(hessian, gradient, a, e, inequality, bound) -> np.ndarray | Non
 
 def _lsi(hessian, gradient, inequality, bound) -> np.ndarray | None:
     """
-    Solve min 1/2 z^T H z + g^T z s.t. C z <= c (H positive definite); None if infeasible
-    (or H is not positive definite to rounding).
+    Solve min 1/2 z^T H z + g^T z s.t. C z <= c (H positive definite); None if infeasible.
+
+    None also where H is not positive definite to rounding.
 
     With H = L L^T and v = L^T (z - z0), z0 = -H^-1 g, it is the least distance program
     min |v| s.t. (C L^-T) v <= c - C z0, solved by NNLS (Lawson and Hanson, ch. 23).

@@ -41,6 +41,7 @@ class ControllerNode(DeclaredParametersNode):
                 ('tip_pose/trajectory', params['trajectory_topic'], core.on_trajectory),
                 ('tip_pose/estimated', params['feedback_topic'], core.on_feedback),
                 ('tip_wrench/estimated', params['load_topic'], core.on_tip_wrench),
+                ('body_modulus/estimated', params['modulus_topic'], core.on_modulus),
                 ('rod_lengths/measured', params['measured_lengths_topic'],
                  core.on_measured_lengths)):
             subscribe(self, factory, key, name, guarded(self, handler, core.report), depth)

@@ -19,8 +19,9 @@ Each tick (``rate_hz``) the robot (``SimulatedRobot``: FULL strains, its body mo
 ``1 + modulus_error`` times the description's, rods as springs, an external tip load the
 controller is not told) is advanced to the tick; its sensor lengths, with Gaussian noise,
 go to a tip-load estimator (the estimator node's defaults: ``medium`` strains, each module's
-modulus estimated with the tip force); the estimate's load sets the controller's
-feed-forward and its sensed tip the correction; the controller's command goes to the robot.
+modulus estimated with the tip force); the estimate's load (and, from a consistent estimate,
+its moduli) sets the controller's feed-forward and its sensed tip the correction; the
+controller's command goes to the robot.
 Open loop, the inverse statics alone (``InverseStatics`` with no tip load: the load is
 unknown to it) commands the robot once per reference.
 """
@@ -56,6 +57,7 @@ class LoopOptions:
     sensor_noise: float = 1e-4          # m, per sensor length
     rod_force_noise: float | None = 0.05    # N, of the measured rod forces; None: not measured
     strains: str = 'medium'             # the estimator's and controller's preset
+    modulus_feedback: bool = True       # the controller solves with the estimated moduli
     seed: int = 0
     actuators: ActuatorOptions = ActuatorOptions()
     controller: ControllerOptions = ControllerOptions()
@@ -134,6 +136,8 @@ class ClosedLoop:
                 sensed = self.estimator.kinematics.pose_and_jacobian(
                     estimate.result.q)[0][:3, 3]
                 self.controller.set_tip_wrench(self.stamp, estimate.wrench)
+                if self.options.modulus_feedback and estimate.consistent:  # as the node's
+                    self.controller.set_modulus_scale(self.stamp, estimate.modulus_scale)
                 self.controller.feedback(self.stamp, sensed)
             else:
                 self.estimate = None

@@ -19,9 +19,9 @@ Each tick (``rate_hz``, 100 by default) the simulated robot (``SimCore``) takes 
 and the controller (``ControllerCore``) sends its command; then every message goes where the
 launch file's topics take it, in order: ``rod_lengths`` to the robot and the estimator,
 ``daq/voltages`` to the sensor core, ``rod_lengths/measured`` to the controller,
-``pss_lengths/measured`` to the estimator, its sensed tip and load to the controller. The cores
-are the nodes' own, so this is the live loop without rclpy's scheduling: what it measures is
-the code's, not the executor's.
+``pss_lengths/measured`` to the estimator, its sensed tip, load and moduli to the controller.
+The cores are the nodes' own, so this is the live loop without rclpy's scheduling: what it
+measures is the code's, not the executor's.
 """
 
 from __future__ import annotations
@@ -111,4 +111,6 @@ class NodeLoop:
                 self.controller.on_feedback(msg)
             elif self.feedback and topic == 'tip_wrench/estimated':
                 self.controller.on_tip_wrench(msg)
+            elif self.feedback and topic == 'body_modulus/estimated':
+                self.controller.on_modulus(msg)
         return spent
