@@ -229,13 +229,24 @@ def test_the_model_solves_with_the_estimated_moduli_filtered():
     weight = 1.0 - np.exp(-2.0 * 0.1)
     assert np.allclose(core.inverse.modulus_scale,
                        [np.exp(np.log(1.2) + weight * np.log(1.5 / 1.2)), 0.9])
-    # A solve sees them: the answer's equilibrium is the scaled model's.
-    core.on_target(target(0))
-    assert core.tick(200 * MS)
-    assert np.array_equal(core.inverse.problem.modulus_scale, core.inverse.modulus_scale)
-    off = ControllerCore(FACTORY, lambda t, m: None, {'use_modulus_feedback': False})
-    assert off.on_modulus(modulus(0, [1.2, 0.9]))
-    assert np.array_equal(off.inverse.modulus_scale, [1.0, 1.0])
+    expected = core.inverse.modulus_scale
+    # A solve sees them: its command is not the nominal model's for the same target, and the
+    # scales survive the rods' switch to springs and a change of the inverse's parameters.
+    nominal = ControllerCore(FACTORY, lambda t, m: None)
+    answers = [c.inverse.solve(TARGET).lengths for c in (core, nominal)]
+    assert np.max(np.abs(answers[0] - answers[1])) > 2e-5     # 0.1 mm, unloaded
+    assert core.set_parameters({'max_iterations': 150})[0]
+    assert np.allclose(core.inverse.problem.modulus_scale, expected, rtol=0, atol=0)
+    core.inverse._make_springs()
+    assert np.array_equal(core.inverse.problem.modulus_scale, expected)
+    # Switched off live: the description's moduli, and the next estimate taken as it comes.
+    assert core.set_parameters({'use_modulus_feedback': False})[0]
+    assert np.array_equal(core.inverse.modulus_scale, [1.0, 1.0])
+    assert core.on_modulus(modulus(300 * MS, [1.2, 0.9]))
+    assert np.array_equal(core.inverse.modulus_scale, [1.0, 1.0])
+    assert core.set_parameters({'use_modulus_feedback': True})[0]
+    assert core.on_modulus(modulus(400 * MS, [1.3, 0.8]))
+    assert np.allclose(core.inverse.modulus_scale, [1.3, 0.8])
 
 
 @pytest.mark.parametrize('msg, named', [

@@ -489,7 +489,7 @@ ESTIMATOR_CLASSES, ESTIMATOR_WEIGHTS = zip(*[
     ('absurd_forces', 0.06), ('bad_stamp', 0.05), ('bad_parameter', 0.04)])
 MEASUREMENTS = ('good_measured', 'far_measured', 'lagging_measured')
 ESTIMATES = set(outputs('estimator_node')) - {DIAGNOSTICS.name}
-MODULI = 'body_modulus/estimated'      # with plausible, consistent estimates only
+MODULI = 'body_modulus/estimated'      # with plausible, consistent, moduli-fitted estimates
 # Absurd measured rod forces (N): every one beyond max_rod_force (30 N) or, pushing, beyond the
 # rods' buckling load in the channel (24.8 N).
 ABSURD_FORCES = [1e300, -1e300, 1e6, -1e6, 1e4, -100.0, 30.5, -24.9, 1e20, -5e3]
@@ -621,7 +621,10 @@ def fuzz_estimator_core(monkeypatch, budget, steps, seed):
         assert topics - {MODULI} == ESTIMATES - {MODULI} | {DIAGNOSTICS.name}, items
         misfit = said[-1][0] == msgs.WARN and said[-1][1].startswith(
             ('estimate inconsistent', 'estimate implausible'))
-        assert (MODULI in topics) == (not misfit), said     # moduli of a model that fits
+        if misfit:                  # moduli of a model that fits only
+            assert MODULI not in topics, said
+        elif said[-1][0] == msgs.OK and '(' not in said[-1][1]:   # nothing skipped
+            assert MODULI in topics, said
         if said[-1][0] == msgs.OK:
             return 'answered'
         if said[-1][0] == msgs.WARN and said[-1][1].startswith('estimate inconsistent'):

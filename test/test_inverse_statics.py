@@ -387,3 +387,24 @@ def test_a_step_program_not_positive_definite_to_rounding_takes_no_step():
     singular = rows.T @ rows + 1e-20 * np.eye(3)      # rank 2 plus nothing rounding keeps
     singular[2, 2] -= 1e-3
     assert statics._lsi(singular, np.ones(3), np.eye(3), np.ones(3)) is None
+
+
+def test_the_unconstrained_step_is_the_general_programs():
+    """Where no bound binds, the KKT step and its multipliers are the QR/LDP program's."""
+    rng = np.random.default_rng(3)
+    for _ in range(50):
+        n, k = 6, int(rng.integers(1, 7))
+        root = rng.normal(size=(n, n))
+        hessian = root @ root.T + n * np.eye(n)
+        gradient, a, e = rng.normal(size=n), rng.normal(size=(k, n)), rng.normal(size=k)
+        inequality, bound = np.vstack([np.eye(n), -np.eye(n)]), np.full(2 * n, 1e3)
+        fast = statics._inside_qp(hessian, gradient, a, e, inequality, bound)
+        z = statics._equality_qp(hessian, gradient, a, e, inequality, bound)
+        assert fast is not None and np.allclose(fast[0], z, atol=1e-10)
+        multipliers = np.linalg.lstsq(a.T, -(hessian @ z + gradient), rcond=None)[0]
+        assert np.allclose(fast[1], multipliers, atol=1e-8)
+    # A bound that binds, an indefinite H or more constraints than unknowns: the general one.
+    assert statics._inside_qp(hessian, gradient, a, e, inequality, np.full(2 * n, 1e-6)) is None
+    assert statics._inside_qp(-hessian, gradient, a, e, inequality, bound) is None
+    assert statics._inside_qp(hessian, gradient, rng.normal(size=(7, n)), np.ones(7),
+                              inequality, bound) is None

@@ -122,7 +122,7 @@ def test_a_live_camera_s_truths_belong_to_the_command_in_force(tmp_path):
     rods = [f'rod_{i}' for i in range(1, 7)]
     commands = {10: ([0.3, 0, 0], 0.0), 20: ([0.2, 0, 0.1], 100.0)}
     truths = {3: [9, 9, 9], 13: [0.301, 0, 0], 17: [0.3, 0.002, 0], 24: [0.2, 0, 0.104]}
-    sensed = {14: [0.3, 0.001, 0], 22: [0.2, 0, 0.1]}
+    sensed = {16: [0.3, 0.001, 0], 22: [0.2, 0, 0.1]}
     with bag_writer(bag) as out:
         f = msgs.MessageFactory.for_typestore(out.typestore)
         for stamp in sorted(set(commands) | set(truths) | set(sensed)):
@@ -149,7 +149,6 @@ def test_a_live_camera_s_truths_belong_to_the_command_in_force(tmp_path):
     tips = summary['tip_error']     # the truth at 3, before any command, is not compared
     assert tips['0']['n'] == 2 and tips['0']['mean_mm'] == pytest.approx(1.5)
     assert tips['100']['n'] == 1 and tips['100']['max_mm'] == pytest.approx(4.0)
-    sensed_rows = summary['sensed_tip_error']   # 14: the truth at 13, nearer than 17's
-    assert sensed_rows['0']['n'] == 1 and sensed_rows['0']['mean_mm'] == pytest.approx(
-        np.hypot(1.0, 1.0))
+    sensed_rows = summary['sensed_tip_error']   # 16: the truth at 17, nearer than 13's
+    assert sensed_rows['0']['n'] == 1 and sensed_rows['0']['mean_mm'] == pytest.approx(1.0)
     assert sensed_rows['100']['mean_mm'] == pytest.approx(4.0)

@@ -90,9 +90,12 @@ class ControllerCore(NodeCore):
             built['options'] = _options(params)
         if set(checked) & set(INVERSE):
             inverse = inverse_statics(params)
-            if inverse.problem.rod_names != self.rod_names:
+            if (inverse.problem.rod_names != self.rod_names
+                    or inverse.modulus_scale.size != self.inverse.modulus_scale.size):
                 raise ValueError(ANOTHER_ROBOT)
             built['inverse'] = inverse
+        if 'use_modulus_feedback' in checked and not params['use_modulus_feedback']:
+            built['modulus_scale'] = np.ones(self.inverse.modulus_scale.size)
         return built
 
     @property
@@ -113,9 +116,19 @@ class ControllerCore(NodeCore):
     def inverse(self, inverse: InverseStatics) -> None:
         if self.controller.load is not None:
             inverse.set_tip_wrench(self.controller.load)
-        if self.controller.modulus_at is not None:
-            inverse.set_modulus_scale(self.controller.inverse.modulus_scale)
+        inverse.set_modulus_scale(self.controller.inverse.modulus_scale)    # same links
         self.controller.inverse = inverse
+
+    @property
+    def modulus_scale(self) -> np.ndarray:
+        """Return the modulus scales the controller's model solves with."""
+        return self.controller.inverse.modulus_scale
+
+    @modulus_scale.setter
+    def modulus_scale(self, scale: np.ndarray) -> None:
+        """Solve with these scales, and take the next estimate as it comes (no filter)."""
+        self.controller.inverse.set_modulus_scale(scale)
+        self.controller.modulus_at = None
 
     # -- inputs -------------------------------------------------------------
     def on_target(self, msg) -> bool:

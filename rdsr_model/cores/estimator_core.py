@@ -247,7 +247,8 @@ class EstimatorCore(NodeCore):
         self.publish('tip_wrench/estimated/covariance',
                      msgs.matrix_array(self.factory, estimate.covariance))
         self._publish_sensed(stamp, estimate, measured - offsets)
-        if estimate.plausible and estimate.consistent:      # a model that fits its data
+        if (estimate.plausible and estimate.consistent        # a model that fits its data,
+                and estimate.modulus_covariance.size):          # its moduli estimated
             self.publish('body_modulus/estimated', msgs.joint_state(
                 self.factory, stamp, list(self.estimator.modulus_names),
                 position=estimate.modulus_scale))

@@ -185,7 +185,7 @@ class TipController:
             dt = max(0.0, (stamp - self.modulus_at) * 1e-9)
             weight = 1.0 - math.exp(-self.options.modulus_gain * dt)
             scale = np.exp(np.log(current) + weight * (np.log(scale) - np.log(current)))
-        self.modulus_at = stamp
+        self.modulus_at = stamp if self.modulus_at is None else max(stamp, self.modulus_at)
         self.inverse.set_modulus_scale(scale)
 
     def feedback(self, stamp: int, tip) -> str | None:

@@ -375,7 +375,7 @@ class InverseStatics:
         for _ in range(RESTORE_TRIALS):
             lengths = np.clip(s.lengths + d, self.low, self.high)
             x = s.x + dx0 + sens @ (lengths - s.lengths)
-            if not s.nearest:       # phase 1 keeps to its linearisation: its path is its own
+            if not s.nearest:   # phase 1 keeps to its linearisation (``_settle`` only its last)
                 x = self._restored(s, lengths, x)
             new = self._evaluate(x, lengths)
             if new is not None and new.norm <= RESTORE_NORM:
@@ -628,8 +628,10 @@ class InverseStatics:
         In z = d / length_scale: min 1/2 z^T B z + grad^T z (B: the Lagrangian's Hessian,
         the objective |l + d - l_ref|^2 / ls^2 + w |(u0 + G d) / fs|^2 's Gauss-Newton one at
         first) subject to A d = e and the bounds on l + d, u0 + G d and |d| (trust box); if no
-        z meets A d = e within them, min |A d - e|^2 under the same bounds (1e-8 B regularises
-        its Hessian, not its minimiser). The multipliers are those of A d = e (None in phase 1).
+        z meets A d = e within them, min |A d - e|^2 under the same bounds (the objective's
+        Gauss-Newton Hessian, times 1e-8 of the larger of 1 and the mean of its own diagonal,
+        regularises its Hessian, not its minimiser). The multipliers are those of A d = e
+        (None in phase 1).
         """
         opts, lengths = self.options, s.lengths
         ls, fs, w = opts.length_scale, opts.force_scale, opts.force_weight
@@ -795,17 +797,24 @@ def _inside_qp(hessian, gradient, a, e, inequality, bound
 
     Its KKT system [H A^T; A 0] (z, y) = (-g, e), one solve: the program's minimiser where
     every C z < c holds strictly (within ``_step_program``'s 1e-9 slack), and y the
-    multipliers of A z = e. None where an inequality binds or A is rank-deficient (QR of
-    A^T, as ``_equality_qp``): those take the general program.
+    multipliers of A z = e. None where an inequality binds, A is rank-deficient (QR of A^T,
+    as ``_equality_qp``; more rows than columns) or H is not positive definite: those take
+    the general program.
     """
     k, n = a.shape
+    if k > n:
+        return None
     tri = dgeqrf(a.T)[0][:k]
     diagonal = np.abs(np.diag(tri))
     if diagonal.min() <= 1e-10 * max(diagonal.max(), 1e-300):
         return None
     kkt = np.zeros((n + k, n + k))
     kkt[:n, :n], kkt[:n, n:], kkt[n:, :n] = hessian, a.T, a
-    solution = np.linalg.solve(kkt, np.concatenate([-gradient, e]))
+    try:
+        np.linalg.cholesky(hessian)     # H positive definite: the KKT point is the minimiser
+        solution = np.linalg.solve(kkt, np.concatenate([-gradient, e]))
+    except np.linalg.LinAlgError:
+        return None
     z = solution[:n]
     if not np.all(inequality @ z < bound - 1e-9 * (1.0 + np.abs(bound))):
         return None
@@ -820,6 +829,8 @@ def _equality_qp(hessian, gradient, a, e, inequality, bound) -> np.ndarray | Non
     is ``_lsi``; a rank-deficient A (fewer directions than constraints) counts as infeasible.
     """
     k = a.shape[0]
+    if k > a.shape[1]:
+        return None
     basis, tri = np.linalg.qr(a.T, mode='complete')
     diagonal = np.abs(np.diag(tri[:k]))
     if diagonal.min() <= 1e-10 * max(diagonal.max(), 1e-300):
