@@ -67,10 +67,13 @@ def main() -> None:
                         help="the robot's body modulus over the model's")
     parser.add_argument('--target-period', type=float, default=10.0, help='s')
     parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--no-modulus-feedback', action='store_true',
+                        help="the controller solves with the description's moduli")
     args = parser.parse_args()
     rng = np.random.default_rng(args.seed)
     loop = NodeLoop(sim={'modulus_scale': args.modulus, 'load_source': 'random_steps',
-                         'seed': args.seed}, rate_hz=args.rate)
+                         'seed': args.seed}, rate_hz=args.rate,
+                    controller={'use_modulus_feedback': not args.no_modulus_feedback})
     count = int(np.ceil(60.0 * args.minutes / args.target_period))
     goals = targets(loop, rng, count)
     record, stamp, errors = TickRecord(), START, []
