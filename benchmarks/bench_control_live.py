@@ -38,15 +38,14 @@ from __future__ import annotations
 import argparse
 import gc
 import json
-import os
 import subprocess
 import sys
 import threading
 import time
 
 import numpy as np
+from loopback import inside, run_inside
 
-INNER = 'RDSR_MODEL_BENCH_INNER'
 SETTLED_S = 2.0         # the last this many seconds of each set-point count as settled
 
 
@@ -189,19 +188,10 @@ def main() -> None:
     parser.add_argument('--target-period', type=float, default=5.0, help='s per set-point')
     parser.add_argument('--seed', type=int, default=5)
     args = parser.parse_args()
-    if os.environ.get(INNER) == '1':
+    if inside():
         print(json.dumps(run_inner(args)))
         return
-    if os.geteuid() != 0:
-        sys.exit('needs root for a private network namespace (unshare -n); refusing to run '
-                 'DDS outside one')
-    env = dict(os.environ, **{INNER: '1', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
-    inner = ' '.join([sys.executable, os.path.abspath(__file__), *sys.argv[1:]])
-    out = subprocess.run(['unshare', '-n', 'sh', '-c', f'ip link set lo up && exec {inner}'],
-                         env=env, capture_output=True, text=True)
-    if out.returncode != 0:
-        sys.exit(out.stderr[-3000:])
-    r = json.loads(out.stdout.strip().splitlines()[-1])
+    r = run_inside(__file__, sys.argv[1:])
     if not r['ticks_reported'] or not r['commands']:
         sys.exit(f'the controller reported {r["ticks_reported"]} ticks and sent '
                  f'{r["commands"]} commands: nothing to measure')

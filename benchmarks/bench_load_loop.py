@@ -38,15 +38,14 @@ from __future__ import annotations
 import argparse
 import gc
 import json
-import os
 import subprocess
 import sys
 import threading
 import time
 
 import numpy as np
+from loopback import inside, run_inside
 
-INNER = 'RDSR_MODEL_BENCH_INNER'
 COMMAND = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])   # the S shape
 HANGING = (9.81, 0.0, 0.0)
 NOISE = 1e-4            # m, sensor noise
@@ -215,19 +214,10 @@ def main() -> None:
                         help="the estimator's modulus prior (0: the modulus taken as exact)")
     parser.add_argument('--model-strains', default='auto', help="the model node's strains")
     args = parser.parse_args()
-    if os.environ.get(INNER) == '1':
+    if inside():
         print(json.dumps(run_inner(args)))
         return
-    if os.geteuid() != 0:
-        sys.exit('needs root for a private network namespace (unshare -n); refusing to run '
-                 'DDS outside one')
-    env = dict(os.environ, **{INNER: '1', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
-    inner = ' '.join([sys.executable, os.path.abspath(__file__), *sys.argv[1:]])
-    out = subprocess.run(['unshare', '-n', 'sh', '-c', f'ip link set lo up && exec {inner}'],
-                         env=env, capture_output=True, text=True)
-    if out.returncode != 0:
-        sys.exit(out.stderr[-3000:])
-    r = json.loads(out.stdout.strip().splitlines()[-1])
+    r = run_inside(__file__, sys.argv[1:])
     print(f'measurements at {args.rate:g} Hz, commands at {args.command_rate:g} Hz for '
           f'{args.seconds:g} s; the load steps 0 <-> {args.step_force:g} N along +z every '
           f'{HOLD_S:g} s (tips {r["tip_apart_mm"]:.1f} mm apart); estimator strains '

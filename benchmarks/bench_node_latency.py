@@ -45,8 +45,8 @@ import threading
 import time
 
 import numpy as np
+from loopback import inner_command, inside
 
-INNER = 'RDSR_MODEL_BENCH_INNER'
 HERE = os.path.dirname(os.path.abspath(__file__))
 EXECUTOR_NAMES = ('single', 'multi', 'events')     # the nodes' --executor choices
 ECHO = 'echo'
@@ -214,25 +214,20 @@ def main() -> None:
     parser.add_argument('--strains', nargs='+', choices=['auto', 'paper'],
                         default=['auto', 'paper'])
     args = parser.parse_args()
-    if os.environ.get(INNER) == '1':
+    if inside():
         run_all(args)
         return
-    if os.geteuid() != 0:
-        sys.exit('needs root for a private network namespace (unshare -n); refusing to run '
-                 'DDS outside one')
-    env = dict(os.environ, **{INNER: '1', 'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST'})
-    inner = ' '.join([sys.executable, os.path.abspath(__file__), '--seconds', str(args.seconds),
-                      '--rates', *map(str, args.rates), '--repeats', str(args.repeats),
-                      '--executors', *args.executors, '--driver-executor', args.driver_executor,
-                      '--strains', *args.strains])
+    command, env = inner_command(__file__, [
+        '--seconds', str(args.seconds), '--rates', *map(str, args.rates), '--repeats',
+        str(args.repeats), '--executors', *args.executors, '--driver-executor',
+        args.driver_executor, '--strains', *args.strains])
     print('latency on rclpy, command stamp -> its pss_lengths/predicted (the last output of the')
     print('set); callback times are from the OK statuses (one per diagnostics_period)')
     print(f'commands at each rate for {args.seconds:g} s, the node in its own process, loopback;')
     print(f'driver on the {args.driver_executor} executor; {args.repeats} repetitions')
     print(f'load before: {os.getloadavg()[0]:.2f} (1 min), {os.cpu_count()} cores', flush=True)
     runs = []
-    with subprocess.Popen(['unshare', '-n', 'sh', '-c', f'ip link set lo up && exec {inner}'],
-                          env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    with subprocess.Popen(command, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                           text=True) as proc:
         for line in proc.stdout:
             if line.startswith('{'):
