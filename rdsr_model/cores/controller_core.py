@@ -75,6 +75,7 @@ class ControllerCore(NodeCore):
         super().__init__(factory, publish, parameters)
         inverse = inverse_statics(self.params)
         self.rod_names = inverse.problem.rod_names
+        self.modulus_names = [inverse.model.links[i].name for i in inverse.problem.modulus_links]
         self.start = inverse.problem.rest_lengths.copy()   # where the rods are before a command
         self.controller = TipController(inverse, _options(self.params), start=self.start)
         self.reference: Trajectory | None = None
@@ -214,8 +215,7 @@ class ControllerCore(NodeCore):
         """Take estimated modulus scales (JointState position, by module) for the model."""
         try:
             stamp = msgs.stamp_ns(msg)
-            inverse = self.controller.inverse
-            names = [inverse.model.links[i].name for i in inverse.problem.modulus_links]
+            names = self.modulus_names
             scale = msgs.values_by_name(msg, names)
             low, high = MODULUS_RANGE
             bad = np.flatnonzero(~((scale >= low) & (scale <= high)))
