@@ -592,21 +592,19 @@ class TipLoadEstimator:
 
     def _unknowns(self, moduli: int) -> dict:
         """Return the prior's spreads and rows, the step limits and the places of z's unknowns."""
-        if moduli not in self._unknowns_of:
-            self._unknowns_of[moduli] = self._make_unknowns(moduli)
-        return self._unknowns_of[moduli]
-
-    def _make_unknowns(self, moduli: int) -> dict:
+        if moduli in self._unknowns_of:
+            return self._unknowns_of[moduli]
         opts, index = self.options, self.index
         std = np.r_[np.full(self.loads, opts.prior_std), np.full(moduli, opts.modulus_std)]
         finite = np.isfinite(std)               # prior_std inf: no prior on the load
-        return {'moduli': moduli, 'prior_std': std, 'prior_finite': finite,
-                'prior_rows': np.eye(std.size)[finite] / std[finite, None],
-                'max_step': np.r_[np.full(self.loads, opts.max_step),
-                                  np.full(moduli, MODULUS_MAX_STEP)],
-                # of the unknowns in (fx .. mz, e): their places and w = unit * z
-                'unknown_index': np.r_[index, 6 + np.arange(moduli)],
-                'unknown_scale': np.r_[self.unit[index], np.ones(moduli)]}
+        return self._unknowns_of.setdefault(moduli, {
+            'moduli': moduli, 'prior_std': std, 'prior_finite': finite,
+            'prior_rows': np.eye(std.size)[finite] / std[finite, None],
+            'max_step': np.r_[np.full(self.loads, opts.max_step),
+                              np.full(moduli, MODULUS_MAX_STEP)],
+            # of the unknowns in (fx .. mz, e): their places and w = unit * z
+            'unknown_index': np.r_[index, 6 + np.arange(moduli)],
+            'unknown_scale': np.r_[self.unit[index], np.ones(moduli)]})
 
     def _modulus_prior(self, modulus_prior) -> np.ndarray:
         """Return the prior modulus scales (default 1); ValueError unless one positive per link."""
