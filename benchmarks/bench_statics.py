@@ -60,7 +60,7 @@ from rdsr_model.gvs.solver import Newton, SolverOptions, StaticsSolver  # noqa: 
 from rdsr_model.gvs.statics import StaticsProblem  # noqa: E402
 from rdsr_model.gvs.strain_presets import FULL, LADDER, PAPER  # noqa: E402
 from rdsr_model.gvs.strain_selection import (  # noqa: E402
-    RECHECK_LENGTH, RECHECK_LOAD, StrainSelector)
+    CHECK_LENGTH, RECHECK_LENGTH, RECHECK_LOAD, StrainSelector)
 from rdsr_model.maths.units import GRAM_FORCE  # noqa: E402
 
 
@@ -212,6 +212,7 @@ class Solve(NamedTuple):
 
     time: float
     decided: bool
+    checked: bool
     rung: int
     strains: str
     decision_time: float
@@ -234,7 +235,7 @@ class Timed:
         t0 = time.perf_counter()
         selection = selector.solve(*args)
         elapsed = time.perf_counter() - t0
-        self.solves.append(Solve(elapsed, selection.decided, selection.rung,
+        self.solves.append(Solve(elapsed, selection.decided, selection.checked, selection.rung,
                                  selection.strains.name, selection.decision_time_s))
         self.failed += not selection.result.converged
         return selection.result if selection.result.converged else None
@@ -316,14 +317,16 @@ def preset_table(description: RobotDescription, title: str, wrench: np.ndarray, 
         dof = auto.rung(k).model.dof
         print(f'| {strains.name} ({strains.label()}) | {dof} | ' + ' | '.join(cells) + ' |')
     rows = (
-        ('warm 1 mm step, no decision (within the recheck thresholds: '
-         f'{1e3 * RECHECK_LENGTH:g} mm, {100 * RECHECK_LOAD:g} % load)', 'warm',
-         lambda s: not s.decided, ms),
-        (f'warm 1 mm step that decides (past {1e3 * RECHECK_LENGTH:g} mm from the last '
-         'decision)', 'warm', lambda s: s.decided, ms),
+        ('warm 1 mm step, no check or decision (within the check distance and '
+         f'{100 * RECHECK_LOAD:g} % of the load)', 'warm',
+         lambda s: not (s.decided or s.checked), ms),
+        ('warm 1 mm step that checks its rung (past the check distance, '
+         f'{1e3 * RECHECK_LENGTH:g}-{1e3 * CHECK_LENGTH:g} mm, from the last check)', 'warm',
+         lambda s: s.checked, ms),
+        ('warm 1 mm step that decides (a check that failed)', 'warm', lambda s: s.decided, ms),
         ('every warm 1 mm step, decisions included: **mean**', 'warm', lambda s: True, mean_ms),
         (f'tip load x{LOAD_CHANGE:g} (decides)', 'load', lambda s: True, ms),
-        (f'{1e3 * ROD_STEP:g} mm rod step (decides)', 'step', lambda s: True, ms),
+        (f'{1e3 * ROD_STEP:g} mm rod step (checks)', 'step', lambda s: True, ms),
         ('first solve, fresh selector with rungs built (decides)', 'cold', lambda s: True, ms),
     )
     print('\n| auto solve | solves | median | p95 | rungs used | of it, decision (median) | '

@@ -323,7 +323,7 @@ def fresh(selector: StrainSelector) -> None:
 
     Rods made springs stay springs, as in a node: the times are those of solves with springs.
     """
-    selector.current, selector.estimate, selector._decided_at = 0, None, None
+    selector.forget()
 
 
 def solve_auto(setting: Setting, problems: list[Case], ladder_check: bool = False,
@@ -332,12 +332,12 @@ def solve_auto(setting: Setting, problems: list[Case], ladder_check: bool = Fals
     Solve every case with the auto preset: a fresh selector per case.
 
     Times: the first, deciding solve (cold, from no previous answer), a warm 1 mm step (not
-    material: no decision) and a warm 3 mm step (material: it decides again). With
+    material: no decision) and a warm 3 mm step (a check of the rung). With
     ``ladder_check``, also every rung's answer, its estimate and its tip.
     """
     options = SolverOptions(tolerance=setting.tolerance)
     out = {key: [] for key in ('rung', 'estimate', 'tips', 'cold_ms', 'decision_ms', 'warm_ms',
-                               'warm_decided', 'redecide_ms', 'redecided', 'rung_after',
+                               'warm_decided', 'recheck_ms', 'rechecked', 'rung_after',
                                'rung_estimates', 'rung_tips', 'springs')}
     for case in problems:
         scene = scene_of(setting, case, with_load=False)
@@ -369,8 +369,9 @@ def solve_auto(setting: Setting, problems: list[Case], ladder_check: bool = Fals
         out['decision_ms'].append(1e3 * best[1])
         out['warm_ms'].append(1e3 * best[2])
         out['warm_decided'].append(bool(warm.decided))
-        out['redecide_ms'].append(1e3 * best[3])
-        out['redecided'].append(bool(again.decided))
+        out['recheck_ms'].append(1e3 * best[3])
+        out['rechecked'].append('decided' if again.decided else 'checked' if again.checked
+                                else 'neither')
         out['rung_after'].append(again.rung)
         if ladder_check:
             estimates, tips = [], []
@@ -426,8 +427,8 @@ def auto_tables(auto: dict, reference: dict, full: dict, problems: list[Case]) -
             'decision_ms': float(np.median(auto['decision_ms'][mask])),
             'warm_ms': float(np.median(auto['warm_ms'][mask])),
             'warm_decided': int(auto['warm_decided'][mask].sum()),
-            'redecide_ms': float(np.median(auto['redecide_ms'][mask])),
-            'redecided': int(auto['redecided'][mask].sum()),
+            'recheck_ms': float(np.median(auto['recheck_ms'][mask])),
+            'rechecked': dict(Counter(auto['rechecked'][mask].tolist())),
             'cases': int(mask.sum()),
         }
         for key, value in checks.items():
@@ -550,11 +551,12 @@ def markdown(rows, front, scene_rows, auto, effect_rows, problems, meta) -> str:
               f'{SENSOR_TOLERANCE * 1e3:.1f} mm on the sensor lengths against `full`), a '
               'fresh selector per case: the rungs it chose, its largest estimate and its '
               'largest actual error (against the reference, mm), the median time of its first '
-              'solve (of which decisions), of a warm 1 mm step, and of a warm 3 mm step (a '
-              'material step: it decides again). Its estimates are against `full`, so its '
+              'solve (of which decisions), of a warm 1 mm step, and of a warm 3 mm step (the '
+              'rods moved: it checks its rung, and decides again only if the check fails). '
+              'Its estimates are against `full`, so its '
               "actual error includes `full`'s own:", '',
               '| scene | rungs chosen | estimate max | error max | first solve (decisions) | '
-              'warm 1 mm | warm 3 mm, deciding |', '|---|---|---|---|---|---|---|']
+              'warm 1 mm | warm 3 mm (a check) |', '|---|---|---|---|---|---|---|']
     for scene in scenes:
         a = auto['scenes'][scene]
         rungs = ', '.join(f'{k} {v}' for k, v in a['rungs'].items())
@@ -562,7 +564,8 @@ def markdown(rows, front, scene_rows, auto, effect_rows, problems, meta) -> str:
             f"| {scene} | {rungs} | {a['estimate_max_mm']:.3f} | {a['error_max_mm']:.3f} | "
             f"{a['cold_ms']:.1f} ({a['decision_ms']:.1f}) ms | {a['warm_ms']:.2f} ms"
             f"{'' if not a['warm_decided'] else ' (decided ' + str(a['warm_decided']) + ')'} | "
-            f"{a['redecide_ms']:.2f} ms ({a['redecided']} of {a['cases']} decided) |")
+            f"{a['recheck_ms']:.2f} ms ("
+            + ', '.join(f'{n} {kind}' for kind, n in sorted(a['rechecked'].items())) + ') |')
     lines += ['', 'Consecutive rungs of the ladder: the smallest ratio of their tip errors '
               '(rung k over rung k+1) per scene:', '',
               '| scene | estimated, against full | actual, against full | '

@@ -24,8 +24,8 @@ from rdsr_model.gvs.scene import Scene
 from rdsr_model.gvs.solver import SolverOptions, StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
 from rdsr_model.gvs.strain_presets import FULL, LADDER, PAPER, StrainSet, embedding, ladder_of
-from rdsr_model.gvs.strain_selection import (CARRY_LIMIT, RECHECK_LENGTH, Estimate,
-                                             StrainSelector)
+from rdsr_model.gvs.strain_selection import (CARRY_LIMIT, CHECK_LENGTH, RECHECK_LENGTH,
+                                             STALE_SHARE, Estimate, StrainSelector)
 from rdsr_model.maths.units import GRAM_FORCE
 from support import CONFIG
 
@@ -171,7 +171,86 @@ def test_decisions_wait_for_a_material_change(description):
     assert decided(S, 'tip', 1.2 * wrench)
     assert decided(S, None, None)
     assert not decided(S, 'base', np.zeros(6))      # a zero load is no load
-    assert decided(S + 1.5 * RECHECK_LENGTH, None, None)
+    moved = selector.solve(S + 1.5 * RECHECK_LENGTH, None, None, first.result)
+    assert moved.checked and not moved.decided      # the rods alone: a check
+    assert not selector.solve(S + 2 * RECHECK_LENGTH, None, None, first.result).checked
+
+
+def walk(steps: int, seed: int) -> np.ndarray:
+    """Return rod commands moving by 1 mm per rod per step, about S."""
+    moves = np.random.default_rng(seed).choice([-1e-3, 1e-3], size=(steps, S.size))
+    return S + 0.02 * np.tanh(np.cumsum(moves, axis=0) / 0.02)
+
+
+def test_a_check_estimates_as_a_decision_does(description):
+    """Two chord steps on the last factorisation give the Newton step's estimate, or J anew."""
+    selector = StrainSelector(description, inextensible(HANGING), SolverOptions(), LADDER)
+    wrench = np.r_[0, 2.0, 0, 0, 0, 0]
+    last = selector.solve(S, 'base', wrench).result
+    factor, reused = selector._factor, 0
+    for rods in walk(40, 3)[::4]:
+        last = selector._solve(selector.current, rods, 'base', wrench, last)
+        exact = selector._estimate(selector.current, last, rods, 'base', wrench)
+        chord, used = selector._estimated(selector.current, last, rods, 'base', wrench, factor)
+        assert abs(chord.tip - exact.tip) <= STALE_SHARE * selector.tolerance
+        assert abs(chord.sensors - exact.sensors) <= STALE_SHARE * selector.tolerance
+        if used is factor:
+            reused += 1
+            assert chord.tip == pytest.approx(exact.tip, rel=0.3, abs=2e-6)
+        factor = used
+    assert reused >= 5
+
+
+@pytest.mark.parametrize('sensor_tolerance', [1e-4, 0.0])
+def test_a_walk_under_a_fixed_load_stays_within_the_tolerance_and_decides_once(
+        description, sensor_tolerance):
+    """
+    60 steps of 1 mm under 300 gf; every answer against full's, solved along the same walk.
+
+    Without the sensor tolerance, the first rung chosen is near its tip tolerance (0.44 mm),
+    and the walk takes it beyond: a check must find that and climb.
+    """
+    rods, tolerance = walk(60, 5), 5e-4
+    wrench = np.r_[0, 0, 300 * GRAM_FORCE, 0, 0, 0]
+    full = StaticsSolver(StaticsProblem(RobotModel(FULL.apply(description)), Scene(
+        gravity=HANGING, tip_wrench=wrench, rod_compliance=False)))
+    sampler, truth, last = ShapeSampler(full.problem.model, 2), [], None
+    for command in rods:
+        last = full.solve(command, last).require()
+        truth.append(sampler.poses(last.q)[1][:3, 3])
+    selector = StrainSelector(description, inextensible(HANGING), SolverOptions(), LADDER,
+                              tolerance, sensor_tolerance)
+    answers, chosen = [], None
+    for command in rods:
+        chosen = selector.solve(command, 'base', wrench, chosen and chosen.result)
+        answers.append(chosen)
+    errors = [np.linalg.norm(selector.rung(a.rung).tip(a.result.q) - t)
+              for a, t in zip(answers, truth)]
+    assert all(a.result.converged for a in answers)
+    assert max(errors) <= 1.1 * tolerance
+    assert answers[0].decided and sum(a.decided for a in answers[1:]) <= 1
+    assert 1 <= sum(a.checked for a in answers) <= 10
+    if sensor_tolerance == 0.0:
+        assert answers[-1].rung > answers[0].rung and 0.8 * tolerance < errors[0]
+
+
+def test_a_rung_beyond_the_tolerances_is_not_tried_again_at_the_same_load(description):
+    selector = StrainSelector(description, inextensible(HANGING), SolverOptions(), LADDER)
+    wrench = np.r_[0, 0, 300 * GRAM_FORCE, 0, 0, 0]
+    first = selector.solve(S, 'base', wrench)
+    assert first.rung > 0
+    tried = []
+    solve = selector._solve
+    selector._solve = lambda k, *args: tried.append(k) or solve(k, *args)
+    heavier = selector.solve(S, 'base', 1.3 * wrench, first.result)
+    assert heavier.decided and heavier.rung >= first.rung
+    tried.clear()
+    back = selector.solve(S, 'base', wrench, heavier.result)
+    assert back.decided and back.rung == heavier.rung
+    assert first.rung - 1 not in tried
+    tried.clear()
+    far = selector.solve(S + 1.5 * CHECK_LENGTH, 'base', 1.3 * wrench, back.result)
+    assert far.decided and min(tried) < far.rung     # elsewhere: tried again
 
 
 def test_a_fixed_preset_never_estimates(description):
