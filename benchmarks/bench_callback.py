@@ -289,7 +289,7 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
 
     def solved(*args):
         selection = solve(*args)
-        rungs.append((selection.result.problem.dof, selection.decided))
+        rungs.append((selection.result.problem.dof, selection.decided, selection.checked))
         return selection
 
     est.selector.solve = timers.wrap('solve', solved)
@@ -319,10 +319,11 @@ def run(factory: msgs.MessageFactory, strains: str, steps: int, seed: int) -> No
         for rung in est.rungs.values():
             del rung.sampler.poses, rung.sampler.spans, rung.validity.warnings
     used = ', '.join(f'{dof} DOF {n}x' for dof, n in
-                     zip(*np.unique([dof for dof, _ in rungs], return_counts=True)))
-    decided = sum(d for _, d in rungs)
+                     zip(*np.unique([dof for dof, _, _ in rungs], return_counts=True)))
+    decided, checked = (sum(column) for column in list(zip(*rungs))[1:])
     print(f'\n## {factory_name(factory)} messages, strains {strains}, {steps} warm 1 mm steps: '
-          f'solved on {used}; {decided} with a strain decision (in the solve)')
+          f'solved on {used}; {decided} with a strain decision and {checked} with a check of '
+          'the rung (in the solve)')
     print(f'{"part":40s} {"median us":>10s} {"mean us":>9s}')
     times = timers.times
     for part in _ALL_PARTS:

@@ -42,12 +42,6 @@ for _var in ('OMP_NUM_THREADS', 'OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS'):
 
 import argparse  # noqa: E402
 import importlib  # noqa: E402
-import io  # noqa: E402
-import pathlib  # noqa: E402
-import subprocess  # noqa: E402
-import sys  # noqa: E402
-import tarfile  # noqa: E402
-import tempfile  # noqa: E402
 from types import SimpleNamespace  # noqa: E402
 
 import numpy as np  # noqa: E402
@@ -62,6 +56,8 @@ from rdsr_model.gvs.strain_presets import FULL  # noqa: E402
 from rdsr_model.inverse.tip_load import EstimatorOptions, TipLoadEstimator  # noqa: E402
 from rdsr_model.resources import config_path  # noqa: E402
 
+import before  # noqa: E402
+
 BEFORE = 'b149580'          # the commit before the estimator learned the modulus
 HANGING = (9.81, 0.0, 0.0)
 START = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])
@@ -69,7 +65,6 @@ START_FORCE = np.array([0.3, 0.5, -0.4])
 ROD_STEP = 1e-3             # m per rod per step, at most
 FORCE_STEP = 0.02           # N per component per step, at most
 NOISE = 1e-4                # m, sensor noise
-ROOT = pathlib.Path(__file__).resolve().parent.parent
 STRAINS = ('paper', 'medium', 'full')
 
 
@@ -89,28 +84,19 @@ def package(name: str, estimator, **options) -> SimpleNamespace:
 
 def load_before(revision: str) -> SimpleNamespace | None:
     """
-    Return the package of ``revision`` imported as ``rdsr_model_before``, or None without git.
+    Return the estimator package of ``revision`` (``before.package``), or None without git.
 
-    ``git archive`` of its ``rdsr_model`` into a scratch folder; its modules import one another
-    relatively, so the copy runs on its own solver and kernels. Revisions before the move of
-    the estimator to ``inverse/`` (37aac5c) had it in ``gvs/tip_load_estimation``.
+    Revisions before the move of the estimator to ``inverse/`` (37aac5c) had it in
+    ``gvs/tip_load_estimation``.
     """
-    try:
-        archive = subprocess.run(['git', '-C', str(ROOT), 'archive', revision, 'rdsr_model'],
-                                 check=True, capture_output=True).stdout
-    except (OSError, subprocess.CalledProcessError):
+    if before.package(revision) is None:
         return None
-    scratch = pathlib.Path(tempfile.mkdtemp(prefix='rdsr_before_'))
-    with tarfile.open(fileobj=io.BytesIO(archive)) as tar:
-        tar.extractall(scratch)     # our own repository's files
-    (scratch / 'rdsr_model').rename(scratch / 'rdsr_model_before')
-    sys.path.insert(0, str(scratch))
     for where in ('inverse.tip_load', 'gvs.tip_load_estimation'):
         try:
-            module = importlib.import_module(f'rdsr_model_before.{where}')
+            module = importlib.import_module(f'{before.NAME}.{where}')
         except ImportError:
             continue
-        return package('rdsr_model_before', module.TipLoadEstimator)
+        return package(before.NAME, module.TipLoadEstimator)
     return None
 
 

@@ -30,7 +30,7 @@ once, back to back, the order rotated from one repetition to the next so that a 
 load on the machine is spread over all of them. Targets: p99 <= 5 ms at 500 Hz, no losses.
 
 Usage: ``python benchmarks/bench_node_latency.py [--rates 200 500] [--seconds 10]
-[--repeats 3] [--executors single multi events] [--strains auto paper]``
+[--repeats 3] [--executors single events] [--strains auto paper]``
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ import numpy as np
 from loopback import inner_command, inside
 
 HERE = os.path.dirname(os.path.abspath(__file__))
-EXECUTOR_NAMES = ('single', 'multi', 'events')     # the nodes' --executor choices
+EXECUTOR_NAMES = ('single', 'events')     # the nodes' --executor choices
 ECHO = 'echo'
 
 

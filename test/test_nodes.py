@@ -53,7 +53,7 @@ def _namespace_problem() -> str | None:
 
 @pytest.mark.skipif(INNER, reason='this is the inner run')
 @pytest.mark.parametrize('selection, count', [
-    ('', 10), pytest.param('-m slow', 33, marks=pytest.mark.slow)], ids=['quick', 'slow'])
+    ('', 11), pytest.param('-m slow', 32, marks=pytest.mark.slow)], ids=['quick', 'slow'])
 def test_nodes_in_a_private_network_namespace(tmp_path, selection, count):
     pytest.importorskip('rclpy', reason='rclpy is not installed (pip install .[ros])')
     problem = _namespace_problem()
@@ -85,7 +85,7 @@ def test_nodes_in_a_private_network_namespace(tmp_path, selection, count):
 @pytest.mark.parametrize('argv, executor', [
     (['model_node'], 'single'),
     (['model_node', '--executor', 'events', '--ros-args', '-p', 'strains:=paper'], 'events'),
-    (['model_node', '--ros-args', '-r', '__node:=left', '--', '--executor', 'multi'], 'multi'),
+    (['model_node', '--ros-args', '-r', '__node:=left', '--', '--executor', 'events'], 'events'),
 ])
 def test_the_executor_is_read_from_the_non_ros_arguments(argv, executor):
     pytest.importorskip('rclpy', reason='rclpy is not installed (pip install .[ros])')
@@ -106,7 +106,18 @@ def test_a_bad_node_argument_is_one_line_and_exit_2(argv, named, capsys):
     lines = capsys.readouterr().err.strip().splitlines()
     assert exit_.value.code == 2 and len(lines) == 1 and named in lines[0], lines
     if argv[-1] == 'static':
-        assert all(name in lines[0] for name in ('single', 'multi', 'events')), lines
+        assert all(name in lines[0] for name in ('single', 'events')), lines
+
+
+def test_the_multi_threaded_executor_is_refused_with_the_reason(capsys):
+    pytest.importorskip('rclpy', reason='rclpy is not installed (pip install .[ros])')
+    from rdsr_model.nodes.ros_glue import node_arguments
+    with pytest.raises(SystemExit) as exit_:
+        node_arguments('model_node', ['model_node', '--executor', 'multi'])
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert exit_.value.code == 2 and len(lines) == 1, lines
+    assert all(words in lines[0] for words in ('--executor', "'multi' is not offered",
+                                               'share one solver', "use 'single'")), lines
 
 
 if INNER:
@@ -692,7 +703,7 @@ if INNER:
             thread.join(timeout=5)
 
     @pytest.mark.slow
-    @pytest.mark.parametrize('executor', ['single', 'multi', 'events'])
+    @pytest.mark.parametrize('executor', ['single', 'events'])
     def test_the_model_node_answers_a_command_under_each_executor(system, executor):
         # The node executable in its own process, in a namespace of its own: no cross-talk
         # with the module's nodes.

@@ -194,7 +194,7 @@ def test_a_check_estimates_as_a_decision_does(description):
         chord, used = selector._estimated(selector.current, last, rods, 'base', wrench, factor)
         assert abs(chord.tip - exact.tip) <= STALE_SHARE * selector.tolerance
         assert abs(chord.sensors - exact.sensors) <= STALE_SHARE * selector.tolerance
-        if used is factor:
+        if used[1] is factor[1]:        # the same factorisation, stepped with
             reused += 1
             assert chord.tip == pytest.approx(exact.tip, rel=0.3, abs=2e-6)
         factor = used

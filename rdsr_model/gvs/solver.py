@@ -58,10 +58,13 @@ corrector from its last iterate, under the same caps).
 One solve (``StaticsSolver.solve``) follows a path from a solved state to the
 command, on that state's branch (``_follow``): a straight path in the command and
 the load scale s, t from 0 to 1. Each step predicts along the tangent dx/dt =
--J^-1 dr/dt, and its corrector must converge within ``LOAD_STEP_ITERATIONS``
-and stay within ``LOAD_STEP_DRIFT`` of the prediction (a longer way means
-another branch); a step that fails halves, an easy one lets the next double.
-The starts, in turn:
+-J^-1 dr/dt (after the first, on the quadratic with that tangent through the
+state solved before), and its corrector must converge within
+``LOAD_STEP_ITERATIONS`` and stay within ``LOAD_STEP_DRIFT`` of the prediction
+(a longer way means another branch); a step that fails halves, an easy one lets
+the next double. On the load path a step whose first Newton step would be damped
+halves at once, and a compiled corrector that gives up is run again from its
+iterate on J there before Python's Newton goes on. The starts, in turn:
 
 1. a converged result of this same problem (same load version): the command
    path from it, with the load held. Its first step is the warm start above: the
@@ -79,7 +82,9 @@ The starts, in turn:
    state. There a load step that cannot be made small enough is a limit point:
    the path is then followed by pseudo-arclength continuation in (x, s) past the
    folds (``_pass_limit_points``), and the result lists the load fractions at
-   which s turned back; a fold the arc steps cannot pass either is reported.
+   which s turned back; a fold the arc steps cannot pass either is reported. An
+   arc step's corrector may move at most ``ARC_DISTANCE`` of the step from its
+   prediction: between folds close together, a longer move jumps branches.
    Where the unloaded stage fails, the path from rest to the command at the full
    load.
 """
@@ -114,6 +119,7 @@ BRANCH_ENDS = 'the branch cannot be followed further (a fold, or a command it ca
 LOAD_STEP_ITERATIONS = 8  # a corrector that needs more has likely left the branch
 LOAD_STEP_DRIFT = 0.5  # largest coordinate change from the prediction on one load step
 LOAD_STEP_EASY = 3  # a step this easy lets the next one double
+ARC_DISTANCE = 0.5  # an arc step's corrector moves at most this share of the step
 ARC_STEPS = 400  # arc-length steps a load path may take
 PATH_UNFINISHED = f'the load path did not reach the full load in {ARC_STEPS} arc-length steps'
 
@@ -643,6 +649,27 @@ class StaticsSolver:
         with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
             return self._solve(lengths, initial, guess, deadline)
 
+    def solve_from(self, lengths, x: np.ndarray, factor: Factor) -> StaticResult:
+        """
+        Solve for rod lengths near a state x, with a factorisation of R J C near x.
+
+        For a state and a factorisation made elsewhere (another discretisation's answer and
+        its error estimate's Newton step, ``strain_selection``): the warm path's chord and
+        Broyden steps on it, compiled; where they do not converge, ``solve`` with x as a guess.
+        """
+        p, start = self.problem, time.perf_counter()
+        lengths = self.check_lengths(lengths)
+        x = np.array(x, dtype=float).reshape(p.size)
+        with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
+            warm = WarmStart(p, p.load_version, lengths, x, p.residual(x, lengths), factor,
+                             condition(factor))
+            newton = Newton(p, self.options)
+            run, baseline, _ = self._compiled_warm(newton, warm, lengths)
+        if run is not None and run.converged:
+            return self._result(newton, run, lengths, 0, time.perf_counter() - start, warm,
+                                baseline)
+        return self.solve(lengths, guess=x)
+
     def _solve(self, lengths, initial: StaticResult | None, guess,
                deadline: float) -> StaticResult:
         start = time.perf_counter()
@@ -831,26 +858,32 @@ class StaticsSolver:
         newton.jacobians += 1
         return run if factor is None else run._replace(factor=factor)
 
+    def _at(self, newton: Newton, x: np.ndarray, lengths: np.ndarray, s: float
+            ) -> tuple[np.ndarray, Factor] | None:
+        """Return r and the factorisation of J at x (load scale s); None: singular, not finite."""
+        p = self.problem
+        r, jac = p.evaluate(x, lengths, s)
+        newton.jacobians += 1
+        factor = factorise(p, jac) if math.isfinite(p.scaled_norm(r)) else None
+        return None if factor is None else (r, factor)
+
     def _compiled_corrector(self, newton: Newton, predicted: np.ndarray, lengths: np.ndarray,
-                            s: float) -> Run | None:
+                            s: float, at_prediction: tuple | None) -> Run | None:
         """
         Correct a load step's prediction at load scale s in one compiled call.
 
-        J at the prediction, then the Newton step and Broyden steps on it
-        (``StaticsProblem.warm_solve``), none longer than ``max_step`` (Python's would be
-        damped), at most ``LOAD_STEP_ITERATIONS`` residuals. The run converged, or ``STALE`` at
-        the iterate where J wants refreshing (a step damped or contracting too little), for
-        Python's Newton to go on from; None where that is to start from the prediction (not
-        compiled, the time budget used up, J singular, a residual not finite).
+        From r and J's factorisation at the prediction (``at_prediction``, from ``_at``), the
+        Newton step and Broyden steps on it (``StaticsProblem.warm_solve``), none longer than
+        ``max_step`` (Python's would be damped), at most ``LOAD_STEP_ITERATIONS`` residuals.
+        The run converged, or ``STALE`` at the iterate where J wants refreshing (a step damped
+        or contracting too little), for Python's Newton to go on from; None where that is to
+        start from the prediction (not compiled, the time budget used up, J singular, a
+        residual not finite).
         """
         p, o = self.problem, self.options
-        if not p.compiled() or newton.expired():
+        if not p.compiled() or newton.expired() or at_prediction is None:
             return None
-        r, jac = p.evaluate(predicted, lengths, s)
-        newton.jacobians += 1
-        factor = factorise(p, jac) if math.isfinite(p.scaled_norm(r)) else None
-        if factor is None:
-            return None
+        r, factor = at_prediction
         out = p.warm_solve(predicted, r, lengths, lengths, factor.lu, factor.piv, o.tolerance,
                            o.max_step, min(LOAD_STEP_ITERATIONS, o.max_iterations),
                            WARM_CONTRACTION, BROYDEN_GUARD, load_scale=s, predictor_cap=o.max_step)
@@ -881,6 +914,7 @@ class StaticsSolver:
         t, dt, steps = 0.0, 1.0, 0
         smallest = 0.5 ** self.options.continuation_depth
         load_path = path.name == 'load'
+        behind = None       # (t, x) of the state solved before run's, on this path
         while t < 1.0:
             if newton.expired():
                 return Run(reason=newton.budget_reason(), x=run.x), steps
@@ -890,8 +924,15 @@ class StaticsSolver:
             if warm_step:
                 (predicted, trial, factor), first = first, None
             else:
-                predicted = run.x + (target - t) * self._tangent(run, path, t)
-                trial, factor = self._compiled_corrector(newton, predicted, lengths, s), None
+                predicted = self._predicted(run, path, t, target, behind)
+                at_prediction = self._at(newton, predicted, lengths, s)
+                if (load_path and dt > smallest and at_prediction is not None
+                        and newton.damping(newton_step(p, at_prediction[1], at_prediction[0]))
+                        < 1.0):
+                    dt = 0.5 * dt       # Newton's first step would be damped: too far
+                    continue
+                trial = self._compiled_corrector(newton, predicted, lengths, s, at_prediction)
+                factor = None if at_prediction is None else at_prediction[1]
             left = LOAD_STEP_ITERATIONS - (newton.iterations - before)
             # Python's Newton goes on where the compiled corrector gave up on the load path, on
             # the warm start's step and on a command step that cannot halve further; elsewhere
@@ -899,13 +940,19 @@ class StaticsSolver:
             # halving.
             rescue = trial is None or (not trial.converged
                                        and (warm_step or load_path or dt <= smallest))
-            if rescue and left > 0:
-                trial = newton.run(predicted if trial is None else trial.x, lengths, s, factor,
+            if rescue and left > 0 and load_path and trial is not None and not warm_step:
+                # J anew at the iterate, and Broyden steps on it, compiled as before.
+                trial = self._compiled_corrector(
+                    newton, trial.x, lengths, s, self._at(newton, trial.x, lengths, s)) or trial
+                left = LOAD_STEP_ITERATIONS - (newton.iterations - before)
+            if rescue and left > 0 and (trial is None or not trial.converged):
+                start, factor = (predicted, factor) if trial is None else (trial.x, None)
+                trial = newton.run(start, lengths, s, factor,
                                    limit=min(left, self.options.max_iterations))
             drift = float(np.max(np.abs(trial.x[:p.dof] - predicted[:p.dof])))
             if (trial.converged and newton.iterations - before <= LOAD_STEP_ITERATIONS
                     and drift <= LOAD_STEP_DRIFT):
-                run, t, steps = trial, target, steps + 1
+                behind, run, t, steps = (t, run.x), trial, target, steps + 1
                 if newton.iterations - before <= LOAD_STEP_EASY:
                     dt = 2.0 * dt
             elif dt > smallest:
@@ -917,6 +964,22 @@ class StaticsSolver:
                 run, n = self._pass_limit_points(newton, run, path, t, dt)
                 return run, steps + n
         return run, steps
+
+    def _predicted(self, run: Run, path: _Path, t: float, target: float,
+                   behind: tuple[float, np.ndarray] | None) -> np.ndarray:
+        """
+        Return the predicted state at ``target`` from ``run`` solved at t.
+
+        Along the tangent x' (``_tangent``); with the state solved before (``behind``, at t0),
+        the quadratic through it with that tangent at t: x + x' h + c h^2, c from x(t0).
+        """
+        tangent, h = self._tangent(run, path, t), target - t
+        predicted = run.x + h * tangent
+        if behind is not None:
+            t0, x0 = behind
+            back = t - t0
+            predicted += (h / back) ** 2 * (x0 - run.x + back * tangent)
+        return predicted
 
     def _tangent(self, run: Run, path: _Path, t: float) -> np.ndarray:
         """Return dx/dt = -J^-1 dr/dt at a solved state (``_Path.rate``)."""
@@ -948,7 +1011,7 @@ class StaticsSolver:
         for steps in range(ARC_STEPS):
             if newton.expired():
                 return Run(reason=newton.budget_reason(), x=p.col_scale * point[:-1]), steps
-            corrected = self._arc_corrector(newton, path, point + h * tangent, tangent)
+            corrected = self._arc_corrector(newton, path, point + h * tangent, tangent, h)
             if corrected is not None and corrected[0][-1] >= 1.0:
                 final = self._land(newton, path, point, corrected[0])
                 if final is not None:
@@ -969,13 +1032,15 @@ class StaticsSolver:
         return Run(reason=PATH_UNFINISHED, x=p.col_scale * point[:-1]), ARC_STEPS
 
     def _arc_corrector(self, newton: Newton, path: _Path, predicted: np.ndarray,
-                       tangent: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool] | None:
+                       tangent: np.ndarray, h: float
+                       ) -> tuple[np.ndarray, np.ndarray, bool] | None:
         """
         Solve (R r(C y, t), v . (z - z_pred)) = 0 by Newton from the prediction z_pred = (y, t).
 
         Return the solved z, the unit tangent there (oriented along ``tangent``) and whether
-        the step was easy; None unless it converged within ``LOAD_STEP_ITERATIONS`` and
-        within ``LOAD_STEP_DRIFT`` of the prediction (a longer way means another branch).
+        the step was easy; None unless it converged within ``LOAD_STEP_ITERATIONS``, within
+        ``LOAD_STEP_DRIFT`` of the prediction and within ``ARC_DISTANCE`` h of it in z (a
+        longer way means another branch; h the step's length).
         """
         p, n = self.problem, self.problem.dof
         bordered = np.empty((p.size + 1, p.size + 1))
@@ -1000,7 +1065,8 @@ class StaticsSolver:
         unit = np.zeros(p.size + 1)
         unit[-1] = 1.0
         following = _solve(bordered, unit)
-        if following is None or np.max(np.abs(point[:n] - predicted[:n])) > LOAD_STEP_DRIFT:
+        if (following is None or np.max(np.abs(point[:n] - predicted[:n])) > LOAD_STEP_DRIFT
+                or np.linalg.norm(point - predicted) > ARC_DISTANCE * h):
             return None
         return point, following / np.linalg.norm(following), iteration <= LOAD_STEP_EASY
 

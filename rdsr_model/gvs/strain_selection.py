@@ -195,7 +195,7 @@ class StrainSelector:
         self._decided_at: tuple | None = None   # (lengths, frame, wrench) of the last decision
         self._checked_at: list | None = None    # the lengths of the last decision or check
         self._check_distance = RECHECK_LENGTH   # m: rod travel from there to the next check
-        self._factor: tuple | None = None       # (top problem, Factor) of the last estimate
+        self._factor: tuple | None = None       # ``_estimated``'s last (problem, Factor, x)
         self._failed: dict[int, list] = {}      # rung -> [(lengths, frame, wrench) beyond]
 
     @property
@@ -262,10 +262,15 @@ class StrainSelector:
         estimate, factor = estimated or self._estimated(k, result, lengths, frame, wrench,
                                                         self._factor)
         within = self.within(estimate)
+        top = len(self.ladder) - 1
         while not self.within(estimate) and k + 1 < len(self.ladder):
             self._remember_failed(k, lengths, frame, wrench)
-            start = result if estimate.tip <= CARRY_LIMIT else None
-            climbed = self._solve(k + 1, lengths, frame, wrench, start)
+            near = estimate.tip <= CARRY_LIMIT
+            if near and k + 1 == top and factor is not None:   # from the estimate's step
+                climbed = self.rung(top).solver(frame, wrench).solve_from(lengths, factor[2],
+                                                                          factor[1])
+            else:
+                climbed = self._solve(k + 1, lengths, frame, wrench, result if near else None)
             if not climbed.converged:
                 break
             k, result = k + 1, climbed
@@ -343,7 +348,7 @@ class StrainSelector:
     def _estimated(self, k: int, result: StaticResult, lengths, frame, wrench,
                    factor: tuple | None = None) -> tuple[Estimate, tuple | None]:
         """
-        Return ``_estimate`` and the (top problem, Factor) it stepped with (None: none).
+        Return ``_estimate`` and (top problem, Factor, the state stepped to), or None.
 
         With ``factor``, of the top problem's J near here: two chord steps on it, where the
         second moves the tip little (``STALE_SHARE``, ``CHORD_RATE``: module docstring).
@@ -361,12 +366,13 @@ class StrainSelector:
             tips = [reference.tip(y[:n]) for y in (x, first, second)]
             moves = np.linalg.norm(np.diff(tips, axis=0), axis=1)
             if moves[1] <= min(STALE_SHARE * self.tolerance, CHORD_RATE * moves[0]):
-                return self._compared(k, result, second, tips[2]), factor
+                return self._compared(k, result, second, tips[2]), (problem, factor[1], second)
         r, jac = problem.evaluate(x, lengths)
         fresh = factorise(problem, jac)
         if fresh is None:
             return UNKNOWN, None
-        return self._compared(k, result, x + newton_step(problem, fresh, r)), (problem, fresh)
+        stepped = x + newton_step(problem, fresh, r)
+        return self._compared(k, result, stepped), (problem, fresh, stepped)
 
     def _compared(self, k: int, result: StaticResult, stepped: np.ndarray,
                   stepped_tip: np.ndarray | None = None) -> Estimate:

@@ -32,8 +32,7 @@ from rcl_interfaces.msg import (
 )
 from rclpy.exceptions import ParameterNotDeclaredException
 from rclpy.exceptions import NameValidationException, ParameterException
-from rclpy.executors import (Executor, ExternalShutdownException, MultiThreadedExecutor,
-                             SingleThreadedExecutor)
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.experimental import EventsExecutor
 from rclpy.logging import get_logger
 from rclpy.node import Node
@@ -170,10 +169,14 @@ def subscribe(node: Node, factory: MessageFactory, key: str, name: str, callback
 # The executors a node can spin with (``--executor``); EventsExecutor is experimental in Jazzy.
 EXECUTORS = {
     'single': SingleThreadedExecutor,
-    'multi': MultiThreadedExecutor,
     'events': EventsExecutor,
 }
 DEFAULT_EXECUTOR = 'single'
+REFUSED_EXECUTORS = {     # --executor values refused, and why
+    'multi': ("'multi' is not offered: a node's callbacks share one solver and cannot run at "
+              'once, and the multi-threaded executor lost 40-95 % of the commands at 200-500 Hz '
+              "(bench_node_latency.py); use 'single' (the default) or 'events'"),
+}
 SPIN_WAIT = 1.0    # s: the longest an idle executor waits before checking for shutdown
 
 
@@ -185,6 +188,13 @@ class _OneLineParser(argparse.ArgumentParser):
         self.exit(2, f'{self.prog}: error: {message}\n')
 
 
+def _executor(value: str) -> str:
+    """Return an ``--executor`` value; a refused one is an error that says why."""
+    if value in REFUSED_EXECUTORS:
+        raise argparse.ArgumentTypeError(REFUSED_EXECUTORS[value])
+    return value
+
+
 def node_arguments(prog: str, args: list[str] | None = None) -> argparse.Namespace:
     """
     Parse a node executable's own arguments: those before ``--ros-args`` or after ``--``.
@@ -193,7 +203,8 @@ def node_arguments(prog: str, args: list[str] | None = None) -> argparse.Namespa
     """
     parser = _OneLineParser(prog=prog, description='Run the node; ROS arguments go after '
                             '--ros-args (parameters, remappings).')
-    parser.add_argument('--executor', choices=list(EXECUTORS), default=DEFAULT_EXECUTOR,
+    parser.add_argument('--executor', type=_executor, choices=list(EXECUTORS),
+                        default=DEFAULT_EXECUTOR,
                         help='the rclpy executor that spins the node (default: %(default)s; '
                         'events is rclpy.experimental.EventsExecutor)')
     return parser.parse_args(remove_ros_args(args)[1:])
