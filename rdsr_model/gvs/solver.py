@@ -655,7 +655,8 @@ class StaticsSolver:
 
         For a state and a factorisation made elsewhere (another discretisation's answer and
         its error estimate's Newton step, ``strain_selection``): the warm path's chord and
-        Broyden steps on it, compiled; where they do not converge, ``solve`` with x as a guess.
+        Broyden steps on it, compiled, then J at the solution for the warm solves to come;
+        where they do not converge, ``solve`` with x as a guess.
         """
         p, start = self.problem, time.perf_counter()
         lengths = self.check_lengths(lengths)
@@ -664,10 +665,10 @@ class StaticsSolver:
             warm = WarmStart(p, p.load_version, lengths, x, p.residual(x, lengths), factor,
                              condition(factor))
             newton = Newton(p, self.options)
-            run, baseline, _ = self._compiled_warm(newton, warm, lengths)
+            run = self._compiled_warm(newton, warm, lengths)[0]
         if run is not None and run.converged:
-            return self._result(newton, run, lengths, 0, time.perf_counter() - start, warm,
-                                baseline)
+            return self._result(newton, self._refactored(newton, run, lengths), lengths, 0,
+                                time.perf_counter() - start, warm)
         return self.solve(lengths, guess=x)
 
     def _solve(self, lengths, initial: StaticResult | None, guess,
