@@ -88,6 +88,9 @@ def test_unreachable_target_exits_1_and_names_the_nearest_point():
     report = json.loads(out.stdout)
     assert not report['reachable'] and report['rod_lengths'] is None
     assert report['distance_m'] > 0.5
+    # Phase 1 stops at the nearest point within a millionth of its distance (it took all 200
+    # iterations to a tenth of a tip tolerance), with that point's verdict.
+    assert report['iterations'] < 100 and 'no convergence' not in report['reason']
     forward = run('solve', '--rods', ','.join(
         f'{v:.17g}' for v in report['nearest_rod_lengths'].values()), '--gravity', GRAVITY,
         '--strains', 'medium', '--json')                 # the inverse's default

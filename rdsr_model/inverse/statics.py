@@ -84,6 +84,7 @@ RESTORE_WEIGHT = 10.0   # m of tip error that 1 force_scale of excess force weig
 FORCE_SLACK = 1e-5      # N: an answer's forces may exceed the limit by this (linearisation)
 FORCE_LIMITS = f'max_rod_force; {PUSH_LIMIT}'
 DISTANCE_GAIN = 1e-3    # phase 1 stops when a step would shorten the distance by less (x tol)
+NEAREST_GAIN = 1e-6     # or by less than this share of the distance (a far target)
 UNIT_TOLERANCE = 1e-3   # a target orientation's quaternion norm: within this of 1
 
 
@@ -372,6 +373,9 @@ class InverseStatics:
         if s.step <= self.options.step_tolerance and s.norm <= self.solver.options.tolerance:
             self._settle(s, d, dx0, sens)   # stationary at an equilibrium: the answer
             return
+        if self._nearest_stationary(s, float(np.linalg.norm(s.pose[:3, 3] - position))):
+            self._settle(s, d, dx0, sens)   # the nearest point: its statics restored
+            return
         for _ in range(RESTORE_TRIALS):
             lengths = np.clip(s.lengths + d, self.low, self.high)
             x = s.x + dx0 + sens @ (lengths - s.lengths)
@@ -556,8 +560,7 @@ class InverseStatics:
         if s.best is None or distance < s.best[0]:
             s.best = (distance, s.pose[:3, 3].copy(), s.lengths.copy())
         statics = s.norm <= self.solver.options.tolerance
-        small = s.step <= opts.step_tolerance or (
-            s.nearest and s.gain <= DISTANCE_GAIN * opts.tip_tolerance)
+        small = s.step <= opts.step_tolerance or self._nearest_stationary(s, distance)
         stationary = small and statics
         if stationary and self._on_target(s, position, orientation):
             return REACHED      # (in phase 1 too: at a corner of the limits, say)
@@ -568,6 +571,16 @@ class InverseStatics:
         return None
 
     # -- pieces ---------------------------------------------------------------------------
+    def _nearest_stationary(self, s: _State, distance: float) -> bool:
+        """
+        Tell whether a phase-1 step would shorten the tip distance by too little to go on.
+
+        Below ``DISTANCE_GAIN`` tip tolerances, or ``NEAREST_GAIN`` of the distance: far from
+        the workspace, Gauss-Newton on the distance closes in on its minimum only linearly.
+        """
+        return s.nearest and s.gain <= max(DISTANCE_GAIN * self.options.tip_tolerance,
+                                           NEAREST_GAIN * distance)
+
     def _evaluate(self, x, lengths) -> _State | None:
         p = self.problem
         r, jac = p.evaluate(x, lengths)
@@ -710,13 +723,15 @@ class InverseStatics:
             check = stability(self.problem, s.x, s.lengths, s.factor.jacobian)
             common.update(stable=check.stable, min_stiffness_eigenvalue=check.min_eigenvalue)
             if not check.stable:
-                return InverseResult(
-                    converged=False, reachable=False, solve_time_s=time.perf_counter() - started,
-                    reason=('the equilibrium that ' + ('reaches the target' if reason == REACHED
-                                                       else 'comes nearest')
-                            + f' is unstable (smallest scaled stiffness eigenvalue '
-                              f'{check.min_eigenvalue:.3g}): the robot would not rest there'),
-                    **common)
+                why = ('the equilibrium that ' + ('reaches the target' if reason == REACHED
+                                                  else 'comes nearest')
+                       + f' is unstable (smallest scaled stiffness eigenvalue '
+                         f'{check.min_eigenvalue:.3g}): the robot would not rest there')
+                if reason == REACHED:
+                    return InverseResult(converged=False, reachable=False, reason=why,
+                                         solve_time_s=time.perf_counter() - started, **common)
+                s.best = (distance, tip, s.lengths.copy())   # where its rods put the robot
+                reason = why
         if reason == REACHED and np.max(over) > FORCE_SLACK:
             reason = (f'reached, but the force of {self.problem.rod_names[int(np.argmax(over))]} '
                       f'exceeds its limit by {np.max(over):.3g} N ({FORCE_LIMITS})')
