@@ -107,7 +107,7 @@ class InverseOptions:
     orientation: str = 'full'           # with a target orientation: 'full' or 'direction'
     tip_tolerance: float = 1e-6         # m, reached when the tip is this close
     orientation_tolerance: float = 1e-5  # rad
-    step_tolerance: float = 1e-7        # m: stationary when no rod would move more
+    step_tolerance: float = 1e-6        # m: stationary when no rod would move more
     max_step: float = 0.02              # m, largest rod length change per iteration
     max_iterations: int = 200
 
