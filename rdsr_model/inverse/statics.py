@@ -47,9 +47,8 @@ answer is a converged equilibrium of its own rod lengths (the result's ``StaticR
 warm solve under a load moved a little since the last answer starts from that answer's
 factorisation.
 
-Strain field: any model. The paper's 18-DOF preset is the default of the CLI and the node:
-about 0.4 ms a step, warm 2 ms and cold 10 ms (median, ``benchmarks/bench_inverse.py``);
-``full`` (62 DOF) works the same, warm 4.6 ms and cold 48 ms.
+Strain field: any model. The CLI and the node default to ``medium`` (44 DOF): warm 1.5 ms and
+cold 14 ms (median, ``benchmarks/bench_inverse.py``); the paper's 18 DOF 0.9 and 3.8 ms.
 """
 
 from __future__ import annotations
