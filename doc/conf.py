@@ -16,7 +16,8 @@
 Sphinx configuration of the rdsr_model documentation (``sphinx-build -W doc out/doc``).
 
 The references come from the code: the Python API page is written from the public names at each
-build (``builder-inited``, into ``reference/generated/``), the command line from its argparse
+build (``builder-inited``, into ``reference/generated/``, with the changelog copied from the
+package's CHANGELOG.rst), the command line from its argparse
 parsers; the ROS interface and the robot-description schema are written from their tables by
 ``python -m rdsr_model reference`` into ``reference/``, and test_cli fails when they drift.
 """
@@ -84,10 +85,27 @@ def escaped_parser():
     return escape(build_parser())
 
 
+def changelog(srcdir: Path) -> str:
+    """
+    Return the package's CHANGELOG.rst (one source of it), found from either build.
+
+    sphinx-build runs this file where it is (the package root is its parent's parent);
+    rosdoc2 runs a copy of it elsewhere, beside the standard documents it copies.
+    """
+    import rdsr_model
+
+    installed = Path(rdsr_model.__file__).resolve().parent.parent
+    for root in (ROOT, installed, srcdir / 'standard_docs'):
+        if (root / 'CHANGELOG.rst').is_file():
+            return (root / 'CHANGELOG.rst').read_text()
+    raise FileNotFoundError('CHANGELOG.rst: not found beside the package or the documents')
+
+
 def generate(app) -> None:
-    """Write the generated reference page."""
+    """Write the generated pages: the API reference and the changelog."""
     GENERATED.mkdir(parents=True, exist_ok=True)
     (GENERATED / 'api.rst').write_text(api_reference())
+    (GENERATED / 'changelog.rst').write_text(changelog(Path(app.srcdir)))
 
 
 def setup(app):
