@@ -185,7 +185,6 @@
     modulus_gain: 1.0              # 1/s: the model's moduli follow the estimates
     max_correction: 0.03           # m
     max_rod_speed: 0.02            # m/s per rod
-    max_goal_speed: 0.2            # m/s: the aim's fastest approach to a new reference
     feedback_timeout: 0.1          # s without a sensed tip: hold the last command
     max_feedback_error: 0.15       # m from the model's tip: a sensed tip beyond is refused
     actuation_latency: 0.0

@@ -112,47 +112,6 @@ def test_a_goal_out_of_reach_is_solved_again_only_after_the_retry_period(paper_m
     assert len(solves) == 4
 
 
-def test_a_far_set_point_is_approached_in_short_warm_steps(paper_model):
-    """The aim moves at max_goal_speed: each tick's inverse is a short step, not one far solve."""
-    rng = np.random.default_rng(8)
-    start, far = _target(paper_model, rng), _target(paper_model, rng)
-    distance = float(np.linalg.norm(far - start))
-    assert distance > 0.02
-    jump = InverseStatics(paper_model, HANGING)
-    jump.solve(start)
-    direct = jump.solve(far, reference=jump.last.lengths)       # the whole way at once
-    assert direct.reachable
-    controller = TipController(InverseStatics(paper_model, HANGING),     # rods unlimited
-                               ControllerOptions(max_goal_speed=0.2, max_rod_speed=10.0))
-    iterations = []
-    solve = controller.inverse.solve
-
-    def counted(*args, **kwargs):
-        answer = solve(*args, **kwargs)
-        iterations.append(answer.iterations)
-        return answer
-
-    step = controller.tick(10 * MS, start)
-    assert controller.feedback(10 * MS + 1, step.model_tip) is None
-    controller.inverse.solve = counted
-    aims, corrections, before = [], [], controller.correction.copy()
-    for k in range(2, 2 + int(np.ceil(distance / 2e-3))):
-        step = controller.tick(k * 10 * MS, far)
-        assert not step.held and step.reachable, step.reason
-        aims.append(step.goal - step.correction)
-        assert controller.feedback(k * 10 * MS + 1, step.model_tip + 1e-3) is None
-        corrections.append(controller.correction.copy())
-    moves = np.linalg.norm(np.diff([start] + aims, axis=0), axis=1)
-    assert np.all(moves <= 2e-3 + 1e-12) and np.allclose(aims[-1], far, atol=1e-12)
-    assert max(iterations) < direct.iterations
-    # No integration while on the way (the sensed tips are 1 mm off); at the set-point, again.
-    assert all(np.array_equal(c, before) for c in corrections[:-1])
-    settled = (k + 1) * 10 * MS
-    controller.tick(settled, far)
-    assert controller.feedback(settled + 1, far + 1e-3) is None
-    assert not np.array_equal(controller.correction, before)
-
-
 def test_a_refused_sensed_tip_changes_nothing(paper_model):
     controller = TipController(InverseStatics(paper_model, HANGING))
     target = _target(paper_model, np.random.default_rng(4))

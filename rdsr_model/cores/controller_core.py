@@ -51,7 +51,7 @@ from .node_core import ANOTHER_ROBOT, NodeCore, check_wrench, inverse_statics
 from .parameters import CONTROLLER_PARAMETERS
 
 OPTIONS = ('correction_gain', 'load_gain', 'load_step', 'max_correction', 'max_rod_speed',
-           'max_goal_speed', 'feedback_timeout', 'actuation_latency', 'retry_period',
+           'feedback_timeout', 'actuation_latency', 'retry_period',
            'max_feedback_error', 'modulus_gain')        # ControllerOptions' fields
 MODULUS_RANGE = (0.1, 10.0)     # a modulus scale outside is no estimate of this robot's
 INVERSE = ('robot_description', 'strains', 'gravity_enabled', 'gravity', 'base_orientation',

@@ -551,9 +551,6 @@ CONTROLLER_PARAMETERS = (
                   'largest correction (m) of the goal', 1e-4, 1.0),
     ParameterSpec('max_rod_speed', _CONTROLLER_DEFAULTS.max_rod_speed,
                   'fastest a command moves a rod (m/s)', 1e-4, 10.0),
-    ParameterSpec('max_goal_speed', _CONTROLLER_DEFAULTS.max_goal_speed,
-                  'fastest the aim approaches a new reference (m/s): a far set-point is '
-                  'solved in short warm steps', 1e-4, 10.0),
     ParameterSpec('feedback_timeout', _CONTROLLER_DEFAULTS.feedback_timeout,
                   'no plausible sensed tip for this long (s): hold the last command',
                   1e-3, 60.0),

@@ -37,11 +37,6 @@ k (1 + e) (tick + latency) stays well below pi / 2: k = 5/s has a margin of 20 a
 the sensed tip's noise over 0.2 s. c is held at most ``max_correction`` and does not
 integrate while the command is cut by a limit (anti-windup).
 
-The model is aimed at the reference through a ramp: the aim moves toward it at
-``max_goal_speed`` at most (a set-point far from the last is approached over a few ticks, each
-inverse solve a short warm step from the last answer instead of one long solve that would hold
-the tick up), and the correction does not integrate while the aim is on its way.
-
 Limits on every command: the inverse's (rod length range, forces within max_rod_force and
 the rods' buckling load), each rod's speed (``max_rod_speed``: a longer step is cut short, and
 the cut command checked by a forward solve against the force limits), and a hold: no fresh
@@ -78,7 +73,6 @@ class ControllerOptions:
     #                                     is a new load, taken at once
     max_correction: float = 0.03        # m, |c| at most
     max_rod_speed: float = 0.02         # m/s per rod
-    max_goal_speed: float = 0.2         # m/s: the aim's fastest approach to the reference
     feedback_timeout: float = 0.1       # s without a sensed tip: hold
     actuation_latency: float = 0.0      # s from a command to the robot following it
     retry_period: float = 0.2           # s: a goal the inverse failed or could not reach is
@@ -89,8 +83,7 @@ class ControllerOptions:
 
     def __post_init__(self):
         for name in ('correction_gain', 'load_gain', 'load_step', 'max_correction',
-                     'max_rod_speed', 'max_goal_speed', 'feedback_timeout', 'retry_period',
-                     'modulus_gain'):
+                     'max_rod_speed', 'feedback_timeout', 'retry_period', 'modulus_gain'):
             value = getattr(self, name)
             if not 0.0 < value < math.inf:
                 raise ValueError(f'{name}: {value}; accepted range (0, inf)')
@@ -109,7 +102,7 @@ class ControlStep:
     lengths: np.ndarray | None      # m, the actuated rods
     held: bool                      # the last command was kept (lengths: it, or None)
     reason: str                     # 'tracking', or what holds or limits the command
-    goal: np.ndarray                # m, the position the model was aimed at: aim + c
+    goal: np.ndarray                # m, the position the model was aimed at: p_ref + c
     correction: np.ndarray          # m, c
     model_tip: np.ndarray | None    # m, the model's tip at the command
     speed_limited: bool = False
@@ -147,8 +140,7 @@ class TipController:
         self.correction = np.zeros(3)
         # the last command sent, or where the rods start
         self.command = None if start is None else np.asarray(start, dtype=float).copy()
-        self.aim: np.ndarray | None = None          # m, the ramp toward the reference
-        # per tick that sent a command: (stamp, aim, cut by a limit or ramping, the model's tip)
+        # per tick that sent a command: (stamp, reference, cut by a limit, the model's tip)
         self.history: deque[tuple[int, np.ndarray, bool, np.ndarray]] = deque(maxlen=HISTORY)
         self.sensed_at: int | None = None           # ns, the last sensed tip's stamp
         self.load: np.ndarray | None = None         # the feed-forward's tip load (filtered)
@@ -236,17 +228,13 @@ class TipController:
         started = time.perf_counter()
         opts = self.options
         reference = np.asarray(reference, dtype=float).reshape(-1)
+        goal = reference + self.correction
         dt = 0.0 if self.last_tick is None else (stamp - self.last_tick) * 1e-9
         self.last_tick = stamp
         if self.history and (
                 self.sensed_at is None or stamp - self.sensed_at > opts.feedback_timeout * 1e9):
-            aim = reference if self.aim is None else self.aim
-            return self._hold(aim + self.correction, started,
-                              f'feedback stale: no sensed tip for more than feedback_timeout '
-                              f'{opts.feedback_timeout:g} s')
-        self.aim = self._ramped(reference, dt)
-        ramping = not np.array_equal(self.aim, reference)
-        goal = self.aim + self.correction
+            return self._hold(goal, started, f'feedback stale: no sensed tip for more than '
+                                             f'feedback_timeout {opts.feedback_timeout:g} s')
         if (self._retry is not None and stamp < self._retry[0]
                 and np.linalg.norm(goal - self._retry[1]) <= RETRY_MOVE):
             _, _, lengths, tip, forces, reason = self._retry    # a goal that failed: not yet
@@ -280,20 +268,11 @@ class TipController:
                 tip, forces = checked
                 reason = f'{reason}; max_rod_speed'
         self.command = lengths.copy()
-        self.history.append((stamp, self.aim.copy(), limited or not reachable or ramping,
-                             tip.copy()))
+        self.history.append((stamp, reference.copy(), limited or not reachable, tip.copy()))
         return ControlStep(lengths=self.command.copy(), held=False, reason=reason, goal=goal,
                            correction=self.correction.copy(), model_tip=tip.copy(),
                            speed_limited=limited, reachable=reachable,
                            solve_time_s=time.perf_counter() - started, rod_forces=forces)
-
-    def _ramped(self, reference: np.ndarray, dt: float) -> np.ndarray:
-        """Return the aim moved toward ``reference`` by ``max_goal_speed`` dt at most."""
-        if self.aim is None:
-            return reference.copy()
-        move = reference - self.aim
-        size, reach = float(np.linalg.norm(move)), self.options.max_goal_speed * max(dt, 0.0)
-        return reference.copy() if size <= reach else self.aim + move * (reach / size)
 
     def _forward(self, lengths: np.ndarray):
         """Return the model's tip and forces at a cut command, or why it cannot be sent."""
