@@ -45,6 +45,9 @@ import numpy as np  # noqa: E402
 
 import before  # noqa: E402
 from bench_callback import commands  # noqa: E402
+from rdsr_model.gvs.description import load_description  # noqa: E402
+from rdsr_model.gvs.model import RobotModel  # noqa: E402
+from rdsr_model.gvs.strain_presets import PAPER  # noqa: E402
 from rdsr_model.maths.units import GRAM_FORCE  # noqa: E402
 from rdsr_model.resources import config_path  # noqa: E402
 
@@ -127,13 +130,9 @@ def main() -> None:
             packages = {'before': selectors(before.NAME), **packages}
     warm_up = 20
     rows = {'fixed': [], 'changing': []}
+    model = RobotModel(PAPER.apply(load_description(config_path('rdsr_two_module.yaml'))))
     for scene, force in LOADS.items():
-        model = importlib.import_module('rdsr_model.gvs.model')
-        presets = importlib.import_module('rdsr_model.gvs.strain_presets')
-        description = importlib.import_module('rdsr_model.gvs.description').load_description(
-            config_path('rdsr_two_module.yaml'))
-        rods = commands(model.RobotModel(presets.PAPER.apply(description)),
-                        warm_up + args.steps, np.random.default_rng(args.seed))
+        rods = commands(model, warm_up + args.steps, np.random.default_rng(args.seed))
         fixed = np.tile(np.r_[force, 0.0, 0.0, 0.0], (len(rods), 1))
         scale = np.where((np.arange(len(rods)) // LOAD_PERIOD) % 2, LOAD_CHANGE, 1.0)
         for preset in PRESETS:
