@@ -184,7 +184,6 @@ class StrainSelector:
         self.tolerance = tolerance
         self.sensor_tolerance = sensor_tolerance
         self.rungs: dict[int, Rung] = {}
-        self.current, self.estimate = 0, None
         self.rods = RodSprings(scene.rod_compliance, tolerance)
         self._embeddings: dict[tuple, tuple] = {}   # ``_carry``'s, by the models' ids
         self.forget()
@@ -192,7 +191,7 @@ class StrainSelector:
     def forget(self) -> None:
         """Forget the decisions, the checks' factorisation and the failed rungs (not the rods)."""
         self.current, self.estimate = 0, None      # the rung, its estimate (Estimate | None)
-        self._decided_at: tuple | None = None   # (lengths, frame, wrench) of the last decision
+        self._decided_at: tuple | None = None   # (frame, wrench) of the last decision
         self._checked_at: list | None = None    # the lengths of the last decision or check
         self._check_distance = RECHECK_LENGTH   # m: rod travel from there to the next check
         self._factor: tuple | None = None       # ``_estimated``'s last (problem, Factor, x)
@@ -233,8 +232,7 @@ class StrainSelector:
         self._checked_at, self._check_distance = lengths.tolist(), RECHECK_LENGTH
         if not (self.adaptive and result.converged):
             if change == 'load':
-                self._decided_at = (lengths.tolist(), frame,
-                                    None if wrench is None else wrench.copy())
+                self._decided_at = (frame, None if wrench is None else wrench.copy())
             return Selection(result, self.current, self.ladder[self.current], self.estimate,
                              change == 'load', time.perf_counter() - started, self.rods.effect,
                              change == 'rods')
@@ -247,7 +245,7 @@ class StrainSelector:
                 return Selection(result, self.current, self.ladder[self.current], checked[0],
                                  False, time.perf_counter() - started, self.rods.effect, True)
         k, result = self._decide(result, lengths, frame, wrench, checked)
-        self._decided_at = (lengths.tolist(), frame, None if wrench is None else wrench.copy())
+        self._decided_at = (frame, None if wrench is None else wrench.copy())
         return Selection(result, k, self.ladder[k], self.estimate, True,
                          time.perf_counter() - started, self.rods.effect)
 
@@ -394,8 +392,7 @@ class StrainSelector:
         """
         if self._decided_at is None:
             return 'load'
-        _, old_frame, old_wrench = self._decided_at
-        if not _same_load(frame, wrench, old_frame, old_wrench):
+        if not _same_load(frame, wrench, *self._decided_at):
             return 'load'
         if _travel(lengths, self._checked_at) > self._check_distance:
             return 'rods'
