@@ -270,6 +270,7 @@ def test_estimate_gives_the_load_back_as_strict_json(tmp_path):
     assert report['std']['fx'] > 0 and report['std']['mz'] > 0
 
 
+@pytest.mark.slow      # two contact estimates of 33 fits each: 12 s
 def test_estimate_contact_finds_a_tip_load_at_the_tip():
     """--contact: a load at the tip, placed there (the last candidate), its force given back."""
     sensors, forces = measured_sensors([0.5, 1.2, -0.8, 0, 0, 0])
