@@ -178,19 +178,22 @@ class StaticsProblem:
             add(located('contact', link, position), position, np.zeros(6), True)
         tree, stations, _ = model.build_tree(points)
         self.tree = tree
-        self._stations = np.asarray(stations, dtype=np.int64)
+        self._stations = stations
         self._point_loads = (np.array(dead), np.array(follower))
         if scene.has_tip_wrench or self._tip_load:
             self._tip = (tip_point, 0 if scene.tip_frame == 'base' else 1)
         self._assemble_loads()
 
-    def _assemble_loads(self) -> None:
-        """Sum the point loads into the dead (kind 0) and follower (1) rows of the stations."""
-        rows = []
-        for loads in self._point_loads:
-            rows.append(np.zeros((self.tree.size, 6)))
-            np.add.at(rows[-1], self._stations, loads)
+    def _assemble_loads(self, kinds=(0, 1)) -> None:
+        """Sum the point loads into the dead (kind 0) and follower (1) rows, from scratch."""
+        rows = [self.dead, self.follower] if kinds != (0, 1) else [None, None]
+        for kind in kinds:
+            rows[kind] = np.zeros((self.tree.size, 6))
+            np.add.at(rows[kind], self._stations, self._point_loads[kind])
         self.dead, self.follower = rows
+        if getattr(self, '_compiled_args', None) is not None:      # the new loads in place
+            args = self._compiled_args
+            self._compiled_args = args[:9] + (self.dead, self.follower) + args[11:]
 
     def set_tip_wrench(self, wrench) -> None:
         """
@@ -203,24 +206,10 @@ class StaticsProblem:
             raise ValueError('tip_wrench: this problem was built without a tip load')
         scene = self.scene.with_tip_wrench(wrench)  # checks the wrench
         point, kind = self._tip
-        self._set_point_load(kind, point, _moment_first(scene.tip_wrench))
+        self._point_loads[kind][point] = _moment_first(scene.tip_wrench)
+        self._assemble_loads((kind,))
         self.scene = scene
         self.load_version += 1
-
-    def _set_point_load(self, kind: int, point: int, load: np.ndarray) -> None:
-        """
-        Set one point load (moment first) and, in place, its station's row of the summed loads
-        (the compiled kernels hold the rows: they see it).
-
-        The row is summed again over the station's point loads in their order, as
-        ``_assemble_loads`` sums them (``np.add.at``): the same rows, bit for bit.
-        """
-        self._point_loads[kind][point] = load
-        station = self._stations[point]
-        row = np.zeros(6)
-        for other in np.flatnonzero(self._stations == station):
-            row += self._point_loads[kind][other]
-        (self.dead if kind == 0 else self.follower)[station] = row
 
     def set_modulus_scale(self, scale) -> None:
         """
@@ -403,7 +392,8 @@ class StaticsProblem:
         force = np.asarray(force, dtype=float).reshape(-1)
         if force.shape != (3,) or not np.all(np.isfinite(force)):
             raise ValueError(f'contact force: expected 3 finite values in N, got {force}')
-        self._set_point_load(0, self._contact[0], np.r_[np.zeros(3), force])
+        self._point_loads[0][self._contact[0]] = np.r_[np.zeros(3), force]
+        self._assemble_loads((0,))
         self.load_version += 1
 
     def contact_force_rate(self, x: np.ndarray) -> np.ndarray:

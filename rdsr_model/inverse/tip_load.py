@@ -451,9 +451,7 @@ class TipLoadEstimator:
             return None
         self._set_load(z, data)
         with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
-            moved = warm.predict(p, lengths)     # None after a change of the load or moduli
-            if moved is None:
-                moved = warm.x + newton_step(p, warm.factor, p.residual(warm.x, lengths))
+            moved = warm.x + newton_step(p, warm.factor, p.residual(warm.x, lengths))
         predicted, ds_dq = self.model.sensor_paths.lengths_and_jacobian(moved[:n])[:2]
         used, sigma = data['used'], data['sigma']
         rows = [ds_dq[used] @ dx[:n] / sigma[:, None]]
