@@ -284,6 +284,24 @@ def test_a_warm_start_from_another_rung_reaches_the_same_answer(
     assert np.allclose(back.x, selector._solve(0, rods, frame, wrench, None).x, atol=1e-8)
 
 
+def test_a_climb_to_the_top_from_the_estimates_step_lands_where_the_load_path_does(description):
+    """solve_from: chord steps from the estimate's Newton step, on its factorisation."""
+    rods, gravity, force = SCENES['S, hanging, 300 gf side load']
+    selector = StrainSelector(description, inextensible(gravity), SolverOptions(), LADDER)
+    frame, wrench, top = 'base', np.r_[force, 0, 0, 0], len(LADDER) - 1
+    below = selector._solve(top - 1, rods, frame, wrench, None)
+    estimate, (_, factor, stepped) = selector._estimated(top - 1, below, rods, frame, wrench)
+    assert estimate.tip <= CARRY_LIMIT
+    solver = selector.rung(top).solver(frame, wrench)
+    climbed = solver.solve_from(rods, stepped, factor)
+    cold = selector._solve(top, rods, frame, wrench, None)
+    assert climbed.converged and np.allclose(climbed.x, cold.x, atol=1e-8)
+    assert climbed.jacobian_evaluations == 1 and climbed.continuation_steps == 0   # J at the end
+    # From far away the chord steps do not converge: a solve from it as a guess answers.
+    far = solver.solve_from(rods, np.zeros_like(stepped), factor)
+    assert far.converged and np.allclose(far.x, cold.x, atol=1e-8)
+
+
 def test_an_estimate_beyond_the_tolerances_is_a_warning_that_says_by_how_much():
     description = load_description(CONFIG / 'rdsr_two_module.yaml')
     selector = StrainSelector(description, Scene(), SolverOptions(), LADDER, 5e-4, 1e-4)
