@@ -44,7 +44,7 @@ import threading
 import time
 
 import numpy as np
-from loopback import inside, run_inside
+from loopback import inside, run_inside, stop
 
 SETTLED_S = 2.0         # the last this many seconds of each set-point count as settled
 
@@ -157,15 +157,7 @@ def run_inner(args) -> dict:
         costs = np.array([c for c, _ in ticks])
         ages = np.array([a for _, a in ticks if a is not None])
         sent = len(commands)
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.try_shutdown()
-    for proc in nodes:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+    stop(executor, node, nodes)
 
     def percentiles(values):
         return ({f'p{q}': float(np.percentile(values, q)) for q in (50, 90, 99)}

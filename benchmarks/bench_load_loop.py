@@ -44,7 +44,7 @@ import threading
 import time
 
 import numpy as np
-from loopback import inside, run_inside
+from loopback import inside, run_inside, stop
 
 COMMAND = np.array([0.150, 0.160, 0.180, 0.310, 0.310, 0.340])   # the S shape
 HANGING = (9.81, 0.0, 0.0)
@@ -179,15 +179,7 @@ def run_inner(args) -> dict:
                       < np.linalg.norm(tip - tips[1 - load])]
             loop.append((nearer[0] - stamp) / 1e6 if nearer else None)
         compute = {name: np.array(times) for name, times in callback_ms.items()}
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.try_shutdown()
-    for proc in nodes:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+    stop(executor, node, nodes)
     reached = np.array([t for t in loop if t is not None])
     return {
         'measurements': len(sent), 'estimated': int(latency.size), 'without_estimate': lost,

@@ -45,7 +45,7 @@ import threading
 import time
 
 import numpy as np
-from loopback import inner_command, inside
+from loopback import inner_command, inside, stop
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 EXECUTOR_NAMES = ('single', 'events')     # the nodes' --executor choices
@@ -169,14 +169,7 @@ def run_inner(rates: list[float], seconds: float, node_command: list[str],
         }
     gc.enable()
     gc.unfreeze()
-    executor.shutdown()
-    node.destroy_node()
-    rclpy.try_shutdown()
-    node_proc.terminate()
-    try:
-        node_proc.wait(timeout=10)
-    except subprocess.TimeoutExpired:
-        node_proc.kill()
+    stop(executor, node, [node_proc])
     return results
 
 

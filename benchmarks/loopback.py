@@ -52,3 +52,18 @@ def run_inside(script: str, argv: list[str]) -> dict:
     if out.returncode != 0:
         sys.exit(out.stderr[-3000:])
     return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def stop(executor, node, processes) -> None:
+    """Shut the driver's executor, node and rclpy down, then end the node processes."""
+    import rclpy
+
+    executor.shutdown()
+    node.destroy_node()
+    rclpy.try_shutdown()
+    for process in processes:
+        process.terminate()
+        try:
+            process.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            process.kill()
