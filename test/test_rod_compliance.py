@@ -185,7 +185,8 @@ def test_the_estimator_makes_the_rods_springs_where_their_stretch_matters(medium
     """A 1.2 N load: inextensible rods miss it; auto decides springs and gives it back."""
     force = np.array([0.4, 1.1, -0.2])
     measured, _ = springs_truth(medium, S, force)
-    options = EstimatorOptions(modulus_std=0.0)
+    # noise-free data: converged to 0.1 % of a std (~1e-4 N), not the default's 3 %
+    options = EstimatorOptions(modulus_std=0.0, relative_tolerance=1e-3)
     kept = TipLoadEstimator(medium, [9.81, 0, 0], options=options, rod_compliance=False)
     biased = kept.estimate(S, measured)
     assert not kept.problem.rod_compliance and kept.rods.effect > 5e-4

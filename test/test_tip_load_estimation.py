@@ -259,7 +259,8 @@ def test_warm_estimates_are_solved_at_the_wrench_they_report(medium):
         problem.set_modulus_scale(estimate.modulus_scale)
         assert problem.scaled_norm(problem.residual(estimate.result.x, rods)) <= 1e-10
         spread = np.sqrt(np.diag(estimate.covariance))[:3]
-        assert np.all(np.abs(estimate.wrench - cold.wrench)[:3] <= 0.03 * spread)
+        tolerance = estimator.options.relative_tolerance * spread     # each within it
+        assert np.all(np.abs(estimate.wrench - cold.wrench)[:3] <= 3 * tolerance)
         # the moduli, weakly fixed, within the fit's tolerance: the covariance moves with them
         assert np.allclose(estimate.covariance, cold.covariance, rtol=0.05, atol=1e-12)
         previous = estimate

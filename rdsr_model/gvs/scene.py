@@ -16,7 +16,6 @@
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -121,6 +120,6 @@ class Scene:
 
     def with_tip_wrench(self, wrench) -> 'Scene':
         """Return a copy with another tip wrench (checked): ``with_changes``, a tenth the time."""
-        scene = copy.copy(self)
-        object.__setattr__(scene, 'tip_wrench', _wrench(wrench, 'tip_wrench'))
+        scene = object.__new__(type(self))
+        scene.__dict__.update(self.__dict__, tip_wrench=_wrench(wrench, 'tip_wrench'))
         return scene

@@ -179,6 +179,7 @@ class StaticsProblem:
         tree, stations, _ = model.build_tree(points)
         self.tree = tree
         self._stations = stations
+        self._distinct = len(set(stations)) == len(stations)
         self._point_loads = (np.array(dead), np.array(follower))
         if scene.has_tip_wrench or self._tip_load:
             self._tip = (tip_point, 0 if scene.tip_frame == 'base' else 1)
@@ -189,7 +190,10 @@ class StaticsProblem:
         rows = [self.dead, self.follower] if kinds != (0, 1) else [None, None]
         for kind in kinds:
             rows[kind] = np.zeros((self.tree.size, 6))
-            np.add.at(rows[kind], self._stations, self._point_loads[kind])
+            if self._distinct:      # one load a station: add.at's sums, without its cost
+                rows[kind][self._stations] += self._point_loads[kind]
+            else:
+                np.add.at(rows[kind], self._stations, self._point_loads[kind])
         self.dead, self.follower = rows
         if getattr(self, '_compiled_args', None) is not None:      # the new loads in place
             args = self._compiled_args

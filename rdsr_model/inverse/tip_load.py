@@ -85,9 +85,10 @@ CONSISTENCY_LEVEL = 1e-3  # a fit whose chi-square noise exceeds this rarely is 
 CHORD_STEPS = 16            # chord steps a warm solve may take before the solver takes over
 CHORD_CONTRACTION = 0.5     # each must shrink the scaled residual by this factor at least,
 CHORD_FIRST = 0.9           # the first (the tangent predictor, where r is most nonlinear) this
-LAST_STEP = 10.0            # a step this many tolerances long may end the fit unrelinearised
+LAST_STEP = 3.0             # a step this many tolerances long (a tenth of a std at the default
+#                             relative_tolerance) may end the fit unrelinearised
 TRACK_ITERATIONS = 4        # Gauss-Newton steps a tracked estimate may take on one J
-TRACK_STEP = 100.0          # a further step of a tracked estimate may be this long (1 std at
+TRACK_STEP = 33.0           # a further step of a tracked estimate may be this long (1 std at
 #                             the default relative_tolerance) on the rows of its J
 FIT_TOLERANCE = 1e-7        # scaled residual of the fit's own solves; the estimate is then
 #                             polished to the solver's tolerance (1e-7 moves a sensor ~1e-9 m)
@@ -107,7 +108,7 @@ class EstimatorOptions:
     weak_std: float = 0.5            # N: a direction the data fix less well is weakly observable
     max_iterations: int = 20
     step_tolerance: float = 1e-5     # N: converged when no unknown would move more,
-    relative_tolerance: float = 1e-2  # or more than this of its standard deviation
+    relative_tolerance: float = 3e-2  # or more than this of its standard deviation
     max_step: float = 1.0            # N, largest change of an unknown on one step
     time_budget: float = 0.0         # s an estimate may take, its solves included; 0: no limit
 
