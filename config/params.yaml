@@ -179,6 +179,7 @@
     tip_tolerance: 1.0e-06
     max_iterations: 200
     solver_tolerance: 1.0e-10
+    solve_budget: 0.004            # s of inverse solve a tick: past it, pause and hold
     correction_gain: 5.0           # 1/s, integral gain on the sensed tip's error
     load_gain: 5.0
     load_step: 0.5

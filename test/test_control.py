@@ -14,6 +14,8 @@
 
 """The simulated robot, the tip controller and the closed loop against a stiffer truth."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -27,6 +29,11 @@ from rdsr_model.offline.closed_loop import ClosedLoop, LoopOptions, robot_descri
 
 HANGING = (9.81, 0.0, 0.0)
 MS = 1_000_000
+
+
+def untimed(**options) -> ControllerOptions:
+    """Return options whose inverse never pauses: ticks independent of the machine's speed."""
+    return ControllerOptions(solve_budget=math.inf, **options)
 
 
 @pytest.fixture(scope='module')
@@ -69,8 +76,23 @@ def _target(model, rng, wrench=(0, 0, 0)):
     return robot.advance(10**10).tip
 
 
+def test_a_long_solve_pauses_and_holds_then_sends_what_one_solve_sends(paper_model):
+    """Past solve_budget a tick holds and says so; the next ticks resume the same solve."""
+    target = _target(paper_model, np.random.default_rng(3))
+    whole = TipController(InverseStatics(paper_model, HANGING), untimed()).tick(10 * MS, target)
+    assert not whole.held
+    controller = TipController(InverseStatics(paper_model, HANGING),
+                               ControllerOptions(solve_budget=1e-9))   # one step a tick
+    for k in range(1, 200):
+        step = controller.tick(k * 10 * MS, target)
+        if not step.held:
+            break
+        assert step.lengths is None and 'inverse under way' in step.reason
+    assert k > 2 and np.array_equal(step.lengths, whole.lengths), step.reason
+
+
 def test_the_controller_holds_on_stale_feedback_and_keeps_its_limits(paper_model):
-    options = ControllerOptions(max_rod_speed=0.01, feedback_timeout=0.05)
+    options = untimed(max_rod_speed=0.01, feedback_timeout=0.05)
     controller = TipController(InverseStatics(paper_model, HANGING), options)
     target = _target(paper_model, np.random.default_rng(3))
     first = controller.tick(10 * MS, target)
@@ -95,7 +117,7 @@ def test_the_controller_holds_on_stale_feedback_and_keeps_its_limits(paper_model
 
 def test_a_goal_out_of_reach_is_solved_again_only_after_the_retry_period(paper_model):
     controller = TipController(InverseStatics(paper_model, HANGING),
-                               ControllerOptions(retry_period=0.05))
+                               untimed(retry_period=0.05))
     solves = []
     solve = controller.inverse.solve
     controller.inverse.solve = lambda *a, **k: solves.append(a[0]) or solve(*a, **k)
@@ -113,7 +135,7 @@ def test_a_goal_out_of_reach_is_solved_again_only_after_the_retry_period(paper_m
 
 
 def test_a_refused_sensed_tip_changes_nothing(paper_model):
-    controller = TipController(InverseStatics(paper_model, HANGING))
+    controller = TipController(InverseStatics(paper_model, HANGING), untimed())
     target = _target(paper_model, np.random.default_rng(4))
     assert 'no command' in controller.feedback(MS, target)
     step = controller.tick(10 * MS, target)
@@ -126,7 +148,7 @@ def test_a_refused_sensed_tip_changes_nothing(paper_model):
 
 
 def test_the_load_filter_averages_noise_and_takes_a_new_load_at_once(paper_model):
-    controller = TipController(InverseStatics(paper_model, HANGING))
+    controller = TipController(InverseStatics(paper_model, HANGING), untimed())
     rng = np.random.default_rng(6)
     for k in range(200):
         noisy = np.r_[1.0 + 0.1 * rng.standard_normal(3), np.zeros(3)]
@@ -139,7 +161,7 @@ def test_the_load_filter_averages_noise_and_takes_a_new_load_at_once(paper_model
 
 def test_the_correction_brings_a_biased_robot_to_the_reference(paper_model):
     """A robot whose tip is the model's plus 5 mm: the correction converges to -5 mm."""
-    controller = TipController(InverseStatics(paper_model, HANGING))
+    controller = TipController(InverseStatics(paper_model, HANGING), untimed())
     target = _target(paper_model, np.random.default_rng(5))
     bias = np.array([0.0, 0.004, -0.003])
     for k in range(1, 201):             # 2 s at 100 Hz: 10 time constants of k = 5/s
@@ -152,7 +174,8 @@ def test_the_correction_brings_a_biased_robot_to_the_reference(paper_model):
 @pytest.mark.parametrize('modulus_error', [-0.2, 0.2])
 def test_closed_loop_reaches_set_points_the_open_loop_misses(modulus_error):
     """A robot 20 % softer or stiffer than the model, under a tip load the loop is not told."""
-    loop = ClosedLoop(LoopOptions(modulus_error=modulus_error, seed=2))
+    loop = ClosedLoop(LoopOptions(modulus_error=modulus_error, seed=2,
+                                  controller=untimed()))
     rng = np.random.default_rng(7)
     for _ in range(2):
         direction = rng.standard_normal(3)

@@ -26,6 +26,7 @@ MS = 1_000_000
 RODS = [f'rod_{i}' for i in range(1, 7)]
 FACTORY = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
 TARGET = np.array([0.31, 0.03, 0.02])
+UNTIMED = {'solve_budget': 10.0}    # a solve never pauses: ticks independent of the machine
 
 
 def translation(p):
@@ -54,7 +55,7 @@ def wrench(stamp, force, frame='base_link'):
 
 def settle(controller=None):
     """Run 4 s to the target: a truth 15 % stiffer, 5 % heavier, under an untold 1.1 N load."""
-    loop = NodeLoop(controller=controller)
+    loop = NodeLoop(controller={**UNTIMED, **(controller or {})})
     loop.sim.on_tip_wrench(wrench(0, [1.0, 0.5, 0.0]))
     loop.controller.on_target(target(0))
     stamp = loop.run(MS, 4.0)
@@ -89,13 +90,14 @@ def test_stale_feedback_holds_the_last_command_and_says_so(settled):
 
 def test_nothing_is_sent_before_a_target():
     out = []
-    core = ControllerCore(FACTORY, lambda t, m: out.append(t), {'diagnostics_period': 0.0})
+    core = ControllerCore(FACTORY, lambda t, m: out.append(t),
+                          {**UNTIMED, 'diagnostics_period': 0.0})
     assert not core.tick(10 * MS)
     assert out == ['/diagnostics']
 
 
 def test_a_trajectory_is_followed_between_its_stamps():
-    core = ControllerCore(FACTORY, lambda t, m: None)
+    core = ControllerCore(FACTORY, lambda t, m: None, UNTIMED)
     assert core.on_trajectory(path([0, 100 * MS], [TARGET, TARGET + [0, 0.01, 0]]))
     assert np.allclose(core.reference.at(50 * MS), TARGET + [0, 0.005, 0])
     assert np.allclose(core.reference.at(10**9), TARGET + [0, 0.01, 0])
@@ -108,7 +110,7 @@ def test_a_trajectory_is_followed_between_its_stamps():
     (path([0], [TARGET], frame='world'), "header.frame_id 'world'"),
 ])
 def test_a_bad_trajectory_is_one_line_and_keeps_the_reference(msg, named):
-    core = ControllerCore(FACTORY, lambda t, m: None)
+    core = ControllerCore(FACTORY, lambda t, m: None, UNTIMED)
     core.on_target(target(0))
     assert not core.on_trajectory(msg)
     assert named in core.last_error and '\n' not in core.last_error, core.last_error
@@ -122,7 +124,7 @@ def measured(core, stamp, lengths, names=None):
 def test_the_rods_start_where_the_actuators_say_they_are():
     """Restarted while bent: the first commands are speed-limited from the rods' lengths."""
     sent = []
-    core = ControllerCore(FACTORY, lambda t, m: t == 'rod_lengths' and sent.append(m))
+    core = ControllerCore(FACTORY, lambda t, m: t == 'rod_lengths' and sent.append(m), UNTIMED)
     rest = core.inverse.problem.rest_lengths
     bent = rest * (1.0 + np.array([0.05, -0.05, 0.0, 0.04, -0.04, 0.0]))
     assert core.on_measured_lengths(measured(core, 0, bent))
@@ -147,7 +149,7 @@ def test_the_rods_start_where_the_actuators_say_they_are():
     (lambda rest, names: (rest[:5], names[:5]), 'rod_6'),
 ])
 def test_a_bad_measured_length_is_one_line_and_keeps_the_start(change, named):
-    core = ControllerCore(FACTORY, lambda t, m: None)
+    core = ControllerCore(FACTORY, lambda t, m: None, UNTIMED)
     rest = core.inverse.problem.rest_lengths
     lengths, names = change(rest, list(core.rod_names))
     assert not core.on_measured_lengths(measured(core, 0, lengths, names))
@@ -188,8 +190,8 @@ def _bad(rng, stamp, tip):
 def test_fuzzed_no_command_leaves_the_limits_and_bad_input_changes_nothing():
     rng = np.random.default_rng(7)
     fuzzed, twin = [], []
-    core = ControllerCore(FACTORY, lambda t, m: t == 'rod_lengths' and fuzzed.append(m))
-    clean = ControllerCore(FACTORY, lambda t, m: t == 'rod_lengths' and twin.append(m))
+    core = ControllerCore(FACTORY, lambda t, m: t == 'rod_lengths' and fuzzed.append(m), UNTIMED)
+    clean = ControllerCore(FACTORY, lambda t, m: t == 'rod_lengths' and twin.append(m), UNTIMED)
     speed, low, high = core.options.max_rod_speed, core.inverse.low, core.inverse.high
     tip = TARGET
     for k in range(1, 301):
@@ -222,7 +224,7 @@ def modulus(stamp, scales, names=('module_1', 'module_2')):
 
 def test_the_model_solves_with_the_estimated_moduli_filtered():
     """The first estimate taken as it is, the next ones followed at modulus_gain (log scale)."""
-    core = ControllerCore(FACTORY, lambda t, m: None, {'modulus_gain': 2.0})
+    core = ControllerCore(FACTORY, lambda t, m: None, {**UNTIMED, 'modulus_gain': 2.0})
     assert core.on_modulus(modulus(0, [1.2, 0.9]))
     assert np.allclose(core.inverse.modulus_scale, [1.2, 0.9])
     assert core.on_modulus(modulus(100 * MS, [1.5, 0.9]))
@@ -232,7 +234,7 @@ def test_the_model_solves_with_the_estimated_moduli_filtered():
     expected = core.inverse.modulus_scale
     # A solve sees them: its command is not the nominal model's for the same target, and the
     # scales survive the rods' switch to springs and a change of the inverse's parameters.
-    nominal = ControllerCore(FACTORY, lambda t, m: None)
+    nominal = ControllerCore(FACTORY, lambda t, m: None, UNTIMED)
     answers = [c.inverse.solve(TARGET).lengths for c in (core, nominal)]
     assert np.max(np.abs(answers[0] - answers[1])) > 2e-5     # 0.1 mm, unloaded
     assert core.set_parameters({'max_iterations': 150})[0]
@@ -255,7 +257,7 @@ def test_the_model_solves_with_the_estimated_moduli_filtered():
     (modulus(0, [1.0], names=('module_1',)), 'module_2'),
 ])
 def test_a_bad_modulus_is_one_line_and_changes_nothing(msg, named):
-    core = ControllerCore(FACTORY, lambda t, m: None)
+    core = ControllerCore(FACTORY, lambda t, m: None, UNTIMED)
     assert not core.on_modulus(msg)
     assert named in core.last_error and '\n' not in core.last_error, core.last_error
     assert np.array_equal(core.inverse.modulus_scale, [1.0, 1.0])

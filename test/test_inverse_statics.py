@@ -317,6 +317,45 @@ def test_warm_start_follows_a_moving_target(paper):
         lengths = answer.lengths
 
 
+def test_a_paused_solve_resumes_to_the_answer_it_would_have_given(paper):
+    """Past its deadline a solve pauses after each step; resumed, it ends where one solve does."""
+    gravity = GRAVITIES[1]
+    rng = np.random.default_rng(8)
+    whole, paused = InverseStatics(paper, gravity), InverseStatics(paper, gravity)
+    _, pose = witness(paper, rng, gravity, None, whole)
+    answer = whole.solve(pose[:3, 3])
+    assert answer.reachable and answer.iterations >= 3
+    for call in range(1, answer.iterations + 2):
+        step = paused.solve(pose[:3, 3], deadline=0.0)      # one step a call
+        if not step.paused:
+            break
+        assert not step.converged and 'paused' in step.reason and step.iterations == call
+        assert np.isfinite(step.tip_position).all()
+    assert step.reachable and step.iterations == answer.iterations
+    assert np.array_equal(step.lengths, answer.lengths)
+
+
+def test_a_paused_solve_resumes_under_a_new_load_and_for_a_moved_target(paper):
+    gravity = GRAVITIES[1]
+    rng = np.random.default_rng(9)
+    inverse = InverseStatics(paper, gravity)
+    _, pose = witness(paper, rng, gravity, None, inverse)
+    first = inverse.solve(pose[:3, 3], deadline=0.0)
+    assert first.paused and first.iterations == 1
+    inverse.set_tip_wrench([0.0, 0.2, 0.1, 0.0, 0.0, 0.0])    # the load moved meanwhile
+    moved = pose[:3, 3] + [0.0, 2e-3, 0.0]                     # and the target, 2 mm
+    second = inverse.solve(moved, deadline=0.0)
+    assert second.paused and second.iterations == 1            # counted from the move
+    answer = inverse.solve(moved)
+    assert answer.reachable, answer.reason
+    tip, _ = forward_tip(paper, gravity, [0.0, 0.2, 0.1, 0.0, 0.0, 0.0], answer.lengths)
+    assert np.linalg.norm(tip[:3, 3] - moved) < ROUND_TRIP
+    # a start given drops a paused solve
+    inverse.solve(pose[:3, 3], deadline=0.0)
+    fresh = inverse.solve(pose[:3, 3], start=answer.lengths, deadline=0.0)
+    assert fresh.iterations == 1
+
+
 def test_bad_options_and_targets_name_the_field(paper):
     with pytest.raises(ValueError, match='max_rod_force'):
         InverseOptions(max_rod_force=0.0)

@@ -52,7 +52,7 @@ from .parameters import CONTROLLER_PARAMETERS
 
 OPTIONS = ('correction_gain', 'load_gain', 'load_step', 'max_correction', 'max_rod_speed',
            'feedback_timeout', 'actuation_latency', 'retry_period',
-           'max_feedback_error', 'modulus_gain')        # ControllerOptions' fields
+           'max_feedback_error', 'modulus_gain', 'solve_budget')   # ControllerOptions'
 MODULUS_RANGE = (0.1, 10.0)     # a modulus scale outside is no estimate of this robot's
 INVERSE = ('robot_description', 'strains', 'gravity_enabled', 'gravity', 'base_orientation',
            'rod_compliance', 'min_rod_length_ratio', 'max_rod_length_ratio', 'max_rod_force',

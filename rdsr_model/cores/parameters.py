@@ -535,8 +535,12 @@ CONTROLLER_PARAMETERS = (
     ParameterSpec('tip_tolerance', _INVERSE_DEFAULTS.tip_tolerance,
                   "the inverse's tip tolerance (m)", 1e-9, 1e-2),
     ParameterSpec('max_iterations', _INVERSE_DEFAULTS.max_iterations,
-                  'SQP steps per tick at most', 1, 10000),
+                  'SQP steps per goal at most (over the ticks a paused solve resumes in)', 1,
+                  10000),
     ParameterSpec('solver_tolerance', 1e-10, 'statics: scaled residual tolerance', 1e-14, 1e-4),
+    ParameterSpec('solve_budget', _CONTROLLER_DEFAULTS.solve_budget,
+                  "s an inverse solve may take in one tick: past it, it pauses (the tick "
+                  'holds) and the next tick resumes it', 1e-4, 10.0),
     ParameterSpec('correction_gain', _CONTROLLER_DEFAULTS.correction_gain,
                   "integral gain (1/s) of the correction on the sensed tip's error", 1e-3, 100.0),
     ParameterSpec('load_gain', _CONTROLLER_DEFAULTS.load_gain,

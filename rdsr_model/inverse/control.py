@@ -41,7 +41,9 @@ Limits on every command: the inverse's (rod length range, forces within max_rod_
 the rods' buckling load), each rod's speed (``max_rod_speed``: a longer step is cut short, and
 the cut command checked by a forward solve against the force limits), and a hold: no fresh
 sensed tip for ``feedback_timeout``, or an inverse that fails, and the last command is kept,
-with the reason. A goal the inverse failed or could not reach (then the command heads for the
+with the reason. An inverse solve that outlasts ``solve_budget`` pauses and the tick holds;
+the next tick resumes it, for the goal of the moment, so a far goal costs short ticks, not
+a long one. A goal the inverse failed or could not reach (then the command heads for the
 nearest reachable point) is solved again after ``retry_period``, or sooner when the goal moves
 or the load jumps, so one that keeps failing does not cost a full solve every tick. Which
 command a sensed tip answers is the one sent ``actuation_latency`` before its stamp; the
@@ -80,6 +82,9 @@ class ControllerOptions:
     max_feedback_error: float = math.inf  # m: a sensed tip farther from the model's tip at
     #                                       the command it answers is implausible: refused
     modulus_gain: float = 1.0           # 1/s: the model's moduli follow the estimates
+    solve_budget: float = 0.004         # s an inverse solve may take in one tick; past it
+    #                                     the solve pauses, the tick holds, the next resumes
+    #                                     (inf: never; a run then repeats bit for bit)
 
     def __post_init__(self):
         for name in ('correction_gain', 'load_gain', 'load_step', 'max_correction',
@@ -87,6 +92,9 @@ class ControllerOptions:
             value = getattr(self, name)
             if not 0.0 < value < math.inf:
                 raise ValueError(f'{name}: {value}; accepted range (0, inf)')
+        if not 0.0 < self.solve_budget <= math.inf:
+            raise ValueError(f'solve_budget: {self.solve_budget}; accepted range (0, inf] s '
+                             '(inf: never pause)')
         if not 0.0 < self.max_feedback_error <= math.inf:
             raise ValueError(f'max_feedback_error: {self.max_feedback_error}; accepted range '
                              '(0, inf] m')
@@ -243,7 +251,11 @@ class TipController:
             reachable = False
         else:
             self._retry = None
-            answer = self.inverse.solve(goal, reference=self.command)
+            answer = self.inverse.solve(goal, reference=self.command,
+                                        deadline=started + opts.solve_budget)
+            if answer.paused:
+                return self._hold(goal, started, f'inverse under way: {answer.iterations} '
+                                                 f'iterations, resumed at the next tick')
             lengths, tip, forces = answer.lengths, answer.tip_position, answer.rod_forces
             reachable, reason = answer.reachable, 'tracking'
             if not reachable:

@@ -45,7 +45,9 @@ the statics by chord steps on the factorisation it has (residuals alone), so the
 reaches is an equilibrium and the last, stationary step needs no Jacobian of its own. The
 answer is a converged equilibrium of its own rod lengths (the result's ``StaticResult``). A
 warm solve under a load moved a little since the last answer starts from that answer's
-factorisation.
+factorisation. A solve given a deadline pauses past it, between steps: the next solve
+resumes from its last iterate, under the load and for the target of the moment, so a far
+target costs a controller several short ticks instead of one long one.
 
 Strain field: any model. The CLI and the node default to ``medium`` (44 DOF): warm 1.5 ms and
 cold 14 ms (median, ``benchmarks/bench_inverse.py``); the paper's 18 DOF 0.9 and 3.8 ms.
@@ -85,6 +87,8 @@ FORCE_LIMITS = f'max_rod_force; {PUSH_LIMIT}'
 DISTANCE_GAIN = 1e-3    # phase 1 stops when a step would shorten the distance by less (x tol)
 NEAREST_GAIN = 1e-6     # or by less than this share of the distance (a far target)
 UNIT_TOLERANCE = 1e-3   # a target orientation's quaternion norm: within this of 1
+RESUME_MOVE = 1e-3      # m: a paused solve resumed for a target this close counts on its
+#                         iterations (max_iterations bounds them all); farther, from zero
 
 
 @dataclass(frozen=True)
@@ -178,6 +182,8 @@ class InverseResult:
     result: StaticResult | None = field(default=None, repr=False)
     stable: bool | None = None          # of the equilibrium at the answer (or nearest point)
     min_stiffness_eigenvalue: float = math.nan
+    paused: bool = False                # out of time: the next solve resumes from the last
+    #                                     iterate (``InverseStatics.solve``)
 
     @property
     def tip_orientation(self) -> np.ndarray:
@@ -251,6 +257,8 @@ class InverseStatics:
         """Forget the warm start; set what depends on the problem's rows."""
         self.last: StaticResult | None = None      # the last reached answer, to warm-start
         self._answer: tuple[int, _State] | None = None   # (load version, its final state)
+        self._paused: tuple | None = None   # (load version, state, target, reference) of a
+        #                                     paused solve
         n = self.problem.active_index.size
         # The columns of -dr/dl = [0; I] (times the rods' stretch at x), scaled by the rows' R.
         self._unit = (np.hstack([np.zeros((n, self.model.dof)), np.eye(n)])
@@ -299,46 +307,62 @@ class InverseStatics:
         untimed.solve(tip[:3, 3], reference=rest)
         return untimed.solve(tip[:3, 3], matrix_to_quaternion(tip[:3, :3]), reference=rest)
 
-    def solve(self, position, orientation=None, reference=None, start=None) -> InverseResult:
+    def solve(self, position, orientation=None, reference=None, start=None,
+              deadline: float = math.inf) -> InverseResult:
         """
         Find rod lengths that put the tip at ``position`` (m; with ``orientation``, x, y, z, w).
 
         ``reference``: the command the objective stays close to (default: the start's).
-        ``start``: rod lengths to start from, solved cold; default: the last answer, else
-        ``reference``, else the rest lengths. ValueError names a bad target or command.
-        Where the rods' stretch at the answer (reached or nearest) matters (``rods``), they
-        become springs and the target is solved again from that answer's lengths.
+        ``start``: rod lengths to start from, solved cold; default: a paused solve's last
+        iterate, else the last answer, else ``reference``, else the rest lengths. ValueError
+        names a bad target or command. ``deadline`` (``time.perf_counter()``, s): past it the
+        solve pauses after its next step (``paused``; not converged), and the next solve
+        without ``start`` goes on from there. Where the rods' stretch at the answer (reached
+        or nearest) matters (``rods``), they become springs and the target is solved again
+        from that answer's lengths.
         """
-        answer = self._solve(position, orientation, reference, start)
+        answer = self._solve(position, orientation, reference, start, deadline)
         final = self._final
         if final is None or not self.rods.decide(self.problem, *final):
             return answer
         self._make_springs()
-        again = self._solve(position, orientation, reference, final[1])
+        again = self._solve(position, orientation, reference, final[1], deadline)
         return replace(again, solve_time_s=again.solve_time_s + answer.solve_time_s)
 
-    def _solve(self, position, orientation, reference, start) -> InverseResult:
+    def _solve(self, position, orientation, reference, start, deadline) -> InverseResult:
         started = time.perf_counter()
         self._final: tuple | None = None    # x, lengths, J of the answer's equilibrium
         position, orientation = self._check_target(position, orientation)
         if reference is not None:
             reference = self.solver.check_lengths(reference).copy()
         with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
-            state, failure = self.init(start, reference)
+            paused = self._paused if start is None else None
+            state, failure = self.init(start, reference, position)
             if state is None:
                 return self._failed(position, orientation, failure, started)
-            if reference is None:
-                reference = state.lengths.copy()
+            if reference is None:       # the start's, or the paused solve's
+                reference = state.lengths.copy() if paused is None else paused[3]
+            stepped = False
             while (reason := self.terminate(state, position, orientation)) is None:
+                if stepped and time.perf_counter() > deadline:
+                    return self._pause(state, position, orientation, reference, started)
                 self.step(state, position, orientation, reference)
+                stepped = True
         return self._outcome(state, reason, position, orientation, reference, started)
 
     # -- init / step / terminate -----------------------------------------------------------
-    def init(self, start, reference) -> tuple[_State | None, str]:
-        """Return the start state: an equilibrium (or the last one, under the current loads)."""
+    def init(self, start, reference, position=None) -> tuple[_State | None, str]:
+        """
+        Return the start state: an equilibrium (or the last one, under the current loads).
+
+        A paused solve's last iterate first (``_resumed``; for ``position``), unless ``start``.
+        """
+        paused, self._paused = self._paused, None
         if start is not None:
             initial = self.solver.solve(np.clip(self.solver.check_lengths(start), self.low,
                                                 self.high))
+        elif paused is not None and (state := self._resumed(paused, position)) is not None:
+            return state, ''
         elif self._answer is not None and (state := self._last_answer()) is not None:
             return state, ''
         elif self.last is not None:
@@ -439,6 +463,38 @@ class InverseStatics:
         change = np.linalg.lstsq(c_q @ sens[:n], error - c_q @ dx0[:n], rcond=None)[0]
         lengths = np.clip(s.lengths + change, self.low, self.high)
         return self._evaluate(s.x + dx0 + sens @ (lengths - s.lengths), lengths)
+
+    def _pause(self, s: _State, position, orientation, reference, started) -> InverseResult:
+        """Keep s for the next solve to resume; return that the solve is paused there."""
+        self._paused = (self.problem.load_version, s, position.copy(), reference)
+        return InverseResult(converged=False, reachable=False, paused=True,
+                             reason=f'paused: out of time after {s.iterations} iterations; '
+                                    f'the next solve resumes',
+                             solve_time_s=time.perf_counter() - started,
+                             **self._common(s, position, orientation, reference))
+
+    def _resumed(self, paused: tuple, position) -> _State | None:
+        """
+        Return a paused solve's state for ``position`` under the current load, or None.
+
+        Its residual anew if the load moved (and J, past ``RELINEARISE_NORM``), no secant
+        across that change; its closest tip forgotten (the target may have moved), its
+        iterations counted on only for a target within ``RESUME_MOVE`` of its own.
+        """
+        version, s, target, _ = paused
+        if version != self.problem.load_version:
+            r = self.problem.residual(s.x, s.lengths)
+            norm = self.problem.scaled_norm(r)
+            if not norm <= RELINEARISE_NORM:
+                fresh = self._evaluate(s.x, s.lengths)
+                if fresh is None:
+                    return None
+                r, norm, s.factor = fresh.r, fresh.norm, fresh.factor
+            s.r, s.norm, s.moved = r, norm, None
+        s.best = None
+        if position is None or not np.linalg.norm(position - target) <= RESUME_MOVE:
+            s.iterations = 0
+        return s
 
     def _last_answer(self) -> _State | None:
         """
@@ -705,17 +761,21 @@ class InverseStatics:
         return float(np.sum(((lengths - reference) / opts.length_scale) ** 2)
                      + opts.force_weight * np.sum((forces / opts.force_scale) ** 2))
 
-    def _outcome(self, s: _State, reason, position, orientation, reference, started):
-        n = self.problem.dof
-        forces = s.x[n:].copy()
-        tip = s.pose[:3, 3].copy()
-        distance = float(np.linalg.norm(tip - position))
-        common = dict(
-            target_position=position, target_orientation=orientation, tip_position=tip,
-            tip_rotation=s.pose[:3, :3].copy(), position_error=distance,
+    def _common(self, s: _State, position, orientation, reference) -> dict:
+        """Return the fields of an ``InverseResult`` at the iterate s."""
+        forces = s.x[self.problem.dof:].copy()
+        return dict(
+            target_position=position, target_orientation=orientation,
+            tip_position=s.pose[:3, 3].copy(), tip_rotation=s.pose[:3, :3].copy(),
+            position_error=float(np.linalg.norm(s.pose[:3, 3] - position)),
             orientation_error=self._orientation_error(s.pose, orientation), rod_forces=forces,
             iterations=s.iterations, active_limits=self._active(s.lengths, forces),
             objective=self._objective(s.lengths, forces, reference))
+
+    def _outcome(self, s: _State, reason, position, orientation, reference, started):
+        common = self._common(s, position, orientation, reference)
+        forces, tip, distance = (common['rod_forces'], common['tip_position'],
+                                 common['position_error'])
         over = self._force_excess(forces)
         if reason in (REACHED, UNREACHABLE) and s.factor is not None:
             # The robot rests only at a stable equilibrium: an unstable answer is none.
