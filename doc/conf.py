@@ -38,7 +38,10 @@ copyright = '2026, rdsr_model developers'      # noqa: A001 - Sphinx's name
 version = release = package_version()
 extensions = ['myst_parser', 'sphinx.ext.autodoc', 'sphinxarg.ext']
 source_suffix = {'.rst': 'restructuredtext', '.md': 'markdown'}
-exclude_patterns = ['_build']
+# rosdoc2 wraps this site: beside it, its own index, a second copy of doc/ (user_docs) and the
+# README and package files (standard_docs), whose pages the site has already.
+exclude_patterns = ['_build', 'index.rst', 'user_docs', 'user_docs*.rst', 'standards.rst',
+                    'standard_docs', '__readme_include.rst']
 autodoc_member_order = 'bysource'
 autodoc_typehints = 'description'
 myst_heading_anchors = 3
