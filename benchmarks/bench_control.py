@@ -52,6 +52,7 @@ from collections import Counter  # noqa: E402
 import numpy as np  # noqa: E402
 
 from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs  # noqa: E402
+from rdsr_model.inverse.control import ControllerOptions  # noqa: E402
 from rdsr_model.maths.units import GRAM_FORCE  # noqa: E402
 from rdsr_model.offline.closed_loop import ClosedLoop, LoopOptions  # noqa: E402
 
@@ -166,6 +167,9 @@ def main() -> None:
     parser.add_argument('--no-modulus-feedback', action='store_true',
                         help="the controller solves with the description's moduli")
     parser.add_argument('--seed', type=int, default=0)
+    parser.add_argument('--solve-budget', type=float, default=ControllerOptions.solve_budget,
+                        help="s of inverse solve a tick (the controller's solve_budget; "
+                             "inf: never pause)")
     parser.add_argument('--plot', help='PNG of the 0.1 Hz circle at the last modulus error')
     args = parser.parse_args()
     started = time.perf_counter()
@@ -181,7 +185,8 @@ def main() -> None:
     last = None
     for error in args.errors:
         options = LoopOptions(modulus_error=error, rod_force_noise=rods, seed=args.seed,
-                              modulus_feedback=not args.no_modulus_feedback)
+                              modulus_feedback=not args.no_modulus_feedback,
+                              controller=ControllerOptions(solve_budget=args.solve_budget))
         points = set_points(options, args.targets, args.hold)
         runs = {f: tracking(options, f) for f in FREQUENCIES}
         ticks = np.concatenate([points['ticks']] + [r['ticks'] for r in runs.values()])

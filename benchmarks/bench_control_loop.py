@@ -69,11 +69,16 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--no-modulus-feedback', action='store_true',
                         help="the controller solves with the description's moduli")
+    parser.add_argument('--solve-budget', type=float,
+                        help="s of inverse solve a tick (the controller's solve_budget)")
     args = parser.parse_args()
+    controller = {'use_modulus_feedback': not args.no_modulus_feedback}
+    if args.solve_budget is not None:
+        controller['solve_budget'] = args.solve_budget
     rng = np.random.default_rng(args.seed)
     loop = NodeLoop(sim={'modulus_scale': args.modulus, 'load_source': 'random_steps',
                          'seed': args.seed}, rate_hz=args.rate,
-                    controller={'use_modulus_feedback': not args.no_modulus_feedback})
+                    controller=controller)
     count = int(np.ceil(60.0 * args.minutes / args.target_period))
     goals = targets(loop, rng, count)
     record, stamp, errors = TickRecord(), START, []

@@ -89,6 +89,13 @@ def test_a_long_solve_pauses_and_holds_then_sends_what_one_solve_sends(paper_mod
             break
         assert step.lengths is None and 'inverse under way' in step.reason
     assert k > 2 and np.array_equal(step.lengths, whole.lengths), step.reason
+    # A far goal: while its solve is paused the sensed error does not wind the correction up.
+    assert controller.feedback(k * 10 * MS + 1, step.model_tip) is None
+    far = _target(paper_model, np.random.default_rng(4))
+    held = controller.tick((k + 1) * 10 * MS, far)
+    assert held.held and 'inverse under way' in held.reason
+    assert controller.feedback((k + 1) * 10 * MS + 1, step.model_tip) is None   # 'far' off
+    assert not controller.correction.any()
 
 
 def test_the_controller_holds_on_stale_feedback_and_keeps_its_limits(paper_model):
@@ -109,6 +116,11 @@ def test_the_controller_holds_on_stale_feedback_and_keeps_its_limits(paper_model
         assert not step.held, step.reason
         commands.append(step.lengths)
         assert controller.feedback(k * 10 * MS + 1, step.model_tip) is None
+        # the model's tip at a cut command (solved warm from the last cut one): a cold solve's
+        inverse = controller.inverse
+        cold = inverse.solver.solve(step.lengths)
+        tip = inverse.kinematics.pose_and_jacobian(cold.require().q)[0][:3, 3]
+        assert step.speed_limited and np.linalg.norm(step.model_tip - tip) < 1e-9
     steps = np.abs(np.diff(commands, axis=0))
     assert np.all(steps[1:] <= 0.01 * 0.01 + 1e-15) and np.all(np.isfinite(commands))
     low, high = controller.inverse.low, controller.inverse.high

@@ -35,7 +35,7 @@ whatever the model's error. The robot answers a change of goal by 1 + e of it (e
 stiffness error, 0.2 for 20 %), one tick and the sensing later, so the loop is stable while
 k (1 + e) (tick + latency) stays well below pi / 2: k = 5/s has a margin of 20 and averages
 the sensed tip's noise over 0.2 s. c is held at most ``max_correction`` and does not
-integrate while the command is cut by a limit (anti-windup).
+integrate while the command is cut by a limit or held for a paused solve (anti-windup).
 
 Limits on every command: the inverse's (rod length range, forces within max_rod_force and
 the rods' buckling load), each rod's speed (``max_rod_speed``: a longer step is cut short, and
@@ -157,6 +157,8 @@ class TipController:
         self.last_tick: int | None = None
         # a goal the inverse failed or could not reach: until, goal, lengths, tip, forces, why
         self._retry: tuple | None = None
+        self._forwarded = None      # the forward solve of the last command, if speed-limited
+        self._solving = False       # holding for a paused inverse solve
 
     def set_tip_wrench(self, stamp: int, wrench) -> None:
         """
@@ -202,7 +204,8 @@ class TipController:
 
         Refused: not finite, not newer than the last one, before any command, or farther than
         ``max_feedback_error`` from the model's tip at the command it answers; a refused tip
-        changes nothing. It integrates unless the command it answers was cut by a limit.
+        changes nothing. It integrates unless the command it answers was cut by a limit or
+        the controller holds for a paused solve.
         """
         tip = np.asarray(tip, dtype=float).reshape(-1)
         if tip.size != 3 or not np.all(np.isfinite(tip)):
@@ -216,7 +219,7 @@ class TipController:
         if distance > self.options.max_feedback_error:
             return (f"sensed tip: {1e3 * distance:.1f} mm from the model's tip at its command; "
                     f'more than max_feedback_error {1e3 * self.options.max_feedback_error:g} mm')
-        if self.sensed_at is not None and not acting[2]:
+        if self.sensed_at is not None and not acting[2] and not self._solving:
             error = self._acting(stamp)[1] - tip          # against the reference then
             dt = (stamp - self.sensed_at) * 1e-9
             correction = self.correction + self.options.correction_gain * dt * error
@@ -253,6 +256,7 @@ class TipController:
             self._retry = None
             answer = self.inverse.solve(goal, reference=self.command,
                                         deadline=started + opts.solve_budget)
+            self._solving = answer.paused
             if answer.paused:
                 return self._hold(goal, started, f'inverse under way: {answer.iterations} '
                                                  f'iterations, resumed at the next tick')
@@ -279,6 +283,8 @@ class TipController:
                     return self._hold(goal, started, checked)
                 tip, forces = checked
                 reason = f'{reason}; max_rod_speed'
+        if not limited:
+            self._forwarded = None
         self.command = lengths.copy()
         self.history.append((stamp, reference.copy(), limited or not reachable, tip.copy()))
         return ControlStep(lengths=self.command.copy(), held=False, reason=reason, goal=goal,
@@ -287,11 +293,17 @@ class TipController:
                            solve_time_s=time.perf_counter() - started, rod_forces=forces)
 
     def _forward(self, lengths: np.ndarray):
-        """Return the model's tip and forces at a cut command, or why it cannot be sent."""
+        """
+        Return the model's tip and forces at a cut command, or why it cannot be sent.
+
+        Warm from the last command's forward solve where it was cut too (a rod-speed step
+        away), else from the inverse's last answer.
+        """
         inv = self.inverse
-        result = inv.solver.solve(lengths, inv.last)
+        result = inv.solver.solve(lengths, self._forwarded or inv.last)
         if not result.converged:
             return f'the speed-limited command does not solve: {result.reason}'
+        self._forwarded = result
         forces = result.x[inv.problem.dof:]
         if np.any(forces > inv.pull) or np.any(-forces > inv.push):
             return 'the speed-limited command passes a rod force limit'
