@@ -32,7 +32,10 @@ the node defaults (``medium`` strains).
   unknown load, two turns after a 2 s start on its first point; RMSE and maximum of the
   robot's tip against the reference over the second turn, closed and open loop.
 - Timing: the controller's tick (inverse statics and limits) and the estimate before it
-  (the measurement-to-command latency of the loop, offline: both, one after the other).
+  (the measurement-to-command latency of the loop, offline: both, one after the other). The
+  loop's clock does not count them, unless ``--real-time``: then a command takes effect its
+  tick's computing time late, and ticks behind a long one are lost (counted). ``--solve-budget``
+  sets the controller's (``inf``: every solve in one tick, however long).
 
 ``--plot FILE`` draws the 0.1 Hz circle at the largest modulus error (target, open loop,
 closed loop). Run on one core: ``taskset -c 0 python benchmarks/bench_control.py``.
@@ -54,7 +57,7 @@ import numpy as np  # noqa: E402
 from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs  # noqa: E402
 from rdsr_model.inverse.control import ControllerOptions  # noqa: E402
 from rdsr_model.maths.units import GRAM_FORCE  # noqa: E402
-from rdsr_model.offline.closed_loop import ClosedLoop, LoopOptions  # noqa: E402
+from rdsr_model.offline.closed_loop import LOST, ClosedLoop, LoopOptions  # noqa: E402
 
 SETTLED = 0.6       # s: the end of a hold the steady state is taken over
 DIAMETER = 0.06     # m, of the tracked circle
@@ -80,7 +83,7 @@ def set_points(options: LoopOptions, targets: int, hold: float) -> dict:
     """Run the set-points; return the steady-state errors (m), open and closed, and timing."""
     loop = ClosedLoop(options)
     rng = np.random.default_rng(options.seed + 100)
-    closed, open_loop, ticks, estimates, held = [], [], [], [], []
+    closed, open_loop, ticks, estimates, held, lost = [], [], [], [], [], 0
     settled = int(SETTLED * options.rate_hz)
     for _ in range(targets):
         load = random_load(rng)
@@ -90,12 +93,14 @@ def set_points(options: LoopOptions, targets: int, hold: float) -> dict:
         tip = loop.open_loop_tip(target, load)
         open_loop.append(np.nan if tip is None else np.linalg.norm(tip - target))
         reasons = {why.split(':')[0] for why in record['reason'][-settled:]
-                   if not why.startswith('tracking')}
+                   if not why.startswith('tracking') and why != LOST}
         held.append('; '.join(sorted(reasons)) or None)
-        ticks += record['controller_s'].tolist()
-        estimates += record['estimator_s'].tolist()
+        ran = record['reason'] != LOST
+        lost += int(np.sum(~ran))
+        ticks += record['controller_s'][ran].tolist()
+        estimates += record['estimator_s'][ran].tolist()
     return dict(closed=np.array(closed), open=np.array(open_loop), ticks=np.array(ticks),
-                estimates=np.array(estimates), held=held)
+                estimates=np.array(estimates), held=held, lost=lost)
 
 
 def circle(loop: ClosedLoop, frequency: float):
@@ -126,9 +131,10 @@ def tracking(options: LoopOptions, frequency: float) -> dict:
     references = record['reference'][second][::stride]
     opened = np.array([loop.open_loop_tip(p, load) for p in references])
     open_errors = np.linalg.norm(opened - references, axis=1)
+    ran = record['reason'] != LOST
     return dict(closed=closed, open=open_errors, reference=record['reference'][second],
-                tip=record['tip'][second], open_tip=opened,
-                ticks=record['controller_s'], estimates=record['estimator_s'])
+                tip=record['tip'][second], open_tip=opened, lost=int(np.sum(~ran)),
+                ticks=record['controller_s'][ran], estimates=record['estimator_s'][ran])
 
 
 def rms(values) -> float:
@@ -170,23 +176,29 @@ def main() -> None:
     parser.add_argument('--solve-budget', type=float, default=ControllerOptions.solve_budget,
                         help="s of inverse solve a tick (the controller's solve_budget; "
                              "inf: never pause)")
+    parser.add_argument('--real-time', action='store_true',
+                        help="the controller's computing time passes on the loop's clock: "
+                             'its commands take effect that much later, and ticks are lost '
+                             'behind a long one')
     parser.add_argument('--plot', help='PNG of the 0.1 Hz circle at the last modulus error')
     args = parser.parse_args()
     started = time.perf_counter()
     rods = None if args.no_rod_forces else 0.05
     print(f'\n### Closed-loop tip control ({args.targets} set-points of {args.hold:g} s; '
-          f'rod forces {"not measured" if rods is None else "measured, 0.05 N"})\n')
+          f'rod forces {"not measured" if rods is None else "measured, 0.05 N"}'
+          f'{"; in real time" if args.real_time else ""})\n')
     print('| modulus error | set-point error, closed (tracking): median / max (mm) | open loop: '
           'median / '
           'max (mm) | circle 0.1 Hz RMSE / max, closed (open) (mm) | circle 0.5 Hz RMSE / '
           'max, closed (open) (mm) | tick median / p99 (ms) | estimate + tick p99 (ms) | '
-          'set-points not tracking at the end |')
-    print('|---|---|---|---|---|---|---|---|')
+          'set-points not tracking at the end |' + (' ticks lost |' if args.real_time else ''))
+    print('|---|---|---|---|---|---|---|---|' + ('---|' if args.real_time else ''))
     last = None
     for error in args.errors:
         options = LoopOptions(modulus_error=error, rod_force_noise=rods, seed=args.seed,
                               modulus_feedback=not args.no_modulus_feedback,
-                              controller=ControllerOptions(solve_budget=args.solve_budget))
+                              controller=ControllerOptions(solve_budget=args.solve_budget),
+                              real_time=args.real_time)
         points = set_points(options, args.targets, args.hold)
         runs = {f: tracking(options, f) for f in FREQUENCIES}
         ticks = np.concatenate([points['ticks']] + [r['ticks'] for r in runs.values()])
@@ -206,6 +218,9 @@ def main() -> None:
         cells += [f'{1e3 * np.median(ticks):.2f} / {1e3 * np.percentile(ticks, 99):.2f}',
                   f'{1e3 * np.percentile(latency, 99):.2f}',
                   f'{count}' + (f' ({reasons})' if reasons else '')]
+        if args.real_time:
+            total = len(ticks) + points['lost'] + sum(r['lost'] for r in runs.values())
+            cells.append(f'{points["lost"] + sum(r["lost"] for r in runs.values())} of {total}')
         print('| ' + ' | '.join(cells) + ' |')
         last = (runs[0.1], error)
     if args.plot and last:

@@ -14,6 +14,7 @@
 
 """The simulated robot, the tip controller and the closed loop against a stiffer truth."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -199,3 +200,22 @@ def test_closed_loop_reaches_set_points_the_open_loop_misses(modulus_error):
         open_loop = np.linalg.norm(loop.open_loop_tip(target, load) - target)
         assert closed < 0.5e-3 and open_loop > 3e-3, (closed, open_loop)
         assert not record['held'][-100:].any()
+
+
+def test_in_real_time_a_long_tick_delays_its_command_and_loses_the_ticks_behind_it(
+        monkeypatch):
+    """A 25 ms tick at 100 Hz: its command acts 25 ms late, the next two ticks are lost."""
+    from rdsr_model.offline.closed_loop import LOST
+    loop = ClosedLoop(LoopOptions(modulus_error=0.1, real_time=True, controller=untimed()))
+    sent, tick = [], loop.controller.tick
+
+    def slow_first(stamp, reference):
+        step = tick(stamp, reference)
+        return dataclasses.replace(step, solve_time_s=0.025) if not sent else step
+    monkeypatch.setattr(loop.controller, 'tick', slow_first)
+    monkeypatch.setattr(loop.robot, 'command', lambda stamp, lengths: sent.append(stamp))
+    target = loop.robot.state.tip + [0.0, 0.005, 0.0]
+    record = loop.run(lambda stamp: target, lambda stamp: np.zeros(3), 0.05).arrays()
+    assert list(record['reason'][1:3]) == [LOST, LOST] and LOST not in record['reason'][3:]
+    assert sent[0] == 10 * MS + 25 * MS         # and each later one its own time late
+    assert sent[1] == 40 * MS + int(record['controller_s'][3] * 1e9)

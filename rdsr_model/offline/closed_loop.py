@@ -21,7 +21,10 @@ controller is not told) is advanced to the tick; its sensor lengths, with Gaussi
 go to a tip-load estimator (the estimator node's defaults: ``medium`` strains, each module's
 modulus estimated with the tip force); the estimate's load (and, from a consistent estimate,
 its moduli) sets the controller's feed-forward and its sensed tip the correction; the
-controller's command goes to the robot.
+controller's command goes to the robot. With ``real_time``, the controller's computing time
+passes on the loop's clock, as on a live node's: its command takes effect that much after the
+tick, and the ticks that came meanwhile are lost (no tick, no command: "lost"), so a long
+solve costs the loop what it would cost live.
 Open loop, the inverse statics alone (``InverseStatics`` with no tip load: the load is
 unknown to it) commands the robot once per reference.
 """
@@ -40,12 +43,13 @@ from ..gvs.simulated_robot import ActuatorOptions, SimulatedRobot
 from ..gvs.solver import StaticsSolver
 from ..gvs.statics import StaticsProblem
 from ..gvs.strain_presets import FULL, ladder_of
-from ..inverse.control import ControllerOptions, TipController
+from ..inverse.control import ControllerOptions, ControlStep, TipController
 from ..inverse.statics import InverseStatics
 from ..inverse.tip_load import EstimatorOptions, TipLoadEstimator
 from ..resources import config_path
 
 HANGING = (9.81, 0.0, 0.0)
+LOST = 'lost: the controller was still computing the tick before'
 
 
 @dataclass(frozen=True)
@@ -62,6 +66,7 @@ class LoopOptions:
     actuators: ActuatorOptions = ActuatorOptions()
     controller: ControllerOptions = ControllerOptions()
     gravity: tuple[float, float, float] = HANGING
+    real_time: bool = False             # the controller's computing time passes on the clock
 
 
 class Columns:
@@ -112,6 +117,7 @@ class ClosedLoop:
                                                   tip_load=True))
         self.stamp = 0
         self.estimate = None
+        self.busy_until = 0     # ns: the controller computes till then (``real_time``)
 
     def run(self, reference: Callable[[int], np.ndarray], load: Callable[[int], np.ndarray],
             seconds: float, record: LoopRecord | None = None) -> LoopRecord:
@@ -142,9 +148,17 @@ class ClosedLoop:
             else:
                 self.estimate = None
             target = np.asarray(reference(self.stamp), dtype=float)
-            step = self.controller.tick(self.stamp, target)
-            if step.lengths is not None and not step.held:
-                self.robot.command(self.stamp, step.lengths)
+            if self.stamp < self.busy_until:        # still computing the last tick
+                step = ControlStep(lengths=None, held=True, reason=LOST, goal=target,
+                                   correction=self.controller.correction.copy(),
+                                   model_tip=None)
+            else:
+                step = self.controller.tick(self.stamp, target)
+                done = self.stamp + (int(step.solve_time_s * 1e9) if self.options.real_time
+                                     else 0)
+                self.busy_until = done
+                if step.lengths is not None and not step.held:
+                    self.robot.command(done, step.lengths)
             record.time.append(self.stamp * 1e-9)
             record.reference.append(target)
             record.tip.append(state.tip)
