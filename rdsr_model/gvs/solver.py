@@ -118,9 +118,7 @@ OUT_OF_TIME = 'gave up at the time budget'
 BRANCH_ENDS = 'the branch cannot be followed further (a fold, or a command it cannot meet)'
 LOAD_STEP_ITERATIONS = 8  # a corrector that needs more has likely left the branch
 LOAD_STEP_DRIFT = 0.5  # largest coordinate change from the prediction on one load step
-LOAD_STEP_EASY = 3  # a step this easy lets the next one double,
-LOAD_STEP_CLOSE = LOAD_STEP_DRIFT / 8  # as does one predicted this well (the quadratic
-#                                        predictor's error grows as the step cubed)
+LOAD_STEP_EASY = 3  # a step this easy lets the next one double
 ARC_DISTANCE = 0.5  # an arc step's corrector moves at most this share of the step
 ARC_STEPS = 400  # arc-length steps a load path may take
 PATH_UNFINISHED = f'the load path did not reach the full load in {ARC_STEPS} arc-length steps'
@@ -908,8 +906,7 @@ class StaticsSolver:
         only there and at the smallest step, see below). A step is kept when the corrector
         converges within ``LOAD_STEP_ITERATIONS`` iterations and within ``LOAD_STEP_DRIFT``
         (largest coordinate change) of the prediction: a longer way means another branch.
-        Otherwise the step halves; an easy step (``LOAD_STEP_EASY`` iterations), or one within
-        ``LOAD_STEP_CLOSE`` of its prediction, lets the next one double. Below
+        Otherwise the step halves; an easy step lets the next one double. Below
         2^-``continuation_depth`` the path turns back (or nearly): pseudo-arclength
         continuation takes over from the last solved state on the load path; a command path's
         branch cannot be followed further there (``BRANCH_ENDS``).
@@ -957,8 +954,7 @@ class StaticsSolver:
             if (trial.converged and newton.iterations - before <= LOAD_STEP_ITERATIONS
                     and drift <= LOAD_STEP_DRIFT):
                 behind, run, t, steps = (t, run.x), trial, target, steps + 1
-                if (newton.iterations - before <= LOAD_STEP_EASY
-                        or drift <= LOAD_STEP_CLOSE):
+                if newton.iterations - before <= LOAD_STEP_EASY:
                     dt = 2.0 * dt
             elif dt > smallest:
                 dt = 0.5 * dt
