@@ -27,7 +27,7 @@ from rdsr_model.gvs.sampling import ShapeSampler
 from rdsr_model.gvs.scene import Scene
 from rdsr_model.gvs.solver import _Path, LIMIT_POINT, Newton, SolverOptions, StaticsSolver
 from rdsr_model.gvs.statics import StaticsProblem
-from rdsr_model.gvs.strain_presets import LADDER
+from rdsr_model.gvs.strain_presets import FULL, LADDER
 from rdsr_model.gvs.strain_selection import StrainSelector
 from rdsr_model.maths.units import GRAM_FORCE
 from support import bending_walk, CONFIG
@@ -185,6 +185,28 @@ def test_the_hard_case_keeps_its_answer(every_strain):
                                        0.0, 0.05)
     assert arc.converged and arc.limit_points == ()
     assert np.linalg.norm(tip(problem, arc.x) - tip(problem, result.x)) < 1e-9
+
+
+def test_a_hanging_case_keeps_the_branch_of_its_arc_length_path():
+    """
+    Full strains hanging, 200 gf along -z: the cold solve ends where the arc path does.
+
+    The inverse benchmark's first cold target on ``medium``: load steps doubled after a
+    close prediction once took this path to another branch, its tip 111 mm away.
+    """
+    model = RobotModel(FULL.apply(load_description(CONFIG / 'rdsr_two_module.yaml')))
+    lengths = np.array([0.163346, 0.155356, 0.160852, 0.316763, 0.327252, 0.337253])
+    problem = StaticsProblem(model, Scene(gravity=[9.81, 0.0, 0.0],
+                                          tip_wrench=[0, 0, -0.2 * 9.81, 0, 0, 0],
+                                          rod_compliance=True))
+    solver = StaticsSolver(problem)
+    result = solver.solve(lengths).require()
+    newton = Newton(problem, SolverOptions())
+    unloaded = newton.run(np.zeros(problem.size), lengths, 0.0)
+    arc, _ = solver._pass_limit_points(newton, unloaded, _Path(lengths, lengths, 0.0, 1.0),
+                                       0.0, 0.05)
+    assert arc.converged
+    assert np.linalg.norm(tip(problem, arc.x) - tip(problem, result.x)) < 1e-6
 
 
 @pytest.fixture(scope='module')
