@@ -219,8 +219,8 @@ def main() -> None:
                   f'{1e3 * np.percentile(latency, 99):.2f}',
                   f'{count}' + (f' ({reasons})' if reasons else '')]
         if args.real_time:
-            total = len(ticks) + points['lost'] + sum(r['lost'] for r in runs.values())
-            cells.append(f'{points["lost"] + sum(r["lost"] for r in runs.values())} of {total}')
+            lost = points['lost'] + sum(r['lost'] for r in runs.values())
+            cells.append(f'{lost} of {len(ticks) + lost}')
         print('| ' + ' | '.join(cells) + ' |')
         last = (runs[0.1], error)
     if args.plot and last:

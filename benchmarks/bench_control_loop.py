@@ -42,6 +42,7 @@ import numpy as np  # noqa: E402
 
 from rdsr_model.cores import messages as msgs  # noqa: E402
 from rdsr_model.gvs.configurations import arc_rod_lengths, random_arcs  # noqa: E402
+from rdsr_model.inverse.control import ControllerOptions  # noqa: E402
 from rdsr_model.offline.node_loop import NodeLoop, TickRecord  # noqa: E402
 
 START = 10**9       # ns
@@ -69,16 +70,14 @@ def main() -> None:
     parser.add_argument('--seed', type=int, default=0)
     parser.add_argument('--no-modulus-feedback', action='store_true',
                         help="the controller solves with the description's moduli")
-    parser.add_argument('--solve-budget', type=float,
+    parser.add_argument('--solve-budget', type=float, default=ControllerOptions.solve_budget,
                         help="s of inverse solve a tick (the controller's solve_budget)")
     args = parser.parse_args()
-    controller = {'use_modulus_feedback': not args.no_modulus_feedback}
-    if args.solve_budget is not None:
-        controller['solve_budget'] = args.solve_budget
     rng = np.random.default_rng(args.seed)
     loop = NodeLoop(sim={'modulus_scale': args.modulus, 'load_source': 'random_steps',
                          'seed': args.seed}, rate_hz=args.rate,
-                    controller=controller)
+                    controller={'use_modulus_feedback': not args.no_modulus_feedback,
+                                'solve_budget': args.solve_budget})
     count = int(np.ceil(60.0 * args.minutes / args.target_period))
     goals = targets(loop, rng, count)
     record, stamp, errors = TickRecord(), START, []

@@ -27,6 +27,7 @@ RODS = [f'rod_{i}' for i in range(1, 7)]
 FACTORY = msgs.MessageFactory.for_typestore(get_typestore(Stores.ROS2_JAZZY))
 TARGET = np.array([0.31, 0.03, 0.02])
 UNTIMED = {'solve_budget': 10.0}    # a solve never pauses: ticks independent of the machine
+ONE_STEP = {'solve_budget': 1e-4}   # every solve pauses after each step (one is longer)
 
 
 def translation(p):
@@ -187,13 +188,14 @@ def _bad(rng, stamp, tip):
 
 
 @pytest.mark.slow
-def test_fuzzed_no_command_leaves_the_limits_and_bad_input_changes_nothing():
+@pytest.mark.parametrize('budget', [UNTIMED, ONE_STEP], ids=['untimed', 'one step a tick'])
+def test_fuzzed_no_command_leaves_the_limits_and_bad_input_changes_nothing(budget):
     rng = np.random.default_rng(7)
     fuzzed, twin = [], []
-    core = ControllerCore(FACTORY, lambda t, m: t == 'rod_lengths' and fuzzed.append(m), UNTIMED)
-    clean = ControllerCore(FACTORY, lambda t, m: t == 'rod_lengths' and twin.append(m), UNTIMED)
+    core = ControllerCore(FACTORY, lambda t, m: t == 'rod_lengths' and fuzzed.append(m), budget)
+    clean = ControllerCore(FACTORY, lambda t, m: t == 'rod_lengths' and twin.append(m), budget)
     speed, low, high = core.options.max_rod_speed, core.inverse.low, core.inverse.high
-    tip = TARGET
+    tip, paused = TARGET, 0
     for k in range(1, 301):
         stamp = k * 10 * MS
         for _ in range(rng.integers(3)):
@@ -206,7 +208,9 @@ def test_fuzzed_no_command_leaves_the_limits_and_bad_input_changes_nothing():
         clean.tick(stamp)
         if core.last_step is not None and core.last_step.model_tip is not None:
             tip = core.last_step.model_tip
+        paused += core.last_step is not None and 'inverse under way' in core.last_step.reason
     assert len(fuzzed) == len(twin) > 100
+    assert (paused > 0) == (budget is ONE_STEP)
     previous = None
     for a, b in zip(fuzzed, twin):
         lengths = msgs.values_by_name(a, core.rod_names)
