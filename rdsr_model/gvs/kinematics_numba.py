@@ -44,8 +44,8 @@ _TANGENT = np.ascontiguousarray(_TANGENT_SERIES)
 _EXP = np.ascontiguousarray(_EXP_SERIES)
 StationArrays = namedtuple(
     'StationArrays', 'parent phi1 phi2 half_length commutator rest col_lo col_hi')
-Workspace = namedtuple(
-    'Workspace', 'poses ad_inv coef vec6 wide ad_powers small frame scratch cross reach')
+Workspace = namedtuple('Workspace', 'poses ad_inv coef vec6 wide ad_powers small frame scratch '
+                                    'transposed reach')
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
@@ -240,7 +240,7 @@ def workspace(stations: int, n: int) -> Workspace:
         np.zeros(stations, dtype=np.int64))
 
 
-SMALL_ROWS = 6      # six-vectors of scratch: the load's 5, or its Jacobian's 6
+SMALL_ROWS = 11     # six-vectors of scratch: the load's 5, or its Jacobian's 11
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
@@ -312,26 +312,29 @@ def _forward(tree, q, base, want_jacobian, poses, omega, xis, d_omega, ad_inv, c
                               coef[1, s])
         if not want_jacobian:
             continue
+        lo, hi = tree.col_lo[s], tree.col_hi[s]
         _d_omega(tree, s, xis[0, s], xis[1, s], d_omega[s])
         s_vec[s] = 0.0
         powers = ad_powers[s]
-        for j in range(tree.col_lo[s], tree.col_hi[s]):
-            for i in range(6):
+        for i in range(6):
+            for j in range(lo, hi):
                 powers[0, i, j] = d_omega[s, i, j]
-            for r in range(1, 5):
-                y0, y1, y2 = powers[r - 1, 0, j], powers[r - 1, 1, j], powers[r - 1, 2, j]
-                y3, y4, y5 = powers[r - 1, 3, j], powers[r - 1, 4, j], powers[r - 1, 5, j]
-                powers[r, 0, j] = om[1] * y2 - om[2] * y1
-                powers[r, 1, j] = om[2] * y0 - om[0] * y2
-                powers[r, 2, j] = om[0] * y1 - om[1] * y0
-                powers[r, 3, j] = om[4] * y2 - om[5] * y1 + om[1] * y5 - om[2] * y4
-                powers[r, 4, j] = om[5] * y0 - om[3] * y2 + om[2] * y3 - om[0] * y5
-                powers[r, 5, j] = om[3] * y1 - om[4] * y0 + om[0] * y4 - om[1] * y3
-            for i in range(6):
-                acc = 0.0
-                for m in range(5):
-                    acc += coef[0, s, m] * powers[m, i, j]
-                s_vec[s, i, j] = acc
+        w0, w1, w2, v0, v1, v2 = om[0], om[1], om[2], om[3], om[4], om[5]
+        for r in range(1, 5):
+            y, out = powers[r - 1], powers[r]
+            for j in range(lo, hi):
+                out[0, j] = w1 * y[2, j] - w2 * y[1, j]
+                out[1, j] = w2 * y[0, j] - w0 * y[2, j]
+                out[2, j] = w0 * y[1, j] - w1 * y[0, j]
+                out[3, j] = v1 * y[2, j] - v2 * y[1, j] + w1 * y[5, j] - w2 * y[4, j]
+                out[4, j] = v2 * y[0, j] - v0 * y[2, j] + w2 * y[3, j] - w0 * y[5, j]
+                out[5, j] = v0 * y[1, j] - v1 * y[0, j] + w0 * y[4, j] - w1 * y[3, j]
+        c = coef[0, s]
+        for i in range(6):
+            for j in range(lo, hi):
+                s_vec[s, i, j] = (c[0] * powers[0, i, j] + c[1] * powers[1, i, j]
+                                  + c[2] * powers[2, i, j] + c[3] * powers[3, i, j]
+                                  + c[4] * powers[4, i, j])
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model='numpy')
@@ -401,15 +404,13 @@ def _load_without_jacobian(tree, omega, xis, coef_c, wrench, load, small):
 @njit(cache=True, fastmath=FASTMATH, error_model='numpy', inline='always')
 def _apply6(out, a, b, transpose_a, c0, c1):
     """Add op(a) @ b to out in columns c0:c1, a (6, 6), op(a) = a or a^T; b, out (6, n)."""
-    for j in range(c0, c1):
-        y0, y1, y2, y3, y4, y5 = b[0, j], b[1, j], b[2, j], b[3, j], b[4, j], b[5, j]
-        for i in range(6):
-            if transpose_a:
-                out[i, j] += (a[0, i] * y0 + a[1, i] * y1 + a[2, i] * y2 + a[3, i] * y3
-                              + a[4, i] * y4 + a[5, i] * y5)
-            else:
-                out[i, j] += (a[i, 0] * y0 + a[i, 1] * y1 + a[i, 2] * y2 + a[i, 3] * y3
-                              + a[i, 4] * y4 + a[i, 5] * y5)
+    for i in range(6):
+        row = out[i]
+        for k in range(6):
+            f = a[k, i] if transpose_a else a[i, k]
+            term = b[k]
+            for j in range(c0, c1):
+                row[j] += f * term[j]
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model='numpy')
@@ -463,107 +464,125 @@ def _subtree_wrench_derivatives(tree, ad_inv, s_vec, jac, reach, dead, dead_body
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model='numpy')
-def _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, lo, hi, out):
+def _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, combined, lo, hi,
+                      out):
     """
     Set out[:, :hi - lo] = d(W^T T(Omega) dOmega_j)/dOmega for each column j of step s.
 
     Through theta (the d_m terms) and through the powers of ad_Omega (the c_m terms):
     -sum_ell M((ad_Omega^T)^ell W) sum_r c_{r+ell+1} ad_Omega^r dOmega_j, with
-    ``duals[m]`` = (ad_Omega^T)^m W and M(W) v = (m x v_w + f x v_v, f x v_w).
+    ``duals[m]`` = (ad_Omega^T)^m W and M(W) v = (m x v_w + f x v_v, f x v_w). M is linear
+    in W, so that is -sum_r M(D_r) ad_Omega^r dOmega_j, D_r = sum_ell c_{r+ell+1} duals[ell]
+    (``combined[r]``; ``combined[4]`` = sum_m d_m duals[m], the theta term's).
     """
     om, d_om, powers = omega[s], d_omega[s], ad_powers[s]
-    for j in range(hi - lo):
-        col = lo + j
-        theta_part = 0.0
+    for i in range(6):
+        acc = 0.0
         for m in range(1, 5):
+            acc += coef_d[s, m] * duals[m, i]
+        combined[4, i] = acc
+        for r in range(4):
             acc = 0.0
-            for i in range(6):
-                acc += duals[m, i] * d_om[i, col]
-            theta_part += coef_d[s, m] * acc
-        g0, g1, g2 = theta_part * om[0], theta_part * om[1], theta_part * om[2]
-        g3 = g4 = g5 = 0.0
-        for ell in range(4):
-            v0 = v1 = v2 = u0 = u1 = u2 = 0.0
-            for r in range(4 - ell):
-                cr = coef_c[s, r + ell + 1]
-                v0 += cr * powers[r, 0, col]
-                v1 += cr * powers[r, 1, col]
-                v2 += cr * powers[r, 2, col]
-                u0 += cr * powers[r, 3, col]
-                u1 += cr * powers[r, 4, col]
-                u2 += cr * powers[r, 5, col]
-            m0, m1, m2 = duals[ell, 0], duals[ell, 1], duals[ell, 2]
-            f0, f1, f2 = duals[ell, 3], duals[ell, 4], duals[ell, 5]
-            g0 -= m1 * v2 - m2 * v1 + f1 * u2 - f2 * u1
-            g1 -= m2 * v0 - m0 * v2 + f2 * u0 - f0 * u2
-            g2 -= m0 * v1 - m1 * v0 + f0 * u1 - f1 * u0
-            g3 -= f1 * v2 - f2 * v1
-            g4 -= f2 * v0 - f0 * v2
-            g5 -= f0 * v1 - f1 * v0
-        out[0, j], out[1, j], out[2, j] = g0, g1, g2
-        out[3, j], out[4, j], out[5, j] = g3, g4, g5
+            for ell in range(4 - r):
+                acc += coef_c[s, r + ell + 1] * duals[ell, i]
+            combined[r, i] = acc
+    e = combined[4]
+    for col in range(lo, hi):
+        j = col - lo
+        theta_part = (e[0] * d_om[0, col] + e[1] * d_om[1, col] + e[2] * d_om[2, col]
+                      + e[3] * d_om[3, col] + e[4] * d_om[4, col] + e[5] * d_om[5, col])
+        out[0, j] = theta_part * om[0]
+        out[1, j] = theta_part * om[1]
+        out[2, j] = theta_part * om[2]
+        out[3, j] = out[4, j] = out[5, j] = 0.0
+    for r in range(4):
+        m0, m1, m2 = combined[r, 0], combined[r, 1], combined[r, 2]
+        f0, f1, f2 = combined[r, 3], combined[r, 4], combined[r, 5]
+        power = powers[r]
+        for col in range(lo, hi):
+            j = col - lo
+            v0, v1, v2 = power[0, col], power[1, col], power[2, col]
+            u0, u1, u2 = power[3, col], power[4, col], power[5, col]
+            out[0, j] -= m1 * v2 - m2 * v1 + f1 * u2 - f2 * u1
+            out[1, j] -= m2 * v0 - m0 * v2 + f2 * u0 - f0 * u2
+            out[2, j] -= m0 * v1 - m1 * v0 + f0 * u1 - f1 * u0
+            out[3, j] -= f1 * v2 - f2 * v1
+            out[4, j] -= f2 * v0 - f0 * v2
+            out[5, j] -= f0 * v1 - f1 * v0
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model='numpy')
-def _load_jacobian(tree, omega, d_omega, coef_c, coef_d, ad_powers, s_vec, wrench, d_wrench,
-                   d_load, scratch, cross, small):
+def _load_jacobian(tree, omega, xis, d_omega, coef_c, coef_d, ad_powers, s_vec, wrench,
+                   d_wrench, d_load, scratch, transposed, small):
     """
     dQ_e/dq = sum_s [S_s^T dW_s + (dS_s/dq)^T W_s], into ``d_load``.
 
-    dS/dq splits into the gradient of T(Omega) (``_tangent_gradient``) times dOmega, and
-    T(Omega)^T W contracted with d2Omega/dq2 = c (ad_{Phi1_a} Phi2_b + ad_{Phi1_b} Phi2_a).
+    dS/dq splits into G, the gradient of T(Omega) (``_tangent_gradient``), times dOmega, and
+    T(Omega)^T W contracted with d2Omega/dq2 = c (ad_{Phi1_a} Phi2_b + ad_{Phi1_b} Phi2_a),
+    which gives C^T Phi2 + Phi2^T C, C = c M(T^T W) Phi1. With dOmega = h (Phi1 + Phi2) +
+    c (ad_xi1 Phi2 - ad_xi2 Phi1), the block of step s is
+
+        G^T dOmega + C^T Phi2 + Phi2^T C = F2^T Phi1 + F1^T Phi2 + Phi2^T C,
+        F1 = h G + c ad_xi1^T G + C,   F2 = h G - c ad_xi2^T G,
+
+    read over the nonzeros of Phi1 and Phi2 alone: a basis column has one (its strain's).
     """
     duals, t_w = small[:5], small[5]
-    gradient, m_phi1 = scratch[0], scratch[1]
+    f1, c_phi1, f2 = scratch[0], scratch[1], scratch[2]
+    n = d_load.shape[1]
     d_load[:] = 0.0
+    transposed[:] = 0.0         # the blocks' F2^T Phi1 + F1^T Phi2, transposed
     for s in range(1, tree.parent.size):
         lo, hi = tree.col_lo[s], tree.col_hi[s]
         if hi == lo:
             continue
-        w = hi - lo
+        d_w = d_wrench[s]
         for i in range(lo, hi):     # S_s^T dW_s, rows lo:hi
-            for k in range(6):
-                f = s_vec[s, k, i]
-                for j in range(d_load.shape[1]):
-                    d_load[i, j] += f * d_wrench[s, k, j]
+            e0, e1, e2 = s_vec[s, 0, i], s_vec[s, 1, i], s_vec[s, 2, i]
+            e3, e4, e5 = s_vec[s, 3, i], s_vec[s, 4, i], s_vec[s, 5, i]
+            row = d_load[i]
+            for j in range(n):
+                row[j] += (e0 * d_w[0, j] + e1 * d_w[1, j] + e2 * d_w[2, j] + e3 * d_w[3, j]
+                           + e4 * d_w[4, j] + e5 * d_w[5, j])
         duals[0] = wrench[s]
         for m in range(1, 5):
             _ad_transpose_vector(duals[m], omega[s], duals[m - 1])
-        _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, lo, hi,
-                          gradient)
-        d_om = d_omega[s]
-        for a in range(w):          # grad^T dOmega, the block lo:hi
-            for b in range(w):
-                acc = 0.0
-                for i in range(6):
-                    acc += gradient[i, a] * d_om[i, lo + b]
-                d_load[lo + a, lo + b] += acc
-        c = tree.commutator[s]
-        if c != 0.0:
+        _tangent_gradient(s, omega, d_omega, coef_c, coef_d, ad_powers, duals, small[6:],
+                          lo, hi, f1)
+        h, c = tree.half_length[s], tree.commutator[s]
+        p1, p2 = tree.phi1[s], tree.phi2[s]
+        for i in range(6):
+            acc = 0.0
+            for m in range(5):
+                acc += coef_c[s, m] * duals[m, i]
+            t_w[i] = c * acc            # c T^T W
+        for a in range(hi - lo):
+            g = f1[:, a]
+            _ad_transpose_vector(duals[0], xis[0, s], g)
+            _ad_transpose_vector(duals[1], xis[1, s], g)
+            v0, v1, v2 = p1[0, lo + a], p1[1, lo + a], p1[2, lo + a]
+            u0, u1, u2 = p1[3, lo + a], p1[4, lo + a], p1[5, lo + a]
+            c_phi1[0, a] = t_w[1] * v2 - t_w[2] * v1 + t_w[4] * u2 - t_w[5] * u1
+            c_phi1[1, a] = t_w[2] * v0 - t_w[0] * v2 + t_w[5] * u0 - t_w[3] * u2
+            c_phi1[2, a] = t_w[0] * v1 - t_w[1] * v0 + t_w[3] * u1 - t_w[4] * u0
+            c_phi1[3, a] = t_w[4] * v2 - t_w[5] * v1
+            c_phi1[4, a] = t_w[5] * v0 - t_w[3] * v2
+            c_phi1[5, a] = t_w[3] * v1 - t_w[4] * v0
             for i in range(6):
-                acc = 0.0
-                for m in range(5):
-                    acc += coef_c[s, m] * duals[m, i]
-                t_w[i] = acc
-            p1, p2 = tree.phi1[s], tree.phi2[s]
-            for a in range(w):      # M(T^T W) Phi1, column a
-                v0, v1, v2 = p1[0, lo + a], p1[1, lo + a], p1[2, lo + a]
-                u0, u1, u2 = p1[3, lo + a], p1[4, lo + a], p1[5, lo + a]
-                m_phi1[0, a] = t_w[1] * v2 - t_w[2] * v1 + t_w[4] * u2 - t_w[5] * u1
-                m_phi1[1, a] = t_w[2] * v0 - t_w[0] * v2 + t_w[5] * u0 - t_w[3] * u2
-                m_phi1[2, a] = t_w[0] * v1 - t_w[1] * v0 + t_w[3] * u1 - t_w[4] * u0
-                m_phi1[3, a] = t_w[4] * v2 - t_w[5] * v1
-                m_phi1[4, a] = t_w[5] * v0 - t_w[3] * v2
-                m_phi1[5, a] = t_w[3] * v1 - t_w[4] * v0
-            for a in range(w):      # c (M Phi1)^T Phi2, symmetrised
-                for b in range(w):
-                    acc = 0.0
-                    for i in range(6):
-                        acc += m_phi1[i, a] * p2[i, lo + b]
-                    cross[a, b] = c * acc
-            for a in range(w):
-                for b in range(w):
-                    d_load[lo + a, lo + b] += cross[a, b] + cross[b, a]
+                f2[i, a] = h * g[i] - c * duals[1, i]
+                g[i] = h * g[i] + c * duals[0, i] + c_phi1[i, a]    # F1, over G
+        for b in range(hi - lo):
+            row, row_t = d_load[lo + b], transposed[lo + b]
+            for k in range(6):
+                a1, a2 = p1[k, lo + b], p2[k, lo + b]
+                if a1 == 0.0 and a2 == 0.0:
+                    continue
+                for a in range(hi - lo):
+                    row_t[lo + a] += a1 * f2[k, a] + a2 * f1[k, a]
+                    row[lo + a] += a2 * c_phi1[k, a]
+    for i in range(n):
+        for j in range(n):
+            d_load[i, j] += transposed[j, i]
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model='numpy')
@@ -580,7 +599,8 @@ def load_only(tree, q, base, dead, follower, poses, ad_inv, coef, vec6, wide, ad
 @njit(cache=True, fastmath=FASTMATH, error_model='numpy')
 def generalized_load_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi,
                             q, base, dead, follower, want_jacobian, poses, ad_inv, coef, vec6,
-                            wide, ad_powers, small, frame, scratch, cross, reach, load, d_load):
+                            wide, ad_powers, small, frame, scratch, transposed, reach, load,
+                            d_load):
     """
     Set ``load`` to Q_e (eq. 15) and, with ``want_jacobian``, ``d_load`` to dQ_e/dq.
 
@@ -604,8 +624,8 @@ def generalized_load_kernel(parent, phi1, phi2, half_length, commutator, rest, c
     _body_jacobians(tree, ad_inv, s_vec, jac, reach)
     _subtree_wrench_derivatives(tree, ad_inv, s_vec, jac, reach, dead, dead_body, wrench,
                                 d_wrench, scratch[2])
-    _load_jacobian(tree, omega, d_omega, coef[0], coef[1], ad_powers, s_vec, wrench, d_wrench,
-                   d_load, scratch, cross, small)
+    _load_jacobian(tree, omega, xis, d_omega, coef[0], coef[1], ad_powers, s_vec, wrench,
+                   d_wrench, d_load, scratch, transposed, small)
 
 
 @njit(cache=True, fastmath=FASTMATH, error_model='numpy')

@@ -108,8 +108,8 @@ def residual_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, c
 def jacobian_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, col_hi, base,
                     dead, follower, poses, ad_inv, coef, vec6, wide, ad_powers, small, frame,
                     stiffness, points, table, rows, width, path_scratch, path_rest, active,
-                    compliance, path_lengths, path_jacobian, load, steps, vectors, scratch, cross,
-                    reach, strain_of, forces, hessian, d_load, x, lengths, load_scale,
+                    compliance, path_lengths, path_jacobian, load, steps, vectors, scratch,
+                    transposed, reach, strain_of, forces, hessian, d_load, x, lengths, load_scale,
                     with_loads, r, jac):
     """
     Set r and J = [[K + d(B u)/dq - s dQ_e/dq, B], [B^T, -diag(l_cmd c)]] at x (``assemble``).
@@ -145,8 +145,8 @@ def jacobian_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo, c
     if with_loads and load_scale != 0.0:
         generalized_load_kernel(parent, phi1, phi2, half_length, commutator, rest, col_lo,
                                 col_hi, x[:n], base, dead, follower, True, poses, ad_inv, coef,
-                                vec6, wide, ad_powers, small, frame, scratch, cross, reach, load,
-                                d_load)
+                                vec6, wide, ad_powers, small, frame, scratch, transposed, reach,
+                                load, d_load)
         for i in range(n):
             r[i] -= load_scale * load[i]
             for j in range(n):
