@@ -125,11 +125,17 @@ def test_forward_of_inverse_reaches_random_targets(paper, gravity):
 
 
 def test_orientation_targets(paper):
-    """Full orientation (six constraints, six rods) and the tip direction alone."""
+    """
+    Full orientation (six constraints, six rods) and the tip direction alone.
+
+    Optimality to the tip tolerance: solved to a step tolerance of 1e-6 m, whose stationary
+    objective is the least to 1e-9 of itself (the default, 1e-5 m, to about 1e-7).
+    """
     rng = np.random.default_rng(5)
     gravity = GRAVITIES[0]
     for mode in ('full', 'direction'):
-        inverse = InverseStatics(paper, gravity, options=InverseOptions(orientation=mode))
+        inverse = InverseStatics(paper, gravity, options=InverseOptions(orientation=mode,
+                                                                        step_tolerance=1e-6))
         for _ in range(3):
             wrench = random_wrench(rng)
             inverse.set_tip_wrench(wrench)

@@ -81,6 +81,8 @@ RELINEARISE_NORM = 1e-3  # the last answer's residual under a new load, beyond w
 CHORD_STEPS = 8         # chord steps that restore a step's statics before its J,
 CHORD_STEP = 1e-3       # m, on a step of the rods this long at most,
 CHORD_CONTRACTION = 0.5  # each shrinking the scaled residual by this at least
+SHORT_STEP = 2e-5       # m: a step of the rods this short keeps its state's factorisation
+#                         (J^-1 J' within about 5 % of I over it)
 RESTORE_WEIGHT = 10.0   # m of tip error that 1 force_scale of excess force weighs
 FORCE_SLACK = 1e-5      # N: an answer's forces may exceed the limit by this (linearisation)
 FORCE_LIMITS = f'max_rod_force; {PUSH_LIMIT}'
@@ -110,7 +112,7 @@ class InverseOptions:
     orientation: str = 'full'           # with a target orientation: 'full' or 'direction'
     tip_tolerance: float = 1e-6         # m, reached when the tip is this close
     orientation_tolerance: float = 1e-5  # rad
-    step_tolerance: float = 1e-6        # m: stationary when no rod would move more
+    step_tolerance: float = 1e-5        # m: stationary when no rod would move more
     max_step: float = 0.02              # m, largest rod length change per iteration
     max_iterations: int = 200
 
@@ -404,7 +406,8 @@ class InverseStatics:
             x = s.x + dx0 + sens @ (lengths - s.lengths)
             if not s.nearest:   # phase 1 keeps to its linearisation (``_settle`` only its last)
                 x = self._restored(s, lengths, x)
-            new = self._evaluate(x, lengths)
+            short = np.max(np.abs(lengths - s.lengths)) <= SHORT_STEP
+            new = self._evaluate(x, lengths, s.factor if short else None)
             if new is not None and new.norm <= RESTORE_NORM:
                 break
             d = 0.5 * d
@@ -636,12 +639,17 @@ class InverseStatics:
         return s.nearest and s.gain <= max(DISTANCE_GAIN * self.options.tip_tolerance,
                                            NEAREST_GAIN * distance)
 
-    def _evaluate(self, x, lengths) -> _State | None:
+    def _evaluate(self, x, lengths, factor=None) -> _State | None:
+        """Return the state at (x, l): r, J factored (or ``factor``, of J near x), the tip."""
         p = self.problem
-        r, jac = p.evaluate(x, lengths)
-        norm = p.scaled_norm(r)
-        factor = factorise(p, jac) if math.isfinite(norm) else None
         if factor is None:
+            r, jac = p.evaluate(x, lengths)
+            norm = p.scaled_norm(r)
+            factor = factorise(p, jac) if math.isfinite(norm) else None
+        else:
+            r = p.residual(x, lengths)
+            norm = p.scaled_norm(r)
+        if factor is None or not math.isfinite(norm):
             return None
         pose, tip_jacobian = self.kinematics.pose_and_jacobian(x[:p.dof])
         return _State(x=x, lengths=lengths, r=r, norm=norm, factor=factor, pose=pose,
