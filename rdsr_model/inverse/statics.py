@@ -39,15 +39,17 @@ them, the step minimises the tip distance instead (phase 1, Gauss-Newton); a sta
 of it within the limits is the answer "unreachable", and its tip the nearest reachable point
 (local: the minimiser reached from the start). A trial is kept when it lowers the merit of its
 phase (phase 1: the distance; phase 2: an l1 penalty, after a second-order correction back
-onto the target), else the box halves. x and l move together, so a step costs one residual
-and Jacobian of the statics, no inner forward solve; a short step of phase 2 first restores
-the statics by chord steps on the factorisation it has (residuals alone), so the state it
-reaches is an equilibrium and the last, stationary step needs no Jacobian of its own. The
-answer is a converged equilibrium of its own rod lengths (the result's ``StaticResult``). A
-warm solve under a load moved a little since the last answer starts from that answer's
-factorisation. A solve given a deadline pauses past it, between steps: the next solve
-resumes from its last iterate, under the load and for the target of the moment, so a far
-target costs a controller several short ticks instead of one long one.
+onto the target), else the box halves; a phase-2 step halved until its statics hold (within
+``RESTORE_NORM``) sets the box to its length. x and l move together, so a step costs one
+residual and Jacobian of the statics (a halved trial, its residual alone), no inner forward
+solve; a short step of phase 2 first restores the statics by chord steps on the factorisation
+it has (residuals alone), so the state it reaches is an equilibrium, and a step under
+``SHORT_STEP`` keeps that factorisation, as does the last, stationary step. The answer is a
+converged equilibrium of its own rod lengths (the result's ``StaticResult``). A warm solve
+under a load moved a little since the last answer starts from that answer's factorisation.
+A solve given a deadline pauses past it, between steps: the next solve resumes from its last
+iterate, under the load and for the target of the moment, so a far target costs a controller
+several short ticks instead of one long one.
 
 Strain field: any model. The CLI and the node default to ``medium`` (44 DOF): warm 1.5 ms and
 cold 14 ms (median, ``benchmarks/bench_inverse.py``); the paper's 18 DOF 0.9 and 3.8 ms.
@@ -401,15 +403,18 @@ class InverseStatics:
         if self._nearest_stationary(s, float(np.linalg.norm(s.pose[:3, 3] - position))):
             self._settle(s, d, dx0, sens)   # the nearest point: its statics restored
             return
-        for _ in range(RESTORE_TRIALS):
+        p = self.problem
+        for halvings in range(RESTORE_TRIALS):
             lengths = np.clip(s.lengths + d, self.low, self.high)
-            x = s.x + dx0 + sens @ (lengths - s.lengths)
+            x, at_equilibrium = s.x + dx0 + sens @ (lengths - s.lengths), False
             if not s.nearest:   # phase 1 keeps to its linearisation (``_settle`` only its last)
-                x = self._restored(s, lengths, x)
-            short = np.max(np.abs(lengths - s.lengths)) <= SHORT_STEP
-            new = self._evaluate(x, lengths, s.factor if short else None)
-            if new is not None and new.norm <= RESTORE_NORM:
-                break
+                x, at_equilibrium = self._restored(s, lengths, x)
+            # J only where the statics hold well enough to go on (the residual alone else)
+            if at_equilibrium or p.scaled_norm(p.residual(x, lengths)) <= RESTORE_NORM:
+                short = np.max(np.abs(lengths - s.lengths)) <= SHORT_STEP
+                new = self._evaluate(x, lengths, s.factor if short else None)
+                if new is not None and new.norm <= RESTORE_NORM:
+                    break
             d = 0.5 * d
         else:
             restored = self.solver.solve(lengths, guess=s.x)
@@ -433,7 +438,9 @@ class InverseStatics:
             s.step = s.radius if s.radius > self.options.step_tolerance else 0.0
             s.moved = None      # no secant without a move
             return
-        s.radius = min(self.options.max_step, 2.0 * s.radius)
+        # The box doubles; in phase 2, after a step halved for its statics, it is that step.
+        s.radius = min(self.options.max_step, 2.0 * s.radius if s.nearest or not halvings
+                       else float(np.max(np.abs(lengths - s.lengths))))
         s.moved = (lengths - s.lengths) / ls
         s.x, s.lengths, s.r, s.norm = new.x, new.lengths, new.r, new.norm
         s.factor, s.pose, s.tip_jacobian = new.factor, new.pose, new.tip_jacobian
@@ -449,7 +456,7 @@ class InverseStatics:
         if np.array_equal(lengths, s.lengths):
             return
         p = self.problem
-        x = self._restored(s, lengths, s.x + dx0 + sens @ (lengths - s.lengths))
+        x = self._restored(s, lengths, s.x + dx0 + sens @ (lengths - s.lengths))[0]
         r = p.residual(x, lengths)
         norm = p.scaled_norm(r)
         if not norm <= self.solver.options.tolerance:
@@ -517,23 +524,26 @@ class InverseStatics:
         return _State(x=last.x, lengths=last.lengths, r=r, norm=norm, factor=last.factor,
                       pose=last.pose, tip_jacobian=last.tip_jacobian)
 
-    def _restored(self, s: _State, lengths: np.ndarray, predicted: np.ndarray) -> np.ndarray:
+    def _restored(self, s: _State, lengths: np.ndarray,
+                  predicted: np.ndarray) -> tuple[np.ndarray, bool]:
         """
         Return the equilibrium at ``lengths`` by chord steps on s's factorisation, if found.
 
         From s (its residual r at its lengths) the compiled warm solve's predictor is the
         linearised state ``predicted``; its chord steps cost residuals alone. For a step of
         at most ``CHORD_STEP`` (a longer one may cross to another branch) and where they
-        converge; else ``predicted``: the step's own linearisation, as without them.
+        converge (True); else ``predicted``: the step's own linearisation, as without them.
         """
         p, options = self.problem, self.solver.options
         if not np.max(np.abs(lengths - s.lengths)) <= CHORD_STEP:
-            return predicted
+            return predicted, False
         with np.errstate(divide='ignore', over='ignore', invalid='ignore'):
             run = p.warm_solve(s.x, s.r, s.lengths, lengths, s.factor.lu, s.factor.piv,
                                options.tolerance, options.max_step, CHORD_STEPS,
                                CHORD_CONTRACTION, BROYDEN_GUARD, predictor_cap=options.max_step)
-        return run.x if run is not None and run.outcome == SOLVED else predicted
+        if run is not None and run.outcome == SOLVED:
+            return run.x, True
+        return predicted, False
 
     def _linearised(self, s: _State) -> tuple[np.ndarray, np.ndarray]:
         """
