@@ -64,7 +64,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from scipy.linalg.lapack import dgeqrf, dgetrs
 
-from ..gvs.checks import PUSH_LIMIT, RodSprings, rod_buckling_loads, stability
+from ..gvs.checks import PUSH_LIMIT, RodSprings, Stability, rod_buckling_loads, stability
 from ..gvs.model import RobotModel
 from ..gvs.sampling import TipKinematics
 from ..gvs.scene import Scene
@@ -185,9 +185,14 @@ class InverseResult:
     distance: float = 0.0
     result: StaticResult | None = field(default=None, repr=False)
     stable: bool | None = None          # of the equilibrium at the answer (or nearest point)
-    min_stiffness_eigenvalue: float = math.nan
+    stability: Stability | None = field(default=None, repr=False)     # its check
     paused: bool = False                # out of time: the next solve resumes from the last
     #                                     iterate (``InverseStatics.solve``)
+
+    @property
+    def min_stiffness_eigenvalue(self) -> float:
+        """Return the equilibrium's smallest scaled stiffness eigenvalue (nan: not checked)."""
+        return math.nan if self.stability is None else self.stability.min_eigenvalue
 
     @property
     def tip_orientation(self) -> np.ndarray:
@@ -798,7 +803,7 @@ class InverseStatics:
         if reason in (REACHED, UNREACHABLE) and s.factor is not None:
             # The robot rests only at a stable equilibrium: an unstable answer is none.
             check = stability(self.problem, s.x, s.lengths, s.factor.jacobian)
-            common.update(stable=check.stable, min_stiffness_eigenvalue=check.min_eigenvalue)
+            common.update(stable=check.stable, stability=check)     # its eigenvalue when read
             if not check.stable:
                 why = ('the equilibrium that ' + ('reaches the target' if reason == REACHED
                                                   else 'comes nearest')
