@@ -51,8 +51,9 @@ A solve given a deadline pauses past it, between steps: the next solve resumes f
 iterate, under the load and for the target of the moment, so a far target costs a controller
 several short ticks instead of one long one.
 
-Strain field: any model. The CLI and the node default to ``medium`` (44 DOF): warm 1.5 ms and
-cold 14 ms (median, ``benchmarks/bench_inverse.py``); the paper's 18 DOF 0.9 and 3.8 ms.
+Strain field: any model. The CLI and the node default to ``medium`` (44 DOF): warm 1.1 ms and
+cold 10 ms (median, ``benchmarks/bench_inverse.py``); the paper's 18 DOF 1.1 and 4.8 ms in the
+same slow spell.
 """
 
 from __future__ import annotations
