@@ -323,6 +323,34 @@ def test_warm_start_follows_a_moving_target(paper):
         lengths = answer.lengths
 
 
+def test_a_kept_factorisation_is_of_a_jacobian_near_its_state(paper):
+    """
+    Short steps keep their factorisation (``SHORT_STEP``): its J stays near the state's own.
+
+    Along a warm walk, at every answer, J^-1 J' (J the kept one, J' evaluated at the answer)
+    is within 10 % of the identity, and J is of rods within ``SHORT_STEP`` (and the last,
+    stationary step) of the answer's; some answers keep a J from a step before.
+    """
+    gravity = GRAVITIES[1]
+    inverse = InverseStatics(paper, gravity)
+    rng = np.random.default_rng(6)
+    _, pose = witness(paper, rng, gravity, None, inverse)
+    lengths = inverse.solve(pose[:3, 3]).lengths
+    kept = 0
+    for step in range(1, 21):
+        answer = inverse.solve(pose[:3, 3] + [0.0, 1e-3 * step, 0.0], reference=lengths)
+        assert answer.reachable, answer.reason
+        state = inverse._answer[1]
+        apart = np.max(np.abs(state.factored_at - answer.lengths))
+        assert apart <= statics.SHORT_STEP + inverse.options.step_tolerance
+        kept += apart > 0.0
+        fresh = inverse.problem.evaluate(answer.result.x, answer.lengths)[1]
+        change = np.linalg.solve(state.factor.jacobian, fresh) - np.eye(fresh.shape[0])
+        assert np.linalg.norm(change, 2) <= 0.1
+        lengths = answer.lengths
+    assert kept > 0
+
+
 def test_a_paused_solve_resumes_to_the_answer_it_would_have_given(paper):
     """Past its deadline a solve pauses after each step; resumed, it ends where one solve does."""
     gravity = GRAVITIES[1]

@@ -43,8 +43,9 @@ onto the target), else the box halves; a phase-2 step halved until its statics h
 ``RESTORE_NORM``) sets the box to its length. x and l move together, so a step costs one
 residual and Jacobian of the statics (a halved trial, its residual alone), no inner forward
 solve; a short step of phase 2 first restores the statics by chord steps on the factorisation
-it has (residuals alone), so the state it reaches is an equilibrium, and a step under
-``SHORT_STEP`` keeps that factorisation, as does the last, stationary step. The answer is a
+it has (residuals alone), so the state it reaches is an equilibrium, and one within
+``SHORT_STEP`` of where that factorisation's J was keeps it, as does the last, stationary
+step. The answer is a
 converged equilibrium of its own rod lengths (the result's ``StaticResult``). A warm solve
 under a load moved a little since the last answer starts from that answer's factorisation.
 A solve given a deadline pauses past it, between steps: the next solve resumes from its last
@@ -53,7 +54,7 @@ several short ticks instead of one long one.
 
 Strain field: any model. The CLI and the node default to ``medium`` (44 DOF): warm 1.1 ms and
 cold 10 ms (median, ``benchmarks/bench_inverse.py``); the paper's 18 DOF 1.1 and 4.8 ms in the
-same slow spell.
+same run.
 """
 
 from __future__ import annotations
@@ -84,7 +85,7 @@ RELINEARISE_NORM = 1e-3  # the last answer's residual under a new load, beyond w
 CHORD_STEPS = 8         # chord steps that restore a step's statics before its J,
 CHORD_STEP = 1e-3       # m, on a step of the rods this long at most,
 CHORD_CONTRACTION = 0.5  # each shrinking the scaled residual by this at least
-SHORT_STEP = 2e-5       # m: a step of the rods this short keeps its state's factorisation
+SHORT_STEP = 2e-5       # m: a state this near (rods) to its factorisation's J keeps it
 #                         (J^-1 J' within about 5 % of I over it)
 RESTORE_WEIGHT = 10.0   # m of tip error that 1 force_scale of excess force weighs
 FORCE_SLACK = 1e-5      # N: an answer's forces may exceed the limit by this (linearisation)
@@ -224,6 +225,7 @@ class _State:
     factor: object
     pose: np.ndarray
     tip_jacobian: np.ndarray
+    factored_at: np.ndarray | None = None   # the rod lengths where J of ``factor`` was
     iterations: int = 0
     nearest: bool = False       # the last step minimised the tip distance (phase 1)
     step: float = math.inf      # |d|_inf of the last step, m
@@ -417,8 +419,9 @@ class InverseStatics:
                 x, at_equilibrium = self._restored(s, lengths, x)
             # J only where the statics hold well enough to go on (the residual alone else)
             if at_equilibrium or p.scaled_norm(p.residual(x, lengths)) <= RESTORE_NORM:
-                short = np.max(np.abs(lengths - s.lengths)) <= SHORT_STEP
-                new = self._evaluate(x, lengths, s.factor if short else None)
+                short = (s.factored_at is not None
+                         and np.max(np.abs(lengths - s.factored_at)) <= SHORT_STEP)
+                new = self._evaluate(x, lengths, s if short else None)
                 if new is not None and new.norm <= RESTORE_NORM:
                     break
             d = 0.5 * d
@@ -449,7 +452,8 @@ class InverseStatics:
                        else float(np.max(np.abs(lengths - s.lengths))))
         s.moved = (lengths - s.lengths) / ls
         s.x, s.lengths, s.r, s.norm = new.x, new.lengths, new.r, new.norm
-        s.factor, s.pose, s.tip_jacobian = new.factor, new.pose, new.tip_jacobian
+        s.factor, s.factored_at = new.factor, new.factored_at
+        s.pose, s.tip_jacobian = new.pose, new.tip_jacobian
 
     def _settle(self, s: _State, d: np.ndarray, dx0: np.ndarray, sens: np.ndarray) -> None:
         """
@@ -501,11 +505,13 @@ class InverseStatics:
         if version != self.problem.load_version:
             r = self.problem.residual(s.x, s.lengths)
             norm = self.problem.scaled_norm(r)
+            s.factored_at = None        # J of another load: not kept past the next step
             if not norm <= RELINEARISE_NORM:
                 fresh = self._evaluate(s.x, s.lengths)
                 if fresh is None:
                     return None
-                r, norm, s.factor = fresh.r, fresh.norm, fresh.factor
+                r, norm, s.factor, s.factored_at = (fresh.r, fresh.norm, fresh.factor,
+                                                    fresh.factored_at)
             s.r, s.norm, s.moved = r, norm, None
         s.best = None
         if position is None or not np.linalg.norm(position - target) <= RESUME_MOVE:
@@ -521,14 +527,15 @@ class InverseStatics:
         factorisation for the first step, and each state the steps reach has its own J.
         """
         version, last = self._answer
-        r, norm = last.r, last.norm
+        r, norm, factored_at = last.r, last.norm, last.factored_at
         if version != self.problem.load_version:
             r = self.problem.residual(last.x, last.lengths)
             norm = self.problem.scaled_norm(r)
             if not norm <= RELINEARISE_NORM:
                 return None
+            factored_at = None      # of J under another load: not kept past the first step
         return _State(x=last.x, lengths=last.lengths, r=r, norm=norm, factor=last.factor,
-                      pose=last.pose, tip_jacobian=last.tip_jacobian)
+                      pose=last.pose, tip_jacobian=last.tip_jacobian, factored_at=factored_at)
 
     def _restored(self, s: _State, lengths: np.ndarray,
                   predicted: np.ndarray) -> tuple[np.ndarray, bool]:
@@ -655,21 +662,23 @@ class InverseStatics:
         return s.nearest and s.gain <= max(DISTANCE_GAIN * self.options.tip_tolerance,
                                            NEAREST_GAIN * distance)
 
-    def _evaluate(self, x, lengths, factor=None) -> _State | None:
-        """Return the state at (x, l): r, J factored (or ``factor``, of J near x), the tip."""
+    def _evaluate(self, x, lengths, kept: _State | None = None) -> _State | None:
+        """Return the state at (x, l): r, J factored (or ``kept``'s factorisation), the tip."""
         p = self.problem
-        if factor is None:
+        if kept is None:
             r, jac = p.evaluate(x, lengths)
             norm = p.scaled_norm(r)
             factor = factorise(p, jac) if math.isfinite(norm) else None
+            factored_at = lengths
         else:
             r = p.residual(x, lengths)
             norm = p.scaled_norm(r)
+            factor, factored_at = kept.factor, kept.factored_at
         if factor is None or not math.isfinite(norm):
             return None
         pose, tip_jacobian = self.kinematics.pose_and_jacobian(x[:p.dof])
         return _State(x=x, lengths=lengths, r=r, norm=norm, factor=factor, pose=pose,
-                      tip_jacobian=tip_jacobian)
+                      tip_jacobian=tip_jacobian, factored_at=factored_at)
 
     def _constraint(self, s: _State, position, orientation) -> tuple[np.ndarray, np.ndarray]:
         """
