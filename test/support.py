@@ -15,7 +15,9 @@
 """Helpers shared by the tests: differences, message numbers, walks, kernel loads, Recorder."""
 
 import array
+import contextlib
 import dataclasses
+import io
 import os
 import pathlib
 import re
@@ -27,6 +29,20 @@ import numpy as np
 from rdsr_model.cores import messages as msgs
 
 CONFIG = pathlib.Path(__file__).resolve().parent.parent / 'config'
+
+
+def run_cli(*args) -> subprocess.CompletedProcess:
+    """
+    Run a command line in this process, reported as ``subprocess.run`` reports a process.
+
+    ``run_command`` is what ``python -m rdsr_model`` runs: the same parsing, exit status and
+    output, without a process's start (about 2 s of imports and kernel loading).
+    """
+    from rdsr_model.cli.commands import run_command
+    out, err = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+        code = run_command([str(a) for a in args])
+    return subprocess.CompletedProcess(list(args), code, out.getvalue(), err.getvalue())
 
 
 def central_difference(f, x, eps=1e-6):

@@ -21,15 +21,12 @@ import sys
 import numpy as np
 import pytest
 
-from support import CONFIG
+from support import CONFIG, run_cli
 
 S = '0.150,0.160,0.180,0.310,0.310,0.340'
 
 
-def run(*args):
-    return subprocess.run(
-        [sys.executable, '-m', 'rdsr_model', *args], capture_output=True, text=True, timeout=300
-    )
+run = run_cli      # in this process; ``--version`` below runs ``python -m rdsr_model`` itself
 
 
 def test_solve_json_has_the_documented_fields(tmp_path):

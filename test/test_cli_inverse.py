@@ -15,14 +15,12 @@
 """Command line ``inverse``: answers checked by ``solve``, unreachable targets, bad input."""
 
 import json
-import subprocess
-import sys
 import warnings
 
 import numpy as np
 import pytest
 
-from support import NON_FINITE_WORD
+from support import NON_FINITE_WORD, run_cli
 
 from rdsr_model.cores.parameters import INVERSE_PARAMETERS
 from rdsr_model.inverse.statics import unit_quaternion
@@ -32,9 +30,7 @@ WRENCH = '0.5,0,-1,0,0,0'
 FROM = '0.165,0.155,0.16,0.34,0.32,0.33'
 
 
-def run(*args):
-    return subprocess.run([sys.executable, '-m', 'rdsr_model', *args], capture_output=True,
-                          text=True, timeout=300)
+run = run_cli      # in this process (``support.run_cli``)
 
 
 def solve_tip(lengths, *extra):
