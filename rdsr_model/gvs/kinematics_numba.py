@@ -556,7 +556,7 @@ def _load_jacobian(tree, omega, xis, d_omega, coef_c, coef_d, ad_powers, s_vec, 
             for m in range(5):
                 acc += coef_c[s, m] * duals[m, i]
             t_w[i] = c * acc            # c T^T W
-        for a in range(hi - lo):
+        for a in range(hi - lo):     # the duals are spent: rows 0, 1 hold ad_xi^T G
             g = f1[:, a]
             _ad_transpose_vector(duals[0], xis[0, s], g)
             _ad_transpose_vector(duals[1], xis[1, s], g)

@@ -186,10 +186,15 @@ class InverseResult:
     nearest_lengths: np.ndarray | None = None
     distance: float = 0.0
     result: StaticResult | None = field(default=None, repr=False)
-    stable: bool | None = None          # of the equilibrium at the answer (or nearest point)
-    stability: Stability | None = field(default=None, repr=False)     # its check
+    # of the equilibrium at the answer (or nearest point); None: not checked
+    stability: Stability | None = field(default=None, repr=False)
     paused: bool = False                # out of time: the next solve resumes from the last
     #                                     iterate (``InverseStatics.solve``)
+
+    @property
+    def stable(self) -> bool | None:
+        """Return whether the equilibrium holds; None where it was not checked."""
+        return None if self.stability is None else self.stability.stable
 
     @property
     def min_stiffness_eigenvalue(self) -> float:
@@ -813,7 +818,7 @@ class InverseStatics:
         if reason in (REACHED, UNREACHABLE) and s.factor is not None:
             # The robot rests only at a stable equilibrium: an unstable answer is none.
             check = stability(self.problem, s.x, s.lengths, s.factor.jacobian)
-            common.update(stable=check.stable, stability=check)     # its eigenvalue when read
+            common.update(stability=check)     # its eigenvalue computed when read
             if not check.stable:
                 why = ('the equilibrium that ' + ('reaches the target' if reason == REACHED
                                                   else 'comes nearest')
